@@ -1,0 +1,193 @@
+"""The robot: unicycle dynamics (thesis eq 3.1), RK4 discretisation, limit profiles, Husky geometry.
+
+All dynamics functions take numpy arrays or torch tensors batched over leading dimensions ``(...)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TypeVar
+
+import numpy as np
+import torch
+
+from mobipush.geometry import wrap_angle
+
+Array = TypeVar("Array", np.ndarray, torch.Tensor)
+
+CONTROL_PERIOD = 0.1
+"""Control period of every controller and of the dataset [s] (design.md section 1)."""
+
+
+@dataclass(frozen=True)
+class LimitProfile:
+    """Velocity and acceleration limits of the base.
+
+    Args:
+        name: profile name, ``"sim"`` or ``"real"`` for the shipped ones.
+        v_min, v_max: forward speed bounds [m/s]. The bumper only pushes, so ``v_min`` is 0 by default.
+        omega_max: symmetric yaw-rate bound [rad/s].
+        accel_max: forward acceleration bound [m/s^2].
+        angular_accel_max: yaw acceleration bound [rad/s^2].
+    """
+
+    name: str
+    v_min: float
+    v_max: float
+    omega_max: float
+    accel_max: float
+    angular_accel_max: float
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.v_min) and math.isfinite(self.v_max) and self.v_min <= self.v_max):
+            raise ValueError(f"LimitProfile {self.name!r}: need v_min <= v_max, got {self.v_min}, {self.v_max}")
+        for field in ("omega_max", "accel_max", "angular_accel_max"):
+            value = getattr(self, field)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"LimitProfile {self.name!r}: {field} must be positive, got {value}")
+
+    @property
+    def command_low(self) -> np.ndarray:
+        """Lower command bound ``[v_min, -omega_max]``, shape (2,)."""
+        return np.array([self.v_min, -self.omega_max])
+
+    @property
+    def command_high(self) -> np.ndarray:
+        """Upper command bound ``[v_max, omega_max]``, shape (2,)."""
+        return np.array([self.v_max, self.omega_max])
+
+    @property
+    def accel_bounds(self) -> np.ndarray:
+        """``[accel_max, angular_accel_max]``, shape (2,)."""
+        return np.array([self.accel_max, self.angular_accel_max])
+
+    def clip_command(self, command: np.ndarray) -> np.ndarray:
+        """Clip a command ``(..., 2)`` to the velocity bounds."""
+        return np.clip(np.asarray(command, dtype=float), self.command_low, self.command_high)
+
+    def ramp(self, current: np.ndarray, target: np.ndarray, dt: float) -> np.ndarray:
+        """Move ``current`` velocities toward ``target`` (both ``(..., 2)``) within the acceleration bounds."""
+        step = self.accel_bounds * dt
+        return current + np.clip(target - current, -step, step)
+
+
+# Section 5.1.2 (simulation) and 5.2.2 (real robot) velocity limits. The thesis gives no acceleration
+# limits; these are well inside a Husky's (3 m/s^2, 6 rad/s^2 in its stock controller) so that the
+# 0.1 s control period, not the drive, is what limits how fast a command changes.
+SIM_LIMITS = LimitProfile("sim", v_min=0.0, v_max=0.5, omega_max=0.5, accel_max=1.0, angular_accel_max=2.0)
+REAL_LIMITS = LimitProfile("real", v_min=0.0, v_max=0.3, omega_max=0.3, accel_max=0.5, angular_accel_max=1.0)
+LIMIT_PROFILES = {"sim": SIM_LIMITS, "real": REAL_LIMITS}
+
+
+def limit_profile(name: str) -> LimitProfile:
+    """Look up a limit profile by name (``sim`` or ``real``)."""
+    try:
+        return LIMIT_PROFILES[name]
+    except KeyError:
+        raise ValueError(f"unknown limit profile {name!r}; choose one of {sorted(LIMIT_PROFILES)}") from None
+
+
+@dataclass(frozen=True)
+class RobotGeometry:
+    """A Husky with a round front bumper (design.md section 1).
+
+    Args:
+        length, width: chassis footprint [m].
+        bumper_radius: radius of the bumper circle about the robot centre [m].
+        bumper_arc: half-angle of the usable bumper arc [rad].
+        mass: base mass [kg].
+    """
+
+    length: float = 0.99
+    width: float = 0.67
+    bumper_radius: float = 0.5
+    bumper_arc: float = math.radians(35.0)
+    mass: float = 50.0
+
+    @property
+    def bumper_width(self) -> float:
+        """Chord of the usable arc, ``W_bumper = 2 r sin(arc)`` (0.574 m by default)."""
+        return 2.0 * self.bumper_radius * math.sin(self.bumper_arc)
+
+    @property
+    def chassis_offset(self) -> float:
+        """How far the chassis box centre sits behind the robot centre [m].
+
+        The bumper circle (radius 0.5 m) is smaller than the chassis half-diagonal, so a chassis box
+        centred on the robot would poke out in front of the bumper at the corners. We move the box back
+        until its front corners lie on the bumper circle; the bumper is then the front-most surface
+        across the whole chassis width, as on the real robot.
+        """
+        half_w = 0.5 * self.width
+        front = math.sqrt(max(self.bumper_radius**2 - half_w**2, 0.0))
+        return 0.5 * self.length - front
+
+    @property
+    def physical_bumper_arc(self) -> float:
+        """Half-angle of the bumper's physical extent: it spans the chassis width [rad]."""
+        return math.asin(min(0.5 * self.width / self.bumper_radius, 1.0))
+
+
+def _unicycle_rhs(pose_theta: Array, v: Array, omega: Array) -> tuple[Array, Array, Array]:
+    if isinstance(pose_theta, torch.Tensor):
+        return v * torch.cos(pose_theta), v * torch.sin(pose_theta), omega
+    return v * np.cos(pose_theta), v * np.sin(pose_theta), omega
+
+
+def unicycle_rk4(robot: Array, accel: Array, dt: float = CONTROL_PERIOD) -> Array:
+    """Eq 3.1 integrated with one classic RK4 step.
+
+    Args:
+        robot: ``(..., 5)`` state ``[x, y, theta, v, omega]``.
+        accel: ``(..., 2)`` action ``[a, xi]``, linear and angular acceleration held over ``dt``.
+        dt: step [s].
+
+    Returns:
+        ``(..., 5)`` next state, heading wrapped to (-pi, pi].
+    """
+    x, y, th, v, w = (robot[..., i] for i in range(5))
+    a, xi = accel[..., 0], accel[..., 1]
+
+    def f(th_, v_, w_):
+        return (*_unicycle_rhs(th_, v_, w_), a, xi)
+
+    k1 = f(th, v, w)
+    k2 = f(th + 0.5 * dt * k1[2], v + 0.5 * dt * k1[3], w + 0.5 * dt * k1[4])
+    k3 = f(th + 0.5 * dt * k2[2], v + 0.5 * dt * k2[3], w + 0.5 * dt * k2[4])
+    k4 = f(th + dt * k3[2], v + dt * k3[3], w + dt * k3[4])
+    state = (x, y, th, v, w)
+    nxt = [s + dt / 6.0 * (p + 2 * q + 2 * r + u) for s, p, q, r, u in zip(state, k1, k2, k3, k4)]
+    nxt[2] = wrap_angle(nxt[2])
+    if isinstance(robot, torch.Tensor):
+        return torch.stack(nxt, dim=-1)
+    return np.stack(nxt, axis=-1)
+
+
+def unicycle_velocity_step(robot: Array, command: Array, dt: float = CONTROL_PERIOD) -> Array:
+    """One control period with a velocity command ``[v, omega] (..., 2)`` that the base tracks at once.
+
+    This is eq 3.1 with the velocities set to the command for the whole period (the acceleration is an
+    impulse at the start), integrated by RK4. It is what the MPPI rollouts use for the robot.
+
+    Returns:
+        ``(..., 5)`` next state whose velocities equal ``command``.
+    """
+    if isinstance(robot, torch.Tensor):
+        start = torch.cat([robot[..., 0:3], command], dim=-1)
+        zeros = torch.zeros_like(command)
+    else:
+        start = np.concatenate([robot[..., 0:3], command], axis=-1)
+        zeros = np.zeros_like(command)
+    return unicycle_rk4(start, zeros, dt)
+
+
+def unicycle_arc(robot: np.ndarray, v: float, omega: float, t: float) -> np.ndarray:
+    """Closed-form pose after driving ``t`` seconds at constant ``v, omega`` from ``robot (5,)``."""
+    x, y, th = robot[0], robot[1], robot[2]
+    if abs(omega) < 1e-12:
+        return np.array([x + v * t * math.cos(th), y + v * t * math.sin(th), wrap_angle(th), v, omega])
+    r = v / omega
+    th1 = th + omega * t
+    return np.array([x + r * (math.sin(th1) - math.sin(th)), y - r * (math.cos(th1) - math.cos(th)),
+                     wrap_angle(th1), v, omega])

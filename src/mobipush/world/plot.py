@@ -1,0 +1,88 @@
+"""Matplotlib drawings of pushing trajectories (Figure 5.3 style): outlines of robot and object over time."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.patches import Circle, Polygon, Wedge
+
+from mobipush.robot import RobotGeometry
+from mobipush.world.objects import ObjectSpec
+from mobipush.world.scenario import Obstacle
+
+
+def _transform(points: np.ndarray, x: float, y: float, theta: float) -> np.ndarray:
+    c, s = math.cos(theta), math.sin(theta)
+    return points @ np.array([[c, s], [-s, c]]) + np.array([x, y])
+
+
+def object_outline(spec: ObjectSpec, pose: np.ndarray) -> np.ndarray:
+    """Footprint polygon ``(N, 2)`` of the object at ``pose = [x, y, theta, ...]``."""
+    if spec.kind == "box":
+        hx, hy = 0.5 * spec.width, 0.5 * spec.length
+        local = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
+    else:
+        a = np.linspace(0, 2 * math.pi, 40, endpoint=False)
+        local = spec.radius * np.stack([np.cos(a), np.sin(a)], axis=1)
+    return _transform(local, pose[0], pose[1], pose[2])
+
+
+def robot_outline(robot: RobotGeometry, pose: np.ndarray) -> np.ndarray:
+    """Chassis polygon ``(4, 2)`` of the robot at ``pose = [x, y, theta, ...]``."""
+    hx, hy, off = 0.5 * robot.length, 0.5 * robot.width, robot.chassis_offset
+    local = np.array([[hx - off, hy], [-hx - off, hy], [-hx - off, -hy], [hx - off, -hy]])
+    return _transform(local, pose[0], pose[1], pose[2])
+
+
+def plot_trajectory(
+    ax: Axes,
+    robot_states: np.ndarray,
+    object_states: np.ndarray,
+    spec: ObjectSpec,
+    goal: Sequence[float] | None = None,
+    robot: RobotGeometry | None = None,
+    every: int = 10,
+    color: str = "tab:blue",
+    obstacles: Sequence[Obstacle] = (),
+    goal_tolerance: float = 0.05,
+    label: str | None = None,
+) -> None:
+    """Draw one episode: centre paths, outlines every ``every`` steps, the bumper arc and the goal.
+
+    Args:
+        ax: matplotlib axes to draw on.
+        robot_states: ``(T, 5)`` robot states.
+        object_states: ``(T, 6)`` object states.
+        spec: the object's spec (for its outline).
+        goal: ``(2,)`` goal in W.
+        robot: robot geometry (default Husky).
+        every: outline spacing in steps.
+    """
+    robot = robot or RobotGeometry()
+    robot_states = np.asarray(robot_states)
+    object_states = np.asarray(object_states)
+    for obs in obstacles:
+        ax.add_patch(Polygon(obs.corners(), closed=True, color="0.45"))
+    idx = sorted(set(range(0, len(robot_states), max(every, 1))) | {len(robot_states) - 1})
+    for k, i in enumerate(idx):
+        alpha = 0.25 + 0.75 * (k + 1) / len(idx)
+        ax.add_patch(Polygon(robot_outline(robot, robot_states[i]), closed=True, fill=False,
+                             ec="0.3", lw=0.6, alpha=alpha))
+        th = math.degrees(robot_states[i, 2])
+        arc = math.degrees(robot.bumper_arc)
+        ax.add_patch(Wedge(robot_states[i, 0:2], robot.bumper_radius, th - arc, th + arc, width=0.03,
+                           color="0.1", alpha=alpha))
+        ax.add_patch(Polygon(object_outline(spec, object_states[i]), closed=True, fill=False,
+                             ec=color, lw=0.9, alpha=alpha))
+    ax.plot(robot_states[:, 0], robot_states[:, 1], color="0.3", lw=1.0, ls="--")
+    ax.plot(object_states[:, 0], object_states[:, 1], color=color, lw=1.5, label=label)
+    if goal is not None:
+        ax.add_patch(Circle(goal, goal_tolerance, color="tab:red", alpha=0.6))
+        ax.plot(goal[0], goal[1], "x", color="tab:red", ms=8)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.autoscale_view()

@@ -1,0 +1,190 @@
+"""What a world is made of: object, friction variability, obstacles, limits, sensor noise and seed."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import cast
+
+import numpy as np
+
+from mobipush.errors import InputError
+from mobipush.robot import LimitProfile, RobotGeometry, limit_profile
+from mobipush.world.objects import ObjectSpec, parse_object_spec
+
+
+class ScenarioError(InputError):
+    """A Scenario value out of range; the message names it."""
+
+
+def _require(condition: bool, message: str) -> None:
+    if not condition:
+        raise ScenarioError(message)
+
+
+@dataclass(frozen=True)
+class FrictionVariability:
+    """How the object-floor friction varies: the stochasticity the dynamics models learn.
+
+    The friction coefficient is ``mu = nominal * (1 + e + d(t))`` where ``e ~ N(0, episode_spread^2)``
+    is drawn once per episode and ``d(t)`` is an Ornstein-Uhlenbeck process with stationary standard
+    deviation ``drift_std`` and correlation time ``drift_timescale`` (a floor whose grip changes
+    slowly as the object slides over it). The factor is clipped to ``[1 - max_deviation,
+    1 + max_deviation]``.
+
+    Args:
+        episode_spread: relative std of the per-episode draw.
+        drift_std: relative stationary std of the within-episode drift.
+        drift_timescale: correlation time of the drift [s].
+        max_deviation: bound on the total relative deviation.
+    """
+
+    episode_spread: float = 0.15
+    drift_std: float = 0.10
+    drift_timescale: float = 3.0
+    max_deviation: float = 0.6
+
+    def __post_init__(self) -> None:
+        for name in ("episode_spread", "drift_std"):
+            value = getattr(self, name)
+            _require(math.isfinite(value) and 0.0 <= value <= 1.0, f"friction {name}={value} outside [0, 1]")
+        _require(math.isfinite(self.drift_timescale) and self.drift_timescale > 0,
+                 f"friction drift_timescale={self.drift_timescale} must be positive")
+        _require(math.isfinite(self.max_deviation) and 0.0 <= self.max_deviation < 1.0,
+                 f"friction max_deviation={self.max_deviation} outside [0, 1)")
+
+    @classmethod
+    def none(cls) -> FrictionVariability:
+        """No variability: the nominal friction throughout (for tests)."""
+        return cls(episode_spread=0.0, drift_std=0.0)
+
+    @property
+    def is_constant(self) -> bool:
+        return self.episode_spread == 0.0 and self.drift_std == 0.0
+
+
+class FrictionProcess:
+    """A seeded realisation of :class:`FrictionVariability` for one episode."""
+
+    def __init__(self, nominal: float, variability: FrictionVariability, rng: np.random.Generator):
+        self._nominal = nominal
+        self._var = variability
+        self._rng = rng
+        self._episode = rng.normal(0.0, variability.episode_spread) if variability.episode_spread else 0.0
+        self._drift = rng.normal(0.0, variability.drift_std) if variability.drift_std else 0.0
+
+    @property
+    def value(self) -> float:
+        """Current friction coefficient."""
+        dev = float(np.clip(self._episode + self._drift, -self._var.max_deviation, self._var.max_deviation))
+        return self._nominal * (1.0 + dev)
+
+    def advance(self, dt: float) -> float:
+        """Advance the drift by ``dt`` seconds (exact OU discretisation) and return the new value."""
+        if self._var.drift_std:
+            decay = math.exp(-dt / self._var.drift_timescale)
+            noise_std = self._var.drift_std * math.sqrt(1.0 - decay**2)
+            self._drift = decay * self._drift + self._rng.normal(0.0, noise_std)
+        return self.value
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A static rectangular obstacle (a wall or a box) on the floor.
+
+    Args:
+        center: ``(x, y)`` in W [m].
+        size: full ``(length_x, width_y)`` before rotation [m].
+        yaw: rotation about z [rad].
+        height: [m].
+    """
+
+    center: tuple[float, float]
+    size: tuple[float, float]
+    yaw: float = 0.0
+    height: float = 0.5
+
+    def __post_init__(self) -> None:
+        _require(len(self.center) == 2 and all(math.isfinite(c) for c in self.center),
+                 f"obstacle center={self.center} must be two finite numbers")
+        _require(len(self.size) == 2 and all(math.isfinite(s) and s > 0 for s in self.size),
+                 f"obstacle size={self.size} must be two positive numbers")
+        _require(math.isfinite(self.yaw), f"obstacle yaw={self.yaw} must be finite")
+        _require(math.isfinite(self.height) and self.height > 0, f"obstacle height={self.height} must be positive")
+
+    def corners(self) -> np.ndarray:
+        """The four footprint corners in W, ``(4, 2)``, counter-clockwise."""
+        hx, hy = 0.5 * self.size[0], 0.5 * self.size[1]
+        local = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return local @ np.array([[c, s], [-s, c]]) + np.asarray(self.center)
+
+
+@dataclass(frozen=True)
+class PoseNoise:
+    """Gaussian noise on the returned poses, modelling a motion-capture system.
+
+    Args:
+        position_std: [m] per axis.
+        angle_std: [rad].
+    """
+
+    position_std: float = 0.002
+    angle_std: float = math.radians(0.5)
+
+    def __post_init__(self) -> None:
+        _require(math.isfinite(self.position_std) and self.position_std >= 0, "pose noise position_std must be >= 0")
+        _require(math.isfinite(self.angle_std) and self.angle_std >= 0, "pose noise angle_std must be >= 0")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything that defines a simulated pushing world.
+
+    Args:
+        obj: object spec string or :class:`ObjectSpec` (see :mod:`mobipush.world.objects`).
+        seed: fixes friction draws and pose noise; episodes are reproducible from it.
+        friction: friction variability; ``FrictionVariability.none()`` for a deterministic floor.
+        obstacles: static rectangular obstacles.
+        limits: ``"sim"``, ``"real"`` or a :class:`LimitProfile`.
+        pose_noise: noise on returned poses, or ``None`` (default) for exact poses.
+        bumper_friction: friction between bumper and object.
+        robot: robot geometry.
+        timestep: MuJoCo physics step [s]; must divide the 0.1 s control period.
+    """
+
+    obj: str | ObjectSpec = "box"
+    seed: int = 0
+    friction: FrictionVariability = field(default_factory=FrictionVariability)
+    obstacles: tuple[Obstacle, ...] = ()
+    limits: str | LimitProfile = "sim"
+    pose_noise: PoseNoise | None = None
+    bumper_friction: float = 0.2
+    robot: RobotGeometry = field(default_factory=RobotGeometry)
+    timestep: float = 0.004
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "obj", parse_object_spec(self.obj))
+        if isinstance(self.limits, str):
+            try:
+                object.__setattr__(self, "limits", limit_profile(self.limits))
+            except ValueError as err:
+                raise ScenarioError(str(err)) from None
+        _require(isinstance(self.seed, (int, np.integer)) and not isinstance(self.seed, bool) and self.seed >= 0,
+                 f"scenario seed={self.seed!r} must be a non-negative integer")
+        _require(isinstance(self.friction, FrictionVariability), "scenario friction must be a FrictionVariability")
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        _require(all(isinstance(o, Obstacle) for o in self.obstacles), "scenario obstacles must be Obstacle objects")
+        _require(math.isfinite(self.bumper_friction) and 0 < self.bumper_friction <= 2,
+                 f"scenario bumper_friction={self.bumper_friction} outside (0, 2]")
+        steps = 0.1 / self.timestep if self.timestep > 0 else 0.0
+        _require(math.isfinite(self.timestep) and 1e-4 <= self.timestep <= 0.01 and abs(steps - round(steps)) < 1e-6,
+                 f"scenario timestep={self.timestep} must be in [1e-4, 0.01] and divide 0.1 s")
+
+    @property
+    def object_spec(self) -> ObjectSpec:
+        return cast(ObjectSpec, self.obj)  # normalised in __post_init__
+
+    @property
+    def limit_profile(self) -> LimitProfile:
+        return cast(LimitProfile, self.limits)

@@ -1,0 +1,334 @@
+"""The simulated pushing world: a MuJoCo scene stepped at the 0.1 s control period."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from mobipush.errors import InputError
+from mobipush.geometry import point_in_frame, wrap_angle
+from mobipush.robot import CONTROL_PERIOD
+from mobipush.world.scenario import FrictionProcess, Scenario
+from mobipush.world.scene import (
+    BUMPER_GEOM,
+    CHASSIS_GEOM,
+    GOAL_SITE,
+    OBJECT_BODY,
+    OBJECT_FLOOR_PAIR,
+    OBJECT_GEOM,
+    ROBOT_BODY,
+    build_mjcf,
+)
+
+CONTACT_GAP = 0.05
+"""A gap between bumper and object above this [m] counts as off the bumper (design.md section 2)."""
+PLACEMENT_GAP = 0.001
+"""Gap left between bumper and object when an episode starts [m]."""
+_DISTANCE_PROBE = 1.0
+
+
+@dataclass(frozen=True)
+class PushState:
+    """What a controller sees after a control period.
+
+    Attributes:
+        robot: ``(5,)`` ``[x, y, theta, v, omega]`` in W.
+        object: ``(6,)`` ``[x, y, theta, vx, vy, omega]`` in W.
+        time: seconds since reset.
+        in_contact: bumper within ``CONTACT_GAP`` of the object and the contact point on the usable arc.
+        contact_gap: bumper-object distance [m] (negative when penetrating).
+        contact_angle: angle of the bumper point nearest the object, in R [rad].
+        touching: MuJoCo reports an actual bumper/chassis-object contact.
+        robot_collision: the robot touches an obstacle.
+        object_collision: the object touches an obstacle.
+        friction: current object-floor friction coefficient.
+        goal: ``(2,)`` goal of the episode in W.
+    """
+
+    robot: np.ndarray
+    object: np.ndarray
+    time: float
+    in_contact: bool
+    contact_gap: float
+    contact_angle: float
+    touching: bool
+    robot_collision: bool
+    object_collision: bool
+    friction: float
+    goal: np.ndarray = field(default_factory=lambda: np.zeros(2))
+
+
+@dataclass(frozen=True)
+class InitialCondition:
+    """Table 4.2 variables: robot and object angles and O_y_r, the robot's offset along the pushed face."""
+
+    robot_angle: float
+    object_angle: float
+    contact_offset: float
+
+
+def sample_initial_condition(seed: int | np.random.Generator, face_length: float) -> InitialCondition:
+    """Draw the Table 4.2 initial condition from a seed (or generator).
+
+    ``theta_r ~ U(-5, 5) deg``, ``theta_o ~ U(-30, 30) deg``, ``O_y_r ~ U(-L/2, L/2)``.
+    """
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    return InitialCondition(
+        robot_angle=float(rng.uniform(-math.radians(5.0), math.radians(5.0))),
+        object_angle=float(rng.uniform(-math.radians(30.0), math.radians(30.0))),
+        contact_offset=float(rng.uniform(-0.5 * face_length, 0.5 * face_length)),
+    )
+
+
+class WorldInputError(InputError):
+    """A bad command or reset argument (NaN, wrong shape, out of range); the message names it."""
+
+
+def _finite_vector(name: str, value, size: int) -> np.ndarray:
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.shape != (size,) or not np.all(np.isfinite(arr)):
+        raise WorldInputError(f"{name} must be {size} finite numbers, got {value!r}")
+    return arr
+
+
+class World:
+    """A MuJoCo pushing world built from a :class:`Scenario`.
+
+    Example::
+
+        world = World(Scenario(obj="box", seed=0))
+        s = world.reset(goal=(3.0, 0.0), robot_angle=0.0, object_angle=0.0, contact_offset=0.0)
+        s = world.step((0.3, 0.0))
+    """
+
+    def __init__(self, scenario: Scenario | None = None):
+        self.scenario = scenario if scenario is not None else Scenario()
+        xml, names = build_mjcf(self.scenario)
+        self.model = mujoco.MjModel.from_xml_string(xml)
+        self.data = mujoco.MjData(self.model)
+        self._ids = _SceneIds(self.model, names.obstacles)
+        self._rng = np.random.default_rng(self.scenario.seed)
+        self._noise_rng = np.random.default_rng(self.scenario.seed + 1)
+        self._friction = FrictionProcess(self.spec.friction, self.scenario.friction, self._rng)
+        self._target = np.zeros(2)
+        self._goal = np.zeros(2)
+        self._fromto = np.zeros(6)
+        self._time = 0.0
+        self._state: PushState | None = None
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def spec(self):
+        """The object's :class:`~mobipush.world.objects.ObjectSpec`."""
+        return self.scenario.object_spec
+
+    @property
+    def limits(self):
+        """The :class:`~mobipush.robot.LimitProfile` commands are clipped to."""
+        return self.scenario.limit_profile
+
+    @property
+    def control_dt(self) -> float:
+        """Control period [s]."""
+        return CONTROL_PERIOD
+
+    @property
+    def sim_dt(self) -> float:
+        """Physics step [s]."""
+        return float(self.model.opt.timestep)
+
+    @property
+    def substeps(self) -> int:
+        return int(round(self.control_dt / self.sim_dt))
+
+    @property
+    def state(self) -> PushState:
+        if self._state is None:
+            raise RuntimeError("World.reset() must be called before the state is read")
+        return self._state
+
+    # ------------------------------------------------------------------ episode
+    def reset(
+        self,
+        goal: tuple[float, float] = (3.0, 0.0),
+        robot_angle: float = 0.0,
+        object_angle: float = 0.0,
+        contact_offset: float = 0.0,
+        seed: int | None = None,
+    ) -> PushState:
+        """Start an episode: object at the origin, robot behind it with the bumper touching it.
+
+        Args:
+            goal: goal of the object centre in W [m].
+            robot_angle: theta_r [rad].
+            object_angle: theta_o [rad].
+            contact_offset: O_y_r, the robot centre's y in the object frame [m]; within +-L/2.
+            seed: reseeds friction and noise for this episode; by default the world's own stream goes on.
+        """
+        self._goal = _finite_vector("goal", goal, 2)
+        angles = _finite_vector("reset angles", (robot_angle, object_angle, contact_offset), 3)
+        half_face = 0.5 * self.spec.face_length
+        if abs(angles[2]) > half_face + 1e-9:
+            raise WorldInputError(f"contact_offset={contact_offset} outside the pushed face +-{half_face:.3f} m")
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+            self._noise_rng = np.random.default_rng(seed + 1_000_003)
+        self._friction = FrictionProcess(self.spec.friction, self.scenario.friction, self._rng)
+        mujoco.mj_resetData(self.model, self.data)
+        self.model.site_pos[self._ids.goal_site, 0:2] = self._goal
+        self._set_object_pose(0.0, 0.0, float(angles[1]))
+        self._place_robot_in_contact(float(angles[0]), float(angles[1]), float(angles[2]))
+        self._set_friction(self._friction.value)
+        self._target = np.zeros(2)
+        self._time = 0.0
+        mujoco.mj_forward(self.model, self.data)
+        self._state = self._read_state()
+        return self._state
+
+    def step(self, command) -> PushState:
+        """Apply ``command = (v, omega)`` for one control period and return the new state.
+
+        The command is clipped to the velocity bounds and approached within the acceleration bounds.
+        """
+        if self._state is None:
+            raise RuntimeError("World.reset() must be called before World.step()")
+        cmd = self.limits.clip_command(_finite_vector("command", command, 2))
+        dt = self.sim_dt
+        max_dv, max_dw = self.limits.accel_bounds * dt
+        v, w = float(self._target[0]), float(self._target[1])
+        ctrl, ids = self.data.ctrl, self._ids
+        ctrl[ids.lateral] = 0.0
+        remaining = self.substeps
+        while remaining and (v != cmd[0] or w != cmd[1]):  # ramp within the acceleration bounds
+            v += min(max(cmd[0] - v, -max_dv), max_dv)
+            w += min(max(cmd[1] - w, -max_dw), max_dw)
+            ctrl[ids.drive], ctrl[ids.turn] = v, w
+            mujoco.mj_step(self.model, self.data)
+            remaining -= 1
+        if remaining:  # command reached: hold it for the rest of the period
+            mujoco.mj_step(self.model, self.data, nstep=remaining)
+        self._target = np.array([v, w])
+        self._time += self.control_dt
+        self._set_friction(self._friction.advance(self.control_dt))
+        self._state = self._read_state()
+        return self._state
+
+    def lateral_velocity(self) -> float:
+        """The robot's sideways velocity in R [m/s] (zero for an ideal non-holonomic base)."""
+        qv = self.data.qvel
+        th = self.data.qpos[self._ids.robot_yaw_q]
+        return float(-math.sin(th) * qv[self._ids.robot_x_v] + math.cos(th) * qv[self._ids.robot_y_v])
+
+    # ------------------------------------------------------------------ internals
+    def _set_friction(self, mu: float) -> None:
+        self.model.pair_friction[self._ids.object_floor_pair, 0:2] = mu
+
+    def _set_object_pose(self, x: float, y: float, theta: float) -> None:
+        q = self._ids.object_q
+        self.data.qpos[q : q + 3] = (x, y, 0.5 * self.spec.height)
+        self.data.qpos[q + 3 : q + 7] = (math.cos(theta / 2), 0.0, 0.0, math.sin(theta / 2))
+        self.data.qvel[self._ids.object_v : self._ids.object_v + 6] = 0.0
+
+    def _set_robot_pose(self, x: float, y: float, theta: float) -> None:
+        self.data.qpos[self._ids.robot_x_q] = x
+        self.data.qpos[self._ids.robot_y_q] = y
+        self.data.qpos[self._ids.robot_yaw_q] = theta
+
+    def _bumper_distance(self) -> float:
+        mujoco.mj_kinematics(self.model, self.data)
+        return mujoco.mj_geomDistance(
+            self.model, self.data, self._ids.bumper, self._ids.object, _DISTANCE_PROBE, self._fromto
+        )
+
+    def _place_robot_in_contact(self, robot_angle: float, object_angle: float, offset: float) -> None:
+        """Put the robot at O(-d, offset) and find d by bisection so the bumper gap is PLACEMENT_GAP."""
+        c, s = math.cos(object_angle), math.sin(object_angle)
+
+        def gap_at(d: float) -> float:
+            self._set_robot_pose(-d * c - offset * s, -d * s + offset * c, robot_angle)
+            return self._bumper_distance() - PLACEMENT_GAP
+
+        lo = self.spec.half_depth  # robot centre at the face: overlapping
+        hi = self.spec.half_depth + self.scenario.robot.bumper_radius + 0.5
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            if gap_at(mid) > 0:
+                hi = mid
+            else:
+                lo = mid
+        gap_at(hi)
+
+    def _read_state(self) -> PushState:
+        d, ids = self.data, self._ids
+        th_r = float(d.qpos[ids.robot_yaw_q])
+        vx, vy = d.qvel[ids.robot_x_v], d.qvel[ids.robot_y_v]
+        robot = np.array([
+            d.qpos[ids.robot_x_q], d.qpos[ids.robot_y_q], wrap_angle(th_r),
+            math.cos(th_r) * vx + math.sin(th_r) * vy, d.qvel[ids.robot_yaw_v],
+        ])
+        q, v = ids.object_q, ids.object_v
+        quat = d.qpos[q + 3 : q + 7]
+        th_o = math.atan2(2 * (quat[0] * quat[3] + quat[1] * quat[2]), 1 - 2 * (quat[2] ** 2 + quat[3] ** 2))
+        xmat = d.xmat[ids.object_body].reshape(3, 3)
+        omega_world = xmat @ d.qvel[v + 3 : v + 6]
+        obj = np.array([d.qpos[q], d.qpos[q + 1], th_o, d.qvel[v], d.qvel[v + 1], omega_world[2]])
+
+        gap = self._bumper_distance()
+        bumper_point = point_in_frame(self._fromto[0:2], robot[0:2], th_r)
+        angle = math.atan2(bumper_point[1], bumper_point[0])
+        in_contact = gap <= CONTACT_GAP and abs(angle) <= self.scenario.robot.bumper_arc
+        touching = robot_hit = object_hit = False
+        for i in range(d.ncon):
+            con = d.contact[i]
+            if con.dist > 1e-3:
+                continue
+            pair = {con.geom1, con.geom2}
+            if ids.object in pair and (ids.bumper in pair or ids.chassis in pair):
+                touching = True
+            if pair & ids.obstacles:
+                object_hit |= ids.object in pair
+                robot_hit |= bool(pair & {ids.bumper, ids.chassis})
+
+        robot, obj = self._add_pose_noise(robot, obj)
+        return PushState(
+            robot=robot, object=obj, time=round(self._time, 10), in_contact=bool(in_contact),
+            contact_gap=float(gap), contact_angle=float(angle), touching=touching, robot_collision=robot_hit,
+            object_collision=object_hit, friction=self._friction.value, goal=self._goal.copy(),
+        )
+
+    def _add_pose_noise(self, robot: np.ndarray, obj: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        noise = self.scenario.pose_noise
+        if noise is None:
+            return robot, obj
+        for state in (robot, obj):
+            state[0:2] += self._noise_rng.normal(0.0, noise.position_std, 2)
+            state[2] = wrap_angle(state[2] + self._noise_rng.normal(0.0, noise.angle_std))
+        return robot, obj
+
+
+class _SceneIds:
+    """MuJoCo indices of the named parts of a scene."""
+
+    def __init__(self, model: mujoco.MjModel, obstacle_names: tuple[str, ...]):
+        def joint(name: str) -> tuple[int, int]:
+            j = model.joint(name)
+            return int(j.qposadr[0]), int(j.dofadr[0])
+
+        self.robot_x_q, self.robot_x_v = joint("robot_x")
+        self.robot_y_q, self.robot_y_v = joint("robot_y")
+        self.robot_yaw_q, self.robot_yaw_v = joint("robot_yaw")
+        self.object_q, self.object_v = joint("object")
+        self.object_body = model.body(OBJECT_BODY).id
+        self.robot_body = model.body(ROBOT_BODY).id
+        self.bumper = model.geom(BUMPER_GEOM).id
+        self.chassis = model.geom(CHASSIS_GEOM).id
+        self.object = model.geom(OBJECT_GEOM).id
+        self.obstacles = {model.geom(n).id for n in obstacle_names}
+        self.object_floor_pair = model.pair(OBJECT_FLOOR_PAIR).id
+        self.goal_site = model.site(GOAL_SITE).id
+        self.drive = model.actuator("drive").id
+        self.lateral = model.actuator("lateral").id
+        self.turn = model.actuator("turn").id
