@@ -63,6 +63,43 @@ def world_info(obj: Annotated[str, typer.Option("--obj", help="Object spec.")] =
                 "face_length": spec.face_length, "sim_dt": world.sim_dt, "control_dt": world.control_dt})
 
 
+@app.command("bench-mppi")
+def bench_mppi_command(
+    samples: Annotated[int, typer.Option("--samples", "-K", help="Sampled trajectories K.")] = 1024,
+    horizon: Annotated[int, typer.Option("--horizon", "-T", help="Horizon T.")] = 20,
+    members: Annotated[int, typer.Option("--members", "-M", help="Ensemble members (random model).")] = 3,
+    device: Annotated[str, typer.Option(help="cpu or cuda.")] = "cpu",
+    model: Annotated[Path | None, typer.Option(help="Checkpoint folder instead of a random ensemble.")] = None,
+    matmul_dtype: Annotated[str, typer.Option(help="auto, float32 or bfloat16 matmuls in our rollout.")] = "auto",
+    repeats: Annotated[int, typer.Option(help="Timed control steps (median reported).")] = 20,
+    skip_pytorch_mppi: Annotated[bool, typer.Option(help="Do not time the pytorch-mppi package.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Time one MPPI control step against the bare forward passes and pytorch-mppi."""
+    import torch
+
+    from mobipush.control.bench import bench_mppi
+
+    if samples < 1 or horizon < 1 or members < 1 or repeats < 1:
+        raise BadInput("--samples, --horizon, --members and --repeats must be positive")
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise BadInput(f"--device {device}: CUDA is not available on this machine")
+    if matmul_dtype not in ("auto", "float32", "bfloat16"):
+        raise BadInput(f"--matmul-dtype {matmul_dtype!r} must be auto, float32 or bfloat16")
+    ensemble = None
+    if model is not None:
+        from mobipush.models import load
+
+        ensemble = load(model, device=device)
+    result = bench_mppi(samples, horizon, members, device=device, model=ensemble, repeats=repeats,
+                        with_pytorch_mppi=not skip_pytorch_mppi, matmul_dtype=matmul_dtype)
+    if as_json:
+        _emit_json(result)
+    else:
+        for key, value in result.items():
+            typer.echo(f"{key:>26}: {value}")
+
+
 def main() -> None:
     """Entry point with the project's exit codes: 2 for bad input, 1 for internal failures."""
     try:

@@ -1,0 +1,288 @@
+"""Model Predictive Path Integral control (Williams et al.; thesis section 4.1.1, eq 4.1-4.7).
+
+One batched engine shared by every MPPI user in the project. Per control step it
+
+1. samples perturbations ``eps ~ N(0, diag(sigma^2))`` of shape ``(K, T, nu)``,
+2. clamps ``U + eps`` to the command bounds and keeps the *clamped* noise ``eps = clamp(U + eps) - U``,
+3. rolls out all K trajectories at once (no Python loop over samples),
+4. scores them with a running cost ``(K, T)`` and a terminal cost ``(K,)`` (eq 4.5),
+5. weights them by ``w_k ~ exp(-(C_k - min C) / lambda)`` and updates ``U <- U + sum_k w_k eps_k``
+   (eq 4.7; the thesis prints the exponent without its minus sign, the update of Williams et al. has it),
+6. returns ``U[0]`` and shifts ``U`` one step for the next call (warm start).
+
+Dynamics come in one of two forms:
+
+* a batched step function ``f(x (K, nx), u (K, nu)) -> x_next (K, nx)``, or
+* a :class:`RolloutModel` whose ``rollout(x0 (nx,), u (K, T, nu))`` returns states ``(K, T, nx)``
+  itself (the pushing model does, to keep its ensemble on a fast path).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import NamedTuple, Protocol, runtime_checkable
+
+import numpy as np
+import torch
+
+from mobipush.errors import InputError
+
+StepFn = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
+RunningCost = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
+TerminalCost = Callable[[torch.Tensor], torch.Tensor]
+
+
+class MPPIConfigError(InputError):
+    """An MPPI setting out of range; the message names it."""
+
+
+@runtime_checkable
+class RolloutModel(Protocol):
+    """Dynamics that roll out a whole batch of command sequences."""
+
+    def rollout(self, x0: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """``x0 (nx,)``, ``actions (K, T, nu)`` -> states ``(K, T, nx)`` (the states *after* each command)."""
+        ...
+
+
+@dataclass(frozen=True)
+class MPPIConfig:
+    """Settings of the MPPI engine (thesis values as defaults).
+
+    Args:
+        samples: K, sampled trajectories per iteration.
+        horizon: T, steps per trajectory (0.1 s each).
+        temperature: lambda of eq 4.7; lower trusts the best sample more.
+        noise_sigma: standard deviation of the perturbation per command dimension, ``(v, omega)``.
+        iterations: sample-and-update rounds per control step.
+        control_cost: weight gamma of the control cost ``gamma * lambda * u^T Sigma^-1 eps`` (0 = off).
+        smoothing_window: Savitzky-Golay window over the horizon for the updated sequence (0 = off; odd).
+        smoothing_order: polynomial order of the smoothing.
+        invalid_cost: finite cost that replaces NaN or inf costs.
+        device: torch device for sampling and rollouts.
+        dtype: ``"float32"`` or ``"float64"``.
+        seed: seed of the perturbation generator.
+    """
+
+    samples: int = 150
+    horizon: int = 20
+    temperature: float = 2.0
+    noise_sigma: tuple[float, ...] = (0.1, 2.0)
+    iterations: int = 1
+    control_cost: float = 0.0
+    smoothing_window: int = 0
+    smoothing_order: int = 2
+    invalid_cost: float = 1e9
+    device: str = "cpu"
+    dtype: str = "float32"
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        def need(ok: bool, message: str) -> None:
+            if not ok:
+                raise MPPIConfigError(message)
+
+        need(isinstance(self.samples, int) and self.samples >= 1, f"MPPI samples={self.samples} must be >= 1")
+        need(isinstance(self.horizon, int) and self.horizon >= 1, f"MPPI horizon={self.horizon} must be >= 1")
+        need(math.isfinite(self.temperature) and self.temperature > 0,
+             f"MPPI temperature={self.temperature} must be positive")
+        need(len(self.noise_sigma) >= 1 and all(math.isfinite(s) and s >= 0 for s in self.noise_sigma),
+             f"MPPI noise_sigma={self.noise_sigma} must be non-negative numbers")
+        need(isinstance(self.iterations, int) and self.iterations >= 1,
+             f"MPPI iterations={self.iterations} must be >= 1")
+        need(math.isfinite(self.control_cost) and self.control_cost >= 0,
+             f"MPPI control_cost={self.control_cost} must be >= 0")
+        if self.smoothing_window:
+            need(self.smoothing_window % 2 == 1 and 3 <= self.smoothing_window,
+                 f"MPPI smoothing_window={self.smoothing_window} must be odd and >= 3")
+            need(0 <= self.smoothing_order < self.smoothing_window,
+                 f"MPPI smoothing_order={self.smoothing_order} must be below the window")
+        need(self.dtype in ("float32", "float64"), f"MPPI dtype={self.dtype!r} must be 'float32' or 'float64'")
+        need(math.isfinite(self.invalid_cost) and self.invalid_cost > 0, "MPPI invalid_cost must be positive")
+        try:
+            torch.device(self.device)
+        except RuntimeError:
+            raise MPPIConfigError(f"MPPI device={self.device!r} is not a torch device") from None
+
+    @property
+    def torch_dtype(self) -> torch.dtype:
+        return torch.float32 if self.dtype == "float32" else torch.float64
+
+
+class MPPIStep(NamedTuple):
+    """What one control step computed, kept for plots and debugging.
+
+    Attributes:
+        command: ``(nu,)`` the command returned.
+        solution: ``(T, nu)`` the optimised sequence before the warm-start shift.
+        states: ``(K, T, nx)`` sampled trajectories of the last iteration.
+        actions: ``(K, T, nu)`` their (clamped) command sequences.
+        costs: ``(K,)`` their total costs (invalid ones replaced).
+        weights: ``(K,)`` importance weights, summing to one.
+        valid: False when every sample had an invalid cost and a safe command was returned.
+    """
+
+    command: np.ndarray
+    solution: np.ndarray
+    states: torch.Tensor
+    actions: torch.Tensor
+    costs: torch.Tensor
+    weights: torch.Tensor
+    valid: bool
+
+
+def mppi_weights(costs: torch.Tensor, temperature: float, invalid_cost: float) -> tuple[torch.Tensor, bool]:
+    """Importance weights ``(K,)`` from costs ``(K,)``, stable against NaN, inf and large costs.
+
+    Returns the weights and whether any cost was valid.
+    """
+    finite = torch.isfinite(costs)
+    any_valid = bool(finite.any())
+    clean = torch.where(finite, costs, torch.full_like(costs, invalid_cost))
+    clean = clean.clamp(max=invalid_cost)
+    shifted = clean - clean.min()
+    w = torch.exp(-shifted / temperature)
+    return w / w.sum(), any_valid
+
+
+def savgol_matrix(horizon: int, window: int, order: int) -> np.ndarray:
+    """``(T, T)`` matrix S with ``S @ U`` the Savitzky-Golay smoothing of ``U (T, nu)`` along time."""
+    from scipy.signal import savgol_filter
+
+    window = min(window, horizon if horizon % 2 == 1 else horizon - 1)
+    if window <= order:
+        return np.eye(horizon)
+    return savgol_filter(np.eye(horizon), window, order, axis=0, mode="interp")
+
+
+class MPPI:
+    """The batched MPPI engine.
+
+    Args:
+        dynamics: a step function ``f(x (K, nx), u (K, nu)) -> (K, nx)`` or a :class:`RolloutModel`.
+        running_cost: ``q(states (K, T, nx), actions (K, T, nu)) -> (K, T) or (K,)``.
+        terminal_cost: ``phi(final_states (K, nx)) -> (K,)``, or None.
+        u_min, u_max: command bounds, ``(nu,)`` each.
+        config: :class:`MPPIConfig`.
+        u_init: command that fills the end of the sequence after a shift (default: zeros clipped to bounds).
+    """
+
+    def __init__(
+        self,
+        dynamics: StepFn | RolloutModel,
+        running_cost: RunningCost,
+        terminal_cost: TerminalCost | None,
+        u_min: Sequence[float],
+        u_max: Sequence[float],
+        config: MPPIConfig | None = None,
+        u_init: Sequence[float] | None = None,
+    ):
+        self.config = cfg = config if config is not None else MPPIConfig()
+        self.device = torch.device(cfg.device)
+        self.dtype = cfg.torch_dtype
+        as_t = lambda v: torch.as_tensor(np.asarray(v, dtype=float), dtype=self.dtype, device=self.device)  # noqa: E731
+        self.u_min, self.u_max = as_t(u_min), as_t(u_max)
+        nu = self.u_min.numel()
+        if self.u_max.numel() != nu or bool((self.u_min > self.u_max).any()):
+            raise MPPIConfigError(f"MPPI bounds u_min={list(u_min)} and u_max={list(u_max)} do not match")
+        sigma = list(cfg.noise_sigma)
+        if len(sigma) == 1:
+            sigma = sigma * nu
+        if len(sigma) != nu:
+            raise MPPIConfigError(f"MPPI noise_sigma has {len(sigma)} entries for {nu} command dimensions")
+        self.nu = nu
+        self.sigma = as_t(sigma)
+        self._inv_var = torch.where(self.sigma > 0, 1.0 / self.sigma.clamp(min=1e-12) ** 2, torch.zeros_like(self.sigma))
+        self.u_init = torch.clamp(as_t(u_init if u_init is not None else np.zeros(nu)), self.u_min, self.u_max)
+        self.dynamics = dynamics
+        self.running_cost = running_cost
+        self.terminal_cost = terminal_cost
+        self._is_rollout_model = isinstance(dynamics, RolloutModel)
+        self._generator = torch.Generator(device=self.device)
+        self._generator.manual_seed(cfg.seed)
+        self._noise = torch.empty((cfg.samples, cfg.horizon, nu), dtype=self.dtype, device=self.device)
+        self._smoother = (
+            as_t(savgol_matrix(cfg.horizon, cfg.smoothing_window, cfg.smoothing_order))
+            if cfg.smoothing_window else None
+        )
+        self.U = self.u_init.expand(cfg.horizon, nu).clone()
+        self.last: MPPIStep | None = None
+
+    # ------------------------------------------------------------------ public
+    def reset(self, seed: int | None = None) -> None:
+        """Forget the warm start (and reseed the sampler if ``seed`` is given)."""
+        self.U = self.u_init.expand(self.config.horizon, self.nu).clone()
+        self.last = None
+        if seed is not None:
+            self._generator.manual_seed(seed)
+
+    def shift(self) -> None:
+        """Warm start: drop the first command, move the rest forward, append ``u_init``."""
+        self.U = torch.cat([self.U[1:], self.u_init.unsqueeze(0)], dim=0)
+
+    def rollout(self, x0: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """States ``(K, T, nx)`` after each command of ``actions (K, T, nu)`` from ``x0 (nx,)``."""
+        if self._is_rollout_model:
+            return self.dynamics.rollout(x0, actions)  # type: ignore[union-attr]
+        k, horizon = actions.shape[0], actions.shape[1]
+        x = x0.expand(k, -1)
+        states = []
+        for t in range(horizon):
+            x = self.dynamics(x, actions[:, t])  # type: ignore[operator]
+            states.append(x)
+        return torch.stack(states, dim=1)
+
+    def total_cost(self, states: torch.Tensor, actions: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
+        """Eq 4.5 plus the optional control cost, ``(K,)``."""
+        running = self.running_cost(states, actions)
+        cost = running.sum(dim=1) if running.dim() == 2 else running
+        if self.terminal_cost is not None:
+            cost = cost + self.terminal_cost(states[:, -1])
+        if self.config.control_cost:
+            u_sigma = (self.U * self._inv_var).unsqueeze(0)  # (1, T, nu)
+            cost = cost + self.config.control_cost * self.config.temperature * (u_sigma * noise).sum(dim=(1, 2))
+        return cost
+
+    @torch.inference_mode()
+    def step(self, state) -> MPPIStep:
+        """Optimise from ``state (nx,)`` and return the full :class:`MPPIStep`; shifts the warm start."""
+        cfg = self.config
+        x0 = torch.as_tensor(np.asarray(state, dtype=float), dtype=self.dtype, device=self.device).reshape(-1)
+        if not bool(torch.isfinite(x0).all()):
+            raise InputError(f"MPPI state contains NaN or inf: {np.asarray(state).tolist()}")
+        valid = True
+        for _ in range(cfg.iterations):
+            torch.randn(self._noise.shape, generator=self._generator, out=self._noise,
+                        dtype=self.dtype, device=self.device)
+            actions = torch.clamp(self.U + self._noise * self.sigma, self.u_min, self.u_max)
+            noise = actions - self.U  # the clamped perturbation
+            states = self.rollout(x0, actions)
+            costs = self.total_cost(states, actions, noise)
+            weights, valid = mppi_weights(costs, cfg.temperature, cfg.invalid_cost)
+            if not valid:
+                break
+            update = torch.einsum("k,ktu->tu", weights, noise)
+            self.U = self.U + update
+            if self._smoother is not None:
+                self.U = self._smoother @ self.U
+            self.U = torch.clamp(self.U, self.u_min, self.u_max)
+        if not valid:
+            warnings.warn("MPPI: every sampled trajectory had a NaN or inf cost; returning the safe command",
+                          RuntimeWarning, stacklevel=2)
+            self.reset()
+            command = self.u_init.cpu().numpy().astype(float)
+        else:
+            command = self.U[0].cpu().numpy().astype(float)
+        solution = self.U.cpu().numpy().astype(float)
+        clean_costs = torch.where(torch.isfinite(costs), costs, torch.full_like(costs, cfg.invalid_cost))
+        self.last = MPPIStep(command, solution, states, actions, clean_costs, weights, valid)
+        if valid:
+            self.shift()
+        return self.last
+
+    def command(self, state) -> np.ndarray:
+        """The first command ``(nu,)`` of the optimised sequence from ``state (nx,)``."""
+        return self.step(state).command

@@ -1,0 +1,71 @@
+"""Robot-only MPPI: drive the unicycle of eq 3.1 to a pose (used by data collection, section 3.3.1)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from mobipush.control.mppi import MPPI, MPPIConfig
+from mobipush.geometry import wrap_angle
+from mobipush.robot import SIM_LIMITS, LimitProfile, unicycle_velocity_step
+
+
+@dataclass(frozen=True)
+class NavigationWeights:
+    """Weights of the navigation cost.
+
+    Args:
+        position: per step, on the distance to the goal position [1/m].
+        heading: per step, on the heading error once within ``heading_radius`` [1/rad].
+        heading_radius: the heading term applies inside this distance [m].
+        terminal: on the final distance [1/m].
+        turn_rate: per step, on omega^2.
+    """
+
+    position: float = 1.0
+    heading: float = 0.5
+    heading_radius: float = 0.5
+    terminal: float = 10.0
+    turn_rate: float = 0.05
+
+
+class RobotNavigation:
+    """Running and terminal costs that drive the robot state ``[x, y, theta, v, omega]`` to a goal pose.
+
+    Args:
+        goal: ``(x, y)`` or ``(x, y, theta)``; without theta the heading is free.
+        weights: :class:`NavigationWeights`.
+    """
+
+    def __init__(self, goal, weights: NavigationWeights | None = None):
+        goal = np.asarray(goal, dtype=float)
+        if goal.shape not in ((2,), (3,)) or not np.all(np.isfinite(goal)):
+            raise ValueError(f"navigation goal must be (x, y) or (x, y, theta), got {goal.tolist()}")
+        self.goal = goal
+        self.weights = weights or NavigationWeights()
+
+    def _distance(self, states: torch.Tensor) -> torch.Tensor:
+        g = torch.as_tensor(self.goal[0:2], dtype=states.dtype, device=states.device)
+        return torch.linalg.vector_norm(states[..., 0:2] - g, dim=-1)
+
+    def running_cost(self, states: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """``(K, T, 5)``, ``(K, T, 2)`` -> ``(K, T)``."""
+        w = self.weights
+        dist = self._distance(states)
+        cost = w.position * dist + w.turn_rate * actions[..., 1] ** 2
+        if self.goal.shape == (3,):
+            err = wrap_angle(states[..., 2] - float(self.goal[2])).abs()
+            cost = cost + w.heading * err * (dist < w.heading_radius)
+        return cost
+
+    def terminal_cost(self, final_states: torch.Tensor) -> torch.Tensor:
+        """``(K, 5)`` -> ``(K,)``."""
+        return self.weights.terminal * self._distance(final_states)
+
+    def controller(self, config: MPPIConfig | None = None, limits: LimitProfile = SIM_LIMITS) -> MPPI:
+        """An :class:`MPPI` over the unicycle with these costs and the profile's command bounds."""
+        config = config or MPPIConfig(noise_sigma=(0.2, 0.5))
+        return MPPI(unicycle_velocity_step, self.running_cost, self.terminal_cost,
+                    limits.command_low, limits.command_high, config)

@@ -1,0 +1,106 @@
+"""The pushing cost of thesis eq 4.8-4.15, over whole batches of rollouts.
+
+Works on any leading dimensions of the rollout state of :mod:`mobipush.control.push_dynamics`
+(``(K, T, 14)`` inside the engine, ``(K, 14)`` per step), so one implementation serves our engine and
+step-wise MPPI libraries alike.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from mobipush.control.push_dynamics import OBJECT, PREVIOUS_XY, ROBOT, VARIANCE
+from mobipush.errors import InputError
+from mobipush.geometry import point_in_frame, wrap_angle
+
+
+@dataclass(frozen=True)
+class PushCostWeights:
+    """The weights C1..C8 of eq 4.9-4.15 and the penalty geometry.
+
+    Args:
+        c1_velocity: C1 on v^2 (eq 4.9).
+        c2_turn_rate: C2 on omega^2 (eq 4.9).
+        c3_variance: C3 on the predicted position variance [1/m^2] (eq 4.10).
+        c4_angle: C4 on |theta_o - angle to goal| (eq 4.11).
+        c5_overshoot: C5, moving away from the goal within ``overshoot_radius`` (eq 4.12).
+        c6_off_bumper: C6, object centre beyond half the bumper width in R (eq 4.13).
+        c7_relative_angle: C7, |theta_r - theta_o| beyond ``max_relative_angle`` (eq 4.14).
+        c8_terminal: C8 on the final goal distance (eq 4.15).
+        overshoot_radius: [m], 1.0 in the thesis.
+        bumper_half_width: [m], W/2 of eq 4.13 (half the usable bumper chord, 0.287 m).
+        max_relative_angle: [rad], 35 deg.
+    """
+
+    c1_velocity: float = 0.0
+    c2_turn_rate: float = 0.5
+    c3_variance: float = 1.0e3
+    c4_angle: float = 1.0
+    c5_overshoot: float = 20.0
+    c6_off_bumper: float = 100.0
+    c7_relative_angle: float = 100.0
+    c8_terminal: float = 20.0
+    overshoot_radius: float = 1.0
+    bumper_half_width: float = 0.5 * 2 * 0.5 * math.sin(math.radians(35.0))
+    max_relative_angle: float = math.radians(35.0)
+
+    def __post_init__(self) -> None:
+        for name, value in self.__dict__.items():
+            if not (math.isfinite(value) and value >= 0):
+                raise InputError(f"push cost weight {name}={value} must be finite and >= 0")
+
+
+class PushCost:
+    """Running cost ``q`` (eq 4.8) and terminal cost ``phi`` (eq 4.15) for a goal.
+
+    Args:
+        goal: ``(x, y)`` of the object goal in W.
+        weights: :class:`PushCostWeights`.
+    """
+
+    def __init__(self, goal, weights: PushCostWeights | None = None):
+        goal = np.asarray(goal, dtype=float)
+        if goal.shape != (2,) or not np.all(np.isfinite(goal)):
+            raise InputError(f"push goal must be two finite numbers, got {np.asarray(goal).tolist()}")
+        self.goal = goal
+        self.weights = weights or PushCostWeights()
+        self._goal_t: torch.Tensor | None = None
+
+    def _goal(self, like: torch.Tensor) -> torch.Tensor:
+        if self._goal_t is None or self._goal_t.dtype != like.dtype or self._goal_t.device != like.device:
+            self._goal_t = torch.as_tensor(self.goal, dtype=like.dtype, device=like.device)
+        return self._goal_t
+
+    def terms(self, states: torch.Tensor, actions: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Each term of eq 4.8 separately, shaped like ``states[..., 0]`` (for tests and plots)."""
+        w = self.weights
+        robot, obj = states[..., ROBOT], states[..., OBJECT]
+        goal = self._goal(states)
+        to_goal = goal - obj[..., 0:2]
+        dist = torch.linalg.vector_norm(to_goal, dim=-1)
+        prev_dist = torch.linalg.vector_norm(goal - states[..., PREVIOUS_XY], dim=-1)
+        angle_to_goal = torch.atan2(to_goal[..., 1], to_goal[..., 0])
+        obj_in_robot = point_in_frame(obj[..., 0:2], robot[..., 0:2], robot[..., 2])
+        relative = wrap_angle(robot[..., 2] - obj[..., 2])
+        zero = torch.zeros_like(dist)
+        return {
+            "velocity": w.c1_velocity * actions[..., 0] ** 2 + w.c2_turn_rate * actions[..., 1] ** 2,
+            "variance": w.c3_variance * states[..., VARIANCE],
+            "angle": w.c4_angle * wrap_angle(obj[..., 2] - angle_to_goal).abs(),
+            "overshoot": torch.where((dist > prev_dist) & (dist < w.overshoot_radius), zero + w.c5_overshoot, zero),
+            "off_bumper": torch.where(obj_in_robot[..., 1].abs() > w.bumper_half_width, zero + w.c6_off_bumper, zero),
+            "relative_angle": torch.where(relative.abs() > w.max_relative_angle, zero + w.c7_relative_angle, zero),
+        }
+
+    def running_cost(self, states: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """Eq 4.8 per step: ``(..., 14)``, ``(..., 2)`` -> ``(...)``."""
+        return sum(self.terms(states, actions).values())
+
+    def terminal_cost(self, final_states: torch.Tensor) -> torch.Tensor:
+        """Eq 4.15: ``(..., 14)`` -> ``(...)``."""
+        dist = torch.linalg.vector_norm(self._goal(final_states) - final_states[..., OBJECT][..., 0:2], dim=-1)
+        return self.weights.c8_terminal * dist

@@ -1,0 +1,198 @@
+"""Batched rollouts of robot and object for pushing MPPI (thesis section 4.1.2, eq 4.1-4.3).
+
+The robot follows the unicycle of eq 3.1 (RK4); the object follows the ensemble mean (eq 4.2),
+composed through the object frame as in eq 3.9-3.15. The ensemble variance along the way is carried
+in the state so the cost can use it.
+
+Rollout state layout, ``(..., 14)``:
+``[0:5]`` robot ``[x, y, theta, v, omega]``, ``[5:11]`` object ``[x, y, theta, vx, vy, omega]``,
+``[11]`` predicted position variance (sum over x and y of eq 3.5), ``[12:14]`` the object position one
+step earlier (for the overshoot penalty, eq 4.12).
+
+Speed: this is the MPPI hot path. The robot's trajectory does not depend on the object, so it is
+computed for all T steps at once (RK4 of a unicycle with a constant command has a closed form per
+step). Per object step, the transforms of eq 3.10-3.14 share one sine and cosine, and the ensemble's
+input normalisation is folded into its first layer. ``step`` is the plain per-step form of the same
+model, written with the generic :mod:`mobipush.geometry` functions; tests check the two agree.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+
+from mobipush.geometry import (
+    apply_object_delta,
+    command_in_object_frame,
+    object_velocity_in_object_frame,
+    robot_in_object_frame,
+    wrap_angle,
+)
+from mobipush.models.ensemble import GaussianEnsemble, ensemble_moments
+from mobipush.robot import CONTROL_PERIOD, unicycle_velocity_step
+
+STATE_DIM = 14
+ROBOT = slice(0, 5)
+OBJECT = slice(5, 11)
+VARIANCE = 11
+PREVIOUS_XY = slice(12, 14)
+
+
+def model_input(robot: torch.Tensor, obj: torch.Tensor, command: torch.Tensor) -> torch.Tensor:
+    """Eq 3.9: ``[O x_r (6), O x_o (3), O u (3)]``, shape ``(..., 12)``."""
+    return torch.cat([
+        robot_in_object_frame(robot, obj),
+        object_velocity_in_object_frame(obj),
+        command_in_object_frame(command, robot[..., 2], obj[..., 2]),
+    ], dim=-1)
+
+
+def rollout_state(robot: np.ndarray, obj: np.ndarray) -> np.ndarray:
+    """The ``(14,)`` rollout state of a robot ``(5,)`` and object ``(6,)`` state."""
+    return np.concatenate([robot, obj, [0.0], obj[0:2]])
+
+
+def unicycle_trajectory(robot0: torch.Tensor, commands: torch.Tensor, dt: float) -> torch.Tensor:
+    """RK4 unicycle states after each command, all steps at once: ``(5,)``, ``(K, T, 2)`` -> ``(K, T, 5)``.
+
+    With a constant command over a step, theta advances by ``omega dt`` exactly and RK4's middle stages
+    coincide, so ``dx = v dt / 6 (cos th + 4 cos(th + omega dt / 2) + cos(th + omega dt))`` (same for y
+    with sine). Equal to repeated :func:`mobipush.robot.unicycle_velocity_step`.
+    """
+    v, w = commands[..., 0], commands[..., 1]
+    dtheta = w * dt
+    theta_end = robot0[2] + torch.cumsum(dtheta, dim=1)
+    theta_start = theta_end - dtheta
+    mid = theta_start + 0.5 * dtheta
+    scale = v * (dt / 6.0)
+    dx = scale * (torch.cos(theta_start) + 4.0 * torch.cos(mid) + torch.cos(theta_end))
+    dy = scale * (torch.sin(theta_start) + 4.0 * torch.sin(mid) + torch.sin(theta_end))
+    x = robot0[0] + torch.cumsum(dx, dim=1)
+    y = robot0[1] + torch.cumsum(dy, dim=1)
+    return torch.stack([x, y, wrap_angle(theta_end), v, w], dim=-1)
+
+
+def resolve_matmul_dtype(device: torch.device) -> str:
+    """``"bfloat16"`` on CPUs with fast bf16 matmuls (oneDNN reports support), else ``"float32"``."""
+    if device.type == "cpu" and torch.ops.mkldnn._is_mkldnn_bf16_supported():
+        return "bfloat16"
+    return "float32"
+
+
+class PushRollout:
+    """Rolls out K command sequences with the unicycle robot and an ensemble-mean object.
+
+    Args:
+        model: the learned object dynamics (its weights are read once, at construction).
+        dt: control period [s].
+        per_member: run the ensemble as one matmul per member (faster on CPU) or one batched matmul
+            (faster on GPU); ``None`` picks by the model's device.
+        matmul_dtype: dtype of the network's matmuls in :meth:`rollout`: ``"float32"``, ``"bfloat16"``
+            (about 1.4x faster on CPUs with AMX or AVX512-BF16; the state itself stays in float32) or
+            ``"auto"``: bfloat16 on such CPUs, float32 elsewhere.
+    """
+
+    def __init__(self, model: GaussianEnsemble, dt: float = CONTROL_PERIOD, per_member: bool | None = None,
+                 matmul_dtype: str = "auto"):
+        if matmul_dtype not in ("auto", "float32", "bfloat16"):
+            raise ValueError(f"matmul_dtype={matmul_dtype!r} must be 'auto', 'float32' or 'bfloat16'")
+        if matmul_dtype == "auto":
+            matmul_dtype = resolve_matmul_dtype(model.input_mean.device)
+        self.matmul_dtype = matmul_dtype
+        self.model = model
+        self.dt = dt
+        self._mm_dtype = torch.bfloat16 if matmul_dtype == "bfloat16" else None
+        device = model.input_mean.device
+        self.per_member = device.type == "cpu" if per_member is None else per_member
+        with torch.no_grad():
+            w0, b0 = model.weights[0], model.biases[0]  # (M, in, h), (M, 1, h)
+            inv_std = 1.0 / model.input_std
+            w0f = w0 * inv_std[None, :, None]
+            b0f = b0 - ((model.input_mean * inv_std) @ w0).unsqueeze(1)  # (M, 1, h)
+            cast = (lambda t: t.to(self._mm_dtype)) if self._mm_dtype else (lambda t: t)
+            self._weights = [cast(w0f).contiguous()] + [cast(w.detach()).contiguous() for w in model.weights[1:]]
+            self._biases = [cast(b0f).contiguous()] + [cast(b.detach()).contiguous() for b in model.biases[1:]]
+            self._member_weights = [[w[m] for m in range(model.members)] for w in self._weights]
+            self._member_biases = [[b[m, 0] for m in range(model.members)] for b in self._biases]
+        self._act = model._act
+
+    # -------------------------------------------------------------- reference step
+    def step(self, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        """One step of the batch with the generic transforms: ``x (K, 14)``, ``u (K, 2)`` -> ``(K, 14)``."""
+        robot, obj = x[:, ROBOT], x[:, OBJECT]
+        means, variances = self.model.shared_forward(model_input(robot, obj, u), per_member=self.per_member)
+        delta, var = ensemble_moments(means, variances)
+        next_obj = apply_object_delta(obj, delta)
+        next_robot = unicycle_velocity_step(robot, u, self.dt)
+        return torch.cat([next_robot, next_obj, (var[:, 0] + var[:, 1]).unsqueeze(-1), obj[:, 0:2]], dim=-1)
+
+    # -------------------------------------------------------------- fast rollout
+    def _raw_forward(self, z: torch.Tensor) -> torch.Tensor:
+        """Input ``(K, 12)`` in physical units -> raw network output ``(M, K, 12)`` (float32 or the input's dtype)."""
+        if self._mm_dtype is not None:
+            return self._raw_forward_in(z.to(self._mm_dtype)).to(z.dtype)
+        return self._raw_forward_in(z)
+
+    def _raw_forward_in(self, z: torch.Tensor) -> torch.Tensor:
+        last = len(self._weights) - 1
+        if self.per_member:
+            outs = []
+            for m in range(self.model.members):
+                h = z
+                for i in range(last + 1):
+                    h = torch.addmm(self._member_biases[i][m], h, self._member_weights[i][m])
+                    if i < last:
+                        h = self._act(h)
+                outs.append(h)
+            return torch.stack(outs)
+        h = z.unsqueeze(0).expand(self.model.members, -1, -1)
+        for i in range(last + 1):
+            h = torch.baddbmm(self._biases[i], h, self._weights[i])
+            if i < last:
+                h = self._act(h)
+        return h
+
+    def rollout(self, x0: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """``x0 (14,)``, ``actions (K, T, 2)`` -> states ``(K, T, 14)`` after each command."""
+        k, horizon = actions.shape[0], actions.shape[1]
+        model = self.model
+        out = torch.empty((k, horizon, STATE_DIM), dtype=actions.dtype, device=actions.device)
+        robots = unicycle_trajectory(x0[ROBOT], actions, self.dt)
+        out[:, :, ROBOT] = robots
+        # robot state at the start of each step: x0 for t = 0, then the previous step's result
+        robot_before = torch.cat([x0[ROBOT].expand(k, 1, 5), robots[:, :-1]], dim=1)
+        obj = x0[OBJECT].expand(k, 6)
+        out_std, out_mean = model.output_std, model.output_mean
+        for t in range(horizon):
+            r = robot_before[:, t]
+            u = actions[:, t]
+            c, s = torch.cos(obj[:, 2]), torch.sin(obj[:, 2])
+            rel = r[:, 2] - obj[:, 2]
+            cr, sr = torch.cos(rel), torch.sin(rel)
+            dx, dy = r[:, 0] - obj[:, 0], r[:, 1] - obj[:, 1]
+            vx, vy = obj[:, 3], obj[:, 4]
+            z = torch.stack([
+                dx * c + dy * s, dy * c - dx * s, torch.atan2(sr, cr), r[:, 3] * cr, r[:, 3] * sr,
+                r[:, 4] - obj[:, 5], vx * c + vy * s, vy * c - vx * s, obj[:, 5], u[:, 0] * cr, u[:, 0] * sr, u[:, 1],
+            ], dim=-1)
+            raw = self._raw_forward(z)
+            mean_n, logvar_n = model._split_bounded(raw)
+            means = mean_n * out_std + out_mean  # (M, K, 6) in O
+            delta = means.mean(dim=0)
+            xy_means = means[..., 0:2]
+            xy_var = (torch.exp(logvar_n[..., 0:2]) * out_std[0:2] ** 2 + xy_means**2).mean(dim=0) - delta[:, 0:2] ** 2
+            wdx = delta[:, 0] * c - delta[:, 1] * s
+            wdy = delta[:, 0] * s + delta[:, 1] * c
+            wdvx = delta[:, 3] * c - delta[:, 4] * s
+            wdvy = delta[:, 3] * s + delta[:, 4] * c
+            theta = obj[:, 2] + delta[:, 2]
+            theta = theta - (2.0 * math.pi) * torch.floor((theta + math.pi) / (2.0 * math.pi))
+            nxt = torch.stack([obj[:, 0] + wdx, obj[:, 1] + wdy, theta, vx + wdvx, vy + wdvy, obj[:, 5] + delta[:, 5]],
+                              dim=-1)
+            out[:, t, 5:11] = nxt
+            out[:, t, VARIANCE] = xy_var.clamp(min=0.0).sum(dim=-1)
+            out[:, t, 12:14] = obj[:, 0:2]
+            obj = nxt
+        return out

@@ -1,0 +1,93 @@
+"""Model checkpoints: a folder with ``weights.safetensors`` and ``config.json`` (no pickle)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import torch
+from safetensors import SafetensorError
+from safetensors.torch import load_file, save_file
+
+from mobipush.errors import InputError
+from mobipush.models.ensemble import EnsembleConfig, GaussianEnsemble
+
+FORMAT = "mobipush-ensemble"
+FORMAT_VERSION = 1
+WEIGHTS_FILE = "weights.safetensors"
+CONFIG_FILE = "config.json"
+
+
+class CheckpointError(InputError):
+    """A missing, truncated or mismatched checkpoint; the message names the file."""
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def save(model: GaussianEnsemble, directory: str | Path, metadata: dict | None = None) -> Path:
+    """Write ``model`` to ``directory`` atomically (a temporary folder, then renamed into place)."""
+    directory = Path(directory)
+    directory.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
+    tensors = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
+    save_file(tensors, str(tmp / WEIGHTS_FILE))
+    config = {"format": FORMAT, "version": FORMAT_VERSION, "architecture": model.config.to_dict(),
+              "weights_sha256": _sha256(tmp / WEIGHTS_FILE), "metadata": metadata or {}}
+    (tmp / CONFIG_FILE).write_text(json.dumps(config, indent=2))
+    if directory.exists():
+        old = directory.with_name(directory.name + ".old")
+        os.replace(directory, old)
+        os.replace(tmp, directory)
+        for f in old.iterdir():
+            f.unlink()
+        old.rmdir()
+    else:
+        os.replace(tmp, directory)
+    return directory
+
+
+def read_config(directory: str | Path) -> dict:
+    """The checkpoint's ``config.json``, validated."""
+    path = Path(directory) / CONFIG_FILE
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint {directory}: {CONFIG_FILE} is missing")
+    try:
+        config = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise CheckpointError(f"checkpoint {path} is not valid JSON: {err}") from None
+    if not isinstance(config, dict) or config.get("format") != FORMAT:
+        raise CheckpointError(f"checkpoint {path} is not a {FORMAT} checkpoint")
+    if config.get("version") != FORMAT_VERSION:
+        raise CheckpointError(f"checkpoint {path} has version {config.get('version')}, expected {FORMAT_VERSION}")
+    return config
+
+
+def load(directory: str | Path, device: str | torch.device = "cpu") -> GaussianEnsemble:
+    """Load a checkpoint written by :func:`save`.
+
+    Raises:
+        CheckpointError: missing or corrupt files, a hash mismatch, or weights that do not fit the config.
+    """
+    directory = Path(directory)
+    config = read_config(directory)
+    weights = directory / WEIGHTS_FILE
+    if not weights.is_file():
+        raise CheckpointError(f"checkpoint {directory}: {WEIGHTS_FILE} is missing")
+    if _sha256(weights) != config.get("weights_sha256"):
+        raise CheckpointError(f"checkpoint {weights} does not match its recorded hash (truncated or modified)")
+    try:
+        arch = EnsembleConfig(**config["architecture"])
+    except (TypeError, KeyError, InputError) as err:
+        raise CheckpointError(f"checkpoint {directory}: bad architecture in {CONFIG_FILE}: {err}") from None
+    model = GaussianEnsemble(arch)
+    try:
+        model.load_state_dict(load_file(str(weights)))
+    except (SafetensorError, RuntimeError, OSError) as err:
+        raise CheckpointError(f"checkpoint {weights} does not fit its architecture: {err}") from None
+    model.metadata = config.get("metadata", {})
+    return model.to(device).eval()
