@@ -59,7 +59,7 @@ def bench_mppi(samples: int, horizon: int, members: int, device: str = "cpu", mo
     forward_ms = _median_ms(forward_passes, repeats, warmup, sync)
     result = {
         "samples": samples, "horizon": horizon, "members": model.members, "device": str(dev),
-        "matmul_dtype": rollout.matmul_dtype,
+        "matmul_dtype": "float32" if rollout.weights_for(samples).dtype is None else "bfloat16",
         "torch_threads": torch.get_num_threads(), "ms_per_step": round(ms_step, 3),
         "forward_ms": round(forward_ms, 3), "step_over_forward": round(ms_step / forward_ms, 3),
         "samples_per_second": round(samples / (ms_step / 1e3), 1),
@@ -77,7 +77,8 @@ def _bench_pytorch_mppi(rollout: PushRollout, cost: PushCost, state: np.ndarray,
         return {"pytorch_mppi_ms_per_step": None, "pytorch_mppi_note": "pytorch-mppi not installed"}
     dev = torch.device(config.device)
     sigma = torch.tensor(config.noise_sigma, dtype=torch.float32, device=dev)
-    reference = PushRollout(rollout.model, matmul_dtype="float32")  # the library gets the float32 model through its step function
+    # the library gets the float32 model through its step function
+    reference = PushRollout(rollout.model, matmul_dtype="float32")
     lib = LibraryMPPI(
         reference.step, cost.running_cost, nx=state.shape[0], noise_sigma=torch.diag(sigma**2),
         num_samples=config.samples, horizon=config.horizon, device=dev, lambda_=config.temperature,

@@ -24,10 +24,10 @@ class NavigationWeights:
         turn_rate: per step, on omega^2.
     """
 
-    position: float = 1.0
-    heading: float = 0.5
+    position: float = 2.0
+    heading: float = 1.0
     heading_radius: float = 0.5
-    terminal: float = 10.0
+    terminal: float = 20.0
     turn_rate: float = 0.05
 
 
@@ -66,6 +66,6 @@ class RobotNavigation:
 
     def controller(self, config: MPPIConfig | None = None, limits: LimitProfile = SIM_LIMITS) -> MPPI:
         """An :class:`MPPI` over the unicycle with these costs and the profile's command bounds."""
-        config = config or MPPIConfig(noise_sigma=(0.2, 0.5))
+        config = config or MPPIConfig(noise_sigma=(0.2, 0.5), temperature=0.5)
         return MPPI(unicycle_velocity_step, self.running_cost, self.terminal_cost,
                     limits.command_low, limits.command_high, config)

@@ -38,6 +38,7 @@ ROBOT = slice(0, 5)
 OBJECT = slice(5, 11)
 VARIANCE = 11
 PREVIOUS_XY = slice(12, 14)
+BF16_MIN_BATCH = 512
 
 
 def model_input(robot: torch.Tensor, obj: torch.Tensor, command: torch.Tensor) -> torch.Tensor:
@@ -74,6 +75,18 @@ def unicycle_trajectory(robot0: torch.Tensor, commands: torch.Tensor, dt: float)
     return torch.stack([x, y, wrap_angle(theta_end), v, w], dim=-1)
 
 
+class _FoldedWeights:
+    """Per-layer weights ``(M, in, out)`` and biases ``(M, 1, out)`` cast to a matmul dtype, with per-member views."""
+
+    def __init__(self, weights: list[torch.Tensor], biases: list[torch.Tensor], dtype: torch.dtype | None):
+        cast = (lambda t: t.to(dtype)) if dtype is not None else (lambda t: t)
+        self.dtype = dtype
+        self.weights = [cast(w).contiguous() for w in weights]
+        self.biases = [cast(b).contiguous() for b in biases]
+        self.member_weights = [[w[m] for m in range(w.shape[0])] for w in self.weights]
+        self.member_biases = [[b[m, 0] for m in range(b.shape[0])] for b in self.biases]
+
+
 def resolve_matmul_dtype(device: torch.device) -> str:
     """``"bfloat16"`` on CPUs with fast bf16 matmuls (oneDNN reports support), else ``"float32"``."""
     if device.type == "cpu" and torch.ops.mkldnn._is_mkldnn_bf16_supported():
@@ -91,31 +104,30 @@ class PushRollout:
             (faster on GPU); ``None`` picks by the model's device.
         matmul_dtype: dtype of the network's matmuls in :meth:`rollout`: ``"float32"``, ``"bfloat16"``
             (about 1.4x faster on CPUs with AMX or AVX512-BF16; the state itself stays in float32) or
-            ``"auto"``: bfloat16 on such CPUs, float32 elsewhere.
+            ``"auto"``: bfloat16 on such CPUs for batches of at least ``BF16_MIN_BATCH`` samples (below it
+            the casts cost more than the faster matmuls save), float32 elsewhere.
     """
 
     def __init__(self, model: GaussianEnsemble, dt: float = CONTROL_PERIOD, per_member: bool | None = None,
                  matmul_dtype: str = "auto"):
         if matmul_dtype not in ("auto", "float32", "bfloat16"):
             raise ValueError(f"matmul_dtype={matmul_dtype!r} must be 'auto', 'float32' or 'bfloat16'")
-        if matmul_dtype == "auto":
+        self._auto = matmul_dtype == "auto"
+        if self._auto:
             matmul_dtype = resolve_matmul_dtype(model.input_mean.device)
         self.matmul_dtype = matmul_dtype
         self.model = model
         self.dt = dt
-        self._mm_dtype = torch.bfloat16 if matmul_dtype == "bfloat16" else None
         device = model.input_mean.device
         self.per_member = device.type == "cpu" if per_member is None else per_member
         with torch.no_grad():
             w0, b0 = model.weights[0], model.biases[0]  # (M, in, h), (M, 1, h)
             inv_std = 1.0 / model.input_std
-            w0f = w0 * inv_std[None, :, None]
-            b0f = b0 - ((model.input_mean * inv_std) @ w0).unsqueeze(1)  # (M, 1, h)
-            cast = (lambda t: t.to(self._mm_dtype)) if self._mm_dtype else (lambda t: t)
-            self._weights = [cast(w0f).contiguous()] + [cast(w.detach()).contiguous() for w in model.weights[1:]]
-            self._biases = [cast(b0f).contiguous()] + [cast(b.detach()).contiguous() for b in model.biases[1:]]
-            self._member_weights = [[w[m] for m in range(model.members)] for w in self._weights]
-            self._member_biases = [[b[m, 0] for m in range(model.members)] for b in self._biases]
+            weights = [w0 * inv_std[None, :, None]] + [w.detach() for w in model.weights[1:]]
+            biases = [b0 - ((model.input_mean * inv_std) @ w0).unsqueeze(1)] + [b.detach() for b in model.biases[1:]]
+        self._folded = {"float32": _FoldedWeights(weights, biases, None)}
+        if "bfloat16" in (matmul_dtype, resolve_matmul_dtype(device) if self._auto else None):
+            self._folded["bfloat16"] = _FoldedWeights(weights, biases, torch.bfloat16)
         self._act = model._act
 
     # -------------------------------------------------------------- reference step
@@ -129,35 +141,39 @@ class PushRollout:
         return torch.cat([next_robot, next_obj, (var[:, 0] + var[:, 1]).unsqueeze(-1), obj[:, 0:2]], dim=-1)
 
     # -------------------------------------------------------------- fast rollout
-    def _raw_forward(self, z: torch.Tensor) -> torch.Tensor:
-        """Input ``(K, 12)`` in physical units -> raw network output ``(M, K, 12)`` (float32 or the input's dtype)."""
-        if self._mm_dtype is not None:
-            return self._raw_forward_in(z.to(self._mm_dtype)).to(z.dtype)
-        return self._raw_forward_in(z)
+    def weights_for(self, batch: int) -> _FoldedWeights:
+        """The folded weights the rollout of ``batch`` samples uses (by ``matmul_dtype``)."""
+        if self._auto and batch < BF16_MIN_BATCH:
+            return self._folded["float32"]
+        return self._folded[self.matmul_dtype]
 
-    def _raw_forward_in(self, z: torch.Tensor) -> torch.Tensor:
-        last = len(self._weights) - 1
+    def _raw_forward(self, z: torch.Tensor, folded: _FoldedWeights) -> torch.Tensor:
+        """Input ``(K, 12)`` in physical units -> raw network output ``(M, K, 12)`` in ``z``'s dtype."""
+        h = z if folded.dtype is None else z.to(folded.dtype)
+        last = len(folded.weights) - 1
         if self.per_member:
             outs = []
             for m in range(self.model.members):
-                h = z
+                hm = h
                 for i in range(last + 1):
-                    h = torch.addmm(self._member_biases[i][m], h, self._member_weights[i][m])
+                    hm = torch.addmm(folded.member_biases[i][m], hm, folded.member_weights[i][m])
                     if i < last:
-                        h = self._act(h)
-                outs.append(h)
-            return torch.stack(outs)
-        h = z.unsqueeze(0).expand(self.model.members, -1, -1)
-        for i in range(last + 1):
-            h = torch.baddbmm(self._biases[i], h, self._weights[i])
-            if i < last:
-                h = self._act(h)
-        return h
+                        hm = self._act(hm)
+                outs.append(hm)
+            h = torch.stack(outs)
+        else:
+            h = h.unsqueeze(0).expand(self.model.members, -1, -1)
+            for i in range(last + 1):
+                h = torch.baddbmm(folded.biases[i], h, folded.weights[i])
+                if i < last:
+                    h = self._act(h)
+        return h.to(z.dtype)
 
     def rollout(self, x0: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """``x0 (14,)``, ``actions (K, T, 2)`` -> states ``(K, T, 14)`` after each command."""
         k, horizon = actions.shape[0], actions.shape[1]
         model = self.model
+        folded = self.weights_for(k)
         out = torch.empty((k, horizon, STATE_DIM), dtype=actions.dtype, device=actions.device)
         robots = unicycle_trajectory(x0[ROBOT], actions, self.dt)
         out[:, :, ROBOT] = robots
@@ -177,7 +193,7 @@ class PushRollout:
                 dx * c + dy * s, dy * c - dx * s, torch.atan2(sr, cr), r[:, 3] * cr, r[:, 3] * sr,
                 r[:, 4] - obj[:, 5], vx * c + vy * s, vy * c - vx * s, obj[:, 5], u[:, 0] * cr, u[:, 0] * sr, u[:, 1],
             ], dim=-1)
-            raw = self._raw_forward(z)
+            raw = self._raw_forward(z, folded)
             mean_n, logvar_n = model._split_bounded(raw)
             means = mean_n * out_std + out_mean  # (M, K, 6) in O
             delta = means.mean(dim=0)

@@ -1,0 +1,58 @@
+import json
+import subprocess
+import sys
+
+import pytest
+import torch
+
+
+def run_cli(*args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "mobipush.cli", *args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def test_demo_writes_pictures_and_metrics(tmp_path):
+    proc = run_cli("demo", "--out", str(tmp_path), "--seconds", "3")
+    assert proc.returncode == 0, proc.stderr
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert 0.7 <= metrics["object_distance_pushed_m"] <= 1.0
+    for name in ("render.png", "trajectory.png"):
+        assert (tmp_path / name).stat().st_size > 1000
+
+
+def test_bench_mppi_json_keys():
+    proc = run_cli("bench-mppi", "--samples", "32", "--horizon", "5", "--repeats", "2", "--json")
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    for key in ("ms_per_step", "forward_ms", "pytorch_mppi_ms_per_step", "samples_per_second"):
+        assert result[key] > 0
+
+
+@pytest.mark.parametrize("args,needle", [
+    (("bench-mppi", "--samples", "0"), "--samples"),
+    (("bench-mppi", "--matmul-dtype", "int4"), "matmul-dtype"),
+    (("world-info", "--obj", "box:mass=-2"), "mass"),
+    (("demo", "--seconds", "-1"), "--seconds"),
+])
+def test_bad_input_exits_2_with_one_line(args, needle):
+    proc = run_cli(*args)
+    assert proc.returncode == 2
+    assert needle in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_checkpoint_round_trip_and_corruption(tmp_path):
+    from mobipush.models import CheckpointError, GaussianEnsemble, load, save
+
+    model = GaussianEnsemble()
+    save(model, tmp_path / "m", metadata={"note": "test"})
+    loaded = load(tmp_path / "m")
+    x = torch.randn(5, 12)
+    torch.testing.assert_close(loaded(x)[0], model(x)[0])
+    weights = tmp_path / "m" / "weights.safetensors"
+    weights.write_bytes(weights.read_bytes()[:-100])
+    with pytest.raises(CheckpointError, match="hash"):
+        load(tmp_path / "m")
+    proc = run_cli("bench-mppi", "--model", str(tmp_path / "m"), "--samples", "8")
+    assert proc.returncode == 2 and "checkpoint" in proc.stderr
+    with pytest.raises(CheckpointError, match="missing"):
+        load(tmp_path / "nothing")

@@ -1,0 +1,200 @@
+import math
+import warnings
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mobipush.control import MPPI, MPPIConfig, MPPIConfigError, RobotNavigation, mppi_weights
+from mobipush.control.mppi import savgol_matrix
+
+
+def integrator(x, u):
+    """x_{t+1} = x_t + u_t, a 1-D single integrator."""
+    return x + u
+
+
+def quadratic_to(target):
+    def running(states, actions):
+        return ((states - target) ** 2).sum(-1)
+
+    return running
+
+
+def test_update_rule_hand_computed_three_samples():
+    # horizon 1, three samples with known noise: costs are (x0 + u)^2 with x0 = 0 and target 0
+    cfg = MPPIConfig(samples=3, horizon=1, temperature=1.0, noise_sigma=(1.0,), dtype="float64")
+    ctrl = MPPI(integrator, quadratic_to(0.0), None, [-10.0], [10.0], cfg)
+    noise = torch.tensor([[[0.5]], [[-1.0]], [[2.0]]], dtype=torch.float64)
+    ctrl._generator = None
+    original_randn = torch.randn
+
+    def fake_randn(*args, out=None, **kwargs):
+        out.copy_(noise)
+        return out
+
+    torch.randn = fake_randn
+    try:
+        step = ctrl.step(np.array([0.0]))
+    finally:
+        torch.randn = original_randn
+    costs = np.array([0.25, 1.0, 4.0])
+    w = np.exp(-(costs - costs.min()))
+    w /= w.sum()
+    expected = float(w @ np.array([0.5, -1.0, 2.0]))
+    assert step.command[0] == pytest.approx(expected, abs=1e-12)
+    np.testing.assert_allclose(step.weights.numpy(), w, atol=1e-12)
+    np.testing.assert_allclose(step.costs.numpy(), costs, atol=1e-12)
+
+
+def test_weights_handle_nan_and_inf_and_huge_costs():
+    w, valid = mppi_weights(torch.tensor([1e30, float("nan"), 3.0, float("inf")]), 1.0, 1e9)
+    assert valid and torch.isfinite(w).all() and w[2] == pytest.approx(1.0)
+    w, valid = mppi_weights(torch.tensor([float("nan"), float("inf")]), 1.0, 1e9)
+    assert not valid and torch.allclose(w, torch.tensor([0.5, 0.5]))
+
+
+def test_all_invalid_costs_return_safe_command_with_warning():
+    ctrl = MPPI(integrator, lambda s, a: torch.full(s.shape[:2], float("nan")), None, [0.1], [1.0],
+                MPPIConfig(samples=8, horizon=4, noise_sigma=(0.5,)))
+    with pytest.warns(RuntimeWarning, match="NaN or inf"):
+        step = ctrl.step(np.array([0.0]))
+    assert not step.valid and step.command[0] == pytest.approx(0.1)  # zero clipped into the bounds
+
+
+def test_nan_state_is_rejected():
+    ctrl = MPPI(integrator, quadratic_to(0.0), None, [-1.0], [1.0], MPPIConfig(samples=4, horizon=2, noise_sigma=(1,)))
+    with pytest.raises(ValueError, match="NaN"):
+        ctrl.step(np.array([float("nan")]))
+
+
+def test_warm_start_shift():
+    cfg = MPPIConfig(samples=4, horizon=4, noise_sigma=(1.0,))
+    ctrl = MPPI(integrator, quadratic_to(0.0), None, [-5.0], [5.0], cfg, u_init=[0.25])
+    ctrl.U = torch.tensor([[1.0], [2.0], [3.0], [4.0]])
+    ctrl.shift()
+    np.testing.assert_allclose(ctrl.U.numpy().ravel(), [2.0, 3.0, 4.0, 0.25])
+
+
+@settings(max_examples=25, deadline=None)
+@given(low=st.floats(-3, 0), width=st.floats(0.01, 3), sigma=st.floats(0.0, 10.0), x0=st.floats(-50, 50),
+       seed=st.integers(0, 1000))
+def test_bounds_always_respected(low, width, sigma, x0, seed):
+    high = low + width
+    cfg = MPPIConfig(samples=16, horizon=5, noise_sigma=(sigma, sigma), seed=seed, iterations=2, smoothing_window=3)
+    ctrl = MPPI(lambda x, u: x + u, quadratic_to(100.0), None, [low, low], [high, high], cfg)
+    for _ in range(3):
+        step = ctrl.step(np.array([x0, -x0]))
+        assert np.all(step.command >= low - 1e-6) and np.all(step.command <= high + 1e-6)
+        acts = step.actions.numpy()
+        assert acts.min() >= low - 1e-6 and acts.max() <= high + 1e-6
+
+
+def test_determinism_under_seed():
+    def run(seed):
+        ctrl = MPPI(integrator, quadratic_to(3.0), None, [-1.0], [1.0],
+                    MPPIConfig(samples=32, horizon=5, noise_sigma=(0.5,), seed=seed))
+        return [ctrl.command(np.array([0.0]))[0] for _ in range(3)]
+
+    assert run(4) == run(4)
+    assert run(4) != run(5)
+
+
+def test_convex_toy_problem_converges_to_known_optimum():
+    # min sum_t (x_t - 2)^2 + 0 over a single integrator from 0: optimum u_0 = 2, then u_t = 0
+    cfg = MPPIConfig(samples=512, horizon=3, temperature=0.05, noise_sigma=(0.5,), iterations=8, dtype="float64")
+    ctrl = MPPI(integrator, quadratic_to(2.0), None, [-5.0], [5.0], cfg)
+    step = ctrl.step(np.array([0.0]))
+    np.testing.assert_allclose(step.solution.ravel(), [2.0, 0.0, 0.0], atol=0.1)
+
+
+def test_control_cost_and_terminal_cost_are_used():
+    cfg = MPPIConfig(samples=256, horizon=2, temperature=0.1, noise_sigma=(1.0,), iterations=5)
+    terminal = MPPI(integrator, lambda s, a: torch.zeros(s.shape[:2]), lambda x: ((x - 1.0) ** 2).sum(-1),
+                    [-3.0], [3.0], cfg)
+    sol = terminal.step(np.array([0.0])).solution.ravel()
+    assert sol.sum() == pytest.approx(1.0, abs=0.15)
+
+
+def test_savgol_matrix_preserves_polynomials():
+    s = savgol_matrix(10, 5, 2)
+    t = np.arange(10.0)
+    np.testing.assert_allclose(s @ (t**2 - 3 * t), t**2 - 3 * t, atol=1e-9)
+
+
+@pytest.mark.parametrize("kwargs,needle", [
+    ({"samples": 0}, "samples"), ({"temperature": 0.0}, "temperature"), ({"noise_sigma": (-1.0,)}, "noise_sigma"),
+    ({"smoothing_window": 4}, "smoothing_window"), ({"dtype": "float16"}, "dtype"), ({"device": "tpu9"}, "device"),
+])
+def test_bad_config_rejected(kwargs, needle):
+    with pytest.raises(MPPIConfigError, match=needle):
+        MPPIConfig(**kwargs)
+
+
+def test_robot_navigation_reaches_goal_pose_in_simulated_world():
+    from mobipush.world import FrictionVariability, Scenario, World
+
+    world = World(Scenario(friction=FrictionVariability.none()))
+    state = world.reset()
+    goal = np.array([1.5, -0.8, -0.5])
+    ctrl = RobotNavigation(goal).controller(MPPIConfig(samples=150, noise_sigma=(0.2, 0.5), temperature=0.5, seed=0))
+    for _ in range(150):
+        state = world.step(ctrl.command(state.robot))
+        if np.hypot(*(state.robot[0:2] - goal[0:2])) < 0.1 and abs(state.robot[2] - goal[2]) < 0.3:
+            break
+    assert np.hypot(*(state.robot[0:2] - goal[0:2])) < 0.1
+    assert abs(math.remainder(state.robot[2] - goal[2], 2 * math.pi)) < 0.3
+
+
+def test_push_rollout_fast_path_matches_reference_step():
+    from mobipush.control.push_dynamics import PushRollout, rollout_state, unicycle_trajectory
+    from mobipush.models import GaussianEnsemble
+    from mobipush.robot import unicycle_velocity_step
+
+    torch.manual_seed(0)
+    model = GaussianEnsemble().double().eval()
+    model.set_normalisation(torch.randn(12) * 0.1, torch.rand(12) + 0.5, torch.randn(6) * 0.01, torch.rand(6) * 0.01)
+    rollout = PushRollout(model, matmul_dtype="float32")
+    x0 = torch.tensor(rollout_state(np.array([-0.66, 0.05, 0.1, 0.2, 0.1]), np.array([0, 0, 0.05, 0.1, 0.01, 0.02])))
+    actions = torch.rand(6, 20, 2, dtype=torch.float64) * torch.tensor([0.5, 1.0]) - torch.tensor([0.0, 0.5])
+    with torch.no_grad():
+        fast = rollout.rollout(x0, actions)
+        x, ref = x0.expand(6, -1), []
+        for t in range(20):
+            x = rollout.step(x, actions[:, t])
+            ref.append(x)
+    torch.testing.assert_close(fast, torch.stack(ref, 1), atol=1e-9, rtol=0)
+    # the closed-form robot trajectory equals repeated RK4 steps
+    r = x0[0:5].expand(6, -1)
+    for t in range(20):
+        r = unicycle_velocity_step(r, actions[:, t])
+    torch.testing.assert_close(unicycle_trajectory(x0[0:5], actions, 0.1)[:, -1], r, atol=1e-12, rtol=0)
+    bf16 = PushRollout(model.float(), matmul_dtype="bfloat16").rollout(x0.float(), actions.float())
+    assert (bf16[..., 5:7] - fast[..., 5:7].float()).abs().max() < 1e-3
+
+
+def test_mppi_runs_on_cuda_when_present():
+    if not torch.cuda.is_available():
+        pytest.skip("no CUDA device on this machine")
+    ctrl = MPPI(integrator, quadratic_to(1.0), None, [-1.0], [1.0],
+                MPPIConfig(samples=64, horizon=4, noise_sigma=(0.5,), device="cuda"))
+    assert np.isfinite(ctrl.command(np.array([0.0]))).all()
+
+
+def test_no_warnings_in_normal_step():
+    ctrl = MPPI(integrator, quadratic_to(1.0), None, [-1.0], [1.0], MPPIConfig(samples=8, horizon=3, noise_sigma=(1,)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ctrl.step(np.array([0.0]))
+
+
+def test_ensemble_moments_hand_computed():
+    from mobipush.models import ensemble_moments
+
+    means = torch.tensor([[1.0], [3.0]])  # two members
+    variances = torch.tensor([[0.5], [1.5]])
+    mu, var = ensemble_moments(means, variances)
+    # eq 3.4: (1 + 3) / 2 = 2; eq 3.5: ((0.5 + 1) + (1.5 + 9)) / 2 - 4 = 2
+    assert mu.item() == pytest.approx(2.0) and var.item() == pytest.approx(2.0)
