@@ -56,3 +56,28 @@ def test_checkpoint_round_trip_and_corruption(tmp_path):
     assert proc.returncode == 2 and "checkpoint" in proc.stderr
     with pytest.raises(CheckpointError, match="missing"):
         load(tmp_path / "nothing")
+
+
+def test_collect_and_inspect_cli(tmp_path):
+    out = tmp_path / "ds"
+    proc = run_cli("collect", "--out", str(out), "--episodes", "3", "--seed", "1", "--workers", "1", "--json")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert summary["episodes"] == 3 and summary["complete"]
+    proc = run_cli("collect", "--out", str(out), "--episodes", "3")
+    assert proc.returncode == 2 and "--resume" in proc.stderr
+    proc = run_cli("inspect-data", str(out), "--json")
+    assert json.loads(proc.stdout.strip().splitlines()[-1])["episodes"] == 3
+    proc = run_cli("inspect-data", str(tmp_path / "missing"))
+    assert proc.returncode == 2 and "does not exist" in proc.stderr
+    proc = run_cli("collect", "--out", str(tmp_path / "x"), "--policy", "wander")
+    assert proc.returncode == 2 and "wander" in proc.stderr and not (tmp_path / "x").exists()
+
+
+def test_shipped_dataset_is_valid():
+    from pathlib import Path
+
+    from mobipush.data import Dataset
+
+    data = Dataset.open(Path(__file__).parents[1] / "assets" / "datasets" / "box-sim")
+    assert len(data.episodes) == 422 and data.manifest["seed"] == 0 and data.manifest["complete"]

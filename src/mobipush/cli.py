@@ -63,6 +63,69 @@ def world_info(obj: Annotated[str, typer.Option("--obj", help="Object spec.")] =
                 "face_length": spec.face_length, "sim_dt": world.sim_dt, "control_dt": world.control_dt})
 
 
+@app.command()
+def collect(
+    out: Annotated[Path, typer.Option(help="Dataset folder to write.")],
+    episodes: Annotated[int, typer.Option(help="Episodes to collect (the thesis: 422).")] = 422,
+    seed: Annotated[int, typer.Option(help="Seed; the same seed gives the same bytes.")] = 0,
+    obj: Annotated[str, typer.Option("--obj", help="Object spec.")] = "box",
+    policy: Annotated[str, typer.Option(help="navigation, random or controller:NAME.")] = "navigation",
+    limits: Annotated[str, typer.Option(help="Limit profile: sim or real.")] = "sim",
+    workers: Annotated[int, typer.Option(help="Worker processes (default: all cores).")] = 0,
+    resume: Annotated[bool, typer.Option(help="Continue an interrupted collection in OUT.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the counts as one JSON object.")] = False,
+) -> None:
+    """Collect pushing data (section 3.3.1) into a Parquet dataset."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+
+    from mobipush.data import CollectionConfig
+    from mobipush.data import collect as run_collection
+    from mobipush.data.policies import make_policy
+    from mobipush.robot import limit_profile
+
+    config = CollectionConfig(episodes=episodes, seed=seed, obj=obj, policy=policy, limits=limits)
+    make_policy(policy, limit_profile(limits))  # reject a bad policy before any work starts
+    if workers < 0:
+        raise BadInput(f"--workers={workers} must be >= 0")
+    columns = ("[progress.description]{task.description}", BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
+    with Progress(*columns, transient=as_json) as bar:
+        task = bar.add_task("collecting", total=episodes)
+        try:
+            manifest = run_collection(config, out, workers=workers or None, resume=resume,
+                                      progress=lambda done, total: bar.update(task, completed=done))
+        except KeyboardInterrupt:
+            typer.echo(f"interrupted: finished episodes are kept in {out}; rerun with --resume", err=True)
+            raise typer.Exit(code=130) from None
+    summary = {"out": str(out), "episodes": manifest["episodes"], "samples": manifest["samples"],
+               "complete": manifest["complete"]}
+    if as_json:
+        _emit_json(summary)
+    else:
+        typer.echo(f"{summary['episodes']} episodes, {summary['samples']} samples in {out}")
+
+
+@app.command("inspect-data")
+def inspect_data(
+    data: Annotated[Path, typer.Argument(help="Dataset folder.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Validate a dataset (manifest, every shard) and print its counts and split sizes."""
+    from mobipush.data import Dataset, contact_mask, spike_mask
+
+    dataset = Dataset.open(data)
+    arrays = dataset.arrays()
+    keep = contact_mask(arrays["robot"], arrays["object"]) & spike_mask(arrays["robot"], arrays["object"])
+    split = dataset.split()
+    info = {"episodes": len(dataset.episodes), "rows": dataset.num_rows, "rows_in_contact": int(keep.sum()),
+            "object": dataset.manifest["object"]["name"], "policy": dataset.manifest["policy"],
+            "split_episodes": [len(split.train), len(split.validation), len(split.test)]}
+    if as_json:
+        _emit_json(info)
+    else:
+        for key, value in info.items():
+            typer.echo(f"{key:>16}: {value}")
+
+
 @app.command("bench-mppi")
 def bench_mppi_command(
     samples: Annotated[int, typer.Option("--samples", "-K", help="Sampled trajectories K.")] = 1024,

@@ -191,3 +191,23 @@ def unicycle_arc(robot: np.ndarray, v: float, omega: float, t: float) -> np.ndar
     th1 = th + omega * t
     return np.array([x + r * (math.sin(th1) - math.sin(th)), y - r * (math.cos(th1) - math.cos(th)),
                      wrap_angle(th1), v, omega])
+
+
+def unicycle_trajectory(robot0: torch.Tensor, commands: torch.Tensor, dt: float) -> torch.Tensor:
+    """RK4 unicycle states after each command, all steps at once: ``(5,)``, ``(K, T, 2)`` -> ``(K, T, 5)``.
+
+    With a constant command over a step, theta advances by ``omega dt`` exactly and RK4's middle stages
+    coincide, so ``dx = v dt / 6 (cos th + 4 cos(th + omega dt / 2) + cos(th + omega dt))`` (same for y
+    with sine). Equal to repeated :func:`mobipush.robot.unicycle_velocity_step`.
+    """
+    v, w = commands[..., 0], commands[..., 1]
+    dtheta = w * dt
+    theta_end = robot0[2] + torch.cumsum(dtheta, dim=1)
+    theta_start = theta_end - dtheta
+    mid = theta_start + 0.5 * dtheta
+    scale = v * (dt / 6.0)
+    dx = scale * (torch.cos(theta_start) + 4.0 * torch.cos(mid) + torch.cos(theta_end))
+    dy = scale * (torch.sin(theta_start) + 4.0 * torch.sin(mid) + torch.sin(theta_end))
+    x = robot0[0] + torch.cumsum(dx, dim=1)
+    y = robot0[1] + torch.cumsum(dy, dim=1)
+    return torch.stack([x, y, wrap_angle(theta_end), v, w], dim=-1)

@@ -9,7 +9,7 @@ import torch
 
 from mobipush.control.mppi import MPPI, MPPIConfig
 from mobipush.geometry import wrap_angle
-from mobipush.robot import SIM_LIMITS, LimitProfile, unicycle_velocity_step
+from mobipush.robot import CONTROL_PERIOD, SIM_LIMITS, LimitProfile, unicycle_trajectory
 
 
 @dataclass(frozen=True)
@@ -29,6 +29,17 @@ class NavigationWeights:
     heading_radius: float = 0.5
     terminal: float = 20.0
     turn_rate: float = 0.05
+
+
+class UnicycleRollout:
+    """The unicycle of eq 3.1 as an MPPI rollout model: all K x T steps in closed form at once."""
+
+    def __init__(self, dt: float = CONTROL_PERIOD):
+        self.dt = dt
+
+    def rollout(self, x0: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """``x0 (5,)``, ``actions (K, T, 2)`` -> ``(K, T, 5)``."""
+        return unicycle_trajectory(x0, actions, self.dt)
 
 
 class RobotNavigation:
@@ -67,5 +78,5 @@ class RobotNavigation:
     def controller(self, config: MPPIConfig | None = None, limits: LimitProfile = SIM_LIMITS) -> MPPI:
         """An :class:`MPPI` over the unicycle with these costs and the profile's command bounds."""
         config = config or MPPIConfig(noise_sigma=(0.2, 0.5), temperature=0.5)
-        return MPPI(unicycle_velocity_step, self.running_cost, self.terminal_cost,
+        return MPPI(UnicycleRollout(), self.running_cost, self.terminal_cost,
                     limits.command_low, limits.command_high, config)

@@ -28,10 +28,9 @@ from mobipush.geometry import (
     command_in_object_frame,
     object_velocity_in_object_frame,
     robot_in_object_frame,
-    wrap_angle,
 )
 from mobipush.models.ensemble import GaussianEnsemble, ensemble_moments
-from mobipush.robot import CONTROL_PERIOD, unicycle_velocity_step
+from mobipush.robot import CONTROL_PERIOD, unicycle_trajectory, unicycle_velocity_step
 
 STATE_DIM = 14
 ROBOT = slice(0, 5)
@@ -53,26 +52,6 @@ def model_input(robot: torch.Tensor, obj: torch.Tensor, command: torch.Tensor) -
 def rollout_state(robot: np.ndarray, obj: np.ndarray) -> np.ndarray:
     """The ``(14,)`` rollout state of a robot ``(5,)`` and object ``(6,)`` state."""
     return np.concatenate([robot, obj, [0.0], obj[0:2]])
-
-
-def unicycle_trajectory(robot0: torch.Tensor, commands: torch.Tensor, dt: float) -> torch.Tensor:
-    """RK4 unicycle states after each command, all steps at once: ``(5,)``, ``(K, T, 2)`` -> ``(K, T, 5)``.
-
-    With a constant command over a step, theta advances by ``omega dt`` exactly and RK4's middle stages
-    coincide, so ``dx = v dt / 6 (cos th + 4 cos(th + omega dt / 2) + cos(th + omega dt))`` (same for y
-    with sine). Equal to repeated :func:`mobipush.robot.unicycle_velocity_step`.
-    """
-    v, w = commands[..., 0], commands[..., 1]
-    dtheta = w * dt
-    theta_end = robot0[2] + torch.cumsum(dtheta, dim=1)
-    theta_start = theta_end - dtheta
-    mid = theta_start + 0.5 * dtheta
-    scale = v * (dt / 6.0)
-    dx = scale * (torch.cos(theta_start) + 4.0 * torch.cos(mid) + torch.cos(theta_end))
-    dy = scale * (torch.sin(theta_start) + 4.0 * torch.sin(mid) + torch.sin(theta_end))
-    x = robot0[0] + torch.cumsum(dx, dim=1)
-    y = robot0[1] + torch.cumsum(dy, dim=1)
-    return torch.stack([x, y, wrap_angle(theta_end), v, w], dim=-1)
 
 
 class _FoldedWeights:

@@ -158,8 +158,10 @@ class World:
         object_angle: float = 0.0,
         contact_offset: float = 0.0,
         seed: int | None = None,
+        object_position: tuple[float, float] = (0.0, 0.0),
     ) -> PushState:
-        """Start an episode: object at the origin, robot behind it with the bumper touching it.
+        """Start an episode: object at ``object_position`` (the origin by default), robot behind it with the
+        bumper touching it.
 
         Args:
             goal: goal of the object centre in W [m].
@@ -167,6 +169,7 @@ class World:
             object_angle: theta_o [rad].
             contact_offset: O_y_r, the robot centre's y in the object frame [m]; within +-L/2.
             seed: reseeds friction and noise for this episode; by default the world's own stream goes on.
+            object_position: the object centre in W [m] (data collection places it anywhere).
         """
         self._goal = _finite_vector("goal", goal, 2)
         angles = _finite_vector("reset angles", (robot_angle, object_angle, contact_offset), 3)
@@ -179,8 +182,9 @@ class World:
         self._friction = FrictionProcess(self.spec.friction, self.scenario.friction, self._rng)
         mujoco.mj_resetData(self.model, self.data)
         self.model.site_pos[self._ids.goal_site, 0:2] = self._goal
-        self._set_object_pose(0.0, 0.0, float(angles[1]))
-        self._place_robot_in_contact(float(angles[0]), float(angles[1]), float(angles[2]))
+        origin = _finite_vector("object_position", object_position, 2)
+        self._set_object_pose(float(origin[0]), float(origin[1]), float(angles[1]))
+        self._place_robot_in_contact(float(angles[0]), float(angles[1]), float(angles[2]), origin)
         self._set_friction(self._friction.value)
         self._target = np.zeros(2)
         self._time = 0.0
@@ -243,12 +247,13 @@ class World:
             self.model, self.data, self._ids.bumper, self._ids.object, _DISTANCE_PROBE, self._fromto
         )
 
-    def _place_robot_in_contact(self, robot_angle: float, object_angle: float, offset: float) -> None:
+    def _place_robot_in_contact(self, robot_angle: float, object_angle: float, offset: float,
+                                origin: np.ndarray) -> None:
         """Put the robot at O(-d, offset) and find d by bisection so the bumper gap is PLACEMENT_GAP."""
         c, s = math.cos(object_angle), math.sin(object_angle)
 
         def gap_at(d: float) -> float:
-            self._set_robot_pose(-d * c - offset * s, -d * s + offset * c, robot_angle)
+            self._set_robot_pose(origin[0] - d * c - offset * s, origin[1] - d * s + offset * c, robot_angle)
             return self._bumper_distance() - PLACEMENT_GAP
 
         lo = self.spec.half_depth  # robot centre at the face: overlapping

@@ -1,0 +1,192 @@
+"""Reading, writing and splitting datasets (format in :mod:`mobipush.data.schema`)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from mobipush.data.schema import (
+    COMMAND_COLUMNS,
+    MANIFEST_FILE,
+    OBJECT_COLUMNS,
+    ROBOT_COLUMNS,
+    SCHEMA,
+    SCHEMA_VERSION,
+    SHARD_DIR,
+    shard_name,
+)
+from mobipush.errors import InputError
+
+
+class DatasetError(InputError):
+    """A missing, truncated or mismatched dataset file; the message names it."""
+
+
+def file_sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file and a rename: never a half-written file."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def episode_table(episode: int, rows: dict[str, np.ndarray]) -> pa.Table:
+    """Build a schema-conforming table for one episode from column arrays (``episode`` is filled in)."""
+    n = len(rows["step"])
+    arrays = []
+    for field in SCHEMA:
+        if field.name == "episode":
+            arrays.append(pa.array(np.full(n, episode, dtype=np.int32), type=field.type))
+        else:
+            arrays.append(pa.array(np.asarray(rows[field.name]), type=field.type))
+    return pa.Table.from_arrays(arrays, schema=SCHEMA)
+
+
+def write_episode(directory: Path, episode: int, table: pa.Table) -> Path:
+    """Write one episode's shard durably into ``directory/shards``."""
+    shards = directory / SHARD_DIR
+    shards.mkdir(parents=True, exist_ok=True)
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink, compression="zstd", write_statistics=False)
+    path = shards / shard_name(episode)
+    atomic_write_bytes(path, sink.getvalue().to_pybytes())
+    return path
+
+
+def write_manifest(directory: Path, manifest: dict) -> None:
+    atomic_write_bytes(directory / MANIFEST_FILE, (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode())
+
+
+def read_manifest(directory: str | Path) -> dict:
+    """The dataset's manifest, validated."""
+    path = Path(directory) / MANIFEST_FILE
+    if not path.is_file():
+        raise DatasetError(f"dataset {directory}: {MANIFEST_FILE} is missing")
+    try:
+        manifest = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise DatasetError(f"dataset manifest {path} is not valid JSON: {err}") from None
+    if not isinstance(manifest, dict) or manifest.get("format") != "mobipush-dataset":
+        raise DatasetError(f"{path} is not a mobipush dataset manifest")
+    if manifest.get("schema_version") != SCHEMA_VERSION:
+        raise DatasetError(f"{path}: schema version {manifest.get('schema_version')}, expected {SCHEMA_VERSION}")
+    if manifest.get("columns") != SCHEMA.names:
+        raise DatasetError(f"{path}: columns do not match schema version {SCHEMA_VERSION}")
+    for key in ("episodes", "shards"):
+        if key not in manifest:
+            raise DatasetError(f"{path}: manifest has no {key!r}")
+    return manifest
+
+
+def manifest_hash(directory: str | Path) -> str:
+    """SHA-256 of the manifest file: identifies the data a model was trained on."""
+    return file_sha256(Path(directory) / MANIFEST_FILE)
+
+
+def read_shard(path: Path, expected_sha256: str | None = None, expected_rows: int | None = None) -> pa.Table:
+    """Read and validate one episode shard."""
+    if not path.is_file():
+        raise DatasetError(f"dataset shard {path} is missing")
+    if expected_sha256 is not None and file_sha256(path) != expected_sha256:
+        raise DatasetError(f"dataset shard {path} does not match the manifest's hash (truncated or modified)")
+    try:
+        table = pq.read_table(path)
+    except (pa.ArrowInvalid, OSError) as err:
+        raise DatasetError(f"dataset shard {path} cannot be read: {err}") from None
+    if table.schema.remove_metadata() != SCHEMA.remove_metadata():
+        raise DatasetError(f"dataset shard {path} has columns {table.schema.names}, expected {SCHEMA.names}")
+    if expected_rows is not None and table.num_rows != expected_rows:
+        raise DatasetError(f"dataset shard {path} has {table.num_rows} rows, manifest says {expected_rows}")
+    return table
+
+
+@dataclass(frozen=True)
+class Split:
+    """Episode ids of the train, validation and test splits."""
+
+    train: tuple[int, ...]
+    validation: tuple[int, ...]
+    test: tuple[int, ...]
+
+
+def split_episodes(episodes, seed: int = 0, fractions: tuple[float, float, float] = (0.7, 0.1, 0.2)) -> Split:
+    """Split episode ids 70/10/20 (section 3.4) by a seeded permutation; no episode in two splits."""
+    ids = np.array(sorted(int(e) for e in episodes))
+    if not np.isclose(sum(fractions), 1.0) or min(fractions) < 0:
+        raise InputError(f"split fractions {fractions} must be non-negative and sum to 1")
+    perm = np.random.default_rng(seed).permutation(ids)
+    n_train = int(round(fractions[0] * len(ids)))
+    n_val = int(round(fractions[1] * len(ids)))
+    return Split(tuple(sorted(perm[:n_train].tolist())), tuple(sorted(perm[n_train:n_train + n_val].tolist())),
+                 tuple(sorted(perm[n_train + n_val:].tolist())))
+
+
+class Dataset:
+    """A validated dataset folder.
+
+    Example::
+
+        data = Dataset.open("assets/datasets/box-sim")
+        table = data.table()                    # all rows, a pyarrow Table
+        split = data.split(seed=0)              # episode ids, 70/10/20
+    """
+
+    def __init__(self, directory: Path, manifest: dict, table: pa.Table):
+        self.directory = directory
+        self.manifest = manifest
+        self._table = table
+
+    @classmethod
+    def open(cls, directory: str | Path) -> Dataset:
+        """Open and validate a dataset: manifest, every shard's hash, schema and row count."""
+        directory = Path(directory)
+        if not directory.is_dir():
+            raise DatasetError(f"dataset folder {directory} does not exist")
+        manifest = read_manifest(directory)
+        tables = []
+        for entry in manifest["shards"]:
+            path = directory / SHARD_DIR / entry["file"]
+            tables.append(read_shard(path, entry["sha256"], entry["rows"]))
+        if not tables:
+            raise DatasetError(f"dataset {directory} has no episodes")
+        return cls(directory, manifest, pa.concat_tables(tables))
+
+    def table(self) -> pa.Table:
+        return self._table
+
+    @property
+    def episodes(self) -> list[int]:
+        return sorted(int(e["episode"]) for e in self.manifest["shards"])
+
+    @property
+    def num_rows(self) -> int:
+        return self._table.num_rows
+
+    def split(self, seed: int = 0) -> Split:
+        return split_episodes(self.episodes, seed)
+
+    def arrays(self, episodes=None) -> dict[str, np.ndarray]:
+        """Column arrays, optionally restricted to some episode ids: ``robot (N, 5)``, ``object (N, 6)``,
+        ``command (N, 2)`` plus every scalar column by name."""
+        table = self._table
+        if episodes is not None:
+            mask = np.isin(table.column("episode").to_numpy(), np.asarray(list(episodes)))
+            table = table.filter(pa.array(mask))
+        out = {name: table.column(name).to_numpy() for name in table.column_names}
+        out["robot"] = np.stack([out[c] for c in ROBOT_COLUMNS], axis=1)
+        out["object"] = np.stack([out[c] for c in OBJECT_COLUMNS], axis=1)
+        out["command"] = np.stack([out[c] for c in COMMAND_COLUMNS], axis=1)
+        return out

@@ -1,0 +1,144 @@
+"""Preprocessing of recorded episodes (thesis section 3.3.2), for simulated and real data alike.
+
+* :func:`contact_mask`: the contact filter of eq 3.16-3.17.
+* :func:`spike_mask`: drops physically impossible velocity spikes.
+* :func:`finite_difference_velocities` and :func:`ukf_velocities`: object and robot velocities from
+  (noisy) poses, as motion-capture recordings need.
+* :func:`transitions`: consecutive row pairs of one episode where both rows pass the filters.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mobipush.errors import InputError
+from mobipush.geometry import point_in_frame, wrap_angle
+
+
+@dataclass(frozen=True)
+class ContactFilter:
+    """Eq 3.16-3.17: ``d_ro < contact_distance + epsilon`` and ``|R y_o| < bumper_width / 2 + epsilon``.
+
+    Args:
+        contact_distance: robot-object centre distance at centred contact [m]; the thesis writes
+            ``L_husky / 2 + W_box / 2``, with our round bumper that is ``r_bumper + W_box / 2`` (0.66 m).
+        bumper_width: W_bumper, the usable bumper chord [m] (0.574 m).
+        epsilon: the slack of both conditions [m]. Off-centre contacts sit further away
+            (0.70 m at the face's end for the thesis box), so the default leaves room for them.
+    """
+
+    contact_distance: float = 0.66
+    bumper_width: float = 0.5736
+    epsilon: float = 0.08
+
+    def __post_init__(self) -> None:
+        if not (self.contact_distance > 0 and self.bumper_width > 0 and self.epsilon >= 0):
+            raise InputError(f"contact filter values must be positive, got {self}")
+
+
+def contact_mask(robot: np.ndarray, obj: np.ndarray, flt: ContactFilter | None = None) -> np.ndarray:
+    """Rows ``(N,)`` where robot ``(N, 5)`` and object ``(N, 6)`` are in contact by eq 3.16-3.17."""
+    flt = flt or ContactFilter()
+    distance = np.hypot(obj[:, 0] - robot[:, 0], obj[:, 1] - robot[:, 1])
+    lateral = point_in_frame(obj[:, 0:2], robot[:, 0:2], robot[:, 2])[:, 1]
+    return (distance < flt.contact_distance + flt.epsilon) & (np.abs(lateral) < 0.5 * flt.bumper_width + flt.epsilon)
+
+
+def spike_mask(robot: np.ndarray, obj: np.ndarray, max_speed: float = 2.0, max_turn_rate: float = 4.0) -> np.ndarray:
+    """Rows ``(N,)`` whose robot and object speeds are physically possible (section 3.3.2).
+
+    Args:
+        max_speed: bound on linear speeds [m/s] (the base tops out at 1 m/s).
+        max_turn_rate: bound on angular speeds [rad/s]; the thesis saw UKF outliers up to 20 rad/s.
+    """
+    obj_speed = np.hypot(obj[:, 3], obj[:, 4])
+    return ((obj_speed < max_speed) & (np.abs(obj[:, 5]) < max_turn_rate)
+            & (np.abs(robot[:, 3]) < max_speed) & (np.abs(robot[:, 4]) < max_turn_rate))
+
+
+def finite_difference_velocities(poses: np.ndarray, dt: float) -> np.ndarray:
+    """Velocities ``(N, 3)`` = ``[vx, vy, omega]`` in W from poses ``(N, 3)`` by central differences
+    (one-sided at the ends), with the angle unwrapped."""
+    if len(poses) < 2:
+        return np.zeros((len(poses), 3))
+    unwrapped = np.column_stack([poses[:, 0], poses[:, 1], np.unwrap(poses[:, 2])])
+    return np.gradient(unwrapped, dt, axis=0)
+
+
+def ukf_velocities(poses: np.ndarray, dt: float, position_std: float = 0.002, angle_std: float = 0.005,
+                   accel_std: float = 0.2, angular_accel_std: float = 0.3) -> np.ndarray:
+    """Velocities ``(N, 3)`` from noisy poses ``(N, 3)`` with an unscented Kalman filter (filterpy).
+
+    State ``[x, y, theta, vx, vy, omega]`` with a constant-velocity model, white-acceleration process
+    noise, and pose measurements whose angle residual is wrapped (the reason for an unscented filter
+    rather than a linear one here). Measurement noise ``position_std, angle_std``; the process noise
+    defaults (0.2 m/s^2, 0.3 rad/s^2) suit the gentle accelerations of pushing, raise them for
+    faster motions.
+    """
+    from filterpy.common import Q_discrete_white_noise
+    from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
+    from scipy.linalg import block_diag
+
+    def fx(x, step):
+        out = x.copy()
+        out[0:3] += step * x[3:6]
+        out[2] = wrap_angle(out[2])
+        return out
+
+    def hx(x):
+        return x[0:3]
+
+    def residual(a, b):
+        d = a - b
+        d[2] = wrap_angle(d[2])
+        return d
+
+    def state_mean(sigmas, weights):
+        mean = weights @ sigmas
+        mean[2] = np.arctan2(weights @ np.sin(sigmas[:, 2]), weights @ np.cos(sigmas[:, 2]))
+        return mean
+
+    def state_residual(a, b):
+        d = a - b
+        d[2] = wrap_angle(d[2])
+        return d
+
+    points = MerweScaledSigmaPoints(6, alpha=0.1, beta=2.0, kappa=-3.0, subtract=state_residual)
+    ukf = UnscentedKalmanFilter(dim_x=6, dim_z=3, dt=dt, fx=fx, hx=hx, points=points, residual_x=state_residual,
+                                residual_z=residual, x_mean_fn=state_mean,
+                                z_mean_fn=lambda s, w: state_mean(np.column_stack([s, np.zeros((len(s), 3))]), w)[:3])
+    ukf.x = np.array([*poses[0], 0.0, 0.0, 0.0])
+    ukf.P = np.diag([position_std**2, position_std**2, angle_std**2, 1.0, 1.0, 1.0])
+    ukf.R = np.diag([position_std**2, position_std**2, angle_std**2])
+    qa = Q_discrete_white_noise(2, dt, accel_std**2)
+    qw = Q_discrete_white_noise(2, dt, angular_accel_std**2)
+    # state order is [x, y, th, vx, vy, w]: assemble per-axis (pos, vel) blocks into that order
+    q = block_diag(qa, qa, qw)
+    order = [0, 2, 4, 1, 3, 5]
+    ukf.Q = q[np.ix_(order, order)]
+    out = np.zeros((len(poses), 3))
+    for i, z in enumerate(poses):
+        if i:
+            ukf.predict()
+        ukf.update(z)
+        out[i] = ukf.x[3:6]
+    return out
+
+
+def transitions(episode_ids: np.ndarray, step: np.ndarray, keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs ``(t, t+1)`` of consecutive rows of one episode where both rows are kept.
+
+    Args:
+        episode_ids, step: ``(N,)`` columns of the dataset, rows in episode-then-step order.
+        keep: ``(N,)`` boolean mask of rows that passed the filters.
+
+    Returns:
+        ``current (P,)`` and ``following (P,)`` row indices.
+    """
+    same_episode = episode_ids[1:] == episode_ids[:-1]
+    consecutive = step[1:] == step[:-1] + 1
+    ok = same_episode & consecutive & keep[:-1] & keep[1:]
+    current = np.nonzero(ok)[0]
+    return current, current + 1

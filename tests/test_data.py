@@ -1,0 +1,184 @@
+import json
+import math
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from mobipush.data import (
+    CollectionConfig,
+    ContactFilter,
+    Dataset,
+    DatasetError,
+    PolicyError,
+    collect,
+    contact_mask,
+    finite_difference_velocities,
+    make_policy,
+    spike_mask,
+    split_episodes,
+    transitions,
+    ukf_velocities,
+)
+from mobipush.data.schema import SCHEMA, SHARD_DIR
+from mobipush.robot import SIM_LIMITS
+
+SMALL = CollectionConfig(episodes=6, seed=11)
+
+
+@pytest.fixture(scope="module")
+def small_dataset(tmp_path_factory):
+    out = tmp_path_factory.mktemp("data") / "ds"
+    collect(SMALL, out, workers=1)
+    return out
+
+
+def test_schema_and_manifest(small_dataset):
+    data = Dataset.open(small_dataset)
+    assert data.table().schema.names == SCHEMA.names
+    manifest = data.manifest
+    assert manifest["episodes"] == 6 and manifest["samples"] == data.num_rows and manifest["complete"]
+    assert manifest["object"]["length"] == 0.48 and manifest["limits"]["v_max"] == 0.5
+    assert manifest["units"]["robot_theta"] == "rad" and manifest["policy"] == "navigation"
+    arrays = data.arrays()
+    # one row per 0.1 s step, the last row of each episode flagged
+    for e in data.episodes:
+        rows = arrays["episode"] == e
+        np.testing.assert_allclose(np.diff(arrays["time"][rows]), 0.1, atol=1e-9)
+        assert arrays["last"][rows][-1] and not arrays["last"][rows][:-1].any()
+    assert np.all(arrays["command_v"] >= 0) and np.all(arrays["command_v"] <= 0.5)
+
+
+def test_collection_start_follows_table_3_1(small_dataset):
+    arrays = Dataset.open(small_dataset).arrays()
+    first = arrays["step"] == 0
+    obj, robot = arrays["object"][first], arrays["robot"][first]
+    to_origin = np.arctan2(-obj[:, 1], -obj[:, 0])
+    assert np.all(np.abs(np.angle(np.exp(1j * (obj[:, 2] - to_origin)))) <= math.radians(30) + 1e-6)
+    assert np.all(np.abs(np.angle(np.exp(1j * (robot[:, 2] - obj[:, 2])))) <= math.radians(5) + 1e-6)
+    assert np.all(arrays["in_contact"][first])
+
+
+def test_same_seed_same_bytes_regardless_of_workers(small_dataset, tmp_path):
+    collect(SMALL, tmp_path / "again", workers=2)
+    for name in ["manifest.json"] + [f"{SHARD_DIR}/episode-{e:06d}.parquet" for e in range(6)]:
+        assert (tmp_path / "again" / name).read_bytes() == (small_dataset / name).read_bytes(), name
+
+
+def test_resume_after_interrupt_keeps_finished_episodes(small_dataset, tmp_path):
+    out = tmp_path / "interrupted"
+
+    def stop_after_three(done, total):
+        if done >= 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        collect(SMALL, out, workers=1, progress=stop_after_three)
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["episodes"] == 3 and not manifest["complete"]
+    with pytest.raises(ValueError, match="--resume"):
+        collect(SMALL, out, workers=1)
+    collect(SMALL, out, workers=1, resume=True)
+    assert (out / "manifest.json").read_bytes() == (small_dataset / "manifest.json").read_bytes()
+
+
+def test_corrupt_shard_rejected(small_dataset, tmp_path):
+    import shutil
+
+    copy = tmp_path / "corrupt"
+    shutil.copytree(small_dataset, copy)
+    shard = copy / SHARD_DIR / "episode-000002.parquet"
+    shard.write_bytes(shard.read_bytes()[:200])
+    with pytest.raises(DatasetError, match="episode-000002"):
+        Dataset.open(copy)
+    shard.unlink()
+    with pytest.raises(DatasetError, match="missing"):
+        Dataset.open(copy)
+    (copy / "manifest.json").write_text("{not json")
+    with pytest.raises(DatasetError, match="JSON"):
+        Dataset.open(copy)
+
+
+def test_shard_with_wrong_columns_rejected(small_dataset, tmp_path):
+    import shutil
+
+    copy = tmp_path / "columns"
+    shutil.copytree(small_dataset, copy)
+    path = copy / SHARD_DIR / "episode-000001.parquet"
+    pq.write_table(pq.read_table(path).drop(["friction"]), path)
+    with pytest.raises(DatasetError, match="episode-000001"):
+        Dataset.open(copy)
+
+
+def test_split_by_episode_is_disjoint_and_reproducible():
+    split = split_episodes(range(422), seed=0)
+    assert (len(split.train), len(split.validation), len(split.test)) == (295, 42, 85)
+    sets = [set(split.train), set(split.validation), set(split.test)]
+    assert not (sets[0] & sets[1] or sets[0] & sets[2] or sets[1] & sets[2])
+    assert set().union(*sets) == set(range(422))
+    assert split_episodes(range(422), seed=0) == split
+    assert split_episodes(range(422), seed=1) != split
+
+
+def test_contact_filter_hand_made_cases():
+    robot = np.zeros((5, 5))
+    obj = np.zeros((5, 6))
+    obj[0, 0:2] = (0.66, 0.0)  # centred contact: kept
+    obj[1, 0:2] = (0.66, 0.24)  # at the end of the face: d = 0.702 < 0.74, |y| = 0.24 < 0.367: kept
+    obj[2, 0:2] = (0.80, 0.0)  # 14 cm gap: d = 0.80 > 0.74: dropped
+    obj[3, 0:2] = (0.40, 0.50)  # beside the bumper: |y| = 0.5 > 0.367: dropped
+    obj[4, 0:2] = (0.66, 0.30)  # d = 0.725 passes, |y| = 0.30 < 0.367 passes: kept
+    np.testing.assert_array_equal(contact_mask(robot, obj), [True, True, False, False, True])
+    tight = ContactFilter(epsilon=0.01)
+    np.testing.assert_array_equal(contact_mask(robot, obj, tight), [True, False, False, False, False])
+    # the robot's heading matters for the lateral test: turned 90 deg, the object ahead is now beside it
+    robot[0, 2] = math.pi / 2
+    assert not contact_mask(robot[:1], obj[:1])[0]
+
+
+def test_spike_mask_and_transitions():
+    robot = np.zeros((4, 5))
+    obj = np.zeros((4, 6))
+    obj[2, 5] = 20.0  # a UKF spike in omega
+    keep = spike_mask(robot, obj)
+    np.testing.assert_array_equal(keep, [True, True, False, True])
+    episodes = np.array([0, 0, 0, 1])
+    steps = np.array([0, 1, 2, 0])
+    cur, nxt = transitions(episodes, steps, keep)
+    np.testing.assert_array_equal(cur, [0])
+    np.testing.assert_array_equal(nxt, [1])
+
+
+def test_velocity_estimates_from_noisy_poses():
+    dt = 0.1
+    t = np.arange(80) * dt
+    truth = np.column_stack([0.3 * t, 0.1 * np.sin(t), np.pi - 0.05 + 0.2 * t])  # crosses +-pi
+    rng = np.random.default_rng(0)
+    noisy = truth + rng.normal(0, [0.002, 0.002, 0.005], truth.shape)
+    noisy[:, 2] = np.angle(np.exp(1j * noisy[:, 2]))
+    true_vel = np.column_stack([np.full_like(t, 0.3), 0.1 * np.cos(t), np.full_like(t, 0.2)])
+    fd = finite_difference_velocities(noisy, dt)
+    ukf = ukf_velocities(noisy, dt)
+    err_fd = np.abs(fd[10:] - true_vel[10:]).mean(axis=0)
+    err_ukf = np.abs(ukf[10:] - true_vel[10:]).mean(axis=0)
+    assert np.all(err_fd < [0.05, 0.05, 0.1])
+    assert np.all(err_ukf < err_fd)  # the filter smooths the noise the differences amplify
+
+
+def test_bad_collection_input_rejected():
+    with pytest.raises(ValueError, match="episodes"):
+        CollectionConfig(episodes=0)
+    with pytest.raises(ValueError, match="mass"):
+        CollectionConfig(obj="box:mass=0")
+    with pytest.raises(PolicyError, match="unknown policy"):
+        make_policy("wander", SIM_LIMITS)
+    with pytest.raises(PolicyError, match="unknown controller"):
+        make_policy("controller:nope", SIM_LIMITS)
+
+
+def test_random_policy_collects_within_limits(tmp_path):
+    manifest = collect(CollectionConfig(episodes=2, seed=0, policy="random"), tmp_path / "r", workers=1)
+    arrays = Dataset.open(tmp_path / "r").arrays()
+    assert manifest["policy"] == "random"
+    assert arrays["command_v"].max() <= 0.5 and np.abs(arrays["command_omega"]).max() <= 0.5
+    assert np.std(arrays["command_omega"]) > 0.01
