@@ -104,6 +104,9 @@ class PushRollout:
             inv_std = 1.0 / model.input_std
             weights = [w0 * inv_std[None, :, None]] + [w.detach() for w in model.weights[1:]]
             biases = [b0 - ((model.input_mean * inv_std) @ w0).unsqueeze(1)] + [b.detach() for b in model.biases[1:]]
+            clip = model.config.input_clip
+            self._input_low = model.input_mean - clip * model.input_std
+            self._input_high = model.input_mean + clip * model.input_std
         self._folded = {"float32": _FoldedWeights(weights, biases, None)}
         if "bfloat16" in (matmul_dtype, resolve_matmul_dtype(device) if self._auto else None):
             self._folded["bfloat16"] = _FoldedWeights(weights, biases, torch.bfloat16)
@@ -128,6 +131,7 @@ class PushRollout:
 
     def _raw_forward(self, z: torch.Tensor, folded: _FoldedWeights) -> torch.Tensor:
         """Input ``(K, 12)`` in physical units -> raw network output ``(M, K, 12)`` in ``z``'s dtype."""
+        z = torch.maximum(torch.minimum(z, self._input_high), self._input_low)  # the model's input clip
         h = z if folded.dtype is None else z.to(folded.dtype)
         last = len(folded.weights) - 1
         if self.per_member:

@@ -9,13 +9,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import NamedTuple
 
+import numpy as np
 import torch
 from torch import nn
 
 from mobipush.errors import InputError
 
-_ACTIVATIONS = {"relu": nn.functional.relu, "tanh": torch.tanh, "silu": nn.functional.silu}
+_ACTIVATIONS = {"relu": nn.functional.relu, "tanh": torch.tanh, "sigmoid": torch.sigmoid, "silu": nn.functional.silu}
+LOGVAR_BOUND_PENALTY = 0.01
+"""Weight of the soft log-variance bound term (PETS uses 0.01)."""
+DETERMINISTIC_LOGVAR = -30.0
+"""Log-variance reported by deterministic members (variance ~1e-13: only their spread counts)."""
 
 
 @dataclass(frozen=True)
@@ -28,7 +34,12 @@ class EnsembleConfig:
         members: M.
         layers: hidden layers.
         width: neurons per hidden layer.
-        activation: ``relu``, ``tanh`` or ``silu``.
+        activation: ``relu``, ``tanh``, ``sigmoid`` or ``silu``.
+        probabilistic: predict mean and variance (trained by NLL) or only the mean (trained by MSE).
+        input_clip: normalised inputs are clamped to +-this many training standard deviations. Open-loop
+            rollouts otherwise drift out of the data, where the network extrapolates wildly: without it
+            1% of the 20-step test rollouts of the shipped model end kilometres away; with it the worst
+            1% end within 2 cm.
     """
 
     in_dim: int = 12
@@ -37,12 +48,16 @@ class EnsembleConfig:
     layers: int = 4
     width: int = 128
     activation: str = "relu"
+    probabilistic: bool = True
+    input_clip: float = 5.0
 
     def __post_init__(self) -> None:
         for name in ("in_dim", "out_dim", "members", "layers", "width"):
             value = getattr(self, name)
             if not (isinstance(value, int) and value >= 1):
                 raise InputError(f"ensemble {name}={value!r} must be a positive integer")
+        if not (math.isfinite(self.input_clip) and self.input_clip > 0):
+            raise InputError(f"ensemble input_clip={self.input_clip} must be positive")
         if self.activation not in _ACTIVATIONS:
             raise InputError(f"ensemble activation={self.activation!r}; choose one of {sorted(_ACTIVATIONS)}")
 
@@ -61,7 +76,7 @@ class GaussianEnsemble(nn.Module):
     def __init__(self, config: EnsembleConfig | None = None):
         super().__init__()
         self.config = cfg = config or EnsembleConfig()
-        dims = [cfg.in_dim] + [cfg.width] * cfg.layers + [2 * cfg.out_dim]
+        dims = [cfg.in_dim] + [cfg.width] * cfg.layers + [(2 if cfg.probabilistic else 1) * cfg.out_dim]
         self.weights = nn.ParameterList()
         self.biases = nn.ParameterList()
         for d_in, d_out in zip(dims[:-1], dims[1:]):
@@ -72,8 +87,8 @@ class GaussianEnsemble(nn.Module):
             self.weights.append(nn.Parameter(w))
             self.biases.append(nn.Parameter(torch.empty(cfg.members, 1, d_out).uniform_(-bound, bound)))
         # soft log-variance bounds, learned (PETS)
-        self.max_logvar = nn.Parameter(torch.full((1, 1, cfg.out_dim), 0.5))
-        self.min_logvar = nn.Parameter(torch.full((1, 1, cfg.out_dim), -10.0))
+        self.max_logvar = nn.Parameter(torch.full((cfg.members, 1, cfg.out_dim), 0.5))
+        self.min_logvar = nn.Parameter(torch.full((cfg.members, 1, cfg.out_dim), -10.0))
         self.register_buffer("input_mean", torch.zeros(cfg.in_dim))
         self.register_buffer("input_std", torch.ones(cfg.in_dim))
         self.register_buffer("output_mean", torch.zeros(cfg.out_dim))
@@ -94,6 +109,7 @@ class GaussianEnsemble(nn.Module):
 
     def normalised_forward(self, z: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Normalised input ``(M, N, in)`` or ``(N, in)`` -> normalised mean and log-variance ``(M, N, out)``."""
+        z = z.clamp(-self.config.input_clip, self.config.input_clip)
         h = z if z.dim() == 3 else z.unsqueeze(0).expand(self.members, -1, -1)
         last = len(self.weights) - 1
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):
@@ -105,7 +121,10 @@ class GaussianEnsemble(nn.Module):
     def _split_bounded(self, h: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Raw output ``(M, N, 2 out)`` -> mean and soft-bounded log-variance ``(M, N, out)``."""
         out_dim = self.config.out_dim
-        mean, logvar = h[..., :out_dim], h[..., out_dim:]
+        mean = h[..., :out_dim]
+        if not self.config.probabilistic:
+            return mean, torch.full_like(mean, DETERMINISTIC_LOGVAR)
+        logvar = h[..., out_dim:]
         logvar = self.max_logvar - nn.functional.softplus(self.max_logvar - logvar)
         logvar = self.min_logvar + nn.functional.softplus(logvar - self.min_logvar)
         return mean, logvar
@@ -125,7 +144,7 @@ class GaussianEnsemble(nn.Module):
             per_member = x.device.type == "cpu"
         if not per_member:
             return self.forward(x)
-        z = (x - self.input_mean) / self.input_std
+        z = ((x - self.input_mean) / self.input_std).clamp(-self.config.input_clip, self.config.input_clip)
         last = len(self.weights) - 1
         outs = []
         for m in range(self.members):
@@ -137,10 +156,106 @@ class GaussianEnsemble(nn.Module):
             outs.append(h)
         return self._to_physical(*self._split_bounded(torch.stack(outs)))
 
+    @torch.no_grad()
+    def predict(self, robot: torch.Tensor, obj: torch.Tensor, command: torch.Tensor) -> Prediction:
+        """Predict the object's next state from robot ``(..., 5)``, object ``(..., 6)``, command ``(..., 2)``.
+
+        Batched over any leading dimensions, on the model's device; inputs may be numpy arrays.
+        """
+        from mobipush.control.push_dynamics import model_input
+        from mobipush.geometry import apply_object_delta, object_delta_to_world
+
+        dev, dt = self.input_mean.device, self.input_mean.dtype
+        robot, obj, command = (torch.as_tensor(a, dtype=dt, device=dev) for a in (robot, obj, command))
+        lead = obj.shape[:-1]
+        x = model_input(robot, obj, command).reshape(-1, self.config.in_dim)
+        means, variances = self.shared_forward(x)
+        mu, var = ensemble_moments(means, variances)
+        aleatoric = variances.mean(dim=0)
+        epistemic = (var - aleatoric).clamp(min=0.0)
+        theta = obj.reshape(-1, 6)[:, 2]
+        world = [object_delta_to_world(mu, theta)] + [rotate_variance(v, theta) for v in (var, aleatoric, epistemic)]
+        world = [w.reshape(*lead, 6) for w in world]
+        return Prediction(apply_object_delta(obj, mu.reshape(*lead, 6)), *world)
+
+    def member_loss(self, z: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        """Training loss per member ``(M,)`` for normalised inputs ``(M, B, in)`` and targets ``(M, B, out)``:
+        mean Gaussian NLL plus the soft log-variance bound penalty, or the MSE for deterministic members."""
+        mean, logvar = self.normalised_forward(z)
+        if not self.config.probabilistic:
+            return ((mean - target) ** 2).mean(dim=(1, 2))
+        nll = gaussian_nll(mean, logvar, target).mean(dim=(1, 2))
+        bound = (self.max_logvar - self.min_logvar).sum(dim=(1, 2))
+        return nll + LOGVAR_BOUND_PENALTY * bound
+
+    # ---------------------------------------------------------------- step protocol (evaluation)
+    kind = "ensemble"
+
+    @property
+    def probabilistic(self) -> bool:
+        return self.config.probabilistic
+
+    def initial_hidden(self, batch: int) -> None:
+        return None
+
+    @torch.no_grad()
+    def rollout_step(self, inputs: torch.Tensor, hidden=None) -> tuple[torch.Tensor, torch.Tensor | None, None]:
+        """Object-frame change mean and variance ``(B, 6)`` for inputs ``(B, 12)`` (eq 3.4-3.5)."""
+        mu, var = ensemble_moments(*self.shared_forward(inputs))
+        return mu, var if (self.probabilistic or self.members > 1) else None, None
+
+    # ---------------------------------------------------------------- training protocol
+
+    def fit_normalisation(self, inputs, targets) -> None:
+        """Set the normalisation statistics from training inputs ``(N, in)`` and targets ``(N, out)``."""
+        x, y = torch.as_tensor(inputs, dtype=torch.float32), torch.as_tensor(targets, dtype=torch.float32)
+        self.set_normalisation(x.mean(0), x.std(0), y.mean(0), y.std(0))
+
+    def _normalise(self, inputs, targets) -> tuple[torch.Tensor, torch.Tensor]:
+        dev = self.input_mean.device
+        x = torch.as_tensor(inputs, dtype=torch.float32, device=dev)
+        y = torch.as_tensor(targets, dtype=torch.float32, device=dev)
+        return (x - self.input_mean) / self.input_std, (y - self.output_mean) / self.output_std
+
+    def batch_losses(self, inputs, targets, batch_size: int, rng: np.random.Generator):
+        """Yield per-member losses ``(M,)`` over one epoch; each member draws its own bootstrap sample."""
+        z, t = self._normalise(inputs, targets)
+        n = len(z)
+        order = torch.as_tensor(rng.integers(0, n, size=(self.members, n)), device=z.device)
+        for start in range(0, n, batch_size):
+            idx = order[:, start:start + batch_size]
+            yield self.member_loss(z[idx], t[idx])
+
+    @torch.no_grad()
+    def validation_losses(self, inputs, targets) -> torch.Tensor:
+        """Per-member validation NLL (or MSE), without the bound penalty: ``(M,)``."""
+        z, t = self._normalise(inputs, targets)
+        mean, logvar = self.normalised_forward(z)
+        if not self.config.probabilistic:
+            return ((mean - t) ** 2).mean(dim=(1, 2))
+        return gaussian_nll(mean, logvar, t).mean(dim=(1, 2))
+
+    def member_state(self, m: int) -> dict[str, torch.Tensor]:
+        return {k: v[m].detach().clone() for k, v in self.named_parameters()}
+
+    def load_member_state(self, m: int, state: dict[str, torch.Tensor]) -> None:
+        with torch.no_grad():
+            for k, v in self.named_parameters():
+                v[m].copy_(state[k])
+
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Physical input -> per-member mean and variance in physical units, ``(M, N, out)`` each."""
         z = (x - self.input_mean) / self.input_std
         return self._to_physical(*self.normalised_forward(z))
+
+
+def gaussian_nll(mean: torch.Tensor, logvar: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Eq 3.3 per element, halved and with its constant, i.e. ``-log N(target; mean, exp(logvar))``.
+
+    ``0.5 * (log sigma^2 + (y - mu)^2 / sigma^2 + log 2 pi)``. (Eq 3.3 writes ``mu^2``; the residual is
+    ``y - mu``.)
+    """
+    return 0.5 * (logvar + (target - mean) ** 2 * torch.exp(-logvar) + math.log(2.0 * math.pi))
 
 
 def ensemble_moments(means: torch.Tensor, variances: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -152,3 +267,26 @@ def ensemble_moments(means: torch.Tensor, variances: torch.Tensor) -> tuple[torc
     mu = means.mean(dim=0)
     var = (variances + means**2).mean(dim=0) - mu**2
     return mu, var.clamp(min=0.0)
+
+
+class Prediction(NamedTuple):
+    """One-step prediction in the world frame, each ``(..., 6)``: the change of ``[x, y, theta, vx, vy, omega]``.
+
+    ``variance = aleatoric + epistemic`` (eq 3.5): the members' mean variance and the variance of their means.
+    """
+
+    next_object: torch.Tensor
+    mean: torch.Tensor
+    variance: torch.Tensor
+    aleatoric: torch.Tensor
+    epistemic: torch.Tensor
+
+
+def rotate_variance(var_o: torch.Tensor, theta: torch.Tensor) -> torch.Tensor:
+    """Diagonal variances ``(..., 6)`` of an object-frame change into W (the x-y pairs rotate)."""
+    c2, s2 = torch.cos(theta) ** 2, torch.sin(theta) ** 2
+    out = var_o.clone()
+    for i, j in ((0, 1), (3, 4)):
+        out[..., i] = c2 * var_o[..., i] + s2 * var_o[..., j]
+        out[..., j] = s2 * var_o[..., i] + c2 * var_o[..., j]
+    return out
