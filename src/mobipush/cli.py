@@ -126,6 +126,155 @@ def inspect_data(
             typer.echo(f"{key:>16}: {value}")
 
 
+def _progress_bar(description: str, total: int | None, quiet: bool = False):
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    columns = ("[progress.description]{task.description}", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+               TextColumn("{task.fields[info]}"))
+    return Progress(*columns, transient=quiet)
+
+
+@app.command()
+def train(
+    data: Annotated[Path, typer.Option(help="Dataset folder.")],
+    out: Annotated[Path, typer.Option(help="Checkpoint folder to write.")],
+    arch: Annotated[str, typer.Option(help="pe-ensemble, pnn, det-mlp, det-ensemble, lstm or mdn.")] = "pe-ensemble",
+    epochs: Annotated[int, typer.Option(help="Maximum epochs (early stopping on validation NLL).")] = 300,
+    patience: Annotated[int, typer.Option(help="Epochs without improvement before stopping.")] = 30,
+    members: Annotated[int, typer.Option(help="Ensemble members.")] = 3,
+    layers: Annotated[int, typer.Option(help="Hidden layers.")] = 4,
+    width: Annotated[int, typer.Option(help="Neurons per hidden layer.")] = 128,
+    batch_size: Annotated[int, typer.Option(help="Batch size per member.")] = 64,
+    lr: Annotated[float, typer.Option(help="Adam learning rate.")] = 5e-4,
+    activation: Annotated[str, typer.Option(help="relu, tanh, sigmoid or silu.")] = "relu",
+    seed: Annotated[int, typer.Option(help="Seed of initialisation and batches.")] = 0,
+    split_seed: Annotated[int, typer.Option(help="Seed of the 70/10/20 episode split.")] = 0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the test metrics as one JSON object.")] = False,
+) -> None:
+    """Train a dynamics model (section 3.2) and save it with its test metrics."""
+    from mobipush.models import zoo
+    from mobipush.models.ensemble import EnsembleConfig
+    from mobipush.models.training import TrainConfig
+    from mobipush.models.workflow import train_model
+
+    if arch not in zoo.ARCHITECTURES or arch == "analytical":
+        raise BadInput(f"--arch {arch!r}: choose one of {', '.join(a for a in zoo.ARCHITECTURES if a != 'analytical')}")
+    ens = EnsembleConfig(members=members, layers=layers, width=width, activation=activation)
+    tc = TrainConfig(epochs=epochs, patience=patience, batch_size=batch_size, lr=lr, seed=seed)
+    with _progress_bar("training", epochs, quiet=as_json) as bar:
+        task = bar.add_task(f"training {arch}", total=epochs, info="")
+        model, result, metrics = train_model(
+            data, out, arch, ens, tc, split_seed,
+            progress=lambda e, v: bar.update(task, completed=e, info=f"best val NLL {v:.3f}"))
+    summary = {"out": str(out), "epochs": result.epochs, "interrupted": result.interrupted,
+               "best_validation": result.best_validation, "train_seconds": round(result.seconds, 1),
+               "position_error_mm_at_horizon": metrics.position_error_mm[-1],
+               "angle_error_deg_at_horizon": metrics.angle_error_deg[-1], "nll": metrics.nll,
+               "coverage": metrics.coverage}
+    if as_json:
+        _emit_json(summary)
+    else:
+        for key, value in summary.items():
+            typer.echo(f"{key:>30}: {value}")
+
+
+@app.command("evaluate-model")
+def evaluate_model_command(
+    data: Annotated[Path, typer.Option(help="Dataset folder (its test split is used).")],
+    model: Annotated[str, typer.Option(help="Checkpoint folder or 'default'.")] = "default",
+    horizon: Annotated[int, typer.Option(help="Open-loop prediction steps.")] = 20,
+    plot: Annotated[Path | None, typer.Option(help="Write the error figure (Figure 5.1) here.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Open-loop accuracy, NLL, calibration and speed of a dynamics model on held-out episodes."""
+    from mobipush.models.workflow import evaluate_model, load_model
+
+    if horizon < 1:
+        raise BadInput(f"--horizon={horizon} must be >= 1")
+    loaded = load_model(model)
+    result = evaluate_model(loaded, data, horizon)
+    if plot is not None:
+        from mobipush.models.plots import plot_errors
+
+        plot_errors([result], plot, title=f"{horizon}-step open-loop error on the test episodes")
+    if as_json:
+        _emit_json(result.to_dict())
+    else:
+        typer.echo(f"windows: {result.windows}")
+        typer.echo(f"position error at step {horizon}: {result.position_error_mm[-1]:.2f} mm")
+        typer.echo(f"angle error at step {horizon}: {result.angle_error_deg[-1]:.3f} deg")
+        typer.echo(f"NLL: {result.nll}  95% coverage: {result.coverage}")
+        typer.echo(f"inference: {result.inference_ms_per_batch} ms per batch of {result.inference_batch}")
+
+
+@app.command("compare-models")
+def compare_models_command(
+    data: Annotated[Path, typer.Option(help="Dataset folder.")],
+    out: Annotated[Path, typer.Option(help="Folder for models, table and figure; reruns skip finished ones.")],
+    archs: Annotated[str, typer.Option(help="Comma-separated architectures.")] = ",".join(
+        ["pe-ensemble", "pnn", "det-mlp", "det-ensemble", "lstm", "mdn", "analytical"]),
+    epochs: Annotated[int, typer.Option(help="Maximum epochs per network.")] = 300,
+    patience: Annotated[int, typer.Option(help="Early-stopping patience.")] = 30,
+    horizon: Annotated[int, typer.Option(help="Open-loop prediction steps.")] = 20,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the results as one JSON object.")] = False,
+) -> None:
+    """Appendix A: train and evaluate every architecture; writes comparison.md and comparison.png."""
+    from mobipush.data.dataset import atomic_write_bytes
+    from mobipush.models import zoo
+    from mobipush.models.plots import plot_errors
+    from mobipush.models.training import TrainConfig
+    from mobipush.models.workflow import compare_models, comparison_table
+
+    names = [a.strip() for a in archs.split(",") if a.strip()]
+    unknown = [a for a in names if a not in zoo.ARCHITECTURES]
+    if unknown or not names:
+        raise BadInput(f"--archs: unknown {unknown}; choose from {', '.join(zoo.ARCHITECTURES)}")
+    with _progress_bar("comparing", None, quiet=as_json) as bar:
+        task = bar.add_task("comparing", total=epochs, info="")
+        results = compare_models(data, out, names, TrainConfig(epochs=epochs, patience=patience), horizon,
+                                 progress=lambda n, e, v: bar.update(task, completed=e, description=n,
+                                                                     info=f"val {v:.3f}"))
+    table = comparison_table(results)
+    atomic_write_bytes(out / "comparison.md", table.encode())
+    plot_errors(results, out / "comparison.png", title="Appendix A: open-loop error by architecture")
+    if as_json:
+        _emit_json({"results": [r.to_dict() for r in results]})
+    else:
+        typer.echo(table)
+
+
+@app.command()
+def tune(
+    data: Annotated[Path, typer.Option(help="Dataset folder.")],
+    out: Annotated[Path, typer.Option(help="Folder for the trial log; reruns continue it.")],
+    strategy: Annotated[str, typer.Option(help="sequential (the thesis) or optuna.")] = "sequential",
+    trials: Annotated[int, typer.Option(help="Optuna trials.")] = 20,
+    epochs: Annotated[int, typer.Option(help="Maximum epochs per trial.")] = 100,
+    patience: Annotated[int, typer.Option(help="Early-stopping patience.")] = 15,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the best settings as one JSON object.")] = False,
+) -> None:
+    """Hyperparameter search over Table 3.2 (section 3.4), resumable."""
+    from mobipush.models.training import TrainConfig
+    from mobipush.models.workflow import optuna_search, sequential_search
+
+    tc = TrainConfig(epochs=epochs, patience=patience)
+
+    def report(name, value, score):
+        if not as_json:
+            typer.echo(f"{name}={value}: validation NLL {score:.4f}")
+
+    if strategy == "sequential":
+        summary = sequential_search(data, out, tc, progress=report)
+    elif strategy == "optuna":
+        summary = optuna_search(data, out, trials, tc, progress=report)
+    else:
+        raise BadInput(f"--strategy {strategy!r} must be sequential or optuna")
+    if as_json:
+        _emit_json(summary)
+    else:
+        typer.echo(f"best: {summary['best']} (validation NLL {summary['validation_nll']:.4f})")
+
+
 @app.command("bench-mppi")
 def bench_mppi_command(
     samples: Annotated[int, typer.Option("--samples", "-K", help="Sampled trajectories K.")] = 1024,

@@ -1,10 +1,16 @@
-"""Model checkpoints: a folder with ``weights.safetensors`` and ``config.json`` (no pickle)."""
+"""Model checkpoints: a folder with ``weights.safetensors`` and ``config.json`` (no pickle).
+
+``config.json`` holds the format version, the model kind and architecture, the weights' SHA-256 and
+free-form metadata: normalisation statistics live in the weights (as buffers), and training writes the
+data's manifest hash, the train/eval settings and the metrics there.
+"""
 
 from __future__ import annotations
 
 import hashlib
 import json
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -13,12 +19,18 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
 from mobipush.errors import InputError
+from mobipush.models.comparison import LSTMConfig, LSTMDynamics, MDNConfig, MixtureDensityNetwork
 from mobipush.models.ensemble import EnsembleConfig, GaussianEnsemble
 
-FORMAT = "mobipush-ensemble"
+FORMAT = "mobipush-model"
 FORMAT_VERSION = 1
 WEIGHTS_FILE = "weights.safetensors"
 CONFIG_FILE = "config.json"
+_KINDS = {
+    "ensemble": (GaussianEnsemble, EnsembleConfig),
+    "lstm": (LSTMDynamics, LSTMConfig),
+    "mdn": (MixtureDensityNetwork, MDNConfig),
+}
 
 
 class CheckpointError(InputError):
@@ -29,25 +41,31 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def save(model: GaussianEnsemble, directory: str | Path, metadata: dict | None = None) -> Path:
+def save(model, directory: str | Path, metadata: dict | None = None) -> Path:
     """Write ``model`` to ``directory`` atomically (a temporary folder, then renamed into place)."""
+    if model.kind not in _KINDS:
+        raise CheckpointError(f"models of kind {model.kind!r} have no weights to save")
     directory = Path(directory)
     directory.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
-    tensors = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
-    save_file(tensors, str(tmp / WEIGHTS_FILE))
-    config = {"format": FORMAT, "version": FORMAT_VERSION, "architecture": model.config.to_dict(),
-              "weights_sha256": _sha256(tmp / WEIGHTS_FILE), "metadata": metadata or {}}
-    (tmp / CONFIG_FILE).write_text(json.dumps(config, indent=2))
-    if directory.exists():
-        old = directory.with_name(directory.name + ".old")
-        os.replace(directory, old)
-        os.replace(tmp, directory)
-        for f in old.iterdir():
-            f.unlink()
-        old.rmdir()
-    else:
-        os.replace(tmp, directory)
+    try:
+        tensors = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
+        save_file(tensors, str(tmp / WEIGHTS_FILE))
+        config = {"format": FORMAT, "version": FORMAT_VERSION, "kind": model.kind,
+                  "architecture": model.config.to_dict(), "weights_sha256": _sha256(tmp / WEIGHTS_FILE),
+                  "metadata": metadata or {}}
+        (tmp / CONFIG_FILE).write_text(json.dumps(config, indent=2, sort_keys=True) + "\n")
+        if directory.exists():
+            old = directory.with_name(f".{directory.name}.old")
+            shutil.rmtree(old, ignore_errors=True)
+            os.replace(directory, old)
+            os.replace(tmp, directory)
+            shutil.rmtree(old)
+        else:
+            os.replace(tmp, directory)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
     return directory
 
 
@@ -64,10 +82,12 @@ def read_config(directory: str | Path) -> dict:
         raise CheckpointError(f"checkpoint {path} is not a {FORMAT} checkpoint")
     if config.get("version") != FORMAT_VERSION:
         raise CheckpointError(f"checkpoint {path} has version {config.get('version')}, expected {FORMAT_VERSION}")
+    if config.get("kind") not in _KINDS:
+        raise CheckpointError(f"checkpoint {path} has unknown model kind {config.get('kind')!r}")
     return config
 
 
-def load(directory: str | Path, device: str | torch.device = "cpu") -> GaussianEnsemble:
+def load(directory: str | Path, device: str | torch.device = "cpu"):
     """Load a checkpoint written by :func:`save`.
 
     Raises:
@@ -80,14 +100,16 @@ def load(directory: str | Path, device: str | torch.device = "cpu") -> GaussianE
         raise CheckpointError(f"checkpoint {directory}: {WEIGHTS_FILE} is missing")
     if _sha256(weights) != config.get("weights_sha256"):
         raise CheckpointError(f"checkpoint {weights} does not match its recorded hash (truncated or modified)")
+    cls, config_cls = _KINDS[config["kind"]]
     try:
-        arch = EnsembleConfig(**config["architecture"])
+        model = cls(config_cls(**config["architecture"]))
     except (TypeError, KeyError, InputError) as err:
         raise CheckpointError(f"checkpoint {directory}: bad architecture in {CONFIG_FILE}: {err}") from None
-    model = GaussianEnsemble(arch)
     try:
         model.load_state_dict(load_file(str(weights)))
     except (SafetensorError, RuntimeError, OSError) as err:
         raise CheckpointError(f"checkpoint {weights} does not fit its architecture: {err}") from None
     model.metadata = config.get("metadata", {})
+    for p in model.parameters():
+        p.requires_grad_(False)
     return model.to(device).eval()

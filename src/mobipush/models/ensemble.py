@@ -206,9 +206,9 @@ class GaussianEnsemble(nn.Module):
 
     # ---------------------------------------------------------------- training protocol
 
-    def fit_normalisation(self, inputs, targets) -> None:
-        """Set the normalisation statistics from training inputs ``(N, in)`` and targets ``(N, out)``."""
-        x, y = torch.as_tensor(inputs, dtype=torch.float32), torch.as_tensor(targets, dtype=torch.float32)
+    def fit_normalisation(self, data) -> None:
+        """Set the normalisation statistics from training :class:`~mobipush.models.features.Transitions`."""
+        x, y = torch.as_tensor(data.inputs, dtype=torch.float32), torch.as_tensor(data.targets, dtype=torch.float32)
         self.set_normalisation(x.mean(0), x.std(0), y.mean(0), y.std(0))
 
     def _normalise(self, inputs, targets) -> tuple[torch.Tensor, torch.Tensor]:
@@ -217,9 +217,9 @@ class GaussianEnsemble(nn.Module):
         y = torch.as_tensor(targets, dtype=torch.float32, device=dev)
         return (x - self.input_mean) / self.input_std, (y - self.output_mean) / self.output_std
 
-    def batch_losses(self, inputs, targets, batch_size: int, rng: np.random.Generator):
+    def batch_losses(self, data, batch_size: int, rng: np.random.Generator):
         """Yield per-member losses ``(M,)`` over one epoch; each member draws its own bootstrap sample."""
-        z, t = self._normalise(inputs, targets)
+        z, t = self._normalise(data.inputs, data.targets)
         n = len(z)
         order = torch.as_tensor(rng.integers(0, n, size=(self.members, n)), device=z.device)
         for start in range(0, n, batch_size):
@@ -227,9 +227,9 @@ class GaussianEnsemble(nn.Module):
             yield self.member_loss(z[idx], t[idx])
 
     @torch.no_grad()
-    def validation_losses(self, inputs, targets) -> torch.Tensor:
+    def validation_losses(self, data) -> torch.Tensor:
         """Per-member validation NLL (or MSE), without the bound penalty: ``(M,)``."""
-        z, t = self._normalise(inputs, targets)
+        z, t = self._normalise(data.inputs, data.targets)
         mean, logvar = self.normalised_forward(z)
         if not self.config.probabilistic:
             return ((mean - t) ** 2).mean(dim=(1, 2))

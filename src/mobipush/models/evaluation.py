@@ -4,11 +4,18 @@ From every test transition that starts at least ``horizon`` contact steps of one
 predicts the object ``horizon`` steps ahead by composing its predicted changes the way the MPPI does
 (eq 3.15), fed with the recorded robot states and commands. Errors are measured against the recorded
 object states.
+
+Calibration (``coverage``): the share of true positions at step H inside the predicted 95% ellipse.
+The per-step predicted variances must be accumulated over the horizon. Treating the step errors as
+independent (variances add) assumes the wrong noise: the friction that makes pushing stochastic is
+drawn per episode and drifts slowly (:class:`~mobipush.world.FrictionVariability`), so one rollout's
+step errors are strongly correlated and their standard deviations add instead. We report both;
+``coverage`` uses the correlated accumulation. (On the shipped model: one-step coverage 0.97, 20-step
+coverage 0.98 correlated, 0.45 independent.)
 """
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import asdict, dataclass
 
@@ -37,6 +44,8 @@ class Evaluation:
     angle_error_std_deg: list[float]
     nll: float | None
     coverage: float | None
+    coverage_independent: float | None
+    one_step_coverage: float | None
     inference_ms_per_batch: float
     inference_batch: int
 
@@ -59,11 +68,13 @@ def rollout_windows(data: Transitions, horizon: int) -> np.ndarray:
 
 
 def open_loop_rollout(model, data: Transitions, starts: np.ndarray, horizon: int, device: str = "cpu"):
-    """Predicted object states ``(W, H, 6)`` and accumulated position variances ``(W, H, 2)`` (or None)."""
+    """Predicted object states ``(W, H, 6)`` and accumulated position variances, correlated and independent
+    (each ``(W, H, 2)``, or None for models without variance)."""
     obj = torch.as_tensor(data.obj[starts], dtype=torch.float32, device=device)
     hidden = model.initial_hidden(len(starts))
-    states, variances = [], []
+    states, variances, stds = [], [], []
     pos_var = torch.zeros(len(starts), 2, device=device)
+    pos_std = torch.zeros(len(starts), 2, device=device)
     has_var = True
     for k in range(horizon):
         idx = starts + k
@@ -72,11 +83,17 @@ def open_loop_rollout(model, data: Transitions, starts: np.ndarray, horizon: int
         if var is None:
             has_var = False
         else:
-            pos_var = pos_var + rotate_variance(var, obj[:, 2])[:, 0:2]
+            step_var = rotate_variance(var, obj[:, 2])[:, 0:2]
+            pos_var = pos_var + step_var
+            pos_std = pos_std + step_var.sqrt()
         obj = apply_object_delta(obj, mean)
         states.append(obj)
         variances.append(pos_var.clone())
-    return torch.stack(states, 1).cpu().numpy(), (torch.stack(variances, 1).cpu().numpy() if has_var else None)
+        stds.append(pos_std.clone())
+    if not has_var:
+        return torch.stack(states, 1).cpu().numpy(), None, None
+    return (torch.stack(states, 1).cpu().numpy(), (torch.stack(stds, 1) ** 2).cpu().numpy(),
+            torch.stack(variances, 1).cpu().numpy())
 
 
 def evaluate(model, data: Transitions, horizon: int = 20, name: str | None = None, device: str = "cpu",
@@ -85,20 +102,23 @@ def evaluate(model, data: Transitions, horizon: int = 20, name: str | None = Non
     starts = rollout_windows(data, horizon)
     if len(starts) == 0:
         raise InputError(f"no test window of {horizon} consecutive contact steps in the data")
-    predicted, pos_var = open_loop_rollout(model, data, starts, horizon, device)
+    predicted, pos_var, pos_var_independent = open_loop_rollout(model, data, starts, horizon, device)
     idx = starts[:, None] + np.arange(horizon)[None, :]
     truth = data.next_obj[idx]  # (W, H, 6)
     pos_err = 1e3 * np.linalg.norm(predicted[..., 0:2] - truth[..., 0:2], axis=-1)
     ang_err = np.degrees(np.abs(wrap_angle(predicted[..., 2] - truth[..., 2])))
-    coverage = None
+    coverage = coverage_independent = None
     if pos_var is not None:
-        d2 = ((predicted[:, -1, 0:2] - truth[:, -1, 0:2]) ** 2 / np.maximum(pos_var[:, -1], 1e-12)).sum(-1)
-        coverage = float(np.mean(d2 <= CHI2_2DOF_95))
+        err2 = (predicted[:, -1, 0:2] - truth[:, -1, 0:2]) ** 2
+        coverage = float(np.mean((err2 / np.maximum(pos_var[:, -1], 1e-12)).sum(-1) <= CHI2_2DOF_95))
+        d2 = (err2 / np.maximum(pos_var_independent[:, -1], 1e-12)).sum(-1)
+        coverage_independent = float(np.mean(d2 <= CHI2_2DOF_95))
     return Evaluation(
         model=name or getattr(model, "kind", type(model).__name__), horizon=horizon, windows=len(starts),
         position_error_mm=pos_err.mean(0).round(3).tolist(), angle_error_deg=ang_err.mean(0).round(4).tolist(),
         position_error_std_mm=pos_err.std(0).round(3).tolist(), angle_error_std_deg=ang_err.std(0).round(4).tolist(),
-        nll=one_step_nll(model, data, device), coverage=coverage,
+        nll=one_step_nll(model, data, device), coverage=coverage, coverage_independent=coverage_independent,
+        one_step_coverage=one_step_coverage(model, data, device),
         inference_ms_per_batch=inference_time_ms(model, inference_batch, device), inference_batch=inference_batch,
     )
 
@@ -112,6 +132,18 @@ def one_step_nll(model, data: Transitions, device: str = "cpu") -> float | None:
         return None
     target = torch.as_tensor(data.targets, dtype=torch.float32, device=device)
     return float(gaussian_nll(mean, torch.log(var.clamp(min=1e-12)), target).mean())
+
+
+@torch.no_grad()
+def one_step_coverage(model, data: Transitions, device: str = "cpu") -> float | None:
+    """Share of true one-step position changes inside the predicted 95% ellipse."""
+    inputs = torch.as_tensor(data.inputs, dtype=torch.float32, device=device)
+    mean, var, _ = model.rollout_step(inputs, model.initial_hidden(len(inputs)))
+    if var is None:
+        return None
+    target = torch.as_tensor(data.targets, dtype=torch.float32, device=device)
+    d2 = ((mean[:, 0:2] - target[:, 0:2]) ** 2 / var[:, 0:2].clamp(min=1e-12)).sum(-1)
+    return float((d2 <= CHI2_2DOF_95).float().mean())
 
 
 def inference_time_ms(model, batch: int, device: str = "cpu", repeats: int = 20) -> float:
@@ -135,5 +167,5 @@ def final_errors(result: Evaluation) -> tuple[float, float]:
     return result.position_error_mm[-1], result.angle_error_deg[-1]
 
 
-__all__ = ["CHI2_2DOF_95", "Evaluation", "evaluate", "final_errors", "inference_time_ms", "one_step_nll",
-           "open_loop_rollout", "rollout_windows", "math"]
+__all__ = ["CHI2_2DOF_95", "Evaluation", "evaluate", "final_errors", "inference_time_ms", "one_step_coverage",
+           "one_step_nll", "open_loop_rollout", "rollout_windows"]

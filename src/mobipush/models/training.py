@@ -76,7 +76,7 @@ def fit(model, train: Transitions, validation: Transitions, config: TrainConfig 
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
     model.to(config.device).train()
-    model.fit_normalisation(train.inputs, train.targets)
+    model.fit_normalisation(train)
     optimiser = torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     members = model.members
     best = [math.inf] * members
@@ -88,12 +88,12 @@ def fit(model, train: Transitions, validation: Transitions, config: TrainConfig 
     try:
         for epoch in range(1, config.epochs + 1):
             model.train()
-            for losses in model.batch_losses(train.inputs, train.targets, config.batch_size, rng):
+            for losses in model.batch_losses(train, config.batch_size, rng):
                 optimiser.zero_grad(set_to_none=True)
                 losses.sum().backward()
                 optimiser.step()
             model.eval()
-            val = model.validation_losses(validation.inputs, validation.targets).tolist()
+            val = model.validation_losses(validation).tolist()
             history.append(float(np.mean(val)))
             for m, v in enumerate(val):
                 if v < best[m]:

@@ -1,0 +1,42 @@
+"""Figures of model accuracy (Figure 5.1 / A.1): mean +- std error per prediction step."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from mobipush.models.evaluation import Evaluation  # noqa: E402
+
+
+def plot_errors(results: Sequence[Evaluation], path: str | Path, title: str | None = None) -> Path:
+    """Position and angle error against the prediction step for one or more models, saved to ``path``."""
+    path = Path(path)
+    fig, (ax_p, ax_a) = plt.subplots(1, 2, figsize=(11, 4))
+    for r in results:
+        steps = np.arange(1, r.horizon + 1)
+        for ax, mean, std in ((ax_p, r.position_error_mm, r.position_error_std_mm),
+                              (ax_a, r.angle_error_deg, r.angle_error_std_deg)):
+            mean, std = np.asarray(mean), np.asarray(std)
+            ax.plot(steps, mean, marker="o", ms=3, label=r.model)
+            ax.fill_between(steps, np.maximum(mean - std, 0), mean + std, alpha=0.15)
+    ax_p.set_ylabel("position error [mm]")
+    ax_a.set_ylabel("angle error [deg]")
+    for ax in (ax_p, ax_a):
+        ax.set_xlabel("prediction step (0.1 s)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    fig.savefig(tmp, dpi=120)
+    plt.close(fig)
+    tmp.replace(path)
+    return path

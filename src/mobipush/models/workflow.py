@@ -1,0 +1,208 @@
+"""End-to-end model workflows behind the CLI: train, evaluate, compare architectures, search hyperparameters."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+from mobipush.data import Dataset, manifest_hash
+from mobipush.data.dataset import atomic_write_bytes
+from mobipush.errors import InputError
+from mobipush.models import zoo
+from mobipush.models.checkpoint import load, save
+from mobipush.models.ensemble import EnsembleConfig
+from mobipush.models.evaluation import Evaluation, evaluate
+from mobipush.models.features import Transitions, load_transitions
+from mobipush.models.training import TrainConfig, TrainResult, fit
+
+DEFAULT_MODEL_DIR = Path(__file__).resolve().parents[3] / "assets" / "models" / "box-sim"
+
+
+@dataclass(frozen=True)
+class SplitData:
+    train: Transitions
+    validation: Transitions
+    test: Transitions
+
+
+def split_data(dataset: Dataset, split_seed: int = 0) -> SplitData:
+    """Preprocessed transitions of the 70/10/20 episode split."""
+    split = dataset.split(split_seed)
+    return SplitData(*(load_transitions(dataset, ids) for ids in (split.train, split.validation, split.test)))
+
+
+def train_model(data_dir: str | Path, out: str | Path, architecture: str = "pe-ensemble",
+                ensemble: EnsembleConfig | None = None, train: TrainConfig | None = None, split_seed: int = 0,
+                horizon: int = 20, progress=None) -> tuple[object, TrainResult, Evaluation | None]:
+    """Train one architecture on the train split, early-stop on validation, evaluate on test, save."""
+    dataset = Dataset.open(data_dir)
+    data = split_data(dataset, split_seed)
+    model = zoo.build(architecture, dataset.manifest, ensemble)
+    result = None
+    if architecture != "analytical":
+        result = fit(model, data.train, data.validation, zoo.train_config(architecture, train), progress=progress)
+    metrics = evaluate(model, data.test, horizon, architecture)
+    if architecture != "analytical":
+        save(model, out, metadata={
+            "architecture": architecture, "data": str(data_dir), "data_manifest_sha256": manifest_hash(data_dir),
+            "split_seed": split_seed, "train": zoo.train_config(architecture, train).to_dict(),
+            "training": asdict(result) | {"history": result.history[-5:]},
+            "test": metrics.to_dict(), "frames": "inputs eq 3.9 in the object frame; targets the object-frame change",
+            "object": dataset.manifest["object"],
+        })
+    return model, result, metrics
+
+
+def load_model(spec: str | Path, device: str = "cpu"):
+    """``default`` (the shipped model) or a checkpoint folder."""
+    if str(spec) == "default":
+        return load(DEFAULT_MODEL_DIR, device)
+    return load(spec, device)
+
+
+def evaluate_model(model, data_dir: str | Path, horizon: int = 20, split_seed: int | None = None) -> Evaluation:
+    """Evaluate on the test split (the model's own split seed when it was trained on this dataset)."""
+    dataset = Dataset.open(data_dir)
+    meta = getattr(model, "metadata", {}) or {}
+    if split_seed is None:
+        same = meta.get("data_manifest_sha256") == manifest_hash(data_dir)
+        split_seed = int(meta.get("split_seed", 0)) if same else 0
+    test = load_transitions(dataset, dataset.split(split_seed).test)
+    return evaluate(model, test, horizon, meta.get("architecture", getattr(model, "kind", "model")))
+
+
+def compare_models(data_dir: str | Path, out: str | Path, architectures=tuple(zoo.ARCHITECTURES),
+                   train: TrainConfig | None = None, horizon: int = 20, progress=None) -> list[Evaluation]:
+    """Appendix A: train and evaluate every architecture on one dataset; resumable per architecture."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    results = []
+    for name in architectures:
+        done = out / f"{name}.json"
+        if done.is_file():
+            results.append(Evaluation(**json.loads(done.read_text())))
+            continue
+        _, _, metrics = train_model(data_dir, out / "models" / name, name, train=train, horizon=horizon,
+                                    progress=(lambda e, v, n=name: progress(n, e, v)) if progress else None)
+        atomic_write_bytes(done, json.dumps(metrics.to_dict(), indent=2).encode())
+        results.append(metrics)
+    return results
+
+
+def comparison_table(results: list[Evaluation]) -> str:
+    """Markdown table of Appendix A: 20-step errors, NLL, coverage and inference time per architecture."""
+    lines = [
+        f"| model | {results[0].horizon}-step position error [mm] | angle error [deg] | NLL | 95% coverage | "
+        f"inference [ms / {results[0].inference_batch}] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in results:
+        nll = "-" if r.nll is None else f"{r.nll:.2f}"  # noqa: E501
+        cov = "-" if r.coverage is None else f"{r.coverage:.2f}"
+        lines.append(f"| {r.model} | {r.position_error_mm[-1]:.1f} +- {r.position_error_std_mm[-1]:.1f} | "
+                     f"{r.angle_error_deg[-1]:.2f} +- {r.angle_error_std_deg[-1]:.2f} | {nll} | {cov} | "
+                     f"{r.inference_ms_per_batch:.2f} |")
+    return "\n".join(lines) + "\n"
+
+
+# Table 3.2, searched one parameter at a time in this order (section 3.4)
+SEARCH_SPACE: dict[str, list] = {
+    "width": [128, 256],
+    "batch_size": [32, 64],
+    "lr": [1e-4, 5e-4],
+    "layers": [3, 4],
+    "members": [3, 6, 12],
+    "activation": ["relu", "sigmoid"],
+}
+DEFAULTS = {"width": 128, "batch_size": 64, "lr": 5e-4, "layers": 4, "members": 3, "activation": "relu"}
+
+
+def _configs(params: dict, base_train: TrainConfig) -> tuple[EnsembleConfig, TrainConfig]:
+    ens = EnsembleConfig(members=params["members"], layers=params["layers"], width=params["width"],
+                         activation=params["activation"])
+    return ens, replace(base_train, batch_size=params["batch_size"], lr=params["lr"])
+
+
+def _trial(dataset: Dataset, data: SplitData, params: dict, base_train: TrainConfig) -> float:
+    ens, tc = _configs(params, base_train)
+    model = zoo.build("pe-ensemble", dataset.manifest, ens)
+    result = fit(model, data.train, data.validation, tc)
+    return float(sum(result.best_validation) / len(result.best_validation))
+
+
+def sequential_search(data_dir: str | Path, out: str | Path, train: TrainConfig | None = None,
+                      progress=None) -> dict:
+    """The thesis's search: vary one parameter, keep its best value, move on. Resumable: finished trials
+    are kept in ``out/trials.jsonl`` and not run again."""
+    train = train or TrainConfig()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    log = out / "trials.jsonl"
+    done = {}
+    if log.is_file():
+        for line in log.read_text().splitlines():
+            if line.strip():
+                rec = json.loads(line)
+                done[json.dumps(rec["params"], sort_keys=True)] = rec["validation_nll"]
+    dataset = Dataset.open(data_dir)
+    data = split_data(dataset)
+    best = dict(DEFAULTS)
+    for name, values in SEARCH_SPACE.items():
+        scores = {}
+        for value in values:
+            params = {**best, name: value}
+            key = json.dumps(params, sort_keys=True)
+            if key not in done:
+                done[key] = _trial(dataset, data, params, train)
+                with open(log, "a") as f:
+                    f.write(json.dumps({"params": params, "validation_nll": done[key]}) + "\n")
+            scores[value] = done[key]
+            if progress:
+                progress(name, value, done[key])
+        best[name] = min(scores, key=scores.get)
+    summary = {"strategy": "sequential", "best": best, "validation_nll": done[json.dumps(best, sort_keys=True)],
+               "trials": len(done)}
+    atomic_write_bytes(out / "best.json", json.dumps(summary, indent=2).encode())
+    return summary
+
+
+def optuna_search(data_dir: str | Path, out: str | Path, trials: int = 20, train: TrainConfig | None = None,
+                  progress=None) -> dict:
+    """Optuna TPE over the same space; the study lives in ``out/optuna.db`` and resumes from it."""
+    try:
+        import optuna
+    except ImportError:
+        raise InputError("the optuna strategy needs optuna: pip install 'mobipush[all]'") from None
+    train = train or TrainConfig()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    dataset = Dataset.open(data_dir)
+    data = split_data(dataset)
+    study = optuna.create_study(study_name="mobipush", storage=f"sqlite:///{out / 'optuna.db'}", load_if_exists=True,
+                                sampler=optuna.samplers.TPESampler(seed=train.seed))
+
+    def objective(trial):
+        params = {name: trial.suggest_categorical(name, values) for name, values in SEARCH_SPACE.items()}
+        score = _trial(dataset, data, params, train)
+        if progress:
+            progress("trial", trial.number, score)
+        return score
+
+    remaining = max(trials - len(study.trials), 0)
+    study.optimize(objective, n_trials=remaining)
+    summary = {"strategy": "optuna", "best": study.best_params, "validation_nll": study.best_value,
+               "trials": len(study.trials)}
+    atomic_write_bytes(out / "best.json", json.dumps(summary, indent=2).encode())
+    return summary
+
+
+def default_model(device: str = "cpu"):
+    """The shipped model: a 3-member probabilistic ensemble trained on the shipped dataset."""
+    if not (DEFAULT_MODEL_DIR / "config.json").is_file():
+        raise InputError(f"the shipped model is missing from {DEFAULT_MODEL_DIR}")
+    return load(DEFAULT_MODEL_DIR, device)
+
+
+__all__ = ["DEFAULT_MODEL_DIR", "SEARCH_SPACE", "compare_models", "comparison_table", "default_model",
+           "evaluate_model", "load_model", "optuna_search", "sequential_search", "split_data", "train_model"]
