@@ -81,3 +81,53 @@ def test_shipped_dataset_is_valid():
 
     data = Dataset.open(Path(__file__).parents[1] / "assets" / "datasets" / "box-sim")
     assert len(data.episodes) == 422 and data.manifest["seed"] == 0 and data.manifest["complete"]
+
+
+@pytest.fixture(scope="module")
+def tiny_data(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tiny") / "ds"
+    proc = run_cli("collect", "--out", str(out), "--episodes", "12", "--seed", "5", "--workers", "1")
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+def test_train_and_evaluate_cli(tiny_data, tmp_path):
+    out = tmp_path / "model"
+    proc = run_cli("train", "--data", str(tiny_data), "--out", str(out), "--epochs", "2", "--layers", "2",
+                   "--width", "32", "--json")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert summary["epochs"] == 2 and (out / "weights.safetensors").is_file()
+    proc = run_cli("evaluate-model", "--model", str(out), "--data", str(tiny_data), "--horizon", "5",
+                   "--plot", str(tmp_path / "err.png"), "--json")
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert len(result["position_error_mm"]) == 5 and len(result["angle_error_deg"]) == 5
+    assert (tmp_path / "err.png").stat().st_size > 1000
+    proc = run_cli("train", "--data", str(tiny_data), "--out", str(tmp_path / "bad"), "--lr", "-1")
+    assert proc.returncode == 2 and "lr" in proc.stderr and not (tmp_path / "bad").exists()
+
+
+def test_compare_models_cli_resumes(tiny_data, tmp_path):
+    out = tmp_path / "cmp"
+    args = ("compare-models", "--data", str(tiny_data), "--out", str(out), "--archs", "det-mlp,analytical",
+            "--epochs", "1", "--horizon", "5")
+    proc = run_cli(*args)
+    assert proc.returncode == 0, proc.stderr
+    table = (out / "comparison.md").read_text()
+    assert "det-mlp" in table and "analytical" in table and (out / "comparison.png").is_file()
+    stamp = (out / "det-mlp.json").stat().st_mtime_ns
+    assert run_cli(*args).returncode == 0
+    assert (out / "det-mlp.json").stat().st_mtime_ns == stamp  # finished architectures are not redone
+
+
+def test_tune_cli_sequential_resumes(tiny_data, tmp_path):
+    args = ("tune", "--data", str(tiny_data), "--out", str(tmp_path / "hp"), "--epochs", "1", "--json")
+    proc = run_cli(*args)
+    assert proc.returncode == 0, proc.stderr
+    best = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert set(best["best"]) == {"width", "batch_size", "lr", "layers", "members", "activation"}
+    trials = (tmp_path / "hp" / "trials.jsonl").read_text().splitlines()
+    assert len(trials) == best["trials"] == 8
+    run_cli(*args)
+    assert len((tmp_path / "hp" / "trials.jsonl").read_text().splitlines()) == 8

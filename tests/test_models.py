@@ -1,0 +1,217 @@
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from mobipush.data import Dataset
+from mobipush.geometry import apply_object_delta
+from mobipush.models import (
+    CheckpointError,
+    EnsembleConfig,
+    GaussianEnsemble,
+    LSTMDynamics,
+    MixtureDensityNetwork,
+    QuasiStaticPushModel,
+    default_model,
+    ensemble_moments,
+    gaussian_nll,
+    load,
+    save,
+)
+from mobipush.models.analytical import mean_support_distance
+from mobipush.models.evaluation import evaluate, rollout_windows
+from mobipush.models.features import load_transitions, object_targets
+from mobipush.models.training import TrainConfig, fit
+from mobipush.world.objects import CYLINDER, THESIS_BOX
+
+DATA = Path(__file__).parents[1] / "assets" / "datasets" / "box-sim"
+
+
+@pytest.fixture(scope="module")
+def dataset():
+    return Dataset.open(DATA)
+
+
+@pytest.fixture(scope="module")
+def test_split(dataset):
+    return load_transitions(dataset, dataset.split(0).test)
+
+
+def test_targets_compose_back_to_the_trajectory(test_split):
+    # eq 3.14-3.15: the true object-frame change, mapped back to W and added, gives the next state
+    rebuilt = apply_object_delta(test_split.obj, object_targets(test_split.obj, test_split.next_obj))
+    np.testing.assert_allclose(rebuilt, test_split.next_obj, atol=1e-9)
+
+
+class Oracle:
+    """Predicts the recorded change: an open-loop rollout with it must reproduce the recorded trajectory."""
+
+    kind = "oracle"
+
+    def __init__(self, data, starts):
+        self.data, self.starts, self.k = data, starts, 0
+
+    def initial_hidden(self, batch):
+        self.k = 0
+        return None
+
+    def rollout_step(self, inputs, hidden=None):
+        if len(inputs) != len(self.starts):  # NLL and timing calls
+            return torch.zeros(len(inputs), 6), None, None
+        targets = torch.as_tensor(self.data.targets[self.starts + self.k], dtype=torch.float32)
+        self.k += 1
+        return targets, None, None
+
+
+def test_model_predicting_true_change_has_zero_rollout_error(test_split):
+    starts = rollout_windows(test_split, 20)
+    result = evaluate(Oracle(test_split, starts), test_split, 20)
+    assert max(result.position_error_mm) < 1e-3 and max(result.angle_error_deg) < 1e-3
+
+
+def test_gaussian_nll_hand_computed():
+    value = gaussian_nll(torch.tensor(0.0), torch.tensor(math.log(4.0)), torch.tensor(2.0))
+    assert value.item() == pytest.approx(0.5 * (math.log(4.0) + 1.0 + math.log(2 * math.pi)))
+
+
+def test_ensemble_moments_eq_3_4_3_5():
+    means = torch.tensor([[1.0, 0.0], [3.0, 0.0], [2.0, 3.0]])
+    variances = torch.tensor([[0.5, 1.0], [1.5, 1.0], [1.0, 1.0]])
+    mu, var = ensemble_moments(means, variances)
+    np.testing.assert_allclose(mu.numpy(), [2.0, 1.0])
+    # (0.5+1 + 1.5+9 + 1+4)/3 - 4 = 11/3 - ... computed per column by hand:
+    np.testing.assert_allclose(var.numpy(), [(1.5 + 10.5 + 5.0) / 3 - 4.0, (1 + 1 + 10) / 3 - 1.0], rtol=1e-6)
+
+
+def test_shipped_model_meets_accuracy_and_calibration_goals(test_split):
+    model = default_model()
+    result = evaluate(model, test_split, 20)
+    assert result.position_error_mm[-1] <= 20.0 and result.angle_error_deg[-1] <= 1.5
+    assert 0.85 <= result.coverage <= 0.99
+    assert model.metadata["data_manifest_sha256"]
+
+
+def test_variance_grows_away_from_the_data(test_split):
+    model = default_model()
+    near = torch.as_tensor(test_split.inputs[:500], dtype=torch.float32)
+    far = near.clone()
+    far[:, 1] += 0.6  # robot 60 cm to the side of the object: never in the data
+    far[:, 9] += 0.4  # and commanded faster than the limits allow
+    pred_near = model.predict(test_split.robot[:500], test_split.obj[:500], test_split.command[:500])
+    mu_n, var_n = ensemble_moments(*model.shared_forward(near))
+    mu_f, var_f = ensemble_moments(*model.shared_forward(far))
+    assert var_f[:, 0:2].mean() > 5 * var_n[:, 0:2].mean()
+    assert pred_near.epistemic.shape == (500, 6) and torch.all(pred_near.variance >= pred_near.epistemic - 1e-12)
+
+
+def test_predict_api_batched_world_frame():
+    model = default_model()
+    robot = np.tile([-0.66, 0.0, 0.0, 0.3, 0.0], (4, 3, 1))
+    obj = np.zeros((4, 3, 6))
+    command = np.tile([0.3, 0.0], (4, 3, 1))
+    pred = model.predict(robot, obj, command)
+    assert pred.next_object.shape == (4, 3, 6)
+    # pushing straight ahead at 0.3 m/s moves the object forward by about 3 cm in 0.1 s
+    assert 0.005 < float(pred.mean[0, 0, 0]) < 0.05 and abs(float(pred.mean[0, 0, 1])) < 0.01
+    # the same push seen in a rotated world frame is the rotated prediction
+    theta = 0.7
+    rot = lambda v: np.stack([np.cos(theta) * v[..., 0] - np.sin(theta) * v[..., 1],  # noqa: E731
+                              np.sin(theta) * v[..., 0] + np.cos(theta) * v[..., 1]], -1)
+    robot_r = robot.copy()
+    robot_r[..., 0:2] = rot(robot[..., 0:2])
+    robot_r[..., 2] += theta
+    obj_r = obj.copy()
+    obj_r[..., 2] = theta
+    pred_r = model.predict(robot_r, obj_r, command)
+    np.testing.assert_allclose(pred_r.mean[..., 0:2].numpy(), rot(pred.mean[..., 0:2].numpy()), atol=1e-6)
+
+
+@pytest.mark.parametrize("make", [lambda: GaussianEnsemble(EnsembleConfig(members=2, layers=2, width=16)),
+                                  lambda: MixtureDensityNetwork(), lambda: LSTMDynamics()])
+def test_save_load_round_trip(tmp_path, make):
+    model = make()
+    save(model, tmp_path / "ckpt", metadata={"x": 1})
+    loaded = load(tmp_path / "ckpt")
+    x = torch.randn(7, 12)
+    a, b = model.rollout_step(x, model.initial_hidden(7)), loaded.rollout_step(x, loaded.initial_hidden(7))
+    torch.testing.assert_close(a[0], b[0])
+    assert loaded.metadata == {"x": 1}
+
+
+def test_corrupt_checkpoints_rejected(tmp_path):
+    model = GaussianEnsemble(EnsembleConfig(members=2, layers=2, width=16))
+    save(model, tmp_path / "c")
+    config = json.loads((tmp_path / "c" / "config.json").read_text())
+    config["architecture"]["width"] = 32
+    (tmp_path / "c" / "config.json").write_text(json.dumps(config))
+    with pytest.raises(CheckpointError, match="does not fit"):
+        load(tmp_path / "c")
+    (tmp_path / "c" / "config.json").write_text("{")
+    with pytest.raises(CheckpointError, match="JSON"):
+        load(tmp_path / "c")
+    save(model, tmp_path / "t")
+    weights = tmp_path / "t" / "weights.safetensors"
+    weights.write_bytes(weights.read_bytes()[:50])
+    with pytest.raises(CheckpointError, match="hash"):
+        load(tmp_path / "t")
+    proc = subprocess.run([sys.executable, "-m", "mobipush.cli", "evaluate-model", "--model", str(tmp_path / "t"),
+                           "--data", str(DATA)], capture_output=True, text=True)
+    assert proc.returncode == 2 and "hash" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_training_improves_and_keeps_best_member_weights(dataset):
+    split = dataset.split(0)
+    train = load_transitions(dataset, split.train[:60])
+    val = load_transitions(dataset, split.validation[:10])
+    model = GaussianEnsemble(EnsembleConfig(members=2, layers=2, width=32))
+    result = fit(model, train, val, TrainConfig(epochs=6, patience=6, lr=2e-3))
+    assert result.history[-1] < result.history[0]
+    after = model.validation_losses(val).tolist()
+    np.testing.assert_allclose(after, result.best_validation, rtol=1e-5)
+
+
+def test_analytical_sticking_hand_computed():
+    model = QuasiStaticPushModel(THESIS_BOX, pusher_friction=0.2)
+    c2 = model.c**2
+    p = torch.tensor([[-0.16, 0.1]])
+    n = torch.tensor([[1.0, 0.0]])
+    v_p = torch.tensor([[0.3 * math.cos(0.35), 0.3 * math.sin(0.35)]])  # 20 deg: inside the motion cone
+    twist = model.object_twist(p, n, v_p)[0].numpy()
+    px, py, vpx, vpy = -0.16, 0.1, float(v_p[0, 0]), float(v_p[0, 1])
+    den = c2 + px**2 + py**2
+    vx = ((c2 + px**2) * vpx + px * py * vpy) / den
+    vy = (px * py * vpx + (c2 + py**2) * vpy) / den
+    np.testing.assert_allclose(twist, [vx, vy, (px * vy - py * vx) / c2], rtol=1e-5)
+    # sticking: the contact point moves with the pusher
+    v_contact = [twist[0] - twist[2] * py, twist[1] + twist[2] * px]
+    np.testing.assert_allclose(v_contact, [vpx, vpy], atol=1e-6)
+
+
+def test_analytical_sliding_hand_computed():
+    model = QuasiStaticPushModel(THESIS_BOX, pusher_friction=0.2)
+    c2 = model.c**2
+    # straight push 10 cm off centre: outside the narrow motion cone, slides along the right edge f = (1, -0.2)
+    twist = model.object_twist(torch.tensor([[-0.16, 0.1]]), torch.tensor([[1.0, 0.0]]), torch.tensor([[0.3, 0.0]]))
+    m = -0.16 * -0.2 - 0.1 * 1.0
+    edge = np.array([1.0, -0.2, m / c2])
+    kappa = 0.3 / (edge[0] - edge[2] * 0.1)
+    np.testing.assert_allclose(twist[0].numpy(), kappa * edge, rtol=1e-5)
+    assert twist[0, 2] < 0  # pusher on the +y side turns the box clockwise
+    # centred push: pure translation; pulling away: no motion
+    centred = model.object_twist(torch.tensor([[-0.16, 0.0]]), torch.tensor([[1.0, 0.0]]), torch.tensor([[0.3, 0.0]]))
+    np.testing.assert_allclose(centred[0].numpy(), [0.3, 0.0, 0.0], atol=1e-7)
+    away = model.object_twist(torch.tensor([[-0.16, 0.0]]), torch.tensor([[1.0, 0.0]]), torch.tensor([[-0.3, 0.0]]))
+    assert torch.all(away == 0)
+
+
+def test_mean_support_distance():
+    assert mean_support_distance(CYLINDER) == pytest.approx(2 * 0.2 / 3)
+    # a square of side a has mean distance a (sqrt(2) + ln(1 + sqrt(2))) / 6 from its centre
+    square = THESIS_BOX.__class__("box", length=1.0, width=1.0, height=0.3, mass=1.0, friction=0.3)
+    assert mean_support_distance(square, grid=400) == pytest.approx((math.sqrt(2) + math.log(1 + math.sqrt(2))) / 6,
+                                                                    rel=1e-3)
