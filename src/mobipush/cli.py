@@ -39,17 +39,67 @@ def _parse_xy(text: str, what: str = "goal") -> tuple[float, float]:
 
 @app.command()
 def demo(
-    out: Annotated[Path, typer.Option(help="Folder for the pictures and metrics.")] = Path("mobipush-demo"),
-    seconds: Annotated[float, typer.Option(help="Length of the scripted push [s].")] = 6.0,
+    out: Annotated[Path, typer.Option(help="Folder for the picture and metrics.")] = Path("mobipush-demo"),
+    seed: Annotated[int, typer.Option(help="Seed of the initial conditions.")] = 0,
+    samples: Annotated[int | None, typer.Option(help="MPPI samples K (default: the controller's).")] = None,
+    scripted: Annotated[bool, typer.Option(help="Run the scripted straight push instead (no model).")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
 ) -> None:
-    """The main job on shipped defaults: a scripted straight push of the thesis box, with pictures."""
-    from mobipush.demo import run_scripted_demo
+    """The main job: push the thesis box to the six goals of Figure 4.6 with the shipped model."""
+    if scripted:
+        from mobipush.demo import run_scripted_demo
 
-    if not 0 < seconds <= 60:
-        _fail(f"--seconds={seconds} must be in (0, 60]")
-    result = run_scripted_demo(out, seconds=seconds)
-    for key, value in result.items():
-        typer.echo(f"{key:>22}: {value}")
+        result = run_scripted_demo(out)
+        for key, value in result.items():
+            typer.echo(f"{key:>26}: {value}")
+        return
+    from mobipush.demo import run_demo
+
+    if samples is not None and samples < 1:
+        raise BadInput(f"--samples={samples} must be >= 1")
+    results, table = run_demo(out, seed=seed, samples=samples,
+                              progress=None if as_json else lambda r: typer.echo(
+                                  f"goal ({r.goal[0]:g}, {r.goal[1]:g}): {r.stop_reason}, accuracy {r.accuracy:.3f} m, "
+                                  f"{r.time:.1f} s"))
+    if as_json:
+        _emit_json({"episodes": [r.metrics() for r in results], "out": str(out)})
+    else:
+        typer.echo(table)
+        typer.echo(f"picture: {out / 'demo.png'}")
+
+
+@app.command()
+def push(
+    goal: Annotated[str, typer.Option(help="Goal X,Y of the object [m].")],
+    controller: Annotated[str, typer.Option(help="Controller: mppi.")] = "mppi",
+    seed: Annotated[int, typer.Option(help="Seed of the Table 4.2 initial condition and the world.")] = 0,
+    obj: Annotated[str, typer.Option("--obj", help="Object spec.")] = "box",
+    model: Annotated[str, typer.Option(help="Checkpoint folder or 'default'.")] = "default",
+    samples: Annotated[int | None, typer.Option(help="MPPI samples K.")] = None,
+    limits: Annotated[str, typer.Option(help="Limit profile: sim or real.")] = "sim",
+    plot: Annotated[Path | None, typer.Option(help="Draw the episode (Figure 5.3 style) here.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
+) -> None:
+    """Run one pushing episode under the protocol of design.md section 2."""
+    from mobipush.experiments import run_episode
+    from mobipush.experiments.controllers import make_controller
+    from mobipush.world import Scenario
+
+    xy = _parse_xy(goal)
+    if seed < 0:
+        raise BadInput(f"--seed={seed} must be >= 0")
+    scenario = Scenario(obj=obj, limits=limits)
+    ctrl = make_controller(controller, model=model, samples=samples, limits=limits, seed=seed)
+    result = run_episode(ctrl, xy, seed, scenario, name=controller)
+    if plot is not None:
+        from mobipush.experiments.plots import plot_episodes
+
+        plot_episodes([result], scenario.object_spec, plot, title=f"{controller}, seed {seed}")
+    if as_json:
+        _emit_json(result.metrics())
+    else:
+        for key, value in result.metrics().items():
+            typer.echo(f"{key:>20}: {value}")
 
 
 @app.command("world-info")

@@ -1,7 +1,6 @@
-"""``mobipush demo``: a scripted push in the default world, written out as pictures and metrics.
+"""``mobipush demo``: the learning-based MPPI pushes the thesis box to the six goals of Figure 4.6.
 
-Until the learned controller is in place the demo drives a fixed straight-then-turning command
-profile; it exercises the world, the renderer and the plotting helper end to end.
+``run_scripted_demo`` is the model-free smoke version (a straight push, rendered).
 """
 
 from __future__ import annotations
@@ -74,3 +73,39 @@ def run_scripted_demo(out: Path, seconds: float = 6.0, seed: int = 0) -> dict:
     }
     _atomic_write_bytes(out / "metrics.json", json.dumps(metrics, indent=2).encode())
     return metrics
+
+
+def metrics_table(results) -> str:
+    """A Markdown table of episode metrics."""
+    lines = ["| goal | stop | success | accuracy [m] | time [s] | path O [m] | path R [m] |",
+             "|---|---|---|---|---|---|---|"]
+    for r in results:
+        lines.append(f"| ({r.goal[0]:g}, {r.goal[1]:g}) | {r.stop_reason} | {int(r.success)} | {r.accuracy:.3f} | "
+                     f"{r.time:.1f} | {r.path_length_object:.2f} | {r.path_length_robot:.2f} |")
+    return "\n".join(lines) + "\n"
+
+
+def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None):
+    """Push to the six thesis goals from the seed's initial condition; write ``demo.png``, ``metrics.json``
+    and ``metrics.md`` to ``out``. Returns the episode results and the Markdown table."""
+    from mobipush.envs import THESIS_GOALS
+    from mobipush.experiments import run_episode
+    from mobipush.experiments.controllers import make_controller
+    from mobipush.experiments.plots import plot_episodes
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    scenario = Scenario(obj="box")
+    controller = make_controller("mppi", samples=samples, seed=seed)
+    results = []
+    for goal in THESIS_GOALS:
+        result = run_episode(controller, goal, seed, scenario, name="mppi")
+        results.append(result)
+        if progress:
+            progress(result)
+    plot_episodes(results, scenario.object_spec, out / "demo.png",
+                  title=f"Learning-based MPPI, thesis box, six goals (seed {seed})")
+    table = metrics_table(results)
+    _atomic_write_bytes(out / "metrics.md", table.encode())
+    _atomic_write_bytes(out / "metrics.json", json.dumps([r.metrics() for r in results], indent=2).encode())
+    return results, table

@@ -31,8 +31,10 @@ class PushCostWeights:
         c6_off_bumper: C6, object centre beyond half the bumper width in R (eq 4.13).
         c7_relative_angle: C7, |theta_r - theta_o| beyond ``max_relative_angle`` (eq 4.14).
         c8_terminal: C8 on the final goal distance (eq 4.15).
+        c_distance: per step, on the goal distance (not in the thesis; 0 turns it off). It rewards
+            getting closer early in the horizon, not only at its end.
         overshoot_radius: [m], 1.0 in the thesis.
-        bumper_half_width: [m], W/2 of eq 4.13 (half the usable bumper chord, 0.287 m).
+        bumper_half_width: [m], W_husky / 2 of eq 4.13 (half the robot's width, 0.335 m).
         max_relative_angle: [rad], 35 deg.
     """
 
@@ -44,8 +46,9 @@ class PushCostWeights:
     c6_off_bumper: float = 100.0
     c7_relative_angle: float = 100.0
     c8_terminal: float = 20.0
+    c_distance: float = 0.0
     overshoot_radius: float = 1.0
-    bumper_half_width: float = 0.5 * 2 * 0.5 * math.sin(math.radians(35.0))
+    bumper_half_width: float = 0.335
     max_relative_angle: float = math.radians(35.0)
 
     def __post_init__(self) -> None:
@@ -70,6 +73,15 @@ class PushCost:
         self.weights = weights or PushCostWeights()
         self._goal_t: torch.Tensor | None = None
 
+    def set_goal(self, goal) -> None:
+        """Change the goal ``(x, y)`` (the controller calls this each step)."""
+        goal = np.asarray(goal, dtype=float)
+        if goal.shape != (2,) or not np.all(np.isfinite(goal)):
+            raise InputError(f"push goal must be two finite numbers, got {np.asarray(goal).tolist()}")
+        if not np.array_equal(goal, self.goal):
+            self.goal = goal
+            self._goal_t = None
+
     def _goal(self, like: torch.Tensor) -> torch.Tensor:
         if self._goal_t is None or self._goal_t.dtype != like.dtype or self._goal_t.device != like.device:
             self._goal_t = torch.as_tensor(self.goal, dtype=like.dtype, device=like.device)
@@ -88,6 +100,7 @@ class PushCost:
         relative = wrap_angle(robot[..., 2] - obj[..., 2])
         zero = torch.zeros_like(dist)
         return {
+            "distance": w.c_distance * dist,
             "velocity": w.c1_velocity * actions[..., 0] ** 2 + w.c2_turn_rate * actions[..., 1] ** 2,
             "variance": w.c3_variance * states[..., VARIANCE],
             "angle": w.c4_angle * wrap_angle(obj[..., 2] - angle_to_goal).abs(),

@@ -127,6 +127,15 @@ class ControllerPolicy:
         return float(np.hypot(*(state.object[0:2] - self.goal))) < 0.05
 
 
+def _shipped_mppi(limits: LimitProfile):
+    """The learning-based MPPI with the shipped model (K = 256 to keep collection quick)."""
+    from mobipush.experiments.controllers import make_controller
+
+    return make_controller("mppi", samples=256, limits=limits.name)
+
+
+register_controller("mppi", _shipped_mppi)
+
 POLICIES = ("navigation", "random", "controller:NAME")
 
 

@@ -1,0 +1,124 @@
+"""``PushingMPPI``: the learning-based pushing controller (thesis section 4.1.2).
+
+MPPI rolls out K command sequences with the unicycle robot and the ensemble-mean object
+(:class:`~mobipush.control.push_dynamics.PushRollout`), scores them with eq 4.8-4.15
+(:class:`~mobipush.control.push_cost.PushCost`) and applies the first command. The controller sees a
+:class:`~mobipush.world.PushState` and a goal, exactly what the real robot's state estimator gives it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mobipush.control.mppi import MPPI, MPPIConfig
+from mobipush.control.push_cost import PushCost, PushCostWeights
+from mobipush.control.push_dynamics import PushRollout, rollout_state
+from mobipush.errors import InputError
+from mobipush.robot import LimitProfile, limit_profile
+
+DEFAULT_SAMPLES = 1024
+"""K of the default controller: fits the 0.1 s period with room to spare on 2 CPU cores (bench-mppi)."""
+
+
+def default_mppi_config(**overrides) -> MPPIConfig:
+    """The tuned MPPI settings of the pushing controller (README, "Tuning"); thesis T, lambda and sigma."""
+    base = dict(samples=DEFAULT_SAMPLES, horizon=20, temperature=2.0, noise_sigma=(0.1, 2.0))
+    base.update(overrides)
+    return MPPIConfig(**base)
+
+
+@dataclass(frozen=True)
+class PushingConfig:
+    """Settings of :class:`PushingMPPI` beyond the MPPI engine's.
+
+    Args:
+        weights: C1..C8 of eq 4.9-4.15.
+        limits: ``"sim"``, ``"real"`` or a :class:`LimitProfile`: the command bounds.
+        stale_timeout: a state whose time has not advanced for this long (wall clock) is stale [s].
+        matmul_dtype: precision of the rollout's matmuls (``auto`` picks bfloat16 on CPUs that have it).
+        nominal_command: ``(v, omega)`` that fills the command sequence at a reset and after each shift.
+    """
+
+    weights: PushCostWeights = field(default_factory=PushCostWeights)
+    limits: str | LimitProfile = "sim"
+    stale_timeout: float = 0.5
+    matmul_dtype: str = "auto"
+    nominal_command: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.stale_timeout) and self.stale_timeout > 0):
+            raise InputError(f"stale_timeout={self.stale_timeout} must be positive")
+
+    @property
+    def limit_profile(self) -> LimitProfile:
+        return self.limits if isinstance(self.limits, LimitProfile) else limit_profile(self.limits)
+
+
+class PushingMPPI:
+    """Learning-based MPPI pushing.
+
+    Args:
+        model: a :class:`~mobipush.models.GaussianEnsemble` (``mobipush.models.default_model()``).
+        config: MPPI engine settings (default: :func:`default_mppi_config`).
+        pushing: :class:`PushingConfig`.
+        clock: wall clock for the stale-state check (injectable for tests).
+    """
+
+    def __init__(self, model, config: MPPIConfig | None = None, pushing: PushingConfig | None = None,
+                 clock: Callable[[], float] = time.monotonic):
+        self.model = model
+        self.config = config or default_mppi_config()
+        self.pushing = pushing or PushingConfig()
+        self.limits = self.pushing.limit_profile
+        self.cost = PushCost((0.0, 0.0), self.pushing.weights)
+        self.rollout = PushRollout(model, matmul_dtype=self.pushing.matmul_dtype)
+        self.engine = MPPI(self.rollout, self.cost.running_cost, self.cost.terminal_cost,
+                           self.limits.command_low, self.limits.command_high, self.config,
+                           u_init=self.pushing.nominal_command)
+        self._clock = clock
+        self._last_time: float | None = None
+        self._last_change = clock()
+        self.last_warning: str | None = None
+
+    def reset(self) -> None:
+        """Start a new episode: forget the warm start and the state history."""
+        self.engine.reset()
+        self._last_time = None
+        self._last_change = self._clock()
+        self.last_warning = None
+
+    def _stop(self, reason: str) -> np.ndarray:
+        self.last_warning = reason
+        warnings.warn(f"PushingMPPI: {reason}; commanding zero velocity", RuntimeWarning, stacklevel=3)
+        self.engine.reset()
+        return np.zeros(2)
+
+    def act(self, state, goal) -> np.ndarray:
+        """The command ``[v, omega]`` for ``state`` (a PushState) and goal ``(x, y)``, inside the limits.
+
+        A NaN state or a stale one (its ``time`` has not advanced for ``stale_timeout`` seconds) gives a zero
+        command and a warning instead of an exception.
+        """
+        goal = np.asarray(goal, dtype=float)
+        if goal.shape != (2,) or not np.all(np.isfinite(goal)):
+            raise InputError(f"goal must be two finite numbers, got {np.asarray(goal).tolist()}")
+        robot, obj = np.asarray(state.robot, dtype=float), np.asarray(state.object, dtype=float)
+        if robot.shape != (5,) or obj.shape != (6,) or not (np.all(np.isfinite(robot)) and np.all(np.isfinite(obj))):
+            return self._stop("state is NaN, inf or malformed")
+        now = self._clock()
+        if self._last_time is not None and state.time <= self._last_time:
+            if now - self._last_change > self.pushing.stale_timeout:
+                return self._stop(f"state is stale (time {state.time} s has not advanced for "
+                                  f"{now - self._last_change:.2f} s)")
+        else:
+            self._last_time, self._last_change = float(state.time), now
+        self.cost.set_goal(goal)
+        command = self.engine.command(rollout_state(robot, obj))
+        self.last_warning = None
+        return self.limits.clip_command(command)

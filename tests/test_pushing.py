@@ -1,0 +1,143 @@
+import math
+import warnings
+
+import numpy as np
+import pytest
+import torch
+
+from mobipush.control.push_cost import PushCost, PushCostWeights
+from mobipush.control.pushing import PushingConfig, PushingMPPI, default_mppi_config
+from mobipush.experiments import path_length, pushing_time, run_episode
+from mobipush.models import default_model
+from mobipush.world import PushState
+
+W = PushCostWeights(c1_velocity=0.5, c2_turn_rate=0.25, c3_variance=100.0, c4_angle=2.0, c5_overshoot=7.0,
+                    c6_off_bumper=11.0, c7_relative_angle=13.0, c8_terminal=3.0, c_distance=1.5)
+
+
+def state(robot, obj, variance=0.0, previous=None):
+    previous = obj[0:2] if previous is None else previous
+    return torch.tensor([*robot, *obj, variance, *previous], dtype=torch.float64)
+
+
+def test_cost_terms_hand_computed():
+    cost = PushCost((3.0, 0.0), W)
+    x = state([0.0, 0.0, 0.0, 0.3, 0.2], [0.66, 0.1, 0.2, 0.3, 0.0, 0.0], variance=2e-4, previous=[0.6, 0.1])
+    u = torch.tensor([0.3, 0.2], dtype=torch.float64)
+    terms = {k: float(v) for k, v in cost.terms(x, u).items()}
+    d = math.hypot(3.0 - 0.66, -0.1)
+    assert terms["distance"] == pytest.approx(1.5 * d)
+    assert terms["velocity"] == pytest.approx(0.5 * 0.09 + 0.25 * 0.04)
+    assert terms["variance"] == pytest.approx(100.0 * 2e-4)
+    assert terms["angle"] == pytest.approx(2.0 * abs(0.2 - math.atan2(-0.1, 3.0 - 0.66)))
+    assert terms["overshoot"] == 0.0 and terms["off_bumper"] == 0.0 and terms["relative_angle"] == 0.0
+    assert float(cost.terminal_cost(x)) == pytest.approx(3.0 * d)
+    assert float(cost.running_cost(x, u)) == pytest.approx(sum(terms.values()))
+
+
+def test_penalties_hand_computed():
+    cost = PushCost((1.0, 0.0), W)
+    u = torch.zeros(2, dtype=torch.float64)
+    # within 1 m of the goal and moving away from it: overshoot (eq 4.12)
+    over = cost.terms(state([0.0] * 5, [1.2, 0.0, 0.0, 0, 0, 0], previous=[1.1, 0.0]), u)
+    assert float(over["overshoot"]) == 7.0
+    # object 0.4 m to the side of the robot: off the bumper (eq 4.13)
+    side = cost.terms(state([0.0] * 5, [0.5, 0.4, 0.0, 0, 0, 0]), u)
+    assert float(side["off_bumper"]) == 11.0
+    # robot-object angle of 40 deg: beyond the 35 deg bumper arc (eq 4.14)
+    turned = cost.terms(state([0.0, 0.0, 0.0, 0, 0], [0.66, 0.0, math.radians(40), 0, 0, 0]), u)
+    assert float(turned["relative_angle"]) == 13.0
+    # batched over (K, T)
+    batch = state([0.0] * 5, [0.66, 0.0, 0.0, 0, 0, 0]).expand(4, 5, 14)
+    assert cost.running_cost(batch, torch.zeros(4, 5, 2, dtype=torch.float64)).shape == (4, 5)
+
+
+def test_bad_cost_weights_and_goals_rejected():
+    with pytest.raises(ValueError, match="c4_angle"):
+        PushCostWeights(c4_angle=-1.0)
+    with pytest.raises(ValueError, match="goal"):
+        PushCost((float("nan"), 0.0))
+
+
+def _state(robot, obj, time=0.0):
+    return PushState(robot=np.asarray(robot, float), object=np.asarray(obj, float), time=time, in_contact=True,
+                     contact_gap=0.0, contact_angle=0.0, touching=True, robot_collision=False, object_collision=False,
+                     friction=0.3)
+
+
+@pytest.fixture(scope="module")
+def controller():
+    return PushingMPPI(default_model(), default_mppi_config(samples=256))
+
+
+def test_commands_stay_inside_limits(controller):
+    controller.reset()
+    rng = np.random.default_rng(0)
+    for k in range(15):
+        robot = [-0.66 + rng.normal(0, 0.1), rng.normal(0, 0.1), rng.normal(0, 0.3), rng.uniform(0, 0.5), 0.0]
+        cmd = controller.act(_state(robot, [0, 0, rng.normal(0, 0.3), 0, 0, 0], time=0.1 * k), goal=(3.0, 1.0))
+        assert 0.0 <= cmd[0] <= 0.5 and -0.5 <= cmd[1] <= 0.5
+    real = PushingMPPI(default_model(), default_mppi_config(samples=64), PushingConfig(limits="real"))
+    cmd = real.act(_state([-0.66, 0, 0, 0, 0], [0] * 6), goal=(3.0, 0.0))
+    assert 0.0 <= cmd[0] <= 0.3 and abs(cmd[1]) <= 0.3
+
+
+def test_nan_and_stale_states_give_zero_command_and_warning():
+    clock = [0.0]
+    ctrl = PushingMPPI(default_model(), default_mppi_config(samples=32), clock=lambda: clock[0])
+    with pytest.warns(RuntimeWarning, match="NaN"):
+        cmd = ctrl.act(_state([np.nan, 0, 0, 0, 0], [0] * 6), goal=(3.0, 0.0))
+    assert np.all(cmd == 0)
+    ctrl.act(_state([-0.66, 0, 0, 0, 0], [0] * 6, time=1.0), goal=(3.0, 0.0))
+    clock[0] = 2.0  # the same state time again, a second later on the wall clock
+    with pytest.warns(RuntimeWarning, match="stale"):
+        cmd = ctrl.act(_state([-0.66, 0, 0, 0, 0], [0] * 6, time=1.0), goal=(3.0, 0.0))
+    assert np.all(cmd == 0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ctrl.act(_state([-0.66, 0, 0, 0, 0], [0] * 6, time=1.1), goal=(3.0, 0.0))  # fresh again: no warning
+    with pytest.raises(ValueError, match="goal"):
+        ctrl.act(_state([-0.66, 0, 0, 0, 0], [0] * 6, time=1.2), goal=(np.inf, 0.0))
+
+
+def test_episode_metrics_on_hand_made_path():
+    assert path_length(np.array([[0.0, 0.0], [3.0, 4.0], [3.0, 5.0]])) == pytest.approx(6.0)
+    commands = np.array([[0, 0], [0.1, 0], [0, 0], [0.2, 0.1], [0, 0], [0, 0]], dtype=float)
+    assert pushing_time(commands, 0.1) == pytest.approx(0.3)
+    assert pushing_time(np.zeros((4, 2)), 0.1) == 0.0
+
+
+class Straight:
+    def reset(self):
+        pass
+
+    def act(self, state, goal):
+        return np.array([0.3, 0.0])
+
+
+def test_episode_protocol_reached_and_metrics():
+    from mobipush.world import InitialCondition
+
+    result = run_episode(Straight(), (1.0, 0.0), 0, initial_condition=InitialCondition(0.0, 0.0, 0.0))
+    assert result.stop_reason == "reached" and result.success and result.success_at_0_1
+    assert result.accuracy < 0.1 and 3.0 < result.time < 4.5
+    assert result.path_length_object == pytest.approx(1.0, abs=0.1)
+    metrics = result.metrics()
+    assert set(metrics) >= {"success", "accuracy", "time", "path_length_object", "path_length_robot", "seed",
+                            "stop_reason"}
+
+
+def test_episode_protocol_contact_lost():
+    class Spin(Straight):
+        def act(self, state, goal):
+            return np.array([0.0, 0.5])
+
+    result = run_episode(Spin(), (3.0, 0.0), 0)
+    assert result.stop_reason == "contact_lost" and not result.success
+
+
+@pytest.mark.parametrize("goal", [(3.0, 0.0), (2.0, 1.0)])
+def test_controller_reaches_thesis_goals(goal):
+    ctrl = PushingMPPI(default_model(), default_mppi_config(samples=256))
+    result = run_episode(ctrl, goal, 3, name="mppi")
+    assert result.success and result.accuracy < 0.3, result.metrics()
