@@ -11,13 +11,37 @@ def run_cli(*args, timeout=300):
                           timeout=timeout)
 
 
-def test_demo_writes_pictures_and_metrics(tmp_path):
-    proc = run_cli("demo", "--out", str(tmp_path), "--seconds", "3")
+def test_scripted_demo_writes_pictures_and_metrics(tmp_path):
+    proc = run_cli("demo", "--out", str(tmp_path), "--scripted")
     assert proc.returncode == 0, proc.stderr
     metrics = json.loads((tmp_path / "metrics.json").read_text())
-    assert 0.7 <= metrics["object_distance_pushed_m"] <= 1.0
+    assert 1.4 <= metrics["object_distance_pushed_m"] <= 2.0  # 6 s at 0.3 m/s
     for name in ("render.png", "trajectory.png"):
         assert (tmp_path / name).stat().st_size > 1000
+
+
+def test_demo_pushes_to_the_six_goals(tmp_path):
+    proc = run_cli("demo", "--out", str(tmp_path), "--samples", "128", "--json")
+    assert proc.returncode == 0, proc.stderr
+    episodes = json.loads(proc.stdout.strip().splitlines()[-1])["episodes"]
+    assert [tuple(e["goal"]) for e in episodes] == [(3.0, 0.0), (2.0, 1.0), (4.0, 2.0), (5.5, 2.0), (3.0, -1.0),
+                                                   (3.0, -1.5)]
+    assert sum(e["success"] for e in episodes) >= 5
+    assert (tmp_path / "demo.png").stat().st_size > 10000 and (tmp_path / "metrics.md").is_file()
+
+
+def test_push_cli_json_and_plot(tmp_path):
+    proc = run_cli("push", "--controller", "mppi", "--goal", "3,0", "--seed", "2", "--samples", "128", "--json",
+                   "--plot", str(tmp_path / "push.png"))
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    for key in ("success", "accuracy", "time", "path_length_object", "path_length_robot", "seed", "stop_reason"):
+        assert key in result
+    assert result["seed"] == 2 and (tmp_path / "push.png").stat().st_size > 10000
+    bad = run_cli("push", "--goal", "3")
+    assert bad.returncode == 2 and "X,Y" in bad.stderr
+    bad = run_cli("push", "--goal", "3,0", "--controller", "magic")
+    assert bad.returncode == 2 and "magic" in bad.stderr
 
 
 def test_bench_mppi_json_keys():
@@ -32,7 +56,7 @@ def test_bench_mppi_json_keys():
     (("bench-mppi", "--samples", "0"), "--samples"),
     (("bench-mppi", "--matmul-dtype", "int4"), "matmul-dtype"),
     (("world-info", "--obj", "box:mass=-2"), "mass"),
-    (("demo", "--seconds", "-1"), "--seconds"),
+    (("demo", "--samples", "0"), "--samples"),
 ])
 def test_bad_input_exits_2_with_one_line(args, needle):
     proc = run_cli(*args)
@@ -131,3 +155,21 @@ def test_tune_cli_sequential_resumes(tiny_data, tmp_path):
     assert len(trials) == best["trials"] == 8
     run_cli(*args)
     assert len((tmp_path / "hp" / "trials.jsonl").read_text().splitlines()) == 8
+
+
+def test_tune_cli_optuna_resumes(tiny_data, tmp_path):
+    pytest.importorskip("optuna")
+    args = ("tune", "--data", str(tiny_data), "--out", str(tmp_path / "opt"), "--strategy", "optuna", "--trials", "2",
+            "--epochs", "1", "--json")
+    proc = run_cli(*args)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.strip().splitlines()[-1])["trials"] == 2
+    proc = run_cli(*args[:-4], "3", "--epochs", "1", "--json")
+    assert json.loads(proc.stdout.strip().splitlines()[-1])["trials"] == 3  # continued the stored study
+
+
+def test_collect_with_controller_policy(tmp_path):
+    proc = run_cli("collect", "--out", str(tmp_path / "c"), "--episodes", "1", "--policy", "controller:mppi",
+                   "--workers", "1", "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.strip().splitlines()[-1])["samples"] > 5

@@ -139,5 +139,5 @@ def test_episode_protocol_contact_lost():
 @pytest.mark.parametrize("goal", [(3.0, 0.0), (2.0, 1.0)])
 def test_controller_reaches_thesis_goals(goal):
     ctrl = PushingMPPI(default_model(), default_mppi_config(samples=256))
-    result = run_episode(ctrl, goal, 3, name="mppi")
-    assert result.success and result.accuracy < 0.3, result.metrics()
+    result = run_episode(ctrl, goal, 1, name="mppi")
+    assert result.success and result.accuracy < 0.2, result.metrics()

@@ -22,6 +22,11 @@ from mobipush.geometry import point_in_frame, wrap_angle
 class PushCostWeights:
     """The weights C1..C8 of eq 4.9-4.15 and the penalty geometry.
 
+    The defaults are tuned on the six thesis goals (README, "Tuning the controller"). The thesis does not
+    publish its weights. C1 = 0: pushing fast is wanted, the progress terms (``c_distance``, C8) reward
+    it; the penalties C5-C7 are moderate so that a start that already violates them (Table 4.2 allows the
+    object 0.45 m to the side of the robot) does not drown the goal-directed terms.
+
     Args:
         c1_velocity: C1 on v^2 (eq 4.9).
         c2_turn_rate: C2 on omega^2 (eq 4.9).
@@ -41,12 +46,12 @@ class PushCostWeights:
     c1_velocity: float = 0.0
     c2_turn_rate: float = 0.5
     c3_variance: float = 1.0e3
-    c4_angle: float = 1.0
-    c5_overshoot: float = 20.0
-    c6_off_bumper: float = 100.0
-    c7_relative_angle: float = 100.0
+    c4_angle: float = 10.0
+    c5_overshoot: float = 5.0
+    c6_off_bumper: float = 20.0
+    c7_relative_angle: float = 20.0
     c8_terminal: float = 20.0
-    c_distance: float = 0.0
+    c_distance: float = 10.0
     overshoot_radius: float = 1.0
     bumper_half_width: float = 0.335
     max_relative_angle: float = math.radians(35.0)

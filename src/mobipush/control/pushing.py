@@ -22,13 +22,18 @@ from mobipush.control.push_dynamics import PushRollout, rollout_state
 from mobipush.errors import InputError
 from mobipush.robot import LimitProfile, limit_profile
 
-DEFAULT_SAMPLES = 1024
-"""K of the default controller: fits the 0.1 s period with room to spare on 2 CPU cores (bench-mppi)."""
+DEFAULT_SAMPLES = 256
+"""K of the default controller (README, "Tuning the controller": more samples did not help here)."""
 
 
 def default_mppi_config(**overrides) -> MPPIConfig:
-    """The tuned MPPI settings of the pushing controller (README, "Tuning"); thesis T, lambda and sigma."""
-    base = dict(samples=DEFAULT_SAMPLES, horizon=20, temperature=2.0, noise_sigma=(0.1, 2.0))
+    """The tuned MPPI settings of the pushing controller (README, "Tuning the controller").
+
+    The thesis's horizon T = 20; lambda = 0.5 and sigma = (0.2, 0.4) instead of its 2.0 and (0.1, 2.0): with
+    sigma_omega = 2 rad/s nearly every sample saturates the +-0.5 rad/s bound, so the sampled turns are
+    bang-bang and the update chatters; a Savitzky-Golay filter (window 7) smooths the sequence further.
+    """
+    base = dict(samples=DEFAULT_SAMPLES, horizon=20, temperature=0.5, noise_sigma=(0.2, 0.4), smoothing_window=7)
     base.update(overrides)
     return MPPIConfig(**base)
 
@@ -42,14 +47,15 @@ class PushingConfig:
         limits: ``"sim"``, ``"real"`` or a :class:`LimitProfile`: the command bounds.
         stale_timeout: a state whose time has not advanced for this long (wall clock) is stale [s].
         matmul_dtype: precision of the rollout's matmuls (``auto`` picks bfloat16 on CPUs that have it).
-        nominal_command: ``(v, omega)`` that fills the command sequence at a reset and after each shift.
+        nominal_command: ``(v, omega)`` that fills the command sequence at a reset and after each shift:
+            a moderate straight push, so a fresh plan starts by pushing rather than standing still.
     """
 
     weights: PushCostWeights = field(default_factory=PushCostWeights)
     limits: str | LimitProfile = "sim"
     stale_timeout: float = 0.5
     matmul_dtype: str = "auto"
-    nominal_command: tuple[float, float] = (0.0, 0.0)
+    nominal_command: tuple[float, float] = (0.3, 0.0)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.stale_timeout) and self.stale_timeout > 0):

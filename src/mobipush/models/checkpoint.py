@@ -1,8 +1,9 @@
 """Model checkpoints: a folder with ``weights.safetensors`` and ``config.json`` (no pickle).
 
-``config.json`` holds the format version, the model kind and architecture, the weights' SHA-256 and
-free-form metadata: normalisation statistics live in the weights (as buffers), and training writes the
-data's manifest hash, the train/eval settings and the metrics there.
+``config.json`` holds the format version, the model kind and architecture, the normalisation statistics
+(for reading; the weights file carries the same values as buffers, which are what is loaded), the weights'
+SHA-256 and free-form metadata: training writes the data's manifest hash, the split, the train settings
+and the test metrics there.
 """
 
 from __future__ import annotations
@@ -51,9 +52,11 @@ def save(model, directory: str | Path, metadata: dict | None = None) -> Path:
     try:
         tensors = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
         save_file(tensors, str(tmp / WEIGHTS_FILE))
+        normalisation = {name: getattr(model, name).detach().cpu().tolist()
+                         for name in ("input_mean", "input_std", "output_mean", "output_std")}
         config = {"format": FORMAT, "version": FORMAT_VERSION, "kind": model.kind,
-                  "architecture": model.config.to_dict(), "weights_sha256": _sha256(tmp / WEIGHTS_FILE),
-                  "metadata": metadata or {}}
+                  "architecture": model.config.to_dict(), "normalisation": normalisation,
+                  "weights_sha256": _sha256(tmp / WEIGHTS_FILE), "metadata": metadata or {}}
         (tmp / CONFIG_FILE).write_text(json.dumps(config, indent=2, sort_keys=True) + "\n")
         if directory.exists():
             old = directory.with_name(f".{directory.name}.old")
