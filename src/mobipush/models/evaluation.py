@@ -113,37 +113,29 @@ def evaluate(model, data: Transitions, horizon: int = 20, name: str | None = Non
         coverage = float(np.mean((err2 / np.maximum(pos_var[:, -1], 1e-12)).sum(-1) <= CHI2_2DOF_95))
         d2 = (err2 / np.maximum(pos_var_independent[:, -1], 1e-12)).sum(-1)
         coverage_independent = float(np.mean(d2 <= CHI2_2DOF_95))
+    nll, step_coverage = one_step_metrics(model, data, device)
     return Evaluation(
         model=name or getattr(model, "kind", type(model).__name__), horizon=horizon, windows=len(starts),
         position_error_mm=pos_err.mean(0).round(3).tolist(), angle_error_deg=ang_err.mean(0).round(4).tolist(),
         position_error_std_mm=pos_err.std(0).round(3).tolist(), angle_error_std_deg=ang_err.std(0).round(4).tolist(),
-        nll=one_step_nll(model, data, device), coverage=coverage, coverage_independent=coverage_independent,
-        one_step_coverage=one_step_coverage(model, data, device),
+        nll=nll, coverage=coverage, coverage_independent=coverage_independent, one_step_coverage=step_coverage,
         inference_ms_per_batch=inference_time_ms(model, inference_batch, device), inference_batch=inference_batch,
     )
 
 
 @torch.no_grad()
-def one_step_nll(model, data: Transitions, device: str = "cpu") -> float | None:
-    """Mean Gaussian NLL per dimension of the true change under the predicted one (physical units)."""
+def one_step_metrics(model, data: Transitions, device: str = "cpu") -> tuple[float | None, float | None]:
+    """One-step NLL (mean per dimension, physical units) and the share of true position changes inside the
+    predicted 95% ellipse; ``(None, None)`` for models without variance."""
     inputs = torch.as_tensor(data.inputs, dtype=torch.float32, device=device)
     mean, var, _ = model.rollout_step(inputs, model.initial_hidden(len(inputs)))
     if var is None:
-        return None
+        return None, None
     target = torch.as_tensor(data.targets, dtype=torch.float32, device=device)
-    return float(gaussian_nll(mean, torch.log(var.clamp(min=1e-12)), target).mean())
-
-
-@torch.no_grad()
-def one_step_coverage(model, data: Transitions, device: str = "cpu") -> float | None:
-    """Share of true one-step position changes inside the predicted 95% ellipse."""
-    inputs = torch.as_tensor(data.inputs, dtype=torch.float32, device=device)
-    mean, var, _ = model.rollout_step(inputs, model.initial_hidden(len(inputs)))
-    if var is None:
-        return None
-    target = torch.as_tensor(data.targets, dtype=torch.float32, device=device)
-    d2 = ((mean[:, 0:2] - target[:, 0:2]) ** 2 / var[:, 0:2].clamp(min=1e-12)).sum(-1)
-    return float((d2 <= CHI2_2DOF_95).float().mean())
+    var = var.clamp(min=1e-12)
+    nll = float(gaussian_nll(mean, torch.log(var), target).mean())
+    d2 = ((mean[:, 0:2] - target[:, 0:2]) ** 2 / var[:, 0:2]).sum(-1)
+    return nll, float((d2 <= CHI2_2DOF_95).float().mean())
 
 
 def inference_time_ms(model, batch: int, device: str = "cpu", repeats: int = 20) -> float:
@@ -167,5 +159,5 @@ def final_errors(result: Evaluation) -> tuple[float, float]:
     return result.position_error_mm[-1], result.angle_error_deg[-1]
 
 
-__all__ = ["CHI2_2DOF_95", "Evaluation", "evaluate", "final_errors", "inference_time_ms", "one_step_coverage",
-           "one_step_nll", "open_loop_rollout", "rollout_windows"]
+__all__ = ["CHI2_2DOF_95", "Evaluation", "evaluate", "final_errors", "inference_time_ms", "one_step_metrics",
+           "open_loop_rollout", "rollout_windows"]

@@ -11,12 +11,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from mobipush.figures import save_figure  # noqa: E402
 from mobipush.models.evaluation import Evaluation  # noqa: E402
 
 
 def plot_errors(results: Sequence[Evaluation], path: str | Path, title: str | None = None) -> Path:
     """Position and angle error against the prediction step for one or more models, saved to ``path``."""
-    path = Path(path)
     fig, (ax_p, ax_a) = plt.subplots(1, 2, figsize=(11, 4))
     for r in results:
         steps = np.arange(1, r.horizon + 1)
@@ -34,9 +34,4 @@ def plot_errors(results: Sequence[Evaluation], path: str | Path, title: str | No
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    return save_figure(fig, path)
