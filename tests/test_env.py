@@ -72,11 +72,12 @@ def test_reward_and_termination_rules():
 def test_truncation_after_120_steps():
     env = gym.make(ENV_ID, config=PushEnvConfig(goals=((6.0, 0.0),)))
     env.reset(seed=0)
-    for step in range(1, 200):
+    steps = 0
+    for steps in range(1, 200):  # noqa: B007  (the count is the point)
         _, reward, term, trunc, _ = env.step(np.array([-1.0, 0.0], dtype=np.float32))  # stand still
         if term or trunc:
             break
-    assert trunc and not term and step == 120 and reward <= -150.0
+    assert trunc and not term and steps == 120 and reward <= -150.0
 
 
 def test_acceleration_actions_respect_velocity_bounds():

@@ -84,8 +84,8 @@ def test_ensemble_moments_eq_3_4_3_5():
     variances = torch.tensor([[0.5, 1.0], [1.5, 1.0], [1.0, 1.0]])
     mu, var = ensemble_moments(means, variances)
     np.testing.assert_allclose(mu.numpy(), [2.0, 1.0])
-    # (0.5+1 + 1.5+9 + 1+4)/3 - 4 = 11/3 - ... computed per column by hand:
-    np.testing.assert_allclose(var.numpy(), [(1.5 + 10.5 + 5.0) / 3 - 4.0, (1 + 1 + 10) / 3 - 1.0], rtol=1e-6)
+    # column 0: ((0.5 + 1) + (1.5 + 9) + (1 + 4)) / 3 - 2^2 = 5 / 3; column 1: ((1 + 0) + (1 + 0) + (1 + 9)) / 3 - 1 = 3
+    np.testing.assert_allclose(var.numpy(), [5.0 / 3.0, 3.0], rtol=1e-6)
 
 
 def test_shipped_model_meets_accuracy_and_calibration_goals(test_split):
