@@ -15,6 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from mobipush.data.dataset import atomic_write_bytes
 from mobipush.world import Scenario, World
 from mobipush.world.plot import plot_trajectory
 
@@ -31,12 +32,6 @@ def scripted_push(world: World, seconds: float, speed: float = DEMO_SPEED) -> tu
         robots.append(state.robot)
         objects.append(state.object)
     return np.array(robots), np.array(objects)
-
-
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_bytes(data)
-    tmp.replace(path)
 
 
 def run_scripted_demo(out: Path, seconds: float = 6.0, seed: int = 0) -> dict:
@@ -71,7 +66,7 @@ def run_scripted_demo(out: Path, seconds: float = 6.0, seed: int = 0) -> dict:
         "real_time_factor": round(seconds / wall, 1),
         "outputs": str(out),
     }
-    _atomic_write_bytes(out / "metrics.json", json.dumps(metrics, indent=2).encode())
+    atomic_write_bytes(out / "metrics.json", json.dumps(metrics, indent=2).encode())
     return metrics
 
 
@@ -106,6 +101,6 @@ def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None
     plot_episodes(results, scenario.object_spec, out / "demo.png",
                   title=f"Learning-based MPPI, thesis box, six goals (seed {seed})")
     table = metrics_table(results)
-    _atomic_write_bytes(out / "metrics.md", table.encode())
-    _atomic_write_bytes(out / "metrics.json", json.dumps([r.metrics() for r in results], indent=2).encode())
+    atomic_write_bytes(out / "metrics.md", table.encode())
+    atomic_write_bytes(out / "metrics.json", json.dumps([r.metrics() for r in results], indent=2).encode())
     return results, table

@@ -9,7 +9,7 @@ to stop and the object comes to rest; the metrics of section 4.3 are computed fr
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
@@ -105,7 +105,7 @@ def run_episode(controller: Controller, goal, seed: int, scenario: Scenario | No
     if goal.shape != (2,) or not np.all(np.isfinite(goal)):
         raise InputError(f"goal must be two finite numbers, got {np.asarray(goal).tolist()}")
     base = scenario or Scenario()
-    world = World(Scenario(**{**base.__dict__, "seed": int(seed)}))
+    world = World(replace(base, seed=int(seed)))
     if protocol is None:
         protocol = OBSTACLE_PROTOCOL if base.obstacles else EpisodeProtocol()
     init = initial_condition or sample_initial_condition(int(seed), world.spec.face_length)
