@@ -27,6 +27,25 @@ def _emit_json(obj: dict) -> None:
     typer.echo(json.dumps(obj, default=float))
 
 
+def _report(obj: dict, as_json: bool) -> None:
+    """One JSON object, or one aligned ``key: value`` line per entry."""
+    if as_json:
+        _emit_json(obj)
+        return
+    width = max((len(k) for k in obj), default=0)
+    for key, value in obj.items():
+        typer.echo(f"{key:>{width}}: {value}")
+
+
+def _progress_bar(quiet: bool = False):
+    """A rich progress bar; tasks carry an ``info`` field shown after the bar. ``quiet`` clears it at the end."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    columns = ("[progress.description]{task.description}", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+               TextColumn("{task.fields[info]}"))
+    return Progress(*columns, transient=quiet)
+
+
 def _parse_xy(text: str, what: str = "goal") -> tuple[float, float]:
     try:
         x, y = (float(v) for v in text.split(","))
@@ -50,8 +69,7 @@ def demo(
         from mobipush.demo import run_scripted_demo
 
         result = run_scripted_demo(out)
-        for key, value in result.items():
-            typer.echo(f"{key:>26}: {value}")
+        _report(result, as_json)
         return
     from mobipush.demo import run_demo
 
@@ -95,11 +113,7 @@ def push(
         from mobipush.experiments.plots import plot_episodes
 
         plot_episodes([result], scenario.object_spec, plot, title=f"{controller}, seed {seed}")
-    if as_json:
-        _emit_json(result.metrics())
-    else:
-        for key, value in result.metrics().items():
-            typer.echo(f"{key:>20}: {value}")
+    _report(result.metrics(), as_json)
 
 
 @app.command("world-info")
@@ -126,8 +140,6 @@ def collect(
     as_json: Annotated[bool, typer.Option("--json", help="Print the counts as one JSON object.")] = False,
 ) -> None:
     """Collect pushing data (section 3.3.1) into a Parquet dataset."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
-
     from mobipush.data import CollectionConfig
     from mobipush.data import collect as run_collection
     from mobipush.data.policies import make_policy
@@ -137,9 +149,8 @@ def collect(
     make_policy(policy, limit_profile(limits))  # reject a bad policy before any work starts
     if workers < 0:
         raise BadInput(f"--workers={workers} must be >= 0")
-    columns = ("[progress.description]{task.description}", BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
-    with Progress(*columns, transient=as_json) as bar:
-        task = bar.add_task("collecting", total=episodes)
+    with _progress_bar(quiet=as_json) as bar:
+        task = bar.add_task("collecting", total=episodes, info="")
         try:
             manifest = run_collection(config, out, workers=workers or None, resume=resume,
                                       progress=lambda done, total: bar.update(task, completed=done))
@@ -169,19 +180,9 @@ def inspect_data(
     info = {"episodes": len(dataset.episodes), "rows": dataset.num_rows, "rows_in_contact": int(keep.sum()),
             "object": dataset.manifest["object"]["name"], "policy": dataset.manifest["policy"],
             "split_episodes": [len(split.train), len(split.validation), len(split.test)]}
-    if as_json:
-        _emit_json(info)
-    else:
-        for key, value in info.items():
-            typer.echo(f"{key:>16}: {value}")
+    _report(info, as_json)
 
 
-def _progress_bar(description: str, total: int | None, quiet: bool = False):
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    columns = ("[progress.description]{task.description}", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-               TextColumn("{task.fields[info]}"))
-    return Progress(*columns, transient=quiet)
 
 
 @app.command()
@@ -211,7 +212,7 @@ def train(
         raise BadInput(f"--arch {arch!r}: choose one of {', '.join(a for a in zoo.ARCHITECTURES if a != 'analytical')}")
     ens = EnsembleConfig(members=members, layers=layers, width=width, activation=activation)
     tc = TrainConfig(epochs=epochs, patience=patience, batch_size=batch_size, lr=lr, seed=seed)
-    with _progress_bar("training", epochs, quiet=as_json) as bar:
+    with _progress_bar(quiet=as_json) as bar:
         task = bar.add_task(f"training {arch}", total=epochs, info="")
         model, result, metrics = train_model(
             data, out, arch, ens, tc, split_seed,
@@ -221,11 +222,7 @@ def train(
                "position_error_mm_at_horizon": metrics.position_error_mm[-1],
                "angle_error_deg_at_horizon": metrics.angle_error_deg[-1], "nll": metrics.nll,
                "coverage": metrics.coverage}
-    if as_json:
-        _emit_json(summary)
-    else:
-        for key, value in summary.items():
-            typer.echo(f"{key:>30}: {value}")
+    _report(summary, as_json)
 
 
 @app.command("evaluate-model")
@@ -279,7 +276,7 @@ def compare_models_command(
     unknown = [a for a in names if a not in zoo.ARCHITECTURES]
     if unknown or not names:
         raise BadInput(f"--archs: unknown {unknown}; choose from {', '.join(zoo.ARCHITECTURES)}")
-    with _progress_bar("comparing", None, quiet=as_json) as bar:
+    with _progress_bar(quiet=as_json) as bar:
         task = bar.add_task("comparing", total=epochs, info="")
         results = compare_models(data, out, names, TrainConfig(epochs=epochs, patience=patience), horizon,
                                  progress=lambda n, e, v: bar.update(task, completed=e, description=n,
@@ -355,11 +352,7 @@ def bench_mppi_command(
         ensemble = load(model, device=device)
     result = bench_mppi(samples, horizon, members, device=device, model=ensemble, repeats=repeats,
                         with_pytorch_mppi=not skip_pytorch_mppi, matmul_dtype=matmul_dtype)
-    if as_json:
-        _emit_json(result)
-    else:
-        for key, value in result.items():
-            typer.echo(f"{key:>26}: {value}")
+    _report(result, as_json)
 
 
 def main() -> None:

@@ -71,12 +71,10 @@ class PushCost:
     """
 
     def __init__(self, goal, weights: PushCostWeights | None = None):
-        goal = np.asarray(goal, dtype=float)
-        if goal.shape != (2,) or not np.all(np.isfinite(goal)):
-            raise InputError(f"push goal must be two finite numbers, got {np.asarray(goal).tolist()}")
-        self.goal = goal
         self.weights = weights or PushCostWeights()
+        self.goal = np.full(2, np.nan)
         self._goal_t: torch.Tensor | None = None
+        self.set_goal(goal)
 
     def set_goal(self, goal) -> None:
         """Change the goal ``(x, y)`` (the controller calls this each step)."""
