@@ -89,11 +89,12 @@ def demo(
 @app.command()
 def push(
     goal: Annotated[str, typer.Option(help="Goal X,Y of the object [m].")],
-    controller: Annotated[str, typer.Option(help="Controller: mppi.")] = "mppi",
+    controller: Annotated[str, typer.Option(help="Controller: mppi, adaptive (Krivic et al.) or sac.")] = "mppi",
     seed: Annotated[int, typer.Option(help="Seed of the Table 4.2 initial condition and the world.")] = 0,
     obj: Annotated[str, typer.Option("--obj", help="Object spec.")] = "box",
     model: Annotated[str, typer.Option(help="Checkpoint folder or 'default'.")] = "default",
     samples: Annotated[int | None, typer.Option(help="MPPI samples K.")] = None,
+    policy: Annotated[str, typer.Option(help="SAC policy folder or 'default'.")] = "default",
     limits: Annotated[str, typer.Option(help="Limit profile: sim or real.")] = "sim",
     plot: Annotated[Path | None, typer.Option(help="Draw the episode (Figure 5.3 style) here.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
@@ -107,7 +108,7 @@ def push(
     if seed < 0:
         raise BadInput(f"--seed={seed} must be >= 0")
     scenario = Scenario(obj=obj, limits=limits)
-    ctrl = make_controller(controller, model=model, samples=samples, limits=limits, seed=seed)
+    ctrl = make_controller(controller, model=model, samples=samples, limits=limits, seed=seed, policy=policy)
     result = run_episode(ctrl, xy, seed, scenario, name=controller)
     if plot is not None:
         from mobipush.experiments.plots import plot_episodes
@@ -320,6 +321,38 @@ def tune(
         _emit_json(summary)
     else:
         typer.echo(f"best: {summary['best']} (validation NLL {summary['validation_nll']:.4f})")
+
+
+@app.command("train-sac")
+def train_sac_command(
+    out: Annotated[Path, typer.Option(help="Training folder: policy.zip (best), policy.json, checkpoint/.")],
+    timesteps: Annotated[int, typer.Option(help="Total environment steps (the thesis: 1,000,000).")] = 1_000_000,
+    seed: Annotated[int, typer.Option(help="Seed of SB3 and the environments.")] = 0,
+    obj: Annotated[str, typer.Option("--obj", help="Object spec of the training world.")] = "box",
+    limits: Annotated[str, typer.Option(help="Limit profile: sim or real.")] = "sim",
+    eval_freq: Annotated[int, typer.Option(help="Evaluate every this many steps.")] = 10_000,
+    eval_episodes: Annotated[int, typer.Option(help="Episodes per evaluation.")] = 12,
+    checkpoint_freq: Annotated[int, typer.Option(help="Save a resumable checkpoint every this many steps.")] = 20_000,
+    resume: Annotated[bool, typer.Option(help="Continue from OUT/checkpoint if present.")] = True,
+    device: Annotated[str, typer.Option(help="Torch device.")] = "cpu",
+    as_json: Annotated[bool, typer.Option("--json", help="Print a summary as one JSON object.")] = False,
+) -> None:
+    """Train the SAC baseline on mobipush/Push-v0 (section 4.2.2); Ctrl-C saves a checkpoint to resume from."""
+    from mobipush.envs.sac_training import SACTrainConfig, train_sac
+
+    config = SACTrainConfig(timesteps=timesteps, seed=seed, obj=obj, limits=limits, eval_freq=eval_freq,
+                            eval_episodes=eval_episodes, checkpoint_freq=checkpoint_freq, device=device)
+    with _progress_bar(quiet=as_json) as bar:
+        task = bar.add_task("training SAC", total=timesteps, info="")
+        result = train_sac(config, out, resume=resume, progress=lambda done, total, best: bar.update(
+            task, completed=done, info=f"best eval reward {best:.1f}"))
+    summary = {"out": str(out), "timesteps": result.timesteps, "train_seconds": round(result.seconds, 1),
+               "best_mean_reward": result.best_mean_reward, "best_success_rate": result.best_success_rate,
+               "interrupted": result.interrupted}
+    _report(summary, as_json)
+    if result.interrupted:
+        typer.echo(f"interrupted: the checkpoint in {out} resumes on the next run", err=True)
+        raise typer.Exit(code=130)
 
 
 @app.command("bench-mppi")

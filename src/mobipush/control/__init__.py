@@ -8,7 +8,8 @@ from mobipush.control.mppi import MPPI, MPPIConfig, MPPIConfigError, MPPIStep, R
 from mobipush.control.navigation import NavigationWeights, RobotNavigation
 
 _PUSHING = {"PushingConfig": "pushing", "PushingMPPI": "pushing", "default_mppi_config": "pushing",
-            "PushCost": "push_cost", "PushCostWeights": "push_cost"}
+            "PushCost": "push_cost", "PushCostWeights": "push_cost",
+            "AdaptivePushing": "adaptive", "AdaptiveConfig": "adaptive", "SACPushing": "sac"}
 
 
 def __getattr__(name: str):

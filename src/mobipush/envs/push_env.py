@@ -2,28 +2,24 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from mobipush.geometry import (
-    command_in_object_frame,
-    object_velocity_in_object_frame,
-    robot_in_object_frame,
-    rotate_inverse,
-    wrap_angle,
+from mobipush.observation import (
+    OBSERVATION_BOUND,
+    OBSERVATION_SIZE,
+    acceleration_command,
+    push_observation,
+    velocity_command,
 )
 from mobipush.world import PushState, Scenario, World, sample_initial_condition
 
 THESIS_GOALS: tuple[tuple[float, float], ...] = ((3.0, 0.0), (2.0, 1.0), (4.0, 2.0), (5.5, 2.0), (3.0, -1.0), (3.0, -1.5))
 """The six goals of Figure 4.6 [m]."""
 
-OBSERVATION_SIZE = 16
-OBSERVATION_BOUND = 100.0
-"""Observations are clipped to +-this; real values stay far inside it."""
 MAX_EPISODE_STEPS = 120
 
 
@@ -66,20 +62,8 @@ class PushEnvConfig:
 
 
 def observation(state: PushState, previous_command: np.ndarray, start_distance: float) -> np.ndarray:
-    """Table 4.1: the 16 observation values, in the object frame.
-
-    ``[O x_r (6), O v_o (3), O u_{t-1} (3), O d_g / d_0 (2), theta_g (1), theta_g - theta_o (1)]``
-    """
-    robot, obj = state.robot, state.object
-    to_goal = state.goal - obj[0:2]
-    theta_goal = math.atan2(to_goal[1], to_goal[0])
-    return np.concatenate([
-        robot_in_object_frame(robot, obj),
-        object_velocity_in_object_frame(obj),
-        command_in_object_frame(previous_command, robot[2], obj[2]),
-        rotate_inverse(to_goal, obj[2]) / max(start_distance, 1e-6),
-        [theta_goal, wrap_angle(theta_goal - obj[2])],
-    ]).astype(np.float32)
+    """Table 4.1 for a :class:`PushState` (see :func:`mobipush.observation.push_observation`)."""
+    return push_observation(state.robot, state.object, state.goal, previous_command, start_distance)
 
 
 class PushEnv(gym.Env):
@@ -137,8 +121,7 @@ class PushEnv(gym.Env):
         return self._observe(), self._info()
 
     def _observe(self) -> np.ndarray:
-        obs = observation(self.state, self._command, self._start_distance)
-        return np.clip(obs, -OBSERVATION_BOUND, OBSERVATION_BOUND)
+        return observation(self.state, self._command, self._start_distance)
 
     @property
     def state(self) -> PushState:
@@ -152,12 +135,9 @@ class PushEnv(gym.Env):
 
     def action_to_command(self, action: np.ndarray) -> np.ndarray:
         """Map an action in [-1, 1]^2 to a velocity command inside the limits."""
-        a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
-        lim = self.limits
         if self.config.action_type == "velocity":
-            low, high = lim.command_low, lim.command_high
-            return low + 0.5 * (a + 1.0) * (high - low)
-        return lim.clip_command(self._command + a * lim.accel_bounds * self.world.control_dt)
+            return velocity_command(action, self.limits)
+        return acceleration_command(self._command, action, self.limits, self.world.control_dt)
 
     def step(self, action):
         self._command = self.action_to_command(action)

@@ -60,6 +60,14 @@ class PushState:
     friction: float
     goal: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
+    @classmethod
+    def from_poses(cls, robot, obj, time: float = 0.0, goal=(0.0, 0.0)) -> PushState:
+        """A state from estimated robot ``(5,)`` and object ``(6,)`` states alone, as a real robot's state
+        estimator gives them: contact is assumed, no collisions, the scenario's nominal friction unknown (nan)."""
+        return cls(robot=np.asarray(robot, dtype=float), object=np.asarray(obj, dtype=float), time=float(time),
+                   in_contact=True, contact_gap=0.0, contact_angle=0.0, touching=True, robot_collision=False,
+                   object_collision=False, friction=float("nan"), goal=np.asarray(goal, dtype=float))
+
 
 @dataclass(frozen=True)
 class InitialCondition:

@@ -1,0 +1,199 @@
+"""Train the SAC pushing baseline on ``mobipush/Push-v0`` with Stable-Baselines3 (thesis section 4.2.2).
+
+The thesis trained for one million steps with SB3's default hyperparameters and kept the model with the
+highest evaluation reward; so does :func:`train_sac`. A training folder holds:
+
+- ``policy.zip``: the best model so far (by mean evaluation reward), the one to ship and test;
+- ``policy.json``: settings, timings and the best evaluation's reward and success rate;
+- ``checkpoint/``: the latest model and replay buffer, from which a rerun resumes;
+- ``evaluations.npz``: SB3's evaluation log.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mobipush.control.sac import POLICY_FILE, POLICY_INFO_FILE
+from mobipush.data.dataset import atomic_write_bytes
+from mobipush.envs.push_env import THESIS_GOALS, PushEnv, PushEnvConfig
+from mobipush.errors import InputError
+from mobipush.world import Scenario
+
+CHECKPOINT_DIR = "checkpoint"
+TRAINING_MAX_STEPS = 300
+"""Episode length while training [steps of 0.1 s]: the 30 s of the episode protocol. The thesis's 120
+steps (eq 4.33) are too short at our 0.1 s control period to reach (5.5, 2) at 0.5 m/s."""
+
+
+@dataclass(frozen=True)
+class SACTrainConfig:
+    """Settings of :func:`train_sac` (SB3 SAC hyperparameters stay at their defaults, as in the thesis).
+
+    Args:
+        timesteps: total environment steps (the thesis: 1,000,000).
+        seed: seeds SB3, the training env and the evaluation env.
+        goals: training goals (the six of Figure 4.6).
+        obj: object spec of the training world.
+        limits: limit profile name.
+        max_steps: episode length in steps.
+        eval_freq: evaluate every this many steps.
+        eval_episodes: episodes per evaluation.
+        checkpoint_freq: save the resumable checkpoint every this many steps.
+        device: torch device for SB3.
+    """
+
+    timesteps: int = 1_000_000
+    seed: int = 0
+    goals: tuple[tuple[float, float], ...] = THESIS_GOALS
+    obj: str = "box"
+    limits: str = "sim"
+    max_steps: int = TRAINING_MAX_STEPS
+    eval_freq: int = 10_000
+    eval_episodes: int = 12
+    checkpoint_freq: int = 20_000
+    device: str = "cpu"
+
+    def __post_init__(self) -> None:
+        for name in ("timesteps", "max_steps", "eval_freq", "eval_episodes", "checkpoint_freq"):
+            if int(getattr(self, name)) <= 0:
+                raise InputError(f"SAC training {name}={getattr(self, name)} must be positive")
+        if not self.goals:
+            raise InputError("SAC training needs at least one goal")
+
+    def make_env(self, seed_offset: int = 0) -> PushEnv:
+        """A training (offset 0) or evaluation (offset 1) environment."""
+        scenario = Scenario(obj=self.obj, limits=self.limits, seed=self.seed + seed_offset)
+        return PushEnv(scenario, PushEnvConfig(goals=tuple(self.goals), max_steps=self.max_steps))
+
+
+@dataclass
+class SACTrainResult:
+    """What :func:`train_sac` did."""
+
+    timesteps: int
+    seconds: float
+    best_mean_reward: float
+    best_success_rate: float
+    interrupted: bool
+
+
+def _make_callbacks(config: SACTrainConfig, out: Path, start_best: float, progress):
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
+    from stable_baselines3.common.monitor import Monitor
+
+    class Checkpoint(BaseCallback):
+        """Latest model + replay buffer every ``checkpoint_freq`` steps, and progress reports."""
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps % config.checkpoint_freq == 0:
+                save_checkpoint(self.model, out)
+            if progress is not None and self.num_timesteps % 1000 == 0:
+                progress(self.num_timesteps, config.timesteps, evaluation.best_mean_reward)
+            return True
+
+    class KeepBest(BaseCallback):
+        """After a new best evaluation: copy it to policy.zip and record it in policy.json."""
+
+        def _on_step(self) -> bool:
+            rate = float(np.mean(evaluation._is_success_buffer)) if evaluation._is_success_buffer else 0.0
+            info = read_info(out)
+            info.update(best_mean_reward=float(evaluation.best_mean_reward), best_success_rate=rate,
+                        best_at_timestep=int(self.num_timesteps))
+            best = out / "best_model.zip"
+            if best.is_file():
+                shutil.move(best, out / POLICY_FILE)
+            atomic_write_bytes(out / POLICY_INFO_FILE, json.dumps(info, indent=2).encode())
+            return True
+
+    eval_env = Monitor(config.make_env(seed_offset=1))
+    evaluation = EvalCallback(eval_env, n_eval_episodes=config.eval_episodes, eval_freq=config.eval_freq,
+                              best_model_save_path=str(out), log_path=str(out), deterministic=True,
+                              callback_on_new_best=KeepBest(), verbose=0)
+    evaluation.best_mean_reward = start_best
+    return CallbackList([evaluation, Checkpoint()])
+
+
+def save_checkpoint(model, out: Path) -> None:
+    """Write the model and replay buffer to ``out/checkpoint`` through a temporary folder."""
+    final, tmp = out / CHECKPOINT_DIR, out / (CHECKPOINT_DIR + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    model.save(tmp / "model.zip")
+    model.save_replay_buffer(tmp / "replay_buffer.pkl")
+    (tmp / "state.json").write_text(json.dumps({"timesteps": int(model.num_timesteps)}))
+    old = out / (CHECKPOINT_DIR + ".old")
+    shutil.rmtree(old, ignore_errors=True)
+    if final.exists():
+        final.rename(old)
+    tmp.rename(final)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def read_info(out: Path) -> dict:
+    file = out / POLICY_INFO_FILE
+    return json.loads(file.read_text()) if file.is_file() else {}
+
+
+def train_sac(config: SACTrainConfig, out: str | Path, resume: bool = True,
+              progress: Callable[[int, int, float], None] | None = None) -> SACTrainResult:
+    """Train (or resume training) a SAC pushing policy into ``out``.
+
+    Args:
+        config: :class:`SACTrainConfig`.
+        out: the training folder (see the module docstring).
+        resume: continue from ``out/checkpoint`` when it exists and its settings match.
+        progress: called as ``progress(timesteps_done, timesteps_total, best_mean_reward)``.
+
+    An interrupt (Ctrl-C) saves a checkpoint first, so a rerun continues where it stopped.
+    """
+    from stable_baselines3 import SAC
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    settings = {k: v for k, v in asdict(config).items() if k not in ("timesteps", "device")}
+    settings["goals"] = [list(g) for g in config.goals]
+    info = read_info(out)
+    checkpoint = out / CHECKPOINT_DIR
+    if resume and checkpoint.is_dir() and info.get("settings") not in (None, settings):
+        raise InputError(f"{out} holds a training run with other settings; use another --out or --no-resume")
+    env = config.make_env()
+    start_best, seconds_before = -np.inf, 0.0
+    if resume and (checkpoint / "model.zip").is_file():
+        model = SAC.load(checkpoint / "model.zip", env=env, device=config.device)
+        model.load_replay_buffer(checkpoint / "replay_buffer.pkl")
+        start_best = float(info.get("best_mean_reward", -np.inf))
+        seconds_before = float(info.get("train_seconds", 0.0))
+    else:
+        shutil.rmtree(checkpoint, ignore_errors=True)
+        model = SAC("MlpPolicy", env, seed=config.seed, device=config.device, verbose=0)
+        info = {}
+    info.update(settings=settings, algorithm="SAC (stable-baselines3 defaults)", observation="Table 4.1",
+                action_type="acceleration")
+    atomic_write_bytes(out / POLICY_INFO_FILE, json.dumps(info, indent=2).encode())
+    remaining = config.timesteps - int(model.num_timesteps)
+    callbacks = _make_callbacks(config, out, start_best, progress)
+    started, interrupted = time.monotonic(), False
+    try:
+        if remaining > 0:
+            model.learn(remaining, callback=callbacks, reset_num_timesteps=False)
+    except KeyboardInterrupt:
+        interrupted = True
+    save_checkpoint(model, out)
+    info = read_info(out)
+    seconds = seconds_before + time.monotonic() - started
+    info.update(timesteps=int(model.num_timesteps), train_seconds=round(seconds, 1),
+                steps_per_second=round((model.num_timesteps) / max(seconds, 1e-9), 1))
+    if not (out / POLICY_FILE).is_file():  # no evaluation ran yet: keep the latest model
+        model.save(out / POLICY_FILE)
+    atomic_write_bytes(out / POLICY_INFO_FILE, json.dumps(info, indent=2).encode())
+    return SACTrainResult(timesteps=int(model.num_timesteps), seconds=seconds,
+                          best_mean_reward=float(info.get("best_mean_reward", float("nan"))),
+                          best_success_rate=float(info.get("best_success_rate", float("nan"))),
+                          interrupted=interrupted)
