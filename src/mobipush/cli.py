@@ -108,7 +108,7 @@ def push(
     if seed < 0:
         raise BadInput(f"--seed={seed} must be >= 0")
     scenario = Scenario(obj=obj, limits=limits)
-    ctrl = make_controller(controller, model=model, samples=samples, limits=limits, seed=seed, policy=policy)
+    ctrl = make_controller(controller, model=model, samples=samples, limits=limits, seed=seed, policy=policy, obj=obj)
     result = run_episode(ctrl, xy, seed, scenario, name=controller)
     if plot is not None:
         from mobipush.experiments.plots import plot_episodes
@@ -353,6 +353,44 @@ def train_sac_command(
     if result.interrupted:
         typer.echo(f"interrupted: the checkpoint in {out} resumes on the next run", err=True)
         raise typer.Exit(code=130)
+
+
+@app.command()
+def bench(
+    suite: Annotated[str, typer.Option(help="Built-in suite (free, objects, real-profile) or a suite TOML file.")] = "free",
+    controllers: Annotated[str | None, typer.Option(help="Comma-separated controllers, e.g. mppi,adaptive.")] = None,
+    seeds: Annotated[int | None, typer.Option(help="Seeds per goal, object and controller.")] = None,
+    goals: Annotated[str | None, typer.Option(help='Goals, e.g. "3,0 2,1".')] = None,
+    out: Annotated[Path | None, typer.Option(help="Output folder (default results/SUITE).")] = None,
+    workers: Annotated[int | None, typer.Option(help="Worker processes (default: all cores).")] = None,
+    figures: Annotated[bool, typer.Option(help="Draw the trajectory and distribution figures.")] = True,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the summary as one JSON object.")] = False,
+) -> None:
+    """Run an experiment suite (resumable) and write episodes.csv, summary.md/json and figures."""
+    import os
+
+    from mobipush.experiments import load_suite, report_suite, run_suite
+
+    config = load_suite(suite).with_overrides(
+        seeds=seeds, goals=[_parse_xy(g) for g in goals.split()] if goals else None,
+        controllers=[c.strip() for c in controllers.split(",") if c.strip()] if controllers else None)
+    if workers is not None and workers < 1:
+        raise BadInput(f"--workers={workers} must be >= 1")
+    out = out or Path("results") / config.name
+    with _progress_bar(quiet=as_json) as bar:
+        task = bar.add_task(f"suite {config.name}", total=None, info="")
+        try:
+            run_suite(config, out, workers=workers or os.cpu_count() or 1,
+                      progress=lambda done, total, key: bar.update(task, completed=done, total=total, info=key))
+        except KeyboardInterrupt:
+            typer.echo(f"interrupted: finished episodes are kept in {out}; rerun to continue", err=True)
+            raise typer.Exit(code=130) from None
+    summary = report_suite(config, out, figures=figures)
+    if as_json:
+        _emit_json(summary)
+        return
+    typer.echo((out / "summary.md").read_text())
+    typer.echo(f"results in {out}")
 
 
 @app.command("bench-mppi")

@@ -49,6 +49,9 @@ class PushingConfig:
         matmul_dtype: precision of the rollout's matmuls (``auto`` picks bfloat16 on CPUs that have it).
         nominal_command: ``(v, omega)`` that fills the command sequence at a reset and after each shift:
             a moderate straight push, so a fresh plan starts by pushing rather than standing still.
+        arrival_radius: inside this object-goal distance the controller stops pushing and lets the object
+            come to rest [m]; 0 pushes until the episode ends. Creeping the last centimetres costs seconds
+            and gains little (README, "Tuning the controller").
     """
 
     weights: PushCostWeights = field(default_factory=PushCostWeights)
@@ -56,10 +59,13 @@ class PushingConfig:
     stale_timeout: float = 0.5
     matmul_dtype: str = "auto"
     nominal_command: tuple[float, float] = (0.3, 0.0)
+    arrival_radius: float = 0.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.stale_timeout) and self.stale_timeout > 0):
             raise InputError(f"stale_timeout={self.stale_timeout} must be positive")
+        if not (math.isfinite(self.arrival_radius) and self.arrival_radius >= 0):
+            raise InputError(f"arrival_radius={self.arrival_radius} must be >= 0")
 
     @property
     def limit_profile(self) -> LimitProfile:
@@ -125,6 +131,10 @@ class PushingMPPI:
         else:
             self._last_time, self._last_change = float(state.time), now
         self.cost.set_goal(goal)
+        if float(np.hypot(*(goal - obj[0:2]))) < self.pushing.arrival_radius:
+            self.engine.reset()
+            self.last_warning = None
+            return np.zeros(2)
         command = self.engine.command(rollout_state(robot, obj))
         self.last_warning = None
         return self.limits.clip_command(command)

@@ -1,5 +1,8 @@
-"""Experiments: the episode protocol, suites, reports."""
+"""Experiments: the episode protocol, suites, the parallel resumable runner, reports and figures."""
 
 from mobipush.experiments.episode import EpisodeProtocol, EpisodeResult, path_length, pushing_time, run_episode
+from mobipush.experiments.runner import EpisodeSpec, episode_specs, load_records, report_suite, run_suite
+from mobipush.experiments.suites import BUILTIN_SUITES, SuiteConfig, load_suite
 
-__all__ = ["EpisodeProtocol", "EpisodeResult", "path_length", "pushing_time", "run_episode"]
+__all__ = ["BUILTIN_SUITES", "EpisodeProtocol", "EpisodeResult", "EpisodeSpec", "SuiteConfig", "episode_specs",
+           "load_records", "load_suite", "path_length", "pushing_time", "report_suite", "run_episode", "run_suite"]

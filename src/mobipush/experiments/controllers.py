@@ -12,7 +12,7 @@ DEFAULT_POLICY_DIR = Path(__file__).resolve().parents[3] / "assets" / "policies"
 
 
 def make_controller(name: str, model: str = "default", samples: int | None = None, limits: str = "sim",
-                    seed: int = 0, device: str = "cpu", policy: str = "default"):
+                    seed: int = 0, device: str = "cpu", policy: str = "default", obj: str = "box"):
     """A fresh controller.
 
     Args:
@@ -23,6 +23,8 @@ def make_controller(name: str, model: str = "default", samples: int | None = Non
         seed: seed of the controller's own randomness (mppi sampling).
         device: torch device (mppi, sac).
         policy: SAC policy folder or ``default`` (the shipped one).
+        obj: the object spec being pushed: the adaptive controller pushes cylinders along the robot-object
+            line (Krivic et al.'s disc) and boxes along their face normal.
     """
     if name == "mppi":
         from mobipush.control.pushing import PushingConfig, PushingMPPI, default_mppi_config
@@ -34,8 +36,10 @@ def make_controller(name: str, model: str = "default", samples: int | None = Non
         return PushingMPPI(load_model(model, device), default_mppi_config(**overrides), PushingConfig(limits=limits))
     if name == "adaptive":
         from mobipush.control.adaptive import AdaptiveConfig, AdaptivePushing
+        from mobipush.world.objects import parse_object_spec
 
-        return AdaptivePushing(AdaptiveConfig(limits=limits))
+        direction = "line" if parse_object_spec(obj).kind == "cylinder" else "face"
+        return AdaptivePushing(AdaptiveConfig(limits=limits, push_direction=direction))
     if name == "sac":
         from mobipush.control.sac import SACPushing
 

@@ -1,0 +1,166 @@
+"""Run a suite: every (object, goal, controller, seed) episode in parallel worker processes, resumably.
+
+Output folder layout:
+
+- ``suite.json``: the suite that was run (a rerun with other physics settings is refused);
+- ``episodes/<key>.json``: one file per finished episode, written atomically; a rerun skips these, so an
+  interrupted run loses at most the episodes in flight. The first seed's episodes also keep their
+  trajectories, for the figures;
+- ``episodes.csv``, ``summary.md``, ``summary.json`` and the figures: written from the episode files by
+  :func:`mobipush.experiments.report.write_report`.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+from mobipush.data.dataset import atomic_write_bytes
+from mobipush.errors import InputError
+from mobipush.experiments.suites import SuiteConfig
+
+EPISODE_DIR = "episodes"
+SUITE_FILE = "suite.json"
+_PHYSICS_FIELDS = ("first_seed", "limits", "pose_noise", "model")
+"""Suite fields that change an episode's outcome: a resumed run must agree on them."""
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One episode of a suite."""
+
+    obj: str
+    goal: tuple[float, float]
+    controller: str
+    seed: int
+
+    @property
+    def key(self) -> str:
+        """A file-name-safe unique name, e.g. ``mppi__box__3.00_-1.50__10000``."""
+        obj = re.sub(r"[^A-Za-z0-9.=-]+", "-", self.obj)
+        return f"{self.controller}__{obj}__{self.goal[0]:.2f}_{self.goal[1]:.2f}__{self.seed}"
+
+
+def episode_specs(suite: SuiteConfig) -> list[EpisodeSpec]:
+    """The suite's episodes; the same seed list for every object, goal and controller."""
+    return [EpisodeSpec(obj, goal, controller, seed)
+            for obj in suite.objects for goal in suite.goals for controller in suite.controllers
+            for seed in suite.seed_list]
+
+
+def run_one(suite: SuiteConfig, spec: EpisodeSpec, keep_trajectory: bool) -> dict:
+    """Run one episode in this process and return its record (metrics, and the trajectory if asked)."""
+    import torch
+
+    from mobipush.experiments.controllers import make_controller
+    from mobipush.experiments.episode import run_episode
+
+    torch.set_num_threads(1)  # one core per worker process
+    controller = make_controller(spec.controller, model=suite.model, limits=suite.limits, seed=spec.seed,
+                                 obj=spec.obj)
+    result = run_episode(controller, spec.goal, spec.seed, suite.scenario(spec.obj), name=spec.controller)
+    record = {"suite": suite.name, "object": spec.obj, **result.metrics()}
+    if keep_trajectory:
+        record["trajectory"] = {"robot": np.round(result.robot, 5).tolist(),
+                                "object": np.round(result.object, 5).tolist()}
+    return record
+
+
+def _check_suite_file(suite: SuiteConfig, out: Path) -> None:
+    file = out / SUITE_FILE
+    if file.is_file():
+        try:
+            previous = json.loads(file.read_text())
+        except json.JSONDecodeError as exc:
+            raise InputError(f"{file} is not valid JSON: {exc}") from None
+        clash = {k: (previous.get(k), getattr(suite, k)) for k in _PHYSICS_FIELDS if previous.get(k) != getattr(suite, k)}
+        if clash:
+            raise InputError(f"{out} holds results of a suite with other settings {clash}; use another --out")
+    atomic_write_bytes(file, json.dumps(suite.to_dict(), indent=2).encode())
+
+
+def load_records(out: Path, specs: list[EpisodeSpec] | None = None) -> list[dict]:
+    """The finished episode records in ``out`` (only those of ``specs`` when given), in spec order.
+
+    Raises:
+        InputError: an episode file is not valid JSON (it names the file; delete it to rerun the episode).
+    """
+    folder = out / EPISODE_DIR
+    files = [folder / f"{s.key}.json" for s in specs] if specs is not None else sorted(folder.glob("*.json"))
+    records = []
+    for file in files:
+        if not file.is_file():
+            continue
+        try:
+            records.append(json.loads(file.read_text()))
+        except json.JSONDecodeError as exc:
+            raise InputError(f"episode file {file} is corrupt ({exc}); delete it to rerun that episode") from None
+    return records
+
+
+def run_suite(suite: SuiteConfig, out: str | Path, workers: int = 1,
+              progress: Callable[[int, int, str], None] | None = None) -> list[dict]:
+    """Run every episode of ``suite`` that ``out`` does not hold yet; return all its records.
+
+    Args:
+        suite: what to run.
+        out: the output folder (see the module docstring).
+        workers: worker processes (1 runs in this process).
+        progress: called as ``progress(done, total, last_key)`` after each episode.
+
+    An interrupt (Ctrl-C) stops the pool; every finished episode is already on disk.
+    """
+    out = Path(out)
+    (out / EPISODE_DIR).mkdir(parents=True, exist_ok=True)
+    _check_suite_file(suite, out)
+    specs = episode_specs(suite)
+    todo = [s for s in specs if not (out / EPISODE_DIR / f"{s.key}.json").is_file()]
+    done = len(specs) - len(todo)
+    if progress is not None:
+        progress(done, len(specs), "")
+
+    def save(spec: EpisodeSpec, record: dict) -> None:
+        nonlocal done
+        atomic_write_bytes(out / EPISODE_DIR / f"{spec.key}.json", json.dumps(record).encode())
+        done += 1
+        if progress is not None:
+            progress(done, len(specs), spec.key)
+
+    if workers <= 1:
+        for spec in todo:
+            save(spec, run_one(suite, spec, spec.seed == suite.first_seed))
+    else:
+        pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"))
+        try:
+            futures = {pool.submit(run_one, suite, s, s.seed == suite.first_seed): s for s in todo}
+            for future in as_completed(futures):
+                save(futures[future], future.result())
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+    return load_records(out, specs)
+
+
+def report_suite(suite: SuiteConfig, out: str | Path, figures: bool = True) -> dict:
+    """Write the CSV, Markdown and JSON summaries (and the figures) of the finished episodes in ``out``."""
+    from mobipush.experiments.report import write_report
+
+    out = Path(out)
+    records = load_records(out, episode_specs(suite))
+    if not records:
+        raise InputError(f"{out} holds no finished episodes of suite {suite.name!r}")
+    summary = write_report(suite.name, records, out)
+    if figures:
+        from mobipush.experiments.plots import plot_suite_distributions, plot_suite_trajectories
+
+        if any("trajectory" in r for r in records):
+            plot_suite_trajectories(records, out / "trajectories.png")
+        plot_suite_distributions(records, out / "distributions.png")
+    summary["complete"] = len(records) == len(episode_specs(suite))
+    return summary

@@ -1,0 +1,146 @@
+"""Experiment suites: which goals, seeds, objects, limits and controllers an experiment runs.
+
+A suite is a small typed config. Three come built in (thesis chapter 5 and Appendix B); users add their
+own as a TOML file with the same fields, e.g. ``configs/suites/example.toml``::
+
+    name = "my-suite"
+    goals = [[3.0, 0.0], [2.0, 1.0]]
+    seeds = 10
+    objects = ["box", "cylinder"]
+    controllers = ["mppi", "adaptive"]
+    limits = "sim"
+    pose_noise = false
+
+Every controller runs on exactly the same seeds: seed ``first_seed + i`` fixes the Table 4.2 initial
+condition, the friction draw and the pose noise of episode ``i`` for all controllers alike.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+from mobipush.envs.push_env import THESIS_GOALS
+from mobipush.errors import InputError
+from mobipush.experiments.controllers import CONTROLLERS
+from mobipush.world import PoseNoise, Scenario
+from mobipush.world.objects import parse_object_spec
+
+EVALUATION_FIRST_SEED = 10_000
+"""Evaluation seeds start here: no controller was tuned on them (tuning used seeds below 2000)."""
+MOCAP_NOISE = PoseNoise(position_std=0.001, angle_std=math.radians(0.3))
+"""Pose noise of a motion-capture system in the ``real-profile`` suite (sub-millimetre to millimetre)."""
+
+
+@dataclass(frozen=True)
+class SuiteConfig:
+    """One experiment: the product goals x objects x controllers x seeds.
+
+    Args:
+        name: suite name (the default output folder is ``results/<name>``).
+        goals: goal points ``(x, y)`` in W [m].
+        seeds: number of seeds per goal, object and controller.
+        first_seed: the first seed; the suite uses ``first_seed .. first_seed + seeds - 1``.
+        objects: object specs (``box``, ``extra-box``, ``cylinder`` or a parametrised spec).
+        controllers: controller names (``mppi``, ``adaptive``, ``sac``).
+        limits: limit profile of the robot and the controllers: ``sim`` or ``real``.
+        pose_noise: add motion-capture noise to the poses the controllers see.
+        model: the MPPI's dynamics model: a checkpoint folder or ``default`` (the box model, for every object).
+    """
+
+    name: str
+    goals: tuple[tuple[float, float], ...] = THESIS_GOALS
+    seeds: int = 30
+    first_seed: int = EVALUATION_FIRST_SEED
+    objects: tuple[str, ...] = ("box",)
+    controllers: tuple[str, ...] = CONTROLLERS
+    limits: str = "sim"
+    pose_noise: bool = False
+    model: str = "default"
+
+    def __post_init__(self) -> None:
+        if not self.name or any(c in self.name for c in "/\\"):
+            raise InputError(f"suite name {self.name!r} must be a plain, non-empty name")
+        goals = tuple(tuple(float(v) for v in g) for g in self.goals)
+        if not goals or any(len(g) != 2 or not all(math.isfinite(v) for v in g) for g in goals):
+            raise InputError(f"suite goals {list(self.goals)} must be a non-empty list of finite [x, y] pairs")
+        object.__setattr__(self, "goals", goals)
+        if not (isinstance(self.seeds, int) and self.seeds > 0):
+            raise InputError(f"suite seeds={self.seeds!r} must be a positive integer")
+        if not (isinstance(self.first_seed, int) and self.first_seed >= 0):
+            raise InputError(f"suite first_seed={self.first_seed!r} must be a non-negative integer")
+        object.__setattr__(self, "objects", tuple(self.objects))
+        object.__setattr__(self, "controllers", tuple(self.controllers))
+        if not self.objects:
+            raise InputError("suite objects must not be empty")
+        for spec in self.objects:
+            parse_object_spec(spec)  # raises a clear error on a bad spec
+        unknown = [c for c in self.controllers if c not in CONTROLLERS]
+        if not self.controllers or unknown:
+            raise InputError(f"suite controllers {list(self.controllers)}: unknown {unknown}; "
+                             f"available: {', '.join(CONTROLLERS)}")
+        if self.limits not in ("sim", "real"):
+            raise InputError(f"suite limits={self.limits!r} must be 'sim' or 'real'")
+
+    @property
+    def seed_list(self) -> list[int]:
+        return list(range(self.first_seed, self.first_seed + self.seeds))
+
+    def scenario(self, obj: str) -> Scenario:
+        """The world of this suite for one object (the seed is set per episode)."""
+        return Scenario(obj=obj, limits=self.limits, pose_noise=MOCAP_NOISE if self.pose_noise else None)
+
+    def with_overrides(self, seeds: int | None = None, goals=None, controllers=None) -> SuiteConfig:
+        """The suite with the CLI's ``--seeds``, ``--goals`` and ``--controllers`` applied."""
+        changes: dict = {}
+        if seeds is not None:
+            changes["seeds"] = seeds
+        if goals is not None:
+            changes["goals"] = tuple(goals)
+        if controllers is not None:
+            changes["controllers"] = tuple(controllers)
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["goals"] = [list(g) for g in self.goals]
+        d["objects"], d["controllers"] = list(self.objects), list(self.controllers)
+        return d
+
+
+BUILTIN_SUITES: dict[str, SuiteConfig] = {
+    "free": SuiteConfig(name="free"),
+    "objects": SuiteConfig(name="objects", objects=("cylinder", "extra-box")),
+    "real-profile": SuiteConfig(name="real-profile", limits="real", pose_noise=True),
+}
+"""``free``: Table 5.2; ``objects``: Tables B.2-B.3 (other objects, the box model); ``real-profile``: the
+real robot's limits of section 5.2.2 with motion-capture noise."""
+
+
+def load_suite(name_or_path: str | Path) -> SuiteConfig:
+    """A built-in suite by name, or a suite TOML file (see the module docstring).
+
+    Raises:
+        InputError: an unknown name, a missing or unreadable file, an unknown field or a bad value.
+    """
+    if str(name_or_path) in BUILTIN_SUITES:
+        return BUILTIN_SUITES[str(name_or_path)]
+    path = Path(name_or_path)
+    if not path.is_file():
+        raise InputError(f"suite {str(name_or_path)!r} is neither a built-in suite ({', '.join(BUILTIN_SUITES)}) "
+                         "nor a file")
+    try:
+        data = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"suite file {path} is not valid TOML: {exc}") from None
+    known = set(SuiteConfig.__dataclass_fields__)
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise InputError(f"suite file {path}: unknown field(s) {unknown}; known: {sorted(known)}")
+    data.setdefault("name", path.stem)
+    try:
+        return SuiteConfig(**data)
+    except TypeError as exc:
+        raise InputError(f"suite file {path}: {exc}") from None

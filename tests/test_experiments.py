@@ -1,0 +1,156 @@
+"""Experiment suites: configs, identical seeds, resume, reports and statistics."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from mobipush.errors import InputError
+from mobipush.experiments import SuiteConfig, episode_specs, load_records, load_suite, report_suite, run_suite
+from mobipush.experiments.report import (
+    holm,
+    markdown_report,
+    paired_bootstrap_ci,
+    paired_tests,
+    relative_differences,
+    summarise,
+)
+
+
+def record(controller, seed, accuracy, time=10.0, success=True, goal=(3.0, 0.0), obj="box"):
+    return {"suite": "t", "object": obj, "goal": list(goal), "controller": controller, "seed": seed,
+            "success": success, "success_at_0_2": success and accuracy < 0.2, "success_at_0_1": success and accuracy < 0.1,
+            "accuracy": accuracy, "time": time, "path_length_object": 3.0, "path_length_robot": 3.2,
+            "stop_reason": "reached" if success else "timeout"}
+
+
+def test_summary_rates_and_means_by_hand():
+    records = [record("mppi", 0, 0.05), record("mppi", 1, 0.15), record("mppi", 2, 0.9, success=False)]
+    (s,) = summarise(records)
+    assert s.episodes == 3 and s.success == pytest.approx(2 / 3)
+    assert s.success_at_0_2 == pytest.approx(2 / 3) and s.success_at_0_1 == pytest.approx(1 / 3)
+    assert s.mean["accuracy"] == pytest.approx(0.10) and s.std["accuracy"] == pytest.approx(0.05)
+
+
+def test_relative_differences_like_the_thesis():
+    records = [record("mppi", k, 0.1, time=9.0) for k in range(3)] + [record("sac", k, 0.2, time=8.0) for k in range(3)]
+    rel = relative_differences(summarise(records))
+    assert rel["sac"]["accuracy"] == pytest.approx(0.5)  # "50% more accurate"
+    assert rel["sac"]["time"] == pytest.approx(-1 / 8)  # mppi is 12.5% slower
+
+
+def test_holm_by_hand():
+    assert holm([0.01, 0.04, 0.03]) == pytest.approx([0.03, 0.06, 0.06])
+    assert math.isnan(holm([float("nan"), 0.02])[0]) and holm([float("nan"), 0.02])[1] == pytest.approx(0.02)
+
+
+def test_paired_statistics_detect_a_real_difference_only():
+    rng = np.random.default_rng(0)
+    base = rng.uniform(0.05, 0.15, 20)
+    records = [record("mppi", k, base[k]) for k in range(20)]
+    records += [record("adaptive", k, base[k] + 0.1 + rng.normal(0, 0.01)) for k in range(20)]  # worse
+    records += [record("sac", k, base[k] + rng.normal(0, 0.01)) for k in range(20)]  # the same
+    tests = {(t.baseline, t.goal is None): t for t in paired_tests(records)}
+    worse, same = tests[("adaptive", False)], tests[("sac", False)]
+    assert worse.pairs == 20 and worse.significant and worse.ci_low > 0.08
+    assert not same.significant and same.ci_low < 0 < same.ci_high
+    low, high = paired_bootstrap_ci(np.full(10, 0.3))
+    assert low == pytest.approx(0.3) and high == pytest.approx(0.3)
+
+
+def test_failed_episodes_are_left_out_of_the_pairs():
+    records = [record("mppi", k, 0.1) for k in range(8)] + [record("sac", k, 0.3, success=k < 5) for k in range(8)]
+    (per_goal, pooled) = paired_tests(records)
+    assert per_goal.pairs == 5 and pooled.pairs == 5
+
+
+def test_same_seeds_for_every_controller():
+    suite = SuiteConfig(name="t", goals=((3.0, 0.0), (2.0, 1.0)), seeds=3, objects=("box", "cylinder"))
+    specs = episode_specs(suite)
+    assert len(specs) == 2 * 2 * 3 * 3
+    seeds = {c: sorted(s.seed for s in specs if s.controller == c) for c in suite.controllers}
+    assert seeds["mppi"] == seeds["adaptive"] == seeds["sac"] == sorted(suite.seed_list * 4)
+    assert len({s.key for s in specs}) == len(specs)
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("suite")
+    suite = SuiteConfig(name="tiny", goals=((3.0, 0.0),), seeds=2, controllers=("adaptive",), first_seed=1000)
+    records = run_suite(suite, out, workers=1)
+    return suite, out, records
+
+
+def test_initial_conditions_identical_across_controllers(tmp_path):
+    suite = SuiteConfig(name="t", goals=((2.0, 1.0),), seeds=1, controllers=("adaptive", "mppi"))
+    records = run_suite(suite, tmp_path, workers=1)
+    first = {r["controller"]: np.array(r["trajectory"]["object"][0]) for r in records}
+    robot = {r["controller"]: np.array(r["trajectory"]["robot"][0]) for r in records}
+    assert np.allclose(first["adaptive"], first["mppi"]) and np.allclose(robot["adaptive"], robot["mppi"])
+
+
+def test_resume_skips_finished_episodes(tiny_run):
+    suite, out, records = tiny_run
+    assert len(records) == 2 and all(r["controller"] == "adaptive" for r in records)
+    victim = out / "episodes" / f"{episode_specs(suite)[1].key}.json"
+    kept = (out / "episodes" / f"{episode_specs(suite)[0].key}.json").read_text()
+    victim.unlink()
+    calls = []
+    again = run_suite(suite, out, workers=1, progress=lambda done, total, key: calls.append((done, total, key)))
+    assert calls[0] == (1, 2, "") and calls[-1][0] == 2 and len(calls) == 2  # only the missing one ran
+    assert (out / "episodes" / f"{episode_specs(suite)[0].key}.json").read_text() == kept
+    assert [r["seed"] for r in again] == [1000, 1001]
+    with pytest.raises(InputError, match="other settings"):
+        run_suite(SuiteConfig(name="tiny", goals=((3.0, 0.0),), seeds=2, controllers=("adaptive",),
+                              first_seed=1000, limits="real"), out)
+
+
+def test_corrupt_episode_file_is_named(tmp_path):
+    suite = SuiteConfig(name="t", goals=((3.0, 0.0),), seeds=1, controllers=("adaptive",))
+    (tmp_path / "episodes").mkdir()
+    bad = tmp_path / "episodes" / f"{episode_specs(suite)[0].key}.json"
+    bad.write_text('{"half": ')
+    with pytest.raises(InputError, match=bad.name):
+        load_records(tmp_path)
+
+
+def test_report_from_a_tiny_run(tiny_run):
+    suite, out, records = tiny_run
+    summary = report_suite(suite, out, figures=True)
+    assert summary["complete"] and summary["overall"]["box"]["adaptive"]["episodes"] == 2
+    md = (out / "summary.md").read_text()
+    assert "| (3, 0) | adaptive |" in md and "Accuracy [m]" in md
+    lines = (out / "episodes.csv").read_text().splitlines()
+    assert lines[0].startswith("suite,object,goal_x,goal_y,controller,seed,success") and len(lines) == 3
+    json.loads((out / "summary.json").read_text())  # strict JSON
+    assert (out / "trajectories.png").stat().st_size > 10000 and (out / "distributions.png").stat().st_size > 10000
+
+
+def test_markdown_has_every_controller_and_the_stats():
+    records = [record(c, k, a + 0.01 * k) for c, a in (("mppi", 0.05), ("adaptive", 0.2)) for k in range(8)]
+    md = markdown_report("t", records)
+    assert md.index("| mppi |") < md.index("| adaptive |")
+    assert "## Relative differences" in md and "| adaptive | +" in md and "Wilcoxon" in md
+
+
+def test_suite_files_and_bad_values(tmp_path):
+    assert load_suite("free").seeds == 30 and len(load_suite("free").goals) == 6
+    assert load_suite("objects").objects == ("cylinder", "extra-box")
+    assert load_suite("real-profile").limits == "real" and load_suite("real-profile").pose_noise
+    good = tmp_path / "mine.toml"
+    good.write_text('goals = [[3.0, 0.0]]\nseeds = 4\ncontrollers = ["adaptive"]\nobjects = ["cylinder"]\n')
+    suite = load_suite(good)
+    assert suite.name == "mine" and suite.goals == ((3.0, 0.0),) and suite.seed_list == list(range(10000, 10004))
+    (tmp_path / "typo.toml").write_text("seedz = 3\n")
+    with pytest.raises(InputError, match="seedz"):
+        load_suite(tmp_path / "typo.toml")
+    (tmp_path / "broken.toml").write_text("seeds = [\n")
+    with pytest.raises(InputError, match="not valid TOML"):
+        load_suite(tmp_path / "broken.toml")
+    with pytest.raises(InputError, match="magic"):
+        SuiteConfig(name="x", controllers=("magic",))
+    with pytest.raises(InputError, match="seeds"):
+        SuiteConfig(name="x", seeds=0)
+    with pytest.raises(InputError, match="neither"):
+        load_suite("no-such-suite")
