@@ -138,6 +138,10 @@ def test_suite_files_and_bad_values(tmp_path):
     assert load_suite("free").seeds == 30 and len(load_suite("free").goals) == 6
     assert load_suite("objects").objects == ("cylinder", "extra-box")
     assert load_suite("real-profile").limits == "real" and load_suite("real-profile").pose_noise
+    from pathlib import Path
+
+    example = load_suite(Path(__file__).parents[1] / "configs" / "suites" / "example.toml")
+    assert example.name == "example" and len(example.objects) == 2
     good = tmp_path / "mine.toml"
     good.write_text('goals = [[3.0, 0.0]]\nseeds = 4\ncontrollers = ["adaptive"]\nobjects = ["cylinder"]\n')
     suite = load_suite(good)

@@ -14,3 +14,12 @@ def test_design_section_3_surface():
     assert isinstance(cmd, np.ndarray) and cmd.shape == (2,)
     assert 0.0 <= cmd[0] <= 0.5 and -0.5 <= cmd[1] <= 0.5
     assert type(mobipush.models.load(mobipush.models.workflow.DEFAULT_MODEL_DIR)).__name__ == "GaussianEnsemble"
+
+
+def test_baselines_and_experiments_are_public():
+    import mobipush
+
+    assert mobipush.control.AdaptivePushing.__name__ == "AdaptivePushing"
+    assert mobipush.control.SACPushing.__name__ == "SACPushing"
+    assert set(mobipush.experiments.BUILTIN_SUITES) == {"free", "objects", "real-profile"}
+    assert callable(mobipush.experiments.run_suite)

@@ -82,6 +82,16 @@ def test_commands_stay_inside_limits(controller):
     assert 0.0 <= cmd[0] <= 0.3 and abs(cmd[1]) <= 0.3
 
 
+def test_arrival_radius_stops_pushing():
+    ctrl = PushingMPPI(default_model(), default_mppi_config(samples=32), PushingConfig(arrival_radius=0.08))
+    near = ctrl.act(_state([2.34, 0.05, 0, 0.2, 0], [3.0 - 0.07, 0.0, 0, 0.2, 0, 0]), goal=(3.0, 0.0))
+    assert np.all(near == 0.0)
+    far = ctrl.act(_state([1.34, 0.0, 0, 0.2, 0], [2.0, 0.0, 0, 0.2, 0, 0], time=0.1), goal=(3.0, 0.0))
+    assert far[0] > 0.0
+    with pytest.raises(ValueError, match="arrival_radius"):
+        PushingConfig(arrival_radius=-0.1)
+
+
 def test_nan_and_stale_states_give_zero_command_and_warning():
     clock = [0.0]
     ctrl = PushingMPPI(default_model(), default_mppi_config(samples=32), clock=lambda: clock[0])

@@ -48,7 +48,7 @@ class PushingConfig:
         stale_timeout: a state whose time has not advanced for this long (wall clock) is stale [s].
         matmul_dtype: precision of the rollout's matmuls (``auto`` picks bfloat16 on CPUs that have it).
         nominal_command: ``(v, omega)`` that fills the command sequence at a reset and after each shift:
-            a moderate straight push, so a fresh plan starts by pushing rather than standing still.
+            a brisk straight push, so a fresh plan starts by pushing rather than standing still.
         arrival_radius: inside this object-goal distance the controller stops pushing and lets the object
             come to rest [m]; 0 pushes until the episode ends. Creeping the last centimetres costs seconds
             and gains little (README, "Tuning the controller").
@@ -58,8 +58,8 @@ class PushingConfig:
     limits: str | LimitProfile = "sim"
     stale_timeout: float = 0.5
     matmul_dtype: str = "auto"
-    nominal_command: tuple[float, float] = (0.3, 0.0)
-    arrival_radius: float = 0.0
+    nominal_command: tuple[float, float] = (0.45, 0.0)
+    arrival_radius: float = 0.08
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.stale_timeout) and self.stale_timeout > 0):
