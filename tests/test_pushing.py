@@ -35,6 +35,19 @@ def test_cost_terms_hand_computed():
     assert float(cost.running_cost(x, u)) == pytest.approx(sum(terms.values()))
 
 
+def test_angle_term_fades_near_the_goal():
+    from dataclasses import replace
+
+    cost = PushCost((1.0, 0.0), replace(W, angle_fade_radius=1.0))
+    u = torch.zeros(2, dtype=torch.float64)
+    near = state([-0.16, 0.0, 0.0, 0, 0], [0.5, 0.0, 0.3, 0, 0, 0])  # 0.5 m from the goal, heading 0.3 rad off
+    assert float(cost.terms(near, u)["angle"]) == pytest.approx(2.0 * 0.3 * 0.5)
+    far = state([-1.66, 0.0, 0.0, 0, 0], [-1.0, 0.0, 0.3, 0, 0, 0])
+    assert float(cost.terms(far, u)["angle"]) == pytest.approx(2.0 * 0.3)
+    off = PushCost((1.0, 0.0), replace(W, angle_fade_radius=0.0))
+    assert float(off.terms(near, u)["angle"]) == pytest.approx(2.0 * 0.3)
+
+
 def test_penalties_hand_computed():
     cost = PushCost((1.0, 0.0), W)
     u = torch.zeros(2, dtype=torch.float64)

@@ -98,9 +98,10 @@ def test_corrupt_policy_is_a_clear_error(tmp_path):
         load_sac(tmp_path / "missing")
 
 
-@pytest.mark.skipif(not (DEFAULT_POLICY_DIR / "policy.zip").is_file(), reason="no shipped SAC policy yet")
 def test_shipped_policy_loads_and_acts():
     ctrl = SACPushing(DEFAULT_POLICY_DIR)
     state = PushState.from_poses([-0.66, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     u = ctrl.act(state, (3.0, 0.0))
     assert u.shape == (2,) and 0.0 <= u[0] <= 0.5 and abs(u[1]) <= 0.5
+    result = run_episode(SACPushing(DEFAULT_POLICY_DIR), (3.0, 0.0), seed=10_000, name="sac")
+    assert result.success, result.metrics()

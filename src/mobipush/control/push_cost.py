@@ -41,6 +41,9 @@ class PushCostWeights:
         overshoot_radius: [m], 1.0 in the thesis.
         bumper_half_width: [m], W_husky / 2 of eq 4.13 (half the robot's width, 0.335 m).
         max_relative_angle: [rad], 35 deg.
+        angle_fade_radius: [m], inside it the C4 term fades linearly to 0 at the goal (0: never; not in
+            the thesis). Near the goal the box's heading no longer matters, and a full C4 there makes the
+            controller turn a box that is 0.2 m from the goal in place for seconds instead of pushing it.
     """
 
     c1_velocity: float = 0.0
@@ -55,6 +58,7 @@ class PushCostWeights:
     overshoot_radius: float = 1.0
     bumper_half_width: float = 0.335
     max_relative_angle: float = math.radians(35.0)
+    angle_fade_radius: float = 1.0
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
@@ -106,11 +110,17 @@ class PushCost:
             "distance": w.c_distance * dist,
             "velocity": w.c1_velocity * actions[..., 0] ** 2 + w.c2_turn_rate * actions[..., 1] ** 2,
             "variance": w.c3_variance * states[..., VARIANCE],
-            "angle": w.c4_angle * wrap_angle(obj[..., 2] - angle_to_goal).abs(),
+            "angle": w.c4_angle * wrap_angle(obj[..., 2] - angle_to_goal).abs() * self._angle_fade(dist),
             "overshoot": torch.where((dist > prev_dist) & (dist < w.overshoot_radius), zero + w.c5_overshoot, zero),
             "off_bumper": torch.where(obj_in_robot[..., 1].abs() > w.bumper_half_width, zero + w.c6_off_bumper, zero),
             "relative_angle": torch.where(relative.abs() > w.max_relative_angle, zero + w.c7_relative_angle, zero),
         }
+
+    def _angle_fade(self, dist: torch.Tensor) -> torch.Tensor | float:
+        """Weight of the angle term: 1 far from the goal, falling linearly to 0 at it inside
+        ``angle_fade_radius`` (the direction to a goal the object is on is meaningless)."""
+        radius = self.weights.angle_fade_radius
+        return (dist / radius).clamp(max=1.0) if radius > 0 else 1.0
 
     def running_cost(self, states: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """Eq 4.8 per step: ``(..., 14)``, ``(..., 2)`` -> ``(...)``."""
