@@ -106,6 +106,13 @@ def test_resume_skips_finished_episodes(tiny_run):
                               first_seed=1000, limits="real"), out)
 
 
+def test_parallel_workers_give_the_same_records(tiny_run, tmp_path):
+    suite, _, serial = tiny_run
+    parallel = run_suite(suite, tmp_path, workers=2)
+    assert [(r["seed"], r["accuracy"], r["time"]) for r in parallel] == [(r["seed"], r["accuracy"], r["time"])
+                                                                           for r in serial]
+
+
 def test_corrupt_episode_file_is_named(tmp_path):
     suite = SuiteConfig(name="t", goals=((3.0, 0.0),), seeds=1, controllers=("adaptive",))
     (tmp_path / "episodes").mkdir()

@@ -137,6 +137,7 @@ def save_checkpoint(model, out: Path) -> None:
 
 
 def read_info(out: Path) -> dict:
+    """The training folder's ``policy.json`` (``{}`` before the first write)."""
     file = out / POLICY_INFO_FILE
     return json.loads(file.read_text()) if file.is_file() else {}
 

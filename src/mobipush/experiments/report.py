@@ -90,6 +90,8 @@ def relative_differences(summary: Sequence[GroupSummary], reference: str = REFER
     """The thesis's "x% better than" figures: per baseline and metric, the mean over objects and goals of
     ``(baseline - reference) / baseline`` (positive: the reference is lower, i.e. better)."""
     by_key = {(s.object, s.goal, s.controller): s for s in summary}
+    if not any(s.controller == reference for s in summary):
+        return {}
     baselines = sorted({s.controller for s in summary} - {reference})
     result: dict[str, dict[str, float]] = {}
     for base in baselines:
