@@ -138,7 +138,7 @@ def test_markdown_has_every_controller_and_the_stats():
     records = [record(c, k, a + 0.01 * k) for c, a in (("mppi", 0.05), ("adaptive", 0.2)) for k in range(8)]
     md = markdown_report("t", records)
     assert md.index("| mppi |") < md.index("| adaptive |")
-    assert "## Relative differences" in md and "| adaptive | +" in md and "Wilcoxon" in md
+    assert "## Relative differences" in md and "| box | adaptive | +" in md and "Wilcoxon" in md
 
 
 def test_suite_files_and_bad_values(tmp_path):

@@ -209,13 +209,15 @@ def markdown_report(suite_name: str, records: Sequence[dict], reference: str = R
         lines += ["", "Over all goals: " + ", ".join(
             f"{c} success {v['success']:.3f}, accuracy {v['accuracy']:.3f} m" for c, v in sorted(
                 totals.items(), key=lambda kv: order.get(kv[0], 99))), ""]
-    rel = relative_differences(summary, reference)
-    if rel:
+    objects = sorted({s.object for s in summary})
+    rel = {obj: relative_differences([s for s in summary if s.object == obj], reference) for obj in objects}
+    if any(rel.values()):
         lines += ["## Relative differences", "",
-                  f"`(baseline - {reference}) / baseline`, averaged over goals (positive: {reference} is lower).", "",
-                  "| Baseline | Accuracy | Time | Path O | Path R |", "|---|---|---|---|---|"]
-        for base, v in rel.items():
-            lines.append(f"| {base} | " + " | ".join(f"{100 * v[m]:+.0f}%" for m in METRICS) + " |")
+                  f"`(baseline - {reference}) / baseline` per object, averaged over goals (positive: {reference} is lower).",
+                  "", "| Object | Baseline | Accuracy | Time | Path O | Path R |", "|---|---|---|---|---|---|"]
+        for obj, per_base in rel.items():
+            for base, v in per_base.items():
+                lines.append(f"| {obj} | {base} | " + " | ".join(f"{100 * v[m]:+.0f}%" for m in METRICS) + " |")
         lines.append("")
     for metric in ("accuracy", "time"):
         tests = paired_tests(records, metric, reference)
@@ -252,7 +254,8 @@ def summary_object(suite_name: str, records: Sequence[dict], reference: str = RE
     pooled = [t for t in paired_tests(records, "accuracy", reference) if t.goal is None]
     return json_safe({"suite": suite_name, "episodes": len(records),
                       "overall": {obj: _overall(records, obj) for obj in objects},
-                      "relative_differences": relative_differences(summarise(records), reference),
+                      "relative_differences": {obj: relative_differences(
+                          [s for s in summarise(records) if s.object == obj], reference) for obj in objects},
                       "paired_accuracy": [{**asdict(t), "significant": t.significant} for t in pooled]})
 
 
