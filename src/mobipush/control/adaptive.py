@@ -44,6 +44,7 @@ import numpy as np
 from scipy.optimize import brentq
 from scipy.special import i0e, i1e
 
+from mobipush.control.inputs import BAD_STATE, checked_goal, state_arrays
 from mobipush.errors import InputError
 from mobipush.geometry import wrap_angle
 from mobipush.robot import LimitProfile, limit_profile
@@ -285,16 +286,15 @@ class AdaptivePushing:
 
         A NaN or malformed state gives a zero command and a warning.
         """
-        goal = np.asarray(goal, dtype=float)
-        if goal.shape != (2,) or not np.all(np.isfinite(goal)):
-            raise InputError(f"goal must be two finite numbers, got {np.asarray(goal).tolist()}")
-        robot, obj = np.asarray(state.robot, dtype=float), np.asarray(state.object, dtype=float)
-        if robot.shape != (5,) or obj.shape != (6,) or not (np.all(np.isfinite(robot)) and np.all(np.isfinite(obj))):
+        goal = checked_goal(goal)
+        arrays = state_arrays(state)
+        if arrays is None:
             self.reset()
-            self.last_warning = "state is NaN, inf or malformed"
+            self.last_warning = BAD_STATE
             warnings.warn(f"AdaptivePushing: {self.last_warning}; commanding zero velocity", RuntimeWarning,
                           stacklevel=2)
             return np.zeros(2)
+        robot, obj = arrays
         gamma = self._learn(goal, obj[0:2])
         self._gammas.append(gamma)
         v_u = self.planar_velocity(robot, obj, goal, gamma)

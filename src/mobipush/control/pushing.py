@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mobipush.control.inputs import BAD_STATE, checked_goal, state_arrays
 from mobipush.control.mppi import MPPI, MPPIConfig
 from mobipush.control.push_cost import PushCost, PushCostWeights
 from mobipush.control.push_dynamics import PushRollout, rollout_state
@@ -117,12 +118,11 @@ class PushingMPPI:
         A NaN state or a stale one (its ``time`` has not advanced for ``stale_timeout`` seconds) gives a zero
         command and a warning instead of an exception.
         """
-        goal = np.asarray(goal, dtype=float)
-        if goal.shape != (2,) or not np.all(np.isfinite(goal)):
-            raise InputError(f"goal must be two finite numbers, got {np.asarray(goal).tolist()}")
-        robot, obj = np.asarray(state.robot, dtype=float), np.asarray(state.object, dtype=float)
-        if robot.shape != (5,) or obj.shape != (6,) or not (np.all(np.isfinite(robot)) and np.all(np.isfinite(obj))):
-            return self._stop("state is NaN, inf or malformed")
+        goal = checked_goal(goal)
+        arrays = state_arrays(state)
+        if arrays is None:
+            return self._stop(BAD_STATE)
+        robot, obj = arrays
         now = self._clock()
         if self._last_time is not None and state.time <= self._last_time:
             if now - self._last_change > self.pushing.stale_timeout:

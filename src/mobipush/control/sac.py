@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mobipush.control.inputs import BAD_STATE, checked_goal, state_arrays
 from mobipush.errors import InputError
 from mobipush.observation import acceleration_command, push_observation, velocity_command
 from mobipush.robot import LimitProfile, limit_profile
@@ -91,15 +92,14 @@ class SACPushing:
 
         A NaN or malformed state gives a zero command and a warning.
         """
-        goal = np.asarray(goal, dtype=float)
-        if goal.shape != (2,) or not np.all(np.isfinite(goal)):
-            raise InputError(f"goal must be two finite numbers, got {np.asarray(goal).tolist()}")
-        robot, obj = np.asarray(state.robot, dtype=float), np.asarray(state.object, dtype=float)
-        if robot.shape != (5,) or obj.shape != (6,) or not (np.all(np.isfinite(robot)) and np.all(np.isfinite(obj))):
-            self.last_warning = "state is NaN, inf or malformed"
+        goal = checked_goal(goal)
+        arrays = state_arrays(state)
+        if arrays is None:
+            self.last_warning = BAD_STATE
             warnings.warn(f"SACPushing: {self.last_warning}; commanding zero velocity", RuntimeWarning, stacklevel=2)
             self._command = np.zeros(2)
             return self._command.copy()
+        robot, obj = arrays
         if self._start_distance is None:
             self._start_distance = float(math.hypot(*(goal - obj[0:2])))
         obs = push_observation(robot, obj, goal, self._command, self._start_distance)
