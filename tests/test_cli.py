@@ -52,11 +52,25 @@ def test_bench_mppi_json_keys():
         assert result[key] > 0
 
 
+def test_bench_cli_json(tmp_path):
+    proc = run_cli("bench", "--suite", "free", "--controllers", "adaptive", "--seeds", "1", "--goals", "3,0 2,1",
+                   "--out", str(tmp_path), "--workers", "1", "--no-figures", "--json")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert summary["complete"] and summary["overall"]["box"]["adaptive"]["episodes"] == 2
+    assert len((tmp_path / "episodes.csv").read_text().splitlines()) == 3
+
+
 @pytest.mark.parametrize("args,needle", [
     (("bench-mppi", "--samples", "0"), "--samples"),
     (("bench-mppi", "--matmul-dtype", "int4"), "matmul-dtype"),
     (("world-info", "--obj", "box:mass=-2"), "mass"),
     (("demo", "--samples", "0"), "--samples"),
+    (("bench", "--suite", "no-such-suite"), "no-such-suite"),
+    (("bench", "--controllers", "magic", "--seeds", "1"), "magic"),
+    (("bench", "--goals", "3;0"), "X,Y"),
+    (("train-sac", "--out", "/tmp/mobipush-never", "--timesteps", "0"), "timesteps"),
+    (("push", "--goal", "3,0", "--controller", "sac", "--policy", "/no/such/policy"), "does not exist"),
 ])
 def test_bad_input_exits_2_with_one_line(args, needle):
     proc = run_cli(*args)
