@@ -28,7 +28,7 @@ from mobipush.experiments.suites import SuiteConfig
 
 EPISODE_DIR = "episodes"
 SUITE_FILE = "suite.json"
-_PHYSICS_FIELDS = ("first_seed", "limits", "pose_noise", "model")
+_PHYSICS_FIELDS = ("first_seed", "limits", "pose_noise", "model", "samples")
 """Suite fields that change an episode's outcome: a resumed run must agree on them."""
 
 
@@ -63,8 +63,8 @@ def run_one(suite: SuiteConfig, spec: EpisodeSpec, keep_trajectory: bool) -> dic
     from mobipush.experiments.episode import run_episode
 
     torch.set_num_threads(1)  # one core per worker process
-    controller = make_controller(spec.controller, model=suite.model, limits=suite.limits, seed=spec.seed,
-                                 obj=spec.obj)
+    controller = make_controller(spec.controller, model=suite.model, samples=suite.samples, limits=suite.limits,
+                                 seed=spec.seed, obj=spec.obj)
     result = run_episode(controller, spec.goal, spec.seed, suite.scenario(spec.obj), name=spec.controller)
     record = {"suite": suite.name, "object": spec.obj, **result.metrics()}
     if keep_trajectory:

@@ -48,6 +48,7 @@ class SuiteConfig:
         limits: limit profile of the robot and the controllers: ``sim`` or ``real``.
         pose_noise: add motion-capture noise to the poses the controllers see.
         model: the MPPI's dynamics model: a checkpoint folder or ``default`` (the box model, for every object).
+        samples: the MPPI's K (None: the tuned default).
     """
 
     name: str
@@ -59,6 +60,7 @@ class SuiteConfig:
     limits: str = "sim"
     pose_noise: bool = False
     model: str = "default"
+    samples: int | None = None
 
     def __post_init__(self) -> None:
         if not self.name or any(c in self.name for c in "/\\"):
@@ -81,6 +83,8 @@ class SuiteConfig:
         if not self.controllers or unknown:
             raise InputError(f"suite controllers {list(self.controllers)}: unknown {unknown}; "
                              f"available: {', '.join(CONTROLLERS)}")
+        if self.samples is not None and not (isinstance(self.samples, int) and self.samples > 0):
+            raise InputError(f"suite samples={self.samples!r} must be a positive integer")
         if self.limits not in ("sim", "real"):
             raise InputError(f"suite limits={self.limits!r} must be 'sim' or 'real'")
 
