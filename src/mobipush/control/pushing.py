@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -53,6 +54,10 @@ class PushingConfig:
         arrival_radius: inside this object-goal distance the controller stops pushing and lets the object
             come to rest [m]; 0 pushes until the episode ends. Creeping the last centimetres costs seconds
             and gains little (README, "Tuning the controller").
+        stall_radius: inside this object-goal distance [m] the controller also stops once the object has
+            come less than ``stall_progress`` [m] closer over the last ``stall_window`` [s] of state time:
+            it is then nudging a box that passes the goal to the side, which gains millimetres per second.
+            0 turns the rule off. The stop holds until :meth:`PushingMPPI.reset` or a new goal.
     """
 
     weights: PushCostWeights = field(default_factory=PushCostWeights)
@@ -61,12 +66,19 @@ class PushingConfig:
     matmul_dtype: str = "auto"
     nominal_command: tuple[float, float] = (0.45, 0.0)
     arrival_radius: float = 0.08
+    stall_radius: float = 0.0
+    stall_window: float = 2.0
+    stall_progress: float = 0.02
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.stale_timeout) and self.stale_timeout > 0):
             raise InputError(f"stale_timeout={self.stale_timeout} must be positive")
-        if not (math.isfinite(self.arrival_radius) and self.arrival_radius >= 0):
-            raise InputError(f"arrival_radius={self.arrival_radius} must be >= 0")
+        for name in ("arrival_radius", "stall_radius", "stall_progress"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise InputError(f"{name}={value} must be >= 0")
+        if not (math.isfinite(self.stall_window) and self.stall_window > 0):
+            raise InputError(f"stall_window={self.stall_window} must be positive")
 
     @property
     def limit_profile(self) -> LimitProfile:
@@ -98,6 +110,8 @@ class PushingMPPI:
         self._last_time: float | None = None
         self._last_change = clock()
         self.last_warning: str | None = None
+        self._progress = _ProgressWatch(self.pushing.stall_radius, self.pushing.stall_window,
+                                        self.pushing.stall_progress)
 
     def reset(self) -> None:
         """Start a new episode: forget the warm start and the state history."""
@@ -105,6 +119,7 @@ class PushingMPPI:
         self._last_time = None
         self._last_change = self._clock()
         self.last_warning = None
+        self._progress.clear()
 
     def _stop(self, reason: str) -> np.ndarray:
         self.last_warning = reason
@@ -130,11 +145,48 @@ class PushingMPPI:
                                   f"{now - self._last_change:.2f} s)")
         else:
             self._last_time, self._last_change = float(state.time), now
+        if not np.array_equal(goal, self.cost.goal):
+            self._progress.clear()
         self.cost.set_goal(goal)
-        if float(np.hypot(*(goal - obj[0:2]))) < self.pushing.arrival_radius:
+        distance = float(np.hypot(*(goal - obj[0:2])))
+        if distance < self.pushing.arrival_radius or self._progress.stalled(float(state.time), distance):
             self.engine.reset()
             self.last_warning = None
             return np.zeros(2)
         command = self.engine.command(rollout_state(robot, obj))
         self.last_warning = None
         return self.limits.clip_command(command)
+
+
+class _ProgressWatch:
+    """Decides when pushing near the goal has stalled (``PushingConfig.stall_radius``).
+
+    Keeps ``(time, goal distance)`` of the last ``window`` seconds while the object is within ``radius``;
+    once stalled it stays stalled until :meth:`clear`.
+    """
+
+    def __init__(self, radius: float, window: float, progress: float):
+        self.radius, self.window, self.progress = radius, window, progress
+        self._history: deque[tuple[float, float]] = deque()
+        self._stalled = False
+
+    def clear(self) -> None:
+        self._history.clear()
+        self._stalled = False
+
+    def stalled(self, time_s: float, distance: float) -> bool:
+        """Record a distance at state time ``time_s`` and say whether pushing has stalled."""
+        if self._stalled or self.radius <= 0:
+            return self._stalled
+        if distance >= self.radius:
+            self._history.clear()
+            return False
+        if self._history and time_s <= self._history[-1][0]:
+            return False  # a repeated (stale) state says nothing new
+        self._history.append((time_s, distance))
+        while len(self._history) > 1 and time_s - self._history[1][0] >= self.window:
+            self._history.popleft()
+        start_time, start_distance = self._history[0]
+        if time_s - start_time >= self.window - 1e-9 and start_distance - distance < self.progress:
+            self._stalled = True
+        return self._stalled
