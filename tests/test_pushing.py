@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 
-from mobipush.control.push_cost import PushCost, PushCostWeights, forward_turn_distance
+from mobipush.control.push_cost import PushCost, PushCostWeights
 from mobipush.control.pushing import PushingConfig, PushingMPPI, default_mppi_config
 from mobipush.experiments import path_length, pushing_time, run_episode
 from mobipush.models import default_model
@@ -185,42 +185,3 @@ def test_controller_reaches_thesis_goals(goal):
     ctrl = PushingMPPI(default_model(), default_mppi_config(samples=256))
     result = run_episode(ctrl, goal, 1, name="mppi")
     assert result.success and result.accuracy < 0.2, result.metrics()
-
-
-def _arc_then_line_by_scan(goal, radius, side=1.0):
-    """Length of 'turn at ``radius`` (left for side=1), then straight' from the origin heading +x to ``goal``,
-    found by scanning the turn angle for the first heading that looks straight at the goal."""
-    phi = np.linspace(0.0, 2 * np.pi, 200001)
-    px, py = radius * np.sin(phi), side * radius * (1 - np.cos(phi))
-    dx, dy = goal[0] - px, goal[1] - py
-    heading = side * phi
-    lateral = dy * np.cos(heading) - dx * np.sin(heading)
-    ahead = dx * np.cos(heading) + dy * np.sin(heading)
-    first = np.nonzero((np.abs(lateral) < 2e-4 * max(1.0, radius)) & (ahead > 0))[0][0]
-    return radius * phi[first] + ahead[first]
-
-
-@pytest.mark.parametrize("goal,radius", [((2.0, 1.0), 0.5), ((0.3, 1.8), 0.8), ((-1.0, 0.5), 0.3),
-                                         ((1.0, -2.0), 0.5), ((0.5, -0.1), 0.2)])
-def test_forward_turn_distance_matches_a_scanned_arc_then_line(goal, radius):
-    got = float(forward_turn_distance(torch.zeros(2, dtype=torch.float64), torch.tensor(0.0, dtype=torch.float64),
-                                      torch.tensor(goal, dtype=torch.float64), radius))
-    assert got == pytest.approx(_arc_then_line_by_scan(goal, radius, side=math.copysign(1.0, goal[1])), abs=2e-3)
-
-
-def test_forward_turn_distance_hand_values_and_frames():
-    zero, heading = torch.zeros(2), torch.tensor(0.0)
-    assert float(forward_turn_distance(zero, heading, torch.tensor([1.0, 1.0]), 0.0)) == pytest.approx(math.sqrt(2))
-    assert float(forward_turn_distance(zero, heading, torch.tensor([1.0, 1.0]), 1.0)) == pytest.approx(math.pi / 2)
-    assert float(forward_turn_distance(zero, heading, torch.tensor([0.0, -2.0]), 1.0)) == pytest.approx(math.pi)
-    assert float(forward_turn_distance(zero, heading, torch.tensor([2.0, 0.0]), 1.0)) == pytest.approx(2.0)
-    # the same quarter circle from a moved and turned pose
-    start, turned = torch.tensor([2.0, -1.0]), torch.tensor(math.pi / 2)
-    assert float(forward_turn_distance(start, turned, torch.tensor([1.0, 0.0]), 1.0)) == pytest.approx(math.pi / 2)
-    # a goal inside the turning circle is reached by turning away first: longer than a half circle
-    inside = float(forward_turn_distance(zero, heading, torch.tensor([0.0, 0.5]), 1.0))
-    assert inside > math.pi
-    # batched, with one radius per sample
-    xy = torch.zeros(3, 4, 2)
-    out = forward_turn_distance(xy, torch.zeros(3, 4), torch.tensor([1.0, 1.0]), torch.full((3, 4), 1.0))
-    assert out.shape == (3, 4) and torch.allclose(out, torch.full((3, 4), math.pi / 2))

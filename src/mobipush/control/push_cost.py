@@ -59,8 +59,6 @@ class PushCostWeights:
     bumper_half_width: float = 0.335
     max_relative_angle: float = math.radians(35.0)
     angle_fade_radius: float = 1.0
-    turn_radius: float = 0.0
-    turn_fade_radius: float = 0.0
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
@@ -103,14 +101,13 @@ class PushCost:
         goal = self._goal(states)
         to_goal = goal - obj[..., 0:2]
         dist = torch.linalg.vector_norm(to_goal, dim=-1)
-        progress = self._cost_to_go(obj, dist)
         prev_dist = torch.linalg.vector_norm(goal - states[..., PREVIOUS_XY], dim=-1)
         angle_to_goal = torch.atan2(to_goal[..., 1], to_goal[..., 0])
         obj_in_robot = point_in_frame(obj[..., 0:2], robot[..., 0:2], robot[..., 2])
         relative = wrap_angle(robot[..., 2] - obj[..., 2])
         zero = torch.zeros_like(dist)
         return {
-            "distance": w.c_distance * progress,
+            "distance": w.c_distance * dist,
             "velocity": w.c1_velocity * actions[..., 0] ** 2 + w.c2_turn_rate * actions[..., 1] ** 2,
             "variance": w.c3_variance * states[..., VARIANCE],
             "angle": w.c4_angle * wrap_angle(obj[..., 2] - angle_to_goal).abs() * self._angle_fade(dist),
@@ -125,47 +122,12 @@ class PushCost:
         radius = self.weights.angle_fade_radius
         return (dist / radius).clamp(max=1.0) if radius > 0 else 1.0
 
-    def _cost_to_go(self, obj: torch.Tensor, dist: torch.Tensor) -> torch.Tensor:
-        w = self.weights
-        if w.turn_radius <= 0:
-            return dist
-        radius = w.turn_radius * ((dist / w.turn_fade_radius).clamp(max=1.0) if w.turn_fade_radius > 0 else 1.0)
-        return forward_turn_distance(obj[..., 0:2], obj[..., 2], self._goal(obj), radius)
-
     def running_cost(self, states: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """Eq 4.8 per step: ``(..., 14)``, ``(..., 2)`` -> ``(...)``."""
         return sum(self.terms(states, actions).values())
 
     def terminal_cost(self, final_states: torch.Tensor) -> torch.Tensor:
         """Eq 4.15: ``(..., 14)`` -> ``(...)``."""
-        obj = final_states[..., OBJECT]
-        dist = torch.linalg.vector_norm(self._goal(final_states) - obj[..., 0:2], dim=-1)
-        return self.weights.c8_terminal * self._cost_to_go(obj, dist)
+        dist = torch.linalg.vector_norm(self._goal(final_states) - final_states[..., OBJECT][..., 0:2], dim=-1)
+        return self.weights.c8_terminal * dist
 
-
-def forward_turn_distance(xy: torch.Tensor, heading: torch.Tensor, goal: torch.Tensor,
-                          radius: torch.Tensor | float) -> torch.Tensor:
-    """Length of the shortest forward path from a pose to a point for a vehicle that turns no tighter
-    than ``radius``: an arc towards the goal, then a straight line (Dubins to a point, any final heading).
-
-    A goal inside the turning circle on its own side is reached by turning the other way first (an upper
-    bound of the true shortest path there). ``radius = 0`` gives the Euclidean distance.
-
-    Args:
-        xy: ``(..., 2)`` positions; heading: ``(...)`` [rad]; goal: ``(2,)``; radius: scalar or ``(...)`` [m].
-    """
-    d = goal - xy
-    c, s = torch.cos(heading), torch.sin(heading)
-    ahead = d[..., 0] * c + d[..., 1] * s
-    side = (d[..., 1] * c - d[..., 0] * s).abs()
-    radius = torch.as_tensor(radius, dtype=xy.dtype, device=xy.device)
-
-    def arc_then_line(centre_to_goal_y: torch.Tensor) -> torch.Tensor:
-        line = torch.sqrt((ahead**2 + centre_to_goal_y**2 - radius**2).clamp(min=0.0))
-        tangent = torch.atan2(centre_to_goal_y, ahead) - torch.atan2(line, radius)
-        arc = torch.remainder(tangent + 0.5 * math.pi, 2.0 * math.pi)
-        return radius * arc + line
-
-    same_side = side - radius
-    inside = ahead**2 + same_side**2 < radius**2
-    return torch.where(inside, arc_then_line(-side - radius), arc_then_line(same_side))
