@@ -130,4 +130,3 @@ class PushCost:
         """Eq 4.15: ``(..., 14)`` -> ``(...)``."""
         dist = torch.linalg.vector_norm(self._goal(final_states) - final_states[..., OBJECT][..., 0:2], dim=-1)
         return self.weights.c8_terminal * dist
-
