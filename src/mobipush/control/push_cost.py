@@ -49,7 +49,7 @@ class PushCostWeights:
     c1_velocity: float = 0.0
     c2_turn_rate: float = 0.5
     c3_variance: float = 1.0e3
-    c4_angle: float = 10.0
+    c4_angle: float = 20.0
     c5_overshoot: float = 5.0
     c6_off_bumper: float = 20.0
     c7_relative_angle: float = 20.0

@@ -65,10 +65,10 @@ class PushingConfig:
     stale_timeout: float = 0.5
     matmul_dtype: str = "auto"
     nominal_command: tuple[float, float] = (0.45, 0.0)
-    arrival_radius: float = 0.08
-    stall_radius: float = 0.0
-    stall_window: float = 2.0
-    stall_progress: float = 0.02
+    arrival_radius: float = 0.09
+    stall_radius: float = 0.4
+    stall_window: float = 1.5
+    stall_progress: float = 0.03
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.stale_timeout) and self.stale_timeout > 0):

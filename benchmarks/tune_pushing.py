@@ -1,0 +1,94 @@
+"""Try PushingMPPI settings on tuning seeds, away from the evaluation seeds of the suites.
+
+Each ``--set`` overrides one default: ``weights.<field>`` (PushCostWeights), ``pushing.<field>``
+(PushingConfig) or ``mppi.<field>`` (default_mppi_config); values are JSON (``pushing.nominal_command=[0.5,0]``).
+Prints per goal the success rate, mean accuracy, mean pushing time and the mean "creep" time (seconds of
+pushing after the object first came within 3 cm of where it ended), then appends one JSON line to ``--log``.
+
+    python benchmarks/tune_pushing.py --seeds 3000-3012 --set weights.c4_angle=10 --set pushing.stall_radius=0
+    python benchmarks/tune_pushing.py --goals 2,1 --seeds 3000-3024 --set weights.c4_angle=30
+
+The README's "Tuning the controller" figures come from runs like these (seeds 3000-3011 unless noted).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+
+import numpy as np
+
+THESIS_GOALS = [(3.0, 0.0), (2.0, 1.0), (4.0, 2.0), (5.5, 2.0), (3.0, -1.0), (3.0, -1.5)]
+SECTIONS = ("weights", "pushing", "mppi")
+
+
+def parse_overrides(items: list[str]) -> dict[str, dict]:
+    """``["weights.c4_angle=20", ...]`` -> ``{"weights": {"c4_angle": 20}, "pushing": {}, "mppi": {}}``."""
+    out: dict[str, dict] = {s: {} for s in SECTIONS}
+    for item in items:
+        key, sep, value = item.partition("=")
+        section, dot, name = key.partition(".")
+        if not sep or not dot or section not in SECTIONS:
+            raise SystemExit(f"--set {item!r}: use weights.NAME=VALUE, pushing.NAME=VALUE or mppi.NAME=VALUE")
+        parsed = json.loads(value)
+        out[section][name] = tuple(parsed) if isinstance(parsed, list) else parsed
+    return out
+
+
+def run_case(overrides: dict[str, dict], goal: tuple[float, float], seed: int) -> dict:
+    """One protocol episode with the overridden controller (in a worker process)."""
+    import warnings
+
+    import torch
+
+    from mobipush.control.push_cost import PushCostWeights
+    from mobipush.control.pushing import PushingConfig, PushingMPPI, default_mppi_config
+    from mobipush.experiments import run_episode
+    from mobipush.models import default_model
+
+    torch.set_num_threads(1)
+    warnings.simplefilter("ignore", RuntimeWarning)
+    pushing = PushingConfig(weights=PushCostWeights(**overrides["weights"]), **overrides["pushing"])
+    controller = PushingMPPI(default_model(), default_mppi_config(seed=seed, **overrides["mppi"]), pushing)
+    result = run_episode(controller, goal, seed, name="mppi")
+    distance = np.hypot(result.object[:, 0] - goal[0], result.object[:, 1] - goal[1])
+    near = int(np.nonzero(distance < result.accuracy + 0.03)[0][0])
+    moving = np.nonzero(np.any(np.abs(result.commands) > 1e-9, axis=1))[0]
+    creep = max(0.0, (moving[-1] - near) * 0.1) if len(moving) else 0.0
+    return {"goal": goal, "seed": seed, "success": result.success, "accuracy": result.accuracy,
+            "time": result.time, "creep": creep, "stop_reason": result.stop_reason}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--set", action="append", default=[], metavar="SECTION.NAME=VALUE")
+    parser.add_argument("--goals", default="all", help="'all' or goals like '2,1;3,0'")
+    parser.add_argument("--seeds", default="3000-3012", help="half-open range A-B")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--log", default="tune_pushing.jsonl")
+    args = parser.parse_args()
+    overrides = parse_overrides(args.set)
+    goals = THESIS_GOALS if args.goals == "all" else [tuple(map(float, g.split(","))) for g in args.goals.split(";")]
+    first, last = map(int, args.seeds.split("-"))
+    cases = [(g, s) for g in goals for s in range(first, last)]
+    start = time.perf_counter()
+    with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
+        records = list(pool.map(run_case, [overrides] * len(cases), *zip(*cases)))
+    summary = {"set": args.set, "seeds": args.seeds, "wall_s": round(time.perf_counter() - start)}
+    print(f"{'goal':>12} {'success':>8} {'accuracy':>9} {'time':>6} {'creep':>6}")
+    for goal in goals:
+        rows = [r for r in records if tuple(r["goal"]) == tuple(goal)]
+        stats = {k: float(np.mean([r[k] for r in rows])) for k in ("success", "accuracy", "time", "creep")}
+        summary[str(goal)] = {k: round(v, 3) for k, v in stats.items()}
+        print(f"{str(goal):>12} {stats['success']:8.2f} {stats['accuracy']:9.3f} {stats['time']:6.2f} {stats['creep']:6.2f}")
+    summary["accuracy"] = round(float(np.mean([r["accuracy"] for r in records])), 3)
+    print(f"{'all':>12} {np.mean([r['success'] for r in records]):8.2f} {summary['accuracy']:9.3f}")
+    with open(args.log, "a") as log:
+        log.write(json.dumps(summary) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,33 @@
+"""benchmarks/tune_pushing.py: the overrides reach the controller and bad ones are refused."""
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "tune_pushing.py"
+
+
+@pytest.fixture(scope="module")
+def tune():
+    spec = importlib.util.spec_from_file_location("tune_pushing", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_overrides_are_parsed_by_section(tune):
+    got = tune.parse_overrides(["weights.c4_angle=20", "pushing.nominal_command=[0.5, 0]", "mppi.horizon=30"])
+    assert got == {"weights": {"c4_angle": 20}, "pushing": {"nominal_command": (0.5, 0)}, "mppi": {"horizon": 30}}
+    for bad in ("c4_angle=20", "cost.c4_angle=20", "weights.c4_angle"):
+        with pytest.raises(SystemExit, match="--set"):
+            tune.parse_overrides([bad])
+
+
+def test_an_override_changes_the_episode(tune):
+    overrides = tune.parse_overrides(["pushing.arrival_radius=0.5", "pushing.stall_radius=0"])
+    record = tune.run_case(overrides, (1.5, 0.0), 3)
+    # stopping 0.5 m out leaves the box about that far from the goal
+    assert record["success"] and 0.35 < record["accuracy"] < 0.55 and record["time"] > 0
+    with pytest.raises(TypeError, match="no_such_field"):
+        tune.run_case(tune.parse_overrides(["weights.no_such_field=1"]), (1.5, 0.0), 3)
