@@ -106,6 +106,40 @@ def test_resume_skips_finished_episodes(tiny_run):
                               first_seed=1000, limits="real"), out)
 
 
+def test_resume_refuses_episodes_of_other_controller_settings(tmp_path, monkeypatch):
+    from mobipush.experiments import controllers
+
+    suite = SuiteConfig(name="t", goals=((3.0, 0.0),), seeds=2, controllers=("adaptive",), first_seed=1000)
+    first = run_suite(suite, tmp_path)
+    assert first[0]["settings"]["adaptive"]["push_direction"] == "face"
+    assert len(run_suite(suite, tmp_path)) == 2  # same settings: resumes without running anything
+    changed = controllers.controller_settings
+    monkeypatch.setattr(controllers, "controller_settings", lambda *a, **k: {
+        "adaptive": {**changed(*a, **k)["adaptive"], "k_gamma": 9.0}})
+    with pytest.raises(InputError, match=r"2 episode\(s\).*other controller settings.*adaptive.k_gamma"):
+        run_suite(suite, tmp_path)
+    # records from before settings were kept are accepted as they are
+    for file in (tmp_path / "episodes").glob("*.json"):
+        legacy = json.loads(file.read_text())
+        del legacy["settings"]
+        file.write_text(json.dumps(legacy))
+    assert len(run_suite(suite, tmp_path)) == 2
+
+
+def test_controller_settings_follow_the_defaults():
+    from mobipush.control.push_cost import PushCostWeights
+    from mobipush.experiments.controllers import controller_settings
+
+    mppi = controller_settings("mppi", samples=1024)
+    assert mppi["mppi"]["samples"] == 1024 and "seed" not in mppi["mppi"]
+    assert mppi["pushing"]["weights"]["c4_angle"] == PushCostWeights().c4_angle
+    assert mppi["pushing"]["limits"] == "sim" and controller_settings("mppi", limits="real") != mppi
+    assert controller_settings("adaptive", obj="cylinder")["adaptive"]["push_direction"] == "line"
+    assert len(controller_settings("sac")["sac"]["sha256"]) == 64
+    with pytest.raises(InputError, match="unknown controller"):
+        controller_settings("pid")
+
+
 def test_parallel_workers_give_the_same_records(tiny_run, tmp_path):
     suite, _, serial = tiny_run
     parallel = run_suite(suite, tmp_path, workers=2)

@@ -4,7 +4,9 @@ Output folder layout:
 
 - ``suite.json``: the suite that was run (a rerun with other physics settings is refused);
 - ``episodes/<key>.json``: one file per finished episode, written atomically; a rerun skips these, so an
-  interrupted run loses at most the episodes in flight. The first seed's episodes also keep their
+  interrupted run loses at most the episodes in flight. Each keeps the controller's settings
+  (:func:`~mobipush.experiments.controllers.controller_settings`): a rerun after a change of controller
+  defaults is refused until those episodes are deleted. The first seed's episodes also keep their
   trajectories, for the figures;
 - ``episodes.csv``, ``summary.md``, ``summary.json`` and the figures: written from the episode files by
   :func:`mobipush.experiments.report.write_report`.
@@ -59,14 +61,16 @@ def run_one(suite: SuiteConfig, spec: EpisodeSpec, keep_trajectory: bool) -> dic
     """Run one episode in this process and return its record (metrics, and the trajectory if asked)."""
     import torch
 
-    from mobipush.experiments.controllers import make_controller
+    from mobipush.experiments.controllers import controller_settings, make_controller
     from mobipush.experiments.episode import run_episode
 
     torch.set_num_threads(1)  # one core per worker process
     controller = make_controller(spec.controller, model=suite.model, samples=suite.samples, limits=suite.limits,
                                  seed=spec.seed, obj=spec.obj)
     result = run_episode(controller, spec.goal, spec.seed, suite.scenario(spec.obj), name=spec.controller)
-    record = {"suite": suite.name, "object": spec.obj, **result.metrics()}
+    record = {"suite": suite.name, "object": spec.obj, **result.metrics(),
+              "settings": controller_settings(spec.controller, model=suite.model, samples=suite.samples,
+                                              limits=suite.limits, obj=spec.obj)}
     if keep_trajectory:
         record["trajectory"] = {"robot": np.round(result.robot, 5).tolist(),
                                 "object": np.round(result.object, 5).tolist()}
@@ -84,6 +88,44 @@ def _check_suite_file(suite: SuiteConfig, out: Path) -> None:
         if clash:
             raise InputError(f"{out} holds results of a suite with other settings {clash}; use another --out")
     atomic_write_bytes(file, json.dumps(suite.to_dict(), indent=2).encode())
+
+
+def _check_controller_settings(suite: SuiteConfig, out: Path, finished: list[EpisodeSpec]) -> None:
+    """Refuse to resume from episodes that were run with other controller settings than the current ones.
+
+    Records written before settings were kept (no ``settings`` field) are accepted as they are.
+    """
+    from mobipush.experiments.controllers import controller_settings
+
+    current: dict[tuple[str, str], dict] = {}
+    stale = []
+    for spec, record in zip(finished, load_records(out, finished), strict=True):
+        if "settings" not in record:
+            continue
+        key = (spec.controller, spec.obj)
+        if key not in current:
+            current[key] = controller_settings(spec.controller, model=suite.model, samples=suite.samples,
+                                               limits=suite.limits, obj=spec.obj)
+        if record["settings"] != current[key]:
+            stale.append((spec, _differing_fields(record["settings"], current[key])))
+    if stale:
+        spec, fields = stale[0]
+        raise InputError(
+            f"{len(stale)} episode(s) in {out / EPISODE_DIR} were run with other controller settings than "
+            f"now (first: {spec.key}.json, differing in {', '.join(fields[:4])}); delete them to rerun them, "
+            f"or use another --out")
+
+
+def _differing_fields(old: dict, new: dict, prefix: str = "") -> list[str]:
+    """Dotted names of the fields where two nested settings dicts differ."""
+    fields = []
+    for name in sorted(set(old) | set(new)):
+        a, b = old.get(name), new.get(name)
+        if isinstance(a, dict) and isinstance(b, dict):
+            fields += _differing_fields(a, b, f"{prefix}{name}.")
+        elif a != b:
+            fields.append(f"{prefix}{name}")
+    return fields
 
 
 def load_records(out: Path, specs: list[EpisodeSpec] | None = None) -> list[dict]:
@@ -122,6 +164,8 @@ def run_suite(suite: SuiteConfig, out: str | Path, workers: int = 1,
     _check_suite_file(suite, out)
     specs = episode_specs(suite)
     todo = [s for s in specs if not (out / EPISODE_DIR / f"{s.key}.json").is_file()]
+    pending = set(todo)
+    _check_controller_settings(suite, out, [s for s in specs if s not in pending])
     done = len(specs) - len(todo)
     if progress is not None:
         progress(done, len(specs), "")
