@@ -5,6 +5,8 @@ import sys
 import pytest
 import torch
 
+from mobipush.core.assets import asset_path
+
 
 def run_cli(*args, timeout=300):
     return subprocess.run([sys.executable, "-m", "mobipush.cli", *args], capture_output=True, text=True,
@@ -113,11 +115,10 @@ def test_collect_and_inspect_cli(tmp_path):
 
 
 def test_shipped_dataset_is_valid():
-    from pathlib import Path
 
     from mobipush.data import Dataset
 
-    data = Dataset.open(Path(__file__).parents[1] / "assets" / "datasets" / "box-sim")
+    data = Dataset.open(asset_path("datasets/box-sim"))
     assert len(data.episodes) == 422 and data.manifest["seed"] == 0 and data.manifest["complete"]
 
 

@@ -5,23 +5,19 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
+from mobipush.collection import CollectionConfig, PolicyError, collect, collection_policy
 from mobipush.data import (
-    CollectionConfig,
     ContactFilter,
     Dataset,
     DatasetError,
-    PolicyError,
-    collect,
     contact_mask,
     finite_difference_velocities,
-    make_policy,
     spike_mask,
     split_episodes,
     transitions,
     ukf_velocities,
 )
 from mobipush.data.schema import SCHEMA, SHARD_DIR
-from mobipush.robot import SIM_LIMITS
 
 SMALL = CollectionConfig(episodes=6, seed=11)
 
@@ -171,9 +167,12 @@ def test_bad_collection_input_rejected():
     with pytest.raises(ValueError, match="mass"):
         CollectionConfig(obj="box:mass=0")
     with pytest.raises(PolicyError, match="unknown policy"):
-        make_policy("wander", SIM_LIMITS)
+        collection_policy("wander")
     with pytest.raises(PolicyError, match="unknown controller"):
-        make_policy("controller:nope", SIM_LIMITS)
+        collection_policy("controller:nope")
+    with pytest.raises(PolicyError, match="unknown controller"):  # a collection-only policy does not push
+        CollectionConfig(policy="controller:navigation")
+    assert collection_policy("controller:mppi") == "mppi" and collection_policy("navigation") == "navigation"
 
 
 def test_random_policy_collects_within_limits(tmp_path):

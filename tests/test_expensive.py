@@ -1,10 +1,11 @@
 """Slow end-to-end checks, left out of the default run: ``python -m pytest -m expensive``."""
 
-from pathlib import Path
 
 import pytest
 
-DATA = Path(__file__).parents[1] / "assets" / "datasets" / "box-sim"
+from mobipush.core.assets import asset_path
+
+DATA = asset_path("datasets/box-sim")
 
 
 @pytest.mark.expensive
@@ -21,8 +22,9 @@ def test_retraining_the_default_model_meets_the_accuracy_goals(tmp_path):
 @pytest.mark.parametrize("goal", [(3.0, 0.0), (2.0, 1.0), (4.0, 2.0), (5.5, 2.0), (3.0, -1.0), (3.0, -1.5)])
 def test_controller_succeeds_on_thesis_goal_over_seeds(goal):
     from mobipush.experiments import run_episode
-    from mobipush.experiments.controllers import make_controller
+    from mobipush.registry import make_controller
 
-    results = [run_episode(make_controller("mppi", seed=s), goal, s) for s in range(5)]
+    controller = make_controller("mppi")  # built once; every episode reseeds it
+    results = [run_episode(controller, goal, s) for s in range(5)]
     assert sum(r.success for r in results) >= 4
     assert sum(r.accuracy for r in results) / len(results) < 0.3

@@ -107,15 +107,24 @@ def test_resume_skips_finished_episodes(tiny_run):
 
 
 def test_resume_refuses_episodes_of_other_controller_settings(tmp_path, monkeypatch):
-    from mobipush.experiments import controllers
+    from dataclasses import replace
+
+    from mobipush.experiments import runner
+    from mobipush.registry import default_registry
 
     suite = SuiteConfig(name="t", goals=((3.0, 0.0),), seeds=2, controllers=("adaptive",), first_seed=1000)
     first = run_suite(suite, tmp_path)
     assert first[0]["settings"]["adaptive"]["push_direction"] == "face"
     assert len(run_suite(suite, tmp_path)) == 2  # same settings: resumes without running anything
-    changed = controllers.controller_settings
-    monkeypatch.setattr(controllers, "controller_settings", lambda *a, **k: {
-        "adaptive": {**changed(*a, **k)["adaptive"], "k_gamma": 9.0}})
+
+    def changed_registry():  # the adaptive controller with another gain
+        registry = default_registry()
+        entry = registry.entry("adaptive")
+        registry.register(replace(entry, settings=lambda r: {"adaptive": {**entry.settings(r)["adaptive"],
+                                                                          "k_gamma": 9.0}}), replace=True)
+        return registry
+
+    monkeypatch.setattr(runner, "default_registry", changed_registry)
     with pytest.raises(InputError, match=r"2 episode\(s\).*other controller settings.*adaptive.k_gamma"):
         run_suite(suite, tmp_path)
     # records from before settings were kept are accepted as they are
@@ -128,7 +137,7 @@ def test_resume_refuses_episodes_of_other_controller_settings(tmp_path, monkeypa
 
 def test_controller_settings_follow_the_defaults():
     from mobipush.control.push_cost import PushCostWeights
-    from mobipush.experiments.controllers import controller_settings
+    from mobipush.registry import controller_settings
 
     mppi = controller_settings("mppi", samples=1024)
     assert mppi["mppi"]["samples"] == 1024 and "seed" not in mppi["mppi"]

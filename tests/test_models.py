@@ -2,12 +2,12 @@ import json
 import math
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
+from mobipush.core.assets import asset_path
 from mobipush.data import Dataset
 from mobipush.geometry import apply_object_delta
 from mobipush.models import (
@@ -27,9 +27,9 @@ from mobipush.models.analytical import mean_support_distance
 from mobipush.models.evaluation import evaluate, rollout_windows
 from mobipush.models.features import load_transitions, object_targets
 from mobipush.models.training import TrainConfig, fit
-from mobipush.world.objects import CYLINDER, THESIS_BOX
+from mobipush.objects import CYLINDER, THESIS_BOX
 
-DATA = Path(__file__).parents[1] / "assets" / "datasets" / "box-sim"
+DATA = asset_path("datasets/box-sim")
 
 
 @pytest.fixture(scope="module")

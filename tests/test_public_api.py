@@ -13,7 +13,13 @@ def test_design_section_3_surface():
     cmd = ctrl.act(s, goal=(3.0, 0.0))
     assert isinstance(cmd, np.ndarray) and cmd.shape == (2,)
     assert 0.0 <= cmd[0] <= 0.5 and -0.5 <= cmd[1] <= 0.5
-    assert type(mobipush.models.load(mobipush.models.workflow.DEFAULT_MODEL_DIR)).__name__ == "GaussianEnsemble"
+    assert type(mobipush.models.load(mobipush.core.asset_path("models/box-sim"))).__name__ == "GaussianEnsemble"
+    # the documented call keeps the tuned settings; the thesis's are one call away
+    assert ctrl.config.temperature == 0.5 and ctrl.config.noise_sigma == (0.2, 0.4) and ctrl.config.smoothing_window == 7
+    thesis = mobipush.control.MPPIConfig.thesis()
+    assert (thesis.samples, thesis.temperature, thesis.noise_sigma, thesis.smoothing_window) == (150, 2.0, (0.1, 2.0), 0)
+    assert mobipush.control.PushingMPPI.thesis(model).config == thesis
+    assert mobipush.PushState is mobipush.world.PushState is mobipush.core.PushState
 
 
 def test_baselines_and_experiments_are_public():

@@ -152,7 +152,7 @@ def test_episode_metrics_on_hand_made_path():
 
 
 class Straight:
-    def reset(self):
+    def reset(self, seed=None):
         pass
 
     def act(self, state, goal):

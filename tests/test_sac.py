@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from mobipush.control.sac import SACPushing, load_sac
+from mobipush.core.assets import DEFAULT_POLICY, asset_path
 from mobipush.envs import PushEnv
 from mobipush.envs.sac_training import SACTrainConfig, train_sac
 from mobipush.errors import InputError
 from mobipush.experiments import run_episode
-from mobipush.experiments.controllers import DEFAULT_POLICY_DIR
 from mobipush.observation import acceleration_command, push_observation
 from mobipush.robot import limit_profile
 from mobipush.world import PushState
@@ -99,9 +99,9 @@ def test_corrupt_policy_is_a_clear_error(tmp_path):
 
 
 def test_shipped_policy_loads_and_acts():
-    ctrl = SACPushing(DEFAULT_POLICY_DIR)
+    ctrl = SACPushing(asset_path(DEFAULT_POLICY))
     state = PushState.from_poses([-0.66, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     u = ctrl.act(state, (3.0, 0.0))
     assert u.shape == (2,) and 0.0 <= u[0] <= 0.5 and abs(u[1]) <= 0.5
-    result = run_episode(SACPushing(DEFAULT_POLICY_DIR), (3.0, 0.0), seed=10_000, name="sac")
+    result = run_episode(SACPushing(asset_path(DEFAULT_POLICY)), (3.0, 0.0), seed=10_000, name="sac")
     assert result.success, result.metrics()

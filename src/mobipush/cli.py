@@ -12,6 +12,13 @@ import typer
 
 from mobipush.errors import BadInput, InputError
 
+INTERRUPT_EXIT = 130
+"""Exit status after Ctrl-C (128 + SIGINT), as shells report it."""
+
+
+class Interrupted(Exception):
+    """Ctrl-C stopped a command; the message says what was kept."""
+
 app = typer.Typer(
     add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
     help="Learning-based pushing with a mobile robot.",
@@ -89,7 +96,7 @@ def demo(
 @app.command()
 def push(
     goal: Annotated[str, typer.Option(help="Goal X,Y of the object [m].")],
-    controller: Annotated[str, typer.Option(help="Controller: mppi, adaptive (Krivic et al.) or sac.")] = "mppi",
+    controller: Annotated[str, typer.Option(help="mppi, adaptive (Krivic et al.), sac or a registered one.")] = "mppi",
     seed: Annotated[int, typer.Option(help="Seed of the Table 4.2 initial condition and the world.")] = 0,
     obj: Annotated[str, typer.Option("--obj", help="Object spec.")] = "box",
     model: Annotated[str, typer.Option(help="Checkpoint folder or 'default'.")] = "default",
@@ -101,14 +108,20 @@ def push(
 ) -> None:
     """Run one pushing episode under the protocol of design.md section 2."""
     from mobipush.experiments import run_episode
-    from mobipush.experiments.controllers import make_controller
+    from mobipush.registry import ControllerRequest, default_registry
     from mobipush.world import Scenario
 
     xy = _parse_xy(goal)
     if seed < 0:
         raise BadInput(f"--seed={seed} must be >= 0")
+    if samples is not None and samples < 1:
+        raise BadInput(f"--samples={samples} must be >= 1")
     scenario = Scenario(obj=obj, limits=limits)
-    ctrl = make_controller(controller, model=model, samples=samples, limits=limits, seed=seed, policy=policy, obj=obj)
+    registry = default_registry()
+    if controller not in registry.names(pushing=True):
+        raise BadInput(f"--controller {controller!r}: choose one of {', '.join(registry.names(pushing=True))}")
+    request = ControllerRequest(limits=limits, obj=obj, seed=seed, model=model, samples=samples, policy=policy)
+    ctrl = registry.build(controller, request)
     result = run_episode(ctrl, xy, seed, scenario, name=controller)
     if plot is not None:
         from mobipush.experiments.plots import plot_episodes
@@ -141,13 +154,10 @@ def collect(
     as_json: Annotated[bool, typer.Option("--json", help="Print the counts as one JSON object.")] = False,
 ) -> None:
     """Collect pushing data (section 3.3.1) into a Parquet dataset."""
-    from mobipush.data import CollectionConfig
-    from mobipush.data import collect as run_collection
-    from mobipush.data.policies import make_policy
-    from mobipush.robot import limit_profile
+    from mobipush.collection import CollectionConfig
+    from mobipush.collection import collect as run_collection
 
-    config = CollectionConfig(episodes=episodes, seed=seed, obj=obj, policy=policy, limits=limits)
-    make_policy(policy, limit_profile(limits))  # reject a bad policy before any work starts
+    config = CollectionConfig(episodes=episodes, seed=seed, obj=obj, policy=policy, limits=limits)  # validates
     if workers < 0:
         raise BadInput(f"--workers={workers} must be >= 0")
     with _progress_bar(quiet=as_json) as bar:
@@ -156,8 +166,7 @@ def collect(
             manifest = run_collection(config, out, workers=workers or None, resume=resume,
                                       progress=lambda done, total: bar.update(task, completed=done))
         except KeyboardInterrupt:
-            typer.echo(f"interrupted: finished episodes are kept in {out}; rerun with --resume", err=True)
-            raise typer.Exit(code=130) from None
+            raise Interrupted(f"finished episodes are kept in {out}; rerun with --resume") from None
     summary = {"out": str(out), "episodes": manifest["episodes"], "samples": manifest["samples"],
                "complete": manifest["complete"]}
     if as_json:
@@ -218,6 +227,8 @@ def train(
         model, result, metrics = train_model(
             data, out, arch, ens, tc, split_seed,
             progress=lambda e, v: bar.update(task, completed=e, info=f"best val NLL {v:.3f}"))
+    if result is not None and result.interrupted:
+        raise Interrupted(f"the best weights so far (epoch {max(result.best_epoch)}) are saved in {out}")
     summary = {"out": str(out), "epochs": result.epochs, "interrupted": result.interrupted,
                "best_validation": result.best_validation, "train_seconds": round(result.seconds, 1),
                "position_error_mm_at_horizon": metrics.position_error_mm[-1],
@@ -267,7 +278,7 @@ def compare_models_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print the results as one JSON object.")] = False,
 ) -> None:
     """Appendix A: train and evaluate every architecture; writes comparison.md and comparison.png."""
-    from mobipush.data.dataset import atomic_write_bytes
+    from mobipush.core.io import atomic_write_bytes
     from mobipush.models import zoo
     from mobipush.models.plots import plot_errors
     from mobipush.models.training import TrainConfig
@@ -351,8 +362,7 @@ def train_sac_command(
                "interrupted": result.interrupted}
     _report(summary, as_json)
     if result.interrupted:
-        typer.echo(f"interrupted: the checkpoint in {out} resumes on the next run", err=True)
-        raise typer.Exit(code=130)
+        raise Interrupted(f"the checkpoint in {out} resumes on the next run")
 
 
 @app.command()
@@ -383,8 +393,7 @@ def bench(
             run_suite(config, out, workers=workers or os.cpu_count() or 1,
                       progress=lambda done, total, key: bar.update(task, completed=done, total=total, info=key))
         except KeyboardInterrupt:
-            typer.echo(f"interrupted: finished episodes are kept in {out}; rerun to continue", err=True)
-            raise typer.Exit(code=130) from None
+            raise Interrupted(f"finished episodes are kept in {out}; rerun to continue") from None
     summary = report_suite(config, out, figures=figures)
     if as_json:
         _emit_json(summary)
@@ -427,12 +436,18 @@ def bench_mppi_command(
 
 
 def main() -> None:
-    """Entry point with the project's exit codes: 2 for bad input, 1 for internal failures."""
+    """Entry point with the project's exit codes: 2 for bad input, 1 for internal failures, 130 after Ctrl-C."""
     try:
         app()  # standalone mode: usage errors already exit with 2
     except InputError as err:
         typer.echo(f"error: {err}", err=True)
         sys.exit(2)
+    except Interrupted as stop:
+        typer.echo(f"interrupted: {stop}", err=True)
+        sys.exit(INTERRUPT_EXIT)
+    except KeyboardInterrupt:
+        typer.echo("interrupted: finished work is kept", err=True)
+        sys.exit(INTERRUPT_EXIT)
 
 
 if __name__ == "__main__":

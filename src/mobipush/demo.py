@@ -15,9 +15,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from mobipush.data.dataset import atomic_write_bytes
+from mobipush.core.episode import THESIS_GOALS
+from mobipush.core.io import atomic_write_bytes
+from mobipush.experiments import run_episode
+from mobipush.experiments.plots import plot_episodes
+from mobipush.registry import ControllerRequest, default_registry
 from mobipush.world import Scenario, World
 from mobipush.world.plot import plot_trajectory
+from mobipush.world.render import TopDownRenderer
 
 DEMO_GOAL = (3.0, 0.0)
 DEMO_SPEED = 0.3
@@ -36,8 +41,6 @@ def scripted_push(world: World, seconds: float, speed: float = DEMO_SPEED) -> tu
 
 def run_scripted_demo(out: Path, seconds: float = 6.0, seed: int = 0) -> dict:
     """Run the scripted push, save ``render.png``, ``trajectory.png`` and ``metrics.json`` in ``out``."""
-    from mobipush.world.render import TopDownRenderer
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     world = World(Scenario(obj="box", seed=seed))
@@ -83,15 +86,10 @@ def metrics_table(results) -> str:
 def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None):
     """Push to the six thesis goals from the seed's initial condition; write ``demo.png``, ``metrics.json``
     and ``metrics.md`` to ``out``. Returns the episode results and the Markdown table."""
-    from mobipush.envs import THESIS_GOALS
-    from mobipush.experiments import run_episode
-    from mobipush.experiments.controllers import make_controller
-    from mobipush.experiments.plots import plot_episodes
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     scenario = Scenario(obj="box")
-    controller = make_controller("mppi", samples=samples, seed=seed)
+    controller = default_registry().build("mppi", ControllerRequest(samples=samples, seed=seed))
     results = []
     for goal in THESIS_GOALS:
         result = run_episode(controller, goal, seed, scenario, name="mppi")

@@ -16,8 +16,7 @@ from mobipush.geometry import wrap_angle
 
 Array = TypeVar("Array", np.ndarray, torch.Tensor)
 
-CONTROL_PERIOD = 0.1
-"""Control period of every controller and of the dataset [s] (design.md section 1)."""
+from mobipush.core.state import CONTROL_PERIOD  # noqa: E402,F401  (the one definition; re-exported here)
 
 
 @dataclass(frozen=True)
@@ -80,8 +79,10 @@ REAL_LIMITS = LimitProfile("real", v_min=0.0, v_max=0.3, omega_max=0.3, accel_ma
 LIMIT_PROFILES = {"sim": SIM_LIMITS, "real": REAL_LIMITS}
 
 
-def limit_profile(name: str) -> LimitProfile:
-    """Look up a limit profile by name (``sim`` or ``real``)."""
+def limit_profile(name: str | LimitProfile) -> LimitProfile:
+    """The one place limit profiles are resolved: a name (``sim`` or ``real``) or a profile itself."""
+    if isinstance(name, LimitProfile):
+        return name
     try:
         return LIMIT_PROFILES[name]
     except KeyError:

@@ -1,24 +1,15 @@
-"""Controllers: the shared MPPI engine and its users.
+"""Controllers: the shared MPPI engine and every controller built on the :class:`~mobipush.core.Controller`
+contract. Nothing here imports the simulator: controllers see a PushState and a goal, as on the robot."""
 
-The engine and robot navigation sit below the dataset layer (data collection drives the robot with them);
-the pushing controller sits above the models, so it is imported on first use to keep the layers acyclic.
-"""
-
+from mobipush.control.adaptive import AdaptiveConfig, AdaptivePushing
 from mobipush.control.mppi import MPPI, MPPIConfig, MPPIConfigError, MPPIStep, RolloutModel, mppi_weights
-from mobipush.control.navigation import NavigationWeights, RobotNavigation
+from mobipush.control.navigation import NAVIGATION_MPPI, NavigationController, NavigationWeights, RobotNavigation
+from mobipush.control.push_cost import PushCost, PushCostWeights
+from mobipush.control.pushing import PushingConfig, PushingMPPI, default_mppi_config
+from mobipush.control.random_walk import SmoothRandomController
+from mobipush.control.sac import SACPushing
 
-_PUSHING = {"PushingConfig": "pushing", "PushingMPPI": "pushing", "default_mppi_config": "pushing",
-            "PushCost": "push_cost", "PushCostWeights": "push_cost",
-            "AdaptivePushing": "adaptive", "AdaptiveConfig": "adaptive", "SACPushing": "sac"}
-
-
-def __getattr__(name: str):
-    if name in _PUSHING:
-        import importlib
-
-        return getattr(importlib.import_module(f"mobipush.control.{_PUSHING[name]}"), name)
-    raise AttributeError(f"module 'mobipush.control' has no attribute {name!r}")
-
-
-__all__ = ["MPPI", "MPPIConfig", "MPPIConfigError", "MPPIStep", "NavigationWeights", "RobotNavigation",
-           "RolloutModel", "mppi_weights", *_PUSHING]
+__all__ = ["MPPI", "NAVIGATION_MPPI", "AdaptiveConfig", "AdaptivePushing", "MPPIConfig", "MPPIConfigError",
+           "MPPIStep", "NavigationController", "NavigationWeights", "PushCost", "PushCostWeights", "PushingConfig",
+           "PushingMPPI", "RobotNavigation", "RolloutModel", "SACPushing", "SmoothRandomController",
+           "default_mppi_config", "mppi_weights"]

@@ -45,6 +45,7 @@ from scipy.optimize import brentq
 from scipy.special import i0e, i1e
 
 from mobipush.control.inputs import BAD_STATE, checked_goal, state_arrays
+from mobipush.core.protocols import Diagnostics
 from mobipush.errors import InputError
 from mobipush.geometry import wrap_angle
 from mobipush.robot import LimitProfile, limit_profile
@@ -216,14 +217,14 @@ class AdaptiveConfig:
 
     @property
     def limit_profile(self) -> LimitProfile:
-        return self.limits if isinstance(self.limits, LimitProfile) else limit_profile(self.limits)
+        return limit_profile(self.limits)
 
 
 class AdaptivePushing:
     """The adaptive pushing controller (``reset()``, ``act(state, goal)``), learning ``(mu, kappa)`` online.
 
-    The learnt model persists across :meth:`reset` (Krivic et al. adapt over many pushes); call
-    :meth:`forget` to go back to the prior.
+    The learnt model persists across :meth:`reset` (Krivic et al. adapt over many pushes); ``reset(seed)``
+    and :meth:`forget` go back to the prior, so an episode run after ``reset(seed)`` depends on nothing else.
     """
 
     def __init__(self, config: AdaptiveConfig | None = None):
@@ -231,13 +232,22 @@ class AdaptivePushing:
         self.limits = self.config.limit_profile
         self._angles: deque[float] = deque(maxlen=self.config.memory)
         self.mu, self.kappa = von_mises_map(np.zeros(0), self.config.prior)
+        self.diagnostics = Diagnostics()
         self.reset()
 
-    def reset(self) -> None:
-        """Start a new push: forget the previous object position and the direction errors."""
+    @property
+    def last_warning(self) -> str | None:
+        """Why the last command was a safety stop, or None (``diagnostics.warning``)."""
+        return self.diagnostics.warning
+
+    def reset(self, seed: int | None = None) -> None:
+        """Start a new push: forget the previous object position and the direction errors. With ``seed``
+        (the controller has no randomness of its own) also forget the learnt angles, as a fresh controller."""
         self._previous: tuple[np.ndarray, float] | None = None  # object xy, alpha at that time
         self._gammas: deque[float] = deque(maxlen=self.config.gamma_window)
-        self.last_warning: str | None = None
+        self.diagnostics.clear()
+        if seed is not None:
+            self.forget()
 
     def forget(self) -> None:
         """Drop the learnt successful-push angles and go back to the prior."""
@@ -290,7 +300,7 @@ class AdaptivePushing:
         arrays = state_arrays(state)
         if arrays is None:
             self.reset()
-            self.last_warning = BAD_STATE
+            self.diagnostics.warning = BAD_STATE
             warnings.warn(f"AdaptivePushing: {self.last_warning}; commanding zero velocity", RuntimeWarning,
                           stacklevel=2)
             return np.zeros(2)
@@ -301,5 +311,5 @@ class AdaptivePushing:
         v, omega = unicycle_command(v_u, float(robot[2]), self.config.k_omega)  # eq 4.28-4.29
         alpha = push_angle(push_direction(robot, obj, self.config.push_direction), obj[0:2], goal)
         self._previous = (obj[0:2].copy(), alpha)
-        self.last_warning = None
+        self.diagnostics.warning = None
         return self.limits.clip_command(np.array([v, omega]))

@@ -4,21 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from mobipush.errors import InputError
+from mobipush.core.episode import checked_goal  # noqa: F401  (one goal check for harness and controllers)
 
 BAD_STATE = "state is NaN, inf or malformed"
-
-
-def checked_goal(goal) -> np.ndarray:
-    """The goal as a float array ``(2,)``.
-
-    Raises:
-        InputError: the goal is not two finite numbers (a caller's mistake, not a sensor glitch).
-    """
-    arr = np.asarray(goal, dtype=float)
-    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
-        raise InputError(f"goal must be two finite numbers, got {np.asarray(goal).tolist()}")
-    return arr
 
 
 def state_arrays(state) -> tuple[np.ndarray, np.ndarray] | None:
@@ -26,7 +14,10 @@ def state_arrays(state) -> tuple[np.ndarray, np.ndarray] | None:
 
     A bad state is a sensor glitch: controllers answer it with a zero command and a warning, not an error.
     """
-    robot, obj = np.asarray(state.robot, dtype=float), np.asarray(state.object, dtype=float)
+    try:
+        robot, obj = np.asarray(state.robot, dtype=float), np.asarray(state.object, dtype=float)
+    except (AttributeError, TypeError, ValueError):
+        return None
     if robot.shape != (5,) or obj.shape != (6,) or not (np.all(np.isfinite(robot)) and np.all(np.isfinite(obj))):
         return None
     return robot, obj

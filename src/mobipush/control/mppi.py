@@ -50,16 +50,20 @@ class RolloutModel(Protocol):
 
 @dataclass(frozen=True)
 class MPPIConfig:
-    """Settings of the MPPI engine (thesis values as defaults).
+    """Settings of the MPPI engine. The defaults are the tuned settings of the pushing controller
+    (README, "Tuning the controller"), so changing K or T keeps the rest tuned; :meth:`thesis` gives the
+    thesis's Table 5.1 values.
 
     Args:
-        samples: K, sampled trajectories per iteration.
-        horizon: T, steps per trajectory (0.1 s each).
-        temperature: lambda of eq 4.7; lower trusts the best sample more.
-        noise_sigma: standard deviation of the perturbation per command dimension, ``(v, omega)``.
+        samples: K, sampled trajectories per iteration (256; the thesis used 150).
+        horizon: T, steps per trajectory (0.1 s each; 20 as in the thesis).
+        temperature: lambda of eq 4.7; lower trusts the best sample more (0.5; the thesis's 2.0).
+        noise_sigma: standard deviation of the perturbation per command dimension, ``(v, omega)``
+            ((0.2, 0.4); the thesis's (0.1, 2.0) saturates nearly every omega sample at the bounds).
         iterations: sample-and-update rounds per control step.
         control_cost: weight gamma of the control cost ``gamma * lambda * u^T Sigma^-1 eps`` (0 = off).
-        smoothing_window: Savitzky-Golay window over the horizon for the updated sequence (0 = off; odd).
+        smoothing_window: Savitzky-Golay window over the horizon for the updated sequence (7; 0 = off, as
+            in the thesis; odd; shrunk to the horizon when longer).
         smoothing_order: polynomial order of the smoothing.
         invalid_cost: finite cost that replaces NaN or inf costs.
         device: torch device for sampling and rollouts.
@@ -67,13 +71,13 @@ class MPPIConfig:
         seed: seed of the perturbation generator.
     """
 
-    samples: int = 150
+    samples: int = 256
     horizon: int = 20
-    temperature: float = 2.0
-    noise_sigma: tuple[float, ...] = (0.1, 2.0)
+    temperature: float = 0.5
+    noise_sigma: tuple[float, ...] = (0.2, 0.4)
     iterations: int = 1
     control_cost: float = 0.0
-    smoothing_window: int = 0
+    smoothing_window: int = 7
     smoothing_order: int = 2
     invalid_cost: float = 1e9
     device: str = "cpu"
@@ -106,6 +110,12 @@ class MPPIConfig:
             torch.device(self.device)
         except RuntimeError:
             raise MPPIConfigError(f"MPPI device={self.device!r} is not a torch device") from None
+
+    @classmethod
+    def thesis(cls, **overrides) -> MPPIConfig:
+        """The thesis's values (section 5.1.2): K = 150, T = 20, lambda = 2, sigma = (0.1, 2.0), no smoothing."""
+        return cls(**{"samples": 150, "horizon": 20, "temperature": 2.0, "noise_sigma": (0.1, 2.0),
+                      "smoothing_window": 0, **overrides})
 
     @property
     def torch_dtype(self) -> torch.dtype:

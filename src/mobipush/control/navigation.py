@@ -7,9 +7,15 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from mobipush.control.inputs import BAD_STATE, checked_goal, state_arrays
 from mobipush.control.mppi import MPPI, MPPIConfig
+from mobipush.core.protocols import Diagnostics
+from mobipush.core.state import CONTROL_PERIOD, PushState
 from mobipush.geometry import wrap_angle
-from mobipush.robot import CONTROL_PERIOD, SIM_LIMITS, LimitProfile, unicycle_trajectory
+from mobipush.robot import SIM_LIMITS, LimitProfile, limit_profile, unicycle_trajectory
+
+NAVIGATION_MPPI = MPPIConfig(samples=150, horizon=20, temperature=0.5, noise_sigma=(0.2, 0.5), smoothing_window=0)
+"""The engine settings of robot navigation (data collection, section 3.3.1): 150 samples, no smoothing."""
 
 
 @dataclass(frozen=True)
@@ -77,6 +83,43 @@ class RobotNavigation:
 
     def controller(self, config: MPPIConfig | None = None, limits: LimitProfile = SIM_LIMITS) -> MPPI:
         """An :class:`MPPI` over the unicycle with these costs and the profile's command bounds."""
-        config = config or MPPIConfig(noise_sigma=(0.2, 0.5), temperature=0.5)
+        config = config or NAVIGATION_MPPI
         return MPPI(UnicycleRollout(), self.running_cost, self.terminal_cost,
                     limits.command_low, limits.command_high, config)
+
+
+class NavigationController:
+    """Drive the *robot* (not the object) to the goal with MPPI: the thesis's collection policy (section
+    3.3.1), which pushes the object along until it slides off the bumper. A :class:`~mobipush.core.Controller`.
+
+    ``diagnostics.done`` is set once the robot is within ``tolerance`` of the goal.
+
+    Args:
+        limits: command bounds (a profile or its name).
+        config: MPPI settings (:data:`NAVIGATION_MPPI`); its seed is the sampler's until ``reset(seed)``.
+        tolerance: [m].
+    """
+
+    def __init__(self, limits: str | LimitProfile = "sim", config: MPPIConfig = NAVIGATION_MPPI,
+                 tolerance: float = 0.1):
+        self.limits = limit_profile(limits)
+        self.tolerance = tolerance
+        self.costs = RobotNavigation((0.0, 0.0))
+        self.engine = self.costs.controller(config, self.limits)
+        self.diagnostics = Diagnostics()
+
+    def reset(self, seed: int | None = None) -> None:
+        self.engine.reset(seed)
+        self.diagnostics.clear()
+
+    def act(self, state: PushState, goal) -> np.ndarray:
+        goal = checked_goal(goal)
+        arrays = state_arrays(state)
+        if arrays is None:
+            self.diagnostics.warning = BAD_STATE
+            return np.zeros(2)
+        robot = arrays[0]
+        self.costs.goal = goal
+        self.diagnostics.warning = None
+        self.diagnostics.done = float(np.hypot(*(robot[0:2] - goal))) < self.tolerance
+        return self.limits.clip_command(self.engine.command(robot))

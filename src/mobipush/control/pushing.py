@@ -21,23 +21,18 @@ from mobipush.control.inputs import BAD_STATE, checked_goal, state_arrays
 from mobipush.control.mppi import MPPI, MPPIConfig
 from mobipush.control.push_cost import PushCost, PushCostWeights
 from mobipush.control.push_dynamics import PushRollout, rollout_state
+from mobipush.core.protocols import Diagnostics
 from mobipush.errors import InputError
 from mobipush.robot import LimitProfile, limit_profile
 
-DEFAULT_SAMPLES = 256
+DEFAULT_SAMPLES = MPPIConfig.samples
 """K of the default controller (README, "Tuning the controller": more samples did not help here)."""
 
 
 def default_mppi_config(**overrides) -> MPPIConfig:
-    """The tuned MPPI settings of the pushing controller (README, "Tuning the controller").
-
-    The thesis's horizon T = 20; lambda = 0.5 and sigma = (0.2, 0.4) instead of its 2.0 and (0.1, 2.0): with
-    sigma_omega = 2 rad/s nearly every sample saturates the +-0.5 rad/s bound, so the sampled turns are
-    bang-bang and the update chatters; a Savitzky-Golay filter (window 7) smooths the sequence further.
-    """
-    base = dict(samples=DEFAULT_SAMPLES, horizon=20, temperature=0.5, noise_sigma=(0.2, 0.4), smoothing_window=7)
-    base.update(overrides)
-    return MPPIConfig(**base)
+    """The tuned MPPI settings of the pushing controller: ``MPPIConfig(**overrides)`` (its defaults are
+    the tuned values; kept for callers of earlier versions)."""
+    return MPPIConfig(**overrides)
 
 
 @dataclass(frozen=True)
@@ -82,15 +77,18 @@ class PushingConfig:
 
     @property
     def limit_profile(self) -> LimitProfile:
-        return self.limits if isinstance(self.limits, LimitProfile) else limit_profile(self.limits)
+        return limit_profile(self.limits)
 
 
 class PushingMPPI:
-    """Learning-based MPPI pushing.
+    """Learning-based MPPI pushing; a :class:`~mobipush.core.Controller`.
 
     Args:
-        model: a :class:`~mobipush.models.GaussianEnsemble` (``mobipush.models.default_model()``).
-        config: MPPI engine settings (default: :func:`default_mppi_config`).
+        model: any :class:`~mobipush.models.interface.StepDynamics`: the probabilistic ensemble
+            (``mobipush.models.default_model()``) takes the fused fast path, other architectures (LSTM, MDN,
+            analytical) the generic batched one.
+        config: MPPI engine settings (default: the tuned :class:`MPPIConfig`; ``MPPIConfig.thesis()`` for the
+            thesis's).
         pushing: :class:`PushingConfig`.
         clock: wall clock for the stale-state check (injectable for tests).
     """
@@ -109,20 +107,32 @@ class PushingMPPI:
         self._clock = clock
         self._last_time: float | None = None
         self._last_change = clock()
-        self.last_warning: str | None = None
+        self.diagnostics = Diagnostics()
         self._progress = _ProgressWatch(self.pushing.stall_radius, self.pushing.stall_window,
                                         self.pushing.stall_progress)
 
-    def reset(self) -> None:
-        """Start a new episode: forget the warm start and the state history."""
-        self.engine.reset()
+    @classmethod
+    def thesis(cls, model, pushing: PushingConfig | None = None, **overrides) -> PushingMPPI:
+        """The controller with the thesis's MPPI values (:meth:`MPPIConfig.thesis`) and our cost."""
+        return cls(model, MPPIConfig.thesis(**overrides), pushing)
+
+    @property
+    def last_warning(self) -> str | None:
+        """Why the last command was a safety stop, or None (``diagnostics.warning``)."""
+        return self.diagnostics.warning
+
+    def reset(self, seed: int | None = None) -> None:
+        """Start a new episode: forget the warm start and the state history; reseed the sampler with ``seed``
+        (the episode then depends on the seed alone)."""
+        self.engine.reset(seed)
         self._last_time = None
         self._last_change = self._clock()
-        self.last_warning = None
+        self.diagnostics.clear()
         self._progress.clear()
 
     def _stop(self, reason: str) -> np.ndarray:
-        self.last_warning = reason
+        self.diagnostics.warning = reason
+        self.diagnostics.done = False
         warnings.warn(f"PushingMPPI: {reason}; commanding zero velocity", RuntimeWarning, stacklevel=3)
         self.engine.reset()
         return np.zeros(2)
@@ -149,12 +159,13 @@ class PushingMPPI:
             self._progress.clear()
         self.cost.set_goal(goal)
         distance = float(np.hypot(*(goal - obj[0:2])))
+        self.diagnostics.warning = None
         if distance < self.pushing.arrival_radius or self._progress.stalled(float(state.time), distance):
             self.engine.reset()
-            self.last_warning = None
+            self.diagnostics.done = True
             return np.zeros(2)
+        self.diagnostics.done = False
         command = self.engine.command(rollout_state(robot, obj))
-        self.last_warning = None
         return self.limits.clip_command(command)
 
 

@@ -16,14 +16,14 @@ from pathlib import Path
 import numpy as np
 
 from mobipush.control.inputs import BAD_STATE, checked_goal, state_arrays
+from mobipush.core.protocols import Diagnostics
+from mobipush.core.state import CONTROL_PERIOD
 from mobipush.errors import InputError
 from mobipush.observation import acceleration_command, push_observation, velocity_command
 from mobipush.robot import LimitProfile, limit_profile
 
 POLICY_FILE = "policy.zip"
 POLICY_INFO_FILE = "policy.json"
-CONTROL_PERIOD = 0.1
-"""The period the policy was trained at [s] (design.md section 1)."""
 
 
 def load_sac(path: str | Path, device: str = "cpu"):
@@ -74,18 +74,24 @@ class SACPushing:
         shape = getattr(self.policy.observation_space, "shape", None)
         if shape != (16,):
             raise InputError(f"SAC policy observes shape {shape}, expected (16,) (Table 4.1)")
-        self.limits = limits if isinstance(limits, LimitProfile) else limit_profile(limits)
+        self.limits = limit_profile(limits)
         self.action_type = action_type
         self.deterministic = deterministic
         self._command = np.zeros(2)
         self._start_distance: float | None = None
-        self.last_warning: str | None = None
+        self.diagnostics = Diagnostics()
 
-    def reset(self) -> None:
-        """Start a new episode: zero previous command, forget the start distance."""
+    @property
+    def last_warning(self) -> str | None:
+        """Why the last command was a safety stop, or None (``diagnostics.warning``)."""
+        return self.diagnostics.warning
+
+    def reset(self, seed: int | None = None) -> None:
+        """Start a new episode: zero previous command, forget the start distance (with ``deterministic``
+        actions the policy has no randomness, so ``seed`` changes nothing)."""
         self._command = np.zeros(2)
         self._start_distance = None
-        self.last_warning = None
+        self.diagnostics.clear()
 
     def act(self, state, goal) -> np.ndarray:
         """The command ``[v, omega]`` for ``state`` and goal ``(x, y)``, inside the limits.
@@ -95,7 +101,7 @@ class SACPushing:
         goal = checked_goal(goal)
         arrays = state_arrays(state)
         if arrays is None:
-            self.last_warning = BAD_STATE
+            self.diagnostics.warning = BAD_STATE
             warnings.warn(f"SACPushing: {self.last_warning}; commanding zero velocity", RuntimeWarning, stacklevel=2)
             self._command = np.zeros(2)
             return self._command.copy()
@@ -108,5 +114,5 @@ class SACPushing:
             self._command = velocity_command(action, self.limits)
         else:
             self._command = acceleration_command(self._command, action, self.limits, CONTROL_PERIOD)
-        self.last_warning = None
+        self.diagnostics.warning = None
         return self._command.copy()

@@ -1,8 +1,7 @@
-"""Data: collection policies, preprocessing (eq 3.16-3.17) and the dataset format."""
+"""Data: preprocessing (eq 3.16-3.17) and the dataset format (Parquet shards + manifest), for simulated and
+real recordings alike. Collection in simulation lives in :mod:`mobipush.collection`."""
 
-from mobipush.data.collect import THESIS_EPISODES, CollectionConfig, collect, run_episode
 from mobipush.data.dataset import Dataset, DatasetError, Split, manifest_hash, split_episodes
-from mobipush.data.policies import PolicyError, make_policy, register_controller
 from mobipush.data.preprocess import (
     ContactFilter,
     contact_mask,
@@ -13,7 +12,6 @@ from mobipush.data.preprocess import (
 )
 
 __all__ = [
-    "THESIS_EPISODES", "CollectionConfig", "ContactFilter", "Dataset", "DatasetError", "PolicyError", "Split",
-    "collect", "contact_mask", "finite_difference_velocities", "make_policy", "manifest_hash", "register_controller",
-    "run_episode", "spike_mask", "split_episodes", "transitions", "ukf_velocities",
+    "ContactFilter", "Dataset", "DatasetError", "Split", "contact_mask", "finite_difference_velocities",
+    "manifest_hash", "spike_mask", "split_episodes", "transitions", "ukf_velocities",
 ]

@@ -1,4 +1,5 @@
-"""Gymnasium environments; ``mobipush/Push-v0`` is registered on ``import mobipush``."""
+"""Gymnasium environments; ``mobipush/Push-v0`` is registered on ``import mobipush.envs``
+(``gym.make("mobipush.envs:mobipush/Push-v0")`` imports it for you)."""
 
 import gymnasium as gym
 
@@ -12,5 +13,7 @@ def register_envs() -> None:
     if ENV_ID not in gym.registry:
         gym.register(id=ENV_ID, entry_point="mobipush.envs.push_env:PushEnv", max_episode_steps=MAX_EPISODE_STEPS)
 
+
+register_envs()
 
 __all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "THESIS_GOALS", "PushEnv", "PushEnvConfig", "observation", "register_envs"]

@@ -8,6 +8,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from mobipush.core.episode import THESIS_GOALS, ContactLossTimer
+from mobipush.core.state import PushState, sample_initial_condition
 from mobipush.observation import (
     OBSERVATION_BOUND,
     OBSERVATION_SIZE,
@@ -15,10 +17,7 @@ from mobipush.observation import (
     push_observation,
     velocity_command,
 )
-from mobipush.world import PushState, Scenario, World, sample_initial_condition
-
-THESIS_GOALS: tuple[tuple[float, float], ...] = ((3.0, 0.0), (2.0, 1.0), (4.0, 2.0), (5.5, 2.0), (3.0, -1.0), (3.0, -1.5))
-"""The six goals of Figure 4.6 [m]."""
+from mobipush.world import Scenario, World
 
 MAX_EPISODE_STEPS = 120
 
@@ -93,7 +92,7 @@ class PushEnv(gym.Env):
         self._renderer = None
         self._command = np.zeros(2)
         self._start_distance = 1.0
-        self._lost_for = 0.0
+        self._contact = ContactLossTimer(self.config.contact_loss_time, self.world.control_dt)
         self._steps = 0
         self._state: PushState | None = None
 
@@ -116,7 +115,7 @@ class PushEnv(gym.Env):
                                        seed=int(self.np_random.integers(2**31)))
         self._command = np.zeros(2)
         self._start_distance = float(np.linalg.norm(goal - self._state.object[0:2]))
-        self._lost_for = 0.0
+        self._contact.clear()
         self._steps = 0
         return self._observe(), self._info()
 
@@ -145,9 +144,8 @@ class PushEnv(gym.Env):
         self._steps += 1
         cfg, state = self.config, self.state
         dist = float(np.linalg.norm(state.goal - state.object[0:2]))
-        self._lost_for = 0.0 if state.in_contact else self._lost_for + self.world.control_dt
         reached = dist < cfg.goal_tolerance
-        lost = self._lost_for > cfg.contact_loss_time + 1e-9
+        lost = self._contact.update(state.in_contact)
         outside = not (_inside(state.object[0:2], cfg.workspace) and _inside(state.robot[0:2], cfg.workspace))
         reward = cfg.goal_reward if reached else -min(dist / self._start_distance, 1.0)
         if outside:

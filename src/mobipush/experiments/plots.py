@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 
 from mobipush.experiments.episode import EpisodeResult  # noqa: E402
 from mobipush.figures import save_figure  # noqa: E402
-from mobipush.world.objects import ObjectSpec  # noqa: E402
+from mobipush.objects import ObjectSpec  # noqa: E402
 from mobipush.world.plot import plot_trajectory  # noqa: E402
 
 _COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink")
@@ -40,7 +40,7 @@ def plot_suite_trajectories(records: Sequence[dict], path: str | Path, every: in
 
     ``records`` are episode records with a ``trajectory`` (the runner keeps it for the first seed).
     """
-    from mobipush.world.objects import parse_object_spec
+    from mobipush.objects import parse_object_spec
 
     with_traj = [r for r in records if "trajectory" in r]
     keys = list(dict.fromkeys((r["object"], tuple(r["goal"])) for r in with_traj))

@@ -5,7 +5,7 @@ Output folder layout:
 - ``suite.json``: the suite that was run (a rerun with other physics settings is refused);
 - ``episodes/<key>.json``: one file per finished episode, written atomically; a rerun skips these, so an
   interrupted run loses at most the episodes in flight. Each keeps the controller's settings
-  (:func:`~mobipush.experiments.controllers.controller_settings`): a rerun after a change of controller
+  (:meth:`mobipush.registry.ControllerRegistry.settings`): a rerun after a change of controller
   defaults is refused until those episodes are deleted. The first seed's episodes also keep their
   trajectories, for the figures;
 - ``episodes.csv``, ``summary.md``, ``summary.json`` and the figures: written from the episode files by
@@ -17,16 +17,21 @@ from __future__ import annotations
 import json
 import re
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
+import torch
 
-from mobipush.data.dataset import atomic_write_bytes
+from mobipush.core.io import atomic_write_bytes, remove_temporary_files
+from mobipush.core.parallel import parallel_map
+from mobipush.core.protocols import Controller
 from mobipush.errors import InputError
+from mobipush.experiments.episode import run_episode
+from mobipush.experiments.plots import plot_suite_distributions, plot_suite_trajectories
+from mobipush.experiments.report import write_report
 from mobipush.experiments.suites import SuiteConfig
+from mobipush.registry import ControllerRegistry, ControllerRequest, default_registry
 
 EPISODE_DIR = "episodes"
 SUITE_FILE = "suite.json"
@@ -57,24 +62,59 @@ def episode_specs(suite: SuiteConfig) -> list[EpisodeSpec]:
             for seed in suite.seed_list]
 
 
-def run_one(suite: SuiteConfig, spec: EpisodeSpec, keep_trajectory: bool) -> dict:
+class ControllerCache:
+    """The controllers of one worker: each (controller, object) of a suite is built once (its model loaded
+    once) and reset with the episode's seed before every episode, which makes it behave as freshly built."""
+
+    def __init__(self, suite: SuiteConfig, registry: ControllerRegistry | None = None):
+        self.suite = suite
+        self.registry = registry or default_registry()
+        self._controllers: dict[tuple[str, str], Controller] = {}
+        self._settings: dict[tuple[str, str], dict] = {}
+
+    def request(self, controller: str, obj: str, seed: int = 0) -> ControllerRequest:
+        suite = self.suite
+        return ControllerRequest(limits=suite.limits, obj=obj, seed=seed, model=suite.model, samples=suite.samples)
+
+    def controller(self, spec: EpisodeSpec) -> Controller:
+        key = (spec.controller, spec.obj)
+        if key not in self._controllers:
+            self._controllers[key] = self.registry.build(spec.controller, self.request(*key, seed=spec.seed))
+        return self._controllers[key]
+
+    def settings(self, controller: str, obj: str) -> dict:
+        key = (controller, obj)
+        if key not in self._settings:
+            self._settings[key] = self.registry.settings(controller, self.request(controller, obj))
+        return self._settings[key]
+
+
+def run_one(suite: SuiteConfig, spec: EpisodeSpec, keep_trajectory: bool, cache: ControllerCache | None = None) -> dict:
     """Run one episode in this process and return its record (metrics, and the trajectory if asked)."""
-    import torch
-
-    from mobipush.experiments.controllers import controller_settings, make_controller
-    from mobipush.experiments.episode import run_episode
-
-    torch.set_num_threads(1)  # one core per worker process
-    controller = make_controller(spec.controller, model=suite.model, samples=suite.samples, limits=suite.limits,
-                                 seed=spec.seed, obj=spec.obj)
-    result = run_episode(controller, spec.goal, spec.seed, suite.scenario(spec.obj), name=spec.controller)
+    cache = cache or ControllerCache(suite)
+    result = run_episode(cache.controller(spec), spec.goal, spec.seed, suite.scenario(spec.obj), name=spec.controller)
     record = {"suite": suite.name, "object": spec.obj, **result.metrics(),
-              "settings": controller_settings(spec.controller, model=suite.model, samples=suite.samples,
-                                              limits=suite.limits, obj=spec.obj)}
+              "settings": cache.settings(spec.controller, spec.obj)}
     if keep_trajectory:
         record["trajectory"] = {"robot": np.round(result.robot, 5).tolist(),
                                 "object": np.round(result.object, 5).tolist()}
     return record
+
+
+class _Worker:
+    """What one suite worker process keeps between episodes: its :class:`ControllerCache`."""
+
+    cache: ControllerCache | None = None
+
+
+def _worker_init(suite: SuiteConfig) -> None:
+    torch.set_num_threads(1)  # one core per worker process
+    _Worker.cache = ControllerCache(suite)
+
+
+def _worker_run(task: tuple[SuiteConfig, EpisodeSpec, bool]) -> dict:
+    suite, spec, keep = task
+    return run_one(suite, spec, keep, _Worker.cache)
 
 
 def _check_suite_file(suite: SuiteConfig, out: Path) -> None:
@@ -95,19 +135,14 @@ def _check_controller_settings(suite: SuiteConfig, out: Path, finished: list[Epi
 
     Records written before settings were kept (no ``settings`` field) are accepted as they are.
     """
-    from mobipush.experiments.controllers import controller_settings
-
-    current: dict[tuple[str, str], dict] = {}
+    cache = ControllerCache(suite)
     stale = []
     for spec, record in zip(finished, load_records(out, finished), strict=True):
         if "settings" not in record:
             continue
-        key = (spec.controller, spec.obj)
-        if key not in current:
-            current[key] = controller_settings(spec.controller, model=suite.model, samples=suite.samples,
-                                               limits=suite.limits, obj=spec.obj)
-        if record["settings"] != current[key]:
-            stale.append((spec, _differing_fields(record["settings"], current[key])))
+        current = cache.settings(spec.controller, spec.obj)
+        if record["settings"] != current:
+            stale.append((spec, _differing_fields(record["settings"], current)))
     if stale:
         spec, fields = stale[0]
         raise InputError(
@@ -177,32 +212,32 @@ def run_suite(suite: SuiteConfig, out: str | Path, workers: int = 1,
         if progress is not None:
             progress(done, len(specs), spec.key)
 
-    if workers <= 1:
-        for spec in todo:
-            save(spec, run_one(suite, spec, spec.seed == suite.first_seed))
-    else:
-        pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"))
-        try:
-            futures = {pool.submit(run_one, suite, s, s.seed == suite.first_seed): s for s in todo}
-            for future in as_completed(futures):
-                save(futures[future], future.result())
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+    try:
+        if workers <= 1:
+            previous_threads = torch.get_num_threads()
+            torch.set_num_threads(1)  # as in a worker: episodes do not depend on the thread count
+            cache = ControllerCache(suite)
+            try:
+                for spec in todo:
+                    save(spec, run_one(suite, spec, spec.seed == suite.first_seed, cache))
+            finally:
+                torch.set_num_threads(previous_threads)
+        else:
+            parallel_map(_worker_run, [(suite, s, s.seed == suite.first_seed) for s in todo], workers,
+                         lambda task, record: save(task[1], record), initializer=_worker_init, initargs=(suite,))
+    finally:  # also on Ctrl-C: every finished episode is on disk, no temporary file left
+        remove_temporary_files(out / EPISODE_DIR)
     return load_records(out, specs)
 
 
 def report_suite(suite: SuiteConfig, out: str | Path, figures: bool = True) -> dict:
     """Write the CSV, Markdown and JSON summaries (and the figures) of the finished episodes in ``out``."""
-    from mobipush.experiments.report import write_report
-
     out = Path(out)
     records = load_records(out, episode_specs(suite))
     if not records:
         raise InputError(f"{out} holds no finished episodes of suite {suite.name!r}")
     summary = write_report(suite.name, records, out)
     if figures:
-        from mobipush.experiments.plots import plot_suite_distributions, plot_suite_trajectories
-
         if any("trajectory" in r for r in records):
             plot_suite_trajectories(records, out / "trajectories.png")
         plot_suite_distributions(records, out / "distributions.png")

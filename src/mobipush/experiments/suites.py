@@ -22,11 +22,11 @@ import tomllib
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
-from mobipush.envs.push_env import THESIS_GOALS
+from mobipush.core.episode import THESIS_GOALS
 from mobipush.errors import InputError
-from mobipush.experiments.controllers import CONTROLLERS
+from mobipush.objects import parse_object_spec
+from mobipush.registry import default_registry
 from mobipush.world import PoseNoise, Scenario
-from mobipush.world.objects import parse_object_spec
 
 EVALUATION_FIRST_SEED = 10_000
 """Evaluation seeds start here: no controller was tuned on them (tuning used seeds below 2000)."""
@@ -56,7 +56,7 @@ class SuiteConfig:
     seeds: int = 30
     first_seed: int = EVALUATION_FIRST_SEED
     objects: tuple[str, ...] = ("box",)
-    controllers: tuple[str, ...] = CONTROLLERS
+    controllers: tuple[str, ...] = ("mppi", "adaptive", "sac")
     limits: str = "sim"
     pose_noise: bool = False
     model: str = "default"
@@ -79,10 +79,11 @@ class SuiteConfig:
             raise InputError("suite objects must not be empty")
         for spec in self.objects:
             parse_object_spec(spec)  # raises a clear error on a bad spec
-        unknown = [c for c in self.controllers if c not in CONTROLLERS]
+        available = default_registry().names(pushing=True)
+        unknown = [c for c in self.controllers if c not in available]
         if not self.controllers or unknown:
             raise InputError(f"suite controllers {list(self.controllers)}: unknown {unknown}; "
-                             f"available: {', '.join(CONTROLLERS)}")
+                             f"available: {', '.join(available)}")
         if self.samples is not None and not (isinstance(self.samples, int) and self.samples > 0):
             raise InputError(f"suite samples={self.samples!r} must be a positive integer")
         if self.limits not in ("sim", "real"):

@@ -4,16 +4,10 @@ from mobipush.models.analytical import QuasiStaticPushModel
 from mobipush.models.checkpoint import CheckpointError, load, save
 from mobipush.models.comparison import LSTMDynamics, MixtureDensityNetwork
 from mobipush.models.ensemble import EnsembleConfig, GaussianEnsemble, Prediction, ensemble_moments, gaussian_nll
+from mobipush.models.interface import FusedEnsemble, StepDynamics, model_input
 from mobipush.models.training import TrainConfig, fit
+from mobipush.models.workflow import default_model, load_model
 
-
-def default_model(device: str = "cpu") -> GaussianEnsemble:
-    """The shipped model: a 3-member probabilistic ensemble trained on the shipped dataset."""
-    from mobipush.models.workflow import default_model as _default
-
-    return _default(device)
-
-
-__all__ = ["CheckpointError", "EnsembleConfig", "GaussianEnsemble", "LSTMDynamics", "MixtureDensityNetwork",
-           "Prediction", "QuasiStaticPushModel", "TrainConfig", "default_model", "ensemble_moments", "fit",
-           "gaussian_nll", "load", "save"]
+__all__ = ["CheckpointError", "EnsembleConfig", "FusedEnsemble", "GaussianEnsemble", "LSTMDynamics",
+           "MixtureDensityNetwork", "Prediction", "QuasiStaticPushModel", "StepDynamics", "TrainConfig",
+           "default_model", "ensemble_moments", "fit", "gaussian_nll", "load", "load_model", "model_input", "save"]

@@ -22,8 +22,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from mobipush.objects import ObjectSpec
 from mobipush.robot import CONTROL_PERIOD, RobotGeometry
-from mobipush.world.objects import ObjectSpec
 
 
 def mean_support_distance(spec: ObjectSpec, grid: int = 200) -> float:

@@ -20,8 +20,11 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
 from mobipush.errors import InputError
+from mobipush.models.analytical import QuasiStaticPushModel
 from mobipush.models.comparison import LSTMConfig, LSTMDynamics, MDNConfig, MixtureDensityNetwork
 from mobipush.models.ensemble import EnsembleConfig, GaussianEnsemble
+from mobipush.objects import ObjectSpec
+from mobipush.robot import RobotGeometry
 
 FORMAT = "mobipush-model"
 FORMAT_VERSION = 1
@@ -32,6 +35,8 @@ _KINDS = {
     "lstm": (LSTMDynamics, LSTMConfig),
     "mdn": (MixtureDensityNetwork, MDNConfig),
 }
+_WEIGHTLESS = {"analytical"}
+"""Kinds whose checkpoint is its ``config.json`` alone (the analytical model has parameters, no weights)."""
 
 
 class CheckpointError(InputError):
@@ -44,12 +49,18 @@ def _sha256(path: Path) -> str:
 
 def save(model, directory: str | Path, metadata: dict | None = None) -> Path:
     """Write ``model`` to ``directory`` atomically (a temporary folder, then renamed into place)."""
-    if model.kind not in _KINDS:
-        raise CheckpointError(f"models of kind {model.kind!r} have no weights to save")
+    if model.kind not in _KINDS and model.kind not in _WEIGHTLESS:
+        raise CheckpointError(f"models of kind {model.kind!r} cannot be saved")
     directory = Path(directory)
     directory.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
     try:
+        if model.kind in _WEIGHTLESS:
+            config = {"format": FORMAT, "version": FORMAT_VERSION, "kind": model.kind,
+                      "architecture": model.to_dict(), "metadata": metadata or {}}
+            (tmp / CONFIG_FILE).write_text(json.dumps(config, indent=2, sort_keys=True) + "\n")
+            _replace_folder(tmp, directory)
+            return directory
         tensors = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
         save_file(tensors, str(tmp / WEIGHTS_FILE))
         normalisation = {name: getattr(model, name).detach().cpu().tolist()
@@ -58,18 +69,35 @@ def save(model, directory: str | Path, metadata: dict | None = None) -> Path:
                   "architecture": model.config.to_dict(), "normalisation": normalisation,
                   "weights_sha256": _sha256(tmp / WEIGHTS_FILE), "metadata": metadata or {}}
         (tmp / CONFIG_FILE).write_text(json.dumps(config, indent=2, sort_keys=True) + "\n")
-        if directory.exists():
-            old = directory.with_name(f".{directory.name}.old")
-            shutil.rmtree(old, ignore_errors=True)
-            os.replace(directory, old)
-            os.replace(tmp, directory)
-            shutil.rmtree(old)
-        else:
-            os.replace(tmp, directory)
+        _replace_folder(tmp, directory)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return directory
+
+
+def _replace_folder(tmp: Path, directory: Path) -> None:
+    """Move the finished ``tmp`` folder to ``directory``, replacing an older checkpoint there."""
+    if directory.exists():
+        old = directory.with_name(f".{directory.name}.old")
+        shutil.rmtree(old, ignore_errors=True)
+        os.replace(directory, old)
+        os.replace(tmp, directory)
+        shutil.rmtree(old)
+    else:
+        os.replace(tmp, directory)
+
+
+def _load_analytical(directory: Path, config: dict) -> QuasiStaticPushModel:
+    arch = config.get("architecture", {})
+    try:
+        model = QuasiStaticPushModel(ObjectSpec(**arch["spec"]), RobotGeometry(**arch["robot"]),
+                                     pusher_friction=float(arch["pusher_friction"]),
+                                     contact_tolerance=float(arch["contact_tolerance"]), dt=float(arch["dt"]))
+    except (TypeError, KeyError, ValueError, InputError) as err:
+        raise CheckpointError(f"checkpoint {directory}: bad analytical model in {CONFIG_FILE}: {err}") from None
+    model.metadata = config.get("metadata", {})
+    return model
 
 
 def read_config(directory: str | Path) -> dict:
@@ -85,7 +113,7 @@ def read_config(directory: str | Path) -> dict:
         raise CheckpointError(f"checkpoint {path} is not a {FORMAT} checkpoint")
     if config.get("version") != FORMAT_VERSION:
         raise CheckpointError(f"checkpoint {path} has version {config.get('version')}, expected {FORMAT_VERSION}")
-    if config.get("kind") not in _KINDS:
+    if config.get("kind") not in _KINDS and config.get("kind") not in _WEIGHTLESS:
         raise CheckpointError(f"checkpoint {path} has unknown model kind {config.get('kind')!r}")
     return config
 
@@ -98,6 +126,8 @@ def load(directory: str | Path, device: str | torch.device = "cpu"):
     """
     directory = Path(directory)
     config = read_config(directory)
+    if config["kind"] in _WEIGHTLESS:
+        return _load_analytical(directory, config)
     weights = directory / WEIGHTS_FILE
     if not weights.is_file():
         raise CheckpointError(f"checkpoint {directory}: {WEIGHTS_FILE} is missing")

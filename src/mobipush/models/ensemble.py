@@ -16,6 +16,8 @@ import torch
 from torch import nn
 
 from mobipush.errors import InputError
+from mobipush.geometry import apply_object_delta, object_delta_to_world
+from mobipush.models.interface import LayerStack, model_input
 
 _ACTIVATIONS = {"relu": nn.functional.relu, "tanh": torch.tanh, "sigmoid": torch.sigmoid, "silu": nn.functional.silu}
 LOGVAR_BOUND_PENALTY = 0.01
@@ -93,7 +95,7 @@ class GaussianEnsemble(nn.Module):
         self.register_buffer("input_std", torch.ones(cfg.in_dim))
         self.register_buffer("output_mean", torch.zeros(cfg.out_dim))
         self.register_buffer("output_std", torch.ones(cfg.out_dim))
-        self._act = _ACTIVATIONS[cfg.activation]
+        self.activation = _ACTIVATIONS[cfg.activation]
 
     @property
     def members(self) -> int:
@@ -110,15 +112,57 @@ class GaussianEnsemble(nn.Module):
     def normalised_forward(self, z: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Normalised input ``(M, N, in)`` or ``(N, in)`` -> normalised mean and log-variance ``(M, N, out)``."""
         z = z.clamp(-self.config.input_clip, self.config.input_clip)
-        h = z if z.dim() == 3 else z.unsqueeze(0).expand(self.members, -1, -1)
-        last = len(self.weights) - 1
-        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
-            h = torch.baddbmm(b, h, w)
-            if i < last:
-                h = self._act(h)
-        return self._split_bounded(h)
+        return self.split_output(self.forward_layers(z, self.layers(), per_member=False))
 
-    def _split_bounded(self, h: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    # ---------------------------------------------------------------- the fast path (FusedEnsemble)
+    def layers(self) -> LayerStack:
+        """The live layers (trainable parameters), on normalised inputs."""
+        return LayerStack(list(self.weights), list(self.biases))
+
+    @torch.no_grad()
+    def folded_layers(self, dtype: torch.dtype | None = None) -> LayerStack:
+        """Detached layers with the input normalisation folded into the first one, so they take inputs in
+        physical units, cast to ``dtype`` (default: the model's own)."""
+        w0, b0 = self.weights[0], self.biases[0]  # (M, in, h), (M, 1, h)
+        inv_std = 1.0 / self.input_std
+        weights = [w0 * inv_std[None, :, None]] + [w.detach() for w in self.weights[1:]]
+        biases = [b0 - ((self.input_mean * inv_std) @ w0).unsqueeze(1)] + [b.detach() for b in self.biases[1:]]
+        cast = (lambda t: t.to(dtype)) if dtype is not None else (lambda t: t)
+        return LayerStack([cast(w).contiguous() for w in weights], [cast(b).contiguous() for b in biases])
+
+    def input_bounds(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(low, high)`` ``(in,)``: the input clip of ``config.input_clip`` training stds, in physical units."""
+        clip = self.config.input_clip
+        return self.input_mean - clip * self.input_std, self.input_mean + clip * self.input_std
+
+    def forward_layers(self, h: torch.Tensor, layers: LayerStack, per_member: bool) -> torch.Tensor:
+        """The one forward pass of the ensemble: ``h`` through ``layers`` -> raw output ``(M, N, 2 out)``.
+
+        ``h (N, in)`` is shared by all members, ``h (M, N, in)`` gives each its own batch. With
+        ``per_member`` (shared input only) each member runs as its own ``addmm``: on the CPU about 1.25x
+        faster than one ``baddbmm`` (3 x 4 x 128 at N = 1024: 200 vs 160 GFLOP/s), because MKL's batched
+        GEMM on small matrices is less tuned; on CUDA one ``baddbmm`` per layer is faster.
+        """
+        last = len(layers.weights) - 1
+        if per_member and h.dim() == 2:
+            outs = []
+            for m in range(self.members):
+                hm = h
+                for i in range(last + 1):
+                    hm = torch.addmm(layers.member_biases[i][m], hm, layers.member_weights[i][m])
+                    if i < last:
+                        hm = self.activation(hm)
+                outs.append(hm)
+            return torch.stack(outs)
+        if h.dim() == 2:
+            h = h.unsqueeze(0).expand(self.members, -1, -1)
+        for i in range(last + 1):
+            h = torch.baddbmm(layers.biases[i], h, layers.weights[i])
+            if i < last:
+                h = self.activation(h)
+        return h
+
+    def split_output(self, h: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Raw output ``(M, N, 2 out)`` -> mean and soft-bounded log-variance ``(M, N, out)``."""
         out_dim = self.config.out_dim
         mean = h[..., :out_dim]
@@ -134,27 +178,13 @@ class GaussianEnsemble(nn.Module):
         return mean * std + self.output_mean, torch.exp(logvar) * std**2
 
     def shared_forward(self, x: torch.Tensor, per_member: bool | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-        """Inference fast path: one batch ``x (N, in)`` shared by all members -> mean, variance ``(M, N, out)``.
-
-        On the CPU a short loop of ``addmm`` per member is about 1.25x faster than ``baddbmm`` (measured
-        with 3 x 4 x 128 at N = 1024: 200 vs 160 GFLOP/s), because MKL's batched GEMM on small matrices
-        is less tuned; on CUDA one ``baddbmm`` per layer is faster. ``per_member=None`` picks by device.
-        """
+        """Inference: one batch ``x (N, in)`` in physical units shared by all members -> mean, variance
+        ``(M, N, out)`` in physical units. ``per_member=None`` picks the faster form for the device
+        (see :meth:`forward_layers`)."""
         if per_member is None:
             per_member = x.device.type == "cpu"
-        if not per_member:
-            return self.forward(x)
         z = ((x - self.input_mean) / self.input_std).clamp(-self.config.input_clip, self.config.input_clip)
-        last = len(self.weights) - 1
-        outs = []
-        for m in range(self.members):
-            h = z
-            for i, (w, b) in enumerate(zip(self.weights, self.biases)):
-                h = torch.addmm(b[m, 0], h, w[m])
-                if i < last:
-                    h = self._act(h)
-            outs.append(h)
-        return self._to_physical(*self._split_bounded(torch.stack(outs)))
+        return self._to_physical(*self.split_output(self.forward_layers(z, self.layers(), per_member)))
 
     @torch.no_grad()
     def predict(self, robot: torch.Tensor, obj: torch.Tensor, command: torch.Tensor) -> Prediction:
@@ -162,9 +192,6 @@ class GaussianEnsemble(nn.Module):
 
         Batched over any leading dimensions, on the model's device; inputs may be numpy arrays.
         """
-        from mobipush.control.push_dynamics import model_input
-        from mobipush.geometry import apply_object_delta, object_delta_to_world
-
         dev, dt = self.input_mean.device, self.input_mean.dtype
         robot, obj, command = (torch.as_tensor(a, dtype=dt, device=dev) for a in (robot, obj, command))
         lead = obj.shape[:-1]

@@ -9,6 +9,7 @@ import torch
 
 from mobipush.data import ContactFilter, Dataset, contact_mask, spike_mask, transitions
 from mobipush.geometry import object_delta_to_object_frame, wrap_angle
+from mobipush.models.interface import model_input
 from mobipush.robot import RobotGeometry
 
 INPUT_NAMES = ("rel_x", "rel_y", "rel_theta", "rel_vx", "rel_vy", "rel_omega", "obj_vx", "obj_vy", "obj_omega",
@@ -45,8 +46,6 @@ class Transitions(NamedTuple):
 
 def model_inputs(robot: np.ndarray, obj: np.ndarray, command: np.ndarray) -> np.ndarray:
     """Eq 3.9 for numpy arrays ``(N, 5), (N, 6), (N, 2) -> (N, 12)``."""
-    from mobipush.control.push_dynamics import model_input
-
     return model_input(torch.as_tensor(robot), torch.as_tensor(obj), torch.as_tensor(command)).numpy()
 
 

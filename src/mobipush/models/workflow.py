@@ -6,6 +6,7 @@ import json
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
+from mobipush.core.assets import DEFAULT_MODEL, asset_path
 from mobipush.data import Dataset, manifest_hash
 from mobipush.data.dataset import atomic_write_bytes
 from mobipush.errors import InputError
@@ -15,8 +16,6 @@ from mobipush.models.ensemble import EnsembleConfig
 from mobipush.models.evaluation import Evaluation, evaluate
 from mobipush.models.features import Transitions, load_transitions
 from mobipush.models.training import TrainConfig, TrainResult, fit
-
-DEFAULT_MODEL_DIR = Path(__file__).resolve().parents[3] / "assets" / "models" / "box-sim"
 
 
 @dataclass(frozen=True)
@@ -42,22 +41,24 @@ def train_model(data_dir: str | Path, out: str | Path, architecture: str = "pe-e
     result = None
     if architecture != "analytical":
         result = fit(model, data.train, data.validation, zoo.train_config(architecture, train), progress=progress)
-    metrics = evaluate(model, data.test, horizon, architecture)
-    if architecture != "analytical":
-        save(model, out, metadata={
-            "architecture": architecture, "data": str(data_dir), "data_manifest_sha256": manifest_hash(data_dir),
-            "split_seed": split_seed, "train": zoo.train_config(architecture, train).to_dict(),
-            "training": asdict(result) | {"history": result.history[-5:]},
-            "test": metrics.to_dict(), "frames": "inputs eq 3.9 in the object frame; targets the object-frame change",
-            "object": dataset.manifest["object"],
-        })
+    # interrupted: keep the best weights so far, without spending time on the test evaluation
+    metrics = None if result is not None and result.interrupted else evaluate(model, data.test, horizon, architecture)
+    # every architecture leaves a checkpoint (the analytical one: its parameters in config.json)
+    save(model, out, metadata={
+        "architecture": architecture, "data": str(data_dir), "data_manifest_sha256": manifest_hash(data_dir),
+        "split_seed": split_seed, "train": zoo.train_config(architecture, train).to_dict(),
+        "training": asdict(result) | {"history": result.history[-5:]} if result is not None else None,
+        "test": metrics.to_dict() if metrics is not None else None, "interrupted": metrics is None,
+        "frames": "inputs eq 3.9 in the object frame; targets the object-frame change",
+        "object": dataset.manifest["object"],
+    })
     return model, result, metrics
 
 
 def load_model(spec: str | Path, device: str = "cpu"):
     """``default`` (the shipped model) or a checkpoint folder."""
     if str(spec) == "default":
-        return load(DEFAULT_MODEL_DIR, device)
+        return load(asset_path(DEFAULT_MODEL), device)
     return load(spec, device)
 
 
@@ -85,6 +86,8 @@ def compare_models(data_dir: str | Path, out: str | Path, architectures=tuple(zo
             continue
         _, _, metrics = train_model(data_dir, out / "models" / name, name, train=train, horizon=horizon,
                                     progress=(lambda e, v, n=name: progress(n, e, v)) if progress else None)
+        if metrics is None:  # interrupted: this architecture is not finished; a rerun trains it again
+            raise KeyboardInterrupt
         atomic_write_bytes(done, json.dumps(metrics.to_dict(), indent=2).encode())
         results.append(metrics)
     return results
@@ -128,6 +131,8 @@ def _trial(dataset: Dataset, data: SplitData, params: dict, base_train: TrainCon
     ens, tc = _configs(params, base_train)
     model = zoo.build("pe-ensemble", dataset.manifest, ens)
     result = fit(model, data.train, data.validation, tc)
+    if result.interrupted:  # an unfinished trial is not a result: stop the search, log nothing
+        raise KeyboardInterrupt
     return float(sum(result.best_validation) / len(result.best_validation))
 
 
@@ -198,11 +203,9 @@ def optuna_search(data_dir: str | Path, out: str | Path, trials: int = 20, train
 
 
 def default_model(device: str = "cpu"):
-    """The shipped model: a 3-member probabilistic ensemble trained on the shipped dataset."""
-    if not (DEFAULT_MODEL_DIR / "config.json").is_file():
-        raise InputError(f"the shipped model is missing from {DEFAULT_MODEL_DIR}")
-    return load(DEFAULT_MODEL_DIR, device)
+    """The shipped model: a 3-member probabilistic ensemble trained on the shipped dataset (package data)."""
+    return load(asset_path(DEFAULT_MODEL), device)
 
 
-__all__ = ["DEFAULT_MODEL_DIR", "SEARCH_SPACE", "compare_models", "comparison_table", "default_model",
+__all__ = ["SEARCH_SPACE", "compare_models", "comparison_table", "default_model",
            "evaluate_model", "load_model", "optuna_search", "sequential_search", "split_data", "train_model"]

@@ -9,6 +9,7 @@ from mobipush.models.analytical import QuasiStaticPushModel
 from mobipush.models.comparison import LSTMConfig, LSTMDynamics, MDNConfig, MixtureDensityNetwork
 from mobipush.models.ensemble import EnsembleConfig, GaussianEnsemble
 from mobipush.models.training import TrainConfig
+from mobipush.objects import ObjectSpec
 
 ARCHITECTURES = {
     "pe-ensemble": "ensemble of 3 probabilistic MLPs (the thesis model)",
@@ -37,8 +38,6 @@ def build(name: str, manifest: dict | None = None, ensemble: EnsembleConfig | No
     if name == "mdn":
         return MixtureDensityNetwork(MDNConfig())
     if name == "analytical":
-        from mobipush.world.objects import ObjectSpec
-
         if manifest is None:
             raise InputError("the analytical model needs the dataset manifest (object and bumper)")
         obj = manifest["object"]

@@ -1,6 +1,6 @@
 """The simulated world: MuJoCo scene, objects, friction variability, obstacles, pictures."""
 
-from mobipush.world.objects import (
+from mobipush.objects import (
     CYLINDER,
     EXTRA_BOX,
     PRESETS,

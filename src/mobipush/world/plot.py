@@ -9,8 +9,8 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.patches import Circle, Polygon, Wedge
 
+from mobipush.objects import ObjectSpec
 from mobipush.robot import RobotGeometry
-from mobipush.world.objects import ObjectSpec
 from mobipush.world.scenario import Obstacle
 
 

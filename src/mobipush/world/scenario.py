@@ -8,9 +8,10 @@ from typing import cast
 
 import numpy as np
 
+from mobipush.core.state import CONTROL_PERIOD
 from mobipush.errors import InputError
+from mobipush.objects import ObjectSpec, parse_object_spec
 from mobipush.robot import LimitProfile, RobotGeometry, limit_profile
-from mobipush.world.objects import ObjectSpec, parse_object_spec
 
 
 class ScenarioError(InputError):
@@ -142,7 +143,7 @@ class Scenario:
     """Everything that defines a simulated pushing world.
 
     Args:
-        obj: object spec string or :class:`ObjectSpec` (see :mod:`mobipush.world.objects`).
+        obj: object spec string or :class:`ObjectSpec` (see :mod:`mobipush.objects`).
         seed: fixes friction draws and pose noise; episodes are reproducible from it.
         friction: friction variability; ``FrictionVariability.none()`` for a deterministic floor.
         obstacles: static rectangular obstacles.
@@ -177,7 +178,7 @@ class Scenario:
         _require(all(isinstance(o, Obstacle) for o in self.obstacles), "scenario obstacles must be Obstacle objects")
         _require(math.isfinite(self.bumper_friction) and 0 < self.bumper_friction <= 2,
                  f"scenario bumper_friction={self.bumper_friction} outside (0, 2]")
-        steps = 0.1 / self.timestep if self.timestep > 0 else 0.0
+        steps = CONTROL_PERIOD / self.timestep if self.timestep > 0 else 0.0
         _require(math.isfinite(self.timestep) and 1e-4 <= self.timestep <= 0.01 and abs(steps - round(steps)) < 1e-6,
                  f"scenario timestep={self.timestep} must be in [1e-4, 0.01] and divide 0.1 s")
 

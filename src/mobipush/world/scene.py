@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mobipush.objects import ObjectSpec
 from mobipush.robot import RobotGeometry
-from mobipush.world.objects import ObjectSpec
 from mobipush.world.scenario import Scenario
 
 ROBOT_BODY = "robot"

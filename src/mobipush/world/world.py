@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
+from mobipush.core.state import CONTROL_PERIOD, InitialCondition, PushState, sample_initial_condition  # noqa: F401
 from mobipush.errors import InputError
 from mobipush.geometry import point_in_frame, wrap_angle
-from mobipush.robot import CONTROL_PERIOD
 from mobipush.world.scenario import FrictionProcess, Scenario
 from mobipush.world.scene import (
     BUMPER_GEOM,
@@ -28,67 +27,6 @@ CONTACT_GAP = 0.05
 PLACEMENT_GAP = 0.001
 """Gap left between bumper and object when an episode starts [m]."""
 _DISTANCE_PROBE = 1.0
-
-
-@dataclass(frozen=True)
-class PushState:
-    """What a controller sees after a control period.
-
-    Attributes:
-        robot: ``(5,)`` ``[x, y, theta, v, omega]`` in W.
-        object: ``(6,)`` ``[x, y, theta, vx, vy, omega]`` in W.
-        time: seconds since reset.
-        in_contact: bumper within ``CONTACT_GAP`` of the object and the contact point on the usable arc.
-        contact_gap: bumper-object distance [m] (negative when penetrating).
-        contact_angle: angle of the bumper point nearest the object, in R [rad].
-        touching: MuJoCo reports an actual bumper/chassis-object contact.
-        robot_collision: the robot touches an obstacle.
-        object_collision: the object touches an obstacle.
-        friction: current object-floor friction coefficient.
-        goal: ``(2,)`` goal of the episode in W.
-    """
-
-    robot: np.ndarray
-    object: np.ndarray
-    time: float
-    in_contact: bool
-    contact_gap: float
-    contact_angle: float
-    touching: bool
-    robot_collision: bool
-    object_collision: bool
-    friction: float
-    goal: np.ndarray = field(default_factory=lambda: np.zeros(2))
-
-    @classmethod
-    def from_poses(cls, robot, obj, time: float = 0.0, goal=(0.0, 0.0)) -> PushState:
-        """A state from estimated robot ``(5,)`` and object ``(6,)`` states alone, as a real robot's state
-        estimator gives them: contact is assumed, no collisions, the scenario's nominal friction unknown (nan)."""
-        return cls(robot=np.asarray(robot, dtype=float), object=np.asarray(obj, dtype=float), time=float(time),
-                   in_contact=True, contact_gap=0.0, contact_angle=0.0, touching=True, robot_collision=False,
-                   object_collision=False, friction=float("nan"), goal=np.asarray(goal, dtype=float))
-
-
-@dataclass(frozen=True)
-class InitialCondition:
-    """Table 4.2 variables: robot and object angles and O_y_r, the robot's offset along the pushed face."""
-
-    robot_angle: float
-    object_angle: float
-    contact_offset: float
-
-
-def sample_initial_condition(seed: int | np.random.Generator, face_length: float) -> InitialCondition:
-    """Draw the Table 4.2 initial condition from a seed (or generator).
-
-    ``theta_r ~ U(-5, 5) deg``, ``theta_o ~ U(-30, 30) deg``, ``O_y_r ~ U(-L/2, L/2)``.
-    """
-    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    return InitialCondition(
-        robot_angle=float(rng.uniform(-math.radians(5.0), math.radians(5.0))),
-        object_angle=float(rng.uniform(-math.radians(30.0), math.radians(30.0))),
-        contact_offset=float(rng.uniform(-0.5 * face_length, 0.5 * face_length)),
-    )
 
 
 class WorldInputError(InputError):
@@ -130,7 +68,7 @@ class World:
     # ------------------------------------------------------------------ properties
     @property
     def spec(self):
-        """The object's :class:`~mobipush.world.objects.ObjectSpec`."""
+        """The object's :class:`~mobipush.objects.ObjectSpec`."""
         return self.scenario.object_spec
 
     @property

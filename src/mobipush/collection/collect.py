@@ -2,8 +2,13 @@
 
 Every episode's randomness comes from ``(seed, episode id)`` alone, so the dataset does not depend on
 the number of workers or on the order episodes finish: the same seed gives the same bytes. A run that
-is interrupted keeps each finished episode; ``resume=True`` validates what is there and collects the
-rest.
+is interrupted (Ctrl-C) stops at once and keeps each finished episode, with no temporary file left;
+``resume=True`` validates what is there and collects the rest.
+
+Policies (``--policy``): ``navigation`` (MPPI drives the *robot* to the origin; the object rides on the
+bumper until it slides off), ``random`` (smooth random commands) and ``controller:NAME`` (any pushing
+controller of the registry, pushing to a random goal ahead of the object). Each is a registered
+:class:`~mobipush.core.Controller`, run by the one episode loop with the collection protocol below.
 """
 
 from __future__ import annotations
@@ -11,15 +16,20 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from mobipush import __version__
+from mobipush.core.episode import EpisodeProtocol
+from mobipush.core.episode import run_episode as run_loop
+from mobipush.core.io import remove_temporary_files
+from mobipush.core.parallel import parallel_map
+from mobipush.core.protocols import Controller
+from mobipush.core.state import CONTROL_PERIOD, PushState
 from mobipush.data.dataset import (
     DatasetError,
     episode_table,
@@ -28,13 +38,49 @@ from mobipush.data.dataset import (
     write_episode,
     write_manifest,
 )
-from mobipush.data.policies import make_policy
 from mobipush.data.schema import FRAMES, SCHEMA, SCHEMA_VERSION, SHARD_DIR, UNITS, shard_name
 from mobipush.errors import InputError
-from mobipush.world import FrictionVariability, PushState, Scenario, World
+from mobipush.registry import ControllerRegistry, ControllerRequest, default_registry
+from mobipush.world import FrictionVariability, Scenario, World
 
 THESIS_EPISODES = 422
 """Section 5.1.1: 422 trajectories, 8440 samples."""
+POLICIES = ("navigation", "random", "controller:NAME")
+CONTROLLER_GOAL_DISTANCE = (2.0, 4.0)
+"""``controller:NAME`` pushes to a goal this far ahead of the object [m] ..."""
+CONTROLLER_GOAL_SPREAD = 0.6
+"""... within this angle of the object's heading [rad]."""
+
+
+class PolicyError(InputError):
+    """An unknown policy name or a bad policy parameter."""
+
+
+def collection_policy(name: str, registry: ControllerRegistry | None = None) -> str:
+    """The registry name of a ``--policy``: ``navigation``, ``random`` or ``controller:NAME`` (a pushing one).
+
+    Raises:
+        PolicyError: the name is none of these, or NAME is not a registered pushing controller.
+    """
+    registry = registry or default_registry()
+    if name in ("navigation", "random"):
+        return name
+    if name.startswith("controller:"):
+        controller = name.partition(":")[2]
+        pushing = registry.names(pushing=True)
+        if controller not in pushing:
+            raise PolicyError(f"unknown controller {controller!r} for --policy controller:NAME "
+                              f"(available: {', '.join(pushing)})")
+        return controller
+    raise PolicyError(f"unknown policy {name!r}; choose one of {', '.join(POLICIES)}")
+
+
+def collection_protocol(policy: str, max_steps: int) -> EpisodeProtocol:
+    """The stop rule of collection: the first period without contact, the policy's own stop, or
+    ``max_steps``; a pushing controller also stops once the object is within 0.05 m of its goal. No rest."""
+    return EpisodeProtocol(reach_radius=0.05 if policy.startswith("controller:") else None, settle_radius=None,
+                           timeout=max_steps * CONTROL_PERIOD, contact_loss_time=0.0, rest_timeout=0.0,
+                           stop_on_collision=False, stop_when_done=True)
 
 
 @dataclass(frozen=True)
@@ -75,6 +121,7 @@ class CollectionConfig:
         if not (isinstance(self.max_steps, int) and self.max_steps >= 1):
             raise InputError(f"collection max_steps={self.max_steps!r} must be a positive integer")
         Scenario(obj=self.obj, limits=self.limits)  # validates both
+        collection_policy(self.policy)
 
 
 def episode_seed(seed: int, episode: int) -> int:
@@ -115,27 +162,47 @@ def _record(rows: dict[str, list], step: int, state: PushState, command, last: b
         rows.setdefault(key, []).append(value)
 
 
-def run_episode(config: CollectionConfig, episode: int) -> dict[str, list]:
-    """Collect one episode; returns its rows as column lists. Stops when contact is lost."""
-    seed = episode_seed(config.seed, episode)
+def collection_goal(config: CollectionConfig, start: dict, seed: int) -> np.ndarray:
+    """The goal ``(2,)`` an episode's policy is given: the origin (navigation: the robot's goal), or a point
+    ahead of the object for a pushing controller."""
+    if not config.policy.startswith("controller:"):
+        return np.zeros(2)
     rng = np.random.default_rng(seed)
-    world = World(Scenario(obj=config.obj, seed=seed % 2**31, friction=config.friction, limits=config.limits))
+    dist = rng.uniform(*CONTROLLER_GOAL_DISTANCE)
+    heading = start["object_angle"] + rng.uniform(-CONTROLLER_GOAL_SPREAD, CONTROLLER_GOAL_SPREAD)
+    return np.asarray(start["object_position"]) + dist * np.array([math.cos(heading), math.sin(heading)])
+
+
+def run_episode(config: CollectionConfig, episode: int, controller: Controller | None = None) -> dict[str, list]:
+    """Collect one episode; returns its rows as column lists (the last row: the final state, zero command).
+
+    Args:
+        config: what to collect.
+        episode: its id (with ``config.seed``, it fixes everything).
+        controller: the policy's controller, when the caller keeps one (it is reset with the episode seed).
+    """
+    seed = episode_seed(config.seed, episode) % 2**31
+    rng = np.random.default_rng(episode_seed(config.seed, episode))
+    world = World(Scenario(obj=config.obj, seed=seed, friction=config.friction, limits=config.limits))
     start = sample_collection_start(rng, config, world.spec.face_length)
-    state = world.reset(goal=(0.0, 0.0), seed=seed % 2**31, **start)
-    policy = make_policy(config.policy, world.limits)
-    policy.reset(state, seed % 2**31)
+    goal = collection_goal(config, start, seed)
+    world.reset(goal=tuple(goal), seed=seed, **start)
+    if controller is None:
+        request = ControllerRequest(limits=config.limits, obj=config.obj, seed=seed)
+        controller = default_registry().build(collection_policy(config.policy), request)
+    controller.reset(seed)
     rows: dict[str, list] = {}
-    for step in range(config.max_steps):
-        command = world.limits.clip_command(policy.act(state))
-        _record(rows, step, state, command, last=False)
-        state = world.step(command)
-        if not state.in_contact or policy.done(state):
-            break
-    _record(rows, len(rows["step"]), state, np.zeros(2), last=True)
+
+    def record(state: PushState, command: np.ndarray, _next: PushState) -> None:
+        _record(rows, len(rows.get("step", ())), state, command, last=False)
+
+    run_loop(world, controller, goal, collection_protocol(config.policy, config.max_steps), observer=record)
+    _record(rows, len(rows.get("step", ())), world.state, np.zeros(2), last=True)
     return rows
 
 
-def _collect_one(config: CollectionConfig, out: str, episode: int) -> tuple[int, int]:
+def _collect_one(task: tuple[CollectionConfig, str, int]) -> tuple[int, int]:
+    config, out, episode = task
     rows = run_episode(config, episode)
     table = episode_table(episode, {k: np.asarray(v) for k, v in rows.items()})
     write_episode(Path(out), episode, table)
@@ -144,8 +211,6 @@ def _collect_one(config: CollectionConfig, out: str, episode: int) -> tuple[int,
 
 @contextmanager
 def _single_torch_thread():
-    import torch
-
     before = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
@@ -155,8 +220,6 @@ def _single_torch_thread():
 
 
 def _worker_init() -> None:
-    import torch
-
     torch.set_num_threads(1)  # one core per worker; also makes reductions independent of thread count
 
 
@@ -171,7 +234,7 @@ def build_manifest(directory: Path, config: CollectionConfig, complete: bool) ->
                            "sha256": file_sha256(path)})
     return {
         "format": "mobipush-dataset", "schema_version": SCHEMA_VERSION, "columns": SCHEMA.names,
-        "units": UNITS, "frames": FRAMES, "control_period": 0.1,
+        "units": UNITS, "frames": FRAMES, "control_period": CONTROL_PERIOD,
         "object": asdict(scenario.object_spec), "robot": asdict(scenario.robot),
         "limits": asdict(scenario.limit_profile), "friction": asdict(config.friction),
         "policy": config.policy, "seed": config.seed, "source": "simulation",
@@ -188,8 +251,7 @@ def finished_episodes(directory: Path, episodes: int) -> set[int]:
     shard_dir = directory / SHARD_DIR
     if not shard_dir.is_dir():
         return done
-    for tmp in shard_dir.glob(".*.tmp"):
-        tmp.unlink()
+    remove_temporary_files(shard_dir)
     for episode in range(episodes):
         path = shard_dir / shard_name(episode)
         if not path.is_file():
@@ -228,24 +290,20 @@ def collect(config: CollectionConfig, out: str | Path, workers: int | None = Non
         if workers == 1:
             with _single_torch_thread():
                 for episode in todo:
-                    _collect_one(config, str(out), episode)
+                    _collect_one((config, str(out), episode))
                     done.add(episode)
                     if progress:
                         progress(len(done), config.episodes)
         else:
-            with ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=_worker_init) as pool:
-                futures = [pool.submit(_collect_one, config, str(out), e) for e in todo]
-                try:
-                    for future in as_completed(futures):
-                        episode, _ = future.result()
-                        done.add(episode)
-                        if progress:
-                            progress(len(done), config.episodes)
-                except BaseException:
-                    for f in futures:
-                        f.cancel()
-                    raise
-    finally:
+            def finished(_task, result: tuple[int, int]) -> None:
+                done.add(result[0])
+                if progress:
+                    progress(len(done), config.episodes)
+
+            parallel_map(_collect_one, [(config, str(out), e) for e in todo], workers, finished,
+                         initializer=_worker_init)
+    finally:  # also on Ctrl-C: no temporary shard left, a manifest of what is there
+        remove_temporary_files(out / SHARD_DIR)
         manifest = build_manifest(out, config, complete=len(finished_episodes(out, config.episodes)) == config.episodes)
         write_manifest(out, manifest)
     return manifest

@@ -1,0 +1,13 @@
+"""Data collection in simulation (thesis section 3.3.1): any registered controller drives the robot, the
+episode loop of :mod:`mobipush.core.episode` runs it, and every episode lands durably in the dataset format."""
+
+from mobipush.collection.collect import (
+    THESIS_EPISODES,
+    CollectionConfig,
+    PolicyError,
+    collect,
+    collection_policy,
+    run_episode,
+)
+
+__all__ = ["THESIS_EPISODES", "CollectionConfig", "PolicyError", "collect", "collection_policy", "run_episode"]

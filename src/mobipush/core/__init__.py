@@ -1,0 +1,29 @@
+"""The simulator-free core: states, the Controller and Plant contracts, the episode loop, atomic I/O.
+
+Nothing under ``mobipush.core`` imports MuJoCo, Gymnasium or torch: a ROS node on a robot builds on it.
+"""
+
+from mobipush.core.assets import asset_path
+from mobipush.core.episode import (
+    OBSTACLE_PROTOCOL,
+    THESIS_GOALS,
+    ContactLossTimer,
+    EpisodeProtocol,
+    EpisodeResult,
+    StopRule,
+    checked_goal,
+    path_length,
+    pushing_time,
+    run_episode,
+)
+from mobipush.core.io import atomic_write_bytes
+from mobipush.core.parallel import parallel_map
+from mobipush.core.protocols import Controller, Diagnostics, Plant
+from mobipush.core.state import CONTROL_PERIOD, InitialCondition, PushState, sample_initial_condition
+
+__all__ = [
+    "CONTROL_PERIOD", "OBSTACLE_PROTOCOL", "THESIS_GOALS", "ContactLossTimer", "Controller", "Diagnostics",
+    "EpisodeProtocol", "EpisodeResult", "InitialCondition", "Plant", "PushState", "StopRule", "asset_path",
+    "atomic_write_bytes", "checked_goal", "parallel_map", "path_length", "pushing_time", "run_episode",
+    "sample_initial_condition",
+]

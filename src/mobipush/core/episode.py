@@ -1,0 +1,251 @@
+"""The episode loop and stop rule of design.md section 2: one implementation for every controller and plant.
+
+An episode ends at the first of: reached (object within 0.05 m of the goal), collision (obstacle scenes),
+contact lost (off the bumper for more than 0.5 s continuously), settled (within 1.0 m and its goal
+distance has not decreased for 1.0 s) or timeout (30 s, 90 s with obstacles). Then the robot is
+commanded to stop and the object comes to rest; the metrics of section 4.3 come from the whole record.
+
+Experiments, the demo, data collection (with its own :class:`EpisodeProtocol`) and the Gymnasium
+environment's termination (:class:`ContactLossTimer`) all use what is here.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from mobipush.core.protocols import Controller, Plant
+from mobipush.core.state import PushState
+from mobipush.errors import InputError
+
+_EPS = 1e-9
+
+THESIS_GOALS: tuple[tuple[float, float], ...] = ((3.0, 0.0), (2.0, 1.0), (4.0, 2.0), (5.5, 2.0), (3.0, -1.0), (3.0, -1.5))
+"""The six goals of Figure 4.6 [m]."""
+
+
+@dataclass(frozen=True)
+class EpisodeProtocol:
+    """Stop rule and success thresholds (design.md section 2); ``None`` turns a rule off.
+
+    Args:
+        reach_radius: the episode ends once the object is this close to the goal [m].
+        settle_radius: ... or once within this distance its goal distance has not decreased by more than
+            ``settle_tolerance`` for ``settle_time`` seconds [m].
+        timeout: longest push [s].
+        contact_loss_time: the object may be off the bumper this long (continuously) [s]; 0 ends the
+            episode at the first period without contact.
+        success_radius: success needs a final distance below this [m] (the thesis's 1.0 m).
+        rest_speed: after the push the robot stops until the object moves slower than this [m/s] ...
+        rest_timeout: ... or for at most this long [s]; 0 skips the rest phase.
+        stop_on_collision: a robot or object collision with an obstacle ends the episode.
+        stop_when_done: end when the controller reports ``diagnostics.done`` (its own stop rule).
+    """
+
+    reach_radius: float | None = 0.05
+    settle_radius: float | None = 1.0
+    settle_time: float = 1.0
+    settle_tolerance: float = 1e-3
+    timeout: float = 30.0
+    contact_loss_time: float | None = 0.5
+    success_radius: float = 1.0
+    rest_speed: float = 1e-3
+    rest_timeout: float = 5.0
+    stop_on_collision: bool = True
+    stop_when_done: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("reach_radius", "settle_radius", "settle_time", "settle_tolerance", "timeout",
+                     "success_radius", "rest_speed"):
+            value = getattr(self, name)
+            if value is None and name in ("reach_radius", "settle_radius"):
+                continue
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise InputError(f"episode protocol {name}={value} must be positive")
+        for name in ("contact_loss_time", "rest_timeout"):
+            value = getattr(self, name)
+            if value is None and name == "contact_loss_time":
+                continue
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise InputError(f"episode protocol {name}={value} must be >= 0")
+
+    def steps(self, dt: float) -> int:
+        """Control periods of the longest push."""
+        return int(round(self.timeout / dt))
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+OBSTACLE_PROTOCOL = EpisodeProtocol(timeout=90.0)
+"""The protocol in scenes with obstacles: a 90 s timeout."""
+
+
+class ContactLossTimer:
+    """How long the object has been off the bumper, continuously; ``lost`` once past ``limit`` seconds."""
+
+    def __init__(self, limit: float, dt: float):
+        self.limit, self.dt = limit, dt
+        self.off_for = 0.0
+
+    def clear(self) -> None:
+        self.off_for = 0.0
+
+    def update(self, in_contact: bool) -> bool:
+        """Record one control period; True when contact has now been lost for longer than the limit."""
+        self.off_for = 0.0 if in_contact else self.off_for + self.dt
+        return self.off_for > self.limit + _EPS
+
+
+class StopRule:
+    """Decides, period by period, whether and why an episode ends under an :class:`EpisodeProtocol`."""
+
+    def __init__(self, protocol: EpisodeProtocol, goal, dt: float):
+        self.protocol, self.dt = protocol, dt
+        self.goal = np.asarray(goal, dtype=float)
+        limit = protocol.contact_loss_time
+        self._contact = ContactLossTimer(limit, dt) if limit is not None else None
+        self._best = math.inf
+        self._since_improvement = 0.0
+
+    def start(self, state: PushState) -> None:
+        """The state the episode starts from."""
+        self._best = state.goal_distance(self.goal)
+        self._since_improvement = 0.0
+        if self._contact is not None:
+            self._contact.clear()
+
+    def update(self, state: PushState) -> str | None:
+        """The stop reason after a period that ended in ``state``, or None to go on."""
+        p = self.protocol
+        dist = state.goal_distance(self.goal)
+        lost = self._contact.update(state.in_contact) if self._contact is not None else False
+        if dist < self._best - p.settle_tolerance:
+            self._best, self._since_improvement = dist, 0.0
+        else:
+            self._since_improvement += self.dt
+        if p.reach_radius is not None and dist < p.reach_radius:
+            return "reached"
+        if p.stop_on_collision and (state.robot_collision or state.object_collision):
+            return "collision"
+        if lost:
+            return "contact_lost"
+        if p.settle_radius is not None and dist < p.settle_radius and self._since_improvement >= p.settle_time - _EPS:
+            return "settled"
+        return None
+
+
+@dataclass
+class EpisodeResult:
+    """Metrics of one episode (section 4.3) and its record."""
+
+    controller: str
+    goal: tuple[float, float]
+    seed: int
+    success: bool
+    accuracy: float
+    time: float
+    path_length_object: float
+    path_length_robot: float
+    stop_reason: str
+    success_at_0_2: bool
+    success_at_0_1: bool
+    steps: int
+    robot: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 5)))
+    object: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 6)))
+    commands: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 2)))
+
+    def metrics(self) -> dict:
+        """The JSON-able metrics (no trajectories)."""
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()
+                if k not in ("robot", "object", "commands")}
+
+
+def path_length(points: np.ndarray) -> float:
+    """Summed segment lengths of a path ``(T, 2+)``."""
+    if len(points) < 2:
+        return 0.0
+    return float(np.linalg.norm(np.diff(points[:, 0:2], axis=0), axis=1).sum())
+
+
+def pushing_time(commands: np.ndarray, dt: float) -> float:
+    """Time between the first and the last non-zero command [s] (0 if none)."""
+    moving = np.nonzero(np.any(np.abs(commands) > _EPS, axis=1))[0]
+    if len(moving) == 0:
+        return 0.0
+    return float((moving[-1] - moving[0] + 1) * dt)
+
+
+StepObserver = Callable[[PushState, np.ndarray, PushState], None]
+"""Called as ``observer(state, command, next_state)`` after every period of the push (not of the rest)."""
+
+
+def checked_goal(goal) -> np.ndarray:
+    """The goal as a float array ``(2,)``; InputError when it is not two finite numbers."""
+    arr = np.asarray(goal, dtype=float)
+    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
+        raise InputError(f"goal must be two finite numbers, got {np.asarray(goal).tolist()}")
+    return arr
+
+
+def run_episode(plant: Plant, controller: Controller, goal, protocol: EpisodeProtocol | None = None,
+                observer: StepObserver | None = None, seed: int = 0, name: str = "controller") -> EpisodeResult:
+    """Run one episode on a plant that has just been reset, from its current state.
+
+    The controller is not reset here (the caller decides how: ``reset(seed)`` for a reproducible episode).
+
+    Args:
+        plant: where the commands go (:class:`mobipush.world.World`, or the robot).
+        controller: what computes them.
+        goal: ``(x, y)`` of the object in W [m].
+        protocol: the stop rule (default: design.md section 2).
+        observer: sees every ``(state, command, next_state)`` of the push.
+        seed, name: recorded in the result.
+    """
+    goal = checked_goal(goal)
+    protocol = protocol or EpisodeProtocol()
+    dt = plant.control_dt
+    limits = plant.limits
+    state = plant.state
+    rule = StopRule(protocol, goal, dt)
+    rule.start(state)
+    robots, objects, commands = [state.robot], [state.object], []
+    reason = "timeout"
+    for _ in range(protocol.steps(dt)):
+        command = limits.clip_command(np.asarray(controller.act(state, goal), dtype=float))
+        if protocol.stop_when_done and controller.diagnostics.done:
+            reason = "done"
+            break
+        next_state = plant.step(command)
+        if observer is not None:
+            observer(state, command, next_state)
+        state = next_state
+        commands.append(command)
+        robots.append(state.robot)
+        objects.append(state.object)
+        stop = rule.update(state)
+        if stop is not None:
+            reason = stop
+            break
+    for _ in range(int(round(protocol.rest_timeout / dt))):  # stop the robot; let the object come to rest
+        state = plant.step((0.0, 0.0))
+        commands.append(np.zeros(2))
+        robots.append(state.robot)
+        objects.append(state.object)
+        if np.hypot(*state.object[3:5]) < protocol.rest_speed and abs(state.object[5]) < protocol.rest_speed * 10:
+            break
+    robot_arr, obj_arr = np.array(robots), np.array(objects)
+    cmd_arr = np.array(commands) if commands else np.zeros((0, 2))
+    accuracy = float(np.hypot(*(obj_arr[-1, 0:2] - goal)))
+    clean = reason in ("reached", "settled", "done")
+    return EpisodeResult(
+        controller=name, goal=(float(goal[0]), float(goal[1])), seed=int(seed),
+        success=bool(clean and accuracy < protocol.success_radius), accuracy=accuracy,
+        time=pushing_time(cmd_arr, dt), path_length_object=path_length(obj_arr),
+        path_length_robot=path_length(robot_arr), stop_reason=reason,
+        success_at_0_2=bool(clean and accuracy < 0.2), success_at_0_1=bool(clean and accuracy < 0.1),
+        steps=len(cmd_arr), robot=robot_arr, object=obj_arr, commands=cmd_arr,
+    )

@@ -1,0 +1,107 @@
+"""What a planner needs from a dynamics model, and the model input of eq 3.9.
+
+Every model of :mod:`mobipush.models` (``train --arch ...``) is a :class:`StepDynamics`: one batched step
+of the object-frame state change, with a variance where the model has one and a hidden state where it is
+recurrent. That is all the MPPI rollout needs (:class:`mobipush.control.push_dynamics.PushRollout`).
+
+An ensemble of MLPs may also be a :class:`FusedEnsemble`: it hands out its layers with the input
+normalisation folded in, so the rollout runs its members as plain matmuls in a dtype of its choosing.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol, runtime_checkable
+
+import torch
+
+from mobipush.geometry import command_in_object_frame, object_velocity_in_object_frame, robot_in_object_frame
+
+MODEL_INPUT_SIZE = 12
+MODEL_OUTPUT_SIZE = 6
+
+
+def model_input(robot: torch.Tensor, obj: torch.Tensor, command: torch.Tensor) -> torch.Tensor:
+    """Eq 3.9: ``[O x_r (6), O x_o (3), O u (3)]``, shape ``(..., 12)``, from robot ``(..., 5)``, object
+    ``(..., 6)`` and command ``(..., 2)`` in W."""
+    return torch.cat([
+        robot_in_object_frame(robot, obj),
+        object_velocity_in_object_frame(obj),
+        command_in_object_frame(command, robot[..., 2], obj[..., 2]),
+    ], dim=-1)
+
+
+@runtime_checkable
+class StepDynamics(Protocol):
+    """One batched step of learned (or analytical) object dynamics in the object frame.
+
+    Attributes:
+        kind: the model family (``ensemble``, ``lstm``, ``mdn``, ``analytical``).
+    """
+
+    kind: str
+
+    def initial_hidden(self, batch: int) -> Any:
+        """The recurrent state before the first step of ``batch`` rollouts (None for feed-forward models)."""
+        ...
+
+    def rollout_step(self, inputs: torch.Tensor, hidden: Any = None) -> tuple[torch.Tensor, torch.Tensor | None, Any]:
+        """Inputs ``(B, 12)`` (eq 3.9) -> object-frame change mean ``(B, 6)``, its variance ``(B, 6)`` or None,
+        and the next hidden state."""
+        ...
+
+
+class LayerStack:
+    """An ensemble's layers in one dtype: weights ``(M, in, out)`` and biases ``(M, 1, out)`` per layer, with
+    per-member views (``member_weights[i][m]`` ``(in, out)``, ``member_biases[i][m]`` ``(out,)``) made once."""
+
+    def __init__(self, weights: list[torch.Tensor], biases: list[torch.Tensor]):
+        self.weights, self.biases = weights, biases
+        self.member_weights = [[w[m] for m in range(w.shape[0])] for w in weights]
+        self.member_biases = [[b[m, 0] for m in range(b.shape[0])] for b in biases]
+
+    @property
+    def dtype(self) -> torch.dtype:
+        return self.weights[0].dtype
+
+
+@runtime_checkable
+class FusedEnsemble(StepDynamics, Protocol):
+    """An MLP ensemble that exposes its fast path to planners.
+
+    Attributes:
+        members: M.
+        output_mean, output_std: ``(6,)`` the target normalisation (physical = normalised * std + mean).
+    """
+
+    members: int
+    output_mean: torch.Tensor
+    output_std: torch.Tensor
+
+    def folded_layers(self, dtype: torch.dtype | None = None) -> LayerStack:
+        """The layers with the input normalisation folded into the first one (inputs in physical units)."""
+        ...
+
+    def input_bounds(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(low, high)`` ``(12,)``: physical inputs are clamped to these (the training clip)."""
+        ...
+
+    def forward_layers(self, h: torch.Tensor, layers: LayerStack, per_member: bool) -> torch.Tensor:
+        """The one forward pass: ``h (N, in)`` (or ``(M, N, in)``) through ``layers`` -> raw ``(M, N, 2 out)``."""
+        ...
+
+    def split_output(self, raw: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Raw output -> normalised mean and soft-bounded log-variance ``(M, N, out)``."""
+        ...
+
+
+def model_device(model) -> torch.device:
+    """The device a model's tensors live on (cpu for models without any)."""
+    for attr in ("input_mean", "output_mean"):
+        t = getattr(model, attr, None)
+        if isinstance(t, torch.Tensor):
+            return t.device
+    params = getattr(model, "parameters", None)
+    if callable(params):
+        for p in params():
+            return p.device
+    return torch.device("cpu")

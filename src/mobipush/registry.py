@@ -1,0 +1,203 @@
+"""Controllers by name: one registry for the CLI, the suites and data collection.
+
+A name maps to a :class:`ControllerEntry`: a factory that builds the controller for a
+:class:`ControllerRequest`, and the settings that decide its behaviour (recorded in every episode so that
+a resumed suite can tell episodes of other settings). Adding a controller is one registration::
+
+    registry = default_registry()
+    registry.register(ControllerEntry("mine", build=lambda req: Mine(req.limits), settings=lambda req: {}))
+
+Third-party packages register theirs through the ``mobipush.controllers`` entry-point group: the entry
+point names a :class:`ControllerEntry` (or a zero-argument callable returning one), and
+:func:`default_registry` picks it up.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from importlib.metadata import entry_points
+from pathlib import Path
+
+from mobipush.control.adaptive import AdaptiveConfig, AdaptivePushing
+from mobipush.control.mppi import MPPIConfig
+from mobipush.control.navigation import NAVIGATION_MPPI, NavigationController
+from mobipush.control.pushing import PushingConfig, PushingMPPI
+from mobipush.control.random_walk import SmoothRandomController
+from mobipush.control.sac import POLICY_FILE, SACPushing
+from mobipush.core.assets import DEFAULT_POLICY, asset_path
+from mobipush.core.protocols import Controller
+from mobipush.errors import InputError
+from mobipush.models.workflow import load_model
+from mobipush.objects import parse_object_spec
+
+ENTRY_POINT_GROUP = "mobipush.controllers"
+
+
+class ControllerError(InputError):
+    """An unknown controller name, or a registration that does not fit."""
+
+
+@dataclass(frozen=True)
+class ControllerRequest:
+    """What a controller is built for; each factory reads the fields it needs.
+
+    Args:
+        limits: limit profile name (``sim`` or ``real``).
+        obj: the object spec being pushed.
+        seed: seed of the controller's own randomness (MPPI sampling); ``reset(seed)`` reseeds it.
+        device: torch device.
+        model: dynamics checkpoint folder or ``default`` (mppi).
+        samples: MPPI samples K (None: the tuned default).
+        policy: SAC policy folder or ``default`` (the shipped one).
+        options: controller-specific extras (for third-party controllers).
+    """
+
+    limits: str = "sim"
+    obj: str = "box"
+    seed: int = 0
+    device: str = "cpu"
+    model: str = "default"
+    samples: int | None = None
+    policy: str = "default"
+    options: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ControllerEntry:
+    """One registered controller.
+
+    Args:
+        name: what ``--controller`` and suites call it.
+        build: ``build(request) -> Controller``.
+        settings: ``settings(request) -> dict``: the JSON-able settings that decide how it behaves (per-episode
+            seeds and the device left out).
+        description: one line for help texts.
+        pushes: it pushes the object to the goal (``push``, suites); False for collection-only policies.
+    """
+
+    name: str
+    build: Callable[[ControllerRequest], Controller]
+    settings: Callable[[ControllerRequest], dict] = lambda request: {}
+    description: str = ""
+    pushes: bool = True
+
+
+class ControllerRegistry:
+    """Names to :class:`ControllerEntry`; see the module docstring."""
+
+    def __init__(self, entries: list[ControllerEntry] | None = None):
+        self._entries: dict[str, ControllerEntry] = {}
+        for entry in entries or []:
+            self.register(entry)
+
+    def register(self, entry: ControllerEntry, replace: bool = False) -> None:
+        """Add ``entry``; an existing name is refused unless ``replace``."""
+        if not isinstance(entry, ControllerEntry):
+            raise ControllerError(f"a controller registration must be a ControllerEntry, got {type(entry).__name__}")
+        if not entry.name or any(c in entry.name for c in " ,:"):
+            raise ControllerError(f"controller name {entry.name!r} must be non-empty, without spaces, ',' or ':'")
+        if entry.name in self._entries and not replace:
+            raise ControllerError(f"controller {entry.name!r} is already registered")
+        self._entries[entry.name] = entry
+
+    def names(self, pushing: bool | None = None) -> tuple[str, ...]:
+        """Registered names (only pushing controllers with ``pushing=True``), in registration order."""
+        return tuple(n for n, e in self._entries.items() if pushing is None or e.pushes == pushing)
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._entries
+
+    def entry(self, name: str) -> ControllerEntry:
+        try:
+            return self._entries[name]
+        except KeyError:
+            raise ControllerError(f"unknown controller {name!r}; available: {', '.join(self._entries)}") from None
+
+    def build(self, name: str, request: ControllerRequest | None = None) -> Controller:
+        """A fresh controller ``name`` for ``request``."""
+        return self.entry(name).build(request or ControllerRequest())
+
+    def settings(self, name: str, request: ControllerRequest | None = None) -> dict:
+        """The recorded settings of ``name`` for ``request``, as plain JSON."""
+        return json.loads(json.dumps(self.entry(name).settings(request or ControllerRequest())))
+
+    def load_entry_points(self, group: str = ENTRY_POINT_GROUP) -> None:
+        """Register every controller that installed packages declare in the entry-point ``group``."""
+        for point in entry_points(group=group):
+            target = point.load()
+            entry = target if isinstance(target, ControllerEntry) else target() if callable(target) else target
+            if not isinstance(entry, ControllerEntry):
+                raise ControllerError(f"entry point {point.name!r} ({point.value}) in {group} gives "
+                                      f"{type(entry).__name__}, not a ControllerEntry")
+            self.register(entry)
+
+
+# ----------------------------------------------------------------------------- the built-in controllers
+def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingConfig]:
+    overrides = {"seed": request.seed, "device": request.device}
+    if request.samples is not None:
+        overrides["samples"] = request.samples
+    return MPPIConfig(**overrides), PushingConfig(limits=request.limits)
+
+
+def _build_mppi(request: ControllerRequest) -> PushingMPPI:
+    mppi, pushing = _pushing_configs(request)
+    return PushingMPPI(load_model(request.model, request.device), mppi, pushing)
+
+
+def _mppi_settings(request: ControllerRequest) -> dict:
+    mppi, pushing = _pushing_configs(request)
+    engine = {k: v for k, v in asdict(mppi).items() if k not in ("seed", "device")}
+    return {"mppi": engine, "pushing": asdict(pushing), "model": request.model}
+
+
+def _adaptive_config(request: ControllerRequest) -> AdaptiveConfig:
+    direction = "line" if parse_object_spec(request.obj).kind == "cylinder" else "face"
+    return AdaptiveConfig(limits=request.limits, push_direction=direction)
+
+
+def policy_dir(policy: str) -> Path:
+    """The SAC policy folder of ``--policy`` (``default``: the shipped one)."""
+    return asset_path(DEFAULT_POLICY) if policy == "default" else Path(policy)
+
+
+def _sac_settings(request: ControllerRequest) -> dict:
+    file = policy_dir(request.policy) / POLICY_FILE
+    digest = hashlib.sha256(file.read_bytes()).hexdigest() if file.is_file() else None
+    return {"sac": {"policy": request.policy, "sha256": digest, "limits": request.limits}}
+
+
+BUILTIN_CONTROLLERS = (
+    ControllerEntry("mppi", _build_mppi, _mppi_settings, "learning-based MPPI with the ensemble (section 4.1)"),
+    ControllerEntry("adaptive", lambda r: AdaptivePushing(_adaptive_config(r)),
+                    lambda r: {"adaptive": asdict(_adaptive_config(r))}, "adaptive pushing of Krivic et al. (4.2.1)"),
+    ControllerEntry("sac", lambda r: SACPushing(policy_dir(r.policy), limits=r.limits, device=r.device),
+                    _sac_settings, "the SAC policy (section 4.2.2)"),
+    ControllerEntry("navigation", lambda r: NavigationController(r.limits, NAVIGATION_MPPI),
+                    lambda r: {"navigation": asdict(NAVIGATION_MPPI) | {"limits": r.limits}},
+                    "MPPI drives the robot to the goal (data collection, section 3.3.1)", pushes=False),
+    ControllerEntry("random", lambda r: SmoothRandomController(r.limits, seed=r.seed),
+                    lambda r: {"random": {"limits": r.limits}}, "smooth random commands (data collection)",
+                    pushes=False),
+)
+
+
+def default_registry(plugins: bool = True) -> ControllerRegistry:
+    """A registry of the built-in controllers and, with ``plugins``, those of installed packages."""
+    registry = ControllerRegistry(list(BUILTIN_CONTROLLERS))
+    if plugins:
+        registry.load_entry_points()
+    return registry
+
+
+def make_controller(name: str, request: ControllerRequest | None = None, **fields) -> Controller:
+    """``default_registry().build(name, ControllerRequest(**fields))``."""
+    return default_registry().build(name, request or ControllerRequest(**fields))
+
+
+def controller_settings(name: str, request: ControllerRequest | None = None, **fields) -> dict:
+    """``default_registry().settings(name, ControllerRequest(**fields))``."""
+    return default_registry().settings(name, request or ControllerRequest(**fields))
