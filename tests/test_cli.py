@@ -1,6 +1,4 @@
 import json
-import subprocess
-import sys
 
 import pytest
 import torch
@@ -8,9 +6,7 @@ import torch
 from mobipush.core.assets import asset_path
 
 
-def run_cli(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "mobipush.cli", *args], capture_output=True, text=True,
-                          timeout=timeout)
+from _cli import run_cli
 
 
 def test_scripted_demo_writes_pictures_and_metrics(tmp_path):
@@ -120,14 +116,6 @@ def test_shipped_dataset_is_valid():
 
     data = Dataset.open(asset_path("datasets/box-sim"))
     assert len(data.episodes) == 422 and data.manifest["seed"] == 0 and data.manifest["complete"]
-
-
-@pytest.fixture(scope="module")
-def tiny_data(tmp_path_factory):
-    out = tmp_path_factory.mktemp("tiny") / "ds"
-    proc = run_cli("collect", "--out", str(out), "--episodes", "12", "--seed", "5", "--workers", "1")
-    assert proc.returncode == 0, proc.stderr
-    return out
 
 
 def test_train_and_evaluate_cli(tiny_data, tmp_path):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
 
@@ -17,7 +18,17 @@ INTERRUPT_EXIT = 130
 
 
 class Interrupted(Exception):
-    """Ctrl-C stopped a command; the message says what was kept."""
+    """Ctrl-C stopped a command; the message says what was kept. (Typer turns a bare KeyboardInterrupt into a
+    silent exit 130; this one reaches :func:`main`, which says so on stderr.)"""
+
+
+@contextmanager
+def _on_interrupt(kept: str):
+    """Turn Ctrl-C inside the block into :class:`Interrupted` with what was ``kept``."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        raise Interrupted(kept) from None
 
 app = typer.Typer(
     add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
@@ -162,11 +173,9 @@ def collect(
         raise BadInput(f"--workers={workers} must be >= 0")
     with _progress_bar(quiet=as_json) as bar:
         task = bar.add_task("collecting", total=episodes, info="")
-        try:
+        with _on_interrupt(f"finished episodes are kept in {out}; rerun with --resume"):
             manifest = run_collection(config, out, workers=workers or None, resume=resume,
                                       progress=lambda done, total: bar.update(task, completed=done))
-        except KeyboardInterrupt:
-            raise Interrupted(f"finished episodes are kept in {out}; rerun with --resume") from None
     summary = {"out": str(out), "episodes": manifest["episodes"], "samples": manifest["samples"],
                "complete": manifest["complete"]}
     if as_json:
@@ -290,9 +299,10 @@ def compare_models_command(
         raise BadInput(f"--archs: unknown {unknown}; choose from {', '.join(zoo.ARCHITECTURES)}")
     with _progress_bar(quiet=as_json) as bar:
         task = bar.add_task("comparing", total=epochs, info="")
-        results = compare_models(data, out, names, TrainConfig(epochs=epochs, patience=patience), horizon,
-                                 progress=lambda n, e, v: bar.update(task, completed=e, description=n,
-                                                                     info=f"val {v:.3f}"))
+        with _on_interrupt(f"finished architectures are kept in {out}; rerun to train the rest"):
+            results = compare_models(data, out, names, TrainConfig(epochs=epochs, patience=patience), horizon,
+                                     progress=lambda n, e, v: bar.update(task, completed=e, description=n,
+                                                                         info=f"val {v:.3f}"))
     table = comparison_table(results)
     atomic_write_bytes(out / "comparison.md", table.encode())
     plot_errors(results, out / "comparison.png", title="Appendix A: open-loop error by architecture")
@@ -322,12 +332,13 @@ def tune(
         if not as_json:
             typer.echo(f"{name}={value}: validation NLL {score:.4f}")
 
-    if strategy == "sequential":
-        summary = sequential_search(data, out, tc, progress=report)
-    elif strategy == "optuna":
-        summary = optuna_search(data, out, trials, tc, progress=report)
-    else:
+    if strategy not in ("sequential", "optuna"):
         raise BadInput(f"--strategy {strategy!r} must be sequential or optuna")
+    with _on_interrupt(f"finished trials are kept in {out}; rerun to continue"):
+        if strategy == "sequential":
+            summary = sequential_search(data, out, tc, progress=report)
+        else:
+            summary = optuna_search(data, out, trials, tc, progress=report)
     if as_json:
         _emit_json(summary)
     else:
@@ -389,11 +400,9 @@ def bench(
     out = out or Path("results") / config.name
     with _progress_bar(quiet=as_json) as bar:
         task = bar.add_task(f"suite {config.name}", total=None, info="")
-        try:
+        with _on_interrupt(f"finished episodes are kept in {out}; rerun to continue"):
             run_suite(config, out, workers=workers or os.cpu_count() or 1,
                       progress=lambda done, total, key: bar.update(task, completed=done, total=total, info=key))
-        except KeyboardInterrupt:
-            raise Interrupted(f"finished episodes are kept in {out}; rerun to continue") from None
     summary = report_suite(config, out, figures=figures)
     if as_json:
         _emit_json(summary)
@@ -445,8 +454,8 @@ def main() -> None:
     except Interrupted as stop:
         typer.echo(f"interrupted: {stop}", err=True)
         sys.exit(INTERRUPT_EXIT)
-    except KeyboardInterrupt:
-        typer.echo("interrupted: finished work is kept", err=True)
+    except KeyboardInterrupt:  # outside any command's own handling
+        typer.echo("interrupted", err=True)
         sys.exit(INTERRUPT_EXIT)
 
 

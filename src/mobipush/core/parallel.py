@@ -36,7 +36,13 @@ def parallel_map(fn: Callable[[Any], Any], items: Iterable[Any], workers: int,
     items = list(items)
     if not items:
         return
-    pool = get_context("spawn").Pool(workers, initializer=_init_worker, initargs=(initializer, initargs))
+    # Workers start with SIGINT ignored (an ignored signal stays ignored across exec), so a Ctrl-C while they
+    # import cannot print their tracebacks; the parent's handler is back as soon as they are spawned.
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        pool = get_context("spawn").Pool(workers, initializer=_init_worker, initargs=(initializer, initargs))
+    finally:
+        signal.signal(signal.SIGINT, previous)
     try:
         tasks = [(fn, i, item) for i, item in enumerate(items)]
         for index, result in pool.imap_unordered(_call, tasks):

@@ -1,0 +1,188 @@
+"""The simulator-free core: the import boundary, the Controller and Plant contracts and the one episode loop."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from mobipush.core import (
+    ContactLossTimer,
+    Controller,
+    Diagnostics,
+    EpisodeProtocol,
+    Plant,
+    PushState,
+    StopRule,
+    run_episode,
+)
+from mobipush.errors import InputError
+from mobipush.robot import SIM_LIMITS
+
+
+def test_core_control_models_and_registry_import_no_simulator():
+    code = ("import sys, mobipush.core, mobipush.control, mobipush.models, mobipush.registry\n"
+            "import json; print(json.dumps(sorted(m for m in ('mujoco', 'gymnasium', 'stable_baselines3') "
+            "if m in sys.modules)))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.strip().splitlines()[-1]) == []
+
+
+def test_old_names_of_the_state_keep_working():
+    import mobipush
+    import mobipush.world
+
+    assert mobipush.PushState is mobipush.world.PushState is PushState
+    assert mobipush.world.InitialCondition is mobipush.core.InitialCondition
+
+
+class PointPlant:
+    """A plant without a simulator: the object sits 0.66 m ahead of the robot and moves with it while the
+    robot's y stays inside ``contact_band``; ``wall_x`` is an obstacle."""
+
+    control_dt = 0.1
+
+    def __init__(self, contact_band=(-1.0, 1.0), wall_x=None, creep=None):
+        self.contact_band, self.wall_x, self.creep = contact_band, wall_x, creep
+        self.limits = SIM_LIMITS
+        self._state = None
+
+    @property
+    def state(self):
+        return self._state
+
+    def reset(self, goal, **placement):
+        self._t = 0.0
+        self._robot = np.zeros(5)
+        self._object = np.array([0.66, 0.0, 0.0, 0.0, 0.0, 0.0])
+        self._goal = np.asarray(goal, dtype=float)
+        self._state = self._make(True)
+        return self._state
+
+    def _make(self, contact):
+        hit = self.wall_x is not None and self._object[0] >= self.wall_x
+        return PushState(robot=self._robot.copy(), object=self._object.copy(), time=round(self._t, 10),
+                         in_contact=contact, contact_gap=0.0, contact_angle=0.0, touching=contact,
+                         robot_collision=False, object_collision=bool(hit), friction=0.3, goal=self._goal)
+
+    def step(self, command):
+        v, w = self.limits.clip_command(command)
+        self._t += self.control_dt
+        self._robot[0] += v * self.control_dt
+        self._robot[1] += w * self.control_dt  # a crude sideways drift, to lose contact on purpose
+        contact = self.contact_band[0] <= self._robot[1] <= self.contact_band[1]
+        if contact:
+            step = v * self.control_dt if self.creep is None else self.creep(self._t)
+            self._object[0] += step
+            self._object[3] = v
+        else:
+            self._object[3] = 0.0
+        self._state = self._make(contact)
+        return self._state
+
+
+class Scripted:
+    """A controller that always sends one command; done after ``done_after`` calls."""
+
+    def __init__(self, command, done_after=None):
+        self.command, self.done_after = np.asarray(command, dtype=float), done_after
+        self.diagnostics = Diagnostics()
+        self.calls = 0
+
+    def reset(self, seed=None):
+        self.calls = 0
+        self.diagnostics.clear()
+
+    def act(self, state, goal):
+        self.calls += 1
+        self.diagnostics.done = self.done_after is not None and self.calls > self.done_after
+        return self.command
+
+
+def test_contracts_are_met_by_world_and_every_registered_controller():
+    from mobipush.registry import default_registry
+    from mobipush.world import World
+
+    world, plant = World(), PointPlant()
+    world.reset(goal=(3.0, 0.0))
+    plant.reset(goal=(3.0, 0.0))
+    assert isinstance(world, Plant) and isinstance(plant, Plant)
+    registry = default_registry()
+    for name in registry.names():
+        controller = registry.build(name)
+        assert isinstance(controller, Controller), name
+        assert isinstance(controller.diagnostics, Diagnostics), name
+
+
+def test_reached_at_the_first_period_inside_the_radius():
+    plant = PointPlant()
+    plant.reset(goal=(1.0, 0.0))
+    result = run_episode(plant, Scripted((0.5, 0.0)), (1.0, 0.0), EpisodeProtocol(rest_timeout=0.0))
+    # the object starts 0.34 m short and moves 0.05 m per period: inside 0.05 m after 6 periods (0.04 m)
+    assert result.stop_reason == "reached" and result.steps == 6 and result.success
+    assert result.accuracy == pytest.approx(0.04) and result.time == pytest.approx(0.6)
+    assert result.path_length_object == pytest.approx(0.30) and result.path_length_robot == pytest.approx(0.30)
+
+
+def test_contact_lost_after_the_allowed_time_only():
+    plant = PointPlant(contact_band=(-0.05, 0.05))
+    plant.reset(goal=(5.0, 0.0))
+    result = run_episode(plant, Scripted((0.3, 0.5)), (5.0, 0.0), EpisodeProtocol(rest_timeout=0.0))
+    # y grows 0.05 per period: off the band from period 2 on; lost once off for more than 0.5 s, at period 7
+    assert result.stop_reason == "contact_lost" and result.steps == 7 and not result.success
+
+
+def test_settled_once_no_progress_for_the_settle_time():
+    plant = PointPlant(creep=lambda t: 0.05 if t < 0.35 else 0.00005)
+    plant.reset(goal=(1.5, 0.0))
+    result = run_episode(plant, Scripted((0.2, 0.0)), (1.5, 0.0), EpisodeProtocol(rest_timeout=0.0))
+    # three periods of progress, then 0.5 mm/s, under the 1 mm tolerance per settle time: settled 1.0 s later
+    assert result.stop_reason == "settled" and result.steps == 3 + 10
+
+
+def test_collision_and_timeout_and_the_controllers_own_stop():
+    plant = PointPlant(wall_x=0.8)
+    plant.reset(goal=(3.0, 0.0))
+    assert run_episode(plant, Scripted((0.5, 0.0)), (3.0, 0.0), EpisodeProtocol(rest_timeout=0.0)).stop_reason == \
+        "collision"
+    plant = PointPlant()
+    plant.reset(goal=(30.0, 0.0))
+    timeout = run_episode(plant, Scripted((0.1, 0.0)), (30.0, 0.0), EpisodeProtocol(timeout=2.0, rest_timeout=0.0))
+    assert timeout.stop_reason == "timeout" and timeout.steps == 20
+    plant.reset(goal=(30.0, 0.0))
+    own = run_episode(plant, Scripted((0.1, 0.0), done_after=4), (30.0, 0.0),
+                      EpisodeProtocol(stop_when_done=True, rest_timeout=0.0))
+    assert own.stop_reason == "done" and own.steps == 4
+
+
+def test_rest_phase_stops_the_robot_and_observer_sees_every_push_period():
+    plant = PointPlant()
+    plant.reset(goal=(1.0, 0.0))
+    seen = []
+    result = run_episode(plant, Scripted((0.5, 0.0)), (1.0, 0.0), EpisodeProtocol(),
+                         observer=lambda s, u, s2: seen.append((s.time, tuple(u), s2.time)))
+    assert len(seen) == 6 and seen[0] == (0.0, (0.5, 0.0), 0.1)
+    assert np.all(result.commands[6:] == 0.0) and len(result.commands) > 6  # stopped, then at rest
+
+
+def test_contact_loss_timer_and_stop_rule_by_hand():
+    timer = ContactLossTimer(0.5, 0.1)
+    assert [timer.update(c) for c in (False,) * 5] == [False] * 5
+    assert timer.update(False) and not timer.update(True)  # 0.6 s off: lost; back on: reset
+    rule = StopRule(EpisodeProtocol(reach_radius=None, settle_radius=None, contact_loss_time=None), (1.0, 0.0), 0.1)
+    plant = PointPlant()
+    rule.start(plant.reset(goal=(1.0, 0.0)))
+    assert all(rule.update(plant.step((0.5, 0.0))) is None for _ in range(10))  # every rule off
+
+
+def test_bad_protocol_and_goal_rejected():
+    with pytest.raises(InputError, match="timeout"):
+        EpisodeProtocol(timeout=0.0)
+    with pytest.raises(InputError, match="contact_loss_time"):
+        EpisodeProtocol(contact_loss_time=-1.0)
+    plant = PointPlant()
+    plant.reset(goal=(1.0, 0.0))
+    with pytest.raises(InputError, match="goal"):
+        run_episode(plant, Scripted((0.5, 0.0)), (float("nan"), 0.0))

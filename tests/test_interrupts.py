@@ -1,0 +1,123 @@
+"""Ctrl-C on every long command: it stops within seconds, keeps what was finished, leaves no half-written
+file, exits 130, and a rerun carries on. SIGINT goes to the whole process group, as a terminal sends it."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from mobipush.data import Dataset
+
+STOP_WITHIN = 30.0
+"""Seconds allowed from SIGINT to exit in a test (about 1 s measured quiet; 5 s is the promise, and CI is
+a loaded machine)."""
+
+
+def start(*args) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "mobipush.cli", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+
+def wait_for(condition, proc: subprocess.Popen, timeout: float = 240.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert proc.poll() is None, f"finished before the interrupt: {proc.communicate()}"
+        assert time.monotonic() < deadline, "the condition to interrupt at never came"
+        time.sleep(0.05)
+
+
+def interrupt(proc: subprocess.Popen) -> tuple[float, str]:
+    """SIGINT to the process group; returns seconds until exit and stderr."""
+    sent = time.monotonic()
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    elapsed = time.monotonic() - sent
+    assert proc.returncode == 130, err
+    assert elapsed < STOP_WITHIN, f"took {elapsed:.1f} s to stop"
+    assert "Traceback" not in err and "interrupted" in err
+    print(f"{proc.args[3]}: exit 130 {elapsed:.2f} s after SIGINT")  # shown with pytest -s
+    return elapsed, err
+
+
+def no_temporary_files(folder: Path) -> bool:
+    return not [p for p in folder.rglob("*") if p.name.endswith(".tmp") or p.name.endswith(".old")]
+
+
+def test_collect_with_two_workers_stops_keeps_shards_and_resumes(tmp_path):
+    out = tmp_path / "ds"
+    args = ("collect", "--out", str(out), "--episodes", "80", "--seed", "4", "--workers", "2")
+    proc = start(*args)
+    wait_for(lambda: len(list((out / "shards").glob("episode-*.parquet"))) >= 2, proc)
+    interrupt(proc)
+    assert no_temporary_files(out)
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert not manifest["complete"] and 0 < manifest["episodes"] < 80
+    kept = {s["file"] for s in manifest["shards"]}
+    resumed = subprocess.run([sys.executable, "-m", "mobipush.cli", *args, "--resume", "--json"], capture_output=True,
+                             text=True, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr
+    dataset = Dataset.open(out)
+    assert dataset.manifest["complete"] and len(dataset.episodes) == 80
+    assert kept <= {s["file"] for s in dataset.manifest["shards"]}
+
+
+def test_bench_stops_keeps_records_and_a_rerun_finishes(tmp_path):
+    out = tmp_path / "suite"
+    args = ("bench", "--suite", "free", "--controllers", "adaptive", "--seeds", "4", "--goals", "3,0 2,1",
+            "--workers", "2", "--out", str(out), "--no-figures")
+    proc = start(*args)
+    wait_for(lambda: len(list((out / "episodes").glob("*.json"))) >= 1, proc)
+    interrupt(proc)
+    assert no_temporary_files(out)
+    kept = sorted((out / "episodes").glob("*.json"))
+    assert 1 <= len(kept) < 8 and all(json.loads(f.read_text())["controller"] == "adaptive" for f in kept)
+    rerun = subprocess.run([sys.executable, "-m", "mobipush.cli", *args, "--json"], capture_output=True, text=True,
+                           timeout=600)
+    assert rerun.returncode == 0, rerun.stderr
+    assert len(list((out / "episodes").glob("*.json"))) == 8
+
+
+def test_train_keeps_the_best_weights(tiny_data, tmp_path):
+    out = tmp_path / "model"
+    proc = start("train", "--data", str(tiny_data), "--out", str(out), "--epochs", "100000", "--patience", "100000")
+    time.sleep(12)  # data loaded, some epochs done
+    interrupt(proc)
+    config = json.loads((out / "config.json").read_text())
+    assert config["metadata"]["interrupted"] and (out / "weights.safetensors").is_file()
+    assert no_temporary_files(tmp_path)
+    from mobipush.models import load
+
+    assert load(out).kind == "ensemble"
+
+
+def test_compare_models_and_tune_keep_only_finished_work(tiny_data, tmp_path):
+    out = tmp_path / "cmp"
+    proc = start("compare-models", "--data", str(tiny_data), "--out", str(out), "--archs", "analytical,det-mlp",
+                 "--epochs", "100000", "--patience", "100000")
+    wait_for(lambda: (out / "analytical.json").is_file(), proc)
+    time.sleep(2)
+    interrupt(proc)
+    assert not (out / "det-mlp.json").exists() and no_temporary_files(out)  # the unfinished one is not a result
+    tune = tmp_path / "tune"
+    proc = start("tune", "--data", str(tiny_data), "--out", str(tune), "--epochs", "100000", "--patience", "100000")
+    time.sleep(12)
+    interrupt(proc)
+    log = tune / "trials.jsonl"
+    assert not log.exists() or log.read_text() == ""  # the interrupted trial is not logged as finished
+
+
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")
+def test_train_sac_saves_a_checkpoint_that_resumes(tmp_path):
+    out = tmp_path / "sac"
+    args = ("train-sac", "--out", str(out), "--timesteps", "200000", "--eval-freq", "100000", "--checkpoint-freq",
+            "100000")
+    proc = start(*args)
+    time.sleep(15)  # learning
+    interrupt(proc)
+    state = json.loads((out / "checkpoint" / "state.json").read_text())
+    assert state["timesteps"] > 0 and (out / "checkpoint" / "model.zip").is_file() and no_temporary_files(out)
