@@ -2,11 +2,9 @@ import json
 
 import pytest
 import torch
+from _cli import run_cli
 
 from mobipush.core.assets import asset_path
-
-
-from _cli import run_cli
 
 
 def test_scripted_demo_writes_pictures_and_metrics(tmp_path):

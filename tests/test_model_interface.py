@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 import torch
-
 from _cli import run_cli
+
 from mobipush.control import MPPIConfig, PushingMPPI
 from mobipush.control.push_dynamics import PushRollout, rollout_state
 from mobipush.core import PushState

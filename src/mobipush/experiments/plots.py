@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 
 from mobipush.experiments.episode import EpisodeResult  # noqa: E402
 from mobipush.figures import save_figure  # noqa: E402
-from mobipush.objects import ObjectSpec  # noqa: E402
+from mobipush.objects import ObjectSpec, parse_object_spec  # noqa: E402
 from mobipush.world.plot import plot_trajectory  # noqa: E402
 
 _COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink")
@@ -40,8 +40,6 @@ def plot_suite_trajectories(records: Sequence[dict], path: str | Path, every: in
 
     ``records`` are episode records with a ``trajectory`` (the runner keeps it for the first seed).
     """
-    from mobipush.objects import parse_object_spec
-
     with_traj = [r for r in records if "trajectory" in r]
     keys = list(dict.fromkeys((r["object"], tuple(r["goal"])) for r in with_traj))
     controllers = sorted({r["controller"] for r in with_traj}, key=_controller_order)

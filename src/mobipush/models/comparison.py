@@ -14,6 +14,7 @@ import torch
 from torch import nn
 
 from mobipush.errors import InputError
+from mobipush.models.evaluation import rollout_windows
 
 
 class _Normalised(nn.Module):
@@ -164,8 +165,6 @@ class LSTMDynamics(_Normalised):
 
     def windows(self, data) -> np.ndarray:
         """Start indices of the windows of ``window`` consecutive steps of one episode in ``data``."""
-        from mobipush.models.evaluation import rollout_windows
-
         return rollout_windows(data, self.config.window)
 
     def _loss(self, z: torch.Tensor, t: torch.Tensor, starts: np.ndarray) -> torch.Tensor:
