@@ -36,6 +36,18 @@ app = typer.Typer(
 )
 
 
+@app.callback()
+def _settings(
+    threads: Annotated[int | None, typer.Option(
+        help="CPU threads for torch (default 1, or $MOBIPUSH_THREADS; 0: all cores). One thread degrades "
+             "gracefully when other processes share the cores.")] = None,
+) -> None:
+    """Learning-based pushing with a mobile robot."""
+    from mobipush.control.threads import use_threads
+
+    use_threads(threads)
+
+
 def _fail(message: str) -> None:
     typer.echo(f"error: {message}", err=True)
     raise typer.Exit(code=2)

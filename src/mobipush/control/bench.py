@@ -59,7 +59,7 @@ def bench_mppi(samples: int, horizon: int, members: int, device: str = "cpu", mo
     forward_ms = _median_ms(forward_passes, repeats, warmup, sync)
     result = {
         "samples": samples, "horizon": horizon, "members": model.members, "device": str(dev),
-        "matmul_dtype": "float32" if rollout.weights_for(samples).dtype is None else "bfloat16",
+        "matmul_dtype": str(rollout.weights_for(samples).dtype).removeprefix("torch."),
         "torch_threads": torch.get_num_threads(), "ms_per_step": round(ms_step, 3),
         "forward_ms": round(forward_ms, 3), "step_over_forward": round(ms_step / forward_ms, 3),
         "samples_per_second": round(samples / (ms_step / 1e3), 1),
