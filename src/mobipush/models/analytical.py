@@ -19,6 +19,8 @@ It reads the same 12 object-frame inputs as the learned models and predicts the 
 
 from __future__ import annotations
 
+from dataclasses import asdict
+
 import numpy as np
 import torch
 
@@ -136,7 +138,5 @@ class QuasiStaticPushModel:
         return delta, None, None
 
     def to_dict(self) -> dict:
-        from dataclasses import asdict
-
         return {"spec": asdict(self.spec), "robot": asdict(self.robot), "pusher_friction": self.pusher_friction,
                 "contact_tolerance": self.contact_tolerance, "dt": self.dt, "c": self.c}
