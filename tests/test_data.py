@@ -181,3 +181,19 @@ def test_random_policy_collects_within_limits(tmp_path):
     assert manifest["policy"] == "random"
     assert arrays["command_v"].max() <= 0.5 and np.abs(arrays["command_omega"]).max() <= 0.5
     assert np.std(arrays["command_omega"]) > 0.01
+
+
+def test_collection_reproduces_the_shipped_dataset_byte_for_byte(tmp_path):
+    """The episode loop and the registry's navigation controller write the shards the shipped dataset has."""
+    import hashlib
+
+    from mobipush.collection.collect import collect_episode
+    from mobipush.core import asset_path
+
+    shipped = json.loads((asset_path("datasets/box-sim") / "manifest.json").read_text())
+    config = CollectionConfig(**{k: v for k, v in shipped["collection"].items() if k != "friction"})
+    for episode in (0, 1, 2):
+        collect_episode(config, tmp_path, episode)
+        shard = tmp_path / SHARD_DIR / f"episode-{episode:06d}.parquet"
+        reference = next(s for s in shipped["shards"] if s["episode"] == episode)
+        assert hashlib.sha256(shard.read_bytes()).hexdigest() == reference["sha256"]

@@ -201,12 +201,16 @@ def run_episode(config: CollectionConfig, episode: int, controller: Controller |
     return rows
 
 
-def _collect_one(task: tuple[CollectionConfig, str, int]) -> tuple[int, int]:
-    config, out, episode = task
+def collect_episode(config: CollectionConfig, out: str | Path, episode: int) -> tuple[int, int]:
+    """Collect one episode into the dataset folder ``out`` (its shard, written atomically); ``(episode, rows)``."""
     rows = run_episode(config, episode)
     table = episode_table(episode, {k: np.asarray(v) for k, v in rows.items()})
     write_episode(Path(out), episode, table)
     return episode, table.num_rows
+
+
+def _collect_one(task: tuple[CollectionConfig, str, int]) -> tuple[int, int]:
+    return collect_episode(*task)
 
 
 @contextmanager
