@@ -1,0 +1,21 @@
+"""Obstacle-aware planning (section 4.1.3), without the simulator: grids, costmap_2d costmaps, the
+generalized Voronoi diagram with A*, and the pushing corridor."""
+
+from mobipush.planning.corridor import Corridor, build_corridor, normalized_corridor
+from mobipush.planning.costmap import (
+    INSCRIBED,
+    LETHAL,
+    UNKNOWN,
+    Costmap,
+    InflationConfig,
+    clearance,
+    inflate,
+    rasterize_rectangles,
+    to_occupancy_grid,
+)
+from mobipush.planning.grid import GridSpec
+from mobipush.planning.voronoi import PlanningError, VoronoiGraph, plan_path, voronoi_graph
+
+__all__ = ["INSCRIBED", "LETHAL", "UNKNOWN", "Corridor", "Costmap", "GridSpec", "InflationConfig", "PlanningError",
+           "VoronoiGraph", "build_corridor", "clearance", "inflate", "normalized_corridor", "plan_path",
+           "rasterize_rectangles", "to_occupancy_grid", "voronoi_graph"]

@@ -1,0 +1,109 @@
+"""The pushing corridor (section 4.1.3): circles fitted along the path, their union, and its normalised form.
+
+Each path point ``c_i`` gets a circle of radius ``r_i``, its clearance (distance to the nearest obstacle's
+edge, the map's border included).
+The corridor is the union of the circles; the normalised corridor is ``M(p) = min_i |p - c_i| / r_i``: 0 on
+the path, 1 at the corridor's edge, larger outside. ``theta_path`` is the direction from the object to an
+intermediate target a lookahead further along the path, which the controller's C11 term turns the object to.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from mobipush.errors import InputError
+from mobipush.planning.costmap import Costmap, clearance
+from mobipush.planning.grid import GridSpec
+
+
+@dataclass(frozen=True)
+class Corridor:
+    """A pushing corridor on a grid.
+
+    Attributes:
+        path: ``(N, 2)`` the path in W [m].
+        radii: ``(N,)`` circle radius at each path point [m].
+        grid: the grid of ``normalized``.
+        normalized: ``(rows, cols)`` float32: ``M`` at the cell centres.
+    """
+
+    path: np.ndarray
+    radii: np.ndarray
+    grid: GridSpec
+    normalized: np.ndarray
+
+    def normalized_at(self, xy) -> np.ndarray:
+        """``M`` at points ``xy (..., 2)``, bilinear between cell centres (clamped at the map's edge)."""
+        xy = np.asarray(xy, dtype=float)
+        r = self.grid.resolution
+        col = (xy[..., 0] - self.grid.origin[0]) / r - 0.5
+        row = (xy[..., 1] - self.grid.origin[1]) / r - 0.5
+        flat = ndimage.map_coordinates(self.normalized, [row.reshape(-1), col.reshape(-1)], order=1, mode="nearest")
+        return flat.reshape(xy.shape[:-1])
+
+    def contains(self, xy) -> np.ndarray:
+        """Whether points ``xy (..., 2)`` lie inside the corridor (``M <= 1``)."""
+        return self.normalized_at(xy) <= 1.0
+
+    def nearest_index(self, xy) -> int:
+        """The index of the path point nearest to ``xy (2,)``."""
+        return int(np.argmin(np.hypot(*(self.path - np.asarray(xy, dtype=float)).T)))
+
+    def remaining_length(self, index: int) -> float:
+        """Path length from point ``index`` to the goal [m]."""
+        return float(np.hypot(*np.diff(self.path[index:], axis=0).T).sum())
+
+    def target(self, xy, lookahead: float) -> np.ndarray:
+        """The intermediate target ``(2,)``: the path point ``lookahead`` metres on from the one nearest ``xy``."""
+        i = self.nearest_index(xy)
+        steps = np.hypot(*np.diff(self.path[i:], axis=0).T)
+        along = np.cumsum(steps)
+        j = i + int(np.searchsorted(along, lookahead)) + 1 if len(along) else i
+        return self.path[min(j, len(self.path) - 1)]
+
+    def theta_path(self, xy, lookahead: float) -> float:
+        """Direction [rad] from ``xy`` to :meth:`target`."""
+        t = self.target(xy, lookahead) - np.asarray(xy, dtype=float)
+        return float(math.atan2(t[1], t[0]))
+
+
+def normalized_corridor(grid: GridSpec, path: np.ndarray, radii: np.ndarray, chunk: int = 64) -> np.ndarray:
+    """``M = min_i |p - c_i| / r_i`` at every cell centre ``(rows, cols)`` float32."""
+    x, y = grid.centres()
+    best = np.full(grid.shape, np.inf, dtype=np.float64)
+    for start in range(0, len(path), chunk):
+        c, r = path[start:start + chunk], radii[start:start + chunk]
+        d = np.hypot(x[..., None] - c[:, 0], y[..., None] - c[:, 1]) / r
+        np.minimum(best, d.min(axis=-1), out=best)
+    return best.astype(np.float32)
+
+
+def build_corridor(costmap: Costmap, path: np.ndarray, min_radius: float = 0.05, spacing: float | None = None) -> Corridor:
+    """Fit circles along ``path`` ``(N, 2)`` on ``costmap`` and build the corridor.
+
+    Args:
+        costmap: its lethal cells give the clearance.
+        path: from :func:`~mobipush.planning.voronoi.plan_path`.
+        min_radius: circles never shrink below this [m] (a path that grazes an obstacle keeps a corridor).
+        spacing: keep circles this far apart along the path [m] (default: one cell).
+    """
+    path = np.asarray(path, dtype=float)
+    if path.ndim != 2 or path.shape[1] != 2 or len(path) < 2 or not np.all(np.isfinite(path)):
+        raise InputError(f"corridor path must be (N >= 2, 2) finite points, got shape {path.shape}")
+    distance = clearance(costmap.occupied, costmap.grid.resolution)
+    cells = costmap.grid.to_cell(path)
+    inside = costmap.grid.contains(cells)
+    rows = np.clip(cells[:, 0], 0, costmap.grid.shape[0] - 1)
+    cols = np.clip(cells[:, 1], 0, costmap.grid.shape[1] - 1)
+    radii = np.where(inside, distance[rows, cols], 0.0).clip(min=min_radius)
+    spacing = spacing or costmap.grid.resolution
+    keep = [0]
+    for i in range(1, len(path)):
+        if np.hypot(*(path[i] - path[keep[-1]])) >= spacing or i == len(path) - 1:
+            keep.append(i)
+    path, radii = path[keep], radii[keep]
+    return Corridor(path, radii, costmap.grid, normalized_corridor(costmap.grid, path, radii))

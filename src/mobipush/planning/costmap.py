@@ -1,0 +1,151 @@
+"""Costmaps as ROS costmap_2d builds them: obstacles, the robot's inscribed radius, exponential inflation.
+
+Costs (uint8): 254 lethal (inside an obstacle), 253 inscribed (within the robot's inscribed radius of one,
+so the robot's centre there means a collision), ``252 * exp(-k (d - r_inscribed))`` out to the inflation
+radius (truncated to an integer, as costmap_2d does), 0 beyond, 255 unknown. ``d`` is the distance between
+cell centres [m]. :func:`to_occupancy_grid` gives the ``nav_msgs/OccupancyGrid`` form (int8 0-100, -1).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from scipy import ndimage
+
+from mobipush.errors import InputError
+from mobipush.planning.grid import GridSpec
+
+FREE = 0
+INSCRIBED = 253
+LETHAL = 254
+UNKNOWN = 255
+
+
+class RectangleLike(Protocol):
+    """A static rectangular obstacle (``mobipush.world.Obstacle`` is one)."""
+
+    center: tuple[float, float]
+    size: tuple[float, float]
+    yaw: float
+
+
+@dataclass(frozen=True)
+class InflationConfig:
+    """costmap_2d's inflation layer.
+
+    Args:
+        inscribed_radius: the robot's inscribed radius [m] (Husky: half its 0.67 m width).
+        inflation_radius: costs fall to 0 beyond this distance from an obstacle [m].
+        cost_scaling_factor: ``k`` of ``252 exp(-k (d - r_inscribed))`` [1/m].
+    """
+
+    inscribed_radius: float = 0.335
+    inflation_radius: float = 1.0
+    cost_scaling_factor: float = 3.0
+
+    def __post_init__(self) -> None:
+        for name in ("inscribed_radius", "inflation_radius", "cost_scaling_factor"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise InputError(f"inflation {name}={value} must be >= 0")
+        if self.inflation_radius < self.inscribed_radius:
+            raise InputError(f"inflation_radius={self.inflation_radius} is below inscribed_radius="
+                             f"{self.inscribed_radius}")
+
+
+def rasterize_rectangles(grid: GridSpec, obstacles: Iterable[RectangleLike]) -> np.ndarray:
+    """``(rows, cols)`` bool: cells whose centre lies inside one of the (rotated) rectangles."""
+    x, y = grid.centres()
+    occupied = np.zeros(grid.shape, dtype=bool)
+    for ob in obstacles:
+        c, s = math.cos(ob.yaw), math.sin(ob.yaw)
+        dx, dy = x - ob.center[0], y - ob.center[1]
+        u, v = c * dx + s * dy, -s * dx + c * dy  # in the rectangle's frame
+        occupied |= (np.abs(u) <= 0.5 * ob.size[0] + 1e-9) & (np.abs(v) <= 0.5 * ob.size[1] + 1e-9)
+    return occupied
+
+
+def inflate(occupied: np.ndarray, resolution: float, config: InflationConfig | None = None,
+            unknown: np.ndarray | None = None) -> np.ndarray:
+    """costmap_2d costs ``(rows, cols)`` uint8 from an occupancy ``(rows, cols)`` bool (module docstring).
+
+    Args:
+        occupied: lethal cells.
+        resolution: cell size [m].
+        config: the inflation settings.
+        unknown: cells never observed (cost 255 unless an inflated cost reaches them).
+    """
+    config = config or InflationConfig()
+    occupied = np.asarray(occupied, dtype=bool)
+    if not occupied.any():
+        costs = np.zeros(occupied.shape, dtype=np.uint8)
+    else:
+        d = ndimage.distance_transform_edt(~occupied) * resolution
+        costs = np.zeros(occupied.shape, dtype=np.uint8)
+        ring = (d > config.inscribed_radius) & (d <= config.inflation_radius)
+        costs[ring] = ((INSCRIBED - 1) * np.exp(-config.cost_scaling_factor * (d[ring] - config.inscribed_radius))
+                       ).astype(np.uint8)
+        costs[(d <= config.inscribed_radius) & ~occupied] = INSCRIBED
+        costs[occupied] = LETHAL
+    if unknown is not None:
+        costs[np.asarray(unknown, dtype=bool) & (costs == FREE)] = UNKNOWN
+    return costs
+
+
+def to_occupancy_grid(costs: np.ndarray) -> np.ndarray:
+    """costmap_2d's translation to ``nav_msgs/OccupancyGrid`` values, int8 ``(rows, cols)``: 0 -> 0,
+    1..252 -> 1 + 97 (c - 1) / 251, 253 -> 99, 254 -> 100, 255 -> -1 (unknown)."""
+    costs = np.asarray(costs, dtype=np.int64)
+    out = np.where(costs == 0, 0, 1 + (97 * (costs - 1)) // 251)
+    out = np.where(costs == INSCRIBED, 99, out)
+    out = np.where(costs == LETHAL, 100, out)
+    out = np.where(costs == UNKNOWN, -1, out)
+    return out.astype(np.int8)
+
+
+def clearance(occupied: np.ndarray, resolution: float) -> np.ndarray:
+    """``(rows, cols)`` distance [m] from each cell centre to the nearest obstacle's edge: to the nearest
+    lethal cell centre, or to the map's border beyond the last cells, less half a cell (0 in obstacles)."""
+    padded = np.pad(~np.asarray(occupied, dtype=bool), 1, constant_values=False)  # the border: an obstacle
+    d = ndimage.distance_transform_edt(padded)[1:-1, 1:-1] * resolution
+    return np.where(np.asarray(occupied, dtype=bool), 0.0, np.maximum(d - 0.5 * resolution, 0.0))
+
+
+@dataclass(frozen=True)
+class Costmap:
+    """An inflated costmap on a grid.
+
+    Attributes:
+        grid: where it lies in W.
+        costs: ``(rows, cols)`` uint8 costmap_2d costs.
+        occupied: ``(rows, cols)`` bool lethal cells.
+    """
+
+    grid: GridSpec
+    costs: np.ndarray
+    occupied: np.ndarray
+
+    @classmethod
+    def from_rectangles(cls, grid: GridSpec, obstacles: Iterable[RectangleLike],
+                        config: InflationConfig | None = None) -> Costmap:
+        occupied = rasterize_rectangles(grid, obstacles)
+        return cls(grid, inflate(occupied, grid.resolution, config), occupied)
+
+    def cost_at(self, xy) -> np.ndarray:
+        """Costs at points ``xy (..., 2)`` in W; points off the map are lethal."""
+        cells = self.grid.to_cell(xy)
+        inside = self.grid.contains(cells)
+        rows = np.clip(cells[..., 0], 0, self.grid.shape[0] - 1)
+        cols = np.clip(cells[..., 1], 0, self.grid.shape[1] - 1)
+        return np.where(inside, self.costs[rows, cols], LETHAL).astype(np.uint8)
+
+    def message_data(self) -> dict:
+        """What a ``nav_msgs/OccupancyGrid`` needs: row-major int8 ``data``, ``width``, ``height``,
+        ``resolution`` and the ``origin`` position (orientation: identity)."""
+        rows, cols = self.grid.shape
+        return {"data": to_occupancy_grid(self.costs).reshape(-1).tolist(), "width": cols, "height": rows,
+                "resolution": self.grid.resolution, "origin": [self.grid.origin[0], self.grid.origin[1], 0.0]}

@@ -1,0 +1,161 @@
+"""Planning maps: grid frames and the costmap_2d formula against hand-computed cells."""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from mobipush.errors import InputError
+from mobipush.planning.costmap import (
+    INSCRIBED,
+    LETHAL,
+    UNKNOWN,
+    Costmap,
+    InflationConfig,
+    inflate,
+    rasterize_rectangles,
+    to_occupancy_grid,
+)
+from mobipush.planning.grid import GridSpec
+
+
+@dataclass
+class Box:
+    center: tuple[float, float]
+    size: tuple[float, float]
+    yaw: float = 0.0
+
+
+def test_grid_cells_and_world_round_trip():
+    grid = GridSpec((-1.0, -0.5), 0.1, (10, 20))
+    assert grid.extent == pytest.approx((-1.0, 1.0, -0.5, 0.5))
+    assert grid.to_cell((-0.95, -0.45)).tolist() == [0, 0] and grid.to_cell((0.99, 0.49)).tolist() == [9, 19]
+    cells = np.array([[0, 0], [3, 7], [9, 19]])
+    assert np.array_equal(grid.to_cell(grid.to_world(cells)), cells)
+    assert grid.to_world([2, 5]) == pytest.approx([-0.45, -0.25])
+    assert grid.contains([[0, 0], [10, 0], [-1, 3]]).tolist() == [True, False, False]
+    covering = GridSpec.covering((0.0, 10.0), (-3.0, 3.0), 0.05)
+    assert covering.shape == (120, 200)
+    with pytest.raises(InputError, match="resolution"):
+        GridSpec((0.0, 0.0), 0.0, (2, 2))
+
+
+def test_rectangles_rasterise_by_cell_centre():
+    grid = GridSpec((0.0, 0.0), 0.1, (11, 11))
+    square = rasterize_rectangles(grid, [Box((0.55, 0.55), (0.2, 0.2))])
+    assert square.sum() == 9 and square[4:7, 4:7].all()
+    diamond = rasterize_rectangles(grid, [Box((0.55, 0.55), (0.3, 0.3), math.pi / 4)])
+    # a 0.3 m square turned 45 deg holds the centre cell and the cells within 0.212 m along the axes
+    assert diamond[5, 5] and diamond[5, 7] and diamond[7, 5] and not diamond[7, 7] and diamond.sum() == 13
+
+
+def test_inflation_matches_costmap_2d_by_hand():
+    occupied = np.zeros((11, 11), dtype=bool)
+    occupied[5, 5] = True
+    costs = inflate(occupied, 0.1, InflationConfig(inscribed_radius=0.15, inflation_radius=0.45,
+                                                   cost_scaling_factor=2.0))
+    assert costs[5, 5] == LETHAL
+    assert costs[5, 6] == INSCRIBED and costs[6, 6] == INSCRIBED  # 0.1 and 0.141 m: inside 0.15 m
+    assert costs[5, 7] == 228  # 252 exp(-2 (0.2 - 0.15)) = 228.0
+    assert costs[7, 7] == 193  # d = 0.283: 252 exp(-0.2657) = 193.2
+    assert costs[5, 9] == 152  # d = 0.4: 252 exp(-0.5) = 152.8
+    assert costs[5, 10] == 0  # d = 0.5 > 0.45
+    assert costs[0, 0] == 0
+
+
+def test_occupancy_grid_translation_and_unknown():
+    assert to_occupancy_grid(np.array([0, 1, 228, 252, 253, 254, 255])).tolist() == [0, 1, 88, 98, 99, 100, -1]
+    unknown = np.zeros((3, 3), dtype=bool)
+    unknown[0, 0] = True
+    occupied = np.zeros((3, 3), dtype=bool)
+    occupied[2, 2] = True
+    costs = inflate(occupied, 0.1, InflationConfig(0.1, 0.15, 1.0), unknown=unknown)
+    assert costs[0, 0] == UNKNOWN and costs[2, 2] == LETHAL and costs[2, 1] == INSCRIBED
+
+
+def test_costmap_lookup_and_message():
+    grid = GridSpec((0.0, 0.0), 0.1, (10, 10))
+    costmap = Costmap.from_rectangles(grid, [Box((0.5, 0.5), (0.2, 0.2))], InflationConfig(0.1, 0.3, 3.0))
+    assert costmap.cost_at([[0.5, 0.5], [5.0, 5.0], [0.05, 0.95]]).tolist() == [LETHAL, LETHAL, 0]
+    message = costmap.message_data()
+    assert message["width"] == 10 and message["height"] == 10 and len(message["data"]) == 100
+    assert message["data"][5 * 10 + 5] == 100 and min(message["data"]) == 0
+    with pytest.raises(InputError, match="inflation_radius"):
+        InflationConfig(inscribed_radius=0.5, inflation_radius=0.2)
+
+
+# ----------------------------------------------------------------------------- Voronoi diagram and A*
+from mobipush.planning.voronoi import PlanningError, plan_path, voronoi_graph  # noqa: E402
+
+ROOM = GridSpec((0.0, 0.0), 0.05, (40, 60))  # 3 x 2 m, its border a wall
+BLOCK = Box((1.5, 0.6), (0.6, 1.2))  # rises from the floor to y = 1.2, leaving a 0.8 m gap above it
+SMALL_ROBOT = InflationConfig(inscribed_radius=0.1, inflation_radius=0.3, cost_scaling_factor=3.0)
+
+
+def test_voronoi_diagram_is_thin_and_midway_between_obstacles():
+    costmap = Costmap.from_rectangles(ROOM, [BLOCK], SMALL_ROBOT)
+    vor = voronoi_graph(costmap)
+    x, y = ROOM.centres()
+    above = vor.mask & (np.abs(x - 1.5) < 0.2)  # over the block: halfway between its top (1.2) and the wall (2.0)
+    assert above.any() and np.allclose(y[above], 1.6, atol=0.05)
+    assert above.sum(axis=0).max() == 1  # one cell wide
+    assert not (vor.mask & costmap.occupied).any()
+    # cell (20, 10), centre (0.525, 1.025): 0.55 m from the centre of the border cell beyond x = 0
+    assert vor.clearance[20, 10] == pytest.approx(0.55)
+
+
+def test_a_star_path_goes_through_the_gap_and_keeps_clear():
+    costmap = Costmap.from_rectangles(ROOM, [BLOCK], SMALL_ROBOT)
+    path = plan_path(costmap, (0.3, 0.3), (2.7, 0.3))
+    assert path[0] == pytest.approx([0.3, 0.3]) and path[-1] == pytest.approx([2.7, 0.3])
+    over = path[np.abs(path[:, 0] - 1.5) < 0.25]
+    assert len(over) and over[:, 1].min() > 1.4  # over the block, in the middle of the gap
+    assert np.all(costmap.cost_at(path) < INSCRIBED)
+    steps = np.hypot(*np.diff(path, axis=0).T)
+    assert steps.max() <= 0.05 * math.sqrt(2) + 1e-9  # no jumps
+
+
+def test_goals_in_obstacles_or_out_of_reach_are_refused():
+    costmap = Costmap.from_rectangles(ROOM, [BLOCK], SMALL_ROBOT)
+    with pytest.raises(PlanningError, match="goal .* inside an obstacle"):
+        plan_path(costmap, (0.3, 0.3), (1.5, 0.6))
+    with pytest.raises(PlanningError, match="off the map"):
+        plan_path(costmap, (0.3, 0.3), (5.0, 0.3))
+    walled = Costmap.from_rectangles(ROOM, [Box((1.5, 1.0), (0.2, 2.0))], SMALL_ROBOT)  # a wall across the room
+    with pytest.raises(PlanningError, match="cannot be reached"):
+        plan_path(walled, (0.3, 0.3), (2.7, 0.3))
+
+
+# ----------------------------------------------------------------------------- the pushing corridor
+from mobipush.planning.corridor import build_corridor  # noqa: E402
+
+
+def test_corridor_normalisation_on_a_straight_path():
+    grid = GridSpec((0.0, -1.0), 0.05, (40, 80))  # 4 x 2 m
+    costmap = Costmap.from_rectangles(grid, [Box((2.0, 0.9), (4.0, 0.2))], SMALL_ROBOT)  # a wall at y = 0.8..1.0
+    path = np.stack([np.linspace(0.5, 3.5, 61), np.zeros(61)], axis=1)
+    corridor = build_corridor(costmap, path)
+    # y = 0 falls in the cell centred at 0.025; the wall's edge is at 0.8 (its cells' centres from 0.825 on):
+    # every circle away from the map's ends (x = 0 and 4, borders too) has radius 0.775 m
+    middle = np.abs(corridor.path[:, 0] - 2.0) < 0.9
+    assert corridor.radii[middle] == pytest.approx(np.full(middle.sum(), 0.775))
+    assert corridor.radii[0] == pytest.approx(0.525)  # x = 0.5 falls in the cell centred at 0.525: 0.525 from x = 0
+    r = 0.775
+    assert corridor.normalized_at([[2.0, 0.0], [2.0, 0.5 * r], [2.0, -r], [2.0, -0.9]]) == pytest.approx(
+        [0.0, 0.5, 1.0, 0.9 / r], abs=0.05)  # to the grid's interpolation (half a cell off the path: 0.046)
+    assert corridor.contains([2.0, 0.3]) and not corridor.contains([2.0, -0.95])
+    # beyond the path's end the circles' distance grows: outside after one radius
+    assert corridor.normalized_at([3.5 + 1.5 * r, 0.0]) > 1.0
+    assert corridor.theta_path([1.0, 0.2], lookahead=0.5) == pytest.approx(math.atan2(-0.2, 0.5), abs=0.05)
+    assert corridor.remaining_length(corridor.nearest_index([3.0, 0.0])) == pytest.approx(0.5, abs=0.05)
+    with pytest.raises(InputError, match="corridor path"):
+        build_corridor(costmap, np.zeros((1, 2)))
+
+
+def test_corridor_along_a_planned_path_stays_in_free_space():
+    costmap = Costmap.from_rectangles(ROOM, [BLOCK], SMALL_ROBOT)
+    corridor = build_corridor(costmap, plan_path(costmap, (0.3, 0.3), (2.7, 0.3)))
+    inside = corridor.normalized <= 1.0
+    assert inside.sum() > 100 and not (inside & costmap.occupied).any()  # circles end at the clearance
+    assert corridor.normalized_at(corridor.path).max() < 0.15  # 0 on the path, to the grid's interpolation
