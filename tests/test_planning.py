@@ -159,3 +159,19 @@ def test_corridor_along_a_planned_path_stays_in_free_space():
     inside = corridor.normalized <= 1.0
     assert inside.sum() > 100 and not (inside & costmap.occupied).any()  # circles end at the clearance
     assert corridor.normalized_at(corridor.path).max() < 0.15  # 0 on the path, to the grid's interpolation
+
+
+def test_a_laser_scan_marks_returns_clears_beams_and_leaves_the_rest_unknown():
+    from mobipush.planning import occupancy_from_scan
+
+    grid = GridSpec((0.0, 0.0), 0.1, (20, 20))
+    angles = np.array([0.0, math.pi / 2, math.pi / 4])
+    ranges = np.array([1.0, np.inf, 0.5])  # a wall 1 m ahead, nothing to the left, a return at 45 deg
+    occupied, unknown = occupancy_from_scan(grid, (0.55, 0.55, 0.0), angles, ranges, max_range=1.2)
+    assert occupied[5, 15] and occupied[9, 9] and occupied.sum() == 2  # (1.55, 0.55) and (0.904, 0.904)
+    assert not unknown[5, 10] and not unknown[15, 5]  # crossed by the first and the second beam
+    assert unknown[15, 15] and unknown[0, 19]  # no beam there
+    costs = inflate(occupied, grid.resolution, SMALL_ROBOT, unknown=unknown)
+    assert costs[5, 15] == LETHAL and costs[15, 15] == UNKNOWN
+    with pytest.raises(InputError, match="scan angles"):
+        occupancy_from_scan(grid, (0.5, 0.5, 0.0), angles, ranges[:2], max_range=1.2)

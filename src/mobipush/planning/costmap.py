@@ -15,6 +15,7 @@ from typing import Protocol
 
 import numpy as np
 from scipy import ndimage
+from skimage.draw import line as draw_line
 
 from mobipush.errors import InputError
 from mobipush.planning.grid import GridSpec
@@ -67,6 +68,40 @@ def rasterize_rectangles(grid: GridSpec, obstacles: Iterable[RectangleLike]) -> 
         u, v = c * dx + s * dy, -s * dx + c * dy  # in the rectangle's frame
         occupied |= (np.abs(u) <= 0.5 * ob.size[0] + 1e-9) & (np.abs(v) <= 0.5 * ob.size[1] + 1e-9)
     return occupied
+
+
+def occupancy_from_scan(grid: GridSpec, pose, angles, ranges, max_range: float) -> tuple[np.ndarray, np.ndarray]:
+    """Occupied and unknown cells ``(rows, cols)`` bool each from one 2D laser scan.
+
+    Args:
+        grid: the map's grid.
+        pose: ``(x, y, theta)`` of the scanner in W.
+        angles: ``(B,)`` beam angles in the scanner frame [rad].
+        ranges: ``(B,)`` measured ranges [m]; ``inf``, NaN or ``>= max_range`` means no return.
+        max_range: the scanner's range [m].
+
+    Each beam clears the cells it crosses (Bresenham) and marks the cell of its return occupied; cells no
+    beam crosses stay unknown. A return seen by one beam wins over the clearing of another.
+    """
+    angles, ranges = np.asarray(angles, dtype=float), np.asarray(ranges, dtype=float)
+    if angles.shape != ranges.shape or angles.ndim != 1:
+        raise InputError(f"scan angles {angles.shape} and ranges {ranges.shape} must be matching 1-D arrays")
+    x, y, theta = (float(v) for v in pose)
+    hit = np.isfinite(ranges) & (ranges < max_range)
+    reach = np.where(hit, ranges, max_range)
+    ends = np.stack([x + reach * np.cos(theta + angles), y + reach * np.sin(theta + angles)], axis=1)
+    start = grid.to_cell((x, y))
+    end_cells = grid.to_cell(ends)
+    seen = np.zeros(grid.shape, dtype=bool)
+    occupied = np.zeros(grid.shape, dtype=bool)
+    rows, cols = grid.shape
+    for end, is_hit in zip(end_cells, hit):
+        rr, cc = draw_line(int(start[0]), int(start[1]), int(end[0]), int(end[1]))
+        keep = (rr >= 0) & (rr < rows) & (cc >= 0) & (cc < cols)
+        seen[rr[keep], cc[keep]] = True
+        if is_hit and grid.contains(end):
+            occupied[end[0], end[1]] = True
+    return occupied, ~seen & ~occupied
 
 
 def inflate(occupied: np.ndarray, resolution: float, config: InflationConfig | None = None,
