@@ -18,5 +18,5 @@ from mobipush.planning.grid import GridSpec
 from mobipush.planning.voronoi import PlanningError, VoronoiGraph, plan_path, voronoi_graph
 
 __all__ = ["INSCRIBED", "LETHAL", "UNKNOWN", "Corridor", "Costmap", "GridSpec", "InflationConfig", "PlanningError",
-           "VoronoiGraph", "build_corridor", "clearance", "inflate", "normalized_corridor", "occupancy_from_scan", "plan_path",
-           "rasterize_rectangles", "to_occupancy_grid", "voronoi_graph"]
+           "VoronoiGraph", "build_corridor", "clearance", "inflate", "normalized_corridor", "occupancy_from_scan",
+           "plan_path", "rasterize_rectangles", "to_occupancy_grid", "voronoi_graph"]
