@@ -3,6 +3,7 @@ import math
 import numpy as np
 import pytest
 
+from mobipush.scenes import SceneError
 from mobipush.world import (
     FrictionVariability,
     ObjectSpecError,
@@ -186,7 +187,7 @@ def test_bad_world_input_rejected():
         world.reset(contact_offset=0.5)
     with pytest.raises(WorldInputError, match="goal"):
         world.reset(goal=(1.0, float("inf")))
-    with pytest.raises(ScenarioError, match="obstacle size"):
+    with pytest.raises(SceneError, match="obstacle size"):  # obstacles live in mobipush.scenes, without MuJoCo
         Obstacle(center=(0, 0), size=(-1, 1))
 
 

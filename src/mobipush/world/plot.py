@@ -11,7 +11,7 @@ from matplotlib.patches import Circle, Polygon, Wedge
 
 from mobipush.objects import ObjectSpec
 from mobipush.robot import RobotGeometry
-from mobipush.world.scenario import Obstacle
+from mobipush.scenes import Obstacle
 
 
 def _transform(points: np.ndarray, x: float, y: float, theta: float) -> np.ndarray:

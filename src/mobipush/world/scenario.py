@@ -12,6 +12,7 @@ from mobipush.core.state import CONTROL_PERIOD
 from mobipush.errors import InputError
 from mobipush.objects import ObjectSpec, parse_object_spec
 from mobipush.robot import LimitProfile, RobotGeometry, limit_profile
+from mobipush.scenes import Obstacle  # noqa: F401  (re-exported: defined without the simulator)
 
 
 class ScenarioError(InputError):
@@ -87,38 +88,6 @@ class FrictionProcess:
             noise_std = self._var.drift_std * math.sqrt(1.0 - decay**2)
             self._drift = decay * self._drift + self._rng.normal(0.0, noise_std)
         return self.value
-
-
-@dataclass(frozen=True)
-class Obstacle:
-    """A static rectangular obstacle (a wall or a box) on the floor.
-
-    Args:
-        center: ``(x, y)`` in W [m].
-        size: full ``(length_x, width_y)`` before rotation [m].
-        yaw: rotation about z [rad].
-        height: [m].
-    """
-
-    center: tuple[float, float]
-    size: tuple[float, float]
-    yaw: float = 0.0
-    height: float = 0.5
-
-    def __post_init__(self) -> None:
-        _require(len(self.center) == 2 and all(math.isfinite(c) for c in self.center),
-                 f"obstacle center={self.center} must be two finite numbers")
-        _require(len(self.size) == 2 and all(math.isfinite(s) and s > 0 for s in self.size),
-                 f"obstacle size={self.size} must be two positive numbers")
-        _require(math.isfinite(self.yaw), f"obstacle yaw={self.yaw} must be finite")
-        _require(math.isfinite(self.height) and self.height > 0, f"obstacle height={self.height} must be positive")
-
-    def corners(self) -> np.ndarray:
-        """The four footprint corners in W, ``(4, 2)``, counter-clockwise."""
-        hx, hy = 0.5 * self.size[0], 0.5 * self.size[1]
-        local = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
-        c, s = math.cos(self.yaw), math.sin(self.yaw)
-        return local @ np.array([[c, s], [-s, c]]) + np.asarray(self.center)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,51 @@
+"""Scene files: the shipped scenes, TOML parsing with defaults, and errors that name the file and field."""
+
+import pytest
+
+from mobipush.scenes import OBSTACLE_TIMEOUT, SHIPPED_SCENES, Obstacle, SceneError, load_scene, walls
+
+
+def test_shipped_scenes_load_with_their_goals_and_limits():
+    turn, detour, lab = (load_scene(name) for name in SHIPPED_SCENES)
+    assert turn.goals == ((7.5, 3.5),) and turn.limits == "sim" and len(turn.obstacles) == 2
+    assert detour.goals == ((5.5, 0.0),) and detour.walled and len(detour.obstacles) == 1 + 4
+    assert lab.goals == ((5.5, 0.0), (5.5, 2.0)) and lab.limits == "real"
+    assert all(s.timeout == OBSTACLE_TIMEOUT for s in (turn, detour, lab))
+
+
+def test_walls_enclose_the_bounds():
+    bottom, top, left, right = walls((-1.0, 4.0, -2.0, 2.0), thickness=0.2)
+    assert bottom.center == pytest.approx((1.5, -2.1)) and bottom.size == pytest.approx((5.4, 0.2))
+    assert right.center == pytest.approx((4.1, 0.0)) and right.size == pytest.approx((0.2, 4.0))
+    assert top.corners()[:, 1].min() == pytest.approx(2.0) and left.corners()[:, 0].max() == pytest.approx(-1.0)
+
+
+def test_a_scene_file_takes_defaults(tmp_path):
+    file = tmp_path / "mine.toml"
+    file.write_text('goals = [[3.0, 1.0]]\n[[obstacles]]\ncenter = [1.5, 0.5]\nsize = [0.4, 0.4]\n')
+    scene = load_scene(file)
+    assert scene.name == "mine" and scene.timeout == 90.0 and scene.limits == "sim" and not scene.walled
+    assert scene.obstacles == (Obstacle((1.5, 0.5), (0.4, 0.4)),)
+
+
+@pytest.mark.parametrize("text, match", [
+    ('goals = [[30.0, 0.0]]\n', r"goal \(30.0, 0.0\) lies outside the bounds"),
+    ('[[obstacles]]\ncenter = [1.0]\nsize = [1.0, 1.0]\n', r"obstacles\[0\].center must be 2"),
+    ('[[obstacles]]\ncenter = [1.0, 0.0]\nsize = [1.0, -1.0]\n', r"obstacles\[0\].*obstacle size"),
+    ('[[obstacles]]\ncentre = [1.0, 0.0]\nsize = [1.0, 1.0]\n', r"unknown field\(s\) \['centre'\]"),
+    ('timeout = -5\n', "timeout=-5.0 must be positive"),
+    ('limits = "fast"\n', "limits='fast'"),
+    ('goal = [1, 2]\n', r"unknown field\(s\) \['goal'\]"),
+    ('goals = [[1, 2]\n', "scene file"),  # not TOML
+])
+def test_scene_errors_name_the_file_and_the_field(tmp_path, text, match):
+    file = tmp_path / "bad.toml"
+    file.write_text(text)
+    with pytest.raises(SceneError, match=match) as err:
+        load_scene(file)
+    assert "bad.toml" in str(err.value)
+
+
+def test_unknown_scene_name():
+    with pytest.raises(SceneError, match="neither a shipped scene"):
+        load_scene("moon-base")
