@@ -3,6 +3,7 @@ import math
 import numpy as np
 import pytest
 
+from mobipush.errors import InputError
 from mobipush.scenes import SceneError
 from mobipush.world import (
     FrictionVariability,
@@ -200,3 +201,24 @@ def test_top_down_render():
         image = renderer.render()
     assert image.shape == (120, 160, 3) and image.dtype == np.uint8
     assert image.std() > 5  # not a blank frame
+
+
+def test_lidar_sees_obstacles_not_the_robot_or_the_object():
+    from mobipush.world import LidarConfig
+
+    wall = Obstacle(center=(3.0, 0.0), size=(0.2, 4.0))
+    world = World(Scenario(obstacles=(wall,), seed=3))
+    state = world.reset(goal=(2.0, 0.0))
+    angles, ranges = world.scan(LidarConfig(beams=8))
+    assert angles == pytest.approx(np.linspace(-math.pi, math.pi, 8, endpoint=False))
+    # straight ahead, through the pushed box: the wall's face at x = 2.9, from the robot centre
+    assert ranges[4] == pytest.approx(2.9 - state.robot[0], abs=1e-6)
+    assert np.isinf(ranges[[0, 1, 2, 3, 5, 6, 7]]).all()  # the wall ends at y = +-2: the 45-deg beams miss it
+    noisy = LidarConfig(beams=8, noise_std=0.01)
+    a = World(Scenario(obstacles=(wall,), seed=3))
+    b = World(Scenario(obstacles=(wall,), seed=3))
+    a.reset(goal=(2.0, 0.0), seed=5)
+    b.reset(goal=(2.0, 0.0), seed=5)
+    assert a.scan(noisy)[1][4] == b.scan(noisy)[1][4] != ranges[4]  # seeded noise
+    with pytest.raises(InputError, match="beams"):
+        LidarConfig(beams=0)

@@ -13,6 +13,7 @@ from mobipush.world.scenario import FrictionVariability, Obstacle, PoseNoise, Sc
 from mobipush.world.world import (
     CONTACT_GAP,
     InitialCondition,
+    LidarConfig,
     PushState,
     World,
     WorldInputError,
@@ -21,6 +22,7 @@ from mobipush.world.world import (
 
 __all__ = [
     "CONTACT_GAP", "CYLINDER", "EXTRA_BOX", "PRESETS", "THESIS_BOX", "FrictionVariability", "InitialCondition",
+    "LidarConfig",
     "ObjectSpec", "ObjectSpecError", "Obstacle", "PoseNoise", "PushState", "Scenario", "ScenarioError", "World",
     "WorldInputError", "parse_object_spec", "sample_initial_condition",
 ]

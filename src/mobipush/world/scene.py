@@ -33,6 +33,9 @@ FLOOR_GEOM = "floor"
 GOAL_SITE = "goal"
 OBJECT_FLOOR_PAIR = "object_floor"
 OBSTACLE_PREFIX = "obstacle_"
+OBSTACLE_GROUP, FLOOR_GROUP, MOVING_GROUP = 0, 1, 2
+"""MuJoCo geom groups (all rendered): the simulated LiDAR sees only the obstacles' group, not the floor, the
+robot or the pushed object."""
 
 DRIVE_KV = 4000.0  # N per m/s: tracking error of ~3 mm/s against a 12 N push
 LATERAL_KV = 4000.0  # N per m/s: holds sideways slip under 1 cm/s
@@ -67,9 +70,11 @@ def _bumper_mesh_vertices(robot: RobotGeometry) -> np.ndarray:
 def _object_geom(spec: ObjectSpec) -> str:
     if spec.kind == "box":
         size = f"{spec.width / 2} {spec.length / 2} {spec.height / 2}"
-        return f'<geom name="{OBJECT_GEOM}" type="box" size="{size}" mass="{spec.mass}" rgba="0.85 0.55 0.2 1"/>'
+        return (f'<geom name="{OBJECT_GEOM}" type="box" size="{size}" mass="{spec.mass}" group="{MOVING_GROUP}" '
+                'rgba="0.85 0.55 0.2 1"/>')
     size = f"{spec.radius} {spec.height / 2}"
-    return f'<geom name="{OBJECT_GEOM}" type="cylinder" size="{size}" mass="{spec.mass}" rgba="0.2 0.5 0.85 1"/>'
+    return (f'<geom name="{OBJECT_GEOM}" type="cylinder" size="{size}" mass="{spec.mass}" group="{MOVING_GROUP}" '
+            'rgba="0.2 0.5 0.85 1"/>')
 
 
 def _pair(g1: str, g2: str, mu: float, name: str | None = None) -> str:
@@ -120,15 +125,16 @@ def build_mjcf(scenario: Scenario) -> tuple[str, SceneNames]:
   <worldbody>
     <light directional="true" pos="0 0 10" dir="0 0 -1" diffuse="0.4 0.4 0.4"/>
     <site name="{GOAL_SITE}" pos="3 0 0.005" size="0.05 0.005" type="cylinder" rgba="0.9 0.1 0.1 0.8"/>
-    <geom name="{FLOOR_GEOM}" type="plane" size="30 30 0.1" material="grid"/>
+    <geom name="{FLOOR_GEOM}" type="plane" size="30 30 0.1" material="grid" group="{FLOOR_GROUP}"/>
     <camera name="top" pos="2.5 0 20" projection="orthographic" fovy="8"/>
     <body name="{ROBOT_BODY}">
       <joint name="robot_x" type="slide" axis="1 0 0"/>
       <joint name="robot_y" type="slide" axis="0 1 0"/>
       <joint name="robot_yaw" type="hinge" axis="0 0 1"/>
       <geom name="{CHASSIS_GEOM}" type="box" pos="{-robot.chassis_offset} 0 {chassis_z}"
-            size="{chassis_half[0]} {chassis_half[1]} {chassis_half[2]}" mass="{robot.mass}" rgba="0.85 0.7 0.1 1"/>
-      <geom name="{BUMPER_GEOM}" type="mesh" mesh="bumper" mass="1" rgba="0.15 0.15 0.15 1"/>
+            size="{chassis_half[0]} {chassis_half[1]} {chassis_half[2]}" mass="{robot.mass}" group="{MOVING_GROUP}"
+            rgba="0.85 0.7 0.1 1"/>
+      <geom name="{BUMPER_GEOM}" type="mesh" mesh="bumper" mass="1" group="{MOVING_GROUP}" rgba="0.15 0.15 0.15 1"/>
       <site name="base" pos="0 0 0"/>
     </body>
     <body name="{OBJECT_BODY}" pos="0 0 {spec.height / 2}">

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -18,6 +19,7 @@ from mobipush.world.scene import (
     OBJECT_BODY,
     OBJECT_FLOOR_PAIR,
     OBJECT_GEOM,
+    OBSTACLE_GROUP,
     ROBOT_BODY,
     build_mjcf,
 )
@@ -27,6 +29,40 @@ CONTACT_GAP = 0.05
 PLACEMENT_GAP = 0.001
 """Gap left between bumper and object when an episode starts [m]."""
 _DISTANCE_PROBE = 1.0
+
+
+@dataclass(frozen=True)
+class LidarConfig:
+    """A 2D laser scanner on the robot (a Husky's LiDAR): it sees obstacles, not the robot or the object.
+
+    Args:
+        beams: rays over the field of view.
+        max_range: [m]; beams without a return within it report ``inf``.
+        fov: field of view [rad], centred on the robot's heading.
+        height: above the floor [m].
+        noise_std: Gaussian range noise [m], from the world's noise stream.
+    """
+
+    beams: int = 360
+    max_range: float = 10.0
+    fov: float = 2 * math.pi
+    height: float = 0.3
+    noise_std: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.beams, int) and self.beams >= 1):
+            raise InputError(f"lidar beams={self.beams!r} must be a positive integer")
+        for name in ("max_range", "fov", "height"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise InputError(f"lidar {name}={getattr(self, name)} must be positive")
+        if not (math.isfinite(self.noise_std) and self.noise_std >= 0):
+            raise InputError(f"lidar noise_std={self.noise_std} must be >= 0")
+
+    def angles(self) -> np.ndarray:
+        """Beam angles ``(beams,)`` in the robot frame [rad]."""
+        if self.fov >= 2 * math.pi - 1e-9:
+            return np.linspace(-math.pi, math.pi, self.beams, endpoint=False)
+        return np.linspace(-0.5 * self.fov, 0.5 * self.fov, self.beams)
 
 
 class WorldInputError(InputError):
@@ -165,6 +201,27 @@ class World:
         self._set_friction(self._friction.advance(self.control_dt))
         self._state = self._read_state()
         return self._state
+
+    def scan(self, lidar: LidarConfig | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """A 2D laser scan from the robot's centre: beam angles in R ``(B,)`` and ranges ``(B,)`` [m]
+        (``inf`` without a return), as a ``sensor_msgs/LaserScan`` holds them."""
+        if self._state is None:
+            raise RuntimeError("World.reset() must be called before World.scan()")
+        lidar = lidar or LidarConfig()
+        angles = lidar.angles()
+        theta = float(self.data.qpos[self._ids.robot_yaw_q])
+        origin = np.array([self.data.qpos[self._ids.robot_x_q], self.data.qpos[self._ids.robot_y_q], lidar.height])
+        directions = np.stack([np.cos(theta + angles), np.sin(theta + angles), np.zeros_like(angles)], axis=1)
+        groups = np.zeros(6, dtype=np.uint8)
+        groups[OBSTACLE_GROUP] = 1
+        geom = np.zeros(len(angles), dtype=np.int32)
+        dist = np.zeros(len(angles))
+        mujoco.mj_multiRay(self.model, self.data, origin, directions.reshape(-1), groups, 1, -1, geom, dist, None,
+                           len(angles), lidar.max_range)
+        ranges = np.where((geom >= 0) & (dist >= 0) & (dist < lidar.max_range), dist, np.inf)
+        if lidar.noise_std > 0:
+            ranges = ranges + self._noise_rng.normal(0.0, lidar.noise_std, len(ranges))
+        return angles, ranges
 
     def lateral_velocity(self) -> float:
         """The robot's sideways velocity in R [m/s] (zero for an ideal non-holonomic base)."""
