@@ -18,9 +18,15 @@ STOP_WITHIN = 30.0
 a loaded machine)."""
 
 
+def _default_sigint() -> None:
+    # a CI job started in the background of a shell without job control inherits SIGINT ignored; a user at a
+    # terminal does not: give the command the terminal's default
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start(*args) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "mobipush.cli", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=_default_sigint)
 
 
 def wait_for(condition, proc: subprocess.Popen, timeout: float = 240.0) -> None:

@@ -49,3 +49,21 @@ def test_scene_errors_name_the_file_and_the_field(tmp_path, text, match):
 def test_unknown_scene_name():
     with pytest.raises(SceneError, match="neither a shipped scene"):
         load_scene("moon-base")
+
+
+def test_plan_cli_draws_the_five_panels_and_refuses_bad_goals(tmp_path):
+    import json
+
+    from _cli import run_cli
+
+    proc = run_cli("plan", "--scene", "clutter-detour", "--plot", str(tmp_path / "plan.png"), "--json")
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert result["goal"] == [5.5, 0.0] and result["path_length_m"] > 5.5  # round the obstacle, not through it
+    assert (tmp_path / "plan.png").stat().st_size > 20000
+    scan = run_cli("plan", "--scene", "clutter-detour", "--from-scan", "--plot", str(tmp_path / "scan.png"), "--json")
+    assert scan.returncode == 0, scan.stderr and json.loads(scan.stdout.strip().splitlines()[-1])["from_scan"]
+    inside = run_cli("plan", "--scene", "clutter-detour", "--goal", "3,0", "--plot", str(tmp_path / "x.png"))
+    assert inside.returncode == 2 and "inside an obstacle" in inside.stderr and not (tmp_path / "x.png").exists()
+    unknown = run_cli("plan", "--scene", "moon", "--plot", str(tmp_path / "y.png"))
+    assert unknown.returncode == 2 and "neither a shipped scene" in unknown.stderr

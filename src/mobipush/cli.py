@@ -153,6 +153,68 @@ def push(
     _report(result.metrics(), as_json)
 
 
+@app.command()
+def plan(
+    scene: Annotated[str, typer.Option(help="Shipped scene (clutter-turn, clutter-detour, lab) or a scene TOML file.")],
+    plot: Annotated[Path, typer.Option(help="Write Figure 4.2's five panels here (PNG).")],
+    goal: Annotated[str | None, typer.Option(help="Goal X,Y of the object [m] (default: the scene's first).")] = None,
+    from_scan: Annotated[bool, typer.Option("--from-scan", help="Map from the robot's LiDAR scan, not the scene.")] = False,
+    seed: Annotated[int, typer.Option(help="Seed of the Table 4.2 start (robot pose of the scan).")] = 0,
+    resolution: Annotated[float, typer.Option(help="Cell size [m].")] = 0.05,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the plan's figures as one JSON object.")] = False,
+) -> None:
+    """Plan a pushing corridor (section 4.1.3): costmap, Voronoi grid, A* path, corridor."""
+    import time
+
+    import numpy as np
+
+    from mobipush.planning import Costmap, build_corridor, plan_path, scene_grid, voronoi_graph
+    from mobipush.planning.plots import plot_planning
+    from mobipush.scenes import load_scene
+
+    scene_spec = load_scene(scene)
+    if goal is not None:
+        xy = _parse_xy(goal)
+    elif scene_spec.goals:
+        xy = scene_spec.goals[0]
+    else:
+        raise BadInput(f"--goal: scene {scene_spec.name!r} has no goals; give one")
+    if not (0.005 <= resolution <= 0.5):
+        raise BadInput(f"--resolution={resolution} must be in [0.005, 0.5] m")
+    grid = scene_grid(scene_spec.bounds, resolution)
+    scan_points = unknown = None
+    started = time.perf_counter()
+    if from_scan:
+        from mobipush.core import sample_initial_condition
+        from mobipush.world import LidarConfig, Scenario, World
+
+        world = World(Scenario(obstacles=scene_spec.obstacles, limits=scene_spec.limits, seed=seed))
+        init = sample_initial_condition(seed, world.spec.face_length)
+        state = world.reset(goal=xy, robot_angle=init.robot_angle, object_angle=init.object_angle,
+                            contact_offset=init.contact_offset, seed=seed)
+        lidar = LidarConfig()
+        angles, ranges = world.scan(lidar)
+        started = time.perf_counter()
+        costmap, unknown = Costmap.from_scan(grid, state.robot[0:3], angles, ranges, lidar.max_range)
+        hit = np.isfinite(ranges)
+        heading = state.robot[2] + angles[hit]
+        scan_points = np.stack([state.robot[0] + ranges[hit] * np.cos(heading),
+                                state.robot[1] + ranges[hit] * np.sin(heading)], axis=1)
+    else:
+        costmap = Costmap.from_rectangles(grid, scene_spec.obstacles)
+    voronoi = voronoi_graph(costmap)
+    path = plan_path(costmap, (0.0, 0.0), xy, voronoi)
+    corridor = build_corridor(costmap, path)
+    seconds = time.perf_counter() - started
+    plot_planning(plot, costmap, voronoi, corridor, (0.0, 0.0), xy, scan_points, unknown,
+                  title=f"{scene_spec.name}: corridor to ({xy[0]:g}, {xy[1]:g})" + (" from the LiDAR scan" if from_scan
+                                                                                    else ""))
+    length = float(np.hypot(*np.diff(path, axis=0).T).sum())
+    _report({"scene": scene_spec.name, "goal": list(xy), "from_scan": from_scan, "cells": list(grid.shape),
+             "path_length_m": round(length, 3), "min_corridor_radius_m": round(float(corridor.radii.min()), 3),
+             "planning_ms": round(1e3 * seconds, 1), "plot": str(plot)}, as_json)
+
+
 @app.command("world-info")
 def world_info(obj: Annotated[str, typer.Option("--obj", help="Object spec.")] = "box") -> None:
     """Print the scene parameters for an object spec (checks the spec)."""

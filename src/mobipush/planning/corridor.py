@@ -107,3 +107,9 @@ def build_corridor(costmap: Costmap, path: np.ndarray, min_radius: float = 0.05,
             keep.append(i)
     path, radii = path[keep], radii[keep]
     return Corridor(path, radii, costmap.grid, normalized_corridor(costmap.grid, path, radii))
+
+
+def scene_grid(bounds: tuple[float, float, float, float], resolution: float = 0.05, margin: float = 0.3) -> GridSpec:
+    """The grid over a scene's bounds ``(x_min, x_max, y_min, y_max)``, ``margin`` metres wider on each side."""
+    x0, x1, y0, y1 = bounds
+    return GridSpec.covering((x0 - margin, x1 + margin), (y0 - margin, y1 + margin), resolution)

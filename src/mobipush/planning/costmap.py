@@ -70,7 +70,8 @@ def rasterize_rectangles(grid: GridSpec, obstacles: Iterable[RectangleLike]) -> 
     return occupied
 
 
-def occupancy_from_scan(grid: GridSpec, pose, angles, ranges, max_range: float) -> tuple[np.ndarray, np.ndarray]:
+def occupancy_from_scan(grid: GridSpec, pose, angles, ranges, max_range: float,
+                        join_gap: float = 0.3) -> tuple[np.ndarray, np.ndarray]:
     """Occupied and unknown cells ``(rows, cols)`` bool each from one 2D laser scan.
 
     Args:
@@ -79,6 +80,9 @@ def occupancy_from_scan(grid: GridSpec, pose, angles, ranges, max_range: float) 
         angles: ``(B,)`` beam angles in the scanner frame [rad].
         ranges: ``(B,)`` measured ranges [m]; ``inf``, NaN or ``>= max_range`` means no return.
         max_range: the scanner's range [m].
+        join_gap: returns of neighbouring beams closer than this [m] are joined by a line of occupied cells
+            (far from the scanner the beams fan out, and a wall would otherwise be a dotted line that the
+            Voronoi diagram threads between).
 
     Each beam clears the cells it crosses (Bresenham) and marks the cell of its return occupied; cells no
     beam crosses stay unknown. A return seen by one beam wins over the clearing of another.
@@ -101,6 +105,15 @@ def occupancy_from_scan(grid: GridSpec, pose, angles, ranges, max_range: float) 
         seen[rr[keep], cc[keep]] = True
         if is_hit and grid.contains(end):
             occupied[end[0], end[1]] = True
+    step = angles[1] - angles[0] if len(angles) > 1 else 0.0
+    wrap_step = math.remainder(float(angles[0] - angles[-1]), 2 * math.pi)
+    full_circle = len(angles) > 2 and abs(wrap_step - step) < 1e-6  # then the last and first beams are neighbours
+    for i in range(len(ends) if full_circle else len(ends) - 1):  # join neighbouring returns into segments
+        j = (i + 1) % len(ends)
+        if hit[i] and hit[j] and np.hypot(*(ends[i] - ends[j])) <= join_gap:
+            rr, cc = draw_line(int(end_cells[i][0]), int(end_cells[i][1]), int(end_cells[j][0]), int(end_cells[j][1]))
+            keep = (rr >= 0) & (rr < rows) & (cc >= 0) & (cc < cols)
+            occupied[rr[keep], cc[keep]] = True
     return occupied, ~seen & ~occupied
 
 
@@ -167,8 +180,18 @@ class Costmap:
     @classmethod
     def from_rectangles(cls, grid: GridSpec, obstacles: Iterable[RectangleLike],
                         config: InflationConfig | None = None) -> Costmap:
+        """The costmap of known obstacles (a scene's)."""
         occupied = rasterize_rectangles(grid, obstacles)
         return cls(grid, inflate(occupied, grid.resolution, config), occupied)
+
+    @classmethod
+    def from_scan(cls, grid: GridSpec, pose, angles, ranges, max_range: float,
+                  config: InflationConfig | None = None) -> tuple[Costmap, np.ndarray]:
+        """The costmap of one laser scan, and its unknown cells ``(rows, cols)`` bool. Unknown space counts as
+        free for planning (costmap_2d's ``track_unknown_space: false``): what the scan cannot see is not an
+        obstacle until a later scan says so, which is when the planner replans."""
+        occupied, unknown = occupancy_from_scan(grid, pose, angles, ranges, max_range)
+        return cls(grid, inflate(occupied, grid.resolution, config), occupied), unknown
 
     def cost_at(self, xy) -> np.ndarray:
         """Costs at points ``xy (..., 2)`` in W; points off the map are lethal."""
