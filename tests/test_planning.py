@@ -175,3 +175,58 @@ def test_a_laser_scan_marks_returns_clears_beams_and_leaves_the_rest_unknown():
     assert costs[5, 15] == LETHAL and costs[15, 15] == UNKNOWN
     with pytest.raises(InputError, match="scan angles"):
         occupancy_from_scan(grid, (0.5, 0.5, 0.0), angles, ranges[:2], max_range=1.2)
+
+
+# ----------------------------------------------------------------------------- corridor cost terms (eq 4.16-4.18)
+import torch  # noqa: E402
+
+from mobipush.control.corridor_cost import CorridorCost, CorridorWeights, FieldSampler  # noqa: E402
+
+
+def test_field_sampler_is_bilinear_between_cell_centres():
+    grid = GridSpec((-1.0, 2.0), 0.1, (20, 30))
+    x, y = grid.centres()
+    sampler = FieldSampler(np.stack([x, 2 * y + 1]), grid.origin, grid.resolution)
+    points = torch.tensor([[[0.03, 2.51], [1.234, 3.3]], [[-0.5, 2.95], [0.0, 3.0]]])
+    out = sampler(points)
+    assert out.shape == (2, 2, 2)
+    assert torch.allclose(out[0], points[..., 0], atol=1e-5) and torch.allclose(out[1], 2 * points[..., 1] + 1, atol=1e-5)
+    assert sampler(torch.tensor([[5.0, 2.5]]))[0, 0] == pytest.approx(x.max(), abs=1e-5)  # off the map: the border
+
+
+def _state(robot_xy, robot_theta, obj_xy, obj_theta):
+    s = torch.zeros(14)
+    s[0:3] = torch.tensor([*robot_xy, robot_theta])
+    s[5:8] = torch.tensor([*obj_xy, obj_theta])
+    s[12:14] = torch.tensor(obj_xy)
+    return s
+
+
+def test_corridor_cost_terms_by_hand():
+    costmap = Costmap.from_rectangles(ROOM, [BLOCK], SMALL_ROBOT)
+    goal = (2.7, 0.3)
+    path = plan_path(costmap, (0.3, 0.3), goal)
+    weights = CorridorWeights(c9_robot_corridor=1.0, c10_object_corridor=2.0, c11_path_angle=3.0, collision=100.0,
+                              lookahead=0.5)
+    cost = CorridorCost(goal, costmap, build_corridor(costmap, path), corridor_weights=weights)
+    on_path = path[len(path) // 2]  # over the block, in the gap
+    heading = cost.corridor.theta_path(on_path, 0.5)
+    states = torch.stack([
+        _state((on_path[0] - 0.6, on_path[1]), 0.0, on_path, heading),  # object on the path, facing along it
+        _state((1.5, 0.6), 0.0, on_path, heading + math.pi / 2),  # robot inside the block, object turned 90 deg
+        _state((0.3, 0.3), 0.0, (0.3, 0.3), 0.0),  # at the start
+    ]).float()
+    terms = cost.terms(states, torch.zeros(3, 2))
+    assert terms["object_corridor"][0] < 0.15 * 2.0  # M ~ 0 on the path
+    assert terms["angle"][0] < 0.1 and terms["angle"][1] == pytest.approx(3.0 * math.pi / 2, rel=0.1)
+    assert terms["collision"].tolist() == [0.0, 100.0, 0.0]
+    to_go = terms["distance"] / cost.weights.c_distance
+    assert to_go[2] > 2.4 + 0.8  # round the block: far longer than the 2.4 m straight line through it
+    # the taut string round the block inflated by the 0.1 m inscribed radius: (0.3, 0.3) -> (1.1, 1.3) ->
+    # (1.9, 1.3) -> (2.7, 0.3), 1.281 + 0.8 + 1.281 = 3.36 m
+    assert float(to_go[2]) == pytest.approx(3.36, abs=0.1)
+    assert cost.terminal_cost(_state(goal, 0.0, goal, 0.0).float()) < 0.1 * cost.weights.c8_terminal
+    batch = states[:, None, :].expand(3, 4, 14)  # (K, T, 14) as inside the engine
+    assert cost.running_cost(batch, torch.zeros(3, 4, 2)).shape == (3, 4)
+    with pytest.raises(InputError, match="one goal"):
+        cost.set_goal((1.0, 1.0))
