@@ -212,7 +212,7 @@ def test_corridor_cost_terms_by_hand():
     on_path = path[len(path) // 2]  # over the block, in the gap
     heading = cost.corridor.theta_path(on_path, 0.5)
     states = torch.stack([
-        _state((on_path[0] - 0.6, on_path[1]), 0.0, on_path, heading),  # object on the path, facing along it
+        _state((0.6, 0.8), 0.0, on_path, heading),  # object on the path, facing along it; robot clear of the block
         _state((1.5, 0.6), 0.0, on_path, heading + math.pi / 2),  # robot inside the block, object turned 90 deg
         _state((0.3, 0.3), 0.0, (0.3, 0.3), 0.0),  # at the start
     ]).float()
@@ -220,6 +220,9 @@ def test_corridor_cost_terms_by_hand():
     assert terms["object_corridor"][0] < 0.15 * 2.0  # M ~ 0 on the path
     assert terms["angle"][0] < 0.1 and terms["angle"][1] == pytest.approx(3.0 * math.pi / 2, rel=0.1)
     assert terms["collision"].tolist() == [0.0, 100.0, 0.0]
+    # the footprint counts, not only the centre: the robot 0.45 m left of the block faces it with its bumper
+    beside = _state((1.2 - 0.45, 0.6), 0.0, (0.3, 1.6), 0.0).float()[None]
+    assert cost.terms(beside, torch.zeros(1, 2))["collision"].item() == 100.0
     to_go = terms["distance"] / cost.weights.c_distance
     assert to_go[2] > 2.4 + 0.8  # round the block: far longer than the 2.4 m straight line through it
     # the taut string round the block inflated by the 0.1 m inscribed radius: (0.3, 0.3) -> (1.1, 1.3) ->

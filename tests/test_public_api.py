@@ -27,5 +27,5 @@ def test_baselines_and_experiments_are_public():
 
     assert mobipush.control.AdaptivePushing.__name__ == "AdaptivePushing"
     assert mobipush.control.SACPushing.__name__ == "SACPushing"
-    assert set(mobipush.experiments.BUILTIN_SUITES) == {"free", "objects", "real-profile"}
+    assert set(mobipush.experiments.BUILTIN_SUITES) == {"free", "objects", "real-profile", "clutter-turn", "clutter-detour"}
     assert callable(mobipush.experiments.run_suite)

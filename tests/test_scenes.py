@@ -1,5 +1,6 @@
 """Scene files: the shipped scenes, TOML parsing with defaults, and errors that name the file and field."""
 
+import numpy as np
 import pytest
 
 from mobipush.scenes import OBSTACLE_TIMEOUT, SHIPPED_SCENES, Obstacle, SceneError, load_scene, walls
@@ -67,3 +68,21 @@ def test_plan_cli_draws_the_five_panels_and_refuses_bad_goals(tmp_path):
     assert inside.returncode == 2 and "inside an obstacle" in inside.stderr and not (tmp_path / "x.png").exists()
     unknown = run_cli("plan", "--scene", "moon", "--plot", str(tmp_path / "y.png"))
     assert unknown.returncode == 2 and "neither a shipped scene" in unknown.stderr
+
+
+def test_corridor_mppi_pushes_round_an_obstacle_without_touching_it(tmp_path):
+    """A quick obstacle push: the straight way to the goal is blocked; the corridor MPPI goes round."""
+    from mobipush.experiments import run_episode
+    from mobipush.experiments.suites import SuiteConfig
+    from mobipush.registry import ControllerRequest, default_registry
+
+    scene = tmp_path / "block.toml"
+    scene.write_text('name = "block"\ntimeout = 25.0\ngoals = [[3.0, 0.0]]\nbounds = [-1.5, 4.5, -2.5, 2.5]\n'
+                     '[[obstacles]]\ncenter = [1.6, 0.0]\nsize = [0.4, 0.9]\n')
+    suite = SuiteConfig(name="block", scene=str(scene), controllers=("mppi",), seeds=1)
+    controller = default_registry().build("mppi", ControllerRequest(scene=str(scene), samples=64))
+    result = run_episode(controller, (3.0, 0.0), 10_000, suite.scenario("box"), suite.protocol(), name="mppi")
+    assert result.stop_reason in ("reached", "settled", "timeout")  # never a collision or a lost box
+    passed = result.object[np.abs(result.object[:, 0] - 1.6) < 0.1]
+    assert len(passed) and np.abs(passed[:, 1]).min() > 0.45 + 0.16  # beside the block, not through it
+    assert result.object[-1, 0] > 2.0  # and past it (the corridor controller is not tuned yet: README)

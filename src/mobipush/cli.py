@@ -126,6 +126,7 @@ def push(
     samples: Annotated[int | None, typer.Option(help="MPPI samples K.")] = None,
     policy: Annotated[str, typer.Option(help="SAC policy folder or 'default'.")] = "default",
     limits: Annotated[str, typer.Option(help="Limit profile: sim or real.")] = "sim",
+    scene: Annotated[str | None, typer.Option(help="Push between the obstacles of a shipped scene or scene file.")] = None,
     plot: Annotated[Path | None, typer.Option(help="Draw the episode (Figure 5.3 style) here.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
 ) -> None:
@@ -139,17 +140,31 @@ def push(
         raise BadInput(f"--seed={seed} must be >= 0")
     if samples is not None and samples < 1:
         raise BadInput(f"--samples={samples} must be >= 1")
-    scenario = Scenario(obj=obj, limits=limits)
+    from mobipush.core import EpisodeProtocol
+
+    protocol = None
+    obstacles = ()
+    if scene is not None:
+        from mobipush.planning import Costmap, plan_path, scene_grid
+        from mobipush.scenes import load_scene
+
+        scene_spec = load_scene(scene)
+        obstacles, protocol = scene_spec.obstacles, EpisodeProtocol(timeout=scene_spec.timeout)
+        plan_path(Costmap.from_rectangles(scene_grid(scene_spec.bounds), obstacles), (0.0, 0.0), xy)  # reachable?
+    scenario = Scenario(obj=obj, limits=limits, obstacles=obstacles)
     registry = default_registry()
     if controller not in registry.names(pushing=True):
         raise BadInput(f"--controller {controller!r}: choose one of {', '.join(registry.names(pushing=True))}")
-    request = ControllerRequest(limits=limits, obj=obj, seed=seed, model=model, samples=samples, policy=policy)
+    request = ControllerRequest(limits=limits, obj=obj, seed=seed, model=model, samples=samples, policy=policy,
+                                scene=scene)
     ctrl = registry.build(controller, request)
-    result = run_episode(ctrl, xy, seed, scenario, name=controller)
+    result = run_episode(ctrl, xy, seed, scenario, protocol, name=controller)
     if plot is not None:
         from mobipush.experiments.plots import plot_episodes
 
-        plot_episodes([result], scenario.object_spec, plot, title=f"{controller}, seed {seed}")
+        corridor = getattr(getattr(ctrl, "planner", None), "corridor", None)
+        plot_episodes([result], scenario.object_spec, plot, title=f"{controller}, seed {seed}"
+                      + (f", scene {scene}" if scene else ""), obstacles=obstacles, corridor=corridor)
     _report(result.metrics(), as_json)
 
 

@@ -22,6 +22,8 @@ from importlib.metadata import entry_points
 from pathlib import Path
 
 from mobipush.control.adaptive import AdaptiveConfig, AdaptivePushing
+from mobipush.control.corridor_cost import CorridorWeights
+from mobipush.control.corridor_planner import CorridorFollower, CorridorPlanner
 from mobipush.control.mppi import MPPIConfig
 from mobipush.control.navigation import NAVIGATION_MPPI, NavigationController
 from mobipush.control.pushing import PushingConfig, PushingMPPI
@@ -32,6 +34,9 @@ from mobipush.core.protocols import Controller
 from mobipush.errors import InputError
 from mobipush.models.workflow import load_model
 from mobipush.objects import parse_object_spec
+from mobipush.planning.corridor import scene_grid
+from mobipush.planning.costmap import Costmap
+from mobipush.scenes import load_scene
 
 ENTRY_POINT_GROUP = "mobipush.controllers"
 
@@ -52,6 +57,8 @@ class ControllerRequest:
         model: dynamics checkpoint folder or ``default`` (mppi).
         samples: MPPI samples K (None: the tuned default).
         policy: SAC policy folder or ``default`` (the shipped one).
+        scene: a shipped scene or scene file: the controller then plans around its obstacles (mppi: the
+            corridor cost of eq 4.16-4.18; adaptive: an intermediate target along the corridor).
         options: controller-specific extras (for third-party controllers).
     """
 
@@ -62,6 +69,7 @@ class ControllerRequest:
     model: str = "default"
     samples: int | None = None
     policy: str = "default"
+    scene: str | None = None
     options: dict = field(default_factory=dict)
 
 
@@ -143,15 +151,40 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
     return MPPIConfig(**overrides), PushingConfig(limits=request.limits)
 
 
+def _planner(request: ControllerRequest, pushing: PushingConfig | None = None) -> CorridorPlanner | None:
+    """The corridor planner of the request's scene, on its known obstacles (None in free space)."""
+    if request.scene is None:
+        return None
+    scene = load_scene(request.scene)
+    costmap = Costmap.from_rectangles(scene_grid(scene.bounds), scene.obstacles)
+    return CorridorPlanner(costmap, pushing.weights if pushing else None, CorridorWeights(), device=request.device)
+
+
 def _build_mppi(request: ControllerRequest) -> PushingMPPI:
     mppi, pushing = _pushing_configs(request)
-    return PushingMPPI(load_model(request.model, request.device), mppi, pushing)
+    return PushingMPPI(load_model(request.model, request.device), mppi, pushing, planner=_planner(request, pushing))
 
 
 def _mppi_settings(request: ControllerRequest) -> dict:
     mppi, pushing = _pushing_configs(request)
     engine = {k: v for k, v in asdict(mppi).items() if k not in ("seed", "device")}
-    return {"mppi": engine, "pushing": asdict(pushing), "model": request.model}
+    settings = {"mppi": engine, "pushing": asdict(pushing), "model": request.model}
+    if request.scene is not None:
+        settings["corridor"] = {"scene": request.scene, **asdict(CorridorWeights())}
+    return settings
+
+
+def _build_adaptive(request: ControllerRequest):
+    controller = AdaptivePushing(_adaptive_config(request))
+    planner = _planner(request)
+    return controller if planner is None else CorridorFollower(controller, planner)
+
+
+def _adaptive_settings(request: ControllerRequest) -> dict:
+    settings = {"adaptive": asdict(_adaptive_config(request))}
+    if request.scene is not None:
+        settings["corridor"] = {"scene": request.scene, "lookahead": 1.0}
+    return settings
 
 
 def _adaptive_config(request: ControllerRequest) -> AdaptiveConfig:
@@ -172,8 +205,7 @@ def _sac_settings(request: ControllerRequest) -> dict:
 
 BUILTIN_CONTROLLERS = (
     ControllerEntry("mppi", _build_mppi, _mppi_settings, "learning-based MPPI with the ensemble (section 4.1)"),
-    ControllerEntry("adaptive", lambda r: AdaptivePushing(_adaptive_config(r)),
-                    lambda r: {"adaptive": asdict(_adaptive_config(r))}, "adaptive pushing of Krivic et al. (4.2.1)"),
+    ControllerEntry("adaptive", _build_adaptive, _adaptive_settings, "adaptive pushing of Krivic et al. (4.2.1)"),
     ControllerEntry("sac", lambda r: SACPushing(policy_dir(r.policy), limits=r.limits, device=r.device),
                     _sac_settings, "the SAC policy (section 4.2.2)"),
     ControllerEntry("navigation", lambda r: NavigationController(r.limits, NAVIGATION_MPPI),

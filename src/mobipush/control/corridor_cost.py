@@ -7,8 +7,8 @@ the direction to a target a lookahead along the path). Here, also:
 * the goal distance of eq 4.8 and 4.15 becomes the distance *along free space* (a geodesic field from the
   goal, so a rollout is never drawn into a wall by a straight line through it), and C11 takes the place of
   C4's angle to the goal, which points through the obstacle in a detour;
-* a collision term for a robot centre within the inscribed radius of an obstacle (its footprint touches
-  it) and an object centre within the object's own radius of one.
+* a collision term: any of five points of the robot's footprint (the bumper's front, the chassis' corners)
+  or of the object's (its centre and corners) within ``collision_margin`` of an obstacle cell.
 
 All fields are precomputed on the planning grid and sampled bilinearly with one ``grid_sample`` call per
 point set, on the rollout's device: no Python loop over samples or steps.
@@ -31,7 +31,10 @@ from mobipush.geometry import wrap_angle
 from mobipush.planning.corridor import Corridor
 from mobipush.planning.costmap import INSCRIBED, Costmap
 
-FIELDS = ("normalized", "robot_collision", "object_collision", "cost_to_go", "cos_path", "sin_path")
+FIELDS = ("normalized", "lethal", "cost_to_go", "cos_path", "sin_path")
+ROBOT_FOOTPRINT = ((0.0, 0.0), (0.5, 0.0), (0.371, 0.335), (0.371, -0.335), (-0.619, 0.335), (-0.619, -0.335))
+"""Points of the Husky's footprint in R [m]: its centre, the bumper's front and the chassis' corners (the 0.99 x 0.67 m
+chassis sits 0.124 m behind the robot centre, its front corners on the 0.5 m bumper circle)."""
 
 
 @dataclass(frozen=True)
@@ -44,7 +47,8 @@ class CorridorWeights:
         c11_path_angle: C11 on ``|theta_o - theta_path|`` [1/rad].
         collision: per step with the robot's footprint or the object in an obstacle.
         lookahead: distance along the path of the intermediate target of ``theta_path`` [m].
-        object_radius: the object's collision radius [m] (half the box's shorter side by default).
+        object_half_size: the object's half extents ``(along O-x, along O-y)`` [m] (the thesis box: 0.16, 0.24).
+        collision_margin: footprint points closer than this to an obstacle cell collide [m].
     """
 
     c9_robot_corridor: float = 5.0
@@ -52,11 +56,13 @@ class CorridorWeights:
     c11_path_angle: float = 20.0
     collision: float = 1000.0
     lookahead: float = 1.0
-    object_radius: float = 0.16
+    object_half_size: tuple[float, float] = (0.16, 0.24)
+    collision_margin: float = 0.05
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
-            if not (math.isfinite(value) and value >= 0):
+            values = value if isinstance(value, tuple) else (value,)
+            if not all(math.isfinite(v) and v >= 0 for v in values):
                 raise InputError(f"corridor weight {name}={value} must be finite and >= 0")
 
 
@@ -68,9 +74,8 @@ def corridor_fields(costmap: Costmap, corridor: Corridor, goal, weights: Corrido
     field still slopes towards the goal. ``theta_path`` is stored as its cosine and sine, which interpolate.
     """
     grid = costmap.grid
-    robot_hit = (costmap.costs >= INSCRIBED).astype(np.float32)
-    object_distance = ndimage.distance_transform_edt(~costmap.occupied) * grid.resolution
-    object_hit = (object_distance <= weights.object_radius).astype(np.float32)
+    obstacle_distance = ndimage.distance_transform_edt(~costmap.occupied) * grid.resolution
+    lethal = (obstacle_distance <= weights.collision_margin).astype(np.float32)
     goal_cell = grid.to_cell(goal)
     if not grid.contains(goal_cell):
         raise InputError(f"goal {tuple(goal)} is off the map {grid.extent}")
@@ -93,8 +98,7 @@ def corridor_fields(costmap: Costmap, corridor: Corridor, goal, weights: Corrido
     theta = np.arctan2(target[..., 1] - y, target[..., 0] - x)
     at_goal = np.hypot(target[..., 0] - x, target[..., 1] - y) < 1e-6
     theta = np.where(at_goal, 0.0, theta)
-    return np.stack([corridor.normalized, robot_hit, object_hit, cost_to_go, np.cos(theta), np.sin(theta)]
-                    ).astype(np.float32)
+    return np.stack([corridor.normalized, lethal, cost_to_go, np.cos(theta), np.sin(theta)]).astype(np.float32)
 
 
 def _nearest_path_point(x: np.ndarray, y: np.ndarray, path: np.ndarray, chunk: int = 64):
@@ -148,6 +152,17 @@ class CorridorCost(PushCost):
         self.costmap, self.corridor = costmap, corridor
         fields = corridor_fields(costmap, corridor, self.goal, self.corridor_weights)
         self.sampler = FieldSampler(fields, costmap.grid.origin, costmap.grid.resolution, device)
+        self.lethal = FieldSampler(fields[1:2], costmap.grid.origin, costmap.grid.resolution, device)
+        hx, hy = self.corridor_weights.object_half_size
+        self._robot_points = torch.tensor(ROBOT_FOOTPRINT, device=device)
+        self._object_points = torch.tensor(((0.0, 0.0), (hx, hy), (hx, -hy), (-hx, hy), (-hx, -hy)), device=device)
+
+    def _hits(self, pose: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+        """Whether any of ``points (P, 2)`` (in the frame of ``pose (..., 3)``) lies on a lethal cell: ``(...)``."""
+        c, s = torch.cos(pose[..., 2:3]), torch.sin(pose[..., 2:3])
+        px, py = points[:, 0].to(pose.dtype), points[:, 1].to(pose.dtype)
+        xy = torch.stack([pose[..., 0:1] + c * px - s * py, pose[..., 1:2] + s * px + c * py], dim=-1)  # (..., P, 2)
+        return self.lethal(xy)[0].amax(dim=-1) > 0.5
 
     def set_goal(self, goal) -> None:
         goal = np.asarray(goal, dtype=float)
@@ -160,19 +175,18 @@ class CorridorCost(PushCost):
         w, cw = self.weights, self.corridor_weights
         terms = super().terms(states, actions)
         robot, obj = states[..., ROBOT], states[..., OBJECT]
-        at_object = self.sampler(obj[..., 0:2])
-        at_robot = self.sampler(robot[..., 0:2])
-        m_obj, _, object_hit, to_go, cos_p, sin_p = at_object
-        m_robot, robot_hit = at_robot[0], at_robot[1]
+        m_obj, _, to_go, cos_p, sin_p = self.sampler(obj[..., 0:2])
+        m_robot = self.sampler(robot[..., 0:2])[0]
+        hit = self._hits(robot[..., 0:3], self._robot_points) | self._hits(obj[..., 0:3], self._object_points)
         theta_path = torch.atan2(sin_p, cos_p)
         dist = torch.linalg.vector_norm(self._goal(states) - obj[..., 0:2], dim=-1)
         terms["distance"] = w.c_distance * to_go
         terms["angle"] = cw.c11_path_angle * wrap_angle(obj[..., 2] - theta_path).abs() * self._angle_fade(dist)
         terms["robot_corridor"] = cw.c9_robot_corridor * m_robot
         terms["object_corridor"] = cw.c10_object_corridor * m_obj
-        terms["collision"] = cw.collision * ((robot_hit > 0.5) | (object_hit > 0.5)).to(states.dtype)
+        terms["collision"] = cw.collision * hit.to(states.dtype)
         return terms
 
     def terminal_cost(self, final_states: torch.Tensor) -> torch.Tensor:
         """Eq 4.15 with the distance along free space."""
-        return self.weights.c8_terminal * self.sampler(final_states[..., OBJECT][..., 0:2])[3]
+        return self.weights.c8_terminal * self.sampler(final_states[..., OBJECT][..., 0:2])[2]

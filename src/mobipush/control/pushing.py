@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mobipush.control.corridor_planner import CorridorPlanner
 from mobipush.control.inputs import BAD_STATE, checked_goal, state_arrays
 from mobipush.control.mppi import MPPI, MPPIConfig
 from mobipush.control.push_cost import PushCost, PushCostWeights
@@ -91,11 +92,15 @@ class PushingMPPI:
             thesis's).
         pushing: :class:`PushingConfig`.
         clock: wall clock for the stale-state check (injectable for tests).
+        planner: a :class:`~mobipush.control.corridor_planner.CorridorPlanner` for pushing between
+            obstacles: the cost then has the corridor terms of eq 4.16-4.18, replanned when the object leaves
+            the corridor. None: free space (eq 4.8-4.15).
     """
 
     def __init__(self, model, config: MPPIConfig | None = None, pushing: PushingConfig | None = None,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic, planner: CorridorPlanner | None = None):
         self.model = model
+        self.planner = planner
         self.config = config or default_mppi_config()
         self.pushing = pushing or PushingConfig()
         self.limits = self.pushing.limit_profile
@@ -108,6 +113,7 @@ class PushingMPPI:
         self._last_time: float | None = None
         self._last_change = clock()
         self.diagnostics = Diagnostics()
+        self._goal = np.full(2, np.nan)
         self._progress = _ProgressWatch(self.pushing.stall_radius, self.pushing.stall_window,
                                         self.pushing.stall_progress)
 
@@ -129,6 +135,8 @@ class PushingMPPI:
         self._last_change = self._clock()
         self.diagnostics.clear()
         self._progress.clear()
+        if self.planner is not None:
+            self.planner.clear()
 
     def _stop(self, reason: str) -> np.ndarray:
         self.diagnostics.warning = reason
@@ -155,9 +163,14 @@ class PushingMPPI:
                                   f"{now - self._last_change:.2f} s)")
         else:
             self._last_time, self._last_change = float(state.time), now
-        if not np.array_equal(goal, self.cost.goal):
+        if not np.array_equal(goal, self._goal):
             self._progress.clear()
-        self.cost.set_goal(goal)
+            self._goal = goal.copy()
+        if self.planner is not None:
+            cost, _ = self.planner.cost_for(obj[0:2], goal)
+            self.engine.running_cost, self.engine.terminal_cost = cost.running_cost, cost.terminal_cost
+        else:
+            self.cost.set_goal(goal)
         distance = float(np.hypot(*(goal - obj[0:2])))
         self.diagnostics.warning = None
         if distance < self.pushing.arrival_radius or self._progress.stalled(float(state.time), distance):

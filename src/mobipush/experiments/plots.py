@@ -20,13 +20,18 @@ _COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "t
 
 
 def plot_episodes(results: Sequence[EpisodeResult], spec: ObjectSpec, path: str | Path, title: str | None = None,
-                  every: int = 15) -> Path:
-    """All episodes on one set of axes: outlines over time, centre paths and goals."""
+                  every: int = 15, obstacles: Sequence = (), corridor=None) -> Path:
+    """All episodes on one set of axes: outlines over time, centre paths and goals; with obstacles (and a
+    corridor: its planned path and edge) under them."""
     fig, ax = plt.subplots(figsize=(9, 6))
+    if corridor is not None:
+        ax.contour(*corridor.grid.centres(), corridor.normalized, levels=[1.0], colors="tab:gray", linewidths=0.8,
+                   linestyles="dashed")
+        ax.plot(corridor.path[:, 0], corridor.path[:, 1], ":", color="tab:gray", lw=1.2, label="planned path")
     for i, r in enumerate(results):
         label = f"({r.goal[0]:g}, {r.goal[1]:g}): {r.stop_reason}, {r.accuracy:.2f} m, {r.time:.1f} s"
         plot_trajectory(ax, r.robot, r.object, spec, goal=r.goal, every=every, color=_COLOURS[i % len(_COLOURS)],
-                        label=label)
+                        label=label, obstacles=obstacles if i == 0 else ())
     ax.legend(fontsize=8, loc="best")
     ax.grid(alpha=0.3)
     if title:

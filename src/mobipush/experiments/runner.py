@@ -35,7 +35,7 @@ from mobipush.registry import ControllerRegistry, ControllerRequest, default_reg
 
 EPISODE_DIR = "episodes"
 SUITE_FILE = "suite.json"
-_PHYSICS_FIELDS = ("first_seed", "limits", "pose_noise", "model", "samples")
+_PHYSICS_FIELDS = ("first_seed", "limits", "pose_noise", "model", "samples", "scene")
 """Suite fields that change an episode's outcome: a resumed run must agree on them."""
 
 
@@ -74,7 +74,8 @@ class ControllerCache:
 
     def request(self, controller: str, obj: str, seed: int = 0) -> ControllerRequest:
         suite = self.suite
-        return ControllerRequest(limits=suite.limits, obj=obj, seed=seed, model=suite.model, samples=suite.samples)
+        return ControllerRequest(limits=suite.limits, obj=obj, seed=seed, model=suite.model, samples=suite.samples,
+                                 scene=suite.scene)
 
     def controller(self, spec: EpisodeSpec) -> Controller:
         key = (spec.controller, spec.obj)
@@ -92,7 +93,8 @@ class ControllerCache:
 def run_one(suite: SuiteConfig, spec: EpisodeSpec, keep_trajectory: bool, cache: ControllerCache | None = None) -> dict:
     """Run one episode in this process and return its record (metrics, and the trajectory if asked)."""
     cache = cache or ControllerCache(suite)
-    result = run_episode(cache.controller(spec), spec.goal, spec.seed, suite.scenario(spec.obj), name=spec.controller)
+    result = run_episode(cache.controller(spec), spec.goal, spec.seed, suite.scenario(spec.obj), suite.protocol(),
+                         name=spec.controller)
     record = {"suite": suite.name, "object": spec.obj, **result.metrics(),
               "settings": cache.settings(spec.controller, spec.obj)}
     if keep_trajectory:

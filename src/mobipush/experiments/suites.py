@@ -22,10 +22,11 @@ import tomllib
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
-from mobipush.core.episode import THESIS_GOALS
+from mobipush.core.episode import THESIS_GOALS, EpisodeProtocol
 from mobipush.errors import InputError
 from mobipush.objects import parse_object_spec
 from mobipush.registry import default_registry
+from mobipush.scenes import load_scene
 from mobipush.world import PoseNoise, Scenario
 
 EVALUATION_FIRST_SEED = 10_000
@@ -49,22 +50,30 @@ class SuiteConfig:
         pose_noise: add motion-capture noise to the poses the controllers see.
         model: the MPPI's dynamics model: a checkpoint folder or ``default`` (the box model, for every object).
         samples: the MPPI's K (None: the tuned default).
+        scene: a shipped scene or a scene TOML file (:mod:`mobipush.scenes`): its obstacles, its timeout, and
+            its goals and limits unless the suite gives its own. None: free space.
     """
 
     name: str
-    goals: tuple[tuple[float, float], ...] = THESIS_GOALS
+    goals: tuple[tuple[float, float], ...] | None = None
     seeds: int = 30
     first_seed: int = EVALUATION_FIRST_SEED
     objects: tuple[str, ...] = ("box",)
     controllers: tuple[str, ...] = ("mppi", "adaptive", "sac")
-    limits: str = "sim"
+    limits: str | None = None
     pose_noise: bool = False
     model: str = "default"
     samples: int | None = None
+    scene: str | None = None
 
     def __post_init__(self) -> None:
         if not self.name or any(c in self.name for c in "/\\"):
             raise InputError(f"suite name {self.name!r} must be a plain, non-empty name")
+        scene = load_scene(self.scene) if self.scene is not None else None
+        if self.goals is None:
+            object.__setattr__(self, "goals", scene.goals if scene is not None and scene.goals else THESIS_GOALS)
+        if self.limits is None:
+            object.__setattr__(self, "limits", scene.limits if scene is not None else "sim")
         goals = tuple(tuple(float(v) for v in g) for g in self.goals)
         if not goals or any(len(g) != 2 or not all(math.isfinite(v) for v in g) for g in goals):
             raise InputError(f"suite goals {list(self.goals)} must be a non-empty list of finite [x, y] pairs")
@@ -95,7 +104,13 @@ class SuiteConfig:
 
     def scenario(self, obj: str) -> Scenario:
         """The world of this suite for one object (the seed is set per episode)."""
-        return Scenario(obj=obj, limits=self.limits, pose_noise=MOCAP_NOISE if self.pose_noise else None)
+        obstacles = load_scene(self.scene).obstacles if self.scene is not None else ()
+        return Scenario(obj=obj, limits=self.limits, pose_noise=MOCAP_NOISE if self.pose_noise else None,
+                        obstacles=obstacles)
+
+    def protocol(self) -> EpisodeProtocol:
+        """The episode protocol: design.md section 2, with the scene's timeout in a scene."""
+        return EpisodeProtocol(timeout=load_scene(self.scene).timeout) if self.scene is not None else EpisodeProtocol()
 
     def with_overrides(self, seeds: int | None = None, goals=None, controllers=None) -> SuiteConfig:
         """The suite with the CLI's ``--seeds``, ``--goals`` and ``--controllers`` applied."""
@@ -117,6 +132,8 @@ class SuiteConfig:
 
 BUILTIN_SUITES: dict[str, SuiteConfig] = {
     "free": SuiteConfig(name="free"),
+    "clutter-turn": SuiteConfig(name="clutter-turn", scene="clutter-turn", controllers=("mppi", "adaptive")),
+    "clutter-detour": SuiteConfig(name="clutter-detour", scene="clutter-detour", controllers=("mppi", "adaptive")),
     "objects": SuiteConfig(name="objects", objects=("cylinder", "extra-box")),
     "real-profile": SuiteConfig(name="real-profile", limits="real", pose_noise=True),
 }

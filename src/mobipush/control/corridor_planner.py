@@ -1,0 +1,97 @@
+"""Keeps a pushing corridor for the controller: plans it for a goal, replans when the object leaves it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mobipush.control.corridor_cost import CorridorCost, CorridorWeights
+from mobipush.control.inputs import checked_goal
+from mobipush.control.push_cost import PushCostWeights
+from mobipush.planning.corridor import Corridor, build_corridor
+from mobipush.planning.costmap import Costmap
+from mobipush.planning.voronoi import VoronoiGraph, plan_path, voronoi_graph
+
+
+class CorridorPlanner:
+    """Plans the corridor of section 4.1.3 on a costmap and gives the controller its cost.
+
+    Args:
+        costmap: the inflated costmap (a scene's, or a scan's).
+        weights: eq 4.8-4.15's weights.
+        corridor_weights: C9-C11 and the collision weight.
+        replan_margin: replan once the object's ``M`` exceeds this (1: the corridor's edge).
+        device: where the cost's fields live.
+    """
+
+    def __init__(self, costmap: Costmap, weights: PushCostWeights | None = None,
+                 corridor_weights: CorridorWeights | None = None, replan_margin: float = 1.0, device: str = "cpu"):
+        self.costmap = costmap
+        self.weights, self.corridor_weights = weights, corridor_weights or CorridorWeights()
+        self.replan_margin, self.device = replan_margin, device
+        self.voronoi: VoronoiGraph = voronoi_graph(costmap)
+        self.corridor: Corridor | None = None
+        self.cost: CorridorCost | None = None
+        self._goal = np.full(2, np.nan)
+        self.replans = 0
+
+    def clear(self) -> None:
+        """Forget the corridor (a new episode)."""
+        self.corridor, self.cost, self.replans = None, None, 0
+
+    def corridor_for(self, object_xy, goal) -> tuple[Corridor, bool]:
+        """The corridor for pushing from ``object_xy`` to ``goal``, and whether it was (re)planned now: for a new
+        goal, or once the object is outside the corridor by more than ``replan_margin``."""
+        goal = np.asarray(goal, dtype=float)
+        stale = self.corridor is None or not np.array_equal(goal, self._goal)
+        outside = not stale and float(self.corridor.normalized_at(object_xy)) > self.replan_margin
+        if stale or outside:
+            self.corridor = build_corridor(self.costmap, plan_path(self.costmap, object_xy, goal, self.voronoi))
+            self._goal = goal
+            self.cost = None
+            self.replans += 0 if stale else 1
+        return self.corridor, stale or outside
+
+    def cost_for(self, object_xy, goal) -> tuple[CorridorCost, bool]:
+        """The cost for pushing from ``object_xy`` to ``goal`` (with :meth:`corridor_for`'s corridor)."""
+        corridor, planned = self.corridor_for(object_xy, goal)
+        if self.cost is None:
+            self.cost = CorridorCost(goal, self.costmap, corridor, self.weights, self.corridor_weights, self.device)
+        return self.cost, planned
+
+
+class CorridorFollower:
+    """Any controller pushing along a corridor: it is given an intermediate target a ``lookahead`` along the
+    path instead of the goal (how the thesis ran Krivic et al. between obstacles), the goal itself once the
+    object is within ``lookahead`` of it. A :class:`~mobipush.core.Controller`.
+
+    Args:
+        controller: the controller to steer.
+        planner: plans and replans the corridor.
+        lookahead: [m].
+    """
+
+    def __init__(self, controller, planner: CorridorPlanner, lookahead: float = 1.0):
+        self.controller, self.planner, self.lookahead = controller, planner, lookahead
+        self.limits = getattr(controller, "limits", None)
+
+    @property
+    def diagnostics(self):
+        return self.controller.diagnostics
+
+    @property
+    def last_warning(self):
+        return self.controller.diagnostics.warning
+
+    def reset(self, seed: int | None = None) -> None:
+        self.controller.reset(seed)
+        self.planner.clear()
+
+    def act(self, state, goal) -> np.ndarray:
+        goal = checked_goal(goal)
+        obj = np.asarray(state.object, dtype=float)
+        if obj.shape != (6,) or not np.all(np.isfinite(obj)):
+            return self.controller.act(state, goal)  # its own answer to a bad state: zero and a warning
+        if np.hypot(*(goal - obj[0:2])) <= self.lookahead:
+            return self.controller.act(state, goal)
+        corridor, _ = self.planner.corridor_for(obj[0:2], goal)
+        return self.controller.act(state, corridor.target(obj[0:2], self.lookahead))
