@@ -86,3 +86,14 @@ def test_corridor_mppi_pushes_round_an_obstacle_without_touching_it(tmp_path):
     passed = result.object[np.abs(result.object[:, 0] - 1.6) < 0.1]
     assert len(passed) and np.abs(passed[:, 1]).min() > 0.45 + 0.16  # beside the block, not through it
     assert result.object[-1, 0] > 2.0  # and past it (the corridor controller is not tuned yet: README)
+
+
+def test_bench_mppi_times_the_corridor_terms_beside_the_free_step():
+    import json
+
+    from _cli import run_cli
+
+    proc = run_cli("bench-mppi", "--samples", "32", "--repeats", "2", "--skip-pytorch-mppi", "--scene", "lab", "--json")
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert result["corridor_ms_per_step"] > 0 and result["corridor_over_free"] > 0

@@ -510,9 +510,10 @@ def bench_mppi_command(
     matmul_dtype: Annotated[str, typer.Option(help="auto, float32 or bfloat16 matmuls in our rollout.")] = "auto",
     repeats: Annotated[int, typer.Option(help="Timed control steps (median reported).")] = 20,
     skip_pytorch_mppi: Annotated[bool, typer.Option(help="Do not time the pytorch-mppi package.")] = False,
+    scene: Annotated[str | None, typer.Option(help="Also time the step with this scene's corridor terms.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
-    """Time one MPPI control step against the bare forward passes and pytorch-mppi."""
+    """Time one MPPI control step against the bare forward passes and pytorch-mppi (and the corridor cost)."""
     import torch
 
     from mobipush.control.bench import bench_mppi
@@ -528,8 +529,21 @@ def bench_mppi_command(
         from mobipush.models import load
 
         ensemble = load(model, device=device)
+    corridor_cost = None
+    if scene is not None:
+        from mobipush.control.bench import BENCH_GOAL
+        from mobipush.control.corridor_planner import CorridorPlanner
+        from mobipush.planning import Costmap, scene_grid
+        from mobipush.scenes import load_scene
+
+        scene_spec = load_scene(scene)
+        goal = scene_spec.goals[0] if scene_spec.goals else BENCH_GOAL
+        planner = CorridorPlanner(Costmap.from_rectangles(scene_grid(scene_spec.bounds), scene_spec.obstacles),
+                                  device=device)
+        corridor_cost, _ = planner.cost_for((0.0, 0.0), goal)
     result = bench_mppi(samples, horizon, members, device=device, model=ensemble, repeats=repeats,
-                        with_pytorch_mppi=not skip_pytorch_mppi, matmul_dtype=matmul_dtype)
+                        with_pytorch_mppi=not skip_pytorch_mppi, matmul_dtype=matmul_dtype,
+                        corridor_cost=corridor_cost)
     _report(result, as_json)
 
 

@@ -33,8 +33,10 @@ def _median_ms(fn: Callable[[], object], repeats: int, warmup: int, sync: Callab
 
 def bench_mppi(samples: int, horizon: int, members: int, device: str = "cpu", model: GaussianEnsemble | None = None,
                repeats: int = 20, warmup: int = 3, with_pytorch_mppi: bool = True, seed: int = 0,
-               matmul_dtype: str = "auto") -> dict:
-    """Time one control step of our engine, the bare forward passes and pytorch-mppi, all in one run."""
+               matmul_dtype: str = "auto", corridor_cost=None) -> dict:
+    """Time one control step of our engine, the bare forward passes and pytorch-mppi, all in one run; with a
+    ``corridor_cost`` (a :class:`~mobipush.control.corridor_cost.CorridorCost`), also the step with the
+    corridor terms of eq 4.16-4.18 instead of eq 4.8-4.15 alone."""
     torch.manual_seed(seed)
     dev = torch.device(device)
     model = (model or GaussianEnsemble(EnsembleConfig(members=members))).to(dev).eval()
@@ -64,6 +66,16 @@ def bench_mppi(samples: int, horizon: int, members: int, device: str = "cpu", mo
         "forward_ms": round(forward_ms, 3), "step_over_forward": round(ms_step / forward_ms, 3),
         "samples_per_second": round(samples / (ms_step / 1e3), 1),
     }
+    if corridor_cost is not None:
+        engine.reset()
+        engine.running_cost, engine.terminal_cost = corridor_cost.running_cost, corridor_cost.terminal_cost
+        ms_corridor = _median_ms(lambda: engine.command(state), repeats, warmup, sync)
+        engine.reset()  # the free step again, so that warm-up and drift weigh on both alike
+        engine.running_cost, engine.terminal_cost = cost.running_cost, cost.terminal_cost
+        ms_free_again = _median_ms(lambda: engine.command(state), repeats, warmup, sync)
+        free = 0.5 * (ms_step + ms_free_again)
+        result.update(corridor_ms_per_step=round(ms_corridor, 3), free_ms_per_step_around=round(free, 3),
+                      corridor_over_free=round(ms_corridor / free, 3))
     if with_pytorch_mppi:
         result.update(_bench_pytorch_mppi(rollout, cost, state, config, repeats, warmup, sync, ms_step))
     return result
