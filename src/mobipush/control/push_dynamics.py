@@ -89,6 +89,7 @@ class PushRollout:
         self._layers: dict[str, LayerStack] = {}
         if self.fused:
             self._input_low, self._input_high = (t.detach() for t in model.input_bounds())
+            self._out_std, self._out_mean = model.output_std.detach(), model.output_mean.detach()
             self._layers["float32"] = model.folded_layers(None)
             if "bfloat16" in (matmul_dtype, resolve_matmul_dtype(self.device) if self._auto else None):
                 self._layers["bfloat16"] = model.folded_layers(torch.bfloat16)
@@ -127,7 +128,7 @@ class PushRollout:
         h = z if layers.dtype == z.dtype else z.to(layers.dtype)
         raw = model.forward_layers(h, layers, self.per_member).to(z.dtype)
         mean_n, logvar_n = model.split_output(raw)
-        out_std, out_mean = model.output_std, model.output_mean
+        out_std, out_mean = self._out_std, self._out_mean
         means = mean_n * out_std + out_mean  # (M, K, 6) in O
         delta = means.mean(dim=0)
         xy_means = means[..., 0:2]

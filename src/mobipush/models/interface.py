@@ -10,6 +10,7 @@ normalisation folded in, so the rollout runs its members as plain matmuls in a d
 
 from __future__ import annotations
 
+from functools import cached_property
 from typing import Any, Protocol, runtime_checkable
 
 import torch
@@ -52,12 +53,19 @@ class StepDynamics(Protocol):
 
 class LayerStack:
     """An ensemble's layers in one dtype: weights ``(M, in, out)`` and biases ``(M, 1, out)`` per layer, with
-    per-member views (``member_weights[i][m]`` ``(in, out)``, ``member_biases[i][m]`` ``(out,)``) made once."""
+    per-member views (``member_weights[i][m]`` ``(in, out)``, ``member_biases[i][m]`` ``(out,)``) made on first
+    use and kept (the per-member forward pass needs them; training's batched one does not)."""
 
     def __init__(self, weights: list[torch.Tensor], biases: list[torch.Tensor]):
         self.weights, self.biases = weights, biases
-        self.member_weights = [[w[m] for m in range(w.shape[0])] for w in weights]
-        self.member_biases = [[b[m, 0] for m in range(b.shape[0])] for b in biases]
+
+    @cached_property
+    def member_weights(self) -> list[list[torch.Tensor]]:
+        return [[w[m] for m in range(w.shape[0])] for w in self.weights]
+
+    @cached_property
+    def member_biases(self) -> list[list[torch.Tensor]]:
+        return [[b[m, 0] for m in range(b.shape[0])] for b in self.biases]
 
     @property
     def dtype(self) -> torch.dtype:
