@@ -1,14 +1,18 @@
 """Try PushingMPPI settings on tuning seeds, away from the evaluation seeds of the suites.
 
 Each ``--set`` overrides one default: ``weights.<field>`` (PushCostWeights), ``pushing.<field>``
-(PushingConfig) or ``mppi.<field>`` (default_mppi_config); values are JSON (``pushing.nominal_command=[0.5,0]``).
+(PushingConfig), ``mppi.<field>`` (default_mppi_config) or, with ``--scene``, ``corridor.<field>``
+(CorridorWeights); values are JSON (``pushing.nominal_command=[0.5,0]``). ``--scene`` runs the scene's suite
+protocol (its goals, obstacles, limits and 90 s timeout) with the corridor MPPI.
 Prints per goal the success rate, mean accuracy, mean pushing time and the mean "creep" time (seconds of
 pushing after the object first came within 3 cm of where it ended), then appends one JSON line to ``--log``.
 
     python benchmarks/tune_pushing.py --seeds 3000-3012 --set weights.c4_angle=10 --set pushing.stall_radius=0
     python benchmarks/tune_pushing.py --goals 2,1 --seeds 3000-3024 --set weights.c4_angle=30
+    python benchmarks/tune_pushing.py --scene clutter-detour --seeds 20000-20008 --set corridor.c11_path_angle=10
 
-The README's "Tuning the controller" figures come from runs like these (seeds 3000-3011 unless noted).
+The README's "Tuning the controller" figures come from runs like these (seeds 3000-3011 unless noted; the
+corridor's from seeds 20000 on, away from the obstacle suite's 10000-10029).
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ from multiprocessing import get_context
 import numpy as np
 
 THESIS_GOALS = [(3.0, 0.0), (2.0, 1.0), (4.0, 2.0), (5.5, 2.0), (3.0, -1.0), (3.0, -1.5)]
-SECTIONS = ("weights", "pushing", "mppi")
+SECTIONS = ("weights", "pushing", "mppi", "corridor")
 
 
 def parse_overrides(items: list[str]) -> dict[str, dict]:
@@ -38,22 +42,35 @@ def parse_overrides(items: list[str]) -> dict[str, dict]:
     return out
 
 
-def run_case(overrides: dict[str, dict], goal: tuple[float, float], seed: int) -> dict:
+def run_case(overrides: dict[str, dict], goal: tuple[float, float], seed: int, scene: str | None = None) -> dict:
     """One protocol episode with the overridden controller (in a worker process)."""
     import warnings
 
     import torch
 
+    from mobipush.control.corridor_cost import CorridorWeights
+    from mobipush.control.corridor_planner import CorridorPlanner
     from mobipush.control.push_cost import PushCostWeights
     from mobipush.control.pushing import PushingConfig, PushingMPPI, default_mppi_config
     from mobipush.experiments import run_episode
+    from mobipush.experiments.suites import load_suite
     from mobipush.models import default_model
+    from mobipush.planning import Costmap, scene_grid
+    from mobipush.scenes import load_scene
 
     torch.set_num_threads(1)
     warnings.simplefilter("ignore", RuntimeWarning)
-    pushing = PushingConfig(weights=PushCostWeights(**overrides["weights"]), **overrides["pushing"])
-    controller = PushingMPPI(default_model(), default_mppi_config(seed=seed, **overrides["mppi"]), pushing)
-    result = run_episode(controller, goal, seed, name="mppi")
+    weights = PushCostWeights(**overrides["weights"])
+    planner, scenario, protocol, limits = None, None, None, "sim"
+    if scene is not None:
+        spec, suite = load_scene(scene), load_suite(scene)
+        costmap = Costmap.from_rectangles(scene_grid(spec.bounds), spec.obstacles)
+        planner = CorridorPlanner(costmap, weights, CorridorWeights(**overrides["corridor"]))
+        scenario, protocol, limits = suite.scenario("box"), suite.protocol(), suite.limits
+    pushing = PushingConfig(weights=weights, limits=limits, **overrides["pushing"])
+    controller = PushingMPPI(default_model(), default_mppi_config(seed=seed, **overrides["mppi"]), pushing,
+                             planner=planner)
+    result = run_episode(controller, goal, seed, scenario, protocol, name="mppi")
     distance = np.hypot(result.object[:, 0] - goal[0], result.object[:, 1] - goal[1])
     near = int(np.nonzero(distance < result.accuracy + 0.03)[0][0])
     moving = np.nonzero(np.any(np.abs(result.commands) > 1e-9, axis=1))[0]
@@ -67,17 +84,25 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], metavar="SECTION.NAME=VALUE")
     parser.add_argument("--goals", default="all", help="'all' or goals like '2,1;3,0'")
     parser.add_argument("--seeds", default="3000-3012", help="half-open range A-B")
+    parser.add_argument("--scene", default=None, help="a shipped scene or scene file (its goals by default)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--log", default="tune_pushing.jsonl")
     args = parser.parse_args()
     overrides = parse_overrides(args.set)
-    goals = THESIS_GOALS if args.goals == "all" else [tuple(map(float, g.split(","))) for g in args.goals.split(";")]
+    default_goals = THESIS_GOALS
+    if args.scene is not None:
+        from mobipush.scenes import load_scene
+
+        default_goals = [tuple(g) for g in load_scene(args.scene).goals]
+    goals = default_goals if args.goals == "all" else [tuple(map(float, g.split(","))) for g in args.goals.split(";")]
     first, last = map(int, args.seeds.split("-"))
     cases = [(g, s) for g in goals for s in range(first, last)]
     start = time.perf_counter()
     with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
-        records = list(pool.map(run_case, [overrides] * len(cases), *zip(*cases)))
-    summary = {"set": args.set, "seeds": args.seeds, "wall_s": round(time.perf_counter() - start)}
+        records = list(pool.map(run_case, [overrides] * len(cases), *zip(*cases), [args.scene] * len(cases)))
+    summary = {"set": args.set, "scene": args.scene, "seeds": args.seeds, "wall_s": round(time.perf_counter() - start)}
+    for r in records:
+        print(f"  seed {r['seed']} goal {r['goal']}: {r['stop_reason']}, {r['accuracy']:.2f} m, {r['time']:.1f} s")
     print(f"{'goal':>12} {'success':>8} {'accuracy':>9} {'time':>6} {'creep':>6}")
     for goal in goals:
         rows = [r for r in records if tuple(r["goal"]) == tuple(goal)]

@@ -67,11 +67,11 @@ class CorridorWeights:
 
 
 def corridor_fields(costmap: Costmap, corridor: Corridor, goal, weights: CorridorWeights) -> np.ndarray:
-    """The fields ``(6, rows, cols)`` float32 of :data:`FIELDS` on the corridor's grid.
+    """The fields ``(5, rows, cols)`` float32 of :data:`FIELDS` on the corridor's grid.
 
-    ``cost_to_go`` is the geodesic distance [m] to the goal through cells the robot's centre may occupy
-    (cost below inscribed); blocked cells get the largest finite value plus their straight distance, so the
-    field still slopes towards the goal. ``theta_path`` is stored as its cosine and sine, which interpolate.
+    ``cost_to_go`` is the geodesic distance [m] to the goal through the corridor's cells that the robot's
+    centre may occupy (cost below inscribed), see :func:`_corridor_geodesic`. ``theta_path`` (towards the
+    lookahead target on the corridor's guide) is stored as its cosine and sine, which interpolate.
     """
     grid = costmap.grid
     obstacle_distance = ndimage.distance_transform_edt(~costmap.occupied) * grid.resolution
@@ -79,26 +79,33 @@ def corridor_fields(costmap: Costmap, corridor: Corridor, goal, weights: Corrido
     goal_cell = grid.to_cell(goal)
     if not grid.contains(goal_cell):
         raise InputError(f"goal {tuple(goal)} is off the map {grid.extent}")
-    passable = np.where(costmap.costs < INSCRIBED, 1.0, np.inf)
-    passable[goal_cell[0], goal_cell[1]] = 1.0
-    geodesic, _ = MCP_Geometric(passable).find_costs([tuple(int(v) for v in goal_cell)])
-    geodesic = geodesic * grid.resolution
+    cost_to_go = _corridor_geodesic(costmap, corridor, goal_cell)
     x, y = grid.centres()
-    straight = np.hypot(x - goal[0], y - goal[1])
-    finite = np.isfinite(geodesic)
-    top = float(geodesic[finite].max()) if finite.any() else 0.0
-    cost_to_go = np.where(finite, geodesic, top + straight)
-    # theta_path at every cell: the direction from the cell to the lookahead target of its nearest path point
-    path = corridor.path
-    steps = np.hypot(*np.diff(path, axis=0).T)
-    along = np.concatenate([[0.0], np.cumsum(steps)])
-    target_index = np.searchsorted(along, along + weights.lookahead).clip(max=len(path) - 1)
-    _, nearest = _nearest_path_point(x, y, path)
-    target = path[target_index[nearest]]
+    # theta_path at every cell: the direction from the cell to the lookahead target of its nearest guide point
+    guide = corridor.guide
+    _, nearest = _nearest_path_point(x, y, guide)
+    target = guide[corridor.guide_targets(weights.lookahead)[nearest]]
     theta = np.arctan2(target[..., 1] - y, target[..., 0] - x)
     at_goal = np.hypot(target[..., 0] - x, target[..., 1] - y) < 1e-6
     theta = np.where(at_goal, 0.0, theta)
     return np.stack([corridor.normalized, lethal, cost_to_go, np.cos(theta), np.sin(theta)]).astype(np.float32)
+
+
+def _corridor_geodesic(costmap: Costmap, corridor: Corridor, goal_cell) -> np.ndarray:
+    """The distance [m] to the goal cell along free space *inside the corridor* ``(rows, cols)``.
+
+    Restricting it to the corridor keeps it in step with C9, C10 and C11: a shorter way round the other side
+    of an obstacle would otherwise pull the object out of the corridor the other terms hold it in, and the
+    two stall against each other. Cells outside the corridor (or where the robot's centre may not be) take
+    the value of the nearest cell inside plus the straight distance to it, so the field still slopes back.
+    """
+    resolution = costmap.grid.resolution
+    inside = (corridor.normalized <= 1.0) & (costmap.costs < INSCRIBED)
+    inside[goal_cell[0], goal_cell[1]] = True
+    geodesic, _ = MCP_Geometric(np.where(inside, 1.0, np.inf)).find_costs([tuple(int(v) for v in goal_cell)])
+    reached = np.isfinite(geodesic)
+    gap, (rows, cols) = ndimage.distance_transform_edt(~reached, return_indices=True)
+    return (geodesic[rows, cols] + gap) * resolution
 
 
 def _nearest_path_point(x: np.ndarray, y: np.ndarray, path: np.ndarray, chunk: int = 64):

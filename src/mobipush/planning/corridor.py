@@ -5,12 +5,17 @@ edge, the map's border included).
 The corridor is the union of the circles; the normalised corridor is ``M(p) = min_i |p - c_i| / r_i``: 0 on
 the path, 1 at the corridor's edge, larger outside. ``theta_path`` is the direction from the object to an
 intermediate target a lookahead further along the path, which the controller's C11 term turns the object to.
+
+The Voronoi path keeps the most clearance but zigzags (it joins the start to the Voronoi grid by the shortest
+segment, and follows the grid's kinks); a heading taken from it swings by tens of degrees within a metre. The
+targets are therefore taken on the *guide*: the same path pulled taut while it stays within the inner part of
+the corridor (``M <= guide_limit``), so it keeps clear of obstacles and turns only where the corridor does.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import ndimage
@@ -29,12 +34,19 @@ class Corridor:
         radii: ``(N,)`` circle radius at each path point [m].
         grid: the grid of ``normalized``.
         normalized: ``(rows, cols)`` float32: ``M`` at the cell centres.
+        guide: ``(G, 2)`` the path pulled taut inside the corridor (module docstring), one point per cell
+            length; :meth:`target` and :meth:`theta_path` follow it. Default: ``path``.
     """
 
     path: np.ndarray
     radii: np.ndarray
     grid: GridSpec
     normalized: np.ndarray
+    guide: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.guide is None:
+            object.__setattr__(self, "guide", self.path)
 
     def normalized_at(self, xy) -> np.ndarray:
         """``M`` at points ``xy (..., 2)``, bilinear between cell centres (clamped at the map's edge)."""
@@ -53,17 +65,19 @@ class Corridor:
         """The index of the path point nearest to ``xy (2,)``."""
         return int(np.argmin(np.hypot(*(self.path - np.asarray(xy, dtype=float)).T)))
 
+    def guide_targets(self, lookahead: float) -> np.ndarray:
+        """For each guide point, the index of the guide point ``lookahead`` metres further on ``(G,)``."""
+        along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(self.guide, axis=0).T))])
+        return np.searchsorted(along, along + lookahead).clip(max=len(self.guide) - 1)
+
     def remaining_length(self, index: int) -> float:
         """Path length from point ``index`` to the goal [m]."""
         return float(np.hypot(*np.diff(self.path[index:], axis=0).T).sum())
 
     def target(self, xy, lookahead: float) -> np.ndarray:
-        """The intermediate target ``(2,)``: the path point ``lookahead`` metres on from the one nearest ``xy``."""
-        i = self.nearest_index(xy)
-        steps = np.hypot(*np.diff(self.path[i:], axis=0).T)
-        along = np.cumsum(steps)
-        j = i + int(np.searchsorted(along, lookahead)) + 1 if len(along) else i
-        return self.path[min(j, len(self.path) - 1)]
+        """The intermediate target ``(2,)``: the guide point ``lookahead`` metres on from the one nearest ``xy``."""
+        i = int(np.argmin(np.hypot(*(self.guide - np.asarray(xy, dtype=float)).T)))
+        return self.guide[self.guide_targets(lookahead)[i]]
 
     def theta_path(self, xy, lookahead: float) -> float:
         """Direction [rad] from ``xy`` to :meth:`target`."""
@@ -82,7 +96,34 @@ def normalized_corridor(grid: GridSpec, path: np.ndarray, radii: np.ndarray, chu
     return best.astype(np.float32)
 
 
-def build_corridor(costmap: Costmap, path: np.ndarray, min_radius: float = 0.05, spacing: float | None = None) -> Corridor:
+def taut_path(path: np.ndarray, inside) -> np.ndarray:
+    """``path (N, 2)`` with every corner cut that ``inside`` allows: greedily from the start, the farthest
+    point whose straight segment has all its samples (one per half cell) ``inside(points (S, 2)) -> (S,) bool``.
+    Returns the kept corners ``(C, 2)``, first and last point included."""
+    path = np.asarray(path, dtype=float)
+    corners, i = [path[0]], 0
+    while i < len(path) - 1:
+        j = len(path) - 1
+        while j > i + 1:
+            length = float(np.hypot(*(path[j] - path[i])))
+            t = np.linspace(0.0, 1.0, max(2, int(length / 0.025) + 1))[:, None]
+            if np.all(inside(path[i] + t * (path[j] - path[i]))):
+                break
+            j -= 1
+        corners.append(path[j])
+        i = j
+    return np.asarray(corners)
+
+
+def resample(points: np.ndarray, spacing: float) -> np.ndarray:
+    """A polyline ``(C, 2)`` resampled at ``spacing`` [m] along it (its ends kept) ``(S, 2)``."""
+    along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(points, axis=0).T))])
+    s = np.append(np.arange(0.0, along[-1], spacing), along[-1])
+    return np.stack([np.interp(s, along, points[:, 0]), np.interp(s, along, points[:, 1])], axis=-1)
+
+
+def build_corridor(costmap: Costmap, path: np.ndarray, min_radius: float = 0.05, spacing: float | None = None,
+                   guide_limit: float = 0.5) -> Corridor:
     """Fit circles along ``path`` ``(N, 2)`` on ``costmap`` and build the corridor.
 
     Args:
@@ -90,6 +131,7 @@ def build_corridor(costmap: Costmap, path: np.ndarray, min_radius: float = 0.05,
         path: from :func:`~mobipush.planning.voronoi.plan_path`.
         min_radius: circles never shrink below this [m] (a path that grazes an obstacle keeps a corridor).
         spacing: keep circles this far apart along the path [m] (default: one cell).
+        guide_limit: the guide (:class:`Corridor`) stays where ``M <= guide_limit``.
     """
     path = np.asarray(path, dtype=float)
     if path.ndim != 2 or path.shape[1] != 2 or len(path) < 2 or not np.all(np.isfinite(path)):
@@ -106,7 +148,9 @@ def build_corridor(costmap: Costmap, path: np.ndarray, min_radius: float = 0.05,
         if np.hypot(*(path[i] - path[keep[-1]])) >= spacing or i == len(path) - 1:
             keep.append(i)
     path, radii = path[keep], radii[keep]
-    return Corridor(path, radii, costmap.grid, normalized_corridor(costmap.grid, path, radii))
+    corridor = Corridor(path, radii, costmap.grid, normalized_corridor(costmap.grid, path, radii))
+    corners = taut_path(path, lambda points: corridor.normalized_at(points) <= guide_limit)
+    return replace(corridor, guide=resample(corners, spacing))
 
 
 def scene_grid(bounds: tuple[float, float, float, float], resolution: float = 0.05, margin: float = 0.3) -> GridSpec:

@@ -57,7 +57,10 @@ def plot_planning(path: str | Path, costmap: Costmap, voronoi: VoronoiGraph, cor
                    origin="lower", extent=extent, cmap="gray", vmin=0, vmax=1)
     for (cx, cy), r in zip(corridor.path[::6], corridor.radii[::6]):
         axes[3].add_patch(plt.Circle((cx, cy), r, fill=False, lw=0.5, color="tab:blue", alpha=0.6))
-    axes[3].plot(corridor.path[:, 0], corridor.path[:, 1], "-", color="tab:blue", lw=1)
+    axes[3].plot(corridor.path[:, 0], corridor.path[:, 1], "-", color="tab:blue", lw=1, label="A* path")
+    axes[3].plot(corridor.guide[:, 0], corridor.guide[:, 1], "--", color="tab:purple", lw=1.5,
+                 label="guide (targets, theta_path)")
+    axes[3].legend(loc="upper left", fontsize=7)
     _frame(axes[3], costmap, "4. pushing corridor (circles, grey: inside)", start, goal)
     image = axes[4].imshow(np.minimum(corridor.normalized, 2.0), origin="lower", extent=extent, cmap="viridis",
                            vmin=0, vmax=2)
