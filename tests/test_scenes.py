@@ -7,11 +7,12 @@ from mobipush.scenes import OBSTACLE_TIMEOUT, SHIPPED_SCENES, Obstacle, SceneErr
 
 
 def test_shipped_scenes_load_with_their_goals_and_limits():
-    turn, detour, lab = (load_scene(name) for name in SHIPPED_SCENES)
+    turn, detour, gap, lab = (load_scene(name) for name in SHIPPED_SCENES)
     assert turn.goals == ((7.5, 3.5),) and turn.limits == "sim" and len(turn.obstacles) == 2
+    assert gap.goals == turn.goals and len(gap.obstacles) == 2 and not gap.walled
     assert detour.goals == ((5.5, 0.0),) and detour.walled and len(detour.obstacles) == 1 + 4
     assert lab.goals == ((5.5, 0.0), (5.5, 2.0)) and lab.limits == "real"
-    assert all(s.timeout == OBSTACLE_TIMEOUT for s in (turn, detour, lab))
+    assert all(s.timeout == OBSTACLE_TIMEOUT for s in (turn, detour, gap, lab))
 
 
 def test_walls_enclose_the_bounds():

@@ -170,7 +170,7 @@ def push(
 
 @app.command()
 def plan(
-    scene: Annotated[str, typer.Option(help="Shipped scene (clutter-turn, clutter-detour, lab) or a scene TOML file.")],
+    scene: Annotated[str, typer.Option(help="Shipped scene (clutter-turn, clutter-detour, clutter-gap, lab) or a scene TOML file.")],
     plot: Annotated[Path, typer.Option(help="Write Figure 4.2's five panels here (PNG).")],
     goal: Annotated[str | None, typer.Option(help="Goal X,Y of the object [m] (default: the scene's first).")] = None,
     from_scan: Annotated[bool, typer.Option("--from-scan", help="Map from the robot's LiDAR scan, not the scene.")] = False,

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 from scipy import ndimage
+from scipy.spatial import cKDTree
 from skimage.graph import MCP_Geometric
 
 from mobipush.control.push_cost import PushCost, PushCostWeights
@@ -108,17 +109,10 @@ def _corridor_geodesic(costmap: Costmap, corridor: Corridor, goal_cell) -> np.nd
     return (geodesic[rows, cols] + gap) * resolution
 
 
-def _nearest_path_point(x: np.ndarray, y: np.ndarray, path: np.ndarray, chunk: int = 64):
-    best = np.full(x.shape, np.inf)
-    index = np.zeros(x.shape, dtype=int)
-    for start in range(0, len(path), chunk):
-        c = path[start:start + chunk]
-        d = np.hypot(x[..., None] - c[:, 0], y[..., None] - c[:, 1])
-        i = d.argmin(axis=-1)
-        dmin = np.take_along_axis(d, i[..., None], axis=-1)[..., 0]
-        better = dmin < best
-        best[better], index[better] = dmin[better], start + i[better]
-    return best, index
+def _nearest_path_point(x: np.ndarray, y: np.ndarray, path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distance to and index of the nearest point of ``path (N, 2)`` for every ``(x, y)`` (a k-d tree query)."""
+    distance, index = cKDTree(path).query(np.stack([x.ravel(), y.ravel()], axis=-1))
+    return distance.reshape(x.shape), index.reshape(x.shape)
 
 
 class FieldSampler:

@@ -85,15 +85,22 @@ class Corridor:
         return float(math.atan2(t[1], t[0]))
 
 
-def normalized_corridor(grid: GridSpec, path: np.ndarray, radii: np.ndarray, chunk: int = 64) -> np.ndarray:
-    """``M = min_i |p - c_i| / r_i`` at every cell centre ``(rows, cols)`` float32."""
-    x, y = grid.centres()
-    best = np.full(grid.shape, np.inf, dtype=np.float64)
+def normalized_corridor(grid: GridSpec, path: np.ndarray, radii: np.ndarray, chunk: int = 32) -> np.ndarray:
+    """``M = min_i |p - c_i| / r_i`` at every cell centre ``(rows, cols)`` float32.
+
+    The squared distance separates into a row and a column part, so a chunk of circles costs one broadcast
+    add ``(C, rows, 1) + (C, 1, cols)``; the square root is taken once, of the minimum.
+    """
+    rows, cols = grid.shape
+    xs = grid.origin[0] + (np.arange(cols) + 0.5) * grid.resolution
+    ys = grid.origin[1] + (np.arange(rows) + 0.5) * grid.resolution
+    best = np.full(grid.shape, np.inf, dtype=np.float32)
     for start in range(0, len(path), chunk):
-        c, r = path[start:start + chunk], radii[start:start + chunk]
-        d = np.hypot(x[..., None] - c[:, 0], y[..., None] - c[:, 1]) / r
-        np.minimum(best, d.min(axis=-1), out=best)
-    return best.astype(np.float32)
+        c, r2 = path[start:start + chunk], radii[start:start + chunk] ** 2
+        dx2 = ((xs[None, :] - c[:, 0:1]) ** 2 / r2[:, None]).astype(np.float32)[:, None, :]
+        dy2 = ((ys[None, :] - c[:, 1:2]) ** 2 / r2[:, None]).astype(np.float32)[:, :, None]
+        np.minimum(best, (dx2 + dy2).min(axis=0), out=best)
+    return np.sqrt(best)
 
 
 def taut_path(path: np.ndarray, inside) -> np.ndarray:
