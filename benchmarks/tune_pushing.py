@@ -55,7 +55,7 @@ def run_case(overrides: dict[str, dict], goal: tuple[float, float], seed: int, s
     from mobipush.experiments import run_episode
     from mobipush.experiments.suites import load_suite
     from mobipush.models import default_model
-    from mobipush.planning import Costmap, scene_grid
+    from mobipush.planning import scene_costmap
     from mobipush.scenes import load_scene
 
     torch.set_num_threads(1)
@@ -64,8 +64,7 @@ def run_case(overrides: dict[str, dict], goal: tuple[float, float], seed: int, s
     planner, scenario, protocol, limits = None, None, None, "sim"
     if scene is not None:
         spec, suite = load_scene(scene), load_suite(scene)
-        costmap = Costmap.from_rectangles(scene_grid(spec.bounds), spec.obstacles)
-        planner = CorridorPlanner(costmap, weights, CorridorWeights(**overrides["corridor"]))
+        planner = CorridorPlanner(scene_costmap(spec), weights, CorridorWeights(**overrides["corridor"]))
         scenario, protocol, limits = suite.scenario("box"), suite.protocol(), suite.limits
     pushing = PushingConfig(weights=weights, limits=limits, **overrides["pushing"])
     controller = PushingMPPI(default_model(), default_mppi_config(seed=seed, **overrides["mppi"]), pushing,

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from mobipush.errors import InputError
 from mobipush.scenes import OBSTACLE_TIMEOUT, SHIPPED_SCENES, Obstacle, SceneError, load_scene, walls
 
 
@@ -98,3 +99,26 @@ def test_bench_mppi_times_the_corridor_terms_beside_the_free_step():
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout.strip().splitlines()[-1])
     assert result["corridor_ms_per_step"] > 0 and result["corridor_over_free"] > 0
+
+
+def test_a_start_that_collides_is_redrawn_from_the_same_seed():
+    from mobipush.core.state import sample_initial_condition
+    from mobipush.experiments.episode import collision_free_start
+    from mobipush.world import Scenario, World
+
+    world = World(Scenario(obstacles=(Obstacle((-0.7, 0.75), (0.6, 0.3)),)))  # beside the robot's start
+
+    def collides(init) -> bool:
+        state = world.reset(goal=(3.0, 0.0), robot_angle=init.robot_angle, object_angle=init.object_angle,
+                            contact_offset=init.contact_offset, seed=0)
+        return state.robot_collision or state.object_collision
+
+    plain = {seed: sample_initial_condition(seed, world.spec.face_length) for seed in (0, 2)}
+    assert not collides(plain[0]) and collides(plain[2])  # seed 2's first draw puts the chassis on the obstacle
+    assert collision_free_start(world, (3.0, 0.0), 0) == plain[0]  # a free start is kept as drawn
+    redrawn = collision_free_start(world, (3.0, 0.0), 2)
+    assert redrawn != plain[2] and not collides(redrawn)
+    assert collision_free_start(world, (3.0, 0.0), 2) == redrawn  # the same seed, the same redraw
+    blocked = World(Scenario(obstacles=(Obstacle((-0.7, 0.0), (0.4, 2.0)),)))  # the robot's start is inside it
+    with pytest.raises(InputError, match="seed 5: the first 100 Table 4.2 starts all touch an obstacle"):
+        collision_free_start(blocked, (3.0, 0.0), 5)

@@ -142,15 +142,16 @@ def push(
         raise BadInput(f"--samples={samples} must be >= 1")
     from mobipush.core import EpisodeProtocol
 
-    protocol = None
+    protocol = costmap = corridor = None
     obstacles = ()
     if scene is not None:
-        from mobipush.planning import Costmap, plan_path, scene_grid
+        from mobipush.planning import plan_corridor, scene_costmap
         from mobipush.scenes import load_scene
 
         scene_spec = load_scene(scene)
         obstacles, protocol = scene_spec.obstacles, EpisodeProtocol(timeout=scene_spec.timeout)
-        plan_path(Costmap.from_rectangles(scene_grid(scene_spec.bounds), obstacles), (0.0, 0.0), xy)  # reachable?
+        costmap = scene_costmap(scene_spec)
+        corridor = plan_corridor(costmap, (0.0, 0.0), xy)  # refuses a goal it cannot reach before anything moves
     scenario = Scenario(obj=obj, limits=limits, obstacles=obstacles)
     registry = default_registry()
     if controller not in registry.names(pushing=True):
@@ -162,15 +163,15 @@ def push(
     if plot is not None:
         from mobipush.experiments.plots import plot_episodes
 
-        corridor = getattr(getattr(ctrl, "planner", None), "corridor", None)
         plot_episodes([result], scenario.object_spec, plot, title=f"{controller}, seed {seed}"
-                      + (f", scene {scene}" if scene else ""), obstacles=obstacles, corridor=corridor)
+                      + (f", scene {scene}" if scene else ""), obstacles=obstacles, corridor=corridor, costmap=costmap)
     _report(result.metrics(), as_json)
 
 
 @app.command()
 def plan(
-    scene: Annotated[str, typer.Option(help="Shipped scene (clutter-turn, clutter-detour, clutter-gap, lab) or a scene TOML file.")],
+    scene: Annotated[str, typer.Option(help="Shipped scene (clutter-turn, clutter-detour, clutter-gap, lab) or a "
+                                            "scene TOML file.")],
     plot: Annotated[Path, typer.Option(help="Write Figure 4.2's five panels here (PNG).")],
     goal: Annotated[str | None, typer.Option(help="Goal X,Y of the object [m] (default: the scene's first).")] = None,
     from_scan: Annotated[bool, typer.Option("--from-scan", help="Map from the robot's LiDAR scan, not the scene.")] = False,
@@ -200,13 +201,12 @@ def plan(
     scan_points = unknown = None
     started = time.perf_counter()
     if from_scan:
-        from mobipush.core import sample_initial_condition
+        from mobipush.experiments.episode import collision_free_start
         from mobipush.world import LidarConfig, Scenario, World
 
         world = World(Scenario(obstacles=scene_spec.obstacles, limits=scene_spec.limits, seed=seed))
-        init = sample_initial_condition(seed, world.spec.face_length)
-        state = world.reset(goal=xy, robot_angle=init.robot_angle, object_angle=init.object_angle,
-                            contact_offset=init.contact_offset, seed=seed)
+        collision_free_start(world, xy, seed)
+        state = world.state
         lidar = LidarConfig()
         angles, ranges = world.scan(lidar)
         started = time.perf_counter()
@@ -467,7 +467,8 @@ def train_sac_command(
 
 @app.command()
 def bench(
-    suite: Annotated[str, typer.Option(help="Built-in suite (free, objects, real-profile) or a suite TOML file.")] = "free",
+    suite: Annotated[str, typer.Option(help="Built-in suite (free, objects, real-profile, clutter-turn, clutter-detour), "
+                                            "suite group (obstacles: Table 5.3) or a suite TOML file.")] = "free",
     controllers: Annotated[str | None, typer.Option(help="Comma-separated controllers, e.g. mppi,adaptive.")] = None,
     seeds: Annotated[int | None, typer.Option(help="Seeds per goal, object and controller.")] = None,
     goals: Annotated[str | None, typer.Option(help='Goals, e.g. "3,0 2,1".')] = None,
@@ -479,20 +480,22 @@ def bench(
     """Run an experiment suite (resumable) and write episodes.csv, summary.md/json and figures."""
     import os
 
-    from mobipush.experiments import load_suite, report_suite, run_suite
+    from mobipush.experiments import BUILTIN_GROUPS, load_suite, report_group, report_suite, run_group, run_suite
 
-    config = load_suite(suite).with_overrides(
+    grouped = suite in BUILTIN_GROUPS
+    config = (BUILTIN_GROUPS[suite] if grouped else load_suite(suite)).with_overrides(
         seeds=seeds, goals=[_parse_xy(g) for g in goals.split()] if goals else None,
         controllers=[c.strip() for c in controllers.split(",") if c.strip()] if controllers else None)
     if workers is not None and workers < 1:
         raise BadInput(f"--workers={workers} must be >= 1")
     out = out or Path("results") / config.name
+    run, report = (run_group, report_group) if grouped else (run_suite, report_suite)
     with _progress_bar(quiet=as_json) as bar:
         task = bar.add_task(f"suite {config.name}", total=None, info="")
         with _on_interrupt(f"finished episodes are kept in {out}; rerun to continue"):
-            run_suite(config, out, workers=workers or os.cpu_count() or 1,
-                      progress=lambda done, total, key: bar.update(task, completed=done, total=total, info=key))
-    summary = report_suite(config, out, figures=figures)
+            run(config, out, workers=workers or os.cpu_count() or 1,
+                progress=lambda done, total, key: bar.update(task, completed=done, total=total, info=key))
+    summary = report(config, out, figures=figures)
     if as_json:
         _emit_json(summary)
         return
@@ -533,13 +536,12 @@ def bench_mppi_command(
     if scene is not None:
         from mobipush.control.bench import BENCH_GOAL
         from mobipush.control.corridor_planner import CorridorPlanner
-        from mobipush.planning import Costmap, scene_grid
+        from mobipush.planning import scene_costmap
         from mobipush.scenes import load_scene
 
         scene_spec = load_scene(scene)
         goal = scene_spec.goals[0] if scene_spec.goals else BENCH_GOAL
-        planner = CorridorPlanner(Costmap.from_rectangles(scene_grid(scene_spec.bounds), scene_spec.obstacles),
-                                  device=device)
+        planner = CorridorPlanner(scene_costmap(scene_spec), device=device)
         corridor_cost, _ = planner.cost_for((0.0, 0.0), goal)
     result = bench_mppi(samples, horizon, members, device=device, model=ensemble, repeats=repeats,
                         with_pytorch_mppi=not skip_pytorch_mppi, matmul_dtype=matmul_dtype,

@@ -34,8 +34,7 @@ from mobipush.core.protocols import Controller
 from mobipush.errors import InputError
 from mobipush.models.workflow import load_model
 from mobipush.objects import parse_object_spec
-from mobipush.planning.corridor import scene_grid
-from mobipush.planning.costmap import Costmap
+from mobipush.planning.corridor import scene_costmap
 from mobipush.scenes import load_scene
 
 ENTRY_POINT_GROUP = "mobipush.controllers"
@@ -156,8 +155,8 @@ def _planner(request: ControllerRequest, pushing: PushingConfig | None = None) -
     if request.scene is None:
         return None
     scene = load_scene(request.scene)
-    costmap = Costmap.from_rectangles(scene_grid(scene.bounds), scene.obstacles)
-    return CorridorPlanner(costmap, pushing.weights if pushing else None, CorridorWeights(), device=request.device)
+    return CorridorPlanner(scene_costmap(scene), pushing.weights if pushing else None, CorridorWeights(),
+                           device=request.device)
 
 
 def _build_mppi(request: ControllerRequest) -> PushingMPPI:

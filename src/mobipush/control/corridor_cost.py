@@ -50,6 +50,9 @@ class CorridorWeights:
         lookahead: distance along the path of the intermediate target of ``theta_path`` [m].
         object_half_size: the object's half extents ``(along O-x, along O-y)`` [m] (the thesis box: 0.16, 0.24).
         collision_margin: footprint points closer than this to an obstacle cell collide [m].
+        costmap_factor: the cost-to-go is a path length weighted, per cell, by ``1 + costmap_factor *
+            cost / 252`` (as ROS's navfn and global_planner weigh the costmap): the way it prefers keeps clear
+            of obstacles, and a rollout that hugs one is worth less than one on the corridor's middle.
     """
 
     c9_robot_corridor: float = 5.0
@@ -59,6 +62,7 @@ class CorridorWeights:
     lookahead: float = 1.0
     object_half_size: tuple[float, float] = (0.16, 0.24)
     collision_margin: float = 0.05
+    costmap_factor: float = 0.0
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
@@ -80,7 +84,7 @@ def corridor_fields(costmap: Costmap, corridor: Corridor, goal, weights: Corrido
     goal_cell = grid.to_cell(goal)
     if not grid.contains(goal_cell):
         raise InputError(f"goal {tuple(goal)} is off the map {grid.extent}")
-    cost_to_go = _corridor_geodesic(costmap, corridor, goal_cell)
+    cost_to_go = _corridor_geodesic(costmap, corridor, goal_cell, weights.costmap_factor)
     x, y = grid.centres()
     # theta_path at every cell: the direction from the cell to the lookahead target of its nearest guide point
     guide = corridor.guide
@@ -92,8 +96,9 @@ def corridor_fields(costmap: Costmap, corridor: Corridor, goal, weights: Corrido
     return np.stack([corridor.normalized, lethal, cost_to_go, np.cos(theta), np.sin(theta)]).astype(np.float32)
 
 
-def _corridor_geodesic(costmap: Costmap, corridor: Corridor, goal_cell) -> np.ndarray:
-    """The distance [m] to the goal cell along free space *inside the corridor* ``(rows, cols)``.
+def _corridor_geodesic(costmap: Costmap, corridor: Corridor, goal_cell, costmap_factor: float = 0.0) -> np.ndarray:
+    """The distance [m] to the goal cell along free space *inside the corridor* ``(rows, cols)``, each cell's
+    length weighted by ``1 + costmap_factor * cost / 252``.
 
     Restricting it to the corridor keeps it in step with C9, C10 and C11: a shorter way round the other side
     of an obstacle would otherwise pull the object out of the corridor the other terms hold it in, and the
@@ -103,7 +108,8 @@ def _corridor_geodesic(costmap: Costmap, corridor: Corridor, goal_cell) -> np.nd
     resolution = costmap.grid.resolution
     inside = (corridor.normalized <= 1.0) & (costmap.costs < INSCRIBED)
     inside[goal_cell[0], goal_cell[1]] = True
-    geodesic, _ = MCP_Geometric(np.where(inside, 1.0, np.inf)).find_costs([tuple(int(v) for v in goal_cell)])
+    step = 1.0 + costmap_factor * np.minimum(costmap.costs, INSCRIBED - 1) / (INSCRIBED - 1.0)
+    geodesic, _ = MCP_Geometric(np.where(inside, step, np.inf)).find_costs([tuple(int(v) for v in goal_cell)])
     reached = np.isfinite(geodesic)
     gap, (rows, cols) = ndimage.distance_transform_edt(~reached, return_indices=True)
     return (geodesic[rows, cols] + gap) * resolution

@@ -7,6 +7,7 @@ import numpy as np
 from mobipush.control.corridor_cost import CorridorCost, CorridorWeights
 from mobipush.control.inputs import checked_goal
 from mobipush.control.push_cost import PushCostWeights
+from mobipush.errors import InputError
 from mobipush.planning.corridor import Corridor, build_corridor
 from mobipush.planning.costmap import Costmap
 from mobipush.planning.voronoi import VoronoiGraph, plan_path, voronoi_graph
@@ -20,36 +21,62 @@ class CorridorPlanner:
         weights: eq 4.8-4.15's weights.
         corridor_weights: C9-C11 and the collision weight.
         replan_margin: replan once the object's ``M`` exceeds this (1: the corridor's edge).
+        reroute_every: every this many calls (10: once a second at 10 Hz) the way from the object's position
+            is planned afresh ...
+        reroute_gain: ... and taken when it is this much shorter [m] than what is left of the current one: a
+            box that drifts to the other side of an obstacle is pushed round that side (0 turns this off).
         device: where the cost's fields live.
     """
 
     def __init__(self, costmap: Costmap, weights: PushCostWeights | None = None,
-                 corridor_weights: CorridorWeights | None = None, replan_margin: float = 1.0, device: str = "cpu"):
+                 corridor_weights: CorridorWeights | None = None, replan_margin: float = 1.0,
+                 reroute_every: int = 10, reroute_gain: float = 0.5, device: str = "cpu"):
+        if reroute_every < 1 or not (np.isfinite(reroute_gain) and reroute_gain >= 0):
+            raise InputError(f"reroute_every={reroute_every} must be >= 1 and reroute_gain={reroute_gain} >= 0")
         self.costmap = costmap
         self.weights, self.corridor_weights = weights, corridor_weights or CorridorWeights()
         self.replan_margin, self.device = replan_margin, device
+        self.reroute_every, self.reroute_gain = reroute_every, reroute_gain
         self.voronoi: VoronoiGraph = voronoi_graph(costmap)
         self.corridor: Corridor | None = None
         self.cost: CorridorCost | None = None
         self._goal = np.full(2, np.nan)
+        self._calls = 0
         self.replans = 0
+        self.reroutes = 0
 
     def clear(self) -> None:
         """Forget the corridor (a new episode)."""
-        self.corridor, self.cost, self.replans = None, None, 0
+        self.corridor, self.cost, self.replans, self.reroutes, self._calls = None, None, 0, 0, 0
+
+    def _remaining(self, object_xy) -> float:
+        """What is left of the current path from ``object_xy`` [m] (to its nearest point, then along it)."""
+        i = self.corridor.nearest_index(object_xy)
+        return float(np.hypot(*(self.corridor.path[i] - object_xy))) + self.corridor.remaining_length(i)
 
     def corridor_for(self, object_xy, goal) -> tuple[Corridor, bool]:
         """The corridor for pushing from ``object_xy`` to ``goal``, and whether it was (re)planned now: for a new
-        goal, or once the object is outside the corridor by more than ``replan_margin``."""
+        goal, once the object is outside the corridor by more than ``replan_margin``, or when a fresh plan is
+        ``reroute_gain`` shorter than the rest of the current one."""
         goal = np.asarray(goal, dtype=float)
+        object_xy = np.asarray(object_xy, dtype=float)
         stale = self.corridor is None or not np.array_equal(goal, self._goal)
         outside = not stale and float(self.corridor.normalized_at(object_xy)) > self.replan_margin
+        self._calls += 1
+        path = None
         if stale or outside:
-            self.corridor = build_corridor(self.costmap, plan_path(self.costmap, object_xy, goal, self.voronoi))
+            path = plan_path(self.costmap, object_xy, goal, self.voronoi)
+            self.replans += 0 if stale else 1
+        elif self.reroute_gain > 0 and self._calls % self.reroute_every == 0:
+            fresh = plan_path(self.costmap, object_xy, goal, self.voronoi)
+            if float(np.hypot(*np.diff(fresh, axis=0).T).sum()) < self._remaining(object_xy) - self.reroute_gain:
+                path = fresh
+                self.reroutes += 1
+        if path is not None:
+            self.corridor = build_corridor(self.costmap, path)
             self._goal = goal
             self.cost = None
-            self.replans += 0 if stale else 1
-        return self.corridor, stale or outside
+        return self.corridor, path is not None
 
     def cost_for(self, object_xy, goal) -> tuple[CorridorCost, bool]:
         """The cost for pushing from ``object_xy`` to ``goal`` (with :meth:`corridor_for`'s corridor)."""

@@ -1,8 +1,10 @@
 """Experiments: the episode protocol, suites, the parallel resumable runner, reports and figures."""
 
 from mobipush.experiments.episode import EpisodeProtocol, EpisodeResult, path_length, pushing_time, run_episode
+from mobipush.experiments.groups import BUILTIN_GROUPS, SuiteGroup, report_group, run_group
 from mobipush.experiments.runner import EpisodeSpec, episode_specs, load_records, report_suite, run_suite
 from mobipush.experiments.suites import BUILTIN_SUITES, SuiteConfig, load_suite
 
-__all__ = ["BUILTIN_SUITES", "EpisodeProtocol", "EpisodeResult", "EpisodeSpec", "SuiteConfig", "episode_specs",
-           "load_records", "load_suite", "path_length", "pushing_time", "report_suite", "run_episode", "run_suite"]
+__all__ = ["BUILTIN_GROUPS", "BUILTIN_SUITES", "EpisodeProtocol", "EpisodeResult", "EpisodeSpec", "SuiteConfig",
+           "SuiteGroup", "episode_specs", "load_records", "load_suite", "path_length", "pushing_time", "report_group",
+           "report_suite", "run_episode", "run_group", "run_suite"]

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import numpy as np
+
 from mobipush.core.episode import (  # noqa: F401  (re-exported: the protocol's names as before)
     OBSTACLE_PROTOCOL,
     EpisodeProtocol,
@@ -16,12 +18,32 @@ from mobipush.core.episode import (  # noqa: F401  (re-exported: the protocol's 
 from mobipush.core.episode import run_episode as run_loop
 from mobipush.core.protocols import Controller
 from mobipush.core.state import InitialCondition, sample_initial_condition
+from mobipush.errors import InputError
 from mobipush.world import Scenario, World
 
 
 def protocol_for(scenario: Scenario) -> EpisodeProtocol:
     """The default protocol of a scenario: a 90 s timeout when it has obstacles."""
     return OBSTACLE_PROTOCOL if scenario.obstacles else EpisodeProtocol()
+
+
+MAX_START_DRAWS = 100
+"""A seed whose first this many Table 4.2 starts all collide is refused (the scene leaves no room at the start)."""
+
+
+def collision_free_start(world: World, goal, seed: int) -> InitialCondition:
+    """Reset ``world`` to the Table 4.2 start of ``seed``; a start where the robot or the object touches an
+    obstacle is redrawn from the same seed's generator (the first draw is the plain seed's, so scenes without
+    obstacles get the same starts as always)."""
+    rng = np.random.default_rng(int(seed))
+    for _ in range(MAX_START_DRAWS):
+        init = sample_initial_condition(rng, world.spec.face_length)
+        state = world.reset(goal=tuple(goal), robot_angle=init.robot_angle, object_angle=init.object_angle,
+                            contact_offset=init.contact_offset, seed=int(seed))
+        if not (state.robot_collision or state.object_collision):
+            return init
+    raise InputError(f"seed {seed}: the first {MAX_START_DRAWS} Table 4.2 starts all touch an obstacle; "
+                     "leave room around the origin")
 
 
 def run_episode(controller: Controller, goal, seed: int, scenario: Scenario | None = None,
@@ -38,13 +60,17 @@ def run_episode(controller: Controller, goal, seed: int, scenario: Scenario | No
         seed: fixes the initial condition, the world's friction and noise, and the controller's sampling.
         scenario: the world (its seed is replaced by ``seed``).
         protocol: stop rule (default: design.md section 2; 90 s timeout when there are obstacles).
-        initial_condition: overrides the sampled Table 4.2 condition.
+        initial_condition: overrides the sampled Table 4.2 condition (which is redrawn while it collides,
+            :func:`collision_free_start`).
     """
     goal = checked_goal(goal)
     base = scenario or Scenario()
     world = World(replace(base, seed=int(seed)))
-    init = initial_condition or sample_initial_condition(int(seed), world.spec.face_length)
-    world.reset(goal=tuple(goal), robot_angle=init.robot_angle, object_angle=init.object_angle,
-                contact_offset=init.contact_offset, seed=int(seed))
+    if initial_condition is None:
+        collision_free_start(world, goal, int(seed))
+    else:
+        init = initial_condition
+        world.reset(goal=tuple(goal), robot_angle=init.robot_angle, object_angle=init.object_angle,
+                    contact_offset=init.contact_offset, seed=int(seed))
     controller.reset(int(seed))
     return run_loop(world, controller, goal, protocol or protocol_for(base), seed=int(seed), name=name)

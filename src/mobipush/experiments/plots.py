@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -10,24 +10,44 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
 
 from mobipush.experiments.episode import EpisodeResult  # noqa: E402
 from mobipush.figures import save_figure  # noqa: E402
 from mobipush.objects import ObjectSpec, parse_object_spec  # noqa: E402
+from mobipush.planning import Corridor, Costmap, plan_corridor, scene_costmap  # noqa: E402
+from mobipush.scenes import load_scene  # noqa: E402
 from mobipush.world.plot import plot_trajectory  # noqa: E402
 
 _COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink")
 
 
-def plot_episodes(results: Sequence[EpisodeResult], spec: ObjectSpec, path: str | Path, title: str | None = None,
-                  every: int = 15, obstacles: Sequence = (), corridor=None) -> Path:
-    """All episodes on one set of axes: outlines over time, centre paths and goals; with obstacles (and a
-    corridor: its planned path and edge) under them."""
-    fig, ax = plt.subplots(figsize=(9, 6))
+def draw_planning_background(ax: Axes, costmap: Costmap | None = None, corridor: Corridor | None = None,
+                             legend: bool = True) -> None:
+    """The inflated costmap (light grey, darker towards lethal) and the corridor (its edge dashed, the Voronoi
+    path dotted, the guide dash-dotted) under a trajectory."""
+    if costmap is not None:
+        shade = np.where(costmap.costs > 0, 0.06 + 0.22 * costmap.costs / 254.0, 0.0)
+        ax.imshow(np.ma.masked_equal(shade, 0.0), origin="lower", extent=costmap.grid.extent, cmap="Greys",
+                  vmin=0, vmax=1, interpolation="nearest", zorder=0)
     if corridor is not None:
         ax.contour(*corridor.grid.centres(), corridor.normalized, levels=[1.0], colors="tab:gray", linewidths=0.8,
-                   linestyles="dashed")
-        ax.plot(corridor.path[:, 0], corridor.path[:, 1], ":", color="tab:gray", lw=1.2, label="planned path")
+                   linestyles="dashed", zorder=1)
+        ax.plot(corridor.path[:, 0], corridor.path[:, 1], ":", color="tab:gray", lw=1.2, zorder=1,
+                label="planned path" if legend else None)
+        ax.plot(corridor.guide[:, 0], corridor.guide[:, 1], "-.", color="tab:purple", lw=0.9, alpha=0.7, zorder=1,
+                label="guide" if legend else None)
+
+
+def plot_episodes(results: Sequence[EpisodeResult], spec: ObjectSpec, path: str | Path, title: str | None = None,
+                  every: int = 15, obstacles: Sequence = (), corridor: Corridor | None = None,
+                  costmap: Costmap | None = None, corridors: Sequence[Corridor] = ()) -> Path:
+    """All episodes on one set of axes: outlines over time, centre paths and goals; with obstacles, the
+    costmap and the corridor (or one corridor per episode, ``corridors``) under them."""
+    fig, ax = plt.subplots(figsize=(9, 6))
+    draw_planning_background(ax, costmap, corridor)
+    for k, extra in enumerate(corridors):
+        draw_planning_background(ax, None, extra, legend=k == 0 and corridor is None)
     for i, r in enumerate(results):
         label = f"({r.goal[0]:g}, {r.goal[1]:g}): {r.stop_reason}, {r.accuracy:.2f} m, {r.time:.1f} s"
         plot_trajectory(ax, r.robot, r.object, spec, goal=r.goal, every=every, color=_COLOURS[i % len(_COLOURS)],
@@ -40,8 +60,14 @@ def plot_episodes(results: Sequence[EpisodeResult], spec: ObjectSpec, path: str 
     return save_figure(fig, path)
 
 
-def plot_suite_trajectories(records: Sequence[dict], path: str | Path, every: int = 20) -> Path:
-    """Figure 5.3 for a suite: one episode per goal (rows) and controller (columns), for each object.
+Background = Callable[[Axes, dict], Sequence]
+"""Draws what lies under a suite record's trajectory (costmap, corridor) and returns the obstacles to draw."""
+
+
+def plot_suite_trajectories(records: Sequence[dict], path: str | Path, every: int = 20,
+                            background: Background | None = None) -> Path:
+    """Figure 5.3 (or, with a scene's ``background``, Figure 5.4) for a suite: one episode per goal (rows) and
+    controller (columns), for each object.
 
     ``records`` are episode records with a ``trajectory`` (the runner keeps it for the first seed).
     """
@@ -59,8 +85,9 @@ def plot_suite_trajectories(records: Sequence[dict], path: str | Path, every: in
             r = by_key.get((obj, goal, ctrl))
             if r is not None:
                 traj = r["trajectory"]
+                obstacles = background(ax, r) if background is not None else ()
                 plot_trajectory(ax, np.array(traj["robot"]), np.array(traj["object"]), parse_object_spec(obj),
-                                goal=goal, every=every, color=_COLOURS[j % len(_COLOURS)])
+                                goal=goal, every=every, color=_COLOURS[j % len(_COLOURS)], obstacles=obstacles)
                 ax.set_title(f"{ctrl}, {obj}, goal ({goal[0]:g}, {goal[1]:g})\n"
                              f"{r['stop_reason']}, {r['accuracy']:.2f} m, {r['time']:.1f} s", fontsize=8)
             ax.set_aspect("equal")
@@ -97,10 +124,31 @@ def plot_suite_distributions(records: Sequence[dict], path: str | Path) -> Path:
             ax.set_ylabel("accuracy [m]" if metric == "accuracy" else "pushing time [s]")
             ax.set_title(f"{obj}: {metric} per goal (successful episodes)", fontsize=9)
             ax.grid(alpha=0.3, axis="y")
-            ax.legend(fontsize=8)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=8)
     fig.tight_layout()
     return save_figure(fig, path)
 
 
 def _controller_order(name: str) -> tuple[int, str]:
     return ({"mppi": 0, "adaptive": 1, "sac": 2}.get(name, 9), name)
+
+
+def scene_background(scene: str, start=(0.0, 0.0)) -> Background:
+    """A :data:`Background` for the records of a scene's suite: its costmap, and the corridor planned from
+    ``start`` (the object's start) to each record's goal, as the controller first planned it."""
+    spec = load_scene(scene)
+    costmap = scene_costmap(spec)
+    corridors: dict[tuple[float, float], Corridor] = {}
+
+    def draw(ax: Axes, record: dict) -> Sequence:
+        goal = tuple(record["goal"])
+        if goal not in corridors:
+            corridors[goal] = plan_corridor(costmap, start, goal)
+        draw_planning_background(ax, costmap, corridors[goal], legend=False)
+        x0, x1, y0, y1 = costmap.grid.extent
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+        return spec.obstacles
+
+    return draw

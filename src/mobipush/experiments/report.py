@@ -25,7 +25,7 @@ from scipy.stats import wilcoxon
 
 from mobipush.data.dataset import atomic_write_bytes
 
-CSV_FIELDS = ("suite", "object", "goal_x", "goal_y", "controller", "seed", "success", "success_at_0_2",
+CSV_FIELDS = ("suite", "scene", "object", "goal_x", "goal_y", "controller", "seed", "success", "success_at_0_2",
               "success_at_0_1", "accuracy", "time", "path_length_object", "path_length_robot", "stop_reason")
 METRICS = ("accuracy", "time", "path_length_object", "path_length_robot")
 REFERENCE = "mppi"

@@ -28,7 +28,7 @@ from mobipush.core.parallel import parallel_map
 from mobipush.core.protocols import Controller
 from mobipush.errors import InputError
 from mobipush.experiments.episode import run_episode
-from mobipush.experiments.plots import plot_suite_distributions, plot_suite_trajectories
+from mobipush.experiments.plots import plot_suite_distributions, plot_suite_trajectories, scene_background
 from mobipush.experiments.report import write_report
 from mobipush.experiments.suites import SuiteConfig
 from mobipush.registry import ControllerRegistry, ControllerRequest, default_registry
@@ -95,7 +95,7 @@ def run_one(suite: SuiteConfig, spec: EpisodeSpec, keep_trajectory: bool, cache:
     cache = cache or ControllerCache(suite)
     result = run_episode(cache.controller(spec), spec.goal, spec.seed, suite.scenario(spec.obj), suite.protocol(),
                          name=spec.controller)
-    record = {"suite": suite.name, "object": spec.obj, **result.metrics(),
+    record = {"suite": suite.name, "scene": suite.scene, "object": spec.obj, **result.metrics(),
               "settings": cache.settings(spec.controller, spec.obj)}
     if keep_trajectory:
         record["trajectory"] = {"robot": np.round(result.robot, 5).tolist(),
@@ -241,7 +241,8 @@ def report_suite(suite: SuiteConfig, out: str | Path, figures: bool = True) -> d
     summary = write_report(suite.name, records, out)
     if figures:
         if any("trajectory" in r for r in records):
-            plot_suite_trajectories(records, out / "trajectories.png")
+            background = scene_background(suite.scene) if suite.scene is not None else None
+            plot_suite_trajectories(records, out / "trajectories.png", background=background)
         plot_suite_distributions(records, out / "distributions.png")
     summary["complete"] = len(records) == len(episode_specs(suite))
     return summary

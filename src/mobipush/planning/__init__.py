@@ -1,7 +1,14 @@
 """Obstacle-aware planning (section 4.1.3), without the simulator: grids, costmap_2d costmaps, the
 generalized Voronoi diagram with A*, and the pushing corridor."""
 
-from mobipush.planning.corridor import Corridor, build_corridor, normalized_corridor, scene_grid
+from mobipush.planning.corridor import (
+    Corridor,
+    build_corridor,
+    normalized_corridor,
+    plan_corridor,
+    scene_costmap,
+    scene_grid,
+)
 from mobipush.planning.costmap import (
     INSCRIBED,
     LETHAL,
@@ -19,4 +26,5 @@ from mobipush.planning.voronoi import PlanningError, VoronoiGraph, plan_path, vo
 
 __all__ = ["INSCRIBED", "LETHAL", "UNKNOWN", "Corridor", "Costmap", "GridSpec", "InflationConfig", "PlanningError",
            "VoronoiGraph", "build_corridor", "clearance", "inflate", "normalized_corridor", "occupancy_from_scan",
-           "plan_path", "rasterize_rectangles", "scene_grid", "to_occupancy_grid", "voronoi_graph"]
+           "plan_corridor", "plan_path", "rasterize_rectangles", "scene_costmap", "scene_grid", "to_occupancy_grid",
+           "voronoi_graph"]

@@ -23,6 +23,7 @@ from scipy import ndimage
 from mobipush.errors import InputError
 from mobipush.planning.costmap import Costmap, clearance
 from mobipush.planning.grid import GridSpec
+from mobipush.planning.voronoi import VoronoiGraph, plan_path
 
 
 @dataclass(frozen=True)
@@ -158,6 +159,16 @@ def build_corridor(costmap: Costmap, path: np.ndarray, min_radius: float = 0.05,
     corridor = Corridor(path, radii, costmap.grid, normalized_corridor(costmap.grid, path, radii))
     corners = taut_path(path, lambda points: corridor.normalized_at(points) <= guide_limit)
     return replace(corridor, guide=resample(corners, spacing))
+
+
+def scene_costmap(scene, resolution: float = 0.05) -> Costmap:
+    """The inflated costmap of a :class:`~mobipush.scenes.Scene`'s obstacle rectangles on :func:`scene_grid`."""
+    return Costmap.from_rectangles(scene_grid(scene.bounds, resolution), scene.obstacles)
+
+
+def plan_corridor(costmap: Costmap, start, goal, voronoi: VoronoiGraph | None = None) -> Corridor:
+    """Costmap to corridor in one call: the Voronoi path from ``start`` to ``goal`` and its corridor."""
+    return build_corridor(costmap, plan_path(costmap, start, goal, voronoi))
 
 
 def scene_grid(bounds: tuple[float, float, float, float], resolution: float = 0.05, margin: float = 0.3) -> GridSpec:
