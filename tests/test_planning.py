@@ -161,6 +161,52 @@ def test_corridor_along_a_planned_path_stays_in_free_space():
     assert corridor.normalized_at(corridor.path).max() < 0.15  # 0 on the path, to the grid's interpolation
 
 
+def test_the_guide_pulls_the_path_taut_inside_the_corridor():
+    from mobipush.planning.corridor import resample, taut_path
+
+    # an L-shaped polyline whose corner may be cut only where the region allows
+    zigzag = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    assert taut_path(zigzag, lambda p: np.ones(len(p), bool)).tolist() == [[0.0, 0.0], [1.0, 1.0]]
+    kept = taut_path(zigzag, lambda p: p[:, 1] <= 1.0 - p[:, 0] + 0.5)  # the corner cannot be cut all the way
+    assert len(kept) == 3 and kept[0].tolist() == [0.0, 0.0] and kept[-1].tolist() == [1.0, 1.0]
+    line = resample(np.array([[0.0, 0.0], [1.0, 0.0]]), 0.3)
+    assert line[:, 0] == pytest.approx([0.0, 0.3, 0.6, 0.9, 1.0]) and np.all(line[:, 1] == 0)
+    costmap = Costmap.from_rectangles(ROOM, [BLOCK], SMALL_ROBOT)
+    corridor = build_corridor(costmap, plan_path(costmap, (0.3, 0.3), (2.7, 0.3)))
+    guide_length = np.hypot(*np.diff(corridor.guide, axis=0).T).sum()
+    assert guide_length < corridor.remaining_length(0) - 0.2  # the zigzags of the Voronoi path are gone
+    assert corridor.normalized_at(corridor.guide).max() <= 0.5 + 0.05  # and it keeps to the corridor's middle
+    assert corridor.guide[0] == pytest.approx([0.3, 0.3]) and corridor.guide[-1] == pytest.approx([2.7, 0.3])
+    target = corridor.target((0.3, 0.3), 0.5)
+    assert np.hypot(*(target - [0.3, 0.3])) == pytest.approx(0.5, abs=0.06)  # 0.5 m along the guide
+
+
+def test_the_planner_reroutes_round_the_other_side_and_keeps_its_corridor_where_it_cannot_plan():
+    from mobipush.control.corridor_planner import CorridorPlanner
+
+    grid = GridSpec((0.0, -1.5), 0.05, (60, 80))  # 4 x 3 m, a post in the middle: two equal ways round it
+    costmap = Costmap.from_rectangles(grid, [Box((2.0, 0.0), (0.4, 0.4))], SMALL_ROBOT)
+    planner = CorridorPlanner(costmap, reroute_every=3, reroute_gain=0.3)
+    goal = (3.6, 0.0)
+    first, planned = planner.corridor_for((0.4, 0.0), goal)
+    assert planned and planner.replans == 0
+    side = np.sign(first.path[np.abs(first.path[:, 0] - 2.0) < 0.1, 1].mean())
+    other = (1.3, -side * 0.6)  # the object has drifted to the other side of the post, inside the corridor
+    assert first.contains(other)
+    for _ in range(2):
+        kept, planned = planner.corridor_for(other, goal)  # only every third call looks for a better way
+        assert kept is first and not planned
+    rerouted, planned = planner.corridor_for(other, goal)
+    assert planned and planner.reroutes == 1
+    assert np.sign(rerouted.path[np.abs(rerouted.path[:, 0] - 2.0) < 0.1, 1].mean()) == -side
+    stuck = (2.0, side * 0.27)  # out of the new corridor, in the post's inscribed inflation: no plan from here
+    assert not rerouted.contains(stuck)
+    kept, planned = planner.corridor_for(stuck, goal)
+    assert kept is rerouted and not planned and planner.failed_replans == 1  # the corridor stays
+    with pytest.raises(InputError, match="reroute_every"):
+        CorridorPlanner(costmap, reroute_every=0)
+
+
 def test_a_laser_scan_marks_returns_clears_beams_and_leaves_the_rest_unknown():
     from mobipush.planning import occupancy_from_scan
 
@@ -233,3 +279,27 @@ def test_corridor_cost_terms_by_hand():
     assert cost.running_cost(batch, torch.zeros(3, 4, 2)).shape == (3, 4)
     with pytest.raises(InputError, match="one goal"):
         cost.set_goal((1.0, 1.0))
+
+
+def test_the_cost_to_go_runs_inside_the_corridor_and_weighs_the_costmap():
+    from mobipush.control.corridor_cost import corridor_fields
+    from mobipush.planning.corridor import Corridor, normalized_corridor
+
+    grid = GridSpec((0.0, -1.5), 0.05, (60, 80))
+    costmap = Costmap.from_rectangles(grid, [Box((2.0, 0.0), (0.4, 0.4))], SMALL_ROBOT)
+    # a corridor hand-made round the post's top only: the way below is as short but outside the corridor
+    path = np.array([[0.4, 0.0], [2.0, 0.8], [3.6, 0.0]])
+    path = np.concatenate([np.linspace(path[0], path[1], 40), np.linspace(path[1], path[2], 40)[1:]])
+    radii = np.full(len(path), 0.5)
+    corridor = Corridor(path, radii, grid, normalized_corridor(grid, path, radii))
+    to_go = corridor_fields(costmap, corridor, (3.6, 0.0), CorridorWeights())[2]
+    row = lambda y: grid.to_cell((2.0, y))[0]  # noqa: E731
+    col = grid.to_cell((2.0, 0.0))[1]
+    over, under = to_go[row(0.8), col], to_go[row(-0.8), col]
+    # along the corridor, in the grid's 8-neighbour metric: 1.6 + (sqrt(2) - 1) 0.8 = 1.93 m (straight: 1.79 m)
+    assert over == pytest.approx(1.6 + (math.sqrt(2) - 1) * 0.8, abs=0.05)
+    assert under > over + 0.1  # below the post is outside: the nearest corridor cell's value plus the way to it
+    weighted = corridor_fields(costmap, corridor, (3.6, 0.0), CorridorWeights(costmap_factor=3.0))[2]
+    assert weighted[row(0.8), col] == pytest.approx(over)  # its way to the goal crosses no inflated cell
+    near = row(0.4)  # 0.2 m above the post's edge, in its inflation (inside the corridor)
+    assert 0 < costmap.costs[near, col] < INSCRIBED and weighted[near, col] > to_go[near, col] + 0.05

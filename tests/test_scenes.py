@@ -122,3 +122,44 @@ def test_a_start_that_collides_is_redrawn_from_the_same_seed():
     blocked = World(Scenario(obstacles=(Obstacle((-0.7, 0.0), (0.4, 2.0)),)))  # the robot's start is inside it
     with pytest.raises(InputError, match="seed 5: the first 100 Table 4.2 starts all touch an obstacle"):
         collision_free_start(blocked, (3.0, 0.0), 5)
+
+
+def test_the_obstacles_group_runs_both_scenes_and_reports_them_beside_the_thesis(tmp_path):
+    import csv
+    import json
+
+    from _cli import run_cli
+
+    from mobipush.experiments import BUILTIN_GROUPS, BUILTIN_SUITES, SuiteConfig, SuiteGroup
+
+    out = tmp_path / "obstacles"
+    proc = run_cli("bench", "--suite", "obstacles", "--seeds", "1", "--controllers", "adaptive", "--out", str(out),
+                   "--workers", "1", "--json")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert summary["episodes"] == 2 and summary["complete"]
+    for member in ("clutter-turn", "clutter-detour"):
+        assert len(list((out / member / "episodes").glob("*.json"))) == 1  # each scene resumable on its own
+    rows = list(csv.DictReader((out / "episodes.csv").open()))
+    assert sorted(r["scene"] for r in rows) == ["clutter-detour", "clutter-turn"]
+    table = (out / "summary.md").read_text()
+    assert "beside the thesis" in table and "| clutter-detour | (5.5, 0) | adaptive | 1 |" in table
+    assert "(0.67)" in table and "(34.7)" in table  # the thesis's Krivic row in brackets
+    assert (out / "trajectories.png").stat().st_size > 20000
+    bad = run_cli("bench", "--suite", "obstacles", "--goals", "3,0", "--out", str(tmp_path / "x"))
+    assert bad.returncode == 2 and "--goals does not apply" in bad.stderr
+    assert BUILTIN_GROUPS["obstacles"].members[0].seeds == 30
+    with pytest.raises(InputError, match=r"goal \(7.5, 3.5\) is in both 'clutter-turn' and 'gap'"):
+        SuiteGroup("twice", (BUILTIN_SUITES["clutter-turn"], SuiteConfig(name="gap", scene="clutter-gap")))
+
+
+def test_the_corridor_baseline_pushes_slower_and_looks_further():
+    from mobipush.control.corridor_planner import CorridorFollower
+    from mobipush.registry import ControllerRequest, controller_settings, make_controller
+
+    free = controller_settings("adaptive", ControllerRequest())
+    corridor = controller_settings("adaptive", ControllerRequest(scene="clutter-detour"))
+    assert free["adaptive"]["push_speed"] == 0.5 and corridor["adaptive"]["push_speed"] == 0.3
+    assert corridor["corridor"] == {"scene": "clutter-detour", "lookahead": 1.5}
+    follower = make_controller("adaptive", scene="clutter-detour")
+    assert isinstance(follower, CorridorFollower) and follower.lookahead == 1.5

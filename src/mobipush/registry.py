@@ -23,7 +23,7 @@ from pathlib import Path
 
 from mobipush.control.adaptive import AdaptiveConfig, AdaptivePushing
 from mobipush.control.corridor_cost import CorridorWeights
-from mobipush.control.corridor_planner import CorridorFollower, CorridorPlanner
+from mobipush.control.corridor_planner import FOLLOWER_LOOKAHEAD, CorridorFollower, CorridorPlanner
 from mobipush.control.mppi import MPPIConfig
 from mobipush.control.navigation import NAVIGATION_MPPI, NavigationController
 from mobipush.control.pushing import PushingConfig, PushingMPPI
@@ -173,22 +173,29 @@ def _mppi_settings(request: ControllerRequest) -> dict:
     return settings
 
 
+CORRIDOR_PUSH_SPEED = 0.3
+"""The adaptive controller's push speed between obstacles [m/s] (0.5 in free space): tuned with the follower's
+lookahead on seeds 20000-20011 of both clutter scenes (README, "Pushing between obstacles"); at 0.5 m/s it
+cannot turn the box inside the corridor and hits the obstacles."""
+
+
 def _build_adaptive(request: ControllerRequest):
     controller = AdaptivePushing(_adaptive_config(request))
     planner = _planner(request)
-    return controller if planner is None else CorridorFollower(controller, planner)
+    return controller if planner is None else CorridorFollower(controller, planner, FOLLOWER_LOOKAHEAD)
 
 
 def _adaptive_settings(request: ControllerRequest) -> dict:
     settings = {"adaptive": asdict(_adaptive_config(request))}
     if request.scene is not None:
-        settings["corridor"] = {"scene": request.scene, "lookahead": 1.0}
+        settings["corridor"] = {"scene": request.scene, "lookahead": FOLLOWER_LOOKAHEAD}
     return settings
 
 
 def _adaptive_config(request: ControllerRequest) -> AdaptiveConfig:
     direction = "line" if parse_object_spec(request.obj).kind == "cylinder" else "face"
-    return AdaptiveConfig(limits=request.limits, push_direction=direction)
+    speed = {} if request.scene is None else {"push_speed": CORRIDOR_PUSH_SPEED}
+    return AdaptiveConfig(limits=request.limits, push_direction=direction, **speed)
 
 
 def policy_dir(policy: str) -> Path:

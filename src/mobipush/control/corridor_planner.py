@@ -10,7 +10,7 @@ from mobipush.control.push_cost import PushCostWeights
 from mobipush.errors import InputError
 from mobipush.planning.corridor import Corridor, build_corridor
 from mobipush.planning.costmap import Costmap
-from mobipush.planning.voronoi import VoronoiGraph, plan_path, voronoi_graph
+from mobipush.planning.voronoi import PlanningError, VoronoiGraph, plan_path, voronoi_graph
 
 
 class CorridorPlanner:
@@ -21,8 +21,8 @@ class CorridorPlanner:
         weights: eq 4.8-4.15's weights.
         corridor_weights: C9-C11 and the collision weight.
         replan_margin: replan once the object's ``M`` exceeds this (1: the corridor's edge).
-        reroute_every: every this many calls (10: once a second at 10 Hz) the way from the object's position
-            is planned afresh ...
+        reroute_every: this many calls after the last plan (10: a second at 10 Hz), and as often again after
+            that, the way from the object's position is planned afresh ...
         reroute_gain: ... and taken when it is this much shorter [m] than what is left of the current one: a
             box that drifts to the other side of an obstacle is pushed round that side (0 turns this off).
         device: where the cost's fields live.
@@ -44,15 +44,26 @@ class CorridorPlanner:
         self._calls = 0
         self.replans = 0
         self.reroutes = 0
+        self.failed_replans = 0
 
     def clear(self) -> None:
         """Forget the corridor (a new episode)."""
-        self.corridor, self.cost, self.replans, self.reroutes, self._calls = None, None, 0, 0, 0
+        self.corridor, self.cost, self._calls = None, None, 0
+        self.replans = self.reroutes = self.failed_replans = 0
 
     def _remaining(self, object_xy) -> float:
         """What is left of the current path from ``object_xy`` [m] (to its nearest point, then along it)."""
         i = self.corridor.nearest_index(object_xy)
         return float(np.hypot(*(self.corridor.path[i] - object_xy))) + self.corridor.remaining_length(i)
+
+    def _plan_from(self, object_xy: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
+        """A fresh path from the object, or None where there is none from there (the object's centre is in an
+        obstacle's inscribed inflation, where the robot's could not be): the current corridor then stays."""
+        try:
+            return plan_path(self.costmap, object_xy, goal, self.voronoi)
+        except PlanningError:
+            self.failed_replans += 1
+            return None
 
     def corridor_for(self, object_xy, goal) -> tuple[Corridor, bool]:
         """The corridor for pushing from ``object_xy`` to ``goal``, and whether it was (re)planned now: for a new
@@ -64,18 +75,23 @@ class CorridorPlanner:
         outside = not stale and float(self.corridor.normalized_at(object_xy)) > self.replan_margin
         self._calls += 1
         path = None
-        if stale or outside:
-            path = plan_path(self.costmap, object_xy, goal, self.voronoi)
-            self.replans += 0 if stale else 1
-        elif self.reroute_gain > 0 and self._calls % self.reroute_every == 0:
-            fresh = plan_path(self.costmap, object_xy, goal, self.voronoi)
-            if float(np.hypot(*np.diff(fresh, axis=0).T).sum()) < self._remaining(object_xy) - self.reroute_gain:
+        if stale:
+            path = plan_path(self.costmap, object_xy, goal, self.voronoi)  # a goal it cannot reach: PlanningError
+        elif outside:
+            path = self._plan_from(object_xy, goal)
+            self.replans += path is not None
+        elif self.reroute_gain > 0 and self._calls >= self.reroute_every:
+            self._calls = 0
+            fresh = self._plan_from(object_xy, goal)
+            if fresh is not None and float(np.hypot(*np.diff(fresh, axis=0).T).sum()) < (
+                    self._remaining(object_xy) - self.reroute_gain):
                 path = fresh
                 self.reroutes += 1
         if path is not None:
             self.corridor = build_corridor(self.costmap, path)
             self._goal = goal
             self.cost = None
+            self._calls = 0
         return self.corridor, path is not None
 
     def cost_for(self, object_xy, goal) -> tuple[CorridorCost, bool]:
@@ -84,6 +100,12 @@ class CorridorPlanner:
         if self.cost is None:
             self.cost = CorridorCost(goal, self.costmap, corridor, self.weights, self.corridor_weights, self.device)
         return self.cost, planned
+
+
+FOLLOWER_LOOKAHEAD = 1.5
+"""The follower's lookahead [m] for the adaptive controller, tuned with its push speed on seeds 20000-20011 of
+both clutter scenes (1.0 m: 4 / 12 and 8 / 12 episodes without a collision or a lost box; 1.5 m: 10 / 12 and
+12 / 12 at 0.3 m/s)."""
 
 
 class CorridorFollower:
@@ -97,7 +119,7 @@ class CorridorFollower:
         lookahead: [m].
     """
 
-    def __init__(self, controller, planner: CorridorPlanner, lookahead: float = 1.0):
+    def __init__(self, controller, planner: CorridorPlanner, lookahead: float = FOLLOWER_LOOKAHEAD):
         self.controller, self.planner, self.lookahead = controller, planner, lookahead
         self.limits = getattr(controller, "limits", None)
 
