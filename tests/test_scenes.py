@@ -163,3 +163,15 @@ def test_the_corridor_baseline_pushes_slower_and_looks_further():
     assert corridor["corridor"] == {"scene": "clutter-detour", "lookahead": 1.5}
     follower = make_controller("adaptive", scene="clutter-detour")
     assert isinstance(follower, CorridorFollower) and follower.lookahead == 1.5
+
+
+def test_the_demo_pushes_to_a_scenes_goals_over_its_costmap(tmp_path):
+    from mobipush.demo import run_demo
+
+    scene = tmp_path / "short.toml"
+    scene.write_text('name = "short"\ntimeout = 4.0\ngoals = [[2.0, 0.0]]\nbounds = [-1.5, 3.5, -2.0, 2.0]\n'
+                     '[[obstacles]]\ncenter = [1.0, 1.3]\nsize = [0.4, 0.4]\n')
+    results, table = run_demo(tmp_path / "demo", samples=32, scene=str(scene))
+    assert [r.goal for r in results] == [(2.0, 0.0)] and results[0].stop_reason != "collision"
+    assert results[0].object[-1, 0] > 0.5 and "| (2, 0) |" in table  # it pushed towards the goal
+    assert (tmp_path / "demo" / "demo.png").stat().st_size > 20000

@@ -92,6 +92,7 @@ def demo(
     seed: Annotated[int, typer.Option(help="Seed of the initial conditions.")] = 0,
     samples: Annotated[int | None, typer.Option(help="MPPI samples K (default: the controller's).")] = None,
     scripted: Annotated[bool, typer.Option(help="Run the scripted straight push instead (no model).")] = False,
+    scene: Annotated[str | None, typer.Option(help="Push to this scene's goals between its obstacles instead.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
 ) -> None:
     """The main job: push the thesis box to the six goals of Figure 4.6 with the shipped model."""
@@ -105,7 +106,7 @@ def demo(
 
     if samples is not None and samples < 1:
         raise BadInput(f"--samples={samples} must be >= 1")
-    results, table = run_demo(out, seed=seed, samples=samples,
+    results, table = run_demo(out, seed=seed, samples=samples, scene=scene,
                               progress=None if as_json else lambda r: typer.echo(
                                   f"goal ({r.goal[0]:g}, {r.goal[1]:g}): {r.stop_reason}, accuracy {r.accuracy:.3f} m, "
                                   f"{r.time:.1f} s"))

@@ -1,4 +1,5 @@
-"""``mobipush demo``: the learning-based MPPI pushes the thesis box to the six goals of Figure 4.6.
+"""``mobipush demo``: the learning-based MPPI pushes the thesis box to the six goals of Figure 4.6 (or, with
+``--scene``, to a scene's goals between its obstacles, drawn over the costmap and the corridors).
 
 ``run_scripted_demo`` is the model-free smoke version (a straight push, rendered).
 """
@@ -15,11 +16,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from mobipush.core.episode import THESIS_GOALS
+from mobipush.core.episode import THESIS_GOALS, EpisodeProtocol
 from mobipush.core.io import atomic_write_bytes
+from mobipush.errors import InputError
 from mobipush.experiments import run_episode
 from mobipush.experiments.plots import plot_episodes
+from mobipush.planning import plan_corridor, scene_costmap
 from mobipush.registry import ControllerRequest, default_registry
+from mobipush.scenes import load_scene
 from mobipush.world import Scenario, World
 from mobipush.world.plot import plot_trajectory
 from mobipush.world.render import TopDownRenderer
@@ -83,21 +87,33 @@ def metrics_table(results) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None):
-    """Push to the six thesis goals from the seed's initial condition; write ``demo.png``, ``metrics.json``
-    and ``metrics.md`` to ``out``. Returns the episode results and the Markdown table."""
+def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None, scene: str | None = None):
+    """Push to the six thesis goals (or, with ``scene``, to the scene's goals between its obstacles) from the
+    seed's initial condition; write ``demo.png``, ``metrics.json`` and ``metrics.md`` to ``out``. Returns the
+    episode results and the Markdown table."""
     out = Path(out)
+    spec = load_scene(scene) if scene is not None else None
+    goals = THESIS_GOALS if spec is None else spec.goals
+    if not goals:
+        raise InputError(f"scene {spec.name!r} has no goals for the demo")
+    costmap = scene_costmap(spec) if spec is not None else None
+    corridors = [plan_corridor(costmap, (0.0, 0.0), goal) for goal in goals] if spec is not None else []
     out.mkdir(parents=True, exist_ok=True)
-    scenario = Scenario(obj="box")
-    controller = default_registry().build("mppi", ControllerRequest(samples=samples, seed=seed))
+    limits = spec.limits if spec is not None else "sim"
+    scenario = Scenario(obj="box", limits=limits, obstacles=spec.obstacles if spec is not None else ())
+    controller = default_registry().build("mppi", ControllerRequest(samples=samples, seed=seed, scene=scene,
+                                                                    limits=limits))
+    protocol = EpisodeProtocol(timeout=spec.timeout) if spec is not None else None
     results = []
-    for goal in THESIS_GOALS:
-        result = run_episode(controller, goal, seed, scenario, name="mppi")
+    for goal in goals:
+        result = run_episode(controller, goal, seed, scenario, protocol, name="mppi")
         results.append(result)
         if progress:
             progress(result)
+    where = "six goals" if spec is None else f"scene {spec.name}"
     plot_episodes(results, scenario.object_spec, out / "demo.png",
-                  title=f"Learning-based MPPI, thesis box, six goals (seed {seed})")
+                  title=f"Learning-based MPPI, thesis box, {where} (seed {seed})",
+                  obstacles=scenario.obstacles, costmap=costmap, corridors=corridors)
     table = metrics_table(results)
     atomic_write_bytes(out / "metrics.md", table.encode())
     atomic_write_bytes(out / "metrics.json", json.dumps([r.metrics() for r in results], indent=2).encode())

@@ -53,6 +53,8 @@ class CorridorWeights:
         costmap_factor: the cost-to-go is a path length weighted, per cell, by ``1 + costmap_factor *
             cost / 252`` (as ROS's navfn and global_planner weigh the costmap): the way it prefers keeps clear
             of obstacles, and a rollout that hugs one is worth less than one on the corridor's middle.
+        max_radius: the corridor's circles are at most this wide [m] (0: as wide as the clearance, as in the
+            thesis); see :func:`~mobipush.planning.corridor.build_corridor`.
     """
 
     c9_robot_corridor: float = 5.0
@@ -63,6 +65,7 @@ class CorridorWeights:
     object_half_size: tuple[float, float] = (0.16, 0.24)
     collision_margin: float = 0.05
     costmap_factor: float = 0.0
+    max_radius: float = 0.0
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():

@@ -88,7 +88,7 @@ class CorridorPlanner:
                 path = fresh
                 self.reroutes += 1
         if path is not None:
-            self.corridor = build_corridor(self.costmap, path)
+            self.corridor = build_corridor(self.costmap, path, max_radius=self.corridor_weights.max_radius or None)
             self._goal = goal
             self.cost = None
             self._calls = 0

@@ -131,7 +131,7 @@ def resample(points: np.ndarray, spacing: float) -> np.ndarray:
 
 
 def build_corridor(costmap: Costmap, path: np.ndarray, min_radius: float = 0.05, spacing: float | None = None,
-                   guide_limit: float = 0.5) -> Corridor:
+                   guide_limit: float = 0.5, max_radius: float | None = None) -> Corridor:
     """Fit circles along ``path`` ``(N, 2)`` on ``costmap`` and build the corridor.
 
     Args:
@@ -140,6 +140,8 @@ def build_corridor(costmap: Costmap, path: np.ndarray, min_radius: float = 0.05,
         min_radius: circles never shrink below this [m] (a path that grazes an obstacle keeps a corridor).
         spacing: keep circles this far apart along the path [m] (default: one cell).
         guide_limit: the guide (:class:`Corridor`) stays where ``M <= guide_limit``.
+        max_radius: circles never grow beyond this [m] (None: the clearance however large). In open space the
+            clearance-sized circles make the corridor metres wide, and C9 / C10 then hold nothing.
     """
     path = np.asarray(path, dtype=float)
     if path.ndim != 2 or path.shape[1] != 2 or len(path) < 2 or not np.all(np.isfinite(path)):
@@ -149,7 +151,7 @@ def build_corridor(costmap: Costmap, path: np.ndarray, min_radius: float = 0.05,
     inside = costmap.grid.contains(cells)
     rows = np.clip(cells[:, 0], 0, costmap.grid.shape[0] - 1)
     cols = np.clip(cells[:, 1], 0, costmap.grid.shape[1] - 1)
-    radii = np.where(inside, distance[rows, cols], 0.0).clip(min=min_radius)
+    radii = np.where(inside, distance[rows, cols], 0.0).clip(min=min_radius, max=max_radius)
     spacing = spacing or costmap.grid.resolution
     keep = [0]
     for i in range(1, len(path)):
