@@ -207,6 +207,22 @@ def test_the_planner_reroutes_round_the_other_side_and_keeps_its_corridor_where_
         CorridorPlanner(costmap, reroute_every=0)
 
 
+def test_a_changed_costmap_replans_the_corridor():
+    from mobipush.control.corridor_planner import CorridorPlanner
+
+    grid = GridSpec((0.0, -1.5), 0.05, (60, 80))
+    open_room = Costmap.from_rectangles(grid, [], SMALL_ROBOT)
+    planner = CorridorPlanner(open_room)
+    straight, _ = planner.corridor_for((0.4, 0.0), (3.6, 0.0))
+    assert np.abs(straight.guide[:, 1]).max() < 0.05  # the guide is the straight line (the Voronoi path is not)
+    assert not planner.update_costmap(Costmap.from_rectangles(grid, [], SMALL_ROBOT))  # the same scan: nothing new
+    kept, planned = planner.corridor_for((0.4, 0.0), (3.6, 0.0))
+    assert kept is straight and not planned
+    assert planner.update_costmap(Costmap.from_rectangles(grid, [Box((2.0, 0.0), (0.4, 0.4))], SMALL_ROBOT))
+    around, planned = planner.corridor_for((0.4, 0.0), (3.6, 0.0))
+    assert planned and np.abs(around.path[np.abs(around.path[:, 0] - 2.0) < 0.1, 1]).min() > 0.3  # round the post
+
+
 def test_a_laser_scan_marks_returns_clears_beams_and_leaves_the_rest_unknown():
     from mobipush.planning import occupancy_from_scan
 

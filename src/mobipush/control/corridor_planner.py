@@ -1,4 +1,5 @@
-"""Keeps a pushing corridor for the controller: plans it for a goal, replans when the object leaves it."""
+"""Keeps a pushing corridor for the controller: plans it for a goal, replans when the object leaves it, when a
+shorter way opens from where the object is, or when the costmap changes (a new scan)."""
 
 from __future__ import annotations
 
@@ -50,6 +51,17 @@ class CorridorPlanner:
         """Forget the corridor (a new episode)."""
         self.corridor, self.cost, self._calls = None, None, 0
         self.replans = self.reroutes = self.failed_replans = 0
+
+    def update_costmap(self, costmap: Costmap) -> bool:
+        """Take a new costmap (a new scan); if its costs differ, the corridor is replanned at the next call.
+        Returns whether they differed."""
+        if costmap.grid == self.costmap.grid and np.array_equal(costmap.costs, self.costmap.costs):
+            return False
+        self.costmap, self.voronoi = costmap, voronoi_graph(costmap)
+        self.corridor, self.cost, self._calls = None, None, 0
+        self._goal = np.full(2, np.nan)
+        self.replans += 1
+        return True
 
     def _remaining(self, object_xy) -> float:
         """What is left of the current path from ``object_xy`` [m] (to its nearest point, then along it)."""

@@ -94,12 +94,18 @@ def _segment_free(costmap: Costmap, a: tuple[int, int], b: tuple[int, int]) -> b
     return bool(np.all(costmap.costs[rr, cc] < INSCRIBED))
 
 
+def _xy(values) -> str:
+    """``(1.5, -0.25)``: a point (or range) for a message, to the millimetre."""
+    return "(" + ", ".join(f"{float(v):.3f}".rstrip("0").rstrip(".") for v in values) + ")"
+
+
 def _check_point(costmap: Costmap, xy, what: str) -> tuple[int, int]:
     cell = costmap.grid.to_cell(xy)
     if not costmap.grid.contains(cell):
-        raise PlanningError(f"{what} {tuple(np.round(xy, 3))} is off the map {costmap.grid.extent}")
+        raise PlanningError(f"{what} {_xy(xy)} is off the map (x {_xy(costmap.grid.extent[0:2])}, "
+                            f"y {_xy(costmap.grid.extent[2:4])})")
     if costmap.costs[cell[0], cell[1]] >= INSCRIBED:
-        raise PlanningError(f"{what} {tuple(np.round(xy, 3))} is inside an obstacle or its inscribed inflation")
+        raise PlanningError(f"{what} {_xy(xy)} is inside an obstacle or its inscribed inflation")
     return int(cell[0]), int(cell[1])
 
 
@@ -137,7 +143,7 @@ def plan_path(costmap: Costmap, start, goal, vor: VoronoiGraph | None = None) ->
             cells = None
     if cells is None:  # no diagram to follow: a straight free way will do
         if not _segment_free(costmap, start_cell, goal_cell):
-            raise PlanningError(f"goal {tuple(np.round(goal, 3))} cannot be reached from {tuple(np.round(start, 3))}: "
+            raise PlanningError(f"goal {_xy(goal)} cannot be reached from {_xy(start)}: "
                                 "the free space between them is not connected")
         cells = [start_cell, goal_cell]
     return _to_path(costmap.grid, cells, start, goal)
