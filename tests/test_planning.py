@@ -269,7 +269,7 @@ def test_corridor_cost_terms_by_hand():
     goal = (2.7, 0.3)
     path = plan_path(costmap, (0.3, 0.3), goal)
     weights = CorridorWeights(c9_robot_corridor=1.0, c10_object_corridor=2.0, c11_path_angle=3.0, collision=100.0,
-                              lookahead=0.5)
+                              lookahead=0.5, collision_margin=0.05, costmap_factor=0.0, max_radius=0.0)
     cost = CorridorCost(goal, costmap, build_corridor(costmap, path), corridor_weights=weights)
     on_path = path[len(path) // 2]  # over the block, in the gap
     heading = cost.corridor.theta_path(on_path, 0.5)
@@ -308,7 +308,7 @@ def test_the_cost_to_go_runs_inside_the_corridor_and_weighs_the_costmap():
     path = np.concatenate([np.linspace(path[0], path[1], 40), np.linspace(path[1], path[2], 40)[1:]])
     radii = np.full(len(path), 0.5)
     corridor = Corridor(path, radii, grid, normalized_corridor(grid, path, radii))
-    to_go = corridor_fields(costmap, corridor, (3.6, 0.0), CorridorWeights())[2]
+    to_go = corridor_fields(costmap, corridor, (3.6, 0.0), CorridorWeights(costmap_factor=0.0))[2]
     row = lambda y: grid.to_cell((2.0, y))[0]  # noqa: E731
     col = grid.to_cell((2.0, 0.0))[1]
     over, under = to_go[row(0.8), col], to_go[row(-0.8), col]

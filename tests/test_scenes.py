@@ -79,15 +79,15 @@ def test_corridor_mppi_pushes_round_an_obstacle_without_touching_it(tmp_path):
     from mobipush.registry import ControllerRequest, default_registry
 
     scene = tmp_path / "block.toml"
-    scene.write_text('name = "block"\ntimeout = 25.0\ngoals = [[3.0, 0.0]]\nbounds = [-1.5, 4.5, -2.5, 2.5]\n'
-                     '[[obstacles]]\ncenter = [1.6, 0.0]\nsize = [0.4, 0.9]\n')
+    scene.write_text('name = "block"\ntimeout = 30.0\ngoals = [[4.0, 0.0]]\nbounds = [-1.5, 5.5, -2.5, 2.5]\n'
+                     '[[obstacles]]\ncenter = [2.2, 0.0]\nsize = [0.4, 0.9]\n')
     suite = SuiteConfig(name="block", scene=str(scene), controllers=("mppi",), seeds=1)
     controller = default_registry().build("mppi", ControllerRequest(scene=str(scene), samples=64))
-    result = run_episode(controller, (3.0, 0.0), 10_000, suite.scenario("box"), suite.protocol(), name="mppi")
-    assert result.stop_reason in ("reached", "settled", "timeout")  # never a collision or a lost box
-    passed = result.object[np.abs(result.object[:, 0] - 1.6) < 0.1]
+    result = run_episode(controller, (4.0, 0.0), 10_000, suite.scenario("box"), suite.protocol(), name="mppi")
+    assert result.success and result.stop_reason in ("reached", "settled")  # no collision, no lost box
+    passed = result.object[np.abs(result.object[:, 0] - 2.2) < 0.1]
     assert len(passed) and np.abs(passed[:, 1]).min() > 0.45 + 0.16  # beside the block, not through it
-    assert result.object[-1, 0] > 2.0  # and past it (the corridor controller is not tuned yet: README)
+    assert result.accuracy < 0.4  # K = 64 here; the suites' K = 256 ends within 0.1 m (README)
 
 
 def test_bench_mppi_times_the_corridor_terms_beside_the_free_step():

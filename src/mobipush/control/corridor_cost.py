@@ -40,7 +40,13 @@ chassis sits 0.124 m behind the robot centre, its front corners on the 0.5 m bum
 
 @dataclass(frozen=True)
 class CorridorWeights:
-    """C9-C11 and the collision weight (thesis eq 4.16-4.18; the thesis publishes no values).
+    """C9-C11, the collision weight and the corridor's shape (thesis eq 4.16-4.18; the thesis publishes no values).
+
+    The defaults were chosen on tuning seeds 20000-20015 of both clutter scenes, never on the suite's
+    (README, "Pushing between obstacles"): with the corridor as wide as the clearance and the cost-to-go as
+    plain path length, 12 / 16 detour episodes kept the box; with the guide, rerouting, the costmap weighting
+    and the 0.15 m margin, 15 / 16. Capping the circles at 1 m did no better there and, where the Voronoi
+    path swings wide of an obstacle in open space, made the corridor follow the swing.
 
     Args:
         c9_robot_corridor: C9 on ``M`` at the robot centre.
@@ -63,8 +69,8 @@ class CorridorWeights:
     collision: float = 1000.0
     lookahead: float = 1.0
     object_half_size: tuple[float, float] = (0.16, 0.24)
-    collision_margin: float = 0.05
-    costmap_factor: float = 0.0
+    collision_margin: float = 0.15
+    costmap_factor: float = 3.0
     max_radius: float = 0.0
 
     def __post_init__(self) -> None:
