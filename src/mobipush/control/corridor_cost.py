@@ -32,7 +32,7 @@ from mobipush.geometry import wrap_angle
 from mobipush.planning.corridor import Corridor
 from mobipush.planning.costmap import INSCRIBED, Costmap
 
-FIELDS = ("normalized", "lethal", "cost_to_go", "cos_path", "sin_path")
+FIELDS = ("normalized", "lethal", "cost_to_go", "cos_path", "sin_path", "inflation")
 ROBOT_FOOTPRINT = ((0.0, 0.0), (0.5, 0.0), (0.371, 0.335), (0.371, -0.335), (-0.619, 0.335), (-0.619, -0.335))
 """Points of the Husky's footprint in R [m]: its centre, the bumper's front and the chassis' corners (the 0.99 x 0.67 m
 chassis sits 0.124 m behind the robot centre, its front corners on the 0.5 m bumper circle)."""
@@ -59,6 +59,8 @@ class CorridorWeights:
         costmap_factor: the cost-to-go is a path length weighted, per cell, by ``1 + costmap_factor *
             cost / 252`` (as ROS's navfn and global_planner weigh the costmap): the way it prefers keeps clear
             of obstacles, and a rollout that hugs one is worth less than one on the corridor's middle.
+        inflation: per step, on the costmap's inflation cost (over 252) at the object's and the robot's centres:
+            a soft push away from obstacles before the collision term's wall (as nav2's MPPI weighs the costmap).
         max_radius: the corridor's circles are at most this wide [m] (0: as wide as the clearance, as in the
             thesis); see :func:`~mobipush.planning.corridor.build_corridor`.
     """
@@ -71,6 +73,7 @@ class CorridorWeights:
     object_half_size: tuple[float, float] = (0.16, 0.24)
     collision_margin: float = 0.15
     costmap_factor: float = 3.0
+    inflation: float = 0.0
     max_radius: float = 0.0
 
     def __post_init__(self) -> None:
@@ -81,7 +84,8 @@ class CorridorWeights:
 
 
 def corridor_fields(costmap: Costmap, corridor: Corridor, goal, weights: CorridorWeights) -> np.ndarray:
-    """The fields ``(5, rows, cols)`` float32 of :data:`FIELDS` on the corridor's grid.
+    """The fields ``(6, rows, cols)`` float32 of :data:`FIELDS` on the corridor's grid (``inflation``: the
+    costmap's cost over 252, 1 from the inscribed radius in).
 
     ``cost_to_go`` is the geodesic distance [m] to the goal through the corridor's cells that the robot's
     centre may occupy (cost below inscribed), see :func:`_corridor_geodesic`. ``theta_path`` (towards the
@@ -102,7 +106,9 @@ def corridor_fields(costmap: Costmap, corridor: Corridor, goal, weights: Corrido
     theta = np.arctan2(target[..., 1] - y, target[..., 0] - x)
     at_goal = np.hypot(target[..., 0] - x, target[..., 1] - y) < 1e-6
     theta = np.where(at_goal, 0.0, theta)
-    return np.stack([corridor.normalized, lethal, cost_to_go, np.cos(theta), np.sin(theta)]).astype(np.float32)
+    inflation = np.minimum(costmap.costs, INSCRIBED - 1) / (INSCRIBED - 1.0)
+    return np.stack([corridor.normalized, lethal, cost_to_go, np.cos(theta), np.sin(theta),
+                     inflation]).astype(np.float32)
 
 
 def _corridor_geodesic(costmap: Costmap, corridor: Corridor, goal_cell, costmap_factor: float = 0.0) -> np.ndarray:
@@ -191,8 +197,9 @@ class CorridorCost(PushCost):
         w, cw = self.weights, self.corridor_weights
         terms = super().terms(states, actions)
         robot, obj = states[..., ROBOT], states[..., OBJECT]
-        m_obj, _, to_go, cos_p, sin_p = self.sampler(obj[..., 0:2])
-        m_robot = self.sampler(robot[..., 0:2])[0]
+        m_obj, _, to_go, cos_p, sin_p, near_obj = self.sampler(obj[..., 0:2])
+        robot_fields = self.sampler(robot[..., 0:2])
+        m_robot, near_robot = robot_fields[0], robot_fields[5]
         hit = self._hits(robot[..., 0:3], self._robot_points) | self._hits(obj[..., 0:3], self._object_points)
         theta_path = torch.atan2(sin_p, cos_p)
         dist = torch.linalg.vector_norm(self._goal(states) - obj[..., 0:2], dim=-1)
@@ -201,6 +208,7 @@ class CorridorCost(PushCost):
         terms["robot_corridor"] = cw.c9_robot_corridor * m_robot
         terms["object_corridor"] = cw.c10_object_corridor * m_obj
         terms["collision"] = cw.collision * hit.to(states.dtype)
+        terms["inflation"] = cw.inflation * (near_obj + near_robot)
         return terms
 
     def terminal_cost(self, final_states: torch.Tensor) -> torch.Tensor:
