@@ -15,6 +15,7 @@ point names a :class:`ControllerEntry` (or a zero-argument callable returning on
 from __future__ import annotations
 
 import hashlib
+import inspect
 import json
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -169,8 +170,14 @@ def _mppi_settings(request: ControllerRequest) -> dict:
     engine = {k: v for k, v in asdict(mppi).items() if k not in ("seed", "device")}
     settings = {"mppi": engine, "pushing": asdict(pushing), "model": request.model}
     if request.scene is not None:
-        settings["corridor"] = {"scene": request.scene, **asdict(CorridorWeights())}
+        settings["corridor"] = {"scene": request.scene, **asdict(CorridorWeights()), **_planner_settings()}
     return settings
+
+
+def _planner_settings() -> dict:
+    """The corridor planner's replanning settings (its defaults), recorded with the controller's."""
+    defaults = inspect.signature(CorridorPlanner).parameters
+    return {name: defaults[name].default for name in ("replan_margin", "reroute_every", "reroute_gain")}
 
 
 CORRIDOR_PUSH_SPEED = 0.3
@@ -188,7 +195,7 @@ def _build_adaptive(request: ControllerRequest):
 def _adaptive_settings(request: ControllerRequest) -> dict:
     settings = {"adaptive": asdict(_adaptive_config(request))}
     if request.scene is not None:
-        settings["corridor"] = {"scene": request.scene, "lookahead": FOLLOWER_LOOKAHEAD}
+        settings["corridor"] = {"scene": request.scene, "lookahead": FOLLOWER_LOOKAHEAD, **_planner_settings()}
     return settings
 
 
