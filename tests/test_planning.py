@@ -105,6 +105,16 @@ def test_voronoi_diagram_is_thin_and_midway_between_obstacles():
     assert vor.clearance[20, 10] == pytest.approx(0.55)
 
 
+def test_the_voronoi_grid_and_the_path_are_the_same_every_time():
+    """scikit-image's medial axis breaks ties at random unless seeded; suite episodes must not depend on it."""
+    grid = GridSpec((0.0, -1.5), 0.05, (60, 80))  # a symmetric room: ties everywhere
+    costmap = Costmap.from_rectangles(grid, [Box((2.0, 0.0), (0.4, 0.4))], SMALL_ROBOT)
+    first = voronoi_graph(costmap)
+    paths = [plan_path(costmap, (0.4, 0.0), (3.6, 0.0), voronoi_graph(costmap)) for _ in range(5)]
+    assert all(np.array_equal(voronoi_graph(costmap).mask, first.mask) for _ in range(5))
+    assert all(np.array_equal(p, paths[0]) for p in paths)
+
+
 def test_a_star_path_goes_through_the_gap_and_keeps_clear():
     costmap = Costmap.from_rectangles(ROOM, [BLOCK], SMALL_ROBOT)
     path = plan_path(costmap, (0.3, 0.3), (2.7, 0.3))
@@ -179,6 +189,16 @@ def test_the_guide_pulls_the_path_taut_inside_the_corridor():
     assert corridor.guide[0] == pytest.approx([0.3, 0.3]) and corridor.guide[-1] == pytest.approx([2.7, 0.3])
     target = corridor.target((0.3, 0.3), 0.5)
     assert np.hypot(*(target - [0.3, 0.3])) == pytest.approx(0.5, abs=0.06)  # 0.5 m along the guide
+    # with a clearance asked of it, the guide cuts corners only that far from the block and the walls
+    from mobipush.planning.costmap import clearance
+
+    roomy = build_corridor(costmap, plan_path(costmap, (0.3, 0.3), (2.7, 0.3)), guide_clearance=0.25)
+    distance = clearance(costmap.occupied, ROOM.resolution)
+    cells = ROOM.to_cell(roomy.guide)
+    off_path = np.array([np.hypot(*(roomy.path - g).T).min() > 0.05 for g in roomy.guide])
+    assert off_path.any() and distance[cells[off_path, 0], cells[off_path, 1]].min() >= 0.25 - 0.05
+    plain = ROOM.to_cell(corridor.guide)
+    assert distance[plain[:, 0], plain[:, 1]].min() < 0.2  # the plain guide cut closer past the block
 
 
 def test_the_planner_reroutes_round_the_other_side_and_keeps_its_corridor_where_it_cannot_plan():

@@ -61,6 +61,8 @@ class CorridorWeights:
             of obstacles, and a rollout that hugs one is worth less than one on the corridor's middle.
         inflation: per step, on the costmap's inflation cost (over 252) at the object's and the robot's centres:
             a soft push away from obstacles before the collision term's wall (as nav2's MPPI weighs the costmap).
+        guide_clearance: the guide cuts corners only where it keeps this far from obstacles [m] (0: wherever
+            ``M <= 0.5``); see :func:`~mobipush.planning.corridor.build_corridor`.
         max_radius: the corridor's circles are at most this wide [m] (0: as wide as the clearance, as in the
             thesis); see :func:`~mobipush.planning.corridor.build_corridor`.
     """
@@ -75,6 +77,7 @@ class CorridorWeights:
     costmap_factor: float = 3.0
     inflation: float = 0.0
     max_radius: float = 0.0
+    guide_clearance: float = 0.0
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():

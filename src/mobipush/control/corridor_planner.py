@@ -100,7 +100,8 @@ class CorridorPlanner:
                 path = fresh
                 self.reroutes += 1
         if path is not None:
-            self.corridor = build_corridor(self.costmap, path, max_radius=self.corridor_weights.max_radius or None)
+            self.corridor = build_corridor(self.costmap, path, max_radius=self.corridor_weights.max_radius or None,
+                                           guide_clearance=self.corridor_weights.guide_clearance)
             self._goal = goal
             self.cost = None
             self._calls = 0

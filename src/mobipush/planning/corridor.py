@@ -131,7 +131,7 @@ def resample(points: np.ndarray, spacing: float) -> np.ndarray:
 
 
 def build_corridor(costmap: Costmap, path: np.ndarray, min_radius: float = 0.05, spacing: float | None = None,
-                   guide_limit: float = 0.5, max_radius: float | None = None) -> Corridor:
+                   guide_limit: float = 0.5, max_radius: float | None = None, guide_clearance: float = 0.0) -> Corridor:
     """Fit circles along ``path`` ``(N, 2)`` on ``costmap`` and build the corridor.
 
     Args:
@@ -139,7 +139,9 @@ def build_corridor(costmap: Costmap, path: np.ndarray, min_radius: float = 0.05,
         path: from :func:`~mobipush.planning.voronoi.plan_path`.
         min_radius: circles never shrink below this [m] (a path that grazes an obstacle keeps a corridor).
         spacing: keep circles this far apart along the path [m] (default: one cell).
-        guide_limit: the guide (:class:`Corridor`) stays where ``M <= guide_limit``.
+        guide_limit: the guide (:class:`Corridor`) stays where ``M <= guide_limit`` ...
+        guide_clearance: ... and at least this far from obstacles [m] where it cuts a corner (where the path
+            itself comes closer, the guide keeps to the path).
         max_radius: circles never grow beyond this [m] (None: the clearance however large). In open space the
             clearance-sized circles make the corridor metres wide, and C9 / C10 then hold nothing.
     """
@@ -159,7 +161,17 @@ def build_corridor(costmap: Costmap, path: np.ndarray, min_radius: float = 0.05,
             keep.append(i)
     path, radii = path[keep], radii[keep]
     corridor = Corridor(path, radii, costmap.grid, normalized_corridor(costmap.grid, path, radii))
-    corners = taut_path(path, lambda points: corridor.normalized_at(points) <= guide_limit)
+    grid = costmap.grid
+
+    def inside(points: np.ndarray) -> np.ndarray:
+        ok = corridor.normalized_at(points) <= guide_limit
+        if guide_clearance > 0:
+            col = (points[:, 0] - grid.origin[0]) / grid.resolution - 0.5
+            row = (points[:, 1] - grid.origin[1]) / grid.resolution - 0.5
+            ok &= ndimage.map_coordinates(distance, [row, col], order=1, mode="nearest") >= guide_clearance
+        return ok
+
+    corners = taut_path(path, inside)
     return replace(corridor, guide=resample(corners, spacing))
 
 

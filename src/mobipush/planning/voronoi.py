@@ -71,7 +71,7 @@ def voronoi_graph(costmap: Costmap, min_clearance: float | None = None) -> Voron
         differs = a != b
         boundary[max(dr, 0):nearest.shape[0] + min(dr, 0), max(dc, 0):nearest.shape[1] + min(dc, 0)] |= differs
     allowed = free & (costmap.costs < INSCRIBED) if min_clearance is None else free & (clearance >= min_clearance)
-    ridge = medial_axis(padded_free)[1:-1, 1:-1]
+    ridge = medial_axis(padded_free, rng=0)[1:-1, 1:-1]  # seeded: its tie-breaking is random otherwise
     mask = skeletonize((boundary | ridge) & allowed)
     return VoronoiGraph(mask, clearance, _grid_graph(mask, costmap.grid.resolution))
 
