@@ -232,7 +232,7 @@ def test_a_changed_costmap_replans_the_corridor():
 
     grid = GridSpec((0.0, -1.5), 0.05, (60, 80))
     open_room = Costmap.from_rectangles(grid, [], SMALL_ROBOT)
-    planner = CorridorPlanner(open_room)
+    planner = CorridorPlanner(open_room, corridor_weights=CorridorWeights(guide_clearance=0.3))  # a small room
     straight, _ = planner.corridor_for((0.4, 0.0), (3.6, 0.0))
     assert np.abs(straight.guide[:, 1]).max() < 0.05  # the guide is the straight line (the Voronoi path is not)
     assert not planner.update_costmap(Costmap.from_rectangles(grid, [], SMALL_ROBOT))  # the same scan: nothing new

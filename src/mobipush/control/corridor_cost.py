@@ -45,8 +45,9 @@ class CorridorWeights:
     The defaults were chosen on tuning seeds 20000-20015 of both clutter scenes, never on the suite's
     (README, "Pushing between obstacles"): with the corridor as wide as the clearance and the cost-to-go as
     plain path length, 12 / 16 detour episodes kept the box; with the guide, rerouting, the costmap weighting
-    and the 0.15 m margin, 15 / 16. Capping the circles at 1 m did no better there and, where the Voronoi
-    path swings wide of an obstacle in open space, made the corridor follow the swing.
+    and the 0.15 m margin, 15 / 16; on 32 fresh tuning seeds 28 / 32, and with the guide keeping 0.7 m from
+    obstacles 29 / 32. Capping the circles at 1 m did no better and, where the Voronoi path swings wide of an
+    obstacle in open space, made the corridor follow the swing.
 
     Args:
         c9_robot_corridor: C9 on ``M`` at the robot centre.
@@ -77,7 +78,7 @@ class CorridorWeights:
     costmap_factor: float = 3.0
     inflation: float = 0.0
     max_radius: float = 0.0
-    guide_clearance: float = 0.0
+    guide_clearance: float = 0.7
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
