@@ -36,7 +36,8 @@ def parse_overrides(items: list[str]) -> dict[str, dict]:
         key, sep, value = item.partition("=")
         section, dot, name = key.partition(".")
         if not sep or not dot or section not in SECTIONS:
-            raise SystemExit(f"--set {item!r}: use weights.NAME=VALUE, pushing.NAME=VALUE or mppi.NAME=VALUE")
+            raise SystemExit(f"--set {item!r}: use weights.NAME=VALUE, pushing.NAME=VALUE, mppi.NAME=VALUE or "
+                             "corridor.NAME=VALUE")
         parsed = json.loads(value)
         out[section][name] = tuple(parsed) if isinstance(parsed, list) else parsed
     return out
