@@ -176,3 +176,22 @@ def test_the_demo_pushes_to_a_scenes_goals_over_its_costmap(tmp_path):
     assert [r.goal for r in results] == [(2.0, 0.0)] and results[0].stop_reason != "collision"
     assert results[0].object[-1, 0] > 0.5 and "| (2, 0) |" in table  # it pushed towards the goal
     assert (tmp_path / "demo" / "demo.png").stat().st_size > 20000
+
+
+def test_a_corridor_episode_is_the_same_for_the_same_seed(tmp_path):
+    """Planning, the corridor MPPI's sampling and the world all follow the seed (the Voronoi grid's own
+    determinism is tested in test_planning)."""
+    from mobipush.experiments import run_episode
+    from mobipush.experiments.suites import SuiteConfig
+    from mobipush.registry import ControllerRequest, default_registry
+
+    scene = tmp_path / "post.toml"  # a symmetric scene: two equal ways round the post
+    scene.write_text('name = "post"\ntimeout = 6.0\ngoals = [[3.5, 0.0]]\nbounds = [-1.5, 5.0, -2.0, 2.0]\n'
+                     '[[obstacles]]\ncenter = [1.9, 0.0]\nsize = [0.3, 0.3]\n')
+    suite = SuiteConfig(name="post", scene=str(scene), controllers=("mppi",), seeds=1)
+    runs = []
+    for _ in range(2):
+        controller = default_registry().build("mppi", ControllerRequest(scene=str(scene), samples=32, seed=7))
+        runs.append(run_episode(controller, (3.5, 0.0), 10_007, suite.scenario("box"), suite.protocol()))
+    assert np.array_equal(runs[0].object, runs[1].object) and np.array_equal(runs[0].commands, runs[1].commands)
+    assert np.abs(runs[0].commands).sum() > 1.0  # it did push
