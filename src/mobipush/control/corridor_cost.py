@@ -46,7 +46,8 @@ class CorridorWeights:
     (README, "Pushing between obstacles"): with the corridor as wide as the clearance and the cost-to-go as
     plain path length, 12 / 16 detour episodes kept the box; with the guide, rerouting, the costmap weighting
     and the 0.15 m margin, 15 / 16; on 32 fresh tuning seeds 28 / 32, and with the guide keeping 0.7 m from
-    obstacles 29 / 32. Capping the circles at 1 m did no better and, where the Voronoi path swings wide of an
+    obstacles 29 / 32; after making the planning deterministic 28 / 32, and with C11 = 30 instead of 20
+    30 / 32 (C11 = 10: 19 / 32). Capping the circles at 1 m did no better and, where the Voronoi path swings wide of an
     obstacle in open space, made the corridor follow the swing.
 
     Args:
@@ -70,7 +71,7 @@ class CorridorWeights:
 
     c9_robot_corridor: float = 5.0
     c10_object_corridor: float = 10.0
-    c11_path_angle: float = 20.0
+    c11_path_angle: float = 30.0
     collision: float = 1000.0
     lookahead: float = 1.0
     object_half_size: tuple[float, float] = (0.16, 0.24)
