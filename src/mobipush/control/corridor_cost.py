@@ -197,23 +197,24 @@ class CorridorCost(PushCost):
             raise InputError("a CorridorCost is built for one goal; plan a new corridor for another")
         super().set_goal(goal)
 
-    def terms(self, states: torch.Tensor, actions: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Each term separately, shaped like ``states[..., 0]``."""
-        w, cw = self.weights, self.corridor_weights
-        terms = super().terms(states, actions)
+    def _goal_terms(self, states: torch.Tensor, to_goal: torch.Tensor, dist: torch.Tensor) -> dict[str, torch.Tensor]:
+        """The distance along the corridor in place of eq 4.8's straight line, C11 in place of C4, then C9, C10,
+        the collision term (and the inflation term when weighted): one field lookup per point set."""
+        cw = self.corridor_weights
         robot, obj = states[..., ROBOT], states[..., OBJECT]
         m_obj, _, to_go, cos_p, sin_p, near_obj = self.sampler(obj[..., 0:2])
         robot_fields = self.sampler(robot[..., 0:2])
-        m_robot, near_robot = robot_fields[0], robot_fields[5]
         hit = self._hits(robot[..., 0:3], self._robot_points) | self._hits(obj[..., 0:3], self._object_points)
         theta_path = torch.atan2(sin_p, cos_p)
-        dist = torch.linalg.vector_norm(self._goal(states) - obj[..., 0:2], dim=-1)
-        terms["distance"] = w.c_distance * to_go
-        terms["angle"] = cw.c11_path_angle * wrap_angle(obj[..., 2] - theta_path).abs() * self._angle_fade(dist)
-        terms["robot_corridor"] = cw.c9_robot_corridor * m_robot
-        terms["object_corridor"] = cw.c10_object_corridor * m_obj
-        terms["collision"] = cw.collision * hit.to(states.dtype)
-        terms["inflation"] = cw.inflation * (near_obj + near_robot)
+        terms = {
+            "distance": self.weights.c_distance * to_go,
+            "angle": cw.c11_path_angle * wrap_angle(obj[..., 2] - theta_path).abs() * self._angle_fade(dist),
+            "robot_corridor": cw.c9_robot_corridor * robot_fields[0],
+            "object_corridor": cw.c10_object_corridor * m_obj,
+            "collision": cw.collision * hit.to(states.dtype),
+        }
+        if cw.inflation > 0:
+            terms["inflation"] = cw.inflation * (near_obj + robot_fields[5])
         return terms
 
     def terminal_cost(self, final_states: torch.Tensor) -> torch.Tensor:

@@ -102,19 +102,29 @@ class PushCost:
         to_goal = goal - obj[..., 0:2]
         dist = torch.linalg.vector_norm(to_goal, dim=-1)
         prev_dist = torch.linalg.vector_norm(goal - states[..., PREVIOUS_XY], dim=-1)
-        angle_to_goal = torch.atan2(to_goal[..., 1], to_goal[..., 0])
         obj_in_robot = point_in_frame(obj[..., 0:2], robot[..., 0:2], robot[..., 2])
         relative = wrap_angle(robot[..., 2] - obj[..., 2])
         zero = torch.zeros_like(dist)
+        goal_terms = self._goal_terms(states, to_goal, dist)
         return {
-            "distance": w.c_distance * dist,
+            "distance": goal_terms.pop("distance"),
             "velocity": w.c1_velocity * actions[..., 0] ** 2 + w.c2_turn_rate * actions[..., 1] ** 2,
             "variance": w.c3_variance * states[..., VARIANCE],
-            "angle": w.c4_angle * wrap_angle(obj[..., 2] - angle_to_goal).abs() * self._angle_fade(dist),
+            "angle": goal_terms.pop("angle"),
             "overshoot": torch.where((dist > prev_dist) & (dist < w.overshoot_radius), zero + w.c5_overshoot, zero),
             "off_bumper": torch.where(obj_in_robot[..., 1].abs() > w.bumper_half_width, zero + w.c6_off_bumper, zero),
             "relative_angle": torch.where(relative.abs() > w.max_relative_angle, zero + w.c7_relative_angle, zero),
+            **goal_terms,
         }
+
+    def _goal_terms(self, states: torch.Tensor, to_goal: torch.Tensor, dist: torch.Tensor) -> dict[str, torch.Tensor]:
+        """The terms that depend on where the goal is and how to get there: ``distance`` (eq 4.8's straight
+        line) and ``angle`` (C4, eq 4.11). A cost between obstacles replaces them and adds its own (they come
+        after eq 4.12-4.14's terms)."""
+        w = self.weights
+        angle_to_goal = torch.atan2(to_goal[..., 1], to_goal[..., 0])
+        angle = w.c4_angle * wrap_angle(states[..., OBJECT][..., 2] - angle_to_goal).abs() * self._angle_fade(dist)
+        return {"distance": w.c_distance * dist, "angle": angle}
 
     def _angle_fade(self, dist: torch.Tensor) -> torch.Tensor | float:
         """Weight of the angle term: 1 far from the goal, falling linearly to 0 at it inside
