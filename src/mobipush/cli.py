@@ -550,6 +550,75 @@ def bench_mppi_command(
     _report(result, as_json)
 
 
+@app.command("ros-sim")
+def ros_sim(
+    goal: Annotated[str, typer.Option(help="Goal X,Y of the object [m].")],
+    seed: Annotated[int, typer.Option(help="Seed of the Table 4.2 start, the world and the controller.")] = 0,
+    controller: Annotated[str, typer.Option(help="A registered pushing controller (mppi, adaptive, sac, ...).")] = "mppi",
+    scene: Annotated[str | None, typer.Option(help="Push between the obstacles of a shipped scene or scene file.")] = None,
+    obj: Annotated[str, typer.Option("--obj", help="Object spec.")] = "box",
+    samples: Annotated[int, typer.Option(help="MPPI samples K.")] = 256,
+    model: Annotated[str, typer.Option(help="Checkpoint folder or 'default'.")] = "default",
+    profile: Annotated[str, typer.Option(help="Parameter profile: sim (0.5 m/s) or real (0.3 m/s).")] = "sim",
+    out: Annotated[Path, typer.Option(help="The data saver's dataset folder (episodes are appended).")] = Path("mobipush-ros-sim"),
+    rate: Annotated[float, typer.Option(help="Simulated seconds per wall-clock second.")] = 1.0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
+) -> None:
+    """Push once over ROS on the simulated lab: roscore on a free port, the nodes of Figure 4.8 with sim_bridge in
+    place of the robot, the result read back from the data saver's dataset; everything started is stopped."""
+    xy = _parse_xy(goal)
+    if seed < 0:
+        raise BadInput(f"--seed={seed} must be >= 0")
+    if samples < 1:
+        raise BadInput(f"--samples={samples} must be >= 1")
+    from mobipush.registry import default_registry
+
+    registry = default_registry()
+    if controller not in registry.names(pushing=True):
+        raise BadInput(f"--controller {controller!r}: choose one of {', '.join(registry.names(pushing=True))}")
+    if scene is not None:
+        from mobipush.planning import plan_corridor, scene_costmap
+        from mobipush.scenes import load_scene
+
+        plan_corridor(scene_costmap(load_scene(scene)), (0.0, 0.0), xy)  # an unreachable goal is refused here
+    from mobipush.objects import parse_object_spec
+
+    parse_object_spec(obj)
+    from mobipush.ros.sim_push import run_ros_sim
+
+    with _on_interrupt(f"the episodes saved so far in {out}; every ROS process was stopped"):
+        run = run_ros_sim(xy, out, seed=seed, controller=controller, scene=scene, obj=obj, samples=samples,
+                          profile=profile, model=model, rate=rate)
+    report = run.result.metrics() | {"episode": run.episode, "dataset": str(run.out)}
+    report["controller_latency"] = run.latency_summary()
+    _report(report, as_json)
+
+
+@app.command("import-bag")
+def import_bag(
+    bags: Annotated[list[Path], typer.Argument(help="ROS 1 .bag files or ROS 2 bag folders (sqlite3 or MCAP), "
+                                                    "one episode each.")],
+    out: Annotated[Path, typer.Option(help="Dataset folder (created, or appended to).")],
+    obj: Annotated[str, typer.Option("--obj", help="Object spec of the pushed object.")] = "box",
+    limits: Annotated[str, typer.Option(help="Limit profile the robot ran under: real or sim.")] = "real",
+    robot_topic: Annotated[str, typer.Option(help="Robot pose topic (geometry_msgs/PoseStamped).")] = "/mocap_node/robot/pose",
+    object_topic: Annotated[str, typer.Option(help="Object pose topic.")] = "/mocap_node/object/pose",
+    cmd_topic: Annotated[str, typer.Option(help="Command topic (geometry_msgs/Twist).")] = "/cmd_vel",
+    position_std: Annotated[float, typer.Option(help="Mocap position noise for the UKF [m].")] = 0.002,
+    angle_std: Annotated[float, typer.Option(help="Mocap angle noise for the UKF [rad].")] = 0.005,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the summary as one JSON object.")] = False,
+) -> None:
+    """Turn recorded bags of mocap poses and commands into the dataset format (section 3.3 preprocessing), ready
+    for `mobipush train`. Needs no ROS install (the rosbags library)."""
+    from mobipush.ros.bags import BagTopics, ImportConfig, import_bags
+
+    config = ImportConfig(topics=BagTopics(robot_topic, object_topic, cmd_topic), obj=obj, limits=limits,
+                          position_std=position_std, angle_std=angle_std)
+    manifest = import_bags(bags, out, config)
+    _report({"dataset": str(out), "episodes": manifest["episodes"], "samples": manifest["samples"],
+             "imported": len(bags), "rows_passing_filters": manifest["rows_passing_filters"]}, as_json)
+
+
 def main() -> None:
     """Entry point with the project's exit codes: 2 for bad input, 1 for internal failures, 130 after Ctrl-C."""
     try:

@@ -16,6 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+import torch
 
 from mobipush.control.corridor_planner import CorridorPlanner
 from mobipush.control.inputs import BAD_STATE, checked_goal, state_arrays
@@ -180,6 +181,17 @@ class PushingMPPI:
         self.diagnostics.done = False
         command = self.engine.command(rollout_state(robot, obj))
         return self.limits.clip_command(command)
+
+
+    def planned_path(self) -> np.ndarray | None:
+        """The plan of the last :meth:`act`: ``(T, 4)`` robot ``x, y`` and object ``x, y`` in W along the
+        highest-weighted sample (what a ROS node shows as its planned trajectory); None before the first plan."""
+        step = self.engine.last
+        if step is None:
+            return None
+        best = int(torch.argmax(step.weights))
+        states = step.states[best]
+        return states[:, [0, 1, 5, 6]].detach().cpu().numpy().astype(float)
 
 
 class _ProgressWatch:

@@ -237,15 +237,23 @@ def run_episode(plant: Plant, controller: Controller, goal, protocol: EpisodePro
         objects.append(state.object)
         if np.hypot(*state.object[3:5]) < protocol.rest_speed and abs(state.object[5]) < protocol.rest_speed * 10:
             break
-    robot_arr, obj_arr = np.array(robots), np.array(objects)
-    cmd_arr = np.array(commands) if commands else np.zeros((0, 2))
-    accuracy = float(np.hypot(*(obj_arr[-1, 0:2] - goal)))
+    return episode_result(name, goal, seed, reason, np.array(robots), np.array(objects),
+                          np.array(commands) if commands else np.zeros((0, 2)), protocol, dt)
+
+
+def episode_result(name: str, goal, seed: int, reason: str, robot: np.ndarray, obj: np.ndarray, commands: np.ndarray,
+                   protocol: EpisodeProtocol, dt: float) -> EpisodeResult:
+    """The section 4.3 metrics of a recorded episode: states ``robot (N, 5)``, ``object (N, 6)`` (the last
+    row the resting state), ``commands (M, 2)``, and why the push ended (``reason``). The in-process loop
+    and a recording read back from a dataset (the ROS data saver's) score an episode alike."""
+    goal = checked_goal(goal)
+    accuracy = float(np.hypot(*(obj[-1, 0:2] - goal)))
     clean = reason in ("reached", "settled", "done")
     return EpisodeResult(
         controller=name, goal=(float(goal[0]), float(goal[1])), seed=int(seed),
         success=bool(clean and accuracy < protocol.success_radius), accuracy=accuracy,
-        time=pushing_time(cmd_arr, dt), path_length_object=path_length(obj_arr),
-        path_length_robot=path_length(robot_arr), stop_reason=reason,
+        time=pushing_time(commands, dt), path_length_object=path_length(obj),
+        path_length_robot=path_length(robot), stop_reason=reason,
         success_at_0_2=bool(clean and accuracy < 0.2), success_at_0_1=bool(clean and accuracy < 0.1),
-        steps=len(cmd_arr), robot=robot_arr, object=obj_arr, commands=cmd_arr,
+        steps=len(commands), robot=robot, object=obj, commands=commands,
     )

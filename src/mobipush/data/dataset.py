@@ -60,6 +60,18 @@ def write_manifest(directory: Path, manifest: dict) -> None:
     atomic_write_bytes(directory / MANIFEST_FILE, (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode())
 
 
+def shard_entries(directory: str | Path) -> list[dict]:
+    """The manifest entries ``{episode, file, rows, sha256}`` of every readable shard in ``directory/shards``,
+    by episode id (a writer that appends episodes one at a time rebuilds its manifest from these)."""
+    entries = []
+    shards = Path(directory) / SHARD_DIR
+    for path in sorted(shards.glob("episode-*.parquet")) if shards.is_dir() else ():
+        episode = int(path.stem.split("-")[1])
+        entries.append({"episode": episode, "file": path.name, "rows": read_shard(path).num_rows,
+                        "sha256": file_sha256(path)})
+    return entries
+
+
 def read_manifest(directory: str | Path) -> dict:
     """The dataset's manifest, validated."""
     path = Path(directory) / MANIFEST_FILE

@@ -13,8 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mobipush.data.pose_filter import PoseFilter, PoseFilterConfig
 from mobipush.errors import InputError
-from mobipush.geometry import point_in_frame, wrap_angle
+from mobipush.geometry import point_in_frame
 
 
 @dataclass(frozen=True)
@@ -69,61 +70,19 @@ def finite_difference_velocities(poses: np.ndarray, dt: float) -> np.ndarray:
 
 def ukf_velocities(poses: np.ndarray, dt: float, position_std: float = 0.002, angle_std: float = 0.005,
                    accel_std: float = 0.2, angular_accel_std: float = 0.3) -> np.ndarray:
-    """Velocities ``(N, 3)`` from noisy poses ``(N, 3)`` with an unscented Kalman filter (filterpy).
-
-    State ``[x, y, theta, vx, vy, omega]`` with a constant-velocity model, white-acceleration process
-    noise, and pose measurements whose angle residual is wrapped (the reason for an unscented filter
-    rather than a linear one here). Measurement noise ``position_std, angle_std``; the process noise
-    defaults (0.2 m/s^2, 0.3 rad/s^2) suit the gentle accelerations of pushing, raise them for
-    faster motions.
-    """
-    from filterpy.common import Q_discrete_white_noise
-    from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
-    from scipy.linalg import block_diag
-
-    def fx(x, step):
-        out = x.copy()
-        out[0:3] += step * x[3:6]
-        out[2] = wrap_angle(out[2])
-        return out
-
-    def hx(x):
-        return x[0:3]
-
-    def residual(a, b):
-        d = a - b
-        d[2] = wrap_angle(d[2])
-        return d
-
-    def state_mean(sigmas, weights):
-        mean = weights @ sigmas
-        mean[2] = np.arctan2(weights @ np.sin(sigmas[:, 2]), weights @ np.cos(sigmas[:, 2]))
-        return mean
-
-    def state_residual(a, b):
-        d = a - b
-        d[2] = wrap_angle(d[2])
-        return d
-
-    points = MerweScaledSigmaPoints(6, alpha=0.1, beta=2.0, kappa=-3.0, subtract=state_residual)
-    ukf = UnscentedKalmanFilter(dim_x=6, dim_z=3, dt=dt, fx=fx, hx=hx, points=points, residual_x=state_residual,
-                                residual_z=residual, x_mean_fn=state_mean,
-                                z_mean_fn=lambda s, w: state_mean(np.column_stack([s, np.zeros((len(s), 3))]), w)[:3])
-    ukf.x = np.array([*poses[0], 0.0, 0.0, 0.0])
-    ukf.P = np.diag([position_std**2, position_std**2, angle_std**2, 1.0, 1.0, 1.0])
-    ukf.R = np.diag([position_std**2, position_std**2, angle_std**2])
-    qa = Q_discrete_white_noise(2, dt, accel_std**2)
-    qw = Q_discrete_white_noise(2, dt, angular_accel_std**2)
-    # state order is [x, y, th, vx, vy, w]: assemble per-axis (pos, vel) blocks into that order
-    q = block_diag(qa, qa, qw)
-    order = [0, 2, 4, 1, 3, 5]
-    ukf.Q = q[np.ix_(order, order)]
+    """Velocities ``(N, 3)`` from noisy poses ``(N, 3)`` sampled every ``dt`` seconds, with the unscented
+    Kalman filter of :class:`~mobipush.data.pose_filter.PoseFilter` (noise as in
+    :class:`~mobipush.data.pose_filter.PoseFilterConfig`)."""
+    if len(poses) == 0:
+        return np.zeros((0, 3))
+    config = PoseFilterConfig(position_std, angle_std, accel_std, angular_accel_std)
+    flt = PoseFilter(poses[0], config, nominal_dt=dt)
     out = np.zeros((len(poses), 3))
     for i, z in enumerate(poses):
         if i:
-            ukf.predict()
-        ukf.update(z)
-        out[i] = ukf.x[3:6]
+            flt.predict(dt)
+        flt.update(z)
+        out[i] = flt.x[3:6]
     return out
 
 

@@ -99,6 +99,8 @@ class World:
         self._goal = np.zeros(2)
         self._fromto = np.zeros(6)
         self._time = 0.0
+        self._period_start_time = 0.0
+        self._substeps_done = 0
         self._state: PushState | None = None
 
     # ------------------------------------------------------------------ properties
@@ -169,7 +171,8 @@ class World:
         self._place_robot_in_contact(float(angles[0]), float(angles[1]), float(angles[2]), origin)
         self._set_friction(self._friction.value)
         self._target = np.zeros(2)
-        self._time = 0.0
+        self._time = self._period_start_time = 0.0
+        self._substeps_done = 0
         mujoco.mj_forward(self.model, self.data)
         self._state = self._read_state()
         return self._state
@@ -179,26 +182,42 @@ class World:
 
         The command is clipped to the velocity bounds and approached within the acceleration bounds.
         """
+        return self.advance(command, self.substeps)
+
+    def advance(self, command, substeps: int) -> PushState:
+        """Apply ``command`` for ``substeps`` physics steps (``substeps * sim_dt`` seconds) and return the state.
+
+        :meth:`step` is ``advance(command, substeps)``; a simulated lab (:mod:`mobipush.ros.sim_lab`) advances
+        in shorter slices to publish motion-capture poses between control periods. The friction drift moves
+        on once per whole control period of simulated time, so slicing a period does not change it.
+        """
         if self._state is None:
             raise RuntimeError("World.reset() must be called before World.step()")
+        if not (isinstance(substeps, int | np.integer) and substeps >= 1):
+            raise WorldInputError(f"substeps={substeps} must be a positive integer")
         cmd = self.limits.clip_command(_finite_vector("command", command, 2))
         dt = self.sim_dt
         max_dv, max_dw = self.limits.accel_bounds * dt
         v, w = float(self._target[0]), float(self._target[1])
         ctrl, ids = self.data.ctrl, self._ids
         ctrl[ids.lateral] = 0.0
-        remaining = self.substeps
+        remaining = int(substeps)
         while remaining and (v != cmd[0] or w != cmd[1]):  # ramp within the acceleration bounds
             v += min(max(cmd[0] - v, -max_dv), max_dv)
             w += min(max(cmd[1] - w, -max_dw), max_dw)
             ctrl[ids.drive], ctrl[ids.turn] = v, w
             mujoco.mj_step(self.model, self.data)
             remaining -= 1
-        if remaining:  # command reached: hold it for the rest of the period
+        if remaining:  # command reached: hold it for the rest of the slice
             mujoco.mj_step(self.model, self.data, nstep=remaining)
         self._target = np.array([v, w])
-        self._time += self.control_dt
-        self._set_friction(self._friction.advance(self.control_dt))
+        self._substeps_done += int(substeps)
+        periods, self._substeps_done = divmod(self._substeps_done, self.substeps)
+        self._time = self._period_start_time + self._substeps_done * dt
+        for _ in range(periods):
+            self._period_start_time += self.control_dt
+            self._time = self._period_start_time + self._substeps_done * dt
+            self._set_friction(self._friction.advance(self.control_dt))
         self._state = self._read_state()
         return self._state
 

@@ -1,0 +1,133 @@
+"""An online unscented Kalman filter over one rigid body's planar pose (filterpy).
+
+State ``[x, y, theta, vx, vy, omega]`` in W with a constant-velocity model and white-acceleration process
+noise; measurements are poses ``[x, y, theta]`` whose angle residual is wrapped (the reason for an
+unscented filter rather than a linear one). The offline :func:`mobipush.data.preprocess.ukf_velocities`
+and the ROS state estimator (:mod:`mobipush.ros.estimator`) both run this filter, so a recording
+preprocessed after the fact and a state estimated live get the same velocities.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mobipush.errors import InputError
+from mobipush.geometry import wrap_angle
+
+
+@dataclass(frozen=True)
+class PoseFilterConfig:
+    """Noise of the pose filter.
+
+    Args:
+        position_std: measurement noise per axis [m].
+        angle_std: measurement noise of the heading [rad].
+        accel_std: white linear acceleration of the process [m/s^2]; the default suits the gentle
+            accelerations of pushing, raise it for faster motions.
+        angular_accel_std: white angular acceleration [rad/s^2].
+    """
+
+    position_std: float = 0.002
+    angle_std: float = 0.005
+    accel_std: float = 0.2
+    angular_accel_std: float = 0.3
+
+    def __post_init__(self) -> None:
+        for name, value in vars(self).items():
+            if not (np.isfinite(value) and value > 0):
+                raise InputError(f"pose filter {name}={value} must be positive")
+
+
+def _state_residual(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    d = a - b
+    d[2] = wrap_angle(d[2])
+    return d
+
+
+def _state_mean(sigmas: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    mean = weights @ sigmas
+    mean[2] = np.arctan2(weights @ np.sin(sigmas[:, 2]), weights @ np.cos(sigmas[:, 2]))
+    return mean
+
+
+def _pose_mean(sigmas: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    return _state_mean(np.column_stack([sigmas, np.zeros((len(sigmas), 3))]), weights)[:3]
+
+
+def _move(x: np.ndarray, dt: float) -> np.ndarray:
+    out = x.copy()
+    out[0:3] += dt * x[3:6]
+    out[2] = wrap_angle(out[2])
+    return out
+
+
+def _measure(x: np.ndarray) -> np.ndarray:
+    return x[0:3]
+
+
+class PoseFilter:
+    """Velocities of one body from its poses, online: :meth:`predict` over any interval, :meth:`update` with a pose.
+
+    Example::
+
+        f = PoseFilter(first_pose, config)
+        f.predict(dt); f.update(pose)          # per measurement
+        f.x                                    # (6,) [x, y, theta, vx, vy, omega]
+    """
+
+    def __init__(self, pose, config: PoseFilterConfig | None = None, nominal_dt: float = 0.1):
+        from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
+
+        self.config = config or PoseFilterConfig()
+        c = self.config
+        points = MerweScaledSigmaPoints(6, alpha=0.1, beta=2.0, kappa=-3.0, subtract=_state_residual)
+        self._ukf = UnscentedKalmanFilter(dim_x=6, dim_z=3, dt=nominal_dt, fx=_move, hx=_measure, points=points,
+                                          residual_x=_state_residual, residual_z=_state_residual,
+                                          x_mean_fn=_state_mean, z_mean_fn=_pose_mean)
+        pose = np.asarray(pose, dtype=float)
+        self._ukf.x = np.array([pose[0], pose[1], wrap_angle(pose[2]), 0.0, 0.0, 0.0])
+        self._ukf.P = np.diag([c.position_std**2, c.position_std**2, c.angle_std**2, 1.0, 1.0, 1.0])
+        self._ukf.R = np.diag([c.position_std**2, c.position_std**2, c.angle_std**2])
+        self._q_dt: float | None = None
+
+    @property
+    def x(self) -> np.ndarray:
+        """``(6,)`` ``[x, y, theta, vx, vy, omega]``."""
+        return self._ukf.x
+
+    def _process_noise(self, dt: float) -> np.ndarray:
+        from filterpy.common import Q_discrete_white_noise
+        from scipy.linalg import block_diag
+
+        qa = Q_discrete_white_noise(2, dt, self.config.accel_std**2)
+        qw = Q_discrete_white_noise(2, dt, self.config.angular_accel_std**2)
+        order = [0, 2, 4, 1, 3, 5]  # per-axis (position, velocity) blocks into [x, y, th, vx, vy, w]
+        return block_diag(qa, qa, qw)[np.ix_(order, order)]
+
+    def predict(self, dt: float) -> None:
+        """Move the estimate ``dt`` seconds on (constant velocity)."""
+        if dt <= 0:
+            return
+        if self._q_dt != dt:
+            self._ukf.Q = self._process_noise(dt)
+            self._q_dt = dt
+        self._ukf.predict(dt=dt)
+
+    def innovation_distance(self, pose) -> float:
+        """How far ``pose`` is from the predicted pose, in predicted standard deviations (Mahalanobis)."""
+        sigmas = self._ukf.sigmas_f if self._q_dt is not None else None
+        if sigmas is None:
+            return 0.0
+        z = np.asarray(pose, dtype=float)
+        zs = np.array([_measure(s) for s in sigmas])
+        mean = _pose_mean(zs, self._ukf.Wm)
+        residuals = np.array([_state_residual(s, mean) for s in zs])
+        cov = (residuals.T * self._ukf.Wc) @ residuals + self._ukf.R
+        r = _state_residual(z.copy(), mean)
+        return float(np.sqrt(r @ np.linalg.solve(cov, r)))
+
+    def update(self, pose) -> None:
+        """Fuse a measured pose ``(3,)``."""
+        self._ukf.update(np.asarray(pose, dtype=float))

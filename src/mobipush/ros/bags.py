@@ -1,0 +1,231 @@
+"""Recorded bags into the dataset format, with the ``rosbags`` library (no ROS install needed).
+
+A bag of one episode (ROS 1 ``.bag``, or a ROS 2 bag folder in sqlite3 or MCAP storage) holds the two mocap
+poses (``geometry_msgs/PoseStamped``) and the commands (``geometry_msgs/Twist``). :func:`bag_rows` samples it
+every control period: the latest pose of each body at each tick, velocities by the UKF of section 3.3
+(:func:`~mobipush.data.preprocess.ukf_velocities`), the command applied until the next tick (zero once the
+last one is older than the base's command timeout), and the contact test of eq 3.16-3.17 as ``in_contact``.
+The spike filter and the contact filter select the training transitions when the dataset is used
+(:mod:`mobipush.models.features`), as for every other dataset; :func:`import_bags` reports how many rows pass.
+
+:func:`convert_to_mcap` writes a ROS 1 bag again as a ROS 2 bag in MCAP storage (the data saver's second copy,
+for ROS 2 users and Foxglove); :func:`import_bags` reads those back as well.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import tempfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from mobipush import __version__
+from mobipush.core.state import CONTROL_PERIOD
+from mobipush.data.dataset import episode_table, shard_entries, write_episode, write_manifest
+from mobipush.data.preprocess import ContactFilter, contact_mask, spike_mask, ukf_velocities
+from mobipush.data.schema import FRAMES, SCHEMA, SCHEMA_VERSION, UNITS
+from mobipush.errors import InputError
+from mobipush.geometry import wrap_angle
+from mobipush.objects import parse_object_spec
+from mobipush.robot import RobotGeometry, limit_profile
+
+
+class BagError(InputError):
+    """A bag that cannot be read or lacks a topic; the message names it."""
+
+
+@dataclass(frozen=True)
+class BagTopics:
+    """Topic names in the bag (design.md section 7's defaults)."""
+
+    robot_pose: str = "/mocap_node/robot/pose"
+    object_pose: str = "/mocap_node/object/pose"
+    cmd_vel: str = "/cmd_vel"
+
+
+@dataclass(frozen=True)
+class ImportConfig:
+    """Args:
+        topics: where the poses and commands are.
+        obj: the object spec (the manifest's geometry).
+        limits: the limit profile the robot ran under.
+        command_timeout: a command older than this is zero (the base's own timeout) [s].
+        position_std, angle_std: the mocap's noise, for the UKF.
+        contact: the eq 3.16-3.17 test.
+    """
+
+    topics: BagTopics = field(default_factory=BagTopics)
+    obj: str = "box"
+    limits: str = "real"
+    command_timeout: float = 0.5
+    position_std: float = 0.002
+    angle_std: float = 0.005
+    contact: ContactFilter = field(default_factory=ContactFilter)
+
+    def __post_init__(self) -> None:
+        parse_object_spec(self.obj)
+        limit_profile(self.limits)
+        if not (math.isfinite(self.command_timeout) and self.command_timeout > 0):
+            raise InputError(f"command_timeout={self.command_timeout} must be positive")
+
+
+@dataclass
+class BagStreams:
+    """What a bag holds: ``robot (N, 4)`` and ``object (M, 4)`` rows ``[t, x, y, yaw]``, ``commands (C, 3)``
+    rows ``[t, v, omega]`` (t in seconds, header stamps for poses, receipt times for commands)."""
+
+    robot: np.ndarray
+    object: np.ndarray
+    commands: np.ndarray
+
+
+def _yaw(q) -> float:
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def read_bag(path: str | Path, topics: BagTopics | None = None) -> BagStreams:
+    """The poses and commands of a ROS 1 or ROS 2 bag."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    topics = topics or BagTopics()
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f"bag {path} does not exist")
+    wanted = {topics.robot_pose: "robot", topics.object_pose: "object", topics.cmd_vel: "cmd"}
+    rows: dict[str, list] = {"robot": [], "object": [], "cmd": []}
+    try:
+        with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
+            present = {c.topic for c in reader.connections}
+            missing = [t for t in wanted if t not in present]
+            if missing:
+                raise BagError(f"bag {path} has no topic {', '.join(missing)} (it has {', '.join(sorted(present))}); "
+                               "name the topics with --robot-topic/--object-topic/--cmd-topic")
+            connections = [c for c in reader.connections if c.topic in wanted]
+            for connection, stamp_ns, raw in reader.messages(connections=connections):
+                msg = reader.deserialize(raw, connection.msgtype)
+                kind = wanted[connection.topic]
+                if kind == "cmd":
+                    rows["cmd"].append((stamp_ns * 1e-9, msg.linear.x, msg.angular.z))
+                else:
+                    stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+                    p = msg.pose.position
+                    rows[kind].append((stamp, p.x, p.y, _yaw(msg.pose.orientation)))
+    except BagError:
+        raise
+    except Exception as err:  # rosbags raises its own reader errors for corrupt or foreign files
+        raise BagError(f"bag {path} cannot be read: {type(err).__name__}: {err}") from None
+    as_array = {k: np.array(sorted(v), dtype=float).reshape(-1, 4 if k != "cmd" else 3) for k, v in rows.items()}
+    return BagStreams(as_array["robot"], as_array["object"], as_array["cmd"])
+
+
+def _latest(samples: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Rows of ``samples (N, 1+k)`` (sorted by their time column) last at or before each of ``times (T,)``."""
+    index = np.searchsorted(samples[:, 0], times + 1e-9, side="right") - 1
+    return samples[np.clip(index, 0, None)]
+
+
+def bag_rows(streams: BagStreams, config: ImportConfig | None = None, dt: float = CONTROL_PERIOD) -> dict[str, np.ndarray]:
+    """The dataset rows of one episode: a tick every ``dt`` from when both bodies are tracked to the last pose."""
+    config = config or ImportConfig()
+    if len(streams.robot) < 2 or len(streams.object) < 2:
+        raise BagError(f"a bag needs poses of both bodies; it has {len(streams.robot)} robot and "
+                       f"{len(streams.object)} object poses")
+    start = max(streams.robot[0, 0], streams.object[0, 0])
+    end = min(streams.robot[-1, 0], streams.object[-1, 0])
+    ticks = start + dt * np.arange(int(math.floor((end - start) / dt + 1e-9)) + 1)
+    if len(ticks) < 2:
+        raise BagError(f"the bag's poses overlap for {end - start:.2f} s only; an episode needs {2 * dt:g} s")
+    robot_pose, object_pose = _latest(streams.robot, ticks)[:, 1:4], _latest(streams.object, ticks)[:, 1:4]
+    for pose in (robot_pose, object_pose):
+        pose[:, 2] = wrap_angle(pose[:, 2])
+    rv = ukf_velocities(robot_pose, dt, config.position_std, config.angle_std)
+    ov = ukf_velocities(object_pose, dt, config.position_std, config.angle_std)
+    theta = robot_pose[:, 2]
+    robot = np.column_stack([robot_pose, np.cos(theta) * rv[:, 0] + np.sin(theta) * rv[:, 1], rv[:, 2]])
+    obj = np.column_stack([object_pose, ov])
+    commands = np.zeros((len(ticks), 2))
+    if len(streams.commands):
+        until = ticks + dt - 1e-9
+        last = _latest(streams.commands, until)
+        fresh = (streams.commands[0, 0] <= until) & (until - last[:, 0] <= config.command_timeout)
+        commands[fresh] = last[fresh, 1:3]
+    commands[-1] = 0.0
+    in_contact = contact_mask(robot, obj, config.contact)
+    n = len(ticks)
+    return {
+        "step": np.arange(n), "time": ticks - ticks[0],
+        **{c: robot[:, i] for i, c in enumerate(("robot_x", "robot_y", "robot_theta", "robot_v", "robot_omega"))},
+        **{c: obj[:, i] for i, c in enumerate(("object_x", "object_y", "object_theta", "object_vx", "object_vy",
+                                               "object_omega"))},
+        "command_v": commands[:, 0], "command_omega": commands[:, 1], "in_contact": in_contact,
+        "touching": in_contact, "contact_gap": np.full(n, np.nan), "contact_angle": np.full(n, np.nan),
+        "friction": np.full(n, np.nan), "last": np.arange(n) == n - 1,
+    }
+
+
+def import_bags(bags, out: str | Path, config: ImportConfig | None = None) -> dict:
+    """Import each bag as one episode into the dataset folder ``out`` (appended after what is there); the manifest.
+
+    Every shard and the manifest are written atomically, the manifest after each bag, so an interrupted import
+    keeps the bags it finished.
+    """
+    config = config or ImportConfig()
+    out = Path(out)
+    bags = [Path(b) for b in bags]
+    if not bags:
+        raise BagError("no bag given")
+    streams = [read_bag(b, config.topics) for b in bags]  # every bag readable before anything is written
+    tables = [bag_rows(s, config) for s in streams]
+    out.mkdir(parents=True, exist_ok=True)
+    existing = shard_entries(out)
+    first = max((e["episode"] for e in existing), default=-1) + 1
+    kept = 0
+    sources = []
+    for offset, (bag, rows) in enumerate(zip(bags, tables, strict=True)):
+        robot = np.column_stack([rows[c] for c in ("robot_x", "robot_y", "robot_theta", "robot_v", "robot_omega")])
+        obj = np.column_stack([rows[c] for c in ("object_x", "object_y", "object_theta", "object_vx", "object_vy",
+                                                 "object_omega")])
+        kept += int(np.sum(rows["in_contact"] & spike_mask(robot, obj)))
+        write_episode(out, first + offset, episode_table(first + offset, rows))
+        sources.append({"episode": first + offset, "bag": str(bag), "rows": len(rows["step"])})
+        manifest = import_manifest(out, config, sources)
+        write_manifest(out, manifest)
+    manifest["rows_passing_filters"] = kept
+    return manifest
+
+
+def import_manifest(out: Path, config: ImportConfig, sources: list[dict]) -> dict:
+    shards = shard_entries(out)
+    return {
+        "format": "mobipush-dataset", "schema_version": SCHEMA_VERSION, "columns": SCHEMA.names, "units": UNITS,
+        "frames": FRAMES, "control_period": CONTROL_PERIOD, "object": asdict(parse_object_spec(config.obj)),
+        "robot": asdict(RobotGeometry()), "limits": asdict(limit_profile(config.limits)), "source": "bag",
+        "policy": "recorded", "episodes": len(shards), "samples": int(sum(s["rows"] for s in shards)),
+        "complete": True, "shards": shards, "bags": sources,
+        "import": {"topics": asdict(config.topics), "command_timeout": config.command_timeout,
+                   "position_std": config.position_std, "angle_std": config.angle_std},
+        "mobipush_version": __version__,
+    }
+
+
+def convert_to_mcap(bag: str | Path, dst: str | Path) -> Path:
+    """Write the ROS 1 ``bag`` again as a ROS 2 bag folder ``dst`` in MCAP storage (atomically: a temporary folder
+    renamed when complete)."""
+    from rosbags.convert import convert
+    from rosbags.typesys import Stores, get_typestore
+
+    dst = Path(dst)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{dst.name}.", dir=dst.parent)) / dst.name
+    try:
+        convert([Path(bag)], tmp, "mcap", 9, None, "file", get_typestore(Stores.ROS1_NOETIC),
+                get_typestore(Stores.ROS2_HUMBLE), [], [], [], [])
+        if dst.exists():
+            shutil.rmtree(dst)
+        tmp.rename(dst)
+    finally:
+        shutil.rmtree(tmp.parent, ignore_errors=True)
+    return dst

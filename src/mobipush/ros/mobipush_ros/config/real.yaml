@@ -1,0 +1,29 @@
+# Parameters of the real robot (real limit profile of section 5.2.2: 0.3 m/s, 0.3 rad/s). Loaded by lab.launch.
+# Set the mocap topics in lab.launch (remaps), the mocap's noise here, and the model trained on your robot's data
+# (Table 5.4: six members, three layers; `mobipush import-bag` + `mobipush train --members 6 --layers 3`).
+state_estimator:
+  rate: 10.0
+  stale_after: 0.25
+  position_std: 0.0005             # a calibrated OptiTrack / Vicon: sub-millimetre
+  angle_std: 0.0035
+  outlier_sigma: 8.0
+  max_jump: 0.25
+push_controller:
+  controller: mppi
+  limits: real
+  model: default                   # replace with the folder of your real-robot model
+  samples: 256
+  stale_timeout: 0.25
+  threads: 1
+data_saver:
+  limits: real
+  source: robot
+sim_bridge:                        # only used by sim_lab.launch with profile:=real
+  limits: real
+  pose_noise: [0.002, 0.0087]
+  mocap_rate: 120.0
+  command_timeout: 0.5
+  dropout_rate: 0.0
+  dropout_frames: 12
+  rate: 1.0
+  wait_for: ["push_state:2", "/mocap_node/robot/pose:2", "/mocap_node/object/pose:2", "cmd_vel:1"]

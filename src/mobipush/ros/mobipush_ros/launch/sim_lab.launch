@@ -1,0 +1,48 @@
+<launch>
+  <!-- The simulated lab: sim_bridge (MuJoCo world + mocap + LiDAR + /clock) in place of the Husky and the
+       motion-capture system, with the same nodes as on the robot. `mobipush ros-sim` runs this file. -->
+  <arg name="profile" default="sim"/>            <!-- sim | real: limits and noise (config/PROFILE.yaml) -->
+  <arg name="goal" default="3,0"/>
+  <arg name="seed" default="0"/>
+  <arg name="controller" default="mppi"/>
+  <arg name="samples" default="256"/>
+  <arg name="model" default="default"/>
+  <arg name="obj" default="box"/>
+  <arg name="scene" default=""/>
+  <arg name="out" default="ros-data"/>
+  <arg name="rate" default="1.0"/>
+  <arg name="timeout" default="30.0"/>
+  <arg name="exit_when_saved" default="true"/>
+  <arg name="latency_log" default=""/>
+
+  <param name="/use_sim_time" value="true"/>
+  <rosparam command="load" file="$(find mobipush_ros)/config/$(arg profile).yaml"/>
+
+  <node pkg="mobipush_ros" type="sim_bridge" name="sim_bridge" output="log">
+    <param name="goal" value="$(arg goal)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="obj" value="$(arg obj)"/>
+    <param name="scene" value="$(arg scene)"/>
+    <param name="rate" value="$(arg rate)"/>
+  </node>
+  <node pkg="mobipush_ros" type="state_estimator" name="state_estimator" output="log"/>
+  <node pkg="mobipush_ros" type="push_controller" name="push_controller" output="log">
+    <param name="goal" value="$(arg goal)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="controller" value="$(arg controller)"/>
+    <param name="samples" value="$(arg samples)"/>
+    <param name="model" value="$(arg model)"/>
+    <param name="obj" value="$(arg obj)"/>
+    <param name="scene" value="$(arg scene)"/>
+    <param name="timeout" value="$(arg timeout)"/>
+    <param name="latency_log" value="$(arg latency_log)"/>
+  </node>
+  <!-- required: once it has saved the episode (exit_when_saved), roslaunch stops the whole lab -->
+  <node pkg="mobipush_ros" type="data_saver" name="data_saver" output="log" required="true">
+    <param name="out" value="$(arg out)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="obj" value="$(arg obj)"/>
+    <param name="scene" value="$(arg scene)"/>
+    <param name="exit_when_saved" value="$(arg exit_when_saved)"/>
+  </node>
+</launch>

@@ -1,0 +1,148 @@
+"""``push_controller``: a registered controller behind the watchdog (:class:`~mobipush.ros.push_loop.PushControlLoop`).
+
+Subscribes ``push_state`` and ``push_goal`` (geometry_msgs/PointStamped); acts on every new state and publishes
+``cmd_vel``; a 50 Hz watchdog sends zero as soon as the state is older than ``~stale_timeout`` (0.25 s), NaN,
+missing or flagged stale, and once the episode protocol has ended the push. Publishes ``planned_path``
+(nav_msgs/Path of the object along the plan), ``push_status`` (JSON, latched: waiting / running / stopped /
+finished and why) and ``~diagnostics`` (JSON: cost, latency, warnings) with every command.
+
+Parameters: ``~controller`` (mppi), ``~goal`` "X,Y" (published on ``push_goal``; optional), ``~seed``, ``~obj``,
+``~limits``, ``~samples``, ``~model``, ``~scene``, ``~device``, ``~stale_timeout``, ``~timeout`` (the protocol's, s),
+``~stop_when_done`` (use the controller's own stop rule too), ``~latency_log`` (a file for the latencies).
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+
+import numpy as np
+import rospy
+from geometry_msgs.msg import PointStamped, Twist
+from nav_msgs.msg import Path
+from std_msgs.msg import Float64MultiArray, String
+
+from mobipush.core.episode import EpisodeProtocol
+from mobipush.core.state import PushState
+from mobipush.registry import ControllerRequest, default_registry
+from mobipush.robot import limit_profile
+from mobipush.ros.nodes.common import (
+    TOPICS,
+    goal_param,
+    json_msg,
+    param,
+    path_msg,
+    push_state_of,
+    twist_msg,
+)
+from mobipush.ros.push_loop import LoopOutput, PushControlLoop
+
+
+def build_loop() -> tuple[PushControlLoop, str]:
+    import torch
+
+    torch.set_num_threads(param("threads", 1, int))
+    name = param("controller", "mppi", str)
+    samples = param("samples", 0, int) or None
+    scene = param("scene", "", str) or None
+    limits = param("limits", "sim", str)
+    request = ControllerRequest(limits=limits, obj=param("obj", "box", str), seed=param("seed", 0, int),
+                                device=param("device", "cpu", str), model=param("model", "default", str),
+                                samples=samples, scene=scene)
+    controller = default_registry().build(name, request)
+    timeout = param("timeout", 90.0 if scene else 30.0, float)
+    protocol = EpisodeProtocol(timeout=timeout, stop_when_done=param("stop_when_done", False, bool))
+    warm_up(controller)
+    return PushControlLoop(controller, limit_profile(limits), protocol, param("stale_timeout", 0.25, float),
+                           seed=param("seed", 0, int)), name
+
+
+def warm_up(controller) -> None:
+    """One plan on a made-up state, so the first real state does not pay for loading and first-call costs."""
+    robot, obj = np.array([-0.66, 0.0, 0.0, 0.0, 0.0]), np.zeros(6)
+    controller.act(PushState.from_poses(robot, obj, time=0.0), (1.0, 0.0))
+    controller.reset(0)
+
+
+def main() -> None:
+    rospy.init_node("push_controller")
+    loop, name = build_loop()
+    lock = threading.RLock()
+    cmd_pub = rospy.Publisher(TOPICS["cmd_vel"], Twist, queue_size=1, tcp_nodelay=True)
+    path_pub = rospy.Publisher(TOPICS["planned_path"], Path, queue_size=1)
+    status_pub = rospy.Publisher(TOPICS["push_status"], String, queue_size=10, latch=True)
+    goal_pub = rospy.Publisher(TOPICS["push_goal"], PointStamped, queue_size=1, latch=True)
+    diag_pub = rospy.Publisher("~diagnostics", String, queue_size=10)
+    latencies: list[float] = []
+    last = {"status": None, "reason": None}
+    log_path = param("latency_log", "", str)
+
+    def report(out: LoopOutput, now: float, latency: float | None = None) -> None:
+        if (out.status, out.reason) != (last["status"], last["reason"]):
+            last["status"], last["reason"] = out.status, out.reason
+            status_pub.publish(json_msg({"status": out.status, "reason": out.reason, "time": now, "controller": name,
+                                         "goal": None if loop.goal is None else loop.goal.tolist()}))
+        if out.command is not None:
+            info = {k: v for k, v in out.info.items() if isinstance(v, int | float)}
+            diag_pub.publish(json_msg({"time": now, "status": out.status, "reason": out.reason,
+                                       "command": out.command.tolist(), "latency": latency, "info": info,
+                                       "warnings": loop.warnings}))
+
+    def on_state(msg: Float64MultiArray) -> None:
+        received = time.perf_counter()
+        with lock:
+            now = rospy.get_time()
+            try:
+                state, health = push_state_of(msg)
+            except ValueError as err:
+                rospy.logerr_throttle(5.0, f"push_controller: {err}")
+                return
+            out = loop.on_state(state, now, health.stale)
+            if out.command is not None:
+                cmd_pub.publish(twist_msg(out.command))
+            latency = time.perf_counter() - received
+            if out.status == "running":
+                latencies.append(latency)
+            planner = getattr(loop.controller, "planned_path", None)
+            plan = planner() if planner is not None and out.status == "running" else None
+            report(out, now, latency)
+        if plan is not None:
+            path_pub.publish(path_msg(plan[:, 2:4], now))
+
+    def on_goal(msg: PointStamped) -> None:
+        with lock:
+            loop.set_goal((msg.point.x, msg.point.y))
+
+    def watchdog(_event) -> None:
+        with lock:
+            now = rospy.get_time()
+            out = loop.watchdog(now)
+            if out.command is not None:
+                cmd_pub.publish(twist_msg(out.command))
+                report(out, now)
+
+    def on_shutdown() -> None:
+        cmd_pub.publish(twist_msg(np.zeros(2)))
+        if log_path and latencies:
+            with open(log_path, "w") as f:
+                json.dump({"controller": name, "latencies_s": latencies}, f)
+
+    rospy.on_shutdown(on_shutdown)
+    rospy.Subscriber(TOPICS["push_goal"], PointStamped, on_goal, queue_size=1)
+    rospy.Subscriber(TOPICS["push_state"], Float64MultiArray, on_state, queue_size=1, tcp_nodelay=True)
+    goal = goal_param(param("goal", ""))
+    if goal is not None:
+        with lock:
+            loop.set_goal(goal)
+        point = PointStamped()
+        point.header.stamp = rospy.Time.from_sec(rospy.get_time())
+        point.header.frame_id = "world"
+        point.point.x, point.point.y = goal
+        goal_pub.publish(point)
+    rospy.Timer(rospy.Duration(0.02), watchdog)
+    rospy.spin()
+
+
+if __name__ == "__main__":
+    main()

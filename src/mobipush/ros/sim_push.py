@@ -1,0 +1,87 @@
+"""One push over ROS on the simulated lab: ``roscore``, ``sim_lab.launch``, the episode read back from the data saver.
+
+What ``mobipush ros-sim`` runs, and the end-to-end check that the middleware costs nothing: the result is scored
+from the dataset the ``data_saver`` node wrote (the estimated states a real lab would have), by the same
+:func:`~mobipush.core.episode.episode_result` as an in-process episode.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mobipush.core.episode import EpisodeProtocol, EpisodeResult, checked_goal
+from mobipush.errors import InputError
+from mobipush.ros.recorder import EpisodeRecorder, recorded_episode_result
+from mobipush.ros.stack import RosStack
+
+STARTUP_ALLOWANCE = 60.0
+"""Seconds allowed beyond the episode itself for nodes to start (model loading) and stop [s]."""
+
+
+@dataclass
+class RosSimRun:
+    """An episode over ROS and how the controller node kept time.
+
+    Attributes:
+        result: the episode's metrics, from the recorded dataset.
+        episode: its id in ``out``.
+        out: the dataset folder (with ``bags/``).
+        latencies: the controller node's state-in to ``cmd_vel``-out times [s], one per command while pushing.
+        logs: the folder of the ROS logs.
+    """
+
+    result: EpisodeResult
+    episode: int
+    out: Path
+    latencies: np.ndarray
+    logs: Path
+
+    def latency_summary(self) -> dict:
+        lat = self.latencies
+        if lat.size == 0:
+            return {"commands": 0}
+        return {"commands": int(lat.size), "median_ms": float(np.median(lat) * 1e3),
+                "p95_ms": float(np.percentile(lat, 95) * 1e3), "max_ms": float(lat.max() * 1e3),
+                "over_100ms": int(np.sum(lat > 0.1))}
+
+
+def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", scene: str | None = None,
+                obj: str = "box", samples: int = 256, profile: str = "sim", model: str = "default",
+                rate: float = 1.0, timeout: float | None = None, log_dir: str | Path | None = None) -> RosSimRun:
+    """Push once over ROS on the simulated lab and return the recorded episode.
+
+    Args:
+        goal: ``(x, y)`` of the object [m].
+        out: the data saver's dataset folder (episodes are appended).
+        seed: the Table 4.2 start, the world and the controller's sampling.
+        controller: a registered pushing controller.
+        scene: a shipped scene or scene file (obstacles; the controller plans its corridor).
+        profile: ``sim`` or ``real`` (limits and noise of ``config/PROFILE.yaml``).
+        rate: simulated seconds per wall second.
+        timeout: the episode protocol's timeout [s] (30, or 90 with a scene).
+    """
+    goal = checked_goal(goal)
+    if profile not in ("sim", "real"):
+        raise InputError(f"profile {profile!r} must be sim or real")
+    if not (math.isfinite(rate) and 0.05 <= rate <= 20):
+        raise InputError(f"rate={rate} must be in [0.05, 20]")
+    timeout = timeout if timeout is not None else (90.0 if scene else 30.0)
+    out = Path(out).resolve()
+    episode = EpisodeRecorder(out).next_episode_id()
+    with RosStack(log_dir) as ros:
+        latency_log = ros.log_dir / f"latency-{episode:06d}.json"
+        lab = ros.launch("sim_lab.launch", goal=f"{goal[0]},{goal[1]}", seed=int(seed), controller=controller,
+                         scene=scene or "", obj=obj, samples=int(samples), profile=profile, model=model,
+                         out=str(out), rate=rate, timeout=timeout, latency_log=str(latency_log))
+        code = ros.wait(lab, timeout / rate + STARTUP_ALLOWANCE)
+        logs = ros.log_dir
+    if code is None:
+        raise RuntimeError(f"the simulated lab did not finish the episode in time; see the logs in {logs}")
+    result = recorded_episode_result(out, episode, EpisodeProtocol(timeout=timeout), name=controller)
+    latencies = np.array(json.loads(latency_log.read_text())["latencies_s"]) if latency_log.is_file() else np.zeros(0)
+    return RosSimRun(result, episode, out, latencies, logs)
