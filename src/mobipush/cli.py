@@ -560,7 +560,7 @@ def ros_sim(
     samples: Annotated[int, typer.Option(help="MPPI samples K.")] = 256,
     model: Annotated[str, typer.Option(help="Checkpoint folder or 'default'.")] = "default",
     profile: Annotated[str, typer.Option(help="Parameter profile: sim (0.5 m/s) or real (0.3 m/s).")] = "sim",
-    out: Annotated[Path, typer.Option(help="The data saver's dataset folder (episodes are appended).")] = Path("mobipush-ros-sim"),
+    out: Annotated[Path, typer.Option(help="The data saver's dataset folder (appended to).")] = Path("mobipush-ros-sim"),
     rate: Annotated[float, typer.Option(help="Simulated seconds per wall-clock second.")] = 1.0,
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
 ) -> None:
@@ -601,7 +601,7 @@ def import_bag(
     out: Annotated[Path, typer.Option(help="Dataset folder (created, or appended to).")],
     obj: Annotated[str, typer.Option("--obj", help="Object spec of the pushed object.")] = "box",
     limits: Annotated[str, typer.Option(help="Limit profile the robot ran under: real or sim.")] = "real",
-    robot_topic: Annotated[str, typer.Option(help="Robot pose topic (geometry_msgs/PoseStamped).")] = "/mocap_node/robot/pose",
+    robot_topic: Annotated[str, typer.Option(help="Robot pose topic (PoseStamped).")] = "/mocap_node/robot/pose",
     object_topic: Annotated[str, typer.Option(help="Object pose topic.")] = "/mocap_node/object/pose",
     cmd_topic: Annotated[str, typer.Option(help="Command topic (geometry_msgs/Twist).")] = "/cmd_vel",
     position_std: Annotated[float, typer.Option(help="Mocap position noise for the UKF [m].")] = 0.002,
