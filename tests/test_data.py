@@ -197,3 +197,28 @@ def test_collection_reproduces_the_shipped_dataset_byte_for_byte(tmp_path):
         shard = tmp_path / SHARD_DIR / f"episode-{episode:06d}.parquet"
         reference = next(s for s in shipped["shards"] if s["episode"] == episode)
         assert hashlib.sha256(shard.read_bytes()).hexdigest() == reference["sha256"]
+
+
+def test_bumper_contact_from_poses_matches_the_simulator():
+    """The contact flag a lab computes from mocap poses agrees with MuJoCo's along pushes that lose contact."""
+    from mobipush.core.state import sample_initial_condition
+    from mobipush.data.preprocess import bumper_contact
+    from mobipush.objects import parse_object_spec
+    from mobipush.world import FrictionVariability, Scenario, World
+
+    for obj in ("box", "cylinder"):
+        spec = parse_object_spec(obj)
+        world = World(Scenario(obj=obj, friction=FrictionVariability.none()))
+        agree = total = 0
+        for seed in range(4):
+            ic = sample_initial_condition(seed, spec.face_length)
+            s = world.reset(robot_angle=ic.robot_angle, object_angle=ic.object_angle, contact_offset=ic.contact_offset)
+            for _ in range(15):
+                c = bumper_contact(s.robot, s.object, spec)
+                if abs(s.contact_angle) < math.radians(35):  # off the arc the real bumper is not a circle
+                    assert abs(c.gap - s.contact_gap) < 0.01
+                agree += c.in_contact == s.in_contact
+                total += 1
+                s = world.step((0.3, 0.45 if seed % 2 else -0.45))
+        assert agree / total > 0.95
+    assert not bumper_contact(np.array([-2.0, 0, 0]), np.zeros(3), parse_object_spec("box")).in_contact

@@ -131,3 +131,14 @@ class PoseFilter:
     def update(self, pose) -> None:
         """Fuse a measured pose ``(3,)``."""
         self._ukf.update(np.asarray(pose, dtype=float))
+
+    def gated_update(self, dt: float, pose, max_sigma: float) -> bool:
+        """Predict ``dt`` on and fuse ``pose`` unless it lies more than ``max_sigma`` predicted standard deviations
+        away; a rejected pose leaves the filter as it was (no prediction either)."""
+        saved = self._ukf.x.copy(), self._ukf.P.copy()
+        self.predict(dt)
+        if self.innovation_distance(pose) > max_sigma:
+            self._ukf.x, self._ukf.P = saved
+            return False
+        self.update(pose)
+        return True

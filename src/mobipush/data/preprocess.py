@@ -15,7 +15,9 @@ import numpy as np
 
 from mobipush.data.pose_filter import PoseFilter, PoseFilterConfig
 from mobipush.errors import InputError
-from mobipush.geometry import point_in_frame
+from mobipush.geometry import point_in_frame, point_to_world
+from mobipush.objects import ObjectSpec
+from mobipush.robot import RobotGeometry
 
 
 @dataclass(frozen=True)
@@ -45,6 +47,45 @@ def contact_mask(robot: np.ndarray, obj: np.ndarray, flt: ContactFilter | None =
     distance = np.hypot(obj[:, 0] - robot[:, 0], obj[:, 1] - robot[:, 1])
     lateral = point_in_frame(obj[:, 0:2], robot[:, 0:2], robot[:, 2])[:, 1]
     return (distance < flt.contact_distance + flt.epsilon) & (np.abs(lateral) < 0.5 * flt.bumper_width + flt.epsilon)
+
+
+@dataclass(frozen=True)
+class BumperContact:
+    """The bumper-object contact of one pose pair, from geometry alone (what a lab without a contact sensor knows).
+
+    Attributes:
+        in_contact: the gap is at most the contact gap and the nearest bumper point is on the usable arc.
+        gap: distance from the bumper circle to the object's footprint [m] (negative: overlapping).
+        angle: direction of the object's nearest point seen from the robot centre, in R [rad].
+    """
+
+    in_contact: bool
+    gap: float
+    angle: float
+
+
+def bumper_contact(robot: np.ndarray, obj: np.ndarray, spec: ObjectSpec, geometry: RobotGeometry | None = None,
+                   contact_gap: float = 0.05) -> BumperContact:
+    """Contact of the round bumper (``geometry.bumper_radius`` about the robot centre, usable within
+    ``+-geometry.bumper_arc``) with the object's footprint (box rectangle or cylinder circle) for robot ``(>=3,)``
+    and object ``(>=3,)`` poses in W: the simulator's contact flag (``PushState.in_contact``) from poses alone."""
+    geometry = geometry or RobotGeometry()
+    centre, o = np.asarray(robot[0:2], dtype=float), np.asarray(obj[0:2], dtype=float)
+    if spec.kind == "cylinder":
+        offset = o - centre
+        distance = float(np.hypot(*offset)) - spec.radius
+        nearest = centre + offset * (1.0 - spec.radius / max(float(np.hypot(*offset)), 1e-9))
+    else:
+        local = point_in_frame(centre, o, obj[2])
+        half = np.array([0.5 * spec.width, 0.5 * spec.length])
+        clipped = np.clip(local, -half, half)
+        outside = float(np.hypot(*(local - clipped)))
+        distance = outside if outside > 0 else -float(np.min(half - np.abs(local)))
+        nearest = point_to_world(clipped, o, obj[2])
+    gap = distance - geometry.bumper_radius
+    towards = point_in_frame(nearest, centre, robot[2])
+    angle = float(np.arctan2(towards[1], towards[0]))
+    return BumperContact(bool(gap <= contact_gap and abs(angle) <= geometry.bumper_arc), float(gap), angle)
 
 
 def spike_mask(robot: np.ndarray, obj: np.ndarray, max_speed: float = 2.0, max_turn_rate: float = 4.0) -> np.ndarray:

@@ -4,7 +4,8 @@ A bag of one episode (ROS 1 ``.bag``, or a ROS 2 bag folder in sqlite3 or MCAP s
 poses (``geometry_msgs/PoseStamped``) and the commands (``geometry_msgs/Twist``). :func:`bag_rows` samples it
 every control period: the latest pose of each body at each tick, velocities by the UKF of section 3.3
 (:func:`~mobipush.data.preprocess.ukf_velocities`), the command applied until the next tick (zero once the
-last one is older than the base's command timeout), and the contact test of eq 3.16-3.17 as ``in_contact``.
+last one is older than the base's command timeout), and the bumper contact from the poses as ``in_contact``
+(:func:`~mobipush.data.preprocess.bumper_contact`).
 The spike filter and the contact filter select the training transitions when the dataset is used
 (:mod:`mobipush.models.features`), as for every other dataset; :func:`import_bags` reports how many rows pass.
 
@@ -25,7 +26,7 @@ import numpy as np
 from mobipush import __version__
 from mobipush.core.state import CONTROL_PERIOD
 from mobipush.data.dataset import episode_table, shard_entries, write_episode, write_manifest
-from mobipush.data.preprocess import ContactFilter, contact_mask, spike_mask, ukf_velocities
+from mobipush.data.preprocess import ContactFilter, bumper_contact, contact_mask, spike_mask, ukf_velocities
 from mobipush.data.schema import FRAMES, SCHEMA, SCHEMA_VERSION, UNITS
 from mobipush.errors import InputError
 from mobipush.geometry import wrap_angle
@@ -54,7 +55,7 @@ class ImportConfig:
         limits: the limit profile the robot ran under.
         command_timeout: a command older than this is zero (the base's own timeout) [s].
         position_std, angle_std: the mocap's noise, for the UKF.
-        contact: the eq 3.16-3.17 test.
+        contact: the eq 3.16-3.17 test (the training filter, counted in the report).
     """
 
     topics: BagTopics = field(default_factory=BagTopics)
@@ -154,7 +155,8 @@ def bag_rows(streams: BagStreams, config: ImportConfig | None = None, dt: float 
         fresh = (streams.commands[0, 0] <= until) & (until - last[:, 0] <= config.command_timeout)
         commands[fresh] = last[fresh, 1:3]
     commands[-1] = 0.0
-    in_contact = contact_mask(robot, obj, config.contact)
+    spec = parse_object_spec(config.obj)
+    in_contact = np.array([bumper_contact(r, o, spec).in_contact for r, o in zip(robot, obj, strict=True)])
     n = len(ticks)
     return {
         "step": np.arange(n), "time": ticks - ticks[0],
@@ -189,7 +191,7 @@ def import_bags(bags, out: str | Path, config: ImportConfig | None = None) -> di
         robot = np.column_stack([rows[c] for c in ("robot_x", "robot_y", "robot_theta", "robot_v", "robot_omega")])
         obj = np.column_stack([rows[c] for c in ("object_x", "object_y", "object_theta", "object_vx", "object_vy",
                                                  "object_omega")])
-        kept += int(np.sum(rows["in_contact"] & spike_mask(robot, obj)))
+        kept += int(np.sum(contact_mask(robot, obj, config.contact) & spike_mask(robot, obj)))
         write_episode(out, first + offset, episode_table(first + offset, rows))
         sources.append({"episode": first + offset, "bag": str(bag), "rows": len(rows["step"])})
         manifest = import_manifest(out, config, sources)

@@ -11,14 +11,15 @@ prediction over the gap.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from mobipush.core.state import PushState
 from mobipush.data.pose_filter import PoseFilter, PoseFilterConfig
-from mobipush.data.preprocess import ContactFilter, contact_mask
+from mobipush.data.preprocess import bumper_contact
 from mobipush.errors import InputError
+from mobipush.objects import parse_object_spec
 from mobipush.ros.codec import EstimatorHealth
 
 LIVE_POSE_FILTER = PoseFilterConfig(position_std=0.002, angle_std=math.radians(0.5), accel_std=1.0, angular_accel_std=1.0)
@@ -35,7 +36,8 @@ class EstimatorConfig:
         restart_after: a gap this long restarts the body's filter from the next pose [s].
         outlier_sigma: a pose further than this many predicted standard deviations is an outlier.
         max_jump: ... and so is one that moved further than this since the last accepted pose [m].
-        contact: the eq 3.16-3.17 contact test on the estimated poses.
+        obj: the pushed object's spec: its footprint decides the contact flag (:func:`bumper_contact`).
+        contact_gap: a bumper gap up to this counts as contact [m] (the simulator's 0.05 m).
     """
 
     pose_filter: PoseFilterConfig = LIVE_POSE_FILTER
@@ -43,9 +45,11 @@ class EstimatorConfig:
     restart_after: float = 1.0
     outlier_sigma: float = 8.0
     max_jump: float = 0.25
-    contact: ContactFilter = field(default_factory=ContactFilter)
+    obj: str = "box"
+    contact_gap: float = 0.05
 
     def __post_init__(self) -> None:
+        parse_object_spec(self.obj)
         for name in ("stale_after", "restart_after", "outlier_sigma", "max_jump"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
@@ -75,12 +79,10 @@ class BodyTracker:
             return True
         if gap <= 0:
             return False  # a duplicate or a late message: nothing new
-        self.filter.predict(gap)
         jump = float(np.hypot(*(pose[0:2] - self.last_pose[0:2])))
-        if jump > self.config.max_jump or self.filter.innovation_distance(pose) > self.config.outlier_sigma:
+        if jump > self.config.max_jump or not self.filter.gated_update(gap, pose, self.config.outlier_sigma):
             self.outliers += 1
             return False
-        self.filter.update(pose)
         self.last_time, self.last_pose = time, pose
         return True
 
@@ -100,6 +102,7 @@ class MocapStateEstimator:
 
     def __init__(self, config: EstimatorConfig | None = None):
         self.config = config or EstimatorConfig()
+        self.spec = parse_object_spec(self.config.obj)
         self.robot = BodyTracker(self.config)
         self.object = BodyTracker(self.config)
 
@@ -125,6 +128,7 @@ class MocapStateEstimator:
         theta = float(r[2])
         robot = np.array([r[0], r[1], theta, math.cos(theta) * r[3] + math.sin(theta) * r[4], r[5]])
         obj = np.array(o, dtype=float)
-        in_contact = bool(contact_mask(robot[None], obj[None], self.config.contact)[0])
+        contact = bumper_contact(robot, obj, self.spec, contact_gap=self.config.contact_gap)
         state = PushState.from_poses(robot, obj, time=min(self.robot.last_time, self.object.last_time))
-        return replace(state, in_contact=in_contact), health
+        return replace(state, in_contact=contact.in_contact, contact_gap=contact.gap, contact_angle=contact.angle,
+                       touching=contact.gap <= 1e-3), health

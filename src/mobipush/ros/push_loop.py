@@ -139,7 +139,7 @@ class PushControlLoop:
             self._warn(reason)
         status = "waiting" if reason in ("no goal", "no state") else "stopped"
         if self.status == "running" or status == "stopped":
-            self.status = status
+            self.status, self.reason = status, reason
         return self._zero(now, status, reason, repeat_only)
 
     def _zero(self, now: float, status: str, reason: str | None, repeat_only: bool) -> LoopOutput:

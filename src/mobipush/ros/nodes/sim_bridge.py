@@ -1,9 +1,10 @@
 """``sim_bridge``: the simulated lab (:class:`~mobipush.ros.sim_lab.SimulatedLab`) on the lab's topics.
 
 Subscribes ``cmd_vel``; publishes the two mocap poses at ~120 Hz, ``scan`` and ``/clock`` (run every other
-node with ``/use_sim_time`` true), and the exact state on ``~truth`` for checks. ``~mocap_enabled``
-(std_msgs/Bool) switches the mocap stream off and on (a lab's tracking loss, for tests). Before it starts the
-clock it waits until the topics in ``~wait_for`` have their subscribers, so no node misses the start.
+node with ``/use_sim_time`` true); for checks, the exact state on ``~truth`` and the command the base follows
+on ``~applied`` (latched, on change). ``~mocap_enabled`` (std_msgs/Bool) switches the mocap stream off and on
+(a lab's tracking loss, for tests). Before it starts the clock it waits until the topics in ``~wait_for``
+have their subscribers, so no node misses the start.
 
 Parameters: ``~goal`` "X,Y", ``~seed``, ``~obj``, ``~scene``, ``~limits``, ``~pose_noise`` [position m,
 angle rad] or empty, ``~mocap_rate``, ``~command_timeout``, ``~dropout_rate``, ``~dropout_frames``,
@@ -16,6 +17,7 @@ import math
 import threading
 import time
 
+import numpy as np
 import rosgraph
 import rospy
 from geometry_msgs.msg import PoseStamped, Twist
@@ -24,7 +26,7 @@ from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool, Float64MultiArray
 
 from mobipush.ros.codec import EstimatorHealth
-from mobipush.ros.nodes.common import TOPICS, command_of, goal_param, param, pose_msg, push_state_msg
+from mobipush.ros.nodes.common import TOPICS, command_of, goal_param, param, pose_msg, push_state_msg, twist_msg
 from mobipush.ros.sim_lab import SimLabConfig, SimulatedLab
 from mobipush.world import LidarConfig, PoseNoise, Scenario
 
@@ -78,6 +80,8 @@ def main() -> None:
     object_pub = rospy.Publisher(TOPICS["object_pose"], PoseStamped, queue_size=10)
     scan_pub = rospy.Publisher(TOPICS["scan"], LaserScan, queue_size=2)
     truth_pub = rospy.Publisher("~truth", Float64MultiArray, queue_size=10)
+    applied_pub = rospy.Publisher("~applied", Twist, queue_size=10, latch=True)  # what the base follows, on change
+    applied = [None]
     rospy.Subscriber(TOPICS["cmd_vel"], Twist, on_cmd, queue_size=1, tcp_nodelay=True)
     rospy.Subscriber("~mocap_enabled", Bool, on_mocap_enabled, queue_size=1)
 
@@ -105,6 +109,9 @@ def main() -> None:
             robot_pub.publish(pose_msg(stamp, frame.robot_pose))
             object_pub.publish(pose_msg(stamp, frame.object_pose))
         truth_pub.publish(push_state_msg(frame.truth, EstimatorHealth()))
+        if applied[0] is None or np.any(frame.command != applied[0]):
+            applied[0] = frame.command
+            applied_pub.publish(twist_msg(frame.command))
         if lab.scan_due() and scan_pub.get_num_connections():
             scan_pub.publish(scan_msg(stamp, *lab.scan(lidar), lidar))
         delay = start + stamp / rate - time.monotonic()

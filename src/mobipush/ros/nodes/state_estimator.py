@@ -26,7 +26,8 @@ def main() -> None:
     flt = replace(LIVE_POSE_FILTER, position_std=param("position_std", LIVE_POSE_FILTER.position_std, float),
                   angle_std=param("angle_std", LIVE_POSE_FILTER.angle_std, float))
     config = EstimatorConfig(pose_filter=flt, stale_after=param("stale_after", 0.25, float),
-                             outlier_sigma=param("outlier_sigma", 8.0, float), max_jump=param("max_jump", 0.25, float))
+                             outlier_sigma=param("outlier_sigma", 8.0, float), max_jump=param("max_jump", 0.25, float),
+                             obj=param("obj", "box", str))
     estimator = MocapStateEstimator(config)
     PoseFilter(np.zeros(3), flt).predict(0.01)  # load filterpy/scipy now, not inside the first pose's callback
     lock = threading.RLock()

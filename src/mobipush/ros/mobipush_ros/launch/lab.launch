@@ -16,7 +16,9 @@
   <remap from="/mocap_node/object/pose" to="$(arg object_pose)"/>
   <remap from="cmd_vel" to="$(arg cmd_vel)"/>
 
-  <node pkg="mobipush_ros" type="state_estimator" name="state_estimator" output="screen"/>
+  <node pkg="mobipush_ros" type="state_estimator" name="state_estimator" output="screen">
+    <param name="obj" value="$(arg obj)"/>
+  </node>
   <node pkg="mobipush_ros" type="push_controller" name="push_controller" output="screen">
     <param name="controller" value="$(arg controller)"/>
     <param name="model" value="$(arg model)"/>

@@ -25,7 +25,9 @@
     <param name="scene" value="$(arg scene)"/>
     <param name="rate" value="$(arg rate)"/>
   </node>
-  <node pkg="mobipush_ros" type="state_estimator" name="state_estimator" output="log"/>
+  <node pkg="mobipush_ros" type="state_estimator" name="state_estimator" output="log">
+    <param name="obj" value="$(arg obj)"/>
+  </node>
   <node pkg="mobipush_ros" type="push_controller" name="push_controller" output="log">
     <param name="goal" value="$(arg goal)"/>
     <param name="seed" value="$(arg seed)"/>

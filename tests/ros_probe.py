@@ -1,0 +1,75 @@
+"""A test node for the end-to-end test (tests/test_ros_e2e.py): it stops the mocap mid-push and times the watchdog,
+then waits for the test to kill the controller and times the base's command timeout. Results as JSON files.
+
+    python tests/ros_probe.py OUT_DIR        (with ROS_MASTER_URI of the stack under test)
+"""
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import rosgraph
+import rospy
+from geometry_msgs.msg import PoseStamped, Twist
+from std_msgs.msg import Bool
+
+OUT = Path(sys.argv[1])
+PUSH_BEFORE_STOP = 2.5  # simulated s of pushing before the mocap stops
+MOCAP_OFF = 1.0  # s without mocap
+
+
+def wait_for(condition, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline or rospy.is_shutdown():
+            (OUT / "error.json").write_text(json.dumps({"error": f"timed out waiting for {what}"}))
+            sys.exit(1)
+        time.sleep(0.005)
+
+
+def main() -> None:
+    master = rosgraph.Master("/probe")
+    deadline = time.monotonic() + 60
+    while not (master.hasParam("/use_sim_time") and master.getParam("/use_sim_time")):  # follow the lab's clock
+        if time.monotonic() > deadline:
+            sys.exit(2)
+        time.sleep(0.05)
+    rospy.init_node("probe")
+    seen = {"pose": None, "cmds": [], "applied": []}
+
+    def on_pose(msg: PoseStamped) -> None:
+        seen["pose"] = msg.header.stamp.to_sec()
+
+    rospy.Subscriber("/mocap_node/robot/pose", PoseStamped, on_pose, queue_size=50)
+    rospy.Subscriber("cmd_vel", Twist, lambda m: seen["cmds"].append((rospy.get_time(), m.linear.x, m.angular.z)))
+    rospy.Subscriber("sim_bridge/applied", Twist, lambda m: seen["applied"].append((rospy.get_time(), m.linear.x)))
+    mocap = rospy.Publisher("sim_bridge/mocap_enabled", Bool, queue_size=1, latch=True)
+
+    def pushing() -> bool:
+        return bool(seen["cmds"]) and seen["cmds"][-1][1] > 0.05 and rospy.get_time() > PUSH_BEFORE_STOP
+
+    wait_for(pushing, 120.0, "the push to start")
+    mocap.publish(Bool(data=False))
+    off_at = rospy.get_time()
+    wait_for(lambda: rospy.get_time() > off_at + MOCAP_OFF, 30.0, "the mocap gap")
+    last_pose = seen["pose"]
+    zeros = [t for t, v, w in seen["cmds"] if t > last_pose and v == 0.0 and w == 0.0]
+    nonzero_after = [t for t, v, w in seen["cmds"] if zeros and t > zeros[0] and (v or w)]
+    mocap.publish(Bool(data=True))
+    on_at = rospy.get_time()
+    wait_for(lambda: any(t > on_at and v > 0.05 for t, v, _ in seen["cmds"]), 30.0, "the push to resume")
+    (OUT / "watchdog.json").write_text(json.dumps({
+        "last_pose": last_pose, "first_zero": zeros[0] if zeros else None,
+        "zero_delay": zeros[0] - last_pose if zeros else None, "nonzero_while_stale": len(nonzero_after)}))
+    wait_for(lambda: (OUT / "killed").exists(), 60.0, "the controller to be killed")
+    killed_at = rospy.get_time()
+    wait_for(lambda: seen["applied"] and seen["applied"][-1][1] == 0.0 and seen["applied"][-1][0] > killed_at - 1,
+             30.0, "the base to stop")
+    last_cmd = max(t for t, _, _ in seen["cmds"])
+    (OUT / "timeout.json").write_text(json.dumps({
+        "last_cmd": last_cmd, "applied_zero": seen["applied"][-1][0], "stop_delay": seen["applied"][-1][0] - last_cmd}))
+
+
+if __name__ == "__main__":
+    main()
