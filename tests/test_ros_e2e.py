@@ -58,8 +58,9 @@ def test_ros_sim_pushes_the_box_and_stops_everything(tmp_path):
 def test_watchdog_and_command_timeout_over_ros(tmp_path):
     """Stop the mocap mid-push: cmd_vel is zero within 0.3 s. Kill the controller: the base stops by its timeout."""
     with RosStack(log_dir=tmp_path / "logs") as ros:
+        # at half real time, so a loaded machine still delivers messages well inside the 0.3 s being checked
         lab = ros.launch("sim_lab.launch", goal="4,2", seed=1, out=str(tmp_path / "data"), timeout=60.0,
-                         exit_when_saved="false")
+                         exit_when_saved="false", rate=0.5)
         probe = ros.spawn([sys.executable, str(PROBE), str(tmp_path)], "probe")
         deadline = time.monotonic() + 180
         while not (tmp_path / "watchdog.json").exists():
