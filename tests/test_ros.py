@@ -346,3 +346,40 @@ def test_import_bag_errors_name_the_problem(tmp_path):
     proc = run_cli("import-bag", str(bag), "--out", str(tmp_path / "ds"), "--json")
     assert proc.returncode == 0, proc.stderr
     assert '"episodes": 1' in proc.stdout.splitlines()[-1]
+
+
+# ---------------------------------------------------------------- corridor planner node's logic
+def test_corridor_service_plans_replans_and_round_trips_costmaps():
+    from mobipush.planning import scene_costmap
+    from mobipush.planning.costmap import to_occupancy_grid
+    from mobipush.ros.corridor_service import (
+        CorridorService,
+        corridor_grid_values,
+        costmap_from_map,
+        costmap_from_occupancy,
+    )
+    from mobipush.scenes import load_scene
+
+    scene = load_scene("clutter-turn")
+    costmap = scene_costmap(scene)
+    back = costmap_from_occupancy(to_occupancy_grid(costmap.costs).reshape(-1), costmap.grid)
+    assert np.array_equal(back.occupied, costmap.occupied)
+    assert np.abs(back.costs.astype(int) - costmap.costs.astype(int)).max() <= 2
+    as_map = costmap_from_map(np.where(costmap.occupied, 100, 0).reshape(-1), costmap.grid)
+    assert np.array_equal(as_map.costs, costmap.costs)  # a map server's map inflates to the same costmap
+    service = CorridorService()
+    assert service.update((0.0, 0.0)) is None  # no costmap, no goal yet
+    assert service.set_costmap(costmap) and not service.set_costmap(as_map)  # same costs: no change
+    service.set_goal(scene.goals[0])
+    corridor = service.update((0.0, 0.0))
+    assert corridor is not None and service.update((0.05, 0.0)) is None  # still inside: no new plan
+    values = corridor_grid_values(corridor)
+    assert values.dtype == np.int8 and values.min() == 0 and values.max() == 100
+    x, y = costmap.grid.centres()
+    outside = (corridor.normalized > 1.5) & (costmap.costs == 0)
+    far = np.array([x[outside][0], y[outside][0]])  # a free cell well outside the corridor
+    assert service.update(far) is not None and service.plans == 2  # the object left the corridor: replanned
+    service.set_goal((100.0, 100.0))  # off the map: no plan, the old corridor stays, the reason is kept
+    assert service.update((0.0, 0.0)) is None and service.last_error and service.corridor is not None
+    with pytest.raises(InputError, match="occupancy grid"):
+        costmap_from_map([0] * 10, costmap.grid)

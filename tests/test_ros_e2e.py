@@ -52,6 +52,12 @@ def test_ros_sim_pushes_the_box_and_stops_everything(tmp_path):
     data = Dataset.open(out)  # the data saver's dataset, as `mobipush train` reads it
     assert data.episodes == [0] and data.num_rows == report["steps"] + 1
     assert (out / "bags" / "episode-000000.bag").is_file()
+    from mobipush.ros.bags import ImportConfig, import_bags  # the MCAP copy reads back as the same push
+
+    again = import_bags([out / "bags" / "episode-000000-mcap"], tmp_path / "imported",
+                        ImportConfig(limits="sim", position_std=0.002, angle_std=0.0087))
+    imported = Dataset.open(tmp_path / "imported").arrays()
+    assert again["episodes"] == 1 and abs(imported["object"][-1, 0] - data.arrays()["object"][-1, 0]) < 0.02
     assert processes_mentioning(str(out)) == []  # no node of the stack is left running
 
 

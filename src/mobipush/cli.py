@@ -562,6 +562,8 @@ def ros_sim(
     profile: Annotated[str, typer.Option(help="Parameter profile: sim (0.5 m/s) or real (0.3 m/s).")] = "sim",
     out: Annotated[Path, typer.Option(help="The data saver's dataset folder (appended to).")] = Path("mobipush-ros-sim"),
     rate: Annotated[float, typer.Option(help="Simulated seconds per wall-clock second.")] = 1.0,
+    corridor_from: Annotated[str, typer.Option(help="With --scene: 'scan' maps the obstacles from the LiDAR in the "
+                                                    "corridor_planner node; '' plans on the scene's map.")] = "",
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
 ) -> None:
     """Push once over ROS on the simulated lab: roscore on a free port, the nodes of Figure 4.8 with sim_bridge in
@@ -588,7 +590,7 @@ def ros_sim(
 
     with _on_interrupt(f"the episodes saved so far in {out}; every ROS process was stopped"):
         run = run_ros_sim(xy, out, seed=seed, controller=controller, scene=scene, obj=obj, samples=samples,
-                          profile=profile, model=model, rate=rate)
+                          profile=profile, model=model, rate=rate, corridor_from=corridor_from)
     report = run.result.metrics() | {"episode": run.episode, "dataset": str(run.out)}
     report["controller_latency"] = run.latency_summary()
     _report(report, as_json)

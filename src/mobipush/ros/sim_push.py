@@ -32,6 +32,7 @@ class RosSimRun:
         episode: its id in ``out``.
         out: the dataset folder (with ``bags/``).
         latencies: the controller node's state-in to ``cmd_vel``-out times [s], one per command while pushing.
+        state_times: the times of the states those commands answered [s] (a gap > 0.15 s: a state was skipped).
         logs: the folder of the ROS logs.
     """
 
@@ -39,20 +40,23 @@ class RosSimRun:
     episode: int
     out: Path
     latencies: np.ndarray
+    state_times: np.ndarray
     logs: Path
 
     def latency_summary(self) -> dict:
         lat = self.latencies
         if lat.size == 0:
             return {"commands": 0}
+        gaps = np.diff(self.state_times) if self.state_times.size > 1 else np.zeros(0)
         return {"commands": int(lat.size), "median_ms": float(np.median(lat) * 1e3),
                 "p95_ms": float(np.percentile(lat, 95) * 1e3), "max_ms": float(lat.max() * 1e3),
-                "over_100ms": int(np.sum(lat > 0.1))}
+                "over_100ms": int(np.sum(lat > 0.1)), "skipped_states": int(np.sum(gaps > 0.15))}
 
 
 def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", scene: str | None = None,
                 obj: str = "box", samples: int = 256, profile: str = "sim", model: str = "default",
-                rate: float = 1.0, timeout: float | None = None, log_dir: str | Path | None = None) -> RosSimRun:
+                rate: float = 1.0, timeout: float | None = None, log_dir: str | Path | None = None,
+                corridor_from: str = "") -> RosSimRun:
     """Push once over ROS on the simulated lab and return the recorded episode.
 
     Args:
@@ -64,6 +68,9 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
         profile: ``sim`` or ``real`` (limits and noise of ``config/PROFILE.yaml``).
         rate: simulated seconds per wall second.
         timeout: the episode protocol's timeout [s] (30, or 90 with a scene).
+        corridor_from: with a scene, ``scan`` runs the corridor_planner node on the simulated LiDAR and the
+            controller plans on its costmap (``scene``: on the scene's map served by that node); empty: the
+            controller plans on the scene's known obstacles itself.
     """
     goal = checked_goal(goal)
     if profile not in ("sim", "real"):
@@ -71,17 +78,21 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
     if not (math.isfinite(rate) and 0.05 <= rate <= 20):
         raise InputError(f"rate={rate} must be in [0.05, 20]")
     timeout = timeout if timeout is not None else (90.0 if scene else 30.0)
+    if corridor_from not in ("", "scan", "scene") or (corridor_from and not scene):
+        raise InputError(f"corridor_from={corridor_from!r} must be '', 'scan' or 'scene', and needs a scene")
     out = Path(out).resolve()
     episode = EpisodeRecorder(out).next_episode_id()
     with RosStack(log_dir) as ros:
         latency_log = ros.log_dir / f"latency-{episode:06d}.json"
         lab = ros.launch("sim_lab.launch", goal=f"{goal[0]},{goal[1]}", seed=int(seed), controller=controller,
                          scene=scene or "", obj=obj, samples=int(samples), profile=profile, model=model,
-                         out=str(out), rate=rate, timeout=timeout, latency_log=str(latency_log))
+                         out=str(out), rate=rate, timeout=timeout, latency_log=str(latency_log),
+                         corridor_from=corridor_from)
         code = ros.wait(lab, timeout / rate + STARTUP_ALLOWANCE)
         logs = ros.log_dir
     if code is None:
         raise RuntimeError(f"the simulated lab did not finish the episode in time; see the logs in {logs}")
     result = recorded_episode_result(out, episode, EpisodeProtocol(timeout=timeout), name=controller)
-    latencies = np.array(json.loads(latency_log.read_text())["latencies_s"]) if latency_log.is_file() else np.zeros(0)
-    return RosSimRun(result, episode, out, latencies, logs)
+    log = json.loads(latency_log.read_text()) if latency_log.is_file() else {}
+    return RosSimRun(result, episode, out, np.array(log.get("latencies_s", [])), np.array(log.get("state_times_s", [])),
+                     logs)

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import rospy
 from geometry_msgs.msg import PoseStamped, Quaternion, Twist
-from nav_msgs.msg import Path
+from nav_msgs.msg import OccupancyGrid, Path
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 
 from mobipush.core.state import PushState
@@ -76,6 +76,31 @@ def path_msg(points, stamp: float, frame: str = "world") -> Path:
     for x, y in np.asarray(points, dtype=float).reshape(-1, 2):
         msg.poses.append(pose_msg(stamp, (x, y, 0.0), frame))
     return msg
+
+
+def grid_msg(values, grid, stamp: float, frame: str = "world") -> OccupancyGrid:
+    """A ``nav_msgs/OccupancyGrid`` of ``values (rows, cols)`` int8 on ``grid`` (a :class:`GridSpec`)."""
+    msg = OccupancyGrid()
+    msg.header.stamp = rospy.Time.from_sec(stamp)
+    msg.header.frame_id = frame
+    msg.info.resolution = float(grid.resolution)
+    msg.info.height, msg.info.width = int(grid.shape[0]), int(grid.shape[1])
+    msg.info.origin.position.x, msg.info.origin.position.y = float(grid.origin[0]), float(grid.origin[1])
+    msg.info.origin.orientation.w = 1.0
+    msg.data = np.asarray(values, dtype=np.int8).reshape(-1).tolist()
+    return msg
+
+
+def grid_of(msg: OccupancyGrid):
+    """``(values (rows * cols,), GridSpec)`` of an unrotated ``OccupancyGrid``."""
+    from mobipush.planning.grid import GridSpec
+
+    q = msg.info.origin.orientation
+    if abs(yaw_from_quaternion(q)) > 1e-6:
+        raise InputError("occupancy grids with a rotated origin are not supported; publish the map axis-aligned")
+    grid = GridSpec((msg.info.origin.position.x, msg.info.origin.position.y), float(msg.info.resolution),
+                    (int(msg.info.height), int(msg.info.width)))
+    return np.asarray(msg.data, dtype=np.int16), grid
 
 
 def json_msg(payload: dict) -> String:

@@ -3,10 +3,12 @@
 
 An episode starts with a goal on ``push_goal`` and ends when ``push_status`` says the push finished and the
 object has come to rest; its shard, ``episodes.json`` and the manifest are then written atomically into
-``~out``, and every message of the episode (mocap poses included) goes into ``~out/bags/episode-NNNNNN.bag``
-beside it. ``~saved`` (JSON, latched) announces each saved episode. On shutdown a running episode is saved
-as it stands (``stop_reason`` "aborted"). Parameters: ``~out``, ``~obj``, ``~limits``, ``~source``, ``~seed``,
-``~scene`` (stored with the episode), ``~exit_when_saved`` (stop the node after one episode).
+``~out``. Every message of the episode (mocap poses included) goes into ``~out/bags/episode-NNNNNN.bag``
+beside it, and again as a ROS 2 bag in MCAP storage (``episode-NNNNNN-mcap/``, for ROS 2 tools and
+Foxglove; ``~mcap`` false turns that off). ``~saved`` (JSON, latched) announces each saved episode. On
+shutdown a running episode is saved as it stands (``stop_reason`` "aborted"). Parameters: ``~out``,
+``~obj``, ``~limits``, ``~source``, ``~seed``, ``~scene`` (stored with the episode), ``~exit_when_saved``
+(stop the node after one episode), ``~mcap``.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import rospy
 from geometry_msgs.msg import PointStamped, PoseStamped, Twist
 from std_msgs.msg import Float64MultiArray, String
 
+from mobipush.ros.bags import convert_to_mcap
 from mobipush.ros.nodes.common import TOPICS, command_of, json_msg, param, push_state_of
 from mobipush.ros.recorder import EpisodeRecorder, RecorderConfig
 
@@ -37,9 +40,15 @@ class EpisodeBag:
     def write(self, topic: str, msg, stamp) -> None:
         self._bag.write(topic, msg, stamp)
 
-    def close(self) -> None:
+    def close(self, mcap: bool = True) -> None:
+        """Finish the bag; with ``mcap`` also write it as a ROS 2 bag in MCAP storage beside it (``NAME-mcap/``)."""
         self._bag.close()
         os.replace(self._tmp, self.path)
+        if mcap:
+            try:
+                convert_to_mcap(self.path, self.path.with_name(self.path.stem + "-mcap"))
+            except Exception as err:  # the ROS 1 bag and the dataset are saved; the copy is a convenience
+                rospy.logwarn(f"data_saver: no MCAP copy of {self.path}: {err}")
 
 
 def main() -> None:
@@ -49,6 +58,7 @@ def main() -> None:
                                                    source=param("source", "sim-lab", str)))
     meta = {"seed": param("seed", 0, int), "scene": param("scene", "", str) or None}
     exit_when_saved = param("exit_when_saved", False, bool)
+    mcap = param("mcap", True, bool)
     lock = threading.RLock()
     saved_pub = rospy.Publisher("~saved", String, queue_size=10, latch=True)
     bag: list[EpisodeBag | None] = [None]
@@ -59,7 +69,7 @@ def main() -> None:
 
     def close_episode(saved: dict | None) -> None:
         if bag[0] is not None:
-            bag[0].close()
+            bag[0].close(mcap)
             bag[0] = None
         if saved is not None:
             saved_pub.publish(json_msg(saved))

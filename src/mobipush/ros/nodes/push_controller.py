@@ -8,7 +8,8 @@ finished and why) and ``~diagnostics`` (JSON: cost, latency, warnings) with ever
 
 Parameters: ``~controller`` (mppi), ``~goal`` "X,Y" (published on ``push_goal``; optional), ``~seed``, ``~obj``,
 ``~limits``, ``~samples``, ``~model``, ``~scene``, ``~device``, ``~stale_timeout``, ``~timeout`` (the protocol's, s),
-``~stop_when_done`` (use the controller's own stop rule too), ``~latency_log`` (a file for the latencies).
+``~stop_when_done`` (use the controller's own stop rule too), ``~latency_log`` (a file for the latencies),
+``~costmap_topic`` (plan the corridor MPPI's corridors on a corridor_planner's costmap instead of ``~scene``'s).
 """
 
 from __future__ import annotations
@@ -20,16 +21,18 @@ import time
 import numpy as np
 import rospy
 from geometry_msgs.msg import PointStamped, Twist
-from nav_msgs.msg import Path
+from nav_msgs.msg import OccupancyGrid, Path
 from std_msgs.msg import Float64MultiArray, String
 
 from mobipush.core.episode import EpisodeProtocol
 from mobipush.core.state import PushState
 from mobipush.registry import ControllerRequest, default_registry
 from mobipush.robot import limit_profile
+from mobipush.ros.corridor_service import costmap_from_occupancy
 from mobipush.ros.nodes.common import (
     TOPICS,
     goal_param,
+    grid_of,
     json_msg,
     param,
     path_msg,
@@ -65,6 +68,21 @@ def warm_up(controller) -> None:
     controller.reset(0)
 
 
+def use_costmap(controller, costmap, device: str) -> None:
+    """Plan the corridor MPPI's corridors on ``costmap`` (a corridor_planner's): the first one gives the controller
+    its planner, later ones replan it when their costs changed."""
+    from mobipush.control.corridor_cost import CorridorWeights
+    from mobipush.control.corridor_planner import CorridorPlanner
+
+    if not hasattr(controller, "planner"):
+        rospy.logerr_once("push_controller: this controller does not plan corridors; ~costmap_topic is ignored")
+        return
+    if controller.planner is None:
+        controller.planner = CorridorPlanner(costmap, controller.pushing.weights, CorridorWeights(), device=device)
+    else:
+        controller.planner.update_costmap(costmap)
+
+
 def main() -> None:
     rospy.init_node("push_controller")
     loop, name = build_loop()
@@ -75,6 +93,7 @@ def main() -> None:
     goal_pub = rospy.Publisher(TOPICS["push_goal"], PointStamped, queue_size=1, latch=True)
     diag_pub = rospy.Publisher("~diagnostics", String, queue_size=10)
     latencies: list[float] = []
+    state_times: list[float] = []
     last = {"status": None, "reason": None}
     log_path = param("latency_log", "", str)
 
@@ -104,6 +123,7 @@ def main() -> None:
             latency = time.perf_counter() - received
             if out.status == "running":
                 latencies.append(latency)
+                state_times.append(state.time)
             planner = getattr(loop.controller, "planned_path", None)
             plan = planner() if planner is not None and out.status == "running" else None
             report(out, now, latency)
@@ -126,7 +146,7 @@ def main() -> None:
         cmd_pub.publish(twist_msg(np.zeros(2)))
         if log_path and latencies:
             with open(log_path, "w") as f:
-                json.dump({"controller": name, "latencies_s": latencies}, f)
+                json.dump({"controller": name, "latencies_s": latencies, "state_times_s": state_times}, f)
 
     rospy.on_shutdown(on_shutdown)
     rospy.Subscriber(TOPICS["push_goal"], PointStamped, on_goal, queue_size=1)
@@ -140,6 +160,14 @@ def main() -> None:
         point.header.frame_id = "world"
         point.point.x, point.point.y = goal
         goal_pub.publish(point)
+    costmap_topic = param("costmap_topic", "", str)
+    if costmap_topic:
+        def on_costmap(msg: OccupancyGrid) -> None:
+            values, grid = grid_of(msg)
+            with lock:
+                use_costmap(loop.controller, costmap_from_occupancy(values, grid), param("device", "cpu", str))
+
+        rospy.Subscriber(costmap_topic, OccupancyGrid, on_costmap, queue_size=1)
     rospy.Timer(rospy.Duration(0.02), watchdog)
     rospy.spin()
 

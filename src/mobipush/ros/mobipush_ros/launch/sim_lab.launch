@@ -14,6 +14,9 @@
   <arg name="timeout" default="30.0"/>
   <arg name="exit_when_saved" default="true"/>
   <arg name="latency_log" default=""/>
+  <!-- with a scene: "scan" maps the obstacles from the simulated LiDAR in a corridor_planner node and the
+       controller plans on its costmap; "" lets the controller plan on the scene's known obstacles -->
+  <arg name="corridor_from" default=""/>
 
   <param name="/use_sim_time" value="true"/>
   <rosparam command="load" file="$(find mobipush_ros)/config/$(arg profile).yaml"/>
@@ -38,6 +41,13 @@
     <param name="scene" value="$(arg scene)"/>
     <param name="timeout" value="$(arg timeout)"/>
     <param name="latency_log" value="$(arg latency_log)"/>
+    <param if="$(eval corridor_from != '')" name="costmap_topic" value="costmap"/>
+    <param if="$(eval corridor_from != '')" name="scene" value=""/>
+  </node>
+  <node if="$(eval corridor_from != '')" pkg="mobipush_ros" type="corridor_planner" name="corridor_planner"
+        output="log">
+    <param name="source" value="$(arg corridor_from)"/>
+    <param name="scene" value="$(arg scene)"/>
   </node>
   <!-- required: once it has saved the episode (exit_when_saved), roslaunch stops the whole lab -->
   <node pkg="mobipush_ros" type="data_saver" name="data_saver" output="log" required="true">
