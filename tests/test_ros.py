@@ -1,5 +1,6 @@
 """The robot side without ROS: estimator, controller loop and watchdog, recorder, simulated lab, bags, codec."""
 
+import json
 import math
 
 import numpy as np
@@ -383,3 +384,35 @@ def test_corridor_service_plans_replans_and_round_trips_costmaps():
     assert service.update((0.0, 0.0)) is None and service.last_error and service.corridor is not None
     with pytest.raises(InputError, match="occupancy grid"):
         costmap_from_map([0] * 10, costmap.grid)
+
+
+# ---------------------------------------------------------------- live view (Foxglove)
+def test_push_records_the_live_scene_to_mcap(tmp_path):
+    from mcap.reader import make_reader
+
+    out = tmp_path / "push.mcap"
+    proc = run_cli("push", "--goal", "1.5,0", "--samples", "32", "--mcap", str(out), "--json")
+    assert proc.returncode == 0, proc.stderr
+    steps = json.loads(proc.stdout.splitlines()[-1])["steps"]
+    with open(out, "rb") as f:
+        messages = list(make_reader(f).iter_messages())
+    assert 20 < len(messages) <= steps  # every period of the push (not of the rest that follows it)
+    schema, channel, _message = messages[0]
+    assert channel.topic == "/mobipush/scene" and schema.name == "foxglove.SceneUpdate"
+    times = [m[2].log_time for m in messages]
+    assert times == sorted(times) and times[1] - times[0] == 100_000_000  # one frame per 0.1 s period
+    proc = run_cli("push", "--goal", "1.5,0", "--mcap", str(tmp_path / "nowhere" / "x.mcap"))
+    assert proc.returncode == 2 and "nowhere" in proc.stderr
+
+
+def test_live_view_serves_foxglove_on_a_free_port():
+    from mobipush.live import LiveView
+    from mobipush.objects import parse_object_spec
+
+    view = LiveView(parse_object_spec("cylinder"), port=0)
+    try:
+        assert view.port and view.port > 0
+        view.show(state_at(0.1), (2.0, 0.0), plan=np.array([[0.5, 0.0], [1.0, 0.1]]), guide=np.array([[0, 0], [2, 0]]))
+        assert view.frames == 1
+    finally:
+        view.close()

@@ -129,6 +129,9 @@ def push(
     limits: Annotated[str, typer.Option(help="Limit profile: sim or real.")] = "sim",
     scene: Annotated[str | None, typer.Option(help="Push between the obstacles of a shipped scene or scene file.")] = None,
     plot: Annotated[Path | None, typer.Option(help="Draw the episode (Figure 5.3 style) here.")] = None,
+    live: Annotated[bool, typer.Option(help="Stream the push to Foxglove (ws://127.0.0.1:PORT), in real time.")] = False,
+    live_port: Annotated[int, typer.Option(help="Port of the live view's WebSocket server.")] = 8765,
+    mcap: Annotated[Path | None, typer.Option(help="Record the live view's scene into this MCAP file.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
 ) -> None:
     """Run one pushing episode under the protocol of design.md section 2."""
@@ -159,14 +162,48 @@ def push(
         raise BadInput(f"--controller {controller!r}: choose one of {', '.join(registry.names(pushing=True))}")
     request = ControllerRequest(limits=limits, obj=obj, seed=seed, model=model, samples=samples, policy=policy,
                                 scene=scene)
+    if not 1 <= live_port <= 65535:
+        raise BadInput(f"--live-port={live_port} must be in 1..65535")
+    if mcap is not None and not mcap.parent.is_dir():
+        raise BadInput(f"--mcap {mcap}: folder {mcap.parent} does not exist")
     ctrl = registry.build(controller, request)
-    result = run_episode(ctrl, xy, seed, scenario, protocol, name=controller)
+    view = observer = None
+    if live or mcap is not None:
+        from mobipush.live import LiveView
+
+        view = LiveView(scenario.object_spec, scenario.robot, port=live_port if live else None,
+                        mcap=str(mcap) if mcap else None)
+        observer = _live_observer(view, ctrl, xy, corridor, real_time=live)
+        if live:
+            typer.echo(f"live view: open Foxglove and connect to ws://127.0.0.1:{view.port}", err=True)
+    try:
+        result = run_episode(ctrl, xy, seed, scenario, protocol, name=controller, observer=observer)
+    finally:
+        if view is not None:
+            view.close()
     if plot is not None:
         from mobipush.experiments.plots import plot_episodes
 
         plot_episodes([result], scenario.object_spec, plot, title=f"{controller}, seed {seed}"
                       + (f", scene {scene}" if scene else ""), obstacles=obstacles, corridor=corridor, costmap=costmap)
     _report(result.metrics(), as_json)
+
+
+def _live_observer(view, controller, goal, corridor, real_time: bool):
+    """An episode observer that shows each state (with the controller's plan) and, live, keeps to real time."""
+    import time
+
+    start = time.monotonic()
+    guide = corridor.guide if corridor is not None else None
+
+    def observe(_state, _command, next_state) -> None:
+        planned = getattr(controller, "planned_path", None)
+        plan = planned() if planned is not None else None
+        view.show(next_state, goal, plan=plan[:, 2:4] if plan is not None else None, guide=guide)
+        if real_time:
+            time.sleep(max(0.0, start + next_state.time - time.monotonic()))
+
+    return observe
 
 
 @app.command()

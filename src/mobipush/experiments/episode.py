@@ -11,6 +11,7 @@ from mobipush.core.episode import (  # noqa: F401  (re-exported: the protocol's 
     OBSTACLE_PROTOCOL,
     EpisodeProtocol,
     EpisodeResult,
+    StepObserver,
     checked_goal,
     path_length,
     pushing_time,
@@ -48,7 +49,8 @@ def collision_free_start(world: World, goal, seed: int) -> InitialCondition:
 
 def run_episode(controller: Controller, goal, seed: int, scenario: Scenario | None = None,
                 protocol: EpisodeProtocol | None = None, name: str = "controller",
-                initial_condition: InitialCondition | None = None) -> EpisodeResult:
+                initial_condition: InitialCondition | None = None,
+                observer: StepObserver | None = None) -> EpisodeResult:
     """Run one episode from the Table 4.2 initial condition of ``seed``.
 
     The controller is reset with ``seed`` first, so the episode depends on the seed alone (and the same
@@ -62,6 +64,7 @@ def run_episode(controller: Controller, goal, seed: int, scenario: Scenario | No
         protocol: stop rule (default: design.md section 2; 90 s timeout when there are obstacles).
         initial_condition: overrides the sampled Table 4.2 condition (which is redrawn while it collides,
             :func:`collision_free_start`).
+        observer: sees every ``(state, command, next_state)`` of the push (a live view, a recorder).
     """
     goal = checked_goal(goal)
     base = scenario or Scenario()
@@ -73,4 +76,5 @@ def run_episode(controller: Controller, goal, seed: int, scenario: Scenario | No
         world.reset(goal=tuple(goal), robot_angle=init.robot_angle, object_angle=init.object_angle,
                     contact_offset=init.contact_offset, seed=int(seed))
     controller.reset(int(seed))
-    return run_loop(world, controller, goal, protocol or protocol_for(base), seed=int(seed), name=name)
+    return run_loop(world, controller, goal, protocol or protocol_for(base), observer=observer, seed=int(seed),
+                    name=name)

@@ -9,7 +9,8 @@ finished and why) and ``~diagnostics`` (JSON: cost, latency, warnings) with ever
 Parameters: ``~controller`` (mppi), ``~goal`` "X,Y" (published on ``push_goal``; optional), ``~seed``, ``~obj``,
 ``~limits``, ``~samples``, ``~model``, ``~scene``, ``~device``, ``~stale_timeout``, ``~timeout`` (the protocol's, s),
 ``~stop_when_done`` (use the controller's own stop rule too), ``~latency_log`` (a file for the latencies),
-``~costmap_topic`` (plan the corridor MPPI's corridors on a corridor_planner's costmap instead of ``~scene``'s).
+``~costmap_topic`` (plan the corridor MPPI's corridors on a corridor_planner's costmap instead of ``~scene``'s),
+``~live_port`` (stream the push to Foxglove on this port; 0: off) and ``~live_mcap`` (record that scene to a file).
 """
 
 from __future__ import annotations
@@ -96,6 +97,14 @@ def main() -> None:
     state_times: list[float] = []
     last = {"status": None, "reason": None}
     log_path = param("latency_log", "", str)
+    view = None
+    live_port, live_mcap = param("live_port", 0, int), param("live_mcap", "", str)
+    if live_port or live_mcap:
+        from mobipush.live import LiveView
+        from mobipush.objects import parse_object_spec
+
+        view = LiveView(parse_object_spec(param("obj", "box", str)), port=live_port or None, mcap=live_mcap or None)
+        rospy.loginfo("push_controller: live view %s", f"on ws://127.0.0.1:{view.port}" if live_port else live_mcap)
 
     def report(out: LoopOutput, now: float, latency: float | None = None) -> None:
         if (out.status, out.reason) != (last["status"], last["reason"]):
@@ -129,6 +138,10 @@ def main() -> None:
             report(out, now, latency)
         if plan is not None:
             path_pub.publish(path_msg(plan[:, 2:4], now))
+        if view is not None and loop.goal is not None:
+            corridor = getattr(getattr(loop.controller, "planner", None), "corridor", None)
+            view.show(state, loop.goal, plan=plan[:, 2:4] if plan is not None else None,
+                      guide=corridor.guide if corridor is not None else None)
 
     def on_goal(msg: PointStamped) -> None:
         with lock:
@@ -144,6 +157,8 @@ def main() -> None:
 
     def on_shutdown() -> None:
         cmd_pub.publish(twist_msg(np.zeros(2)))
+        if view is not None:
+            view.close()
         if log_path and latencies:
             with open(log_path, "w") as f:
                 json.dump({"controller": name, "latencies_s": latencies, "state_times_s": state_times}, f)

@@ -17,6 +17,7 @@
   <!-- with a scene: "scan" maps the obstacles from the simulated LiDAR in a corridor_planner node and the
        controller plans on its costmap; "" lets the controller plan on the scene's known obstacles -->
   <arg name="corridor_from" default=""/>
+  <arg name="live_port" default="0"/>     <!-- e.g. 8765: the controller streams the push to Foxglove -->
 
   <param name="/use_sim_time" value="true"/>
   <rosparam command="load" file="$(find mobipush_ros)/config/$(arg profile).yaml"/>
@@ -41,6 +42,7 @@
     <param name="scene" value="$(arg scene)"/>
     <param name="timeout" value="$(arg timeout)"/>
     <param name="latency_log" value="$(arg latency_log)"/>
+    <param name="live_port" value="$(arg live_port)"/>
     <param if="$(eval corridor_from != '')" name="costmap_topic" value="costmap"/>
     <param if="$(eval corridor_from != '')" name="scene" value=""/>
   </node>
