@@ -4,8 +4,8 @@
 state_estimator:
   rate: 10.0
   stale_after: 0.25
-  position_std: 0.0005             # a calibrated OptiTrack / Vicon: sub-millimetre
-  angle_std: 0.0035
+  position_std: 0.002              # your mocap's noise [m] (a calibrated OptiTrack / Vicon: below 0.001);
+  angle_std: 0.0087                #   0.002 / 0.5 deg match the simulated lab's sim_bridge below
   outlier_sigma: 8.0
   max_jump: 0.25
 push_controller:
