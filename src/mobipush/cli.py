@@ -599,6 +599,7 @@ def ros_sim(
     profile: Annotated[str, typer.Option(help="Parameter profile: sim (0.5 m/s) or real (0.3 m/s).")] = "sim",
     out: Annotated[Path, typer.Option(help="The data saver's dataset folder (appended to).")] = Path("mobipush-ros-sim"),
     rate: Annotated[float, typer.Option(help="Simulated seconds per wall-clock second.")] = 1.0,
+    timeout: Annotated[float | None, typer.Option(help="The episode's timeout [s] (default 30, 90 with a scene).")] = None,
     corridor_from: Annotated[str, typer.Option(help="With --scene: 'scan' maps the obstacles from the LiDAR in the "
                                                     "corridor_planner node; '' plans on the scene's map.")] = "",
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
@@ -610,6 +611,12 @@ def ros_sim(
         raise BadInput(f"--seed={seed} must be >= 0")
     if samples < 1:
         raise BadInput(f"--samples={samples} must be >= 1")
+    if timeout is not None and not (math.isfinite(timeout) and 1.0 <= timeout <= 3600.0):
+        raise BadInput(f"--timeout={timeout} must be in [1, 3600] s")
+    if profile not in ("sim", "real"):
+        raise BadInput(f"--profile {profile!r}: choose sim or real")
+    if not (math.isfinite(rate) and 0.05 <= rate <= 20):
+        raise BadInput(f"--rate={rate} must be in [0.05, 20]")
     from mobipush.registry import default_registry
 
     registry = default_registry()
@@ -627,7 +634,7 @@ def ros_sim(
 
     with _on_interrupt(f"the episodes saved so far in {out}; every ROS process was stopped"):
         run = run_ros_sim(xy, out, seed=seed, controller=controller, scene=scene, obj=obj, samples=samples,
-                          profile=profile, model=model, rate=rate, corridor_from=corridor_from)
+                          profile=profile, model=model, rate=rate, timeout=timeout, corridor_from=corridor_from)
     report = run.result.metrics() | {"episode": run.episode, "dataset": str(run.out)}
     report["controller_latency"] = run.latency_summary()
     _report(report, as_json)
