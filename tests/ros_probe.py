@@ -1,7 +1,10 @@
-"""A test node for the end-to-end test (tests/test_ros_e2e.py): it stops the mocap mid-push and times the watchdog,
-then waits for the test to kill the controller and times the base's command timeout. Results as JSON files.
+"""A test node for the end-to-end tests (tests/test_ros_e2e.py). Results as JSON files in OUT_DIR.
 
-    python tests/ros_probe.py OUT_DIR        (with ROS_MASTER_URI of the stack under test)
+    python tests/ros_probe.py OUT_DIR            stop the mocap mid-push and time the watchdog, then wait for the
+                                                 test to kill the controller and time the base's command timeout
+    python tests/ros_probe.py OUT_DIR corridor   give a corridor_planner a goal and an object state, and report
+                                                 the costmap, corridor and path it publishes
+(with ROS_MASTER_URI of the stack under test)
 """
 
 import json
@@ -71,5 +74,37 @@ def main() -> None:
         "last_cmd": last_cmd, "applied_zero": seen["applied"][-1][0], "stop_delay": seen["applied"][-1][0] - last_cmd}))
 
 
+def corridor() -> None:
+    from geometry_msgs.msg import PointStamped
+    from nav_msgs.msg import OccupancyGrid, Path
+    from std_msgs.msg import Float64MultiArray
+
+    from mobipush.core import PushState
+    from mobipush.ros.codec import EstimatorHealth
+    from mobipush.ros.nodes.common import push_state_msg
+
+    rospy.init_node("probe")
+    got = {}
+    rospy.Subscriber("costmap", OccupancyGrid, lambda m: got.setdefault("costmap", m))
+    rospy.Subscriber("corridor", OccupancyGrid, lambda m: got.setdefault("corridor", m))
+    rospy.Subscriber("push_path", Path, lambda m: got.setdefault("path", m))
+    goal_pub = rospy.Publisher("push_goal", PointStamped, queue_size=1, latch=True)
+    state_pub = rospy.Publisher("push_state", Float64MultiArray, queue_size=1, latch=True)
+    goal = PointStamped()
+    goal.point.x, goal.point.y = 7.5, 3.5
+    goal_pub.publish(goal)
+    state = PushState.from_poses([-0.66, 0, 0, 0, 0], [0, 0, 0, 0, 0, 0], time=0.0)
+    deadline = time.monotonic() + 60
+    while len(got) < 3 and time.monotonic() < deadline:
+        state_pub.publish(push_state_msg(state, EstimatorHealth()))
+        time.sleep(0.2)
+    path = got.get("path")
+    (OUT / "corridor.json").write_text(json.dumps({
+        "topics": sorted(got), "costmap_cells": len(got["costmap"].data) if "costmap" in got else 0,
+        "corridor_values": sorted(set(got["corridor"].data)) if "corridor" in got else [],
+        "path_start": [path.poses[0].pose.position.x, path.poses[0].pose.position.y] if path else None,
+        "path_end": [path.poses[-1].pose.position.x, path.poses[-1].pose.position.y] if path else None}))
+
+
 if __name__ == "__main__":
-    main()
+    corridor() if sys.argv[2:] == ["corridor"] else main()

@@ -86,3 +86,31 @@ def test_watchdog_and_command_timeout_over_ros(tmp_path):
         assert 0.4 <= stop["stop_delay"] <= 0.5 + 0.05, stop  # the bridge's 0.5 s command timeout (+ one slice)
         started = [lab.pid, *descendants(lab.pid)]
     assert all(not Path(f"/proc/{pid}").exists() or b" Z " in Path(f"/proc/{pid}/stat").read_bytes() for pid in started)
+
+
+def test_corridor_planner_node_publishes_costmap_corridor_and_path(tmp_path):
+    with RosStack(log_dir=tmp_path / "logs") as ros:
+        ros.node("corridor_planner", "corridor_planner", source="scene", scene="clutter-turn")
+        probe = ros.spawn([sys.executable, str(PROBE), str(tmp_path), "corridor"], "probe")
+        assert ros.wait(probe, 120) == 0
+    report = json.loads((tmp_path / "corridor.json").read_text())
+    assert report["topics"] == ["corridor", "costmap", "path"], report
+    assert report["costmap_cells"] > 10_000 and 0 in report["corridor_values"] and 100 in report["corridor_values"]
+    assert abs(report["path_start"][0]) < 0.3 and abs(report["path_end"][0] - 7.5) < 0.3  # object to the goal
+
+
+def test_launch_files_name_the_nodes_of_figure_4_8(tmp_path):
+    import subprocess
+
+    from mobipush.ros.stack import launch_file, package_dir
+
+    env = {**os.environ, "ROS_PACKAGE_PATH": str(package_dir()), "ROS_HOME": str(tmp_path)}
+    nodes = {}
+    for name, args in (("lab.launch", []), ("sim_lab.launch", ["scene:=clutter-turn", "corridor_from:=scan"])):
+        proc = subprocess.run(["roslaunch", "--nodes", str(launch_file(name)), *args], capture_output=True, text=True,
+                              env=env, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        nodes[name] = set(proc.stdout.split())
+    assert nodes["lab.launch"] == {"/state_estimator", "/push_controller", "/data_saver"}
+    assert nodes["sim_lab.launch"] == {"/sim_bridge", "/state_estimator", "/push_controller", "/corridor_planner",
+                                       "/data_saver"}

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,7 +34,7 @@ class RosSimRun:
         out: the dataset folder (with ``bags/``).
         latencies: the controller node's state-in to ``cmd_vel``-out times [s], one per command while pushing.
         state_times: the times of the states those commands answered [s] (a gap > 0.15 s: a state was skipped).
-        logs: the folder of the ROS logs.
+        logs: the folder of the ROS logs (removed after a successful run unless ``log_dir`` was given).
     """
 
     result: EpisodeResult
@@ -94,5 +95,7 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
         raise RuntimeError(f"the simulated lab did not finish the episode in time; see the logs in {logs}")
     result = recorded_episode_result(out, episode, EpisodeProtocol(timeout=timeout), name=controller)
     log = json.loads(latency_log.read_text()) if latency_log.is_file() else {}
+    if log_dir is None:  # a temporary log folder is kept only when something went wrong
+        shutil.rmtree(logs, ignore_errors=True)
     return RosSimRun(result, episode, out, np.array(log.get("latencies_s", [])), np.array(log.get("state_times_s", [])),
                      logs)
