@@ -268,6 +268,8 @@ def test_lab_pipeline_pushes_the_box_in_process(tmp_path):
             saved = rec.state(state)
             lab.command(out.command)
             rec.command(out.command)
+            if out.status == "running":
+                assert math.isfinite(out.info["best_cost"]) and out.info["effective_samples"] >= 1.0  # diagnostics
             if out.status == "finished":
                 rec.finish(out.reason)
     result = recorded_episode_result(tmp_path / "ds", 0)

@@ -39,6 +39,16 @@ class LoopOutput:
     info: dict = field(default_factory=dict)
 
 
+def plan_costs(controller) -> dict:
+    """The last plan's costs of an MPPI controller (``best_cost``, ``mean_cost``, ``effective_samples``), else {}."""
+    step = getattr(getattr(controller, "engine", None), "last", None)
+    if step is None:
+        return {}
+    weights = step.weights
+    return {"best_cost": float(step.costs.min()), "mean_cost": float(step.costs.mean()),
+            "effective_samples": float(1.0 / (weights * weights).sum())}
+
+
 class PushControlLoop:
     """Runs ``controller`` towards a goal on the states it is given, behind a watchdog.
 
@@ -109,7 +119,7 @@ class PushControlLoop:
             return self._finish("done")
         self.status, self.reason = "running", None
         self._last_command = self.limits.clip_command(command)
-        return LoopOutput(self._last_command, "running", info=dict(diagnostics.info or {}))
+        return LoopOutput(self._last_command, "running", info={**(diagnostics.info or {}), **plan_costs(self.controller)})
 
     def watchdog(self, now: float) -> LoopOutput:
         """The check between states (run it at 50 Hz or more): zero at once when the state went stale, repeated
