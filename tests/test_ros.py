@@ -418,3 +418,12 @@ def test_live_view_serves_foxglove_on_a_free_port():
         assert view.frames == 1
     finally:
         view.close()
+
+
+def test_without_ros_the_stack_says_how_to_get_it(monkeypatch):
+    import mobipush.ros.stack as stack
+
+    monkeypatch.setattr(stack.shutil, "which", lambda tool: None)
+    assert "setup-ros.sh" in stack.ros_available()
+    with pytest.raises(InputError, match="roscore is not on PATH"):
+        stack.RosStack()
