@@ -32,6 +32,7 @@ from mobipush.core.protocols import Controller
 from mobipush.core.state import CONTROL_PERIOD, PushState
 from mobipush.data.dataset import (
     DatasetError,
+    append_row,
     episode_table,
     file_sha256,
     read_shard,
@@ -147,21 +148,6 @@ def sample_collection_start(rng: np.random.Generator, config: CollectionConfig, 
     }
 
 
-def _record(rows: dict[str, list], step: int, state: PushState, command, last: bool) -> None:
-    values = {
-        "step": step, "time": state.time,
-        "robot_x": state.robot[0], "robot_y": state.robot[1], "robot_theta": state.robot[2],
-        "robot_v": state.robot[3], "robot_omega": state.robot[4],
-        "object_x": state.object[0], "object_y": state.object[1], "object_theta": state.object[2],
-        "object_vx": state.object[3], "object_vy": state.object[4], "object_omega": state.object[5],
-        "command_v": command[0], "command_omega": command[1], "in_contact": state.in_contact,
-        "touching": state.touching, "contact_gap": state.contact_gap, "contact_angle": state.contact_angle,
-        "friction": state.friction, "last": last,
-    }
-    for key, value in values.items():
-        rows.setdefault(key, []).append(value)
-
-
 def collection_goal(config: CollectionConfig, start: dict, seed: int) -> np.ndarray:
     """The goal ``(2,)`` an episode's policy is given: the origin (navigation: the robot's goal), or a point
     ahead of the object for a pushing controller."""
@@ -194,10 +180,10 @@ def run_episode(config: CollectionConfig, episode: int, controller: Controller |
     rows: dict[str, list] = {}
 
     def record(state: PushState, command: np.ndarray, _next: PushState) -> None:
-        _record(rows, len(rows.get("step", ())), state, command, last=False)
+        append_row(rows, state, command, last=False)
 
     run_loop(world, controller, goal, collection_protocol(config.policy, config.max_steps), observer=record)
-    _record(rows, len(rows.get("step", ())), world.state, np.zeros(2), last=True)
+    append_row(rows, world.state, np.zeros(2), last=True)
     return rows
 
 

@@ -45,6 +45,21 @@ def episode_table(episode: int, rows: dict[str, np.ndarray]) -> pa.Table:
     return pa.Table.from_arrays(arrays, schema=SCHEMA)
 
 
+def append_row(rows: dict[str, list], state, command, last: bool) -> None:
+    """Append one schema row to ``rows`` (column lists): ``state`` (a :class:`~mobipush.core.PushState`) and the
+    ``command (2,)`` applied from then on; ``step`` counts the rows already there."""
+    values = {
+        "step": len(rows.get("step", ())), "time": state.time,
+        **dict(zip(ROBOT_COLUMNS, (float(v) for v in state.robot), strict=True)),
+        **dict(zip(OBJECT_COLUMNS, (float(v) for v in state.object), strict=True)),
+        "command_v": float(command[0]), "command_omega": float(command[1]), "in_contact": state.in_contact,
+        "touching": state.touching, "contact_gap": state.contact_gap, "contact_angle": state.contact_angle,
+        "friction": state.friction, "last": last,
+    }
+    for key, value in values.items():
+        rows.setdefault(key, []).append(value)
+
+
 def write_episode(directory: Path, episode: int, table: pa.Table) -> Path:
     """Write one episode's shard durably into ``directory/shards``."""
     shards = directory / SHARD_DIR

@@ -21,7 +21,14 @@ from mobipush import __version__
 from mobipush.core.episode import EpisodeProtocol, EpisodeResult, episode_result
 from mobipush.core.io import atomic_write_bytes, remove_temporary_files
 from mobipush.core.state import CONTROL_PERIOD, PushState
-from mobipush.data.dataset import Dataset, episode_table, shard_entries, write_episode, write_manifest
+from mobipush.data.dataset import (
+    Dataset,
+    append_row,
+    episode_table,
+    shard_entries,
+    write_episode,
+    write_manifest,
+)
 from mobipush.data.schema import FRAMES, SCHEMA, SCHEMA_VERSION, SHARD_DIR, UNITS
 from mobipush.errors import InputError
 from mobipush.objects import parse_object_spec
@@ -140,17 +147,7 @@ class EpisodeRecorder:
 
     # ------------------------------------------------------------------ internals
     def _append(self, state: PushState, command, last: bool) -> None:
-        values = {
-            "step": len(self._rows.get("step", ())), "time": state.time,
-            **dict(zip(("robot_x", "robot_y", "robot_theta", "robot_v", "robot_omega"), state.robot, strict=True)),
-            **dict(zip(("object_x", "object_y", "object_theta", "object_vx", "object_vy", "object_omega"),
-                       state.object, strict=True)),
-            "command_v": float(command[0]), "command_omega": float(command[1]), "in_contact": state.in_contact,
-            "touching": state.touching, "contact_gap": state.contact_gap, "contact_angle": state.contact_angle,
-            "friction": state.friction, "last": last,
-        }
-        for key, value in values.items():
-            self._rows.setdefault(key, []).append(value)
+        append_row(self._rows, state, command, last)
 
     def _save(self) -> dict:
         assert self.episode is not None and self._pending is not None
