@@ -196,6 +196,15 @@ def test_recorder_pairs_states_with_the_commands_sent_after_them(tmp_path):
     assert rec.start((2.0, 0.0)) == 1  # the next episode appends
 
 
+def test_recorder_numbers_rows_by_control_period_across_gaps(tmp_path):
+    rec = EpisodeRecorder(tmp_path / "ds")
+    rec.start((1.0, 0.0))
+    for t in (0.0, 0.104, 0.2, 0.296, 0.7, 0.8, 0.904):  # jitter, then 0.4 s without a fresh state
+        rec.state(state_at(t))
+    rec.abort()
+    assert Dataset.open(tmp_path / "ds").arrays()["step"].tolist() == [0, 1, 2, 3, 7, 8, 9]
+
+
 def test_recorder_abort_keeps_what_was_recorded(tmp_path):
     rec = EpisodeRecorder(tmp_path / "ds")
     rec.start((1.0, 0.0))
@@ -277,8 +286,8 @@ def test_lab_pipeline_pushes_the_box_in_process(tmp_path):
 
 
 # ---------------------------------------------------------------- bags
-def _write_bag(path, ros2=False, duration=3.0, v=0.2):
-    """A bag of a straight push at v along +x: poses at 125 Hz, commands at 10 Hz."""
+def _write_bag(path, ros2=False, duration=3.0, v=0.2, gap=None):
+    """A bag of a straight push at v along +x: poses at 125 Hz (none in ``gap = (t0, t1)``), commands at 10 Hz."""
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS2_HUMBLE if ros2 else Stores.ROS1_NOETIC)
@@ -310,6 +319,8 @@ def _write_bag(path, ros2=False, duration=3.0, v=0.2):
         for k in range(int(duration * 125)):
             t = t0 + k / 125
             x = v * max(0.0, t - t0 - 0.5)
+            if gap is not None and gap[0] <= t - t0 < gap[1]:
+                continue
             for name, offset in (("/mocap_node/robot/pose", -0.66), ("/mocap_node/object/pose", 0.0)):
                 msg = pose(t, x + offset)
                 writer.write(topics[name], int(t * 1e9), serialize(msg, Pose.__msgtype__))
@@ -335,6 +346,19 @@ def test_import_bag_into_the_dataset_format(tmp_path, ros2):
     assert not np.any(data["command"][data["time"] < 0.3])  # before the first command
     assert data["in_contact"].all() and manifest["rows_passing_filters"] > 20
     assert manifest["limits"]["name"] == "real"
+
+
+def test_import_bag_leaves_tracking_gaps_out(tmp_path):
+    from mobipush.ros.bags import ImportConfig, import_bags
+
+    bag = tmp_path / "gap.bag"
+    _write_bag(bag, duration=4.0, gap=(2.0, 2.6))  # 0.6 s without mocap
+    import_bags([bag], tmp_path / "ds", ImportConfig(limits="real"))
+    data = Dataset.open(tmp_path / "ds").arrays()
+    jumps = np.nonzero(np.diff(data["step"]) > 1)[0]
+    assert len(jumps) == 1 and np.diff(data["step"])[jumps[0]] in (4, 5, 6)  # the periods of the gap are missing
+    after = data["time"] > data["time"][jumps[0] + 1] + 0.5  # the filter restarted and settled again
+    np.testing.assert_allclose(data["object"][after, 3], 0.2, atol=0.03)
 
 
 def test_import_bag_errors_name_the_problem(tmp_path):

@@ -45,11 +45,12 @@ def episode_table(episode: int, rows: dict[str, np.ndarray]) -> pa.Table:
     return pa.Table.from_arrays(arrays, schema=SCHEMA)
 
 
-def append_row(rows: dict[str, list], state, command, last: bool) -> None:
+def append_row(rows: dict[str, list], state, command, last: bool, step: int | None = None) -> None:
     """Append one schema row to ``rows`` (column lists): ``state`` (a :class:`~mobipush.core.PushState`) and the
-    ``command (2,)`` applied from then on; ``step`` counts the rows already there."""
+    ``command (2,)`` applied from then on. ``step`` is the control period's index (default: the rows already
+    there); a recording with gaps numbers its periods so that no transition spans a gap."""
     values = {
-        "step": len(rows.get("step", ())), "time": state.time,
+        "step": len(rows.get("step", ())) if step is None else int(step), "time": state.time,
         **dict(zip(ROBOT_COLUMNS, (float(v) for v in state.robot), strict=True)),
         **dict(zip(OBJECT_COLUMNS, (float(v) for v in state.object), strict=True)),
         "command_v": float(command[0]), "command_omega": float(command[1]), "in_contact": state.in_contact,

@@ -55,6 +55,8 @@ class ImportConfig:
         limits: the limit profile the robot ran under.
         command_timeout: a command older than this is zero (the base's own timeout) [s].
         position_std, angle_std: the mocap's noise, for the UKF.
+        max_pose_age: a tick whose latest pose of either body is older than this is a tracking gap: no row, and
+            ``step`` skips it (training takes no transition across it) [s].
         contact: the eq 3.16-3.17 test (the training filter, counted in the report).
     """
 
@@ -64,6 +66,7 @@ class ImportConfig:
     command_timeout: float = 0.5
     position_std: float = 0.002
     angle_std: float = 0.005
+    max_pose_age: float = 0.25
     contact: ContactFilter = field(default_factory=ContactFilter)
 
     def __post_init__(self) -> None:
@@ -129,8 +132,15 @@ def _latest(samples: np.ndarray, times: np.ndarray) -> np.ndarray:
     return samples[np.clip(index, 0, None)]
 
 
+def _runs(mask: np.ndarray) -> list[slice]:
+    """The slices of consecutive True entries of ``mask``."""
+    edges = np.diff(np.concatenate([[0], mask.astype(int), [0]]))
+    return [slice(a, b) for a, b in zip(np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0], strict=True)]
+
+
 def bag_rows(streams: BagStreams, config: ImportConfig | None = None, dt: float = CONTROL_PERIOD) -> dict[str, np.ndarray]:
-    """The dataset rows of one episode: a tick every ``dt`` from when both bodies are tracked to the last pose."""
+    """The dataset rows of one episode: a tick every ``dt`` from when both bodies are tracked to the last pose,
+    ``step`` the tick's index (ticks in a tracking gap left out)."""
     config = config or ImportConfig()
     if len(streams.robot) < 2 or len(streams.object) < 2:
         raise BagError(f"a bag needs poses of both bodies; it has {len(streams.robot)} robot and "
@@ -140,11 +150,15 @@ def bag_rows(streams: BagStreams, config: ImportConfig | None = None, dt: float 
     ticks = start + dt * np.arange(int(math.floor((end - start) / dt + 1e-9)) + 1)
     if len(ticks) < 2:
         raise BagError(f"the bag's poses overlap for {end - start:.2f} s only; an episode needs {2 * dt:g} s")
-    robot_pose, object_pose = _latest(streams.robot, ticks)[:, 1:4], _latest(streams.object, ticks)[:, 1:4]
+    robot_rows, object_rows = _latest(streams.robot, ticks), _latest(streams.object, ticks)
+    fresh = (ticks - robot_rows[:, 0] <= config.max_pose_age) & (ticks - object_rows[:, 0] <= config.max_pose_age)
+    robot_pose, object_pose = robot_rows[:, 1:4].copy(), object_rows[:, 1:4].copy()
     for pose in (robot_pose, object_pose):
         pose[:, 2] = wrap_angle(pose[:, 2])
-    rv = ukf_velocities(robot_pose, dt, config.position_std, config.angle_std)
-    ov = ukf_velocities(object_pose, dt, config.position_std, config.angle_std)
+    rv, ov = np.zeros((len(ticks), 3)), np.zeros((len(ticks), 3))
+    for segment in _runs(fresh):  # the UKF runs over each stretch of fresh poses; a tracking gap restarts it
+        rv[segment] = ukf_velocities(robot_pose[segment], dt, config.position_std, config.angle_std)
+        ov[segment] = ukf_velocities(object_pose[segment], dt, config.position_std, config.angle_std)
     theta = robot_pose[:, 2]
     robot = np.column_stack([robot_pose, np.cos(theta) * rv[:, 0] + np.sin(theta) * rv[:, 1], rv[:, 2]])
     obj = np.column_stack([object_pose, ov])
@@ -152,14 +166,18 @@ def bag_rows(streams: BagStreams, config: ImportConfig | None = None, dt: float 
     if len(streams.commands):
         until = ticks + dt - 1e-9
         last = _latest(streams.commands, until)
-        fresh = (streams.commands[0, 0] <= until) & (until - last[:, 0] <= config.command_timeout)
-        commands[fresh] = last[fresh, 1:3]
-    commands[-1] = 0.0
+        current = (streams.commands[0, 0] <= until) & (until - last[:, 0] <= config.command_timeout)
+        commands[current] = last[current, 1:3]
+    keep = np.nonzero(fresh)[0]
+    if len(keep) < 2:
+        raise BagError(f"the bag has fewer than two ticks with fresh poses of both bodies (max age {config.max_pose_age} s)")
+    ticks, robot, obj, commands = ticks[keep], robot[keep], obj[keep], commands[keep]
+    commands[-1] = 0.0  # the last row holds the final state
     spec = parse_object_spec(config.obj)
     in_contact = np.array([bumper_contact(r, o, spec).in_contact for r, o in zip(robot, obj, strict=True)])
-    n = len(ticks)
+    n = len(keep)
     return {
-        "step": np.arange(n), "time": ticks - ticks[0],
+        "step": keep, "time": ticks - ticks[0],
         **{c: robot[:, i] for i, c in enumerate(("robot_x", "robot_y", "robot_theta", "robot_v", "robot_omega"))},
         **{c: obj[:, i] for i, c in enumerate(("object_x", "object_y", "object_theta", "object_vx", "object_vy",
                                                "object_omega"))},

@@ -1,6 +1,7 @@
 """The data saver's logic: states and commands at 10 Hz into the dataset format, one shard per episode.
 
-A row is the state at a control period and the command applied from then on (:mod:`mobipush.data.schema`):
+A row is the state at a control period and the command applied from then on (:mod:`mobipush.data.schema`),
+``step`` the period's index (periods without a fresh state, in a mocap gap, are missing rather than repeated):
 on the robot the command for a state comes a few milliseconds after it, so a row is completed when the
 next state arrives, with the last command sent in between. After the controller ends the push the
 recorder goes on until the object is at rest (or ``rest_timeout``), as the in-process episode does, then
@@ -90,6 +91,7 @@ class EpisodeRecorder:
         self._goal = np.zeros(2)
         self._meta: dict = {}
         self._finished_at: float | None = None
+        self._first_time = 0.0
 
     @property
     def recording(self) -> bool:
@@ -147,7 +149,13 @@ class EpisodeRecorder:
 
     # ------------------------------------------------------------------ internals
     def _append(self, state: PushState, command, last: bool) -> None:
-        append_row(self._rows, state, command, last)
+        """A row numbered by its control period since the episode's first state: states lost to a tracking gap
+        leave a gap in ``step``, so training never takes a transition across it."""
+        steps = self._rows.get("step", [])
+        if not steps:
+            self._first_time = state.time
+        step = int(round((state.time - self._first_time) / CONTROL_PERIOD))
+        append_row(self._rows, state, command, last, step=max(step, steps[-1] + 1) if steps else 0)
 
     def _save(self) -> dict:
         assert self.episode is not None and self._pending is not None

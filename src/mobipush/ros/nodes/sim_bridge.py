@@ -108,7 +108,8 @@ def main() -> None:
         if frame.robot_pose is not None:
             robot_pub.publish(pose_msg(stamp, frame.robot_pose))
             object_pub.publish(pose_msg(stamp, frame.object_pose))
-        truth_pub.publish(push_state_msg(frame.truth, EstimatorHealth()))
+        if truth_pub.get_num_connections():
+            truth_pub.publish(push_state_msg(frame.truth, EstimatorHealth()))
         if applied[0] is None or np.any(frame.command != applied[0]):
             applied[0] = frame.command
             applied_pub.publish(twist_msg(frame.command))
