@@ -34,6 +34,8 @@ class RosSimRun:
         out: the dataset folder (with ``bags/``).
         latencies: the controller node's state-in to ``cmd_vel``-out times [s], one per command while pushing.
         state_times: the times of the states those commands answered [s] (a gap > 0.15 s: a state was skipped).
+        state_ages: ROS time from the mocap poses a state rests on to its command going out [s] (estimator phase,
+            transport and planning together).
         logs: the folder of the ROS logs (removed after a successful run unless ``log_dir`` was given).
     """
 
@@ -42,6 +44,7 @@ class RosSimRun:
     out: Path
     latencies: np.ndarray
     state_times: np.ndarray
+    state_ages: np.ndarray
     logs: Path
 
     def latency_summary(self) -> dict:
@@ -51,7 +54,9 @@ class RosSimRun:
         gaps = np.diff(self.state_times) if self.state_times.size > 1 else np.zeros(0)
         return {"commands": int(lat.size), "median_ms": float(np.median(lat) * 1e3),
                 "p95_ms": float(np.percentile(lat, 95) * 1e3), "max_ms": float(lat.max() * 1e3),
-                "over_100ms": int(np.sum(lat > 0.1)), "skipped_states": int(np.sum(gaps > 0.15))}
+                "over_100ms": int(np.sum(lat > 0.1)), "skipped_states": int(np.sum(gaps > 0.15)),
+                "state_age_median_ms": float(np.median(self.state_ages) * 1e3) if self.state_ages.size else None,
+                "state_age_max_ms": float(self.state_ages.max() * 1e3) if self.state_ages.size else None}
 
 
 def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", scene: str | None = None,
@@ -98,4 +103,4 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
     if log_dir is None:  # a temporary log folder is kept only when something went wrong
         shutil.rmtree(logs, ignore_errors=True)
     return RosSimRun(result, episode, out, np.array(log.get("latencies_s", [])), np.array(log.get("state_times_s", [])),
-                     logs)
+                     np.array(log.get("state_ages_s", [])), logs)

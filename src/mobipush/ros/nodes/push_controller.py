@@ -95,6 +95,7 @@ def main() -> None:
     diag_pub = rospy.Publisher("~diagnostics", String, queue_size=10)
     latencies: list[float] = []
     state_times: list[float] = []
+    ages: list[float] = []  # ROS time from the measurements a state rests on to its command
     last = {"status": None, "reason": None}
     log_path = param("latency_log", "", str)
     view = None
@@ -133,6 +134,7 @@ def main() -> None:
             if out.status == "running":
                 latencies.append(latency)
                 state_times.append(state.time)
+                ages.append(rospy.get_time() - state.time)
             planner = getattr(loop.controller, "planned_path", None)
             plan = planner() if planner is not None and out.status == "running" else None
             report(out, now, latency)
@@ -161,7 +163,8 @@ def main() -> None:
             view.close()
         if log_path and latencies:
             with open(log_path, "w") as f:
-                json.dump({"controller": name, "latencies_s": latencies, "state_times_s": state_times}, f)
+                json.dump({"controller": name, "latencies_s": latencies, "state_times_s": state_times,
+                           "state_ages_s": ages}, f)
 
     rospy.on_shutdown(on_shutdown)
     rospy.Subscriber(TOPICS["push_goal"], PointStamped, on_goal, queue_size=1)
