@@ -36,6 +36,7 @@ class RosSimRun:
         state_times: the times of the states those commands answered [s] (a gap > 0.15 s: a state was skipped).
         state_ages: ROS time from the mocap poses a state rests on to its command going out [s] (estimator phase,
             transport and planning together).
+        act_times: of each latency, the controller's own ``act`` [s].
         logs: the folder of the ROS logs (removed after a successful run unless ``log_dir`` was given).
     """
 
@@ -45,6 +46,7 @@ class RosSimRun:
     latencies: np.ndarray
     state_times: np.ndarray
     state_ages: np.ndarray
+    act_times: np.ndarray
     logs: Path
 
     def latency_summary(self) -> dict:
@@ -56,7 +58,8 @@ class RosSimRun:
                 "p95_ms": float(np.percentile(lat, 95) * 1e3), "max_ms": float(lat.max() * 1e3),
                 "over_100ms": int(np.sum(lat > 0.1)), "skipped_states": int(np.sum(gaps > 0.15)),
                 "state_age_median_ms": float(np.median(self.state_ages) * 1e3) if self.state_ages.size else None,
-                "state_age_max_ms": float(self.state_ages.max() * 1e3) if self.state_ages.size else None}
+                "state_age_max_ms": float(self.state_ages.max() * 1e3) if self.state_ages.size else None,
+                "act_median_ms": float(np.median(self.act_times) * 1e3) if self.act_times.size else None}
 
 
 def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", scene: str | None = None,
@@ -103,4 +106,4 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
     if log_dir is None:  # a temporary log folder is kept only when something went wrong
         shutil.rmtree(logs, ignore_errors=True)
     return RosSimRun(result, episode, out, np.array(log.get("latencies_s", [])), np.array(log.get("state_times_s", [])),
-                     np.array(log.get("state_ages_s", [])), logs)
+                     np.array(log.get("state_ages_s", [])), np.array(log.get("act_s", [])), logs)

@@ -96,6 +96,7 @@ def main() -> None:
     latencies: list[float] = []
     state_times: list[float] = []
     ages: list[float] = []  # ROS time from the measurements a state rests on to its command
+    act_times: list[float] = []  # of the latency, the controller's own computation
     last = {"status": None, "reason": None}
     log_path = param("latency_log", "", str)
     view = None
@@ -127,12 +128,15 @@ def main() -> None:
             except ValueError as err:
                 rospy.logerr_throttle(5.0, f"push_controller: {err}")
                 return
+            acting = time.perf_counter()
             out = loop.on_state(state, now, health.stale)
+            acted = time.perf_counter()
             if out.command is not None:
                 cmd_pub.publish(twist_msg(out.command))
             latency = time.perf_counter() - received
             if out.status == "running":
                 latencies.append(latency)
+                act_times.append(acted - acting)
                 state_times.append(state.time)
                 ages.append(rospy.get_time() - state.time)
             planner = getattr(loop.controller, "planned_path", None)
@@ -164,7 +168,7 @@ def main() -> None:
         if log_path and latencies:
             with open(log_path, "w") as f:
                 json.dump({"controller": name, "latencies_s": latencies, "state_times_s": state_times,
-                           "state_ages_s": ages}, f)
+                           "state_ages_s": ages, "act_s": act_times}, f)
 
     rospy.on_shutdown(on_shutdown)
     rospy.Subscriber(TOPICS["push_goal"], PointStamped, on_goal, queue_size=1)
