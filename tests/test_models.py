@@ -215,3 +215,29 @@ def test_mean_support_distance():
     square = THESIS_BOX.__class__("box", length=1.0, width=1.0, height=0.3, mass=1.0, friction=0.3)
     assert mean_support_distance(square, grid=400) == pytest.approx((math.sqrt(2) + math.log(1 + math.sqrt(2))) / 6,
                                                                     rel=1e-3)
+
+
+def test_folded_layers_drop_subnormal_weights_without_changing_the_rollout(monkeypatch):
+    """Subnormal weights slow x86 matmuls about 2x; flushing them must leave every output bit as it was."""
+    import torch
+
+    import mobipush.models.ensemble as ensemble
+    from mobipush.control.push_dynamics import PushRollout
+    from mobipush.models import default_model
+
+    model = default_model()
+    tiny = torch.finfo(torch.float32).tiny
+    raw = sum(int(((w.abs() < tiny) & (w != 0)).sum()) for w in model.weights)
+    assert raw > 0  # the shipped model has some: the case this guards
+    layers = model.folded_layers()
+    assert all(int(((w.abs() < tiny) & (w != 0)).sum()) == 0 for w in layers.weights + layers.biases)
+    x = torch.zeros(14)
+    x[0] = -0.66
+    actions = torch.rand(64, 20, 2, generator=torch.Generator().manual_seed(0)) * 0.5
+    fast = PushRollout(model, matmul_dtype="float32")
+    with torch.inference_mode():
+        flushed = fast.rollout(x, actions)
+        monkeypatch.setattr(ensemble, "flush_subnormals", lambda t: t)  # the layers as they were
+        fast._layers["float32"] = model.folded_layers()
+        assert any(int(((w.abs() < tiny) & (w != 0)).sum()) for w in fast._layers["float32"].weights)
+        assert torch.equal(fast.rollout(x, actions), flushed)

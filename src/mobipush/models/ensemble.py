@@ -67,6 +67,12 @@ class EnsembleConfig:
         return asdict(self)
 
 
+def flush_subnormals(t: torch.Tensor) -> torch.Tensor:
+    """``t`` with its subnormal entries (nonzero, below the dtype's smallest normal magnitude) set to zero."""
+    tiny = torch.finfo(t.dtype).tiny
+    return torch.where(t.abs() < tiny, torch.zeros_like(t), t)
+
+
 class GaussianEnsemble(nn.Module):
     """M probabilistic MLPs evaluated together.
 
@@ -122,13 +128,19 @@ class GaussianEnsemble(nn.Module):
     @torch.no_grad()
     def folded_layers(self, dtype: torch.dtype | None = None) -> LayerStack:
         """Detached layers with the input normalisation folded into the first one, so they take inputs in
-        physical units, cast to ``dtype`` (default: the model's own)."""
+        physical units, cast to ``dtype`` (default: the model's own).
+
+        Subnormal weights (below float32's smallest normal number, 1.2e-38; training leaves a few hundred in a
+        3 x 4 x 128 ensemble) are set to zero: their products are lost in any sum of normal numbers, so the
+        outputs do not change, but x86 CPUs take a slow path for them, which made the shipped model's rollout
+        about 2x slower than a fresh ensemble's."""
         w0, b0 = self.weights[0], self.biases[0]  # (M, in, h), (M, 1, h)
         inv_std = 1.0 / self.input_std
         weights = [w0 * inv_std[None, :, None]] + [w.detach() for w in self.weights[1:]]
         biases = [b0 - ((self.input_mean * inv_std) @ w0).unsqueeze(1)] + [b.detach() for b in self.biases[1:]]
         cast = (lambda t: t.to(dtype)) if dtype is not None else (lambda t: t)
-        return LayerStack([cast(w).contiguous() for w in weights], [cast(b).contiguous() for b in biases])
+        return LayerStack([cast(flush_subnormals(w)).contiguous() for w in weights],
+                          [cast(flush_subnormals(b)).contiguous() for b in biases])
 
     def input_bounds(self) -> tuple[torch.Tensor, torch.Tensor]:
         """``(low, high)`` ``(in,)``: the input clip of ``config.input_clip`` training stds, in physical units."""
