@@ -602,6 +602,8 @@ def ros_sim(
     timeout: Annotated[float | None, typer.Option(help="The episode's timeout [s] (default 30, 90 with a scene).")] = None,
     corridor_from: Annotated[str, typer.Option(help="With --scene: 'scan' maps the obstacles from the LiDAR in the "
                                                     "corridor_planner node; '' plans on the scene's map.")] = "",
+    pin_cpus: Annotated[bool, typer.Option(help="The controller node on CPU 0 alone, the lab's nodes on the "
+                                                "others (taskset).")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
 ) -> None:
     """Push once over ROS on the simulated lab: roscore on a free port, the nodes of Figure 4.8 with sim_bridge in
@@ -634,7 +636,8 @@ def ros_sim(
 
     with _on_interrupt(f"the episodes saved so far in {out}; every ROS process was stopped"):
         run = run_ros_sim(xy, out, seed=seed, controller=controller, scene=scene, obj=obj, samples=samples,
-                          profile=profile, model=model, rate=rate, timeout=timeout, corridor_from=corridor_from)
+                          profile=profile, model=model, rate=rate, timeout=timeout, corridor_from=corridor_from,
+                          pin_cpus=pin_cpus)
     report = run.result.metrics() | {"episode": run.episode, "dataset": str(run.out)}
     report["controller_latency"] = run.latency_summary()
     _report(report, as_json)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -65,7 +66,7 @@ class RosSimRun:
 def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", scene: str | None = None,
                 obj: str = "box", samples: int = 256, profile: str = "sim", model: str = "default",
                 rate: float = 1.0, timeout: float | None = None, log_dir: str | Path | None = None,
-                corridor_from: str = "") -> RosSimRun:
+                corridor_from: str = "", pin_cpus: bool = False) -> RosSimRun:
     """Push once over ROS on the simulated lab and return the recorded episode.
 
     Args:
@@ -80,6 +81,8 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
         corridor_from: with a scene, ``scan`` runs the corridor_planner node on the simulated LiDAR and the
             controller plans on its costmap (``scene``: on the scene's map served by that node); empty: the
             controller plans on the scene's known obstacles itself.
+        pin_cpus: the controller node on CPU 0 alone and the lab's nodes on the others (``taskset``), as a robot's
+            computer would give its controller a core of its own (needs two or more CPUs).
     """
     goal = checked_goal(goal)
     if profile not in ("sim", "real"):
@@ -89,6 +92,10 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
     timeout = timeout if timeout is not None else (90.0 if scene else 30.0)
     if corridor_from not in ("", "scan", "scene") or (corridor_from and not scene):
         raise InputError(f"corridor_from={corridor_from!r} must be '', 'scan' or 'scene', and needs a scene")
+    cpus = sorted(os.sched_getaffinity(0))
+    if pin_cpus and len(cpus) < 2:
+        raise InputError(f"pin_cpus needs two or more CPUs; this process may use {len(cpus)}")
+    pinning = {"controller_cpus": str(cpus[0]), "lab_cpus": ",".join(map(str, cpus[1:]))} if pin_cpus else {}
     out = Path(out).resolve()
     episode = EpisodeRecorder(out).next_episode_id()
     with RosStack(log_dir) as ros:
@@ -96,7 +103,7 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
         lab = ros.launch("sim_lab.launch", goal=f"{goal[0]},{goal[1]}", seed=int(seed), controller=controller,
                          scene=scene or "", obj=obj, samples=int(samples), profile=profile, model=model,
                          out=str(out), rate=rate, timeout=timeout, latency_log=str(latency_log),
-                         corridor_from=corridor_from)
+                         corridor_from=corridor_from, **pinning)
         code = ros.wait(lab, timeout / rate + STARTUP_ALLOWANCE)
         logs = ros.log_dir
     if code is None:

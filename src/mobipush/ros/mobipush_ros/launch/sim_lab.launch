@@ -18,21 +18,28 @@
        controller plans on its costmap; "" lets the controller plan on the scene's known obstacles -->
   <arg name="corridor_from" default=""/>
   <arg name="live_port" default="0"/>     <!-- e.g. 8765: the controller streams the push to Foxglove -->
+  <!-- CPU pinning (taskset lists, e.g. "0" and "1"): the controller on a core of its own; "" leaves it to the OS -->
+  <arg name="controller_cpus" default=""/>
+  <arg name="lab_cpus" default=""/>
+  <arg name="controller_prefix" value="$(eval ('taskset -c ' + str(controller_cpus)) if str(controller_cpus) != '' else '')"/>
+  <arg name="lab_prefix" value="$(eval ('taskset -c ' + str(lab_cpus)) if str(lab_cpus) != '' else '')"/>
 
   <param name="/use_sim_time" value="true"/>
   <rosparam command="load" file="$(find mobipush_ros)/config/$(arg profile).yaml"/>
 
-  <node pkg="mobipush_ros" type="sim_bridge" name="sim_bridge" output="log">
+  <node pkg="mobipush_ros" type="sim_bridge" name="sim_bridge" output="log" launch-prefix="$(arg lab_prefix)">
     <param name="goal" value="$(arg goal)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="obj" value="$(arg obj)"/>
     <param name="scene" value="$(arg scene)"/>
     <param name="rate" value="$(arg rate)"/>
   </node>
-  <node pkg="mobipush_ros" type="state_estimator" name="state_estimator" output="log">
+  <node pkg="mobipush_ros" type="state_estimator" name="state_estimator" output="log"
+        launch-prefix="$(arg lab_prefix)">
     <param name="obj" value="$(arg obj)"/>
   </node>
-  <node pkg="mobipush_ros" type="push_controller" name="push_controller" output="log">
+  <node pkg="mobipush_ros" type="push_controller" name="push_controller" output="log"
+        launch-prefix="$(arg controller_prefix)">
     <param name="goal" value="$(arg goal)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="controller" value="$(arg controller)"/>
@@ -52,7 +59,8 @@
     <param name="scene" value="$(arg scene)"/>
   </node>
   <!-- required: once it has saved the episode (exit_when_saved), roslaunch stops the whole lab -->
-  <node pkg="mobipush_ros" type="data_saver" name="data_saver" output="log" required="true">
+  <node pkg="mobipush_ros" type="data_saver" name="data_saver" output="log" required="true"
+        launch-prefix="$(arg lab_prefix)">
     <param name="out" value="$(arg out)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="obj" value="$(arg obj)"/>

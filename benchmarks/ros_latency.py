@@ -1,0 +1,87 @@
+"""The push controller node's latency over a 60 s push on the simulated lab, against the same controller's
+in-process step, in one run: unpinned (the OS schedules all nodes) and pinned (``--pin-cpus``: the controller
+alone on CPU 0, the bridge, estimator and saver on the other cores).
+
+Latency = state in to ``cmd_vel`` out inside the node; "act" = the controller's own share of it; a missed
+deadline = a latency over the 0.1 s control period or a state the controller never answered (a gap of more
+than 0.15 s between the states it answered).
+
+    python benchmarks/ros_latency.py --samples 256 --out results/ros/latency.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def in_process_step_ms(samples: int, steps: int = 60) -> dict:
+    import torch
+
+    from mobipush.core.state import sample_initial_condition
+    from mobipush.registry import make_controller
+    from mobipush.world import World
+
+    torch.set_num_threads(1)
+    world = World()
+    init = sample_initial_condition(10000, world.spec.face_length)
+    state = world.reset(goal=(40.0, 0.0), robot_angle=init.robot_angle, object_angle=init.object_angle,
+                        contact_offset=init.contact_offset)
+    controller = make_controller("mppi", samples=samples)
+    controller.reset(10000)
+    times = []
+    for _ in range(steps):
+        start = time.perf_counter()
+        command = controller.act(state, (40.0, 0.0))
+        times.append(time.perf_counter() - start)
+        state = world.step(command)
+    t = np.array(times[5:]) * 1e3
+    return {"median_ms": float(np.median(t)), "p95_ms": float(np.percentile(t, 95))}
+
+
+def over_ros(samples: int, pin: bool, duration: float) -> dict:
+    from mobipush.ros.sim_push import run_ros_sim
+
+    out = Path(tempfile.mkdtemp(prefix="mobipush-latency-"))
+    run = run_ros_sim((40.0, 0.0), out, seed=10000, samples=samples, timeout=duration, pin_cpus=pin)
+    summary = run.latency_summary()
+    summary["act_p95_ms"] = float(np.percentile(run.act_times, 95) * 1e3)
+    summary["missed_deadlines"] = summary["over_100ms"] + summary["skipped_states"]
+    summary["pushed_s"] = run.result.time
+    return summary
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--samples", type=int, default=256)
+    parser.add_argument("--duration", type=float, default=60.0)
+    parser.add_argument("--out", type=Path, default=Path("results/ros/latency.json"))
+    args = parser.parse_args()
+    result = {"command": " ".join([Path(sys.executable).name, *sys.argv]),
+              "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                                       text=True).stdout.strip(),
+              "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch 1 thread",
+              "settings": {"samples": args.samples, "duration_s": args.duration, "goal": [40.0, 0.0], "seed": 10000,
+                           "nodes": "sim_bridge (125 Hz mocap), state_estimator, push_controller, data_saver, roscore"}}
+    result["in_process_step"] = in_process_step_ms(args.samples)
+    print("in-process step", result["in_process_step"], flush=True)
+    for name, pin in (("ros_unpinned", False), ("ros_pinned", True)):
+        result[name] = over_ros(args.samples, pin, args.duration)
+        print(name, result[name], flush=True)
+    result["in_process_step_after"] = in_process_step_ms(args.samples)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=2) + "\n")
+    print(json.dumps(result, indent=2))
+
+
+if __name__ == "__main__":
+    main()
