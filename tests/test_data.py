@@ -222,3 +222,12 @@ def test_bumper_contact_from_poses_matches_the_simulator():
                 s = world.step((0.3, 0.45 if seed % 2 else -0.45))
         assert agree / total > 0.95
     assert not bumper_contact(np.array([-2.0, 0, 0]), np.zeros(3), parse_object_spec("box")).in_contact
+
+
+def test_pose_filter_wrap_is_wrap_angle_bit_for_bit():
+    from mobipush.data.pose_filter import _wrap
+    from mobipush.geometry import wrap_angle
+
+    values = np.concatenate([np.random.default_rng(0).uniform(-40, 40, 20000),
+                             [math.pi, -math.pi, 3 * math.pi, -3 * math.pi, 0.0, 1e-300, 2 * math.pi]])
+    assert all(_wrap(float(v)) == wrap_angle(float(v)) for v in values)

@@ -264,7 +264,7 @@ def test_lab_pipeline_pushes_the_box_in_process(tmp_path):
     loop = PushControlLoop(make_controller("mppi", samples=64), SIM_LIMITS, seed=seed)
     loop.set_goal(goal)
     rec.start(goal, seed=seed)
-    next_tick, saved = 0.1, None
+    next_tick, saved, costs = 0.1, None, []
     while saved is None and lab.time < 40.0:
         f = lab.advance()
         if f.robot_pose is not None:
@@ -277,12 +277,14 @@ def test_lab_pipeline_pushes_the_box_in_process(tmp_path):
             saved = rec.state(state)
             lab.command(out.command)
             rec.command(out.command)
-            if out.status == "running":
-                assert math.isfinite(out.info["best_cost"]) and out.info["effective_samples"] >= 1.0  # diagnostics
+            if "best_cost" in out.info:
+                costs.append(out.info["best_cost"])
+                assert out.info["effective_samples"] >= 1.0
             if out.status == "finished":
                 rec.finish(out.reason)
     result = recorded_episode_result(tmp_path / "ds", 0)
     assert result.success and result.accuracy < 0.2, result.metrics()
+    assert len(costs) > 20 and all(math.isfinite(c) for c in costs)  # the diagnostics carry the plan's cost
 
 
 # ---------------------------------------------------------------- bags

@@ -9,12 +9,12 @@ preprocessed after the fact and a state estimated live get the same velocities.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from mobipush.errors import InputError
-from mobipush.geometry import wrap_angle
 
 
 @dataclass(frozen=True)
@@ -40,9 +40,19 @@ class PoseFilterConfig:
                 raise InputError(f"pose filter {name}={value} must be positive")
 
 
+_TWO_PI = 2.0 * math.pi
+
+
+def _wrap(angle: float) -> float:
+    """:func:`~mobipush.geometry.wrap_angle` for one float, bit for bit (tested), without its array dispatch: the
+    filter wraps an angle about a hundred times per pose, and at 120 Hz per body that was 40% of its time."""
+    wrapped = (angle + math.pi) % _TWO_PI - math.pi
+    return wrapped + _TWO_PI if wrapped <= -math.pi else wrapped
+
+
 def _state_residual(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     d = a - b
-    d[2] = wrap_angle(d[2])
+    d[2] = _wrap(float(d[2]))
     return d
 
 
@@ -59,7 +69,7 @@ def _pose_mean(sigmas: np.ndarray, weights: np.ndarray) -> np.ndarray:
 def _move(x: np.ndarray, dt: float) -> np.ndarray:
     out = x.copy()
     out[0:3] += dt * x[3:6]
-    out[2] = wrap_angle(out[2])
+    out[2] = _wrap(float(out[2]))
     return out
 
 
@@ -87,7 +97,7 @@ class PoseFilter:
                                           residual_x=_state_residual, residual_z=_state_residual,
                                           x_mean_fn=_state_mean, z_mean_fn=_pose_mean)
         pose = np.asarray(pose, dtype=float)
-        self._ukf.x = np.array([pose[0], pose[1], wrap_angle(pose[2]), 0.0, 0.0, 0.0])
+        self._ukf.x = np.array([pose[0], pose[1], _wrap(float(pose[2])), 0.0, 0.0, 0.0])
         self._ukf.P = np.diag([c.position_std**2, c.position_std**2, c.angle_std**2, 1.0, 1.0, 1.0])
         self._ukf.R = np.diag([c.position_std**2, c.position_std**2, c.angle_std**2])
         self._q_dt: float | None = None
@@ -137,8 +147,9 @@ class PoseFilter:
         away; a rejected pose leaves the filter as it was (no prediction either)."""
         saved = self._ukf.x.copy(), self._ukf.P.copy()
         self.predict(dt)
-        if self.innovation_distance(pose) > max_sigma:
+        self.update(pose)
+        y, si = self._ukf.y, self._ukf.SI  # the update's innovation and its inverse covariance
+        if float(np.sqrt(y @ si @ y)) > max_sigma:
             self._ukf.x, self._ukf.P = saved
             return False
-        self.update(pose)
         return True
