@@ -112,5 +112,12 @@ def test_launch_files_name_the_nodes_of_figure_4_8(tmp_path):
         assert proc.returncode == 0, proc.stderr
         nodes[name] = set(proc.stdout.split())
     assert nodes["lab.launch"] == {"/state_estimator", "/push_controller", "/data_saver"}
+    mine = tmp_path / "mine.yaml"
+    mine.write_text("push_controller:\n  samples: 128\n  model: /lab/models/box-real\n")
+    proc = subprocess.run(["roslaunch", "--dump-params", str(launch_file("lab.launch")), f"params:={mine}"],
+                          capture_output=True, text=True, env=env, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "/push_controller/model: /lab/models/box-real" in proc.stdout  # a lab's own YAML wins over the profile
+    assert "/push_controller/samples: 128" in proc.stdout and "limits: real" in proc.stdout
     assert nodes["sim_lab.launch"] == {"/sim_bridge", "/state_estimator", "/push_controller", "/corridor_planner",
                                        "/data_saver"}
