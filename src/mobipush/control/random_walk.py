@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from mobipush.control.inputs import BAD_STATE, state_arrays
 from mobipush.core.protocols import Diagnostics
 from mobipush.core.state import CONTROL_PERIOD, PushState
 from mobipush.errors import InputError
@@ -40,6 +41,12 @@ class SmoothRandomController:
         self.diagnostics.clear()
 
     def act(self, state: PushState, goal) -> np.ndarray:
+        """The next random command; zero (and ``diagnostics.warning``) for a NaN, inf or malformed state, as the
+        Controller contract asks (the noise does not advance then, so collected data stay as they were)."""
+        if state_arrays(state) is None:
+            self.diagnostics.warning = BAD_STATE
+            return np.zeros(2)
+        self.diagnostics.warning = None
         self._z = self.decay * self._z + math.sqrt(1 - self.decay**2) * self._rng.normal(size=2)
         lim = self.limits
         v_mid = lim.v_min + self.forward_bias * (lim.v_max - lim.v_min)
