@@ -11,15 +11,19 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from mobipush import __version__
 from mobipush.core.io import atomic_write_bytes  # noqa: F401  (re-exported)
+from mobipush.core.state import CONTROL_PERIOD
 from mobipush.data.schema import (
     COMMAND_COLUMNS,
+    FRAMES,
     MANIFEST_FILE,
     OBJECT_COLUMNS,
     ROBOT_COLUMNS,
     SCHEMA,
     SCHEMA_VERSION,
     SHARD_DIR,
+    UNITS,
     shard_name,
 )
 from mobipush.errors import InputError
@@ -86,6 +90,20 @@ def shard_entries(directory: str | Path) -> list[dict]:
         entries.append({"episode": episode, "file": path.name, "rows": read_shard(path).num_rows,
                         "sha256": file_sha256(path)})
     return entries
+
+
+def appended_manifest(directory: str | Path, obj: dict, robot: dict, limits: dict, source: str, policy: str,
+                      **extra) -> dict:
+    """The manifest of a dataset that grows episode by episode (a robot's recorder, a bag import): every readable
+    shard in ``directory/shards``, the object, robot and limit settings as dicts, and ``extra`` fields."""
+
+    shards = shard_entries(directory)
+    return {
+        "format": "mobipush-dataset", "schema_version": SCHEMA_VERSION, "columns": SCHEMA.names, "units": UNITS,
+        "frames": FRAMES, "control_period": CONTROL_PERIOD, "object": obj, "robot": robot, "limits": limits,
+        "source": source, "policy": policy, "episodes": len(shards), "samples": int(sum(s["rows"] for s in shards)),
+        "complete": True, "shards": shards, **extra, "mobipush_version": __version__,
+    }
 
 
 def read_manifest(directory: str | Path) -> dict:

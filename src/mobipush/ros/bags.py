@@ -23,11 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from mobipush import __version__
 from mobipush.core.state import CONTROL_PERIOD
-from mobipush.data.dataset import episode_table, shard_entries, write_episode, write_manifest
+from mobipush.data.dataset import appended_manifest, episode_table, shard_entries, write_episode, write_manifest
 from mobipush.data.preprocess import ContactFilter, bumper_contact, contact_mask, spike_mask, ukf_velocities
-from mobipush.data.schema import FRAMES, SCHEMA, SCHEMA_VERSION, UNITS
+from mobipush.data.schema import OBJECT_COLUMNS, ROBOT_COLUMNS
 from mobipush.errors import InputError
 from mobipush.geometry import wrap_angle
 from mobipush.objects import parse_object_spec
@@ -178,9 +177,8 @@ def bag_rows(streams: BagStreams, config: ImportConfig | None = None, dt: float 
     n = len(keep)
     return {
         "step": keep, "time": ticks - ticks[0],
-        **{c: robot[:, i] for i, c in enumerate(("robot_x", "robot_y", "robot_theta", "robot_v", "robot_omega"))},
-        **{c: obj[:, i] for i, c in enumerate(("object_x", "object_y", "object_theta", "object_vx", "object_vy",
-                                               "object_omega"))},
+        **{c: robot[:, i] for i, c in enumerate(ROBOT_COLUMNS)},
+        **{c: obj[:, i] for i, c in enumerate(OBJECT_COLUMNS)},
         "command_v": commands[:, 0], "command_omega": commands[:, 1], "in_contact": in_contact,
         "touching": in_contact, "contact_gap": np.full(n, np.nan), "contact_angle": np.full(n, np.nan),
         "friction": np.full(n, np.nan), "last": np.arange(n) == n - 1,
@@ -206,9 +204,8 @@ def import_bags(bags, out: str | Path, config: ImportConfig | None = None) -> di
     kept = 0
     sources = []
     for offset, (bag, rows) in enumerate(zip(bags, tables, strict=True)):
-        robot = np.column_stack([rows[c] for c in ("robot_x", "robot_y", "robot_theta", "robot_v", "robot_omega")])
-        obj = np.column_stack([rows[c] for c in ("object_x", "object_y", "object_theta", "object_vx", "object_vy",
-                                                 "object_omega")])
+        robot = np.column_stack([rows[c] for c in ROBOT_COLUMNS])
+        obj = np.column_stack([rows[c] for c in OBJECT_COLUMNS])
         kept += int(np.sum(contact_mask(robot, obj, config.contact) & spike_mask(robot, obj)))
         write_episode(out, first + offset, episode_table(first + offset, rows))
         sources.append({"episode": first + offset, "bag": str(bag), "rows": len(rows["step"])})
@@ -219,17 +216,10 @@ def import_bags(bags, out: str | Path, config: ImportConfig | None = None) -> di
 
 
 def import_manifest(out: Path, config: ImportConfig, sources: list[dict]) -> dict:
-    shards = shard_entries(out)
-    return {
-        "format": "mobipush-dataset", "schema_version": SCHEMA_VERSION, "columns": SCHEMA.names, "units": UNITS,
-        "frames": FRAMES, "control_period": CONTROL_PERIOD, "object": asdict(parse_object_spec(config.obj)),
-        "robot": asdict(RobotGeometry()), "limits": asdict(limit_profile(config.limits)), "source": "bag",
-        "policy": "recorded", "episodes": len(shards), "samples": int(sum(s["rows"] for s in shards)),
-        "complete": True, "shards": shards, "bags": sources,
-        "import": {"topics": asdict(config.topics), "command_timeout": config.command_timeout,
-                   "position_std": config.position_std, "angle_std": config.angle_std},
-        "mobipush_version": __version__,
-    }
+    return appended_manifest(out, asdict(parse_object_spec(config.obj)), asdict(RobotGeometry()),
+                             asdict(limit_profile(config.limits)), "bag", "recorded", bags=sources,
+                             **{"import": {"topics": asdict(config.topics), "command_timeout": config.command_timeout,
+                                           "position_std": config.position_std, "angle_std": config.angle_std}})
 
 
 def convert_to_mcap(bag: str | Path, dst: str | Path) -> Path:

@@ -18,19 +18,19 @@ from pathlib import Path
 
 import numpy as np
 
-from mobipush import __version__
 from mobipush.core.episode import EpisodeProtocol, EpisodeResult, episode_result
 from mobipush.core.io import atomic_write_bytes, remove_temporary_files
 from mobipush.core.state import CONTROL_PERIOD, PushState
 from mobipush.data.dataset import (
     Dataset,
     append_row,
+    appended_manifest,
     episode_table,
     shard_entries,
     write_episode,
     write_manifest,
 )
-from mobipush.data.schema import FRAMES, SCHEMA, SCHEMA_VERSION, SHARD_DIR, UNITS
+from mobipush.data.schema import SHARD_DIR
 from mobipush.errors import InputError
 from mobipush.objects import parse_object_spec
 from mobipush.robot import RobotGeometry, limit_profile
@@ -172,15 +172,9 @@ class EpisodeRecorder:
         return meta
 
     def _manifest(self) -> dict:
-        shards = shard_entries(self.directory)
-        return {
-            "format": "mobipush-dataset", "schema_version": SCHEMA_VERSION, "columns": SCHEMA.names,
-            "units": UNITS, "frames": FRAMES, "control_period": CONTROL_PERIOD,
-            "object": asdict(parse_object_spec(self.config.obj)), "robot": asdict(RobotGeometry()),
-            "limits": asdict(limit_profile(self.config.limits)), "source": self.config.source,
-            "policy": "ros", "episodes": len(shards), "samples": int(sum(s["rows"] for s in shards)),
-            "complete": True, "shards": shards, "episode_meta_file": EPISODES_FILE, "mobipush_version": __version__,
-        }
+        return appended_manifest(self.directory, asdict(parse_object_spec(self.config.obj)), asdict(RobotGeometry()),
+                                 asdict(limit_profile(self.config.limits)), self.config.source, "ros",
+                                 episode_meta_file=EPISODES_FILE)
 
 
 def read_episode_meta(directory: str | Path) -> dict[str, dict]:
