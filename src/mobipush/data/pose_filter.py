@@ -125,19 +125,6 @@ class PoseFilter:
             self._q_dt = dt
         self._ukf.predict(dt=dt)
 
-    def innovation_distance(self, pose) -> float:
-        """How far ``pose`` is from the predicted pose, in predicted standard deviations (Mahalanobis)."""
-        sigmas = self._ukf.sigmas_f if self._q_dt is not None else None
-        if sigmas is None:
-            return 0.0
-        z = np.asarray(pose, dtype=float)
-        zs = np.array([_measure(s) for s in sigmas])
-        mean = _pose_mean(zs, self._ukf.Wm)
-        residuals = np.array([_state_residual(s, mean) for s in zs])
-        cov = (residuals.T * self._ukf.Wc) @ residuals + self._ukf.R
-        r = _state_residual(z.copy(), mean)
-        return float(np.sqrt(r @ np.linalg.solve(cov, r)))
-
     def update(self, pose) -> None:
         """Fuse a measured pose ``(3,)``."""
         self._ukf.update(np.asarray(pose, dtype=float))

@@ -96,10 +96,6 @@ class SimulatedLab:
         """Simulated seconds per :meth:`advance` [s]."""
         return self.slice_substeps * self.world.sim_dt
 
-    @property
-    def mocap_period(self) -> float:
-        return self.slice_dt
-
     def command(self, command, time: float | None = None) -> None:
         """A ``cmd_vel`` arrived (at simulated ``time``, default now); non-finite commands are ignored."""
         cmd = np.asarray(command, dtype=float)
