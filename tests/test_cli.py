@@ -67,6 +67,17 @@ def test_bench_cli_json(tmp_path):
     (("bench", "--goals", "3;0"), "X,Y"),
     (("train-sac", "--out", "/tmp/mobipush-never", "--timesteps", "0"), "timesteps"),
     (("push", "--goal", "3,0", "--controller", "sac", "--policy", "/no/such/policy"), "does not exist"),
+    (("push", "--goal", "1e9,0"), "beyond the 12 m"),
+    (("push", "--goal", "100,0"), "beyond the 12 m"),
+    (("push", "--goal", "8,0", "--limits", "real"), "beyond the 7.2 m"),
+    (("push", "--goal", "50,0", "--scene", "clutter-turn"), "off the map"),
+    (("push", "--goal", "3,0", "--video", "push.avi"), ".mp4 or .gif"),
+    (("push", "--goal", "3,0", "--video", "/no/such/dir/push.mp4"), "does not exist"),
+    (("bench", "--goals", "100,0", "--seeds", "1"), "beyond the 12 m"),
+    (("ros-sim", "--goal", "100,0"), "beyond the 12 m"),
+    (("ros-sim", "--goal", "3,0", "--corridor-from", "lidar"), "corridor-from"),
+    (("demo", "--seed", "-1"), "--seed"),
+    (("evaluate-model", "--data", "/no/such/data", "--horizon", "0"), "--horizon"),
 ])
 def test_bad_input_exits_2_with_one_line(args, needle):
     proc = run_cli(*args)
@@ -174,3 +185,23 @@ def test_collect_with_controller_policy(tmp_path):
                    "--workers", "1", "--json")
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout.strip().splitlines()[-1])["samples"] > 5
+
+
+@pytest.mark.parametrize("args,needle,out_name", [
+    (("train", "--data", "{empty}", "--out", "{out}"), "manifest.json", "out"),
+    (("compare-models", "--data", "{empty}", "--out", "{out}"), "manifest.json", "out"),
+    (("tune", "--data", "{empty}", "--out", "{out}"), "manifest.json", "out"),
+    (("evaluate-model", "--data", "{empty}"), "manifest.json", None),
+    (("collect", "--out", "{full}", "--episodes", "1"), "--resume", None),
+])
+def test_refused_before_any_progress_or_file(tmp_path, args, needle, out_name):
+    """Validation comes first: a refused command draws no progress bar and leaves no folder behind."""
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "notes.txt").write_text("mine")
+    proc = run_cli(*(a.format(empty=tmp_path / "empty", out=tmp_path / "out", full=tmp_path / "full") for a in args))
+    assert proc.returncode == 2 and needle in proc.stderr
+    assert proc.stdout == "" and proc.stderr.count("\n") == 1, proc.stderr  # the one error line, nothing before it
+    if out_name:
+        assert not (tmp_path / out_name).exists()
+    assert (tmp_path / "full" / "notes.txt").read_text() == "mine"

@@ -21,6 +21,7 @@ from mobipush.core.io import atomic_write_bytes
 from mobipush.errors import InputError
 from mobipush.experiments import run_episode
 from mobipush.experiments.plots import plot_episodes
+from mobipush.experiments.video import Clip, PlanLog, save_video
 from mobipush.planning import plan_corridor, scene_costmap
 from mobipush.registry import ControllerRequest, default_registry
 from mobipush.scenes import load_scene
@@ -87,10 +88,12 @@ def metrics_table(results) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None, scene: str | None = None):
+def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None, scene: str | None = None,
+             videos: tuple[str, ...] = ()):
     """Push to the six thesis goals (or, with ``scene``, to the scene's goals between its obstacles) from the
-    seed's initial condition; write ``demo.png``, ``metrics.json`` and ``metrics.md`` to ``out``. Returns the
-    episode results and the Markdown table."""
+    seed's initial condition; write ``demo.png``, ``metrics.json`` and ``metrics.md`` to ``out``, and a film of the
+    pushes as ``demo.mp4`` / ``demo.gif`` for each of ``videos`` (``"mp4"``, ``"gif"``). Returns the episode results
+    and the Markdown table."""
     out = Path(out)
     spec = load_scene(scene) if scene is not None else None
     goals = THESIS_GOALS if spec is None else spec.goals
@@ -104,12 +107,17 @@ def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None
     controller = default_registry().build("mppi", ControllerRequest(samples=samples, seed=seed, scene=scene,
                                                                     limits=limits))
     protocol = EpisodeProtocol(timeout=spec.timeout) if spec is not None else None
-    results = []
-    for goal in goals:
-        result = run_episode(controller, goal, seed, scenario, protocol, name="mppi")
+    results, clips = [], []
+    for i, goal in enumerate(goals):
+        plans = PlanLog(controller) if videos else None
+        result = run_episode(controller, goal, seed, scenario, protocol, name="mppi", observer=plans)
         results.append(result)
+        if videos:
+            clips.append(Clip(result, plans.plans, corridors[i].guide if corridors else None))
         if progress:
             progress(result)
+    for kind in videos:
+        save_video(clips, scenario, out / f"demo.{kind}")
     where = "six goals" if spec is None else f"scene {spec.name}"
     plot_episodes(results, scenario.object_spec, out / "demo.png",
                   title=f"Learning-based MPPI, thesis box, {where} (seed {seed})",

@@ -5,9 +5,10 @@ from mobipush.collection.collect import (
     THESIS_EPISODES,
     CollectionConfig,
     PolicyError,
+    check_output_folder,
     collect,
     collection_policy,
     run_episode,
 )
 
-__all__ = ["THESIS_EPISODES", "CollectionConfig", "PolicyError", "collect", "collection_policy", "run_episode"]
+__all__ = ["THESIS_EPISODES", "CollectionConfig", "PolicyError", "check_output_folder", "collect", "collection_policy", "run_episode"]

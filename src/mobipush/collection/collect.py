@@ -255,6 +255,16 @@ def finished_episodes(directory: Path, episodes: int) -> set[int]:
     return done
 
 
+def check_output_folder(out: str | Path, resume: bool) -> Path:
+    """``out`` as a Path; InputError when it is a file, or a non-empty folder and ``resume`` is off."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"output folder {out} is a file")
+    if out.exists() and any(out.iterdir()) and not resume:
+        raise InputError(f"output folder {out} is not empty; pass --resume to continue it")
+    return out
+
+
 def collect(config: CollectionConfig, out: str | Path, workers: int | None = None, resume: bool = False,
             progress: Callable[[int, int], None] | None = None) -> dict:
     """Collect ``config.episodes`` episodes into ``out`` and return the manifest.
@@ -267,9 +277,7 @@ def collect(config: CollectionConfig, out: str | Path, workers: int | None = Non
             a non-empty ``out`` is refused rather than overwritten.
         progress: ``progress(done, total)`` after each episode (the CLI draws a bar with it).
     """
-    out = Path(out)
-    if out.exists() and any(out.iterdir()) and not resume:
-        raise InputError(f"output folder {out} is not empty; pass --resume to continue it")
+    out = check_output_folder(out, resume)
     out.mkdir(parents=True, exist_ok=True)
     done = finished_episodes(out, config.episodes) if resume else set()
     todo = [e for e in range(config.episodes) if e not in done]

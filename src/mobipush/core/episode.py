@@ -191,6 +191,30 @@ def checked_goal(goal) -> np.ndarray:
     return arr
 
 
+GOAL_REACH_FRACTION = 0.8
+"""A goal is accepted up to this fraction of the distance the robot covers at full speed in the timeout."""
+
+
+def goal_reach(v_max: float, timeout: float) -> float:
+    """The farthest goal from the object's start an episode accepts [m]: ``GOAL_REACH_FRACTION * v_max *
+    timeout`` (12 m for the sim limits' 0.5 m/s and the 30 s timeout, 7.2 m for the real 0.3 m/s; the farthest
+    Figure 4.6 goal is 5.85 m away)."""
+    return GOAL_REACH_FRACTION * v_max * timeout
+
+
+def check_goal_reach(goal, v_max: float, timeout: float, start=(0.0, 0.0)) -> np.ndarray:
+    """The goal as an array ``(2,)``; InputError when it is not two finite numbers or lies beyond
+    :func:`goal_reach` of ``start`` (the object's start, the origin of W by the episode protocol)."""
+    arr = checked_goal(goal)
+    distance = float(np.hypot(*(arr - np.asarray(start, dtype=float))))
+    reach = goal_reach(v_max, timeout)
+    if distance > reach:
+        raise InputError(f"goal ({arr[0]:g}, {arr[1]:g}) is {distance:.3g} m from the object's start, beyond the "
+                         f"{reach:.3g} m an episode can reach ({GOAL_REACH_FRACTION:g} x v_max {v_max:g} m/s x "
+                         f"timeout {timeout:g} s)")
+    return arr
+
+
 def run_episode(plant: Plant, controller: Controller, goal, protocol: EpisodeProtocol | None = None,
                 observer: StepObserver | None = None, seed: int = 0, name: str = "controller") -> EpisodeResult:
     """Run one episode on a plant that has just been reset, from its current state.

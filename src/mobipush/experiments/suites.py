@@ -22,7 +22,7 @@ import tomllib
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
-from mobipush.core.episode import THESIS_GOALS, EpisodeProtocol
+from mobipush.core.episode import THESIS_GOALS, EpisodeProtocol, check_goal_reach
 from mobipush.errors import InputError
 from mobipush.objects import parse_object_spec
 from mobipush.registry import default_registry
@@ -97,6 +97,9 @@ class SuiteConfig:
             raise InputError(f"suite samples={self.samples!r} must be a positive integer")
         if self.limits not in ("sim", "real"):
             raise InputError(f"suite limits={self.limits!r} must be 'sim' or 'real'")
+        v_max, timeout = self.scenario(self.objects[0]).limit_profile.v_max, self.protocol().timeout
+        for goal in self.goals:
+            check_goal_reach(goal, v_max, timeout)
 
     @property
     def seed_list(self) -> list[int]:

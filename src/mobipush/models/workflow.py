@@ -77,6 +77,7 @@ def compare_models(data_dir: str | Path, out: str | Path, architectures=tuple(zo
                    train: TrainConfig | None = None, horizon: int = 20, progress=None) -> list[Evaluation]:
     """Appendix A: train and evaluate every architecture on one dataset; resumable per architecture."""
     out = Path(out)
+    Dataset.open(data_dir)  # a missing or corrupt dataset is refused before anything is written
     out.mkdir(parents=True, exist_ok=True)
     results = []
     for name in architectures:
@@ -142,6 +143,7 @@ def sequential_search(data_dir: str | Path, out: str | Path, train: TrainConfig 
     are kept in ``out/trials.jsonl`` and not run again."""
     train = train or TrainConfig()
     out = Path(out)
+    dataset = Dataset.open(data_dir)
     out.mkdir(parents=True, exist_ok=True)
     log = out / "trials.jsonl"
     done = {}
@@ -150,7 +152,6 @@ def sequential_search(data_dir: str | Path, out: str | Path, train: TrainConfig 
             if line.strip():
                 rec = json.loads(line)
                 done[json.dumps(rec["params"], sort_keys=True)] = rec["validation_nll"]
-    dataset = Dataset.open(data_dir)
     data = split_data(dataset)
     best = dict(DEFAULTS)
     for name, values in SEARCH_SPACE.items():
@@ -181,8 +182,8 @@ def optuna_search(data_dir: str | Path, out: str | Path, trials: int = 20, train
         raise InputError("the optuna strategy needs optuna: pip install 'mobipush[all]'") from None
     train = train or TrainConfig()
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     dataset = Dataset.open(data_dir)
+    out.mkdir(parents=True, exist_ok=True)
     data = split_data(dataset)
     study = optuna.create_study(study_name="mobipush", storage=f"sqlite:///{out / 'optuna.db'}", load_if_exists=True,
                                 sampler=optuna.samplers.TPESampler(seed=train.seed))

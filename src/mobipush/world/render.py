@@ -33,6 +33,7 @@ class TopDownRenderer:
             state = self._world.state
             center = tuple(0.5 * (state.object[0:2] + state.goal))
         model.cam_pos[self._cam_id, 0:2] = center
+        mujoco.mj_camlight(model, self._world.data)  # the camera's world pose follows the moved model camera
         self._renderer.update_scene(self._world.data, camera=self._camera)
         return self._renderer.render().copy()
 

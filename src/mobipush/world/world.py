@@ -252,6 +252,18 @@ class World:
     def _set_friction(self, mu: float) -> None:
         self.model.pair_friction[self._ids.object_floor_pair, 0:2] = mu
 
+    def display(self, robot_pose, object_pose, goal=None) -> None:
+        """Place the robot and the object at ``(x, y, theta)`` poses (and the goal marker at ``goal``) for a
+        picture (a replay, a video), without stepping the physics or changing the episode's state."""
+        robot = _finite_vector("robot pose", robot_pose, 3)
+        obj = _finite_vector("object pose", object_pose, 3)
+        self._set_robot_pose(*map(float, robot))
+        self._set_object_pose(*map(float, obj))
+        if goal is not None:
+            self.model.site_pos[self._ids.goal_site, 0:2] = _finite_vector("goal", goal, 2)
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_camlight(self.model, self.data)  # cameras follow the model's (possibly moved) camera poses
+
     def _set_object_pose(self, x: float, y: float, theta: float) -> None:
         q = self._ids.object_q
         self.data.qpos[q : q + 3] = (x, y, 0.5 * self.spec.height)

@@ -1,0 +1,35 @@
+"""The ``mobipush`` command line. Each command is a thin adapter over the library; the modules group them as
+``mobipush --help`` shows them (run, data, models, experiments, robot)."""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from mobipush.cli import data, experiments, models, robot, run  # noqa: F401  (registers the commands, in order)
+from mobipush.cli.app import app
+from mobipush.cli.common import INTERRUPT_EXIT, Interrupted
+from mobipush.errors import InputError
+
+__all__ = ["INTERRUPT_EXIT", "app", "click_command", "main"]
+
+
+def click_command():
+    """The app as a click command (what the docs' CLI reference is generated from)."""
+    return typer.main.get_command(app)
+
+
+def main() -> None:
+    """Entry point with the project's exit codes: 2 for bad input, 1 for internal failures, 130 after Ctrl-C."""
+    try:
+        app()  # standalone mode: usage errors already exit with 2
+    except InputError as err:
+        typer.echo(f"error: {err}", err=True)
+        sys.exit(2)
+    except Interrupted as stop:
+        typer.echo(f"interrupted: {stop}", err=True)
+        sys.exit(INTERRUPT_EXIT)
+    except KeyboardInterrupt:  # outside any command's own handling
+        typer.echo("interrupted", err=True)
+        sys.exit(INTERRUPT_EXIT)

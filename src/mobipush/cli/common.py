@@ -1,0 +1,73 @@
+"""What every command shares: the exit codes, Ctrl-C handling, parsing, the progress bar and the reports."""
+
+from __future__ import annotations
+
+import json
+import math
+from contextlib import contextmanager
+
+import typer
+
+from mobipush.cli.readable import summary_lines
+from mobipush.errors import BadInput
+
+OBJECT_HELP = "Object: box, cylinder, extra-box, or a spec such as box:mass=8,friction=0.5."
+
+INTERRUPT_EXIT = 130
+"""Exit status after Ctrl-C (128 + SIGINT), as shells report it."""
+
+
+class Interrupted(Exception):
+    """Ctrl-C stopped a command; the message says what was kept. (Typer turns a bare KeyboardInterrupt into a
+    silent exit 130; this one reaches :func:`mobipush.cli.main`, which says so on stderr.)"""
+
+
+@contextmanager
+def on_interrupt(kept: str):
+    """Turn Ctrl-C inside the block into :class:`Interrupted` with what was ``kept``."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        raise Interrupted(kept) from None
+
+
+def emit_json(obj: dict) -> None:
+    typer.echo(json.dumps(obj, default=float))
+
+
+def report(obj: dict, as_json: bool) -> None:
+    """One JSON object (raw keys, full precision), or one aligned ``label: value`` line per entry with units."""
+    if as_json:
+        emit_json(obj)
+        return
+    for line in summary_lines(obj):
+        typer.echo(line)
+
+
+def progress_bar(quiet: bool = False):
+    """A rich progress bar; tasks carry an ``info`` field shown after the bar. ``quiet`` clears it at the end.
+
+    Open it only after every option has been validated, so that a refused command draws no bar."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    columns = ("[progress.description]{task.description}", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+               TextColumn("{task.fields[info]}"))
+    return Progress(*columns, transient=quiet)
+
+
+def parse_xy(text: str, what: str = "goal") -> tuple[float, float]:
+    """``"X,Y"`` as two finite floats; BadInput naming ``what`` otherwise."""
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise BadInput(f"{what} {text!r} must look like X,Y") from None
+    if not all(math.isfinite(v) for v in (x, y)):
+        raise BadInput(f"{what} {text!r} must be finite")
+    return x, y
+
+
+def check_positive(**values: int | float | None) -> None:
+    """BadInput naming the first option (``name=value``, underscores for dashes) that is not positive."""
+    for name, value in values.items():
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise BadInput(f"--{name.replace('_', '-')}={value} must be positive")

@@ -1,0 +1,58 @@
+"""Data commands: ``collect``, ``inspect-data``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from mobipush.cli.app import command
+from mobipush.cli.common import OBJECT_HELP, on_interrupt, progress_bar, report
+from mobipush.errors import BadInput
+
+
+@command("collect", "data")
+def collect(
+    out: Annotated[Path, typer.Option(metavar="DIR", help="Dataset folder to write (new or empty, or --resume).")],
+    episodes: Annotated[int, typer.Option(help="Episodes to collect (the thesis: 422).")] = 422,
+    seed: Annotated[int, typer.Option(help="Seed; the same seed gives the same bytes.")] = 0,
+    obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help=OBJECT_HELP)] = "box",
+    policy: Annotated[str, typer.Option(metavar="NAME", help="navigation, random or controller:NAME.")] = "navigation",
+    limits: Annotated[str, typer.Option(metavar="sim|real", help="Limit profile (Table 4.3).")] = "sim",
+    workers: Annotated[int, typer.Option(help="Worker processes (0: all cores).")] = 0,
+    resume: Annotated[bool, typer.Option("--resume", help="Continue an interrupted collection in DIR.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the counts as one JSON object.")] = False,
+) -> None:
+    """Collect pushing data (section 3.3.1) into a Parquet dataset."""
+    from mobipush.collection import CollectionConfig, check_output_folder
+    from mobipush.collection import collect as run_collection
+
+    config = CollectionConfig(episodes=episodes, seed=seed, obj=obj, policy=policy, limits=limits)  # validates
+    if workers < 0:
+        raise BadInput(f"--workers={workers} must be >= 0")
+    check_output_folder(out, resume)
+    with progress_bar(quiet=as_json) as bar:
+        task = bar.add_task("collecting", total=episodes, info="")
+        with on_interrupt(f"finished episodes are kept in {out}; rerun with --resume"):
+            manifest = run_collection(config, out, workers=workers or None, resume=resume,
+                                      progress=lambda done, total: bar.update(task, completed=done))
+    report({"out": str(out), "episodes": manifest["episodes"], "samples": manifest["samples"],
+            "complete": manifest["complete"]}, as_json)
+
+
+@command("inspect-data", "data")
+def inspect_data(
+    data: Annotated[Path, typer.Argument(metavar="DIR", help="Dataset folder.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Validate a dataset (manifest, every shard) and print its counts and split sizes."""
+    from mobipush.data import Dataset, contact_mask, spike_mask
+
+    dataset = Dataset.open(data)
+    arrays = dataset.arrays()
+    keep = contact_mask(arrays["robot"], arrays["object"]) & spike_mask(arrays["robot"], arrays["object"])
+    split = dataset.split()
+    report({"episodes": len(dataset.episodes), "rows": dataset.num_rows, "rows_in_contact": int(keep.sum()),
+            "object": dataset.manifest["object"]["name"], "policy": dataset.manifest["policy"],
+            "split_episodes": [len(split.train), len(split.validation), len(split.test)]}, as_json)

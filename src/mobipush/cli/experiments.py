@@ -1,0 +1,102 @@
+"""Experiment commands: ``bench`` (suites, Tables 5.2-5.5) and ``bench-mppi`` (the controller's speed)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from mobipush.cli.app import command
+from mobipush.cli.common import check_positive, emit_json, on_interrupt, parse_xy, progress_bar, report
+from mobipush.errors import BadInput
+
+
+@command("bench", "experiments")
+def bench(
+    suite: Annotated[str, typer.Option(metavar="NAME|FILE", help="Built-in suite (free, objects, real-profile, "
+                                                                 "clutter-turn, clutter-detour), suite group "
+                                                                 "(obstacles: Table 5.3) or a suite TOML file.")] = "free",
+    controllers: Annotated[str | None, typer.Option(metavar="A,B", help="Controllers, e.g. mppi,adaptive "
+                                                                            "(default: the suite's).")] = None,
+    seeds: Annotated[int | None, typer.Option(help="Seeds per goal, object and controller (default: the "
+                                                   "suite's).")] = None,
+    goals: Annotated[str | None, typer.Option(metavar='"X,Y X,Y"', help="Goals [m] (default: the suite's).")] = None,
+    out: Annotated[Path | None, typer.Option(metavar="DIR", help="Output folder (default: results/SUITE).")] = None,
+    workers: Annotated[int | None, typer.Option(help="Worker processes (default: all cores).")] = None,
+    no_figures: Annotated[bool, typer.Option("--no-figures", help="Skip the trajectory and distribution "
+                                                                  "figures.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the summary as one JSON object.")] = False,
+) -> None:
+    """Run an experiment suite (resumable): episodes.csv, summary.md/json and figures."""
+    from mobipush.experiments import BUILTIN_GROUPS, load_suite, report_group, report_suite, run_group, run_suite
+
+    grouped = suite in BUILTIN_GROUPS
+    config = (BUILTIN_GROUPS[suite] if grouped else load_suite(suite)).with_overrides(
+        seeds=seeds, goals=[parse_xy(g) for g in goals.split()] if goals else None,
+        controllers=[c.strip() for c in controllers.split(",") if c.strip()] if controllers else None)
+    check_positive(workers=workers)
+    out = out or Path("results") / config.name
+    run, summarise = (run_group, report_group) if grouped else (run_suite, report_suite)
+    with progress_bar(quiet=as_json) as bar:
+        task = bar.add_task(f"suite {config.name}", total=None, info="")
+        with on_interrupt(f"finished episodes are kept in {out}; rerun to continue"):
+            run(config, out, workers=workers or os.cpu_count() or 1,
+                progress=lambda done, total, key: bar.update(task, completed=done, total=total, info=key))
+    summary = summarise(config, out, figures=not no_figures)
+    if as_json:
+        emit_json(summary)
+        return
+    typer.echo((out / "summary.md").read_text())
+    typer.echo(f"results in {out}")
+
+
+@command("bench-mppi", "experiments")
+def bench_mppi_command(
+    samples: Annotated[int, typer.Option("--samples", "-K", help="Sampled trajectories K.")] = 1024,
+    horizon: Annotated[int, typer.Option("--horizon", "-T", help="Horizon T.")] = 20,
+    members: Annotated[int, typer.Option("--members", "-M", help="Ensemble members (random model).")] = 3,
+    device: Annotated[str, typer.Option(metavar="cpu|cuda", help="Torch device.")] = "cpu",
+    model: Annotated[Path | None, typer.Option(metavar="DIR", help="Checkpoint folder instead of a random "
+                                                                   "ensemble.")] = None,
+    matmul_dtype: Annotated[str, typer.Option(metavar="auto|float32|bfloat16", help="Matmul precision in our "
+                                                                                    "rollout.")] = "auto",
+    repeats: Annotated[int, typer.Option(help="Timed control steps (median reported).")] = 20,
+    skip_pytorch_mppi: Annotated[bool, typer.Option("--skip-pytorch-mppi", help="Do not time the pytorch-mppi "
+                                                                                "package.")] = False,
+    scene: Annotated[str | None, typer.Option(metavar="NAME|FILE", help="Also time the step with this scene's "
+                                                                        "corridor terms.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Time one MPPI control step against the bare forward passes and pytorch-mppi."""
+    import torch
+
+    from mobipush.control.bench import bench_mppi
+
+    if samples < 1 or horizon < 1 or members < 1 or repeats < 1:
+        raise BadInput("--samples, --horizon, --members and --repeats must be positive")
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise BadInput(f"--device {device}: CUDA is not available on this machine")
+    if matmul_dtype not in ("auto", "float32", "bfloat16"):
+        raise BadInput(f"--matmul-dtype {matmul_dtype!r} must be auto, float32 or bfloat16")
+    ensemble = None
+    if model is not None:
+        from mobipush.models import load
+
+        ensemble = load(model, device=device)
+    corridor_cost = None
+    if scene is not None:
+        from mobipush.control.bench import BENCH_GOAL
+        from mobipush.control.corridor_planner import CorridorPlanner
+        from mobipush.planning import scene_costmap
+        from mobipush.scenes import load_scene
+
+        scene_spec = load_scene(scene)
+        goal = scene_spec.goals[0] if scene_spec.goals else BENCH_GOAL
+        planner = CorridorPlanner(scene_costmap(scene_spec), device=device)
+        corridor_cost, _ = planner.cost_for((0.0, 0.0), goal)
+    result = bench_mppi(samples, horizon, members, device=device, model=ensemble, repeats=repeats,
+                        with_pytorch_mppi=not skip_pytorch_mppi, matmul_dtype=matmul_dtype,
+                        corridor_cost=corridor_cost)
+    report(result, as_json)

@@ -1,0 +1,204 @@
+"""Model and policy commands: ``train``, ``evaluate-model``, ``compare-models``, ``tune``, ``train-sac``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from mobipush.cli.app import command
+from mobipush.cli.common import Interrupted, check_positive, emit_json, on_interrupt, progress_bar, report
+from mobipush.cli.readable import summary_lines
+from mobipush.errors import BadInput
+
+ALL_ARCHITECTURES = "pe-ensemble,pnn,det-mlp,det-ensemble,lstm,mdn,analytical"
+
+
+def _open_dataset(data: Path):
+    """The dataset, opened (and so validated) before any progress output or file appears."""
+    from mobipush.data import Dataset
+
+    return Dataset.open(data)
+
+
+@command("train", "models")
+def train(
+    data: Annotated[Path, typer.Option(metavar="DIR", help="Dataset folder.")],
+    out: Annotated[Path, typer.Option(metavar="DIR", help="Checkpoint folder to write.")],
+    arch: Annotated[str, typer.Option(metavar="NAME", help="pe-ensemble, pnn, det-mlp, det-ensemble, lstm or "
+                                                           "mdn.")] = "pe-ensemble",
+    epochs: Annotated[int, typer.Option(help="Maximum epochs (early stopping on validation NLL).")] = 300,
+    patience: Annotated[int, typer.Option(help="Epochs without improvement before stopping.")] = 30,
+    members: Annotated[int, typer.Option(help="Ensemble members.")] = 3,
+    layers: Annotated[int, typer.Option(help="Hidden layers.")] = 4,
+    width: Annotated[int, typer.Option(help="Neurons per hidden layer.")] = 128,
+    batch_size: Annotated[int, typer.Option(help="Batch size per member.")] = 64,
+    lr: Annotated[float, typer.Option(help="Adam learning rate.")] = 5e-4,
+    activation: Annotated[str, typer.Option(metavar="NAME", help="relu, tanh, sigmoid or silu.")] = "relu",
+    seed: Annotated[int, typer.Option(help="Seed of initialisation and batches.")] = 0,
+    split_seed: Annotated[int, typer.Option(help="Seed of the 70/10/20 episode split.")] = 0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the test metrics as one JSON object.")] = False,
+) -> None:
+    """Train a dynamics model (section 3.2) and save it with its test metrics."""
+    from mobipush.models import zoo
+    from mobipush.models.ensemble import EnsembleConfig
+    from mobipush.models.training import TrainConfig
+    from mobipush.models.workflow import train_model
+
+    if arch not in zoo.ARCHITECTURES or arch == "analytical":
+        raise BadInput(f"--arch {arch!r}: choose one of {', '.join(a for a in zoo.ARCHITECTURES if a != 'analytical')}")
+    ens = EnsembleConfig(members=members, layers=layers, width=width, activation=activation)
+    tc = TrainConfig(epochs=epochs, patience=patience, batch_size=batch_size, lr=lr, seed=seed)
+    _open_dataset(data)
+    with progress_bar(quiet=as_json) as bar:
+        task = bar.add_task(f"training {arch}", total=epochs, info="")
+        model, result, metrics = train_model(
+            data, out, arch, ens, tc, split_seed,
+            progress=lambda e, v: bar.update(task, completed=e, info=f"best validation NLL {v:.3f}"))
+    if result is not None and result.interrupted:
+        raise Interrupted(f"the best weights so far (epoch {max(result.best_epoch)}) are saved in {out}")
+    report({"out": str(out), "epochs": result.epochs, "interrupted": result.interrupted,
+            "best_validation": result.best_validation, "train_seconds": round(result.seconds, 1),
+            "position_error_mm_at_horizon": metrics.position_error_mm[-1],
+            "angle_error_deg_at_horizon": metrics.angle_error_deg[-1], "nll": metrics.nll,
+            "coverage": metrics.coverage}, as_json)
+
+
+@command("evaluate-model", "models")
+def evaluate_model_command(
+    data: Annotated[Path, typer.Option(metavar="DIR", help="Dataset folder (its test split is used).")],
+    model: Annotated[str, typer.Option(metavar="DIR|default", help="Checkpoint folder.")] = "default",
+    horizon: Annotated[int, typer.Option(help="Open-loop prediction steps.")] = 20,
+    plot: Annotated[Path | None, typer.Option(metavar="FILE.png", help="Write the error figure (Figure 5.1).")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Open-loop accuracy, NLL, calibration and speed of a dynamics model on held-out episodes."""
+    from mobipush.models.workflow import evaluate_model, load_model
+
+    check_positive(horizon=horizon)
+    if plot is not None and not plot.parent.is_dir():
+        raise BadInput(f"--plot {plot}: folder {plot.parent} does not exist")
+    _open_dataset(data)
+    loaded = load_model(model)
+    result = evaluate_model(loaded, data, horizon)
+    if plot is not None:
+        from mobipush.models.plots import plot_errors
+
+        plot_errors([result], plot, title=f"{horizon}-step open-loop error on the test episodes")
+    if as_json:
+        emit_json(result.to_dict())
+        return
+    for line in summary_lines({
+        "windows": result.windows, "position_error_mm_at_horizon": result.position_error_mm[-1],
+        "angle_error_deg_at_horizon": result.angle_error_deg[-1], "nll": result.nll, "coverage": result.coverage,
+        "inference_ms_per_batch": result.inference_ms_per_batch, "inference_batch": result.inference_batch,
+    }):
+        typer.echo(line)
+
+
+@command("compare-models", "models")
+def compare_models_command(
+    data: Annotated[Path, typer.Option(metavar="DIR", help="Dataset folder.")],
+    out: Annotated[Path, typer.Option(metavar="DIR", help="Folder for models, table and figure; reruns skip "
+                                                          "finished ones.")],
+    archs: Annotated[str, typer.Option(metavar="A,B", help="Comma-separated architectures (default: all "
+                                                               "seven).")] = ALL_ARCHITECTURES,
+    epochs: Annotated[int, typer.Option(help="Maximum epochs per network.")] = 300,
+    patience: Annotated[int, typer.Option(help="Early-stopping patience.")] = 30,
+    horizon: Annotated[int, typer.Option(help="Open-loop prediction steps.")] = 20,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the results as one JSON object.")] = False,
+) -> None:
+    """Appendix A: train and evaluate every architecture; writes comparison.md and comparison.png."""
+    from mobipush.core.io import atomic_write_bytes
+    from mobipush.models import zoo
+    from mobipush.models.plots import plot_errors
+    from mobipush.models.training import TrainConfig
+    from mobipush.models.workflow import compare_models, comparison_table
+
+    names = [a.strip() for a in archs.split(",") if a.strip()]
+    unknown = [a for a in names if a not in zoo.ARCHITECTURES]
+    if unknown or not names:
+        raise BadInput(f"--archs: unknown {unknown}; choose from {', '.join(zoo.ARCHITECTURES)}")
+    check_positive(horizon=horizon)
+    train_config = TrainConfig(epochs=epochs, patience=patience)
+    _open_dataset(data)
+    with progress_bar(quiet=as_json) as bar:
+        task = bar.add_task("comparing", total=epochs, info="")
+        with on_interrupt(f"finished architectures are kept in {out}; rerun to train the rest"):
+            results = compare_models(data, out, names, train_config, horizon,
+                                     progress=lambda n, e, v: bar.update(task, completed=e, description=n,
+                                                                         info=f"validation NLL {v:.3f}"))
+    table = comparison_table(results)
+    atomic_write_bytes(out / "comparison.md", table.encode())
+    plot_errors(results, out / "comparison.png", title="Appendix A: open-loop error by architecture")
+    if as_json:
+        emit_json({"results": [r.to_dict() for r in results]})
+    else:
+        typer.echo(table)
+
+
+@command("tune", "models")
+def tune(
+    data: Annotated[Path, typer.Option(metavar="DIR", help="Dataset folder.")],
+    out: Annotated[Path, typer.Option(metavar="DIR", help="Folder for the trial log; reruns continue it.")],
+    strategy: Annotated[str, typer.Option(metavar="NAME", help="sequential (the thesis) or optuna.")] = "sequential",
+    trials: Annotated[int, typer.Option(help="Optuna trials.")] = 20,
+    epochs: Annotated[int, typer.Option(help="Maximum epochs per trial.")] = 100,
+    patience: Annotated[int, typer.Option(help="Early-stopping patience.")] = 15,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the best settings as one JSON object.")] = False,
+) -> None:
+    """Hyperparameter search over Table 3.2 (section 3.4), resumable."""
+    from mobipush.models.training import TrainConfig
+    from mobipush.models.workflow import optuna_search, sequential_search
+
+    if strategy not in ("sequential", "optuna"):
+        raise BadInput(f"--strategy {strategy!r} must be sequential or optuna")
+    check_positive(trials=trials)
+    tc = TrainConfig(epochs=epochs, patience=patience)
+    _open_dataset(data)
+
+    def say(name, value, score):
+        if not as_json:
+            typer.echo(f"{name}={value}: validation NLL {score:.4f} nats")
+
+    with on_interrupt(f"finished trials are kept in {out}; rerun to continue"):
+        if strategy == "sequential":
+            summary = sequential_search(data, out, tc, progress=say)
+        else:
+            summary = optuna_search(data, out, trials, tc, progress=say)
+    if as_json:
+        emit_json(summary)
+    else:
+        typer.echo(f"best: {summary['best']} (validation NLL {summary['validation_nll']:.4f} nats)")
+
+
+@command("train-sac", "models")
+def train_sac_command(
+    out: Annotated[Path, typer.Option(metavar="DIR", help="Training folder: policy.zip (best), policy.json, "
+                                                          "checkpoint/.")],
+    timesteps: Annotated[int, typer.Option(help="Total environment steps (the thesis: 1,000,000).")] = 1_000_000,
+    seed: Annotated[int, typer.Option(help="Seed of SB3 and the environments.")] = 0,
+    obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help="Object of the training world.")] = "box",
+    limits: Annotated[str, typer.Option(metavar="sim|real", help="Limit profile (Table 4.3).")] = "sim",
+    eval_freq: Annotated[int, typer.Option(help="Evaluate every this many steps.")] = 10_000,
+    eval_episodes: Annotated[int, typer.Option(help="Episodes per evaluation.")] = 12,
+    checkpoint_freq: Annotated[int, typer.Option(help="Save a resumable checkpoint every this many steps.")] = 20_000,
+    fresh: Annotated[bool, typer.Option("--fresh", help="Start over instead of continuing DIR/checkpoint.")] = False,
+    device: Annotated[str, typer.Option(metavar="cpu|cuda", help="Torch device.")] = "cpu",
+    as_json: Annotated[bool, typer.Option("--json", help="Print a summary as one JSON object.")] = False,
+) -> None:
+    """Train the SAC baseline on mobipush/Push-v0 (section 4.2.2); Ctrl-C saves a checkpoint to resume from."""
+    from mobipush.envs.sac_training import SACTrainConfig, train_sac
+
+    config = SACTrainConfig(timesteps=timesteps, seed=seed, obj=obj, limits=limits, eval_freq=eval_freq,
+                            eval_episodes=eval_episodes, checkpoint_freq=checkpoint_freq, device=device)
+    with progress_bar(quiet=as_json) as bar:
+        task = bar.add_task("training SAC", total=timesteps, info="")
+        result = train_sac(config, out, resume=not fresh, progress=lambda done, total, best: bar.update(
+            task, completed=done, info=f"best evaluation reward {best:.1f}"))
+    report({"out": str(out), "timesteps": result.timesteps, "train_seconds": round(result.seconds, 1),
+            "best_mean_reward": result.best_mean_reward, "best_success_rate": result.best_success_rate,
+            "interrupted": result.interrupted}, as_json)
+    if result.interrupted:
+        raise Interrupted(f"the checkpoint in {out} resumes on the next run")

@@ -1,0 +1,117 @@
+"""Human-readable summaries: every quantity with its unit and a precision that suits it.
+
+The ``--json`` output keeps the raw keys and full precision; this module only decides what a person reads.
+A key's unit comes from :data:`KNOWN_UNITS` or from its suffix (``_m``, ``_mm``, ``_ms``, ``_s``, ``_deg``, ...).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+
+Formatter = Callable[[float], str]
+
+
+def metres(v: float) -> str:
+    return f"{v:.3f} m"
+
+
+def millimetres(v: float) -> str:
+    return f"{v:.1f} mm"
+
+
+def degrees(v: float) -> str:
+    return f"{v:.2f} deg"
+
+
+def seconds(v: float) -> str:
+    return f"{v:.1f} s"
+
+
+def milliseconds(v: float) -> str:
+    return f"{v:.2f} ms"
+
+
+def percent(v: float) -> str:
+    """A fraction in [0, 1] as a percentage."""
+    return f"{100.0 * v:.1f} %"
+
+
+def nats(v: float) -> str:
+    return f"{v:.3f} nats"
+
+
+def plain(v: float) -> str:
+    return f"{v:.4g}"
+
+
+KNOWN_UNITS: dict[str, Formatter] = {
+    "accuracy": metres, "time": seconds, "path_length_object": metres, "path_length_robot": metres,
+    "goal": lambda v: f"{v:g} m", "coverage": percent, "nll": nats, "best_validation": nats, "validation_nll": nats,
+    "best_success_rate": percent, "success_rate": percent, "mass": lambda v: f"{v:.3g} kg",
+    "friction": plain, "face_length": metres, "sim_dt": lambda v: f"{1e3 * v:g} ms",
+    "control_dt": lambda v: f"{1e3 * v:g} ms",
+    "effective_samples": plain, "train_seconds": seconds, "best_mean_reward": lambda v: f"{v:.1f}",
+}
+"""Units of keys whose names carry none."""
+
+_SUFFIXES: tuple[tuple[str, Formatter], ...] = (
+    ("_mm_at_horizon", millimetres), ("_deg_at_horizon", degrees), ("_mm", millimetres), ("_ms", milliseconds),
+    ("_deg", degrees), ("_seconds", seconds), ("_s", seconds), ("_m", metres), ("_rate", percent),
+    ("_fraction", percent),
+)
+
+LABELS: dict[str, str] = {
+    "path_length_object": "object path", "path_length_robot": "robot path", "stop_reason": "stopped",
+    "success_at_0_2": "within 0.2 m", "success_at_0_1": "within 0.1 m", "steps": "control periods",
+    "time": "pushing time", "nll": "NLL", "coverage": "95% coverage",
+}
+"""Labels of keys that read badly with underscores turned into spaces."""
+
+
+def unit_for(key: str) -> Formatter | None:
+    """The formatter for a key's numbers, or None when the key has no known unit."""
+    if key in KNOWN_UNITS:
+        return KNOWN_UNITS[key]
+    for suffix, fmt in _SUFFIXES:
+        if key.endswith(suffix):
+            return fmt
+    return None
+
+
+def label_for(key: str) -> str:
+    return LABELS.get(key, key.replace("_", " "))
+
+
+def format_value(key: str, value) -> str:
+    """``value`` of ``key`` as a person reads it: numbers with their unit, booleans as yes/no, lists in brackets,
+    nested mappings as ``k=v`` pairs."""
+    fmt = unit_for(key)
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if value is None:
+        return "-"
+    if isinstance(value, int) and fmt is None:
+        return f"{value:,}"
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return str(value)
+        return (fmt or plain)(value)
+    if isinstance(value, list | tuple):
+        if fmt is not None and value and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
+            unit = fmt(0.0).split(" ", 1)
+            numbers = [fmt(float(v)).split(" ", 1)[0] for v in value]
+            return f"({', '.join(numbers)})" + (f" {unit[1]}" if len(unit) == 2 else "")
+        return "(" + ", ".join(format_value(key, v) for v in value) + ")"
+    if isinstance(value, Mapping):
+        return ", ".join(f"{label_for(k)} {format_value(k, v)}" for k, v in value.items())
+    if isinstance(value, int | float):  # numpy scalars
+        return format_value(key, float(value) if fmt is not None or isinstance(value, float) else int(value))
+    return str(value)
+
+
+def summary_lines(obj: Mapping) -> list[str]:
+    """One aligned ``label: value`` line per entry of ``obj``."""
+    labels = {key: label_for(key) for key in obj}
+    width = max((len(v) for v in labels.values()), default=0)
+    return [f"{labels[key]:>{width}}: {format_value(key, value)}" for key, value in obj.items()]

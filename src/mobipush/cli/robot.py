@@ -1,0 +1,107 @@
+"""Robot commands: ``ros-sim`` (a push over ROS on the simulated lab) and ``import-bag`` (recorded bags into the
+dataset format)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from mobipush.cli.app import command
+from mobipush.cli.common import OBJECT_HELP, on_interrupt, parse_xy, report
+from mobipush.cli.run import GOAL_HELP
+from mobipush.errors import BadInput
+
+
+@command("ros-sim", "robot")
+def ros_sim(
+    goal: Annotated[str, typer.Option(metavar="X,Y", help=GOAL_HELP)],
+    seed: Annotated[int, typer.Option(help="Seed of the Table 4.2 start, the world and the controller.")] = 0,
+    controller: Annotated[str, typer.Option(metavar="NAME", help="mppi, adaptive (Krivic et al.), sac or a "
+                                                                 "registered one.")] = "mppi",
+    scene: Annotated[str | None, typer.Option(metavar="NAME|FILE", help="Push between the obstacles of a shipped "
+                                                                        "scene or a scene file.")] = None,
+    obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help=OBJECT_HELP)] = "box",
+    samples: Annotated[int, typer.Option(help="MPPI samples K.")] = 256,
+    model: Annotated[str, typer.Option(metavar="DIR|default", help="Dynamics model checkpoint folder.")] = "default",
+    profile: Annotated[str, typer.Option(metavar="sim|real", help="Parameter profile: sim (0.5 m/s) or real "
+                                                                  "(0.3 m/s).")] = "sim",
+    out: Annotated[Path, typer.Option(metavar="DIR", help="The data saver's dataset folder (appended to).")] = Path(
+        "mobipush-ros-sim"),
+    rate: Annotated[float, typer.Option(help="Simulated seconds per wall-clock second, in [0.05, 20].")] = 1.0,
+    timeout: Annotated[float | None, typer.Option(help="The episode's timeout [s] (default 30, 90 with a "
+                                                       "scene).")] = None,
+    corridor_from: Annotated[str, typer.Option(metavar="scan|map", help="With --scene: 'scan' maps the obstacles "
+                                                                        "from the LiDAR in the corridor_planner node; "
+                                                                        "'map' plans on the scene's map.")] = "map",
+    pin_cpus: Annotated[bool, typer.Option("--pin-cpus", help="The controller node on CPU 0 alone, the lab's nodes "
+                                                              "on the others (taskset).")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
+) -> None:
+    """Push once over ROS on the simulated lab (the nodes of Figure 4.8, sim_bridge for the robot)."""
+    from mobipush.core import OBSTACLE_PROTOCOL, EpisodeProtocol, check_goal_reach
+    from mobipush.robot import limit_profile
+
+    xy = parse_xy(goal)
+    if seed < 0:
+        raise BadInput(f"--seed={seed} must be >= 0")
+    if samples < 1:
+        raise BadInput(f"--samples={samples} must be >= 1")
+    if timeout is not None and not (math.isfinite(timeout) and 1.0 <= timeout <= 3600.0):
+        raise BadInput(f"--timeout={timeout} must be in [1, 3600] s")
+    if profile not in ("sim", "real"):
+        raise BadInput(f"--profile {profile!r}: choose sim or real")
+    if not (math.isfinite(rate) and 0.05 <= rate <= 20):
+        raise BadInput(f"--rate={rate} must be in [0.05, 20]")
+    if corridor_from not in ("scan", "map"):
+        raise BadInput(f"--corridor-from {corridor_from!r}: choose scan or map")
+    default_timeout = (OBSTACLE_PROTOCOL if scene is not None else EpisodeProtocol()).timeout
+    check_goal_reach(xy, limit_profile(profile).v_max, timeout or default_timeout)
+    from mobipush.registry import default_registry
+
+    registry = default_registry()
+    if controller not in registry.names(pushing=True):
+        raise BadInput(f"--controller {controller!r}: choose one of {', '.join(registry.names(pushing=True))}")
+    if scene is not None:
+        from mobipush.planning import plan_corridor, scene_costmap
+        from mobipush.scenes import load_scene
+
+        plan_corridor(scene_costmap(load_scene(scene)), (0.0, 0.0), xy)  # an unreachable goal is refused here
+    from mobipush.objects import parse_object_spec
+
+    parse_object_spec(obj)
+    from mobipush.ros.sim_push import run_ros_sim
+
+    with on_interrupt(f"the episodes saved so far in {out}; every ROS process was stopped"):
+        run = run_ros_sim(xy, out, seed=seed, controller=controller, scene=scene, obj=obj, samples=samples,
+                          profile=profile, model=model, rate=rate, timeout=timeout,
+                          corridor_from="scan" if corridor_from == "scan" else "", pin_cpus=pin_cpus)
+    summary = run.result.metrics() | {"episode": run.episode, "dataset": str(run.out)}
+    summary["controller_latency"] = run.latency_summary()
+    report(summary, as_json)
+
+
+@command("import-bag", "robot")
+def import_bag(
+    bags: Annotated[list[Path], typer.Argument(help="ROS 1 .bag files or ROS 2 bag folders "
+                                                                     "(sqlite3 or MCAP), one episode each.")],
+    out: Annotated[Path, typer.Option(metavar="DIR", help="Dataset folder (created, or appended to).")],
+    obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help="Object spec of the pushed object.")] = "box",
+    limits: Annotated[str, typer.Option(metavar="real|sim", help="Limit profile the robot ran under.")] = "real",
+    robot_topic: Annotated[str, typer.Option(help="Robot pose topic (PoseStamped).")] = "/mocap_node/robot/pose",
+    object_topic: Annotated[str, typer.Option(help="Object pose topic (PoseStamped).")] = "/mocap_node/object/pose",
+    cmd_topic: Annotated[str, typer.Option(help="Command topic (geometry_msgs/Twist).")] = "/cmd_vel",
+    position_std: Annotated[float, typer.Option(help="Mocap position noise for the UKF [m].")] = 0.002,
+    angle_std: Annotated[float, typer.Option(help="Mocap angle noise for the UKF [rad].")] = 0.005,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the summary as one JSON object.")] = False,
+) -> None:
+    """Turn recorded bags of mocap poses and commands into the dataset format, ready for `mobipush train`."""
+    from mobipush.ros.bags import BagTopics, ImportConfig, import_bags
+
+    config = ImportConfig(topics=BagTopics(robot_topic, object_topic, cmd_topic), obj=obj, limits=limits,
+                          position_std=position_std, angle_std=angle_std)
+    manifest = import_bags(bags, out, config)
+    report({"dataset": str(out), "episodes": manifest["episodes"], "samples": manifest["samples"],
+            "imported": len(bags), "rows_passing_filters": manifest["rows_passing_filters"]}, as_json)

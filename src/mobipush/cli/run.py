@@ -1,0 +1,276 @@
+"""Commands that run a push: ``demo``, ``push``, ``plan``, ``world-info``."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from mobipush.cli.app import command
+from mobipush.cli.common import OBJECT_HELP, emit_json, parse_xy, report
+from mobipush.cli.readable import summary_lines
+from mobipush.errors import BadInput
+
+GOAL_HELP = ("Goal X,Y of the object in the world frame, in metres; at most 0.8 x v_max x timeout from the start "
+             "(12 m with the sim limits).")
+
+
+def _check_video_path(video: Path | None) -> None:
+    if video is None:
+        return
+    from mobipush.world.video import VIDEO_SUFFIXES
+
+    if video.suffix.lower() not in VIDEO_SUFFIXES:
+        raise BadInput(f"--video {video}: the name must end in {' or '.join(VIDEO_SUFFIXES)}")
+    if not video.parent.is_dir():
+        raise BadInput(f"--video {video}: folder {video.parent} does not exist")
+
+
+@command("demo", "run")
+def demo(
+    out: Annotated[Path, typer.Option(metavar="DIR", help="Folder for the picture, the metrics and the video.")] = Path(
+        "mobipush-demo"),
+    seed: Annotated[int, typer.Option(help="Seed of the initial conditions.")] = 0,
+    samples: Annotated[int | None, typer.Option(help="MPPI samples K (default: the controller's 256).")] = None,
+    scripted: Annotated[bool, typer.Option("--scripted", help="Run the scripted straight push instead (no model).")] = False,
+    scene: Annotated[str | None, typer.Option(metavar="NAME|FILE",
+                                              help="Push to this scene's goals between its obstacles instead.")] = None,
+    video: Annotated[bool, typer.Option("--video", help="Also film the pushes into DIR/demo.mp4.")] = False,
+    gif: Annotated[bool, typer.Option("--gif", help="Also film the pushes into DIR/demo.gif (half size).")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
+) -> None:
+    """The main job: MPPI pushes the thesis box to the six goals of Figure 4.6."""
+    if seed < 0:
+        raise BadInput(f"--seed={seed} must be >= 0")
+    if samples is not None and samples < 1:
+        raise BadInput(f"--samples={samples} must be >= 1")
+    if scripted:
+        from mobipush.demo import run_scripted_demo
+
+        report(run_scripted_demo(out, seed=seed), as_json)
+        return
+    from mobipush.demo import run_demo
+
+    if scene is not None:
+        from mobipush.scenes import load_scene
+
+        load_scene(scene)  # a bad scene is refused before anything runs
+    videos = tuple(kind for kind, wanted in (("mp4", video), ("gif", gif)) if wanted)
+
+    def say(r) -> None:
+        typer.echo(f"goal ({r.goal[0]:g}, {r.goal[1]:g}) m: {r.stop_reason}, accuracy {r.accuracy:.3f} m, "
+                   f"pushing time {r.time:.1f} s")
+
+    results, table = run_demo(out, seed=seed, samples=samples, scene=scene, videos=videos,
+                              progress=None if as_json else say)
+    files = {"picture": str(out / "demo.png")} | {f"video_{kind}": str(out / f"demo.{kind}") for kind in videos}
+    if as_json:
+        emit_json({"episodes": [r.metrics() for r in results], "out": str(out)} | files)
+    else:
+        typer.echo(table)
+        for line in summary_lines(files):
+            typer.echo(line)
+
+
+@command("push", "run")
+def push(
+    goal: Annotated[str, typer.Option(metavar="X,Y", help=GOAL_HELP)],
+    controller: Annotated[str, typer.Option(metavar="NAME", help="mppi, adaptive (Krivic et al.), sac or a "
+                                                                 "registered one.")] = "mppi",
+    seed: Annotated[int, typer.Option(help="Seed of the Table 4.2 initial condition and the world.")] = 0,
+    obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help=OBJECT_HELP)] = "box",
+    model: Annotated[str, typer.Option(metavar="DIR|default", help="Dynamics model checkpoint folder.")] = "default",
+    samples: Annotated[int | None, typer.Option(help="MPPI samples K (default: the controller's 256).")] = None,
+    policy: Annotated[str, typer.Option(metavar="DIR|default", help="SAC policy folder.")] = "default",
+    limits: Annotated[str, typer.Option(metavar="sim|real", help="Limit profile (Table 4.3).")] = "sim",
+    scene: Annotated[str | None, typer.Option(metavar="NAME|FILE", help="Push between the obstacles of a shipped "
+                                                                        "scene or a scene file.")] = None,
+    plot: Annotated[Path | None, typer.Option(metavar="FILE.png", help="Draw the episode (Figure 5.3 style).")] = None,
+    video: Annotated[Path | None, typer.Option(metavar="FILE.mp4|FILE.gif", help="Film the push: top-down and chase "
+                                                                                "views, goal and plan drawn in.")] = None,
+    live: Annotated[bool, typer.Option("--live", help="Stream the push to Foxglove (ws://127.0.0.1:PORT), in real "
+                                                      "time.")] = False,
+    live_port: Annotated[int, typer.Option(help="Port of the live view's WebSocket server.")] = 8765,
+    mcap: Annotated[Path | None, typer.Option(metavar="FILE.mcap", help="Record the live view's scene into this "
+                                                                        "MCAP file.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
+) -> None:
+    """Run one pushing episode under the protocol of design.md section 2."""
+    from mobipush.core import EpisodeProtocol, check_goal_reach
+    from mobipush.experiments import run_episode
+    from mobipush.registry import ControllerRequest, default_registry
+    from mobipush.world import Scenario
+
+    xy = parse_xy(goal)
+    if seed < 0:
+        raise BadInput(f"--seed={seed} must be >= 0")
+    if samples is not None and samples < 1:
+        raise BadInput(f"--samples={samples} must be >= 1")
+    if not 1 <= live_port <= 65535:
+        raise BadInput(f"--live-port={live_port} must be in 1..65535")
+    if mcap is not None and not mcap.parent.is_dir():
+        raise BadInput(f"--mcap {mcap}: folder {mcap.parent} does not exist")
+    if plot is not None and not plot.parent.is_dir():
+        raise BadInput(f"--plot {plot}: folder {plot.parent} does not exist")
+    _check_video_path(video)
+    protocol = costmap = corridor = None
+    obstacles = ()
+    if scene is not None:
+        from mobipush.planning import plan_corridor, scene_costmap
+        from mobipush.scenes import load_scene
+
+        scene_spec = load_scene(scene)
+        obstacles, protocol = scene_spec.obstacles, EpisodeProtocol(timeout=scene_spec.timeout)
+        costmap = scene_costmap(scene_spec)
+        corridor = plan_corridor(costmap, (0.0, 0.0), xy)  # refuses a goal off the map, in an obstacle, unreachable
+    scenario = Scenario(obj=obj, limits=limits, obstacles=obstacles)
+    check_goal_reach(xy, scenario.limit_profile.v_max, (protocol or EpisodeProtocol()).timeout)
+    registry = default_registry()
+    if controller not in registry.names(pushing=True):
+        raise BadInput(f"--controller {controller!r}: choose one of {', '.join(registry.names(pushing=True))}")
+    request = ControllerRequest(limits=limits, obj=obj, seed=seed, model=model, samples=samples, policy=policy,
+                                scene=scene)
+    ctrl = registry.build(controller, request)
+    observers = []
+    view = plans = None
+    if live or mcap is not None:
+        from mobipush.live import LiveView
+
+        view = LiveView(scenario.object_spec, scenario.robot, port=live_port if live else None,
+                        mcap=str(mcap) if mcap else None)
+        observers.append(_live_observer(view, ctrl, xy, corridor, real_time=live))
+        if live:
+            typer.echo(f"live view: open Foxglove and connect to ws://127.0.0.1:{view.port}", err=True)
+    if video is not None:
+        from mobipush.experiments.video import PlanLog
+
+        plans = PlanLog(ctrl)
+        observers.append(plans)
+    try:
+        result = run_episode(ctrl, xy, seed, scenario, protocol, name=controller, observer=_all(observers))
+    finally:
+        if view is not None:
+            view.close()
+    if plot is not None:
+        from mobipush.experiments.plots import plot_episodes
+
+        plot_episodes([result], scenario.object_spec, plot, title=f"{controller}, seed {seed}"
+                      + (f", scene {scene}" if scene else ""), obstacles=obstacles, corridor=corridor, costmap=costmap)
+    if video is not None:
+        from mobipush.experiments.video import Clip, save_video
+
+        save_video([Clip(result, plans.plans, corridor.guide if corridor is not None else None)], scenario, video)
+    report(result.metrics(), as_json)
+
+
+def _all(observers: list):
+    """One observer calling each of ``observers`` (None when there are none)."""
+    if not observers:
+        return None
+
+    def observe(state, command, next_state) -> None:
+        for observer in observers:
+            observer(state, command, next_state)
+
+    return observe
+
+
+def _live_observer(view, controller, goal, corridor, real_time: bool):
+    """An episode observer that shows each state (with the controller's plan) and, live, keeps to real time."""
+    import time
+
+    start = time.monotonic()
+    guide = corridor.guide if corridor is not None else None
+
+    def observe(_state, _command, next_state) -> None:
+        planned = getattr(controller, "planned_path", None)
+        plan = planned() if planned is not None else None
+        view.show(next_state, goal, plan=plan[:, 2:4] if plan is not None else None, guide=guide)
+        if real_time:
+            time.sleep(max(0.0, start + next_state.time - time.monotonic()))
+
+    return observe
+
+
+@command("plan", "run")
+def plan(
+    scene: Annotated[str, typer.Option(metavar="NAME|FILE", help="Shipped scene (clutter-turn, clutter-detour, "
+                                                                 "clutter-gap, lab) or a scene TOML file.")],
+    plot: Annotated[Path, typer.Option(metavar="FILE.png", help="Write Figure 4.2's five panels here.")],
+    goal: Annotated[str | None, typer.Option(metavar="X,Y", help="Goal of the object [m] (default: the scene's "
+                                                                 "first).")] = None,
+    from_scan: Annotated[bool, typer.Option("--from-scan", help="Map from the robot's LiDAR scan, not the "
+                                                                "scene.")] = False,
+    seed: Annotated[int, typer.Option(help="Seed of the Table 4.2 start (robot pose of the scan).")] = 0,
+    resolution: Annotated[float, typer.Option(help="Cell size [m], in [0.005, 0.5].")] = 0.05,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the plan's figures as one JSON object.")] = False,
+) -> None:
+    """Plan a pushing corridor (section 4.1.3): costmap, Voronoi grid, A* path, corridor."""
+    import time
+
+    import numpy as np
+
+    from mobipush.planning import Costmap, build_corridor, plan_path, scene_grid, voronoi_graph
+    from mobipush.planning.plots import plot_planning
+    from mobipush.scenes import load_scene
+
+    scene_spec = load_scene(scene)
+    if goal is not None:
+        xy = parse_xy(goal)
+    elif scene_spec.goals:
+        xy = scene_spec.goals[0]
+    else:
+        raise BadInput(f"--goal: scene {scene_spec.name!r} has no goals; give one")
+    if not (math.isfinite(resolution) and 0.005 <= resolution <= 0.5):
+        raise BadInput(f"--resolution={resolution} must be in [0.005, 0.5] m")
+    if seed < 0:
+        raise BadInput(f"--seed={seed} must be >= 0")
+    if not plot.parent.is_dir():
+        raise BadInput(f"--plot {plot}: folder {plot.parent} does not exist")
+    grid = scene_grid(scene_spec.bounds, resolution)
+    scan_points = unknown = None
+    started = time.perf_counter()
+    if from_scan:
+        from mobipush.experiments.episode import collision_free_start
+        from mobipush.world import LidarConfig, Scenario, World
+
+        world = World(Scenario(obstacles=scene_spec.obstacles, limits=scene_spec.limits, seed=seed))
+        collision_free_start(world, xy, seed)
+        state = world.state
+        lidar = LidarConfig()
+        angles, ranges = world.scan(lidar)
+        started = time.perf_counter()
+        costmap, unknown = Costmap.from_scan(grid, state.robot[0:3], angles, ranges, lidar.max_range)
+        hit = np.isfinite(ranges)
+        heading = state.robot[2] + angles[hit]
+        scan_points = np.stack([state.robot[0] + ranges[hit] * np.cos(heading),
+                                state.robot[1] + ranges[hit] * np.sin(heading)], axis=1)
+    else:
+        costmap = Costmap.from_rectangles(grid, scene_spec.obstacles)
+    voronoi = voronoi_graph(costmap)
+    path = plan_path(costmap, (0.0, 0.0), xy, voronoi)
+    corridor = build_corridor(costmap, path)
+    seconds = time.perf_counter() - started
+    plot_planning(plot, costmap, voronoi, corridor, (0.0, 0.0), xy, scan_points, unknown,
+                  title=f"{scene_spec.name}: corridor to ({xy[0]:g}, {xy[1]:g})" + (" from the LiDAR scan" if from_scan
+                                                                                    else ""))
+    length = float(np.hypot(*np.diff(path, axis=0).T).sum())
+    report({"scene": scene_spec.name, "goal": list(xy), "from_scan": from_scan, "cells": list(grid.shape),
+            "path_length_m": round(length, 3), "min_corridor_radius_m": round(float(corridor.radii.min()), 3),
+            "planning_ms": round(1e3 * seconds, 1), "plot": str(plot)}, as_json)
+
+
+@command("world-info", "run")
+def world_info(
+    obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help=OBJECT_HELP)] = "box",
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Print the simulated object's parameters and the world's time steps (checks an object spec)."""
+    from mobipush.world import Scenario, World
+
+    world = World(Scenario(obj=obj))
+    spec = world.spec
+    report({"object": spec.name, "kind": spec.kind, "mass": spec.mass, "friction": spec.friction,
+            "face_length": spec.face_length, "sim_dt": world.sim_dt, "control_dt": world.control_dt}, as_json)

@@ -1,0 +1,59 @@
+"""Filming episodes: keep the controller's plans during a push, then render and encode the record
+(:mod:`mobipush.world.video`)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from mobipush.core.episode import EpisodeResult
+from mobipush.core.protocols import Controller
+from mobipush.core.state import CONTROL_PERIOD, PushState
+from mobipush.world import Scenario
+from mobipush.world.video import EpisodeFilm, VideoConfig, episode_shots, framing, write_video
+
+
+@dataclass
+class PlanLog:
+    """An episode observer that keeps the controller's planned object path ``(H, 2)`` at every period (None
+    for a controller without ``planned_path``)."""
+
+    controller: Controller
+    plans: list[np.ndarray | None] = field(default_factory=list)
+
+    def __call__(self, _state: PushState, _command: np.ndarray, _next_state: PushState) -> None:
+        planned = getattr(self.controller, "planned_path", None)
+        plan = planned() if planned is not None else None
+        self.plans.append(None if plan is None else np.asarray(plan)[:, 2:4].copy())
+
+
+@dataclass(frozen=True)
+class Clip:
+    """One filmed episode: its record, the plans kept while it ran and an optional corridor guide ``(N, 2)``."""
+
+    result: EpisodeResult
+    plans: Sequence[np.ndarray | None] = ()
+    guide: np.ndarray | None = None
+
+
+def clip_frames(clip: Clip, scenario: Scenario, config: VideoConfig) -> Iterator[np.ndarray]:
+    """The frames of one clip, the top view framed on the whole push."""
+    r = clip.result
+    points = np.vstack([r.robot[:, 0:2], r.object[:, 0:2], np.asarray(r.goal, dtype=float)[None]])
+    center, extent = framing(points, aspect=config.width / config.height)
+    with EpisodeFilm(scenario, config, center=center, extent=extent) as film:
+        yield from film.frames(episode_shots(r.robot, r.object, r.goal, CONTROL_PERIOD, clip.plans, clip.guide))
+
+
+def save_video(clips: Sequence[Clip], scenario: Scenario, path: str | Path, config: VideoConfig | None = None) -> int:
+    """Film the clips one after another into ``path`` (.mp4 or .gif); returns the number of frames."""
+    config = config or VideoConfig()
+
+    def frames() -> Iterator[np.ndarray]:
+        for clip in clips:
+            yield from clip_frames(clip, scenario, config)
+
+    return write_video(frames(), path, config.fps)
