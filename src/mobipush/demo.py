@@ -22,11 +22,12 @@ from mobipush.errors import InputError
 from mobipush.experiments import run_episode
 from mobipush.experiments.plots import plot_episodes
 from mobipush.experiments.video import Clip, PlanLog, save_video
+from mobipush.figures import save_figure, styled
 from mobipush.planning import plan_corridor, scene_costmap
 from mobipush.registry import ControllerRequest, default_registry
 from mobipush.scenes import load_scene
 from mobipush.world import Scenario, World
-from mobipush.world.plot import plot_trajectory
+from mobipush.world.plot import plot_trajectory, trajectory_key
 from mobipush.world.render import TopDownRenderer
 
 DEMO_GOAL = (3.0, 0.0)
@@ -57,12 +58,7 @@ def run_scripted_demo(out: Path, seconds: float = 6.0, seed: int = 0) -> dict:
         image = renderer.render()
     plt.imsave(out / "render.png", image)
 
-    fig, ax = plt.subplots(figsize=(8, 4))
-    plot_trajectory(ax, robots, objects, world.spec, goal=DEMO_GOAL)
-    ax.set_title(f"Scripted straight push at {DEMO_SPEED} m/s for {seconds:.0f} s")
-    fig.tight_layout()
-    fig.savefig(out / "trajectory.png", dpi=120)
-    plt.close(fig)
+    _plot_scripted(out / "trajectory.png", robots, objects, world.spec, seconds)
 
     final = objects[-1]
     metrics = {
@@ -76,6 +72,16 @@ def run_scripted_demo(out: Path, seconds: float = 6.0, seed: int = 0) -> dict:
     }
     atomic_write_bytes(out / "metrics.json", json.dumps(metrics, indent=2).encode())
     return metrics
+
+
+@styled
+def _plot_scripted(path: Path, robots: np.ndarray, objects: np.ndarray, spec, seconds: float) -> None:
+    fig, ax = plt.subplots(figsize=(8, 4))
+    plot_trajectory(ax, robots, objects, spec, goal=DEMO_GOAL, label="object path")
+    handles, _ = ax.get_legend_handles_labels()
+    ax.legend(handles=handles + trajectory_key(), loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax.set_title(f"Scripted straight push at {DEMO_SPEED} m/s for {seconds:.0f} s")
+    save_figure(fig, path)
 
 
 def metrics_table(results) -> str:
@@ -116,8 +122,8 @@ def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None
             clips.append(Clip(result, plans.plans, corridors[i].guide if corridors else None))
         if progress:
             progress(result)
-    for kind in videos:
-        save_video(clips, scenario, out / f"demo.{kind}")
+    if videos:
+        save_video(clips, scenario, [out / f"demo.{kind}" for kind in videos])
     where = "six goals" if spec is None else f"scene {spec.name}"
     plot_episodes(results, scenario.object_spec, out / "demo.png",
                   title=f"Learning-based MPPI, thesis box, {where} (seed {seed})",

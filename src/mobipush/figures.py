@@ -1,21 +1,82 @@
-"""Saving matplotlib figures without leaving a half-written file behind."""
+"""The look every mobipush figure shares, and saving figures without leaving a half-written file behind.
+
+Plotting functions are decorated with :func:`styled` (they draw inside :data:`STYLE`), take their colours from
+:data:`COLOURS` / :func:`controller_colour`, and end with :func:`save_figure` (tight bounding box, atomic rename).
+"""
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
+
+STYLE: dict = {
+    "figure.dpi": 100,
+    "font.size": 9,
+    "axes.titlesize": 10,
+    "axes.labelsize": 9,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "legend.fontsize": 8,
+    "legend.framealpha": 0.9,
+    "xtick.labelsize": 8,
+    "ytick.labelsize": 8,
+    "savefig.bbox": "tight",
+    "savefig.pad_inches": 0.08,
+}
+"""matplotlib settings of every figure."""
+
+COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
+"""Series colours, in order."""
+
+CONTROLLER_COLOURS = {"mppi": "tab:blue", "adaptive": "tab:orange", "sac": "tab:green"}
+GOAL_COLOUR = "tab:red"
+ROBOT_COLOUR = "0.3"
+BUMPER_COLOUR = "0.1"
+OBSTACLE_COLOUR = "0.45"
+
+F = TypeVar("F", bound=Callable)
+
+
+def styled(draw: F) -> F:
+    """Run a plotting function inside :data:`STYLE`."""
+
+    @functools.wraps(draw)
+    def wrapper(*args, **kwargs):
+        with plt.rc_context(STYLE):
+            return draw(*args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
+
+
+def controller_colour(name: str, index: int = 0) -> str:
+    """The colour of a controller: fixed for the shipped ones, else the ``index``-th series colour."""
+    return CONTROLLER_COLOURS.get(name, COLOURS[index % len(COLOURS)])
+
+
+def integer_steps(ax: Axes) -> None:
+    """Whole-number ticks on the x axis (prediction steps, episodes)."""
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
 
 
 def save_figure(fig, path: str | Path, dpi: int = 120) -> Path:
-    """Write ``fig`` to a temporary file next to ``path``, rename it into place and close the figure."""
+    """Write ``fig`` to a temporary file next to ``path`` (tight bounding box), rename it into place and close
+    the figure."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    fig.savefig(tmp, dpi=dpi)
+    with plt.rc_context(STYLE):
+        fig.savefig(tmp, dpi=dpi)
     plt.close(fig)
     tmp.replace(path)
     return path

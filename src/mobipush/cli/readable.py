@@ -51,7 +51,7 @@ KNOWN_UNITS: dict[str, Formatter] = {
     "best_success_rate": percent, "success_rate": percent, "mass": lambda v: f"{v:.3g} kg",
     "friction": plain, "face_length": metres, "sim_dt": lambda v: f"{1e3 * v:g} ms",
     "control_dt": lambda v: f"{1e3 * v:g} ms",
-    "effective_samples": plain, "train_seconds": seconds, "best_mean_reward": lambda v: f"{v:.1f}",
+    "effective_samples": plain, "inference_ms_per_batch": milliseconds, "train_seconds": seconds, "best_mean_reward": lambda v: f"{v:.1f}",
 }
 """Units of keys whose names carry none."""
 
@@ -65,6 +65,9 @@ LABELS: dict[str, str] = {
     "path_length_object": "object path", "path_length_robot": "robot path", "stop_reason": "stopped",
     "success_at_0_2": "within 0.2 m", "success_at_0_1": "within 0.1 m", "steps": "control periods",
     "time": "pushing time", "nll": "NLL", "coverage": "95% coverage",
+    "position_error_mm_at_horizon": "position error at the horizon",
+    "angle_error_deg_at_horizon": "angle error at the horizon", "inference_ms_per_batch": "inference per batch",
+    "inference_batch": "batch size", "windows": "test windows", "best_validation": "best validation NLL",
 }
 """Labels of keys that read badly with underscores turned into spaces."""
 

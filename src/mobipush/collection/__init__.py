@@ -11,4 +11,7 @@ from mobipush.collection.collect import (
     run_episode,
 )
 
-__all__ = ["THESIS_EPISODES", "CollectionConfig", "PolicyError", "check_output_folder", "collect", "collection_policy", "run_episode"]
+__all__ = [
+    "THESIS_EPISODES", "CollectionConfig", "PolicyError", "check_output_folder", "collect", "collection_policy",
+    "run_episode",
+]

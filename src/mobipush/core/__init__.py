@@ -26,6 +26,6 @@ from mobipush.core.state import CONTROL_PERIOD, InitialCondition, PushState, sam
 __all__ = [
     "CONTROL_PERIOD", "OBSTACLE_PROTOCOL", "THESIS_GOALS", "ContactLossTimer", "Controller", "Diagnostics",
     "EpisodeProtocol", "EpisodeResult", "InitialCondition", "Plant", "PushState", "StopRule", "asset_path",
-    "atomic_write_bytes", "check_goal_reach", "checked_goal", "goal_reach", "parallel_map", "path_length", "pushing_time", "run_episode",
-    "sample_initial_condition",
+    "atomic_write_bytes", "check_goal_reach", "checked_goal", "goal_reach", "parallel_map", "path_length",
+    "pushing_time", "run_episode", "sample_initial_condition",
 ]

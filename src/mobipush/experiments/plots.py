@@ -13,13 +13,11 @@ import numpy as np  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 
 from mobipush.experiments.episode import EpisodeResult  # noqa: E402
-from mobipush.figures import save_figure  # noqa: E402
+from mobipush.figures import COLOURS, controller_colour, save_figure, styled  # noqa: E402
 from mobipush.objects import ObjectSpec, parse_object_spec  # noqa: E402
 from mobipush.planning import Corridor, Costmap, plan_corridor, scene_costmap  # noqa: E402
 from mobipush.scenes import load_scene  # noqa: E402
-from mobipush.world.plot import plot_trajectory  # noqa: E402
-
-_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink")
+from mobipush.world.plot import plot_trajectory, trajectory_key  # noqa: E402
 
 
 def draw_planning_background(ax: Axes, costmap: Costmap | None = None, corridor: Corridor | None = None,
@@ -39,6 +37,7 @@ def draw_planning_background(ax: Axes, costmap: Costmap | None = None, corridor:
                 label="guide" if legend else None)
 
 
+@styled
 def plot_episodes(results: Sequence[EpisodeResult], spec: ObjectSpec, path: str | Path, title: str | None = None,
                   every: int = 15, obstacles: Sequence = (), corridor: Corridor | None = None,
                   costmap: Costmap | None = None, corridors: Sequence[Corridor] = ()) -> Path:
@@ -49,21 +48,37 @@ def plot_episodes(results: Sequence[EpisodeResult], spec: ObjectSpec, path: str 
     for k, extra in enumerate(corridors):
         draw_planning_background(ax, None, extra, legend=k == 0 and corridor is None)
     for i, r in enumerate(results):
-        label = f"({r.goal[0]:g}, {r.goal[1]:g}): {r.stop_reason}, {r.accuracy:.2f} m, {r.time:.1f} s"
-        plot_trajectory(ax, r.robot, r.object, spec, goal=r.goal, every=every, color=_COLOURS[i % len(_COLOURS)],
+        label = f"goal ({r.goal[0]:g}, {r.goal[1]:g}): {r.stop_reason}, {r.accuracy:.2f} m, {r.time:.1f} s"
+        plot_trajectory(ax, r.robot, r.object, spec, goal=r.goal, every=every, color=COLOURS[i % len(COLOURS)],
                         label=label, obstacles=obstacles if i == 0 else ())
-    ax.legend(fontsize=8, loc="best")
-    ax.grid(alpha=0.3)
+    episodes = ax.legend(title="object path per episode", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax.add_artist(episodes)
+    key = trajectory_key(obstacles=bool(obstacles)) + planning_key(costmap, corridor is not None or bool(corridors))
+    ax.legend(handles=key, title="marks", loc="lower left", bbox_to_anchor=(1.01, 0.0))
     if title:
         ax.set_title(title)
-    fig.tight_layout()
     return save_figure(fig, path)
+
+
+def planning_key(costmap: Costmap | None, corridor: bool) -> list:
+    """Legend entries for :func:`draw_planning_background`'s costmap and corridor edge (the planned path and the
+    guide carry their own labels)."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    handles = []
+    if costmap is not None:
+        handles.append(Patch(color="0.8", label="inflated costmap (darker = costlier)"))
+    if corridor:
+        handles.append(Line2D([], [], color="tab:gray", lw=0.8, ls="--", label="corridor edge"))
+    return handles
 
 
 Background = Callable[[Axes, dict], Sequence]
 """Draws what lies under a suite record's trajectory (costmap, corridor) and returns the obstacles to draw."""
 
 
+@styled
 def plot_suite_trajectories(records: Sequence[dict], path: str | Path, every: int = 20,
                             background: Background | None = None) -> Path:
     """Figure 5.3 (or, with a scene's ``background``, Figure 5.4) for a suite: one episode per goal (rows) and
@@ -87,16 +102,19 @@ def plot_suite_trajectories(records: Sequence[dict], path: str | Path, every: in
                 traj = r["trajectory"]
                 obstacles = background(ax, r) if background is not None else ()
                 plot_trajectory(ax, np.array(traj["robot"]), np.array(traj["object"]), parse_object_spec(obj),
-                                goal=goal, every=every, color=_COLOURS[j % len(_COLOURS)], obstacles=obstacles)
+                                goal=goal, every=every, color=controller_colour(ctrl, j), obstacles=obstacles)
                 ax.set_title(f"{ctrl}, {obj}, goal ({goal[0]:g}, {goal[1]:g})\n"
                              f"{r['stop_reason']}, {r['accuracy']:.2f} m, {r['time']:.1f} s", fontsize=8)
             ax.set_aspect("equal")
             ax.grid(alpha=0.3)
             ax.tick_params(labelsize=7)
     fig.tight_layout()
+    fig.legend(handles=trajectory_key(obstacles=background is not None), loc="upper center", ncol=3,
+               bbox_to_anchor=(0.5, 0.0), title="object path in the controller's colour; marks")
     return save_figure(fig, path)
 
 
+@styled
 def plot_suite_distributions(records: Sequence[dict], path: str | Path) -> Path:
     """Accuracy (successful episodes) and pushing time distributions per goal and controller, per object."""
     objects = sorted({r["object"] for r in records})
@@ -117,10 +135,11 @@ def plot_suite_distributions(records: Sequence[dict], path: str | Path) -> Path:
                 parts = ax.boxplot([d for _, d in kept], positions=[p for p, _ in kept], widths=width * 0.9,
                                    patch_artist=True, showfliers=True, flierprops={"markersize": 3})
                 for box in parts["boxes"]:
-                    box.set_facecolor(_COLOURS[k % len(_COLOURS)])
+                    box.set_facecolor(controller_colour(ctrl, k))
                     box.set_alpha(0.6)
-                ax.plot([], [], color=_COLOURS[k % len(_COLOURS)], lw=6, alpha=0.6, label=ctrl)
+                ax.plot([], [], color=controller_colour(ctrl, k), lw=6, alpha=0.6, label=ctrl)
             ax.set_xticks(range(len(goals)), [f"({g[0]:g}, {g[1]:g})" for g in goals], fontsize=8)
+            ax.set_xlabel("goal [m]")
             ax.set_ylabel("accuracy [m]" if metric == "accuracy" else "pushing time [s]")
             ax.set_title(f"{obj}: {metric} per goal (successful episodes)", fontsize=9)
             ax.grid(alpha=0.3, axis="y")

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -13,7 +14,7 @@ from mobipush.core.episode import EpisodeResult
 from mobipush.core.protocols import Controller
 from mobipush.core.state import CONTROL_PERIOD, PushState
 from mobipush.world import Scenario
-from mobipush.world.video import EpisodeFilm, VideoConfig, episode_shots, framing, write_video
+from mobipush.world.video import EpisodeFilm, VideoConfig, VideoWriter, episode_shots, framing
 
 
 @dataclass
@@ -48,12 +49,16 @@ def clip_frames(clip: Clip, scenario: Scenario, config: VideoConfig) -> Iterator
         yield from film.frames(episode_shots(r.robot, r.object, r.goal, CONTROL_PERIOD, clip.plans, clip.guide))
 
 
-def save_video(clips: Sequence[Clip], scenario: Scenario, path: str | Path, config: VideoConfig | None = None) -> int:
-    """Film the clips one after another into ``path`` (.mp4 or .gif); returns the number of frames."""
+def save_video(clips: Sequence[Clip], scenario: Scenario, paths: str | Path | Sequence[str | Path],
+               config: VideoConfig | None = None) -> int:
+    """Film the clips one after another into each of ``paths`` (.mp4 or .gif; rendered once for all of them);
+    returns the number of frames."""
     config = config or VideoConfig()
-
-    def frames() -> Iterator[np.ndarray]:
+    paths = [paths] if isinstance(paths, str | Path) else list(paths)
+    with ExitStack() as stack:
+        writers = [stack.enter_context(VideoWriter(p, config.fps)) for p in paths]
         for clip in clips:
-            yield from clip_frames(clip, scenario, config)
-
-    return write_video(frames(), path, config.fps)
+            for frame in clip_frames(clip, scenario, config):
+                for writer in writers:
+                    writer.append(frame)
+    return writers[0].frames if writers else 0

@@ -11,26 +11,33 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from mobipush.figures import save_figure  # noqa: E402
+from mobipush.figures import COLOURS, integer_steps, save_figure, styled  # noqa: E402
 from mobipush.models.evaluation import Evaluation  # noqa: E402
 
 
+@styled
 def plot_errors(results: Sequence[Evaluation], path: str | Path, title: str | None = None) -> Path:
-    """Position and angle error against the prediction step for one or more models, saved to ``path``."""
+    """Position and angle error against the prediction step for one or more models, saved to ``path``: the mean
+    over the test windows as a line, +-1 standard deviation across windows as a shaded band."""
+    from matplotlib.patches import Patch
+
     fig, (ax_p, ax_a) = plt.subplots(1, 2, figsize=(11, 4))
-    for r in results:
+    for i, r in enumerate(results):
         steps = np.arange(1, r.horizon + 1)
+        colour = COLOURS[i % len(COLOURS)]
         for ax, mean, std in ((ax_p, r.position_error_mm, r.position_error_std_mm),
                               (ax_a, r.angle_error_deg, r.angle_error_std_deg)):
             mean, std = np.asarray(mean), np.asarray(std)
-            ax.plot(steps, mean, marker="o", ms=3, label=r.model)
-            ax.fill_between(steps, np.maximum(mean - std, 0), mean + std, alpha=0.15)
+            ax.plot(steps, mean, marker="o", ms=3, color=colour, label=f"{r.model}: mean")
+            ax.fill_between(steps, np.maximum(mean - std, 0), mean + std, color=colour, alpha=0.15)
+    band = Patch(color="0.5", alpha=0.25, label="+-1 std across test windows")
     ax_p.set_ylabel("position error [mm]")
     ax_a.set_ylabel("angle error [deg]")
     for ax in (ax_p, ax_a):
-        ax.set_xlabel("prediction step (0.1 s)")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.set_xlabel("prediction step (1 step = 0.1 s)")
+        integer_steps(ax)
+        handles, _ = ax.get_legend_handles_labels()
+        ax.legend(handles=[*handles, band])
     if title:
         fig.suptitle(title)
     fig.tight_layout()

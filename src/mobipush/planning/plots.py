@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from mobipush.figures import save_figure  # noqa: E402
+from mobipush.figures import save_figure, styled  # noqa: E402
 from mobipush.planning.corridor import Corridor  # noqa: E402
 from mobipush.planning.costmap import Costmap  # noqa: E402
 from mobipush.planning.voronoi import VoronoiGraph  # noqa: E402
@@ -27,6 +27,7 @@ def _frame(ax, costmap: Costmap, title: str, start, goal) -> None:
     ax.set_xlabel("x [m]")
 
 
+@styled
 def plot_planning(path: str | Path, costmap: Costmap, voronoi: VoronoiGraph, corridor: Corridor, start, goal,
                   scan_points: np.ndarray | None = None, unknown: np.ndarray | None = None,
                   title: str = "") -> Path:

@@ -6,9 +6,12 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
-from matplotlib.patches import Circle, Polygon, Wedge
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle, Patch, Polygon, Wedge
 
+from mobipush.figures import BUMPER_COLOUR, GOAL_COLOUR, OBSTACLE_COLOUR, ROBOT_COLOUR
 from mobipush.objects import ObjectSpec
 from mobipush.robot import RobotGeometry
 from mobipush.scenes import Obstacle
@@ -65,24 +68,40 @@ def plot_trajectory(
     robot_states = np.asarray(robot_states)
     object_states = np.asarray(object_states)
     for obs in obstacles:
-        ax.add_patch(Polygon(obs.corners(), closed=True, color="0.45"))
+        ax.add_patch(Polygon(obs.corners(), closed=True, color=OBSTACLE_COLOUR))
     idx = sorted(set(range(0, len(robot_states), max(every, 1))) | {len(robot_states) - 1})
     for k, i in enumerate(idx):
         alpha = 0.25 + 0.75 * (k + 1) / len(idx)
         ax.add_patch(Polygon(robot_outline(robot, robot_states[i]), closed=True, fill=False,
-                             ec="0.3", lw=0.6, alpha=alpha))
+                             ec=ROBOT_COLOUR, lw=0.6, alpha=alpha))
         th = math.degrees(robot_states[i, 2])
         arc = math.degrees(robot.bumper_arc)
         ax.add_patch(Wedge(robot_states[i, 0:2], robot.bumper_radius, th - arc, th + arc, width=0.03,
-                           color="0.1", alpha=alpha))
+                           color=BUMPER_COLOUR, alpha=alpha))
         ax.add_patch(Polygon(object_outline(spec, object_states[i]), closed=True, fill=False,
                              ec=color, lw=0.9, alpha=alpha))
-    ax.plot(robot_states[:, 0], robot_states[:, 1], color="0.3", lw=1.0, ls="--")
+    ax.plot(robot_states[:, 0], robot_states[:, 1], color=ROBOT_COLOUR, lw=1.0, ls="--")
     ax.plot(object_states[:, 0], object_states[:, 1], color=color, lw=1.5, label=label)
     if goal is not None:
-        ax.add_patch(Circle(goal, goal_tolerance, color="tab:red", alpha=0.6))
-        ax.plot(goal[0], goal[1], "x", color="tab:red", ms=8)
+        ax.add_patch(Circle(goal, goal_tolerance, color=GOAL_COLOUR, alpha=0.6))
+        ax.plot(goal[0], goal[1], "x", color=GOAL_COLOUR, ms=8)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.autoscale_view()
+
+
+def trajectory_key(obstacles: bool = False, goal_tolerance: float = 0.05) -> list[Artist]:
+    """Legend entries for the marks :func:`plot_trajectory` draws (the object's path carries the episode's own
+    label): pass them to ``ax.legend(handles=...)``."""
+    handles: list[Artist] = [
+        Line2D([], [], color=ROBOT_COLOUR, lw=1.0, ls="--", label="robot path (base centre)"),
+        Patch(fill=False, ec=ROBOT_COLOUR, lw=0.6, label="robot outline (fainter = earlier)"),
+        Patch(color=BUMPER_COLOUR, label="bumper arc"),
+        Patch(fill=False, ec="tab:blue", lw=0.9, label="object outline (in its path's colour)"),
+        Line2D([], [], color=GOAL_COLOUR, marker="x", ls="none", ms=7, label=f"goal ({100 * goal_tolerance:g} cm "
+                                                                              "disc)"),
+    ]
+    if obstacles:
+        handles.append(Patch(color=OBSTACLE_COLOUR, label="obstacle"))
+    return handles

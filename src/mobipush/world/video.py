@@ -174,39 +174,63 @@ def framing(points: np.ndarray, margin: float = 1.0, min_extent: float = 4.0,
     return center, extent
 
 
+class VideoWriter:
+    """Writes frames into ``path`` (``.mp4``: H.264; ``.gif``: half size, looping); the file appears only when
+    :meth:`close` finishes it (written next to it, then renamed), and is discarded when the block fails.
+
+    Use as ``with VideoWriter(path, fps) as video: video.append(frame)``.
+    """
+
+    def __init__(self, path: str | Path, fps: float = 10.0):
+        import imageio.v2 as imageio
+
+        self.path = Path(path)
+        self._gif = self.path.suffix.lower() == ".gif"
+        if self.path.suffix.lower() not in VIDEO_SUFFIXES:
+            raise InputError(f"video {self.path}: the name must end in {' or '.join(VIDEO_SUFFIXES)}")
+        if not self.path.parent.is_dir():
+            raise InputError(f"video {self.path}: folder {self.path.parent} does not exist")
+        self._tmp = self.path.with_name(f".{self.path.stem}.tmp{self.path.suffix}")
+        if self._gif:
+            self._writer = imageio.get_writer(self._tmp, mode="I", duration=1000.0 / fps, loop=0)
+        else:
+            self._writer = imageio.get_writer(self._tmp, fps=fps, codec="libx264", quality=7, macro_block_size=16,
+                                              ffmpeg_log_level="error")
+        self.frames = 0
+
+    def append(self, frame: np.ndarray) -> None:
+        """Add one ``(H, W, 3)`` uint8 frame."""
+        self._writer.append_data(frame[::2, ::2] if self._gif else frame)
+        self.frames += 1
+
+    def close(self) -> None:
+        """Finish the file and move it into place."""
+        self._writer.close()
+        if self.frames == 0:
+            self._tmp.unlink(missing_ok=True)
+            raise InputError(f"video {self.path}: no frames to write")
+        self._tmp.replace(self.path)
+
+    def discard(self) -> None:
+        self._writer.close()
+        self._tmp.unlink(missing_ok=True)
+
+    def __enter__(self) -> VideoWriter:
+        return self
+
+    def __exit__(self, kind, *exc) -> None:
+        if kind is None:
+            self.close()
+        else:
+            self.discard()
+
+
 def write_video(frames: Iterable[np.ndarray], path: str | Path, fps: float = 10.0) -> int:
-    """Encode frames into ``path`` (``.mp4``: H.264; ``.gif``: half size, looping) and return how many were written.
-
-    The file appears only when complete (written next to it, then renamed)."""
-    import imageio.v2 as imageio
-
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in VIDEO_SUFFIXES:
-        raise InputError(f"video {path}: the name must end in {' or '.join(VIDEO_SUFFIXES)}")
-    if not path.parent.is_dir():
-        raise InputError(f"video {path}: folder {path.parent} does not exist")
-    tmp = path.with_name(f".{path.stem}.tmp{suffix}")
-    count = 0
-    if suffix == ".mp4":
-        writer = imageio.get_writer(tmp, fps=fps, codec="libx264", quality=7, macro_block_size=16,
-                                    ffmpeg_log_level="error")
-    else:
-        writer = imageio.get_writer(tmp, mode="I", duration=1000.0 / fps, loop=0)
-    try:
+    """Encode frames into ``path`` (see :class:`VideoWriter`) and return how many were written."""
+    with VideoWriter(path, fps) as video:
         for frame in frames:
-            writer.append_data(frame[::2, ::2] if suffix == ".gif" else frame)
-            count += 1
-    except BaseException:
-        writer.close()
-        tmp.unlink(missing_ok=True)
-        raise
-    writer.close()
-    if count == 0:
-        tmp.unlink(missing_ok=True)
-        raise InputError(f"video {path}: no frames to write")
-    tmp.replace(path)
-    return count
+            video.append(frame)
+    return video.frames
 
 
 def _add_geom(scene: mujoco.MjvScene, kind, size: np.ndarray, pos: np.ndarray, rgba: np.ndarray) -> None:
