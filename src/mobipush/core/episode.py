@@ -194,12 +194,15 @@ def checked_goal(goal) -> np.ndarray:
 GOAL_REACH_FRACTION = 0.8
 """A goal is accepted up to this fraction of the distance the robot covers at full speed in the timeout."""
 
+GOAL_REACH_MIN_TIMEOUT = 30.0
+"""Timeouts shorter than this (quick tests, cut-short episodes) do not shrink the reach [s]."""
+
 
 def goal_reach(v_max: float, timeout: float) -> float:
     """The farthest goal from the object's start an episode accepts [m]: ``GOAL_REACH_FRACTION * v_max *
-    timeout`` (12 m for the sim limits' 0.5 m/s and the 30 s timeout, 7.2 m for the real 0.3 m/s; the farthest
-    Figure 4.6 goal is 5.85 m away)."""
-    return GOAL_REACH_FRACTION * v_max * timeout
+    max(timeout, GOAL_REACH_MIN_TIMEOUT)`` (12 m for the sim limits' 0.5 m/s and the 30 s timeout, 7.2 m for the
+    real 0.3 m/s, 36 m in a 90 s obstacle scene; the farthest Figure 4.6 goal is 5.85 m away)."""
+    return GOAL_REACH_FRACTION * v_max * max(timeout, GOAL_REACH_MIN_TIMEOUT)
 
 
 def check_goal_reach(goal, v_max: float, timeout: float, start=(0.0, 0.0)) -> np.ndarray:
@@ -211,7 +214,7 @@ def check_goal_reach(goal, v_max: float, timeout: float, start=(0.0, 0.0)) -> np
     if distance > reach:
         raise InputError(f"goal ({arr[0]:g}, {arr[1]:g}) is {distance:.3g} m from the object's start, beyond the "
                          f"{reach:.3g} m an episode can reach ({GOAL_REACH_FRACTION:g} x v_max {v_max:g} m/s x "
-                         f"timeout {timeout:g} s)")
+                         f"timeout {max(timeout, GOAL_REACH_MIN_TIMEOUT):g} s)")
     return arr
 
 

@@ -1,0 +1,31 @@
+"""The documentation site builds with --strict (no broken link, no docstring the API pages cannot render) and its
+generated pages cover every command."""
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from mobipush.cli import click_command
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.skipif(shutil.which("mkdocs") is None and not (Path(sys.executable).parent / "mkdocs").exists(),
+                    reason="mkdocs is a dev dependency (pip install -e '.[dev]')")
+def test_docs_build_strict_and_cover_every_command(tmp_path):
+    site = tmp_path / "site"
+    proc = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(site)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=600, env=os.environ | {"NO_MKDOCS_2_WARNING": "1"})
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    cli_page = (site / "cli" / "index.html").read_text()
+    for name in click_command().commands:
+        assert f"mobipush {name} [OPTIONS]" in cli_page, name
+    assert "--goal X,Y" in cli_page
+    api_page = (site / "api" / "index.html").read_text()
+    for name in ("PushState", "run_episode", "PushingMPPI", "World", "VideoWriter"):
+        assert name in api_page, name
+    assert (site / "results" / "demo" / "push.gif").is_file()
