@@ -17,13 +17,18 @@ def test_scripted_demo_writes_pictures_and_metrics(tmp_path):
 
 
 def test_demo_pushes_to_the_six_goals(tmp_path):
-    proc = run_cli("demo", "--out", str(tmp_path), "--samples", "128", "--json")
+    proc = run_cli("demo", "--out", str(tmp_path), "--samples", "128", "--gif", "--json")
     assert proc.returncode == 0, proc.stderr
-    episodes = json.loads(proc.stdout.strip().splitlines()[-1])["episodes"]
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    episodes = summary["episodes"]
     assert [tuple(e["goal"]) for e in episodes] == [(3.0, 0.0), (2.0, 1.0), (4.0, 2.0), (5.5, 2.0), (3.0, -1.0),
                                                    (3.0, -1.5)]
     assert sum(e["success"] for e in episodes) >= 5
     assert (tmp_path / "demo.png").stat().st_size > 10000 and (tmp_path / "metrics.md").is_file()
+    import imageio.v3 as iio
+
+    film = iio.imread(summary["video_gif"], index=None)  # the six pushes one after another, half size
+    assert film.shape[1:3] == (192, 512) and film.shape[0] >= sum(e["steps"] + 1 for e in episodes)
 
 
 def test_push_cli_json_and_plot(tmp_path):

@@ -51,7 +51,8 @@ KNOWN_UNITS: dict[str, Formatter] = {
     "best_success_rate": percent, "success_rate": percent, "mass": lambda v: f"{v:.3g} kg",
     "friction": plain, "face_length": metres, "sim_dt": lambda v: f"{1e3 * v:g} ms",
     "control_dt": lambda v: f"{1e3 * v:g} ms",
-    "effective_samples": plain, "inference_ms_per_batch": milliseconds, "train_seconds": seconds, "best_mean_reward": lambda v: f"{v:.1f}",
+    "effective_samples": plain, "inference_ms_per_batch": milliseconds, "train_seconds": seconds,
+    "best_mean_reward": lambda v: f"{v:.1f}",
 }
 """Units of keys whose names carry none."""
 
@@ -68,6 +69,7 @@ LABELS: dict[str, str] = {
     "position_error_mm_at_horizon": "position error at the horizon",
     "angle_error_deg_at_horizon": "angle error at the horizon", "inference_ms_per_batch": "inference per batch",
     "inference_batch": "batch size", "windows": "test windows", "best_validation": "best validation NLL",
+    "planning_ms": "planning time", "train_seconds": "training time",
 }
 """Labels of keys that read badly with underscores turned into spaces."""
 
@@ -83,7 +85,14 @@ def unit_for(key: str) -> Formatter | None:
 
 
 def label_for(key: str) -> str:
-    return LABELS.get(key, key.replace("_", " "))
+    """How a key reads: :data:`LABELS`, or the key with its unit suffix dropped (the value shows the unit)."""
+    if key in LABELS:
+        return LABELS[key]
+    for suffix, _ in _SUFFIXES:
+        if key.endswith(suffix) and key not in KNOWN_UNITS and len(key) > len(suffix):
+            key = key[: -len(suffix)]
+            break
+    return key.replace("_", " ")
 
 
 def format_value(key: str, value) -> str:

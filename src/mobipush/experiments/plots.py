@@ -14,27 +14,42 @@ from matplotlib.axes import Axes  # noqa: E402
 
 from mobipush.experiments.episode import EpisodeResult  # noqa: E402
 from mobipush.figures import COLOURS, controller_colour, save_figure, styled  # noqa: E402
+
+CORRIDOR_COLOUR = "tab:gray"
+GUIDE_COLOUR = "tab:purple"
 from mobipush.objects import ObjectSpec, parse_object_spec  # noqa: E402
 from mobipush.planning import Corridor, Costmap, plan_corridor, scene_costmap  # noqa: E402
 from mobipush.scenes import load_scene  # noqa: E402
 from mobipush.world.plot import plot_trajectory, trajectory_key  # noqa: E402
 
 
-def draw_planning_background(ax: Axes, costmap: Costmap | None = None, corridor: Corridor | None = None,
-                             legend: bool = True) -> None:
+def draw_planning_background(ax: Axes, costmap: Costmap | None = None, corridor: Corridor | None = None) -> None:
     """The inflated costmap (light grey, darker towards lethal) and the corridor (its edge dashed, the Voronoi
-    path dotted, the guide dash-dotted) under a trajectory."""
+    path dotted, the guide dash-dotted) under a trajectory; :func:`planning_key` explains them."""
     if costmap is not None:
         shade = np.where(costmap.costs > 0, 0.06 + 0.22 * costmap.costs / 254.0, 0.0)
         ax.imshow(np.ma.masked_equal(shade, 0.0), origin="lower", extent=costmap.grid.extent, cmap="Greys",
                   vmin=0, vmax=1, interpolation="nearest", zorder=0)
     if corridor is not None:
-        ax.contour(*corridor.grid.centres(), corridor.normalized, levels=[1.0], colors="tab:gray", linewidths=0.8,
-                   linestyles="dashed", zorder=1)
-        ax.plot(corridor.path[:, 0], corridor.path[:, 1], ":", color="tab:gray", lw=1.2, zorder=1,
-                label="planned path" if legend else None)
-        ax.plot(corridor.guide[:, 0], corridor.guide[:, 1], "-.", color="tab:purple", lw=0.9, alpha=0.7, zorder=1,
-                label="guide" if legend else None)
+        ax.contour(*corridor.grid.centres(), corridor.normalized, levels=[1.0], colors=CORRIDOR_COLOUR,
+                   linewidths=0.8, linestyles="dashed", zorder=1)
+        ax.plot(corridor.path[:, 0], corridor.path[:, 1], ":", color=CORRIDOR_COLOUR, lw=1.2, zorder=1)
+        ax.plot(corridor.guide[:, 0], corridor.guide[:, 1], "-.", color=GUIDE_COLOUR, lw=0.9, alpha=0.7, zorder=1)
+
+
+def planning_key(costmap: bool, corridor: bool) -> list:
+    """Legend entries for what :func:`draw_planning_background` drew."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    handles = []
+    if costmap:
+        handles.append(Patch(color="0.8", label="inflated costmap (darker = costlier)"))
+    if corridor:
+        handles += [Line2D([], [], color=CORRIDOR_COLOUR, lw=0.8, ls="--", label="corridor edge"),
+                    Line2D([], [], color=CORRIDOR_COLOUR, lw=1.2, ls=":", label="planned path (Voronoi, A*)"),
+                    Line2D([], [], color=GUIDE_COLOUR, lw=0.9, ls="-.", alpha=0.7, label="guide")]
+    return handles
 
 
 @styled
@@ -45,33 +60,20 @@ def plot_episodes(results: Sequence[EpisodeResult], spec: ObjectSpec, path: str 
     costmap and the corridor (or one corridor per episode, ``corridors``) under them."""
     fig, ax = plt.subplots(figsize=(9, 6))
     draw_planning_background(ax, costmap, corridor)
-    for k, extra in enumerate(corridors):
-        draw_planning_background(ax, None, extra, legend=k == 0 and corridor is None)
+    for extra in corridors:
+        draw_planning_background(ax, None, extra)
     for i, r in enumerate(results):
         label = f"goal ({r.goal[0]:g}, {r.goal[1]:g}): {r.stop_reason}, {r.accuracy:.2f} m, {r.time:.1f} s"
         plot_trajectory(ax, r.robot, r.object, spec, goal=r.goal, every=every, color=COLOURS[i % len(COLOURS)],
                         label=label, obstacles=obstacles if i == 0 else ())
     episodes = ax.legend(title="object path per episode", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.add_artist(episodes)
-    key = trajectory_key(obstacles=bool(obstacles)) + planning_key(costmap, corridor is not None or bool(corridors))
+    key = trajectory_key(obstacles=bool(obstacles)) + planning_key(costmap is not None,
+                                                                   corridor is not None or bool(corridors))
     ax.legend(handles=key, title="marks", loc="lower left", bbox_to_anchor=(1.01, 0.0))
     if title:
         ax.set_title(title)
     return save_figure(fig, path)
-
-
-def planning_key(costmap: Costmap | None, corridor: bool) -> list:
-    """Legend entries for :func:`draw_planning_background`'s costmap and corridor edge (the planned path and the
-    guide carry their own labels)."""
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
-
-    handles = []
-    if costmap is not None:
-        handles.append(Patch(color="0.8", label="inflated costmap (darker = costlier)"))
-    if corridor:
-        handles.append(Line2D([], [], color="tab:gray", lw=0.8, ls="--", label="corridor edge"))
-    return handles
 
 
 Background = Callable[[Axes, dict], Sequence]
@@ -91,7 +93,7 @@ def plot_suite_trajectories(records: Sequence[dict], path: str | Path, every: in
     controllers = sorted({r["controller"] for r in with_traj}, key=_controller_order)
     if not keys:
         raise ValueError("no episode records with trajectories to plot")
-    fig, axes = plt.subplots(len(keys), len(controllers), figsize=(4.2 * len(controllers), 3.0 * len(keys)),
+    fig, axes = plt.subplots(len(keys), len(controllers), figsize=(4.2 * len(controllers), 2.6 * len(keys)),
                              squeeze=False)
     by_key = {(r["object"], tuple(r["goal"]), r["controller"]): r for r in with_traj}
     for i, (obj, goal) in enumerate(keys):
@@ -105,11 +107,12 @@ def plot_suite_trajectories(records: Sequence[dict], path: str | Path, every: in
                                 goal=goal, every=every, color=controller_colour(ctrl, j), obstacles=obstacles)
                 ax.set_title(f"{ctrl}, {obj}, goal ({goal[0]:g}, {goal[1]:g})\n"
                              f"{r['stop_reason']}, {r['accuracy']:.2f} m, {r['time']:.1f} s", fontsize=8)
-            ax.set_aspect("equal")
-            ax.grid(alpha=0.3)
+            # equal scales; on the data limits (no blank bands between rows) unless a scene fixed the limits
+            ax.set_aspect("equal", adjustable="box" if background is not None else "datalim")
             ax.tick_params(labelsize=7)
     fig.tight_layout()
-    fig.legend(handles=trajectory_key(obstacles=background is not None), loc="upper center", ncol=3,
+    scene = background is not None
+    fig.legend(handles=trajectory_key(obstacles=scene) + planning_key(scene, scene), loc="upper center", ncol=3,
                bbox_to_anchor=(0.5, 0.0), title="object path in the controller's colour; marks")
     return save_figure(fig, path)
 
@@ -133,7 +136,8 @@ def plot_suite_distributions(records: Sequence[dict], path: str | Path) -> Path:
                 if not kept:
                     continue
                 parts = ax.boxplot([d for _, d in kept], positions=[p for p, _ in kept], widths=width * 0.9,
-                                   patch_artist=True, showfliers=True, flierprops={"markersize": 3})
+                                   patch_artist=True, showfliers=True, flierprops={"markersize": 3},
+                                   medianprops={"color": "black"})
                 for box in parts["boxes"]:
                     box.set_facecolor(controller_colour(ctrl, k))
                     box.set_alpha(0.6)
@@ -141,7 +145,8 @@ def plot_suite_distributions(records: Sequence[dict], path: str | Path) -> Path:
             ax.set_xticks(range(len(goals)), [f"({g[0]:g}, {g[1]:g})" for g in goals], fontsize=8)
             ax.set_xlabel("goal [m]")
             ax.set_ylabel("accuracy [m]" if metric == "accuracy" else "pushing time [s]")
-            ax.set_title(f"{obj}: {metric} per goal (successful episodes)", fontsize=9)
+            name = "accuracy" if metric == "accuracy" else "pushing time"
+            ax.set_title(f"{obj}: {name} per goal (successful episodes; box: quartiles, line: median)", fontsize=9)
             ax.grid(alpha=0.3, axis="y")
             if ax.get_legend_handles_labels()[0]:
                 ax.legend(fontsize=8)
@@ -164,7 +169,7 @@ def scene_background(scene: str, start=(0.0, 0.0)) -> Background:
         goal = tuple(record["goal"])
         if goal not in corridors:
             corridors[goal] = plan_corridor(costmap, start, goal)
-        draw_planning_background(ax, costmap, corridors[goal], legend=False)
+        draw_planning_background(ax, costmap, corridors[goal])
         x0, x1, y0, y1 = costmap.grid.extent
         ax.set_xlim(x0, x1)
         ax.set_ylim(y0, y1)

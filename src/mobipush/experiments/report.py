@@ -16,6 +16,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -206,8 +207,9 @@ def markdown_report(suite_name: str, records: Sequence[dict], reference: str = R
                          f"| {_pm(s.mean['path_length_object'], s.std['path_length_object'], 2)} "
                          f"| {_pm(s.mean['path_length_robot'], s.std['path_length_robot'], 2)} |")
         totals = _overall(records, obj)
-        lines += ["", "Over all goals: " + ", ".join(
-            f"{c} success {v['success']:.3f}, accuracy {v['accuracy']:.3f} m" for c, v in sorted(
+        lines += ["", "Over all goals: " + "; ".join(
+            f"{c} success {100 * v['success']:.1f} %, " + (f"mean accuracy {v['accuracy']:.3f} m" if math.isfinite(
+                v["accuracy"]) else "no successful episode") for c, v in sorted(
                 totals.items(), key=lambda kv: order.get(kv[0], 99))), ""]
     objects = sorted({s.object for s in summary})
     rel = {obj: relative_differences([s for s in summary if s.object == obj], reference) for obj in objects}

@@ -33,7 +33,7 @@ def plot_planning(path: str | Path, costmap: Costmap, voronoi: VoronoiGraph, cor
                   title: str = "") -> Path:
     """Write the five panels of Figure 4.2 to ``path`` (PNG)."""
     extent = costmap.grid.extent
-    fig, axes = plt.subplots(1, 5, figsize=(22, 4.8), constrained_layout=True)
+    fig, axes = plt.subplots(1, 5, figsize=(22, 3.9), constrained_layout=True)
     ax = axes[0]
     if unknown is not None:
         ax.imshow(np.where(unknown, 0.8, 1.0), origin="lower", extent=extent, cmap="gray", vmin=0, vmax=1)
