@@ -195,13 +195,16 @@ def unicycle_arc(robot: np.ndarray, v: float, omega: float, t: float) -> np.ndar
 
 
 def unicycle_trajectory(robot0: torch.Tensor, commands: torch.Tensor, dt: float) -> torch.Tensor:
-    """RK4 unicycle states after each command, all steps at once: ``(5,)``, ``(K, T, 2)`` -> ``(K, T, 5)``.
+    """RK4 unicycle states after each command, all steps at once: ``(5,)`` (or one start per sequence,
+    ``(K, 5)``), ``(K, T, 2)`` -> ``(K, T, 5)``.
 
     With a constant command over a step, theta advances by ``omega dt`` exactly and RK4's middle stages
     coincide, so ``dx = v dt / 6 (cos th + 4 cos(th + omega dt / 2) + cos(th + omega dt))`` (same for y
     with sine). Equal to repeated :func:`mobipush.robot.unicycle_velocity_step`.
     """
     v, w = commands[..., 0], commands[..., 1]
+    if robot0.dim() == 2:  # a start per sequence: (K, 1) columns broadcast over the steps
+        robot0 = robot0.T.unsqueeze(-1)
     dtheta = w * dt
     theta_end = robot0[2] + torch.cumsum(dtheta, dim=1)
     theta_start = theta_end - dtheta

@@ -47,6 +47,12 @@ class CorridorPlanner:
         self.reroutes = 0
         self.failed_replans = 0
 
+    def sibling(self) -> CorridorPlanner:
+        """A planner on the same costmap and settings with its own corridor state (another episode in a
+        batch)."""
+        return CorridorPlanner(self.costmap, self.weights, self.corridor_weights, self.replan_margin,
+                               self.reroute_every, self.reroute_gain, self.device)
+
     def clear(self) -> None:
         """Forget the corridor (a new episode)."""
         self.corridor, self.cost, self._calls = None, None, 0

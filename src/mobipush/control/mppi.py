@@ -256,42 +256,66 @@ class MPPI:
             cost = cost + self.config.control_cost * self.config.temperature * (u_sigma * noise).sum(dim=(1, 2))
         return cost
 
-    @torch.inference_mode()
-    def step(self, state) -> MPPIStep:
-        """Optimise from ``state (nx,)`` and return the full :class:`MPPIStep`; shifts the warm start."""
-        cfg = self.config
+    def checked_state(self, state) -> torch.Tensor:
+        """``state`` as a tensor ``(nx,)`` on the engine's device; InputError when it holds NaN or inf."""
         x0 = torch.as_tensor(np.asarray(state, dtype=float), dtype=self.dtype, device=self.device).reshape(-1)
         if not bool(torch.isfinite(x0).all()):
             raise InputError(f"MPPI state contains NaN or inf: {np.asarray(state).tolist()}")
-        valid = True
-        for _ in range(cfg.iterations):
-            torch.randn(self._noise.shape, generator=self._generator, out=self._noise,
-                        dtype=self.dtype, device=self.device)
-            actions = torch.clamp(self.U + self._noise * self.sigma, self.u_min, self.u_max)
-            noise = actions - self.U  # the clamped perturbation
-            states = self.rollout(x0, actions)
-            costs = self.total_cost(states, actions, noise)
-            weights, valid = mppi_weights(costs, cfg.temperature, cfg.invalid_cost)
-            if not valid:
-                break
-            update = torch.einsum("k,ktu->tu", weights, noise)
-            self.U = self.U + update
+        return x0
+
+    def sample(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """One iteration's perturbed sequences ``actions (K, T, nu)`` (clamped to the bounds) and their clamped
+        perturbations ``noise`` from this engine's own random stream."""
+        torch.randn(self._noise.shape, generator=self._generator, out=self._noise, dtype=self.dtype,
+                    device=self.device)
+        actions = torch.clamp(self.U + self._noise * self.sigma, self.u_min, self.u_max)
+        return actions, actions - self.U
+
+    def update(self, states: torch.Tensor, actions: torch.Tensor, noise: torch.Tensor
+               ) -> tuple[torch.Tensor, torch.Tensor, bool]:
+        """Score rolled-out ``states (K, T, nx)`` and move the sequence by the weighted perturbations (eq 4.6);
+        returns ``(costs (K,), weights (K,), valid)``, the sequence unchanged when no cost was finite."""
+        costs = self.total_cost(states, actions, noise)
+        weights, valid = mppi_weights(costs, self.config.temperature, self.config.invalid_cost)
+        if valid:
+            self.U = self.U + torch.einsum("k,ktu->tu", weights, noise)
             if self._smoother is not None:
                 self.U = self._smoother @ self.U
             self.U = torch.clamp(self.U, self.u_min, self.u_max)
+        return costs, weights, valid
+
+    def conclude(self, states: torch.Tensor, actions: torch.Tensor, costs: torch.Tensor, weights: torch.Tensor,
+                 valid: bool) -> MPPIStep:
+        """The step's result after its last iteration; shifts the warm start (or, with no finite cost, warns,
+        resets and returns the safe command)."""
         if not valid:
             warnings.warn("MPPI: every sampled trajectory had a NaN or inf cost; returning the safe command",
-                          RuntimeWarning, stacklevel=2)
+                          RuntimeWarning, stacklevel=3)
             self.reset()
             command = self.u_init.cpu().numpy().astype(float)
         else:
             command = self.U[0].cpu().numpy().astype(float)
         solution = self.U.cpu().numpy().astype(float)
-        clean_costs = torch.where(torch.isfinite(costs), costs, torch.full_like(costs, cfg.invalid_cost))
+        clean_costs = torch.where(torch.isfinite(costs), costs, torch.full_like(costs, self.config.invalid_cost))
         self.last = MPPIStep(command, solution, states, actions, clean_costs, weights, valid)
         if valid:
             self.shift()
         return self.last
+
+    @torch.inference_mode()
+    def step(self, state) -> MPPIStep:
+        """Optimise from ``state (nx,)`` and return the full :class:`MPPIStep`; shifts the warm start.
+
+        Each iteration is :meth:`sample`, a rollout, :meth:`update`; :class:`mobipush.control.batched.BatchedPlanner`
+        runs the same phases for many engines with one rollout."""
+        x0 = self.checked_state(state)
+        for _ in range(self.config.iterations):
+            actions, noise = self.sample()
+            states = self.rollout(x0, actions)
+            costs, weights, valid = self.update(states, actions, noise)
+            if not valid:
+                break
+        return self.conclude(states, actions, costs, weights, valid)
 
     def command(self, state) -> np.ndarray:
         """The first command ``(nu,)`` of the optimised sequence from ``state (nx,)``."""

@@ -135,17 +135,22 @@ class PushRollout:
         xy_var = (torch.exp(logvar_n[..., 0:2]) * out_std[0:2] ** 2 + xy_means**2).mean(dim=0) - delta[:, 0:2] ** 2
         return delta, xy_var.clamp(min=0.0).sum(dim=-1), hidden
 
-    def rollout(self, x0: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """``x0 (14,)``, ``actions (K, T, 2)`` -> states ``(K, T, 14)`` after each command."""
+    def rollout(self, x0: torch.Tensor, actions: torch.Tensor, precision_batch: int | None = None) -> torch.Tensor:
+        """``x0 (14,)`` (or one start per sequence, ``(K, 14)``), ``actions (K, T, 2)`` -> states ``(K, T, 14)``
+        after each command.
+
+        ``precision_batch``: pick the matmul dtype as for a rollout of this many samples (a batch of several
+        episodes' samples computes each as its own rollout of K would)."""
         k, horizon = actions.shape[0], actions.shape[1]
-        layers = self.weights_for(k) if self.fused else None
+        layers = self.weights_for(precision_batch or k) if self.fused else None
         hidden = None if self.fused else self.model.initial_hidden(k)
         out = torch.empty((k, horizon, STATE_DIM), dtype=actions.dtype, device=actions.device)
-        robots = unicycle_trajectory(x0[ROBOT], actions, self.dt)
+        starts = x0.reshape(-1, STATE_DIM)
+        robots = unicycle_trajectory(starts[0, ROBOT] if x0.dim() == 1 else starts[:, ROBOT], actions, self.dt)
         out[:, :, ROBOT] = robots
         # robot state at the start of each step: x0 for t = 0, then the previous step's result
-        robot_before = torch.cat([x0[ROBOT].expand(k, 1, 5), robots[:, :-1]], dim=1)
-        obj = x0[OBJECT].expand(k, 6)
+        robot_before = torch.cat([starts[:, ROBOT].unsqueeze(1).expand(k, 1, 5), robots[:, :-1]], dim=1)
+        obj = starts[:, OBJECT].expand(k, 6)
         for t in range(horizon):
             r = robot_before[:, t]
             u = actions[:, t]

@@ -123,6 +123,12 @@ class PushingMPPI:
         """The controller with the thesis's MPPI values (:meth:`MPPIConfig.thesis`) and our cost."""
         return cls(model, MPPIConfig.thesis(**overrides), pushing)
 
+    def sibling(self) -> PushingMPPI:
+        """A controller with this one's model (the same object), settings and planner configuration and a state
+        of its own: another episode of a batch (:class:`mobipush.control.batched.BatchedPlanner`)."""
+        planner = self.planner.sibling() if self.planner is not None else None
+        return PushingMPPI(self.model, self.config, self.pushing, self._clock, planner)
+
     @property
     def last_warning(self) -> str | None:
         """Why the last command was a safety stop, or None (``diagnostics.warning``)."""
@@ -152,16 +158,25 @@ class PushingMPPI:
         A NaN state or a stale one (its ``time`` has not advanced for ``stale_timeout`` seconds) gives a zero
         command and a warning instead of an exception.
         """
+        command, start = self.prepare(state, goal)
+        if command is not None:
+            return command
+        return self.finish(self.engine.command(start))
+
+    def prepare(self, state, goal) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """The first half of :meth:`act`: ``(command, None)`` when no plan is needed (a safety stop, arrival,
+        a stall), else ``(None, start)`` with the rollout start ``(14,)`` to plan from, the cost set to the goal
+        (or the corridor). :meth:`finish` turns the plan's first command into the answer."""
         goal = checked_goal(goal)
         arrays = state_arrays(state)
         if arrays is None:
-            return self._stop(BAD_STATE)
+            return self._stop(BAD_STATE), None
         robot, obj = arrays
         now = self._clock()
         if self._last_time is not None and state.time <= self._last_time:
             if now - self._last_change > self.pushing.stale_timeout:
                 return self._stop(f"state is stale (time {state.time} s has not advanced for "
-                                  f"{now - self._last_change:.2f} s)")
+                                  f"{now - self._last_change:.2f} s)"), None
         else:
             self._last_time, self._last_change = float(state.time), now
         if not np.array_equal(goal, self._goal):
@@ -177,11 +192,13 @@ class PushingMPPI:
         if distance < self.pushing.arrival_radius or self._progress.stalled(float(state.time), distance):
             self.engine.reset()
             self.diagnostics.done = True
-            return np.zeros(2)
+            return np.zeros(2), None
         self.diagnostics.done = False
-        command = self.engine.command(rollout_state(robot, obj))
-        return self.limits.clip_command(command)
+        return None, rollout_state(robot, obj)
 
+    def finish(self, command: np.ndarray) -> np.ndarray:
+        """The plan's first command, clipped to the limits (the second half of :meth:`act`)."""
+        return self.limits.clip_command(command)
 
     def planned_path(self) -> np.ndarray | None:
         """The plan of the last :meth:`act`: ``(T, 4)`` robot ``x, y`` and object ``x, y`` in W along the

@@ -232,40 +232,75 @@ def run_episode(plant: Plant, controller: Controller, goal, protocol: EpisodePro
         observer: sees every ``(state, command, next_state)`` of the push.
         seed, name: recorded in the result.
     """
-    goal = checked_goal(goal)
-    protocol = protocol or EpisodeProtocol()
-    dt = plant.control_dt
-    limits = plant.limits
-    state = plant.state
-    rule = StopRule(protocol, goal, dt)
-    rule.start(state)
-    robots, objects, commands = [state.robot], [state.object], []
-    reason = "timeout"
-    for _ in range(protocol.steps(dt)):
-        command = limits.clip_command(np.asarray(controller.act(state, goal), dtype=float))
-        if protocol.stop_when_done and controller.diagnostics.done:
-            reason = "done"
+    loop = EpisodeLoop(plant, goal, protocol, observer, seed, name)
+    while loop.pushing:
+        command = controller.act(loop.state, loop.goal)
+        if loop.protocol.stop_when_done and controller.diagnostics.done:
+            loop.end("done")
             break
-        next_state = plant.step(command)
-        if observer is not None:
-            observer(state, command, next_state)
-        state = next_state
-        commands.append(command)
-        robots.append(state.robot)
-        objects.append(state.object)
-        stop = rule.update(state)
+        loop.advance(command)
+    return loop.finish()
+
+
+class EpisodeLoop:
+    """One episode of :func:`run_episode`, period by period, for a caller that computes the commands itself
+    (:mod:`mobipush.experiments.batched` steps many episodes in lockstep and plans for them together).
+
+    ``state`` is what the controller acts on next; :meth:`advance` applies a command for one period and applies
+    the stop rule; once ``pushing`` is False, :meth:`finish` lets the object come to rest and scores the episode.
+    """
+
+    def __init__(self, plant: Plant, goal, protocol: EpisodeProtocol | None = None,
+                 observer: StepObserver | None = None, seed: int = 0, name: str = "controller"):
+        self.plant, self.observer, self.seed, self.name = plant, observer, seed, name
+        self.goal = checked_goal(goal)
+        self.protocol = protocol or EpisodeProtocol()
+        self.dt = plant.control_dt
+        self._limits = plant.limits
+        self.state = plant.state
+        self._rule = StopRule(self.protocol, self.goal, self.dt)
+        self._rule.start(self.state)
+        self._robots, self._objects, self._commands = [self.state.robot], [self.state.object], []
+        self._periods_left = self.protocol.steps(self.dt)
+        self.reason = "timeout"
+        self.pushing = self._periods_left > 0
+
+    def advance(self, command) -> None:
+        """Apply ``command`` (clipped to the plant's limits) for one control period."""
+        if not self.pushing:
+            raise RuntimeError("EpisodeLoop.advance after the push ended")
+        command = self._limits.clip_command(np.asarray(command, dtype=float))
+        next_state = self.plant.step(command)
+        if self.observer is not None:
+            self.observer(self.state, command, next_state)
+        self.state = next_state
+        self._commands.append(command)
+        self._robots.append(next_state.robot)
+        self._objects.append(next_state.object)
+        self._periods_left -= 1
+        stop = self._rule.update(next_state)
         if stop is not None:
-            reason = stop
-            break
-    for _ in range(int(round(protocol.rest_timeout / dt))):  # stop the robot; let the object come to rest
-        state = plant.step((0.0, 0.0))
-        commands.append(np.zeros(2))
-        robots.append(state.robot)
-        objects.append(state.object)
-        if np.hypot(*state.object[3:5]) < protocol.rest_speed and abs(state.object[5]) < protocol.rest_speed * 10:
-            break
-    return episode_result(name, goal, seed, reason, np.array(robots), np.array(objects),
-                          np.array(commands) if commands else np.zeros((0, 2)), protocol, dt)
+            self.end(stop)
+        elif self._periods_left <= 0:
+            self.pushing = False  # timeout
+
+    def end(self, reason: str) -> None:
+        """End the push now, for ``reason``."""
+        self.reason, self.pushing = reason, False
+
+    def finish(self) -> EpisodeResult:
+        """Stop the robot, let the object come to rest (at most ``rest_timeout``) and score the episode."""
+        protocol, dt = self.protocol, self.dt
+        for _ in range(int(round(protocol.rest_timeout / dt))):  # stop the robot; let the object come to rest
+            state = self.plant.step((0.0, 0.0))
+            self._commands.append(np.zeros(2))
+            self._robots.append(state.robot)
+            self._objects.append(state.object)
+            if np.hypot(*state.object[3:5]) < protocol.rest_speed and abs(state.object[5]) < protocol.rest_speed * 10:
+                break
+        return episode_result(self.name, self.goal, self.seed, self.reason, np.array(self._robots),
+                              np.array(self._objects),
+                              np.array(self._commands) if self._commands else np.zeros((0, 2)), protocol, dt)
 
 
 def episode_result(name: str, goal, seed: int, reason: str, robot: np.ndarray, obj: np.ndarray, commands: np.ndarray,
