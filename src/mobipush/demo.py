@@ -95,7 +95,7 @@ def metrics_table(results) -> str:
 
 
 def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None, scene: str | None = None,
-             videos: tuple[str, ...] = ()):
+             videos: tuple[str, ...] = (), device: str = "cpu"):
     """Push to the six thesis goals (or, with ``scene``, to the scene's goals between its obstacles) from the
     seed's initial condition; write ``demo.png``, ``metrics.json`` and ``metrics.md`` to ``out``, and a film of the
     pushes as ``demo.mp4`` / ``demo.gif`` for each of ``videos`` (``"mp4"``, ``"gif"``). Returns the episode results
@@ -111,7 +111,7 @@ def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None
     limits = spec.limits if spec is not None else "sim"
     scenario = Scenario(obj="box", limits=limits, obstacles=spec.obstacles if spec is not None else ())
     controller = default_registry().build("mppi", ControllerRequest(samples=samples, seed=seed, scene=scene,
-                                                                    limits=limits))
+                                                                    limits=limits, device=device))
     protocol = EpisodeProtocol(timeout=spec.timeout) if spec is not None else None
     results, clips = [], []
     for i, goal in enumerate(goals):

@@ -71,3 +71,22 @@ def check_positive(**values: int | float | None) -> None:
     for name, value in values.items():
         if value is not None and not (math.isfinite(value) and value > 0):
             raise BadInput(f"--{name.replace('_', '-')}={value} must be positive")
+
+
+def check_device(device: str) -> str:
+    """``cpu`` or an available ``cuda[:N]``; BadInput naming ``--device`` otherwise."""
+    import torch
+
+    if device == "cpu":
+        return device
+    if not device.startswith("cuda"):
+        raise BadInput(f"--device {device!r}: choose cpu or cuda[:N]")
+    if not torch.cuda.is_available():
+        raise BadInput(f"--device {device}: CUDA is not available on this machine")
+    try:
+        index = torch.device(device).index or 0
+    except RuntimeError:
+        raise BadInput(f"--device {device!r}: choose cpu or cuda[:N]") from None
+    if index >= torch.cuda.device_count():
+        raise BadInput(f"--device {device}: this machine has {torch.cuda.device_count()} CUDA device(s)")
+    return device

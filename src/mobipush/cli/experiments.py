@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 
 from mobipush.cli.app import command
-from mobipush.cli.common import check_positive, emit_json, on_interrupt, parse_xy, progress_bar, report
+from mobipush.cli.common import check_device, check_positive, emit_json, on_interrupt, parse_xy, progress_bar, report
 from mobipush.errors import BadInput
 
 
@@ -25,25 +25,51 @@ def bench(
     goals: Annotated[str | None, typer.Option(metavar='"X,Y X,Y"', help="Goals [m] (default: the suite's).")] = None,
     out: Annotated[Path | None, typer.Option(metavar="DIR", help="Output folder (default: results/SUITE).")] = None,
     workers: Annotated[int | None, typer.Option(help="Worker processes (default: all cores).")] = None,
+    batch: Annotated[int, typer.Option(help="Run up to this many MPPI episodes in lockstep, planned with one "
+                                            "rollout (1: one by one).")] = 1,
+    precision: Annotated[str, typer.Option(metavar="episode|batch", help="Batched rollout precision: 'episode' "
+                                                                         "keeps every record equal to the unbatched "
+                                                                         "one, 'batch' (bfloat16) is faster and "
+                                                                         "marks its records.")] = "episode",
+    backend: Annotated[str, typer.Option(metavar="local|ray", help="Worker processes here, or Ray workers.")] = "local",
+    address: Annotated[str | None, typer.Option(metavar="ADDRESS", help="With --backend ray: an existing cluster "
+                                                                        "(ray://HOST:10001 or auto; default: a "
+                                                                        "local Ray instance for the run).")] = None,
+    device: Annotated[str, typer.Option(metavar="cpu|cuda", help="The controllers' torch device.")] = "cpu",
     no_figures: Annotated[bool, typer.Option("--no-figures", help="Skip the trajectory and distribution "
                                                                   "figures.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as one JSON object.")] = False,
 ) -> None:
     """Run an experiment suite (resumable): episodes.csv, summary.md/json and figures."""
+    from mobipush.control.batched import PRECISIONS
     from mobipush.experiments import BUILTIN_GROUPS, load_suite, report_group, report_suite, run_group, run_suite
+    from mobipush.experiments.runner import BACKENDS
 
     grouped = suite in BUILTIN_GROUPS
     config = (BUILTIN_GROUPS[suite] if grouped else load_suite(suite)).with_overrides(
         seeds=seeds, goals=[parse_xy(g) for g in goals.split()] if goals else None,
         controllers=[c.strip() for c in controllers.split(",") if c.strip()] if controllers else None)
-    check_positive(workers=workers)
+    check_positive(workers=workers, batch=batch)
+    if precision not in PRECISIONS:
+        raise BadInput(f"--precision {precision!r}: choose one of {', '.join(PRECISIONS)}")
+    if backend not in BACKENDS:
+        raise BadInput(f"--backend {backend!r}: choose one of {', '.join(BACKENDS)}")
+    if address is not None and backend != "ray":
+        raise BadInput("--address needs --backend ray")
+    if backend == "ray":
+        import importlib.util
+
+        if importlib.util.find_spec("ray") is None:
+            raise BadInput("--backend ray needs Ray: pip install 'mobipush[ray]'")
+    check_device(device)
     out = out or Path("results") / config.name
     run, summarise = (run_group, report_group) if grouped else (run_suite, report_suite)
     with progress_bar(quiet=as_json) as bar:
         task = bar.add_task(f"suite {config.name}", total=None, info="")
         with on_interrupt(f"finished episodes are kept in {out}; rerun to continue"):
             run(config, out, workers=workers or os.cpu_count() or 1,
-                progress=lambda done, total, key: bar.update(task, completed=done, total=total, info=key))
+                progress=lambda done, total, key: bar.update(task, completed=done, total=total, info=key),
+                batch=batch, precision=precision, backend=backend, address=address, device=device)
     summary = summarise(config, out, figures=not no_figures)
     if as_json:
         emit_json(summary)
@@ -70,14 +96,12 @@ def bench_mppi_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Time one MPPI control step against the bare forward passes and pytorch-mppi."""
-    import torch
 
     from mobipush.control.bench import bench_mppi
 
     if samples < 1 or horizon < 1 or members < 1 or repeats < 1:
         raise BadInput("--samples, --horizon, --members and --repeats must be positive")
-    if device.startswith("cuda") and not torch.cuda.is_available():
-        raise BadInput(f"--device {device}: CUDA is not available on this machine")
+    check_device(device)
     if matmul_dtype not in ("auto", "float32", "bfloat16"):
         raise BadInput(f"--matmul-dtype {matmul_dtype!r} must be auto, float32 or bfloat16")
     ensemble = None

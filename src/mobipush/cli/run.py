@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 
 from mobipush.cli.app import command
-from mobipush.cli.common import OBJECT_HELP, emit_json, parse_xy, report
+from mobipush.cli.common import OBJECT_HELP, check_device, emit_json, parse_xy, report
 from mobipush.cli.readable import summary_lines
 from mobipush.errors import BadInput
 
@@ -37,6 +37,7 @@ def demo(
     scripted: Annotated[bool, typer.Option("--scripted", help="Run the scripted straight push instead (no model).")] = False,
     scene: Annotated[str | None, typer.Option(metavar="NAME|FILE",
                                               help="Push to this scene's goals between its obstacles instead.")] = None,
+    device: Annotated[str, typer.Option(metavar="cpu|cuda", help="The controller's torch device.")] = "cpu",
     video: Annotated[bool, typer.Option("--video", help="Also film the pushes into DIR/demo.mp4.")] = False,
     gif: Annotated[bool, typer.Option("--gif", help="Also film the pushes into DIR/demo.gif (half size).")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
@@ -46,6 +47,7 @@ def demo(
         raise BadInput(f"--seed={seed} must be >= 0")
     if samples is not None and samples < 1:
         raise BadInput(f"--samples={samples} must be >= 1")
+    check_device(device)
     if scripted:
         from mobipush.demo import run_scripted_demo
 
@@ -64,7 +66,7 @@ def demo(
                    f"pushing time {r.time:.1f} s")
 
     results, table = run_demo(out, seed=seed, samples=samples, scene=scene, videos=videos,
-                              progress=None if as_json else say)
+                              progress=None if as_json else say, device=device)
     files = {"picture": str(out / "demo.png")} | {f"video_{kind}": str(out / f"demo.{kind}") for kind in videos}
     if as_json:
         emit_json({"episodes": [r.metrics() for r in results], "out": str(out)} | files)
@@ -84,6 +86,7 @@ def push(
     model: Annotated[str, typer.Option(metavar="DIR|default", help="Dynamics model checkpoint folder.")] = "default",
     samples: Annotated[int | None, typer.Option(help="MPPI samples K (default: the controller's 256).")] = None,
     policy: Annotated[str, typer.Option(metavar="DIR|default", help="SAC policy folder.")] = "default",
+    device: Annotated[str, typer.Option(metavar="cpu|cuda", help="The controller's torch device.")] = "cpu",
     limits: Annotated[str, typer.Option(metavar="sim|real", help="Limit profile (Table 4.3).")] = "sim",
     scene: Annotated[str | None, typer.Option(metavar="NAME|FILE", help="Push between the obstacles of a shipped "
                                                                         "scene or a scene file.")] = None,
@@ -115,6 +118,7 @@ def push(
     if plot is not None and not plot.parent.is_dir():
         raise BadInput(f"--plot {plot}: folder {plot.parent} does not exist")
     _check_video_path(video)
+    check_device(device)
     protocol = costmap = corridor = None
     obstacles = ()
     if scene is not None:
@@ -131,7 +135,7 @@ def push(
     if controller not in registry.names(pushing=True):
         raise BadInput(f"--controller {controller!r}: choose one of {', '.join(registry.names(pushing=True))}")
     request = ControllerRequest(limits=limits, obj=obj, seed=seed, model=model, samples=samples, policy=policy,
-                                scene=scene)
+                                scene=scene, device=device)
     ctrl = registry.build(controller, request)
     observers = []
     view = plans = None

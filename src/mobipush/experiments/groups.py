@@ -81,8 +81,9 @@ BUILTIN_GROUPS: dict[str, SuiteGroup] = {
 
 
 def run_group(group: SuiteGroup, out: str | Path, workers: int = 1,
-              progress: Callable[[int, int, str], None] | None = None) -> list[dict]:
-    """Run every member into ``out/<member>`` (resumably, as :func:`run_suite`); return all records."""
+              progress: Callable[[int, int, str], None] | None = None, **options) -> list[dict]:
+    """Run every member into ``out/<member>`` (resumably, as :func:`run_suite`, which takes the ``options``:
+    batch, precision, backend, address); return all records."""
     out = Path(out)
     records: list[dict] = []
     before = 0
@@ -92,7 +93,7 @@ def run_group(group: SuiteGroup, out: str | Path, workers: int = 1,
             if progress is not None:
                 progress(offset + done, total, f"{name}: {key}" if key else name)
 
-        records += run_suite(member, out / member.name, workers=workers, progress=member_progress)
+        records += run_suite(member, out / member.name, workers=workers, progress=member_progress, **options)
         before += len(member.goals) * len(member.objects) * len(member.controllers) * member.seeds
     return records
 

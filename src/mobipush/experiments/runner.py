@@ -23,15 +23,20 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from mobipush.control.batched import PRECISIONS
 from mobipush.core.io import atomic_write_bytes, remove_temporary_files
 from mobipush.core.parallel import parallel_map
 from mobipush.core.protocols import Controller
 from mobipush.errors import InputError
+from mobipush.experiments.batched import BatchJob, batch_controllers, run_batch
 from mobipush.experiments.episode import run_episode
 from mobipush.experiments.plots import plot_suite_distributions, plot_suite_trajectories, scene_background
 from mobipush.experiments.report import write_report
 from mobipush.experiments.suites import SuiteConfig
 from mobipush.registry import ControllerRegistry, ControllerRequest, default_registry
+
+BACKENDS = ("local", "ray")
+"""Where a suite's episodes run (:func:`run_suite`)."""
 
 EPISODE_DIR = "episodes"
 SUITE_FILE = "suite.json"
@@ -66,22 +71,33 @@ class ControllerCache:
     """The controllers of one worker: each (controller, object) of a suite is built once (its model loaded
     once) and reset with the episode's seed before every episode, which makes it behave as freshly built."""
 
-    def __init__(self, suite: SuiteConfig, registry: ControllerRegistry | None = None):
-        self.suite = suite
+    def __init__(self, suite: SuiteConfig, registry: ControllerRegistry | None = None, device: str = "cpu"):
+        self.suite, self.device = suite, device
         self.registry = registry or default_registry()
         self._controllers: dict[tuple[str, str], Controller] = {}
         self._settings: dict[tuple[str, str], dict] = {}
+        self._batches: dict[tuple[str, str], list[Controller]] = {}
 
     def request(self, controller: str, obj: str, seed: int = 0) -> ControllerRequest:
         suite = self.suite
         return ControllerRequest(limits=suite.limits, obj=obj, seed=seed, model=suite.model, samples=suite.samples,
-                                 scene=suite.scene)
+                                 scene=suite.scene, device=self.device)
 
     def controller(self, spec: EpisodeSpec) -> Controller:
         key = (spec.controller, spec.obj)
         if key not in self._controllers:
             self._controllers[key] = self.registry.build(spec.controller, self.request(*key, seed=spec.seed))
         return self._controllers[key]
+
+    def batch(self, spec: EpisodeSpec, count: int) -> list[Controller]:
+        """``count`` controllers of the spec's (controller, object) for one batch: the cached one and its
+        siblings, built once and kept (they share its model)."""
+        key = (spec.controller, spec.obj)
+        controllers = self._batches.get(key, [])
+        if len(controllers) < count:
+            controllers = batch_controllers(self.controller(spec), count)
+            self._batches[key] = controllers
+        return controllers[:count]
 
     def settings(self, controller: str, obj: str) -> dict:
         key = (controller, obj)
@@ -95,6 +111,10 @@ def run_one(suite: SuiteConfig, spec: EpisodeSpec, keep_trajectory: bool, cache:
     cache = cache or ControllerCache(suite)
     result = run_episode(cache.controller(spec), spec.goal, spec.seed, suite.scenario(spec.obj), suite.protocol(),
                          name=spec.controller)
+    return _record(suite, spec, result, keep_trajectory, cache)
+
+
+def _record(suite: SuiteConfig, spec: EpisodeSpec, result, keep_trajectory: bool, cache: ControllerCache) -> dict:
     record = {"suite": suite.name, "scene": suite.scene, "object": spec.obj, **result.metrics(),
               "settings": cache.settings(spec.controller, spec.obj)}
     if keep_trajectory:
@@ -103,20 +123,68 @@ def run_one(suite: SuiteConfig, spec: EpisodeSpec, keep_trajectory: bool, cache:
     return record
 
 
+def batchable(suite: SuiteConfig, controller: str, cache: ControllerCache | None = None) -> bool:
+    """Whether a suite's controller can plan episodes together (it has ``sibling()``: the pushing MPPI)."""
+    cache = cache or ControllerCache(suite)
+    return hasattr(cache.controller(EpisodeSpec(suite.objects[0], suite.goals[0], controller, suite.first_seed)),
+                   "sibling")
+
+
+def batch_specs(suite: SuiteConfig, specs: list[EpisodeSpec], batch: int,
+                cache: ControllerCache | None = None) -> list[list[EpisodeSpec]]:
+    """The episodes in chunks to run in lockstep: up to ``batch`` of one (controller, object) for a batchable
+    controller, one by one otherwise; in spec order."""
+    cache = cache or ControllerCache(suite)
+    can = {c: batch > 1 and batchable(suite, c, cache) for c in suite.controllers}
+    chunks: list[list[EpisodeSpec]] = []
+    open_chunk: dict[tuple[str, str], list[EpisodeSpec]] = {}
+    for spec in specs:
+        if not can[spec.controller]:
+            chunks.append([spec])
+            continue
+        key = (spec.controller, spec.obj)
+        chunk = open_chunk.get(key)
+        if chunk is None or len(chunk) >= batch:
+            chunk = open_chunk[key] = []
+            chunks.append(chunk)
+        chunk.append(spec)
+    return chunks
+
+
+def run_chunk(suite: SuiteConfig, chunk: list[EpisodeSpec], precision: str = "episode",
+              cache: ControllerCache | None = None) -> list[dict]:
+    """Run a chunk of :func:`batch_specs` in this process (one episode alone, several in lockstep)."""
+    cache = cache or ControllerCache(suite)
+    if len(chunk) == 1:
+        spec = chunk[0]
+        return [run_one(suite, spec, spec.seed == suite.first_seed, cache)]
+    controllers = cache.batch(chunk[0], len(chunk))
+    jobs = [BatchJob(c, spec.goal, spec.seed, suite.scenario(spec.obj), suite.protocol(), spec.controller)
+            for c, spec in zip(controllers, chunk)]
+    results = run_batch(jobs, precision)
+    records = []
+    for spec, result in zip(chunk, results, strict=True):
+        record = _record(suite, spec, result, spec.seed == suite.first_seed, cache)
+        if precision != "episode":
+            record["runner"] = {"batch_precision": precision}
+        records.append(record)
+    return records
+
+
 class _Worker:
     """What one suite worker process keeps between episodes: its :class:`ControllerCache`."""
 
     cache: ControllerCache | None = None
 
 
-def _worker_init(suite: SuiteConfig) -> None:
+def _worker_init(suite: SuiteConfig, device: str = "cpu") -> None:
     torch.set_num_threads(1)  # one core per worker process
-    _Worker.cache = ControllerCache(suite)
+    _Worker.cache = ControllerCache(suite, device=device)
 
 
-def _worker_run(task: tuple[SuiteConfig, EpisodeSpec, bool]) -> dict:
-    suite, spec, keep = task
-    return run_one(suite, spec, keep, _Worker.cache)
+def _worker_run(task: tuple[SuiteConfig, list[EpisodeSpec], str]) -> list[dict]:
+    suite, chunk, precision = task
+    return run_chunk(suite, chunk, precision, _Worker.cache)
 
 
 def _check_suite_file(suite: SuiteConfig, out: Path) -> None:
@@ -185,7 +253,9 @@ def load_records(out: Path, specs: list[EpisodeSpec] | None = None) -> list[dict
 
 
 def run_suite(suite: SuiteConfig, out: str | Path, workers: int = 1,
-              progress: Callable[[int, int, str], None] | None = None) -> list[dict]:
+              progress: Callable[[int, int, str], None] | None = None, batch: int = 1,
+              precision: str = "episode", backend: str = "local", address: str | None = None,
+              device: str = "cpu") -> list[dict]:
     """Run every episode of ``suite`` that ``out`` does not hold yet; return all its records.
 
     Args:
@@ -193,6 +263,13 @@ def run_suite(suite: SuiteConfig, out: str | Path, workers: int = 1,
         out: the output folder (see the module docstring).
         workers: worker processes (1 runs in this process).
         progress: called as ``progress(done, total, last_key)`` after each episode.
+        batch: run up to this many episodes of a batchable controller (the pushing MPPI) in lockstep, planning
+            them with one rollout (:mod:`mobipush.experiments.batched`); 1 runs every episode alone.
+        precision: the batched rollout's precision (:class:`~mobipush.control.batched.BatchedPlanner`):
+            ``episode`` keeps every record equal to the unbatched one; ``batch`` is faster and marks its records.
+        backend: ``local`` (worker processes on this machine) or ``ray`` (Ray workers, on a cluster at
+            ``address`` or a local Ray instance).
+        device: the controllers' torch device (``cuda`` plans on a GPU; the worlds stay on the CPU).
 
     An interrupt (Ctrl-C) stops the pool; every finished episode is already on disk.
     """
@@ -207,26 +284,40 @@ def run_suite(suite: SuiteConfig, out: str | Path, workers: int = 1,
     if progress is not None:
         progress(done, len(specs), "")
 
-    def save(spec: EpisodeSpec, record: dict) -> None:
+    if batch < 1:
+        raise InputError(f"batch={batch} must be >= 1")
+    if precision not in PRECISIONS:
+        raise InputError(f"precision={precision!r}: choose one of {', '.join(PRECISIONS)}")
+    if backend not in BACKENDS:
+        raise InputError(f"backend={backend!r}: choose one of {', '.join(BACKENDS)}")
+
+    def save(chunk: list[EpisodeSpec], records: list[dict]) -> None:
         nonlocal done
-        atomic_write_bytes(out / EPISODE_DIR / f"{spec.key}.json", json.dumps(record).encode())
-        done += 1
-        if progress is not None:
-            progress(done, len(specs), spec.key)
+        for spec, record in zip(chunk, records, strict=True):
+            atomic_write_bytes(out / EPISODE_DIR / f"{spec.key}.json", json.dumps(record).encode())
+            done += 1
+            if progress is not None:
+                progress(done, len(specs), spec.key)
 
     try:
-        if workers <= 1:
+        chunks = batch_specs(suite, todo, batch, ControllerCache(suite, device=device)) if todo else []
+        if backend == "ray":
+            from mobipush.experiments.ray_backend import ray_map
+
+            ray_map(suite, chunks, precision, workers, save, address=address, device=device)
+        elif workers <= 1:
             previous_threads = torch.get_num_threads()
             torch.set_num_threads(1)  # as in a worker: episodes do not depend on the thread count
-            cache = ControllerCache(suite)
+            cache = ControllerCache(suite, device=device)
             try:
-                for spec in todo:
-                    save(spec, run_one(suite, spec, spec.seed == suite.first_seed, cache))
+                for chunk in chunks:
+                    save(chunk, run_chunk(suite, chunk, precision, cache))
             finally:
                 torch.set_num_threads(previous_threads)
         else:
-            parallel_map(_worker_run, [(suite, s, s.seed == suite.first_seed) for s in todo], workers,
-                         lambda task, record: save(task[1], record), initializer=_worker_init, initargs=(suite,))
+            parallel_map(_worker_run, [(suite, chunk, precision) for chunk in chunks], workers,
+                         lambda task, records: save(task[1], records), initializer=_worker_init,
+                         initargs=(suite, device))
     finally:  # also on Ctrl-C: every finished episode is on disk, no temporary file left
         remove_temporary_files(out / EPISODE_DIR)
     return load_records(out, specs)

@@ -1,0 +1,70 @@
+"""Ray as the distributed backend of the suite runner: a Ray actor per worker builds its controllers once (a
+:class:`~mobipush.experiments.runner.ControllerCache`) and runs chunks of episodes; their records stream back
+into the same resumable episode files as with the local backend, in completion order.
+
+``address=None`` starts a local Ray instance for the run (``workers`` CPUs) and stops it afterwards; an address
+(``ray://host:10001``, ``auto``) joins an existing cluster, whose machines need mobipush installed. Ctrl-C stops
+the run: what finished is on disk, the actors are killed.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+
+from mobipush.errors import InputError
+from mobipush.experiments.suites import SuiteConfig
+
+
+class SuiteWorker:
+    """The Ray actor: one suite's controllers, built once, and the chunks it is given."""
+
+    def __init__(self, suite: SuiteConfig, device: str = "cpu"):
+        import torch
+
+        from mobipush.experiments.runner import ControllerCache
+
+        torch.set_num_threads(1)  # one core per worker, as the local backend's processes
+        self.suite = suite
+        self.cache = ControllerCache(suite, device=device)
+
+    def run(self, index: int, chunk: list, precision: str) -> tuple[int, list[dict]]:
+        from mobipush.experiments.runner import run_chunk
+
+        return index, run_chunk(self.suite, chunk, precision, self.cache)
+
+
+def ray_map(suite: SuiteConfig, chunks: Sequence[list], precision: str, workers: int,
+            on_result: Callable[[list, list[dict]], None], address: str | None = None, device: str = "cpu") -> None:
+    """Run the chunks on ``workers`` Ray actors; ``on_result(chunk, records)`` here as each finishes."""
+    try:
+        import ray
+    except ImportError:
+        raise InputError("--backend ray needs Ray: pip install 'mobipush[ray]'") from None
+    if not chunks:
+        return
+    os.environ.setdefault("RAY_ACCEL_ENV_VAR_OVERRIDE_ON_ZERO", "0")  # no GPU env rewriting, no warning about it
+    started_here = not ray.is_initialized()
+    if started_here:
+        options = {"address": address} if address else {"num_cpus": max(workers, 1)}
+        ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **options)
+    try:
+        actor_class = ray.remote(num_cpus=1)(SuiteWorker)
+        actors = [actor_class.remote(suite, device) for _ in range(max(1, min(workers, len(chunks))))]
+        pending = {}
+        queue = list(enumerate(chunks))
+        for actor in actors:
+            if queue:
+                index, chunk = queue.pop(0)
+                pending[actor.run.remote(index, chunk, precision)] = actor
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            actor = pending.pop(ready[0])
+            index, records = ray.get(ready[0])
+            on_result(chunks[index], records)
+            if queue:
+                index, chunk = queue.pop(0)
+                pending[actor.run.remote(index, chunk, precision)] = actor
+    finally:
+        if started_here:
+            ray.shutdown()
