@@ -174,6 +174,22 @@ def test_tune_cli_sequential_resumes(tiny_data, tmp_path):
     assert len((tmp_path / "hp" / "trials.jsonl").read_text().splitlines()) == 8
 
 
+def test_tune_trials_on_ray_match_the_local_ones(tiny_data, tmp_path):
+    """The sequential search's trials trained as Ray tasks (two at a time, a local Ray instance started and
+    stopped by the run) score exactly as in this process."""
+    pytest.importorskip("ray")
+    common = ("--data", str(tiny_data), "--epochs", "1", "--json")
+    local = run_cli("tune", "--out", str(tmp_path / "local"), *common)
+    on_ray = run_cli("tune", "--out", str(tmp_path / "ray"), "--backend", "ray", "--workers", "2", *common)
+    assert local.returncode == 0 and on_ray.returncode == 0, on_ray.stderr
+    def scores(name):
+        lines = (tmp_path / name / "trials.jsonl").read_text().splitlines()
+        return {json.dumps(json.loads(line)["params"], sort_keys=True): json.loads(line)["validation_nll"]
+                for line in lines}
+
+    assert scores("ray") == scores("local")
+
+
 def test_tune_cli_optuna_resumes(tiny_data, tmp_path):
     pytest.importorskip("optuna")
     args = ("tune", "--data", str(tiny_data), "--out", str(tmp_path / "opt"), "--strategy", "optuna", "--trials", "2",

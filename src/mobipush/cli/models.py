@@ -146,15 +146,23 @@ def tune(
     trials: Annotated[int, typer.Option(help="Optuna trials.")] = 20,
     epochs: Annotated[int, typer.Option(help="Maximum epochs per trial.")] = 100,
     patience: Annotated[int, typer.Option(help="Early-stopping patience.")] = 15,
+    workers: Annotated[int, typer.Option(help="Trials trained at once (processes here, or Ray tasks).")] = 1,
+    backend: Annotated[str, typer.Option(metavar="local|ray", help="Where the trials train.")] = "local",
+    address: Annotated[str | None, typer.Option(metavar="ADDRESS", help="With --backend ray: an existing cluster "
+                                                                        "(default: a local Ray instance).")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the best settings as one JSON object.")] = False,
 ) -> None:
     """Hyperparameter search over Table 3.2 (section 3.4), resumable."""
     from mobipush.models.training import TrainConfig
-    from mobipush.models.workflow import optuna_search, sequential_search
+    from mobipush.models.workflow import TUNE_BACKENDS, optuna_search, sequential_search
 
     if strategy not in ("sequential", "optuna"):
         raise BadInput(f"--strategy {strategy!r} must be sequential or optuna")
-    check_positive(trials=trials)
+    check_positive(trials=trials, workers=workers)
+    if backend not in TUNE_BACKENDS:
+        raise BadInput(f"--backend {backend!r}: choose one of {', '.join(TUNE_BACKENDS)}")
+    if address is not None and backend != "ray":
+        raise BadInput("--address needs --backend ray")
     tc = TrainConfig(epochs=epochs, patience=patience)
     _open_dataset(data)
 
@@ -164,9 +172,11 @@ def tune(
 
     with on_interrupt(f"finished trials are kept in {out}; rerun to continue"):
         if strategy == "sequential":
-            summary = sequential_search(data, out, tc, progress=say)
+            summary = sequential_search(data, out, tc, progress=say, workers=workers, backend=backend,
+                                        address=address)
         else:
-            summary = optuna_search(data, out, trials, tc, progress=say)
+            summary = optuna_search(data, out, trials, tc, progress=say, workers=workers, backend=backend,
+                                    address=address)
     if as_json:
         emit_json(summary)
     else:

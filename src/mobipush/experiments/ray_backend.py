@@ -9,10 +9,9 @@ the run: what finished is on disk, the actors are killed.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Sequence
 
-from mobipush.errors import InputError
+from mobipush.core.ray_pool import ray_session
 from mobipush.experiments.suites import SuiteConfig
 
 
@@ -37,18 +36,9 @@ class SuiteWorker:
 def ray_map(suite: SuiteConfig, chunks: Sequence[list], precision: str, workers: int,
             on_result: Callable[[list, list[dict]], None], address: str | None = None, device: str = "cpu") -> None:
     """Run the chunks on ``workers`` Ray actors; ``on_result(chunk, records)`` here as each finishes."""
-    try:
-        import ray
-    except ImportError:
-        raise InputError("--backend ray needs Ray: pip install 'mobipush[ray]'") from None
     if not chunks:
         return
-    os.environ.setdefault("RAY_ACCEL_ENV_VAR_OVERRIDE_ON_ZERO", "0")  # no GPU env rewriting, no warning about it
-    started_here = not ray.is_initialized()
-    if started_here:
-        options = {"address": address} if address else {"num_cpus": max(workers, 1)}
-        ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **options)
-    try:
+    with ray_session(workers, address) as ray:
         actor_class = ray.remote(num_cpus=1)(SuiteWorker)
         actors = [actor_class.remote(suite, device) for _ in range(max(1, min(workers, len(chunks))))]
         pending = {}
@@ -65,6 +55,3 @@ def ray_map(suite: SuiteConfig, chunks: Sequence[list], precision: str, workers:
             if queue:
                 index, chunk = queue.pop(0)
                 pending[actor.run.remote(index, chunk, precision)] = actor
-    finally:
-        if started_here:
-            ray.shutdown()

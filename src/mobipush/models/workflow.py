@@ -6,6 +6,8 @@ import json
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
+import torch
+
 from mobipush.core.assets import DEFAULT_MODEL, asset_path
 from mobipush.data import Dataset, manifest_hash
 from mobipush.data.dataset import atomic_write_bytes
@@ -129,7 +131,10 @@ def _configs(params: dict, base_train: TrainConfig) -> tuple[EnsembleConfig, Tra
 
 
 def _trial(dataset: Dataset, data: SplitData, params: dict, base_train: TrainConfig) -> float:
+    """One trial's validation NLL; a function of its parameters and seed alone (the initial weights are drawn
+    after seeding, so neither earlier trials in this process nor the process it runs in change them)."""
     ens, tc = _configs(params, base_train)
+    torch.manual_seed(tc.seed)
     model = zoo.build("pe-ensemble", dataset.manifest, ens)
     result = fit(model, data.train, data.validation, tc)
     if result.interrupted:  # an unfinished trial is not a result: stop the search, log nothing
@@ -137,10 +142,48 @@ def _trial(dataset: Dataset, data: SplitData, params: dict, base_train: TrainCon
     return float(sum(result.best_validation) / len(result.best_validation))
 
 
+TUNE_BACKENDS = ("local", "ray")
+"""Where the search's trials run: this machine (in process, or ``workers`` processes) or Ray."""
+
+
+def _trial_task(task: tuple[object, str, dict, TrainConfig]) -> float:
+    """One trial in a worker process or Ray task: open the dataset there, train, return the validation NLL."""
+    import torch
+
+    _key, data_dir, params, train = task
+    torch.set_num_threads(1)  # one core per worker, as the in-process default
+    dataset = Dataset.open(data_dir)
+    return _trial(dataset, split_data(dataset), params, train)
+
+
+def _run_trials(dataset: Dataset, data: SplitData, data_dir: str | Path, todo: list[tuple[object, dict]],
+                train: TrainConfig, on_score, workers: int = 1, backend: str = "local",
+                address: str | None = None) -> None:
+    """Train every ``(key, params)`` of ``todo``; ``on_score(key, params, score)`` as each finishes (in this
+    process: in order; in workers: in completion order)."""
+    if backend not in TUNE_BACKENDS:
+        raise InputError(f"backend={backend!r}: choose one of {', '.join(TUNE_BACKENDS)}")
+    if backend == "local" and workers <= 1:
+        for key, params in todo:
+            on_score(key, params, _trial(dataset, data, params, train))
+        return
+    tasks = [(key, str(data_dir), params, train) for key, params in todo]
+    report = lambda task, score: on_score(task[0], task[2], score)  # noqa: E731
+    if backend == "ray":
+        from mobipush.core.ray_pool import ray_task_map
+
+        ray_task_map(_trial_task, tasks, workers, report, address=address)
+    else:
+        from mobipush.core.parallel import parallel_map
+
+        parallel_map(_trial_task, tasks, workers, report)
+
+
 def sequential_search(data_dir: str | Path, out: str | Path, train: TrainConfig | None = None,
-                      progress=None) -> dict:
+                      progress=None, workers: int = 1, backend: str = "local", address: str | None = None) -> dict:
     """The thesis's search: vary one parameter, keep its best value, move on. Resumable: finished trials
-    are kept in ``out/trials.jsonl`` and not run again."""
+    are kept in ``out/trials.jsonl`` and not run again. The values of one parameter train in parallel with
+    ``workers`` > 1 (processes here) or ``backend="ray"``."""
     train = train or TrainConfig()
     out = Path(out)
     dataset = Dataset.open(data_dir)
@@ -153,19 +196,22 @@ def sequential_search(data_dir: str | Path, out: str | Path, train: TrainConfig 
                 rec = json.loads(line)
                 done[json.dumps(rec["params"], sort_keys=True)] = rec["validation_nll"]
     data = split_data(dataset)
+
+    def record(_key, params: dict, score: float) -> None:
+        done[json.dumps(params, sort_keys=True)] = score
+        with open(log, "a") as f:
+            f.write(json.dumps({"params": params, "validation_nll": score}) + "\n")
+
     best = dict(DEFAULTS)
     for name, values in SEARCH_SPACE.items():
+        candidates = [{**best, name: value} for value in values]
+        todo = [p for p in candidates if json.dumps(p, sort_keys=True) not in done]
+        _run_trials(dataset, data, data_dir, [(None, p) for p in todo], train, record, workers, backend, address)
         scores = {}
-        for value in values:
-            params = {**best, name: value}
-            key = json.dumps(params, sort_keys=True)
-            if key not in done:
-                done[key] = _trial(dataset, data, params, train)
-                with open(log, "a") as f:
-                    f.write(json.dumps({"params": params, "validation_nll": done[key]}) + "\n")
-            scores[value] = done[key]
+        for value, params in zip(values, candidates):
+            scores[value] = done[json.dumps(params, sort_keys=True)]
             if progress:
-                progress(name, value, done[key])
+                progress(name, value, scores[value])
         best[name] = min(scores, key=scores.get)
     summary = {"strategy": "sequential", "best": best, "validation_nll": done[json.dumps(best, sort_keys=True)],
                "trials": len(done)}
@@ -174,8 +220,9 @@ def sequential_search(data_dir: str | Path, out: str | Path, train: TrainConfig 
 
 
 def optuna_search(data_dir: str | Path, out: str | Path, trials: int = 20, train: TrainConfig | None = None,
-                  progress=None) -> dict:
-    """Optuna TPE over the same space; the study lives in ``out/optuna.db`` and resumes from it."""
+                  progress=None, workers: int = 1, backend: str = "local", address: str | None = None) -> dict:
+    """Optuna TPE over the same space; the study lives in ``out/optuna.db`` and resumes from it. With
+    ``workers`` > 1 (or Ray) that many trials are asked for at once and train in parallel."""
     try:
         import optuna
     except ImportError:
@@ -187,18 +234,25 @@ def optuna_search(data_dir: str | Path, out: str | Path, trials: int = 20, train
     data = split_data(dataset)
     study = optuna.create_study(study_name="mobipush", storage=f"sqlite:///{out / 'optuna.db'}", load_if_exists=True,
                                 sampler=optuna.samplers.TPESampler(seed=train.seed))
+    distributions = {name: optuna.distributions.CategoricalDistribution(values)
+                     for name, values in SEARCH_SPACE.items()}
+    finished = lambda: sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)  # noqa: E731
+    for stale in study.trials:  # trials an interrupted run asked for and never finished
+        if stale.state == optuna.trial.TrialState.RUNNING:
+            study.tell(stale.number, state=optuna.trial.TrialState.FAIL)
+    while finished() < trials:
+        asked = {t.number: t for t in (study.ask(distributions) for _ in range(min(max(workers, 1),
+                                                                                   trials - finished())))}
 
-    def objective(trial):
-        params = {name: trial.suggest_categorical(name, values) for name, values in SEARCH_SPACE.items()}
-        score = _trial(dataset, data, params, train)
-        if progress:
-            progress("trial", trial.number, score)
-        return score
+        def tell(number: int, _params: dict, score: float, asked: dict = asked) -> None:
+            study.tell(asked[number], score)
+            if progress:
+                progress("trial", number, score)
 
-    remaining = max(trials - len(study.trials), 0)
-    study.optimize(objective, n_trials=remaining)
+        _run_trials(dataset, data, data_dir, [(n, t.params) for n, t in asked.items()], train, tell, workers,
+                    backend, address)
     summary = {"strategy": "optuna", "best": study.best_params, "validation_nll": study.best_value,
-               "trials": len(study.trials)}
+               "trials": finished()}
     atomic_write_bytes(out / "best.json", json.dumps(summary, indent=2).encode())
     return summary
 
