@@ -17,6 +17,7 @@ nav:
       - Run the thesis tables: tutorials/thesis-tables.md
       - Push between obstacles: tutorials/obstacles.md
       - On the robot (ROS): tutorials/robot.md
+      - Many episodes at once: tutorials/scale.md
   - Reference:
       - Command line: cli.md
       - Python API: api.md

@@ -28,6 +28,9 @@ from mobipush.experiments import load_suite, run_suite
 from mobipush.experiments.suites import SuiteConfig
 
 ROOT = Path(__file__).resolve().parent.parent
+METRICS = ("success", "accuracy", "time", "path_length_object", "path_length_robot", "stop_reason", "steps",
+           "success_at_0_2", "success_at_0_1")
+"""What an episode's record says about the push (records of older runs lack later bookkeeping fields)."""
 
 
 def timed(suite: SuiteConfig, **options) -> tuple[float, list[dict]]:
@@ -45,8 +48,7 @@ def compare(reference: list[dict], records: list[dict]) -> dict:
     """How records differ from the reference: identical count, success and paired accuracy differences."""
     ref, new = by_key(reference), by_key(records)
     keys = sorted(set(ref) & set(new))
-    strip = lambda r: {k: v for k, v in r.items() if k not in ("runner", "trajectory")}  # noqa: E731
-    identical = sum(strip(ref[k]) == strip(new[k]) for k in keys)
+    identical = sum(all(ref[k][m] == new[k][m] for m in METRICS) for k in keys)
     diff = np.array([new[k]["accuracy"] - ref[k]["accuracy"] for k in keys])
     out = {"episodes": len(keys), "identical": identical,
            "success": [float(np.mean([ref[k]["success"] for k in keys])),
@@ -97,12 +99,11 @@ def main() -> None:
         best = max((r for r in rows if r.get("precision", "episode") == "episode" and r.get("backend", "local")
                     == "local"), key=lambda r: r["episodes_per_s"])
         seconds, records = timed(free, workers=args.workers, batch=best["batch"])
-        committed = json.loads((ROOT / "results" / "free" / "summary.json").read_text())
         from mobipush.experiments.runner import episode_specs, load_records
 
         stored = load_records(ROOT / "results" / "free", episode_specs(free))
         full = {"batch": best["batch"], "seconds": round(seconds, 1), "episodes": len(records),
-                "vs_results_free": compare(stored, records), "summary_complete": committed.get("complete")}
+                "vs_results_free": compare(stored, records)}
         print(f"free suite, {len(records)} episodes, E={best['batch']}: {seconds / 60:.1f} min; identical to "
               f"results/free: {full['vs_results_free']['identical']}/{len(records)}", flush=True)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout
