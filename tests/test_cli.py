@@ -208,6 +208,13 @@ def test_collect_with_controller_policy(tmp_path):
     assert json.loads(proc.stdout.strip().splitlines()[-1])["samples"] > 5
 
 
+def test_bench_refuses_another_suites_folder_before_the_progress_bar(tmp_path):
+    (tmp_path / "suite.json").write_text('{"limits": "sim", "first_seed": 10000}')
+    proc = run_cli("bench", "--suite", "real-profile", "--seeds", "1", "--out", str(tmp_path))
+    assert proc.returncode == 2 and "other settings" in proc.stderr
+    assert proc.stdout == "" and proc.stderr.count("\n") == 1 and not (tmp_path / "episodes").exists()
+
+
 @pytest.mark.parametrize("args,needle,out_name", [
     (("train", "--data", "{empty}", "--out", "{out}"), "manifest.json", "out"),
     (("compare-models", "--data", "{empty}", "--out", "{out}"), "manifest.json", "out"),

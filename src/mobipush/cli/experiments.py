@@ -63,6 +63,10 @@ def bench(
             raise BadInput("--backend ray needs Ray: pip install 'mobipush[ray]'")
     check_device(device)
     out = out or Path("results") / config.name
+    from mobipush.experiments.runner import check_output
+
+    for member, folder in ([(m, out / m.name) for m in config.members] if grouped else [(config, out)]):
+        check_output(member, folder)  # another suite's results there are refused before the progress bar
     run, summarise = (run_group, report_group) if grouped else (run_suite, report_suite)
     with progress_bar(quiet=as_json) as bar:
         task = bar.add_task(f"suite {config.name}", total=None, info="")

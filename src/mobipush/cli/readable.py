@@ -12,33 +12,19 @@ from collections.abc import Callable, Mapping
 Formatter = Callable[[float], str]
 
 
-def metres(v: float) -> str:
-    return f"{v:.3f} m"
+def with_unit(spec: str, unit: str, scale: float = 1.0) -> Formatter:
+    """A formatter writing ``scale * value`` with format ``spec`` and then ``unit``."""
+    return lambda v: f"{scale * v:{spec}} {unit}"
 
 
-def millimetres(v: float) -> str:
-    return f"{v:.1f} mm"
-
-
-def degrees(v: float) -> str:
-    return f"{v:.2f} deg"
-
-
-def seconds(v: float) -> str:
-    return f"{v:.1f} s"
-
-
-def milliseconds(v: float) -> str:
-    return f"{v:.2f} ms"
-
-
-def percent(v: float) -> str:
-    """A fraction in [0, 1] as a percentage."""
-    return f"{100.0 * v:.1f} %"
-
-
-def nats(v: float) -> str:
-    return f"{v:.3f} nats"
+metres = with_unit(".3f", "m")
+millimetres = with_unit(".1f", "mm")
+degrees = with_unit(".2f", "deg")
+seconds = with_unit(".1f", "s")
+milliseconds = with_unit(".2f", "ms")
+percent = with_unit(".1f", "%", 100.0)
+"""A fraction in [0, 1] as a percentage."""
+nats = with_unit(".3f", "nats")
 
 
 def plain(v: float) -> str:
@@ -47,10 +33,10 @@ def plain(v: float) -> str:
 
 KNOWN_UNITS: dict[str, Formatter] = {
     "accuracy": metres, "time": seconds, "path_length_object": metres, "path_length_robot": metres,
-    "goal": lambda v: f"{v:g} m", "coverage": percent, "nll": nats, "best_validation": nats, "validation_nll": nats,
-    "best_success_rate": percent, "success_rate": percent, "mass": lambda v: f"{v:.3g} kg",
-    "friction": plain, "face_length": metres, "sim_dt": lambda v: f"{1e3 * v:g} ms",
-    "control_dt": lambda v: f"{1e3 * v:g} ms",
+    "goal": with_unit("g", "m"), "coverage": percent, "nll": nats, "best_validation": nats, "validation_nll": nats,
+    "best_success_rate": percent, "success_rate": percent, "mass": with_unit(".3g", "kg"),
+    "friction": plain, "face_length": metres, "sim_dt": with_unit("g", "ms", 1e3),
+    "control_dt": with_unit("g", "ms", 1e3),
     "effective_samples": plain, "inference_ms_per_batch": milliseconds, "train_seconds": seconds,
     "best_mean_reward": lambda v: f"{v:.1f}",
 }

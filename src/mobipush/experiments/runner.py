@@ -187,7 +187,12 @@ def _worker_run(task: tuple[SuiteConfig, list[EpisodeSpec], str]) -> list[dict]:
     return run_chunk(suite, chunk, precision, _Worker.cache)
 
 
-def _check_suite_file(suite: SuiteConfig, out: Path) -> None:
+def check_output(suite: SuiteConfig, out: str | Path) -> None:
+    """Refuse an output folder that holds another suite's results (or a corrupt suite.json), before anything is
+    run or written."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"output folder {out} is a file")
     file = out / SUITE_FILE
     if file.is_file():
         try:
@@ -197,7 +202,11 @@ def _check_suite_file(suite: SuiteConfig, out: Path) -> None:
         clash = {k: (previous.get(k), getattr(suite, k)) for k in _PHYSICS_FIELDS if previous.get(k) != getattr(suite, k)}
         if clash:
             raise InputError(f"{out} holds results of a suite with other settings {clash}; use another --out")
-    atomic_write_bytes(file, json.dumps(suite.to_dict(), indent=2).encode())
+
+
+def _check_suite_file(suite: SuiteConfig, out: Path) -> None:
+    check_output(suite, out)
+    atomic_write_bytes(out / SUITE_FILE, json.dumps(suite.to_dict(), indent=2).encode())
 
 
 def _check_controller_settings(suite: SuiteConfig, out: Path, finished: list[EpisodeSpec]) -> None:
