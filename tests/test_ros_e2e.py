@@ -44,10 +44,14 @@ def probe_error(folder: Path) -> str:
 
 def test_ros_sim_pushes_the_box_and_stops_everything(tmp_path):
     out = tmp_path / "data"
-    proc = run_cli("ros-sim", "--goal", "3,0", "--seed", "0", "--out", str(out), "--json", timeout=600)
+    # half real time: the controller keeps its 10 Hz budget on a machine that other jobs load (a CI run once
+    # lost this push in real time while its own step ran slow)
+    proc = run_cli("ros-sim", "--goal", "3,0", "--seed", "0", "--out", str(out), "--rate", "0.5", "--json",
+                   timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     report = json.loads(proc.stdout.splitlines()[-1])
-    assert report["success"] and report["accuracy"] < 0.2, report
+    assert report["success"] and report["accuracy"] < 0.2, (report["stop_reason"], report["accuracy"],
+                                                             report["controller_latency"])
     assert report["controller_latency"]["commands"] > 20
     data = Dataset.open(out)  # the data saver's dataset, as `mobipush train` reads it
     assert data.episodes == [0] and data.num_rows == report["steps"] + 1
