@@ -3,11 +3,11 @@ default shown, and ``mobipush --help`` lists each command once under its group."
 
 import re
 
-import click
 import pytest
-from click.testing import CliRunner
+from typer.core import TyperOption
+from typer.testing import CliRunner
 
-from mobipush.cli import click_command
+from mobipush.cli import app, click_command
 from mobipush.cli.app import COMMAND_GROUPS
 
 ROOT = click_command()
@@ -15,7 +15,7 @@ COMMANDS = sorted(ROOT.commands)
 
 
 def render(args, width: int) -> str:
-    result = CliRunner().invoke(ROOT, [*args, "--help"], terminal_width=width, env={"COLUMNS": str(width)})
+    result = CliRunner().invoke(app, [*args, "--help"], env={"COLUMNS": str(width)}, terminal_width=width)
     assert result.exit_code == 0, result.output
     return result.output
 
@@ -25,14 +25,17 @@ def render(args, width: int) -> str:
 def test_command_help_has_no_placeholders_or_truncation(name, width):
     text = render([name], width)
     assert "<bool>" not in text and "…" not in text
+    assert max(len(line) for line in text.splitlines()) <= width  # wrapped to the terminal, not cut
     assert not re.search(r"\s[.,;](\s|$)", text.replace("\n", " ")), "a space before a punctuation mark (eaten markup?)"
     assert "--no-" not in text or name == "bench", "flags are single switches (bench has --no-figures)"
     assert "[default: no-" not in text and "[default: False]" not in text
-    flat = " ".join(text.split())
-    for param in ROOT.commands[name].params:
-        if isinstance(param, click.Option) and not param.is_flag and param.default not in (None, "", ()):
+    flat = " ".join(text.split()).replace("- ", "-")
+    options = [p for p in ROOT.commands[name].params if isinstance(p, TyperOption) and not p.is_flag]
+    assert options or name == "inspect-data"  # the check below must see the options
+    for param in options:
+        if param.default not in (None, "", ()):
             shown = str(param.default)
-            assert f"[default: {shown}]" in flat.replace("- ", "-"), f"--{param.name}: default {shown!r} not shown"
+            assert f"[default: {shown}]" in flat, f"--{param.name}: default {shown!r} not shown"
 
 
 def test_main_help_groups_every_command_once():

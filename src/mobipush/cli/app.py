@@ -3,11 +3,13 @@ terminal width (no boxes that cut defaults off)."""
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
-import click
 import typer
 from typer.core import TyperGroup
+
+if TYPE_CHECKING:  # Typer carries its own copy of click; these are its classes
+    from typer._click import Context, HelpFormatter
 
 COMMAND_GROUPS: dict[str, str] = {
     "run": "Run a push",
@@ -22,10 +24,10 @@ COMMAND_GROUPS: dict[str, str] = {
 class GroupedCommands(TyperGroup):
     """Lists the commands under the headings of :data:`COMMAND_GROUPS`, each with its whole one-line summary."""
 
-    def list_commands(self, ctx: click.Context) -> list[str]:
+    def list_commands(self, ctx: Context) -> list[str]:
         return list(self.commands)  # in the order the modules register them, not alphabetical
 
-    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+    def format_commands(self, ctx: Context, formatter: HelpFormatter) -> None:
         grouped: dict[str, list[tuple[str, str]]] = {key: [] for key in COMMAND_GROUPS}
         for name in self.list_commands(ctx):
             cmd = self.get_command(ctx, name)
