@@ -68,3 +68,11 @@ def test_push_on_the_gpu_matches_the_cpu_closely():
     gpu = json.loads(run_cli("push", "--goal", "3,0", "--samples", "256", "--device", "cuda",
                              "--json").stdout.splitlines()[-1])
     assert gpu["success"] and abs(gpu["accuracy"] - cpu["accuracy"]) < 0.1
+
+
+def test_corridor_episodes_batch_with_their_own_planners(tmp_path):
+    """Between obstacles each batched episode keeps its own corridor planner (a sibling): same records."""
+    suite = SuiteConfig(name="corridor", scene="clutter-turn", controllers=("mppi",), seeds=2, samples=64)
+    alone = keyed(run_suite(suite, tmp_path / "alone"))
+    together = keyed(run_suite(suite, tmp_path / "together", batch=2))
+    assert together == alone and all(r["success"] for r in alone.values())
