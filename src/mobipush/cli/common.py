@@ -90,3 +90,27 @@ def check_device(device: str) -> str:
     if index >= torch.cuda.device_count():
         raise BadInput(f"--device {device}: this machine has {torch.cuda.device_count()} CUDA device(s)")
     return device
+
+
+def check_episode_options(seed: int, samples: int | None) -> None:
+    """BadInput for a negative ``--seed`` or a ``--samples`` below 1."""
+    if seed < 0:
+        raise BadInput(f"--seed={seed} must be >= 0")
+    if samples is not None and samples < 1:
+        raise BadInput(f"--samples={samples} must be >= 1")
+
+
+def pushing_registry(controller: str):
+    """The controller registry, once ``controller`` is known to be one of its pushing controllers."""
+    from mobipush.registry import default_registry
+
+    registry = default_registry()
+    if controller not in registry.names(pushing=True):
+        raise BadInput(f"--controller {controller!r}: choose one of {', '.join(registry.names(pushing=True))}")
+    return registry
+
+
+def check_folder_of(option: str, path) -> None:
+    """BadInput when the folder ``path`` (a file to write, or None) would go into does not exist."""
+    if path is not None and not path.parent.is_dir():
+        raise BadInput(f"{option} {path}: folder {path.parent} does not exist")

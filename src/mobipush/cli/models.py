@@ -8,7 +8,15 @@ from typing import Annotated
 import typer
 
 from mobipush.cli.app import command
-from mobipush.cli.common import Interrupted, check_positive, emit_json, on_interrupt, progress_bar, report
+from mobipush.cli.common import (
+    Interrupted,
+    check_folder_of,
+    check_positive,
+    emit_json,
+    on_interrupt,
+    progress_bar,
+    report,
+)
 from mobipush.cli.readable import summary_lines
 from mobipush.errors import BadInput
 
@@ -77,8 +85,7 @@ def evaluate_model_command(
     from mobipush.models.workflow import evaluate_model, load_model
 
     check_positive(horizon=horizon)
-    if plot is not None and not plot.parent.is_dir():
-        raise BadInput(f"--plot {plot}: folder {plot.parent} does not exist")
+    check_folder_of("--plot", plot)
     _open_dataset(data)
     loaded = load_model(model)
     result = evaluate_model(loaded, data, horizon)

@@ -10,7 +10,7 @@ from typing import Annotated
 import typer
 
 from mobipush.cli.app import command
-from mobipush.cli.common import OBJECT_HELP, on_interrupt, parse_xy, report
+from mobipush.cli.common import OBJECT_HELP, check_episode_options, on_interrupt, parse_xy, pushing_registry, report
 from mobipush.cli.run import GOAL_HELP
 from mobipush.errors import BadInput
 
@@ -45,10 +45,7 @@ def ros_sim(
     from mobipush.robot import limit_profile
 
     xy = parse_xy(goal)
-    if seed < 0:
-        raise BadInput(f"--seed={seed} must be >= 0")
-    if samples < 1:
-        raise BadInput(f"--samples={samples} must be >= 1")
+    check_episode_options(seed, samples)
     if timeout is not None and not (math.isfinite(timeout) and 1.0 <= timeout <= 3600.0):
         raise BadInput(f"--timeout={timeout} must be in [1, 3600] s")
     if profile not in ("sim", "real"):
@@ -59,11 +56,7 @@ def ros_sim(
         raise BadInput(f"--corridor-from {corridor_from!r}: choose scan or map")
     default_timeout = (OBSTACLE_PROTOCOL if scene is not None else EpisodeProtocol()).timeout
     check_goal_reach(xy, limit_profile(profile).v_max, timeout or default_timeout)
-    from mobipush.registry import default_registry
-
-    registry = default_registry()
-    if controller not in registry.names(pushing=True):
-        raise BadInput(f"--controller {controller!r}: choose one of {', '.join(registry.names(pushing=True))}")
+    pushing_registry(controller)
     if scene is not None:
         from mobipush.planning import plan_corridor, scene_costmap
         from mobipush.scenes import load_scene

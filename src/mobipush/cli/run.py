@@ -9,7 +9,16 @@ from typing import Annotated
 import typer
 
 from mobipush.cli.app import command
-from mobipush.cli.common import OBJECT_HELP, check_device, emit_json, parse_xy, report
+from mobipush.cli.common import (
+    OBJECT_HELP,
+    check_device,
+    check_episode_options,
+    check_folder_of,
+    emit_json,
+    parse_xy,
+    pushing_registry,
+    report,
+)
 from mobipush.cli.readable import summary_lines
 from mobipush.errors import BadInput
 
@@ -24,8 +33,7 @@ def _check_video_path(video: Path | None) -> None:
 
     if video.suffix.lower() not in VIDEO_SUFFIXES:
         raise BadInput(f"--video {video}: the name must end in {' or '.join(VIDEO_SUFFIXES)}")
-    if not video.parent.is_dir():
-        raise BadInput(f"--video {video}: folder {video.parent} does not exist")
+    check_folder_of("--video", video)
 
 
 @command("demo", "run")
@@ -43,10 +51,7 @@ def demo(
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
 ) -> None:
     """The main job: MPPI pushes the thesis box to the six goals of Figure 4.6."""
-    if seed < 0:
-        raise BadInput(f"--seed={seed} must be >= 0")
-    if samples is not None and samples < 1:
-        raise BadInput(f"--samples={samples} must be >= 1")
+    check_episode_options(seed, samples)
     check_device(device)
     if scripted:
         from mobipush.demo import run_scripted_demo
@@ -103,20 +108,15 @@ def push(
     """Run one pushing episode under the protocol of design.md section 2."""
     from mobipush.core import EpisodeProtocol, check_goal_reach
     from mobipush.experiments import run_episode
-    from mobipush.registry import ControllerRequest, default_registry
+    from mobipush.registry import ControllerRequest
     from mobipush.world import Scenario
 
     xy = parse_xy(goal)
-    if seed < 0:
-        raise BadInput(f"--seed={seed} must be >= 0")
-    if samples is not None and samples < 1:
-        raise BadInput(f"--samples={samples} must be >= 1")
+    check_episode_options(seed, samples)
     if not 1 <= live_port <= 65535:
         raise BadInput(f"--live-port={live_port} must be in 1..65535")
-    if mcap is not None and not mcap.parent.is_dir():
-        raise BadInput(f"--mcap {mcap}: folder {mcap.parent} does not exist")
-    if plot is not None and not plot.parent.is_dir():
-        raise BadInput(f"--plot {plot}: folder {plot.parent} does not exist")
+    check_folder_of("--mcap", mcap)
+    check_folder_of("--plot", plot)
     _check_video_path(video)
     check_device(device)
     protocol = costmap = corridor = None
@@ -131,9 +131,7 @@ def push(
         corridor = plan_corridor(costmap, (0.0, 0.0), xy)  # refuses a goal off the map, in an obstacle, unreachable
     scenario = Scenario(obj=obj, limits=limits, obstacles=obstacles)
     check_goal_reach(xy, scenario.limit_profile.v_max, (protocol or EpisodeProtocol()).timeout)
-    registry = default_registry()
-    if controller not in registry.names(pushing=True):
-        raise BadInput(f"--controller {controller!r}: choose one of {', '.join(registry.names(pushing=True))}")
+    registry = pushing_registry(controller)
     request = ControllerRequest(limits=limits, obj=obj, seed=seed, model=model, samples=samples, policy=policy,
                                 scene=scene, device=device)
     ctrl = registry.build(controller, request)
@@ -229,10 +227,8 @@ def plan(
         raise BadInput(f"--goal: scene {scene_spec.name!r} has no goals; give one")
     if not (math.isfinite(resolution) and 0.005 <= resolution <= 0.5):
         raise BadInput(f"--resolution={resolution} must be in [0.005, 0.5] m")
-    if seed < 0:
-        raise BadInput(f"--seed={seed} must be >= 0")
-    if not plot.parent.is_dir():
-        raise BadInput(f"--plot {plot}: folder {plot.parent} does not exist")
+    check_episode_options(seed, None)
+    check_folder_of("--plot", plot)
     grid = scene_grid(scene_spec.bounds, resolution)
     scan_points = unknown = None
     started = time.perf_counter()

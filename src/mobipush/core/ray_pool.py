@@ -4,7 +4,7 @@ back in completion order. Ray is imported only here, and only when asked for."""
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
@@ -38,6 +38,25 @@ def ray_session(workers: int, address: str | None = None) -> Iterator[Any]:
             ray.shutdown()
 
 
+def ray_stream(ray, submit: Callable[[int, Any], Any], items: Sequence[Any], slots: int,
+               on_result: Callable[[Any, Any], None]) -> None:
+    """Keep ``slots`` Ray calls in flight: ``submit(slot, item)`` starts one (a task, or a call on the actor of
+    that slot) and returns its object ref; ``on_result(item, result)`` runs here as each finishes, and the slot
+    it frees takes the next item."""
+    queue = list(items)
+    pending: dict[Any, tuple[int, Any]] = {}
+    for slot in range(min(max(int(slots), 1), len(queue))):
+        item = queue.pop(0)
+        pending[submit(slot, item)] = (slot, item)
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1)
+        slot, item = pending.pop(ready[0])
+        on_result(item, ray.get(ready[0]))
+        if queue:
+            following = queue.pop(0)
+            pending[submit(slot, following)] = (slot, following)
+
+
 def ray_task_map(fn: Callable[[Any], Any], items: Iterable[Any], workers: int,
                  on_result: Callable[[Any, Any], None], address: str | None = None) -> None:
     """``fn(item)`` for every item as Ray tasks (one CPU each, at most ``workers`` in flight);
@@ -47,12 +66,4 @@ def ray_task_map(fn: Callable[[Any], Any], items: Iterable[Any], workers: int,
         return
     with ray_session(workers, address) as ray:
         task = ray.remote(num_cpus=1)(fn)
-        queue = list(enumerate(items))
-        pending = {}
-        while queue or pending:
-            while queue and len(pending) < max(int(workers), 1):
-                index, item = queue.pop(0)
-                pending[task.remote(item)] = index
-            ready, _ = ray.wait(list(pending), num_returns=1)
-            index = pending.pop(ready[0])
-            on_result(items[index], ray.get(ready[0]))
+        ray_stream(ray, lambda _slot, item: task.remote(item), items, workers, on_result)

@@ -64,16 +64,15 @@ def run_batch(jobs: Sequence[BatchJob], precision: str = "episode") -> list[Epis
     for i, job in enumerate(jobs):
         if isinstance(job.controller, PushingMPPI):
             groups.setdefault(id(job.controller.model), []).append(i)
-    planners = [(members, BatchedPlanner([jobs[i].controller for i in members], precision))
-                for members in groups.values()]
-    planned = {i for members, _ in planners for i in members}
+    planners = [({i: n for n, i in enumerate(members)}, members,
+                 BatchedPlanner([jobs[i].controller for i in members], precision)) for members in groups.values()]
+    planned = {i for _, members, _ in planners for i in members}
     while True:
         active = [i for i, loop in enumerate(loops) if loop.pushing]
         if not active:
             break
         commands = {}
-        for members, planner in planners:
-            slot = {i: n for n, i in enumerate(members)}
+        for slot, members, planner in planners:
             requests = [(slot[i], loops[i].state, loops[i].goal) for i in active if i in slot]
             if requests:
                 for n, command in planner.act(requests).items():

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
-from mobipush.core.ray_pool import ray_session
+from mobipush.core.ray_pool import ray_session, ray_stream
 from mobipush.experiments.suites import SuiteConfig
 
 
@@ -27,10 +27,10 @@ class SuiteWorker:
         self.suite = suite
         self.cache = ControllerCache(suite, device=device)
 
-    def run(self, index: int, chunk: list, precision: str) -> tuple[int, list[dict]]:
+    def run(self, chunk: list, precision: str) -> list[dict]:
         from mobipush.experiments.runner import run_chunk
 
-        return index, run_chunk(self.suite, chunk, precision, self.cache)
+        return run_chunk(self.suite, chunk, precision, self.cache)
 
 
 def ray_map(suite: SuiteConfig, chunks: Sequence[list], precision: str, workers: int,
@@ -41,17 +41,4 @@ def ray_map(suite: SuiteConfig, chunks: Sequence[list], precision: str, workers:
     with ray_session(workers, address) as ray:
         actor_class = ray.remote(num_cpus=1)(SuiteWorker)
         actors = [actor_class.remote(suite, device) for _ in range(max(1, min(workers, len(chunks))))]
-        pending = {}
-        queue = list(enumerate(chunks))
-        for actor in actors:
-            if queue:
-                index, chunk = queue.pop(0)
-                pending[actor.run.remote(index, chunk, precision)] = actor
-        while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
-            actor = pending.pop(ready[0])
-            index, records = ray.get(ready[0])
-            on_result(chunks[index], records)
-            if queue:
-                index, chunk = queue.pop(0)
-                pending[actor.run.remote(index, chunk, precision)] = actor
+        ray_stream(ray, lambda slot, chunk: actors[slot].run.remote(chunk, precision), chunks, len(actors), on_result)
