@@ -18,7 +18,7 @@ import hashlib
 import inspect
 import json
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from importlib.metadata import entry_points
 from pathlib import Path
 
@@ -148,7 +148,11 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
     overrides = {"seed": request.seed, "device": request.device}
     if request.samples is not None:
         overrides["samples"] = request.samples
-    return MPPIConfig(**overrides), PushingConfig(limits=request.limits)
+    known = {f.name for f in fields(PushingConfig)} - {"limits", "weights"}
+    unknown = sorted(set(request.options) - known)
+    if unknown:
+        raise ControllerError(f"mppi options {unknown} unknown; known: {', '.join(sorted(known))}")
+    return MPPIConfig(**overrides), PushingConfig(limits=request.limits, **request.options)
 
 
 def _planner(request: ControllerRequest, pushing: PushingConfig | None = None) -> CorridorPlanner | None:

@@ -103,11 +103,16 @@ def push(
     live_port: Annotated[int, typer.Option(help="Port of the live view's WebSocket server.")] = 8765,
     mcap: Annotated[Path | None, typer.Option(metavar="FILE.mcap", help="Record the live view's scene into this "
                                                                         "MCAP file.")] = None,
+    fault: Annotated[list[str] | None, typer.Option(metavar="KEY=VALUE", help="A fault of a real lab (repeatable): "
+                                                    "pose_noise=POS_M,ANGLE_DEG, dropout=RATE,MAX_BURST_S, "
+                                                    "latency=S, friction_patch=FACTOR, mass=FACTOR, "
+                                                    "friction=FACTOR, shove=N_S.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
 ) -> None:
     """Run one pushing episode under the protocol of design.md section 2."""
     from mobipush.core import EpisodeProtocol, check_goal_reach
     from mobipush.experiments import run_episode
+    from mobipush.faults import FaultConfig
     from mobipush.registry import ControllerRequest
     from mobipush.world import Scenario
 
@@ -129,7 +134,9 @@ def push(
         obstacles, protocol = scene_spec.obstacles, EpisodeProtocol(timeout=scene_spec.timeout)
         costmap = scene_costmap(scene_spec)
         corridor = plan_corridor(costmap, (0.0, 0.0), xy)  # refuses a goal off the map, in an obstacle, unreachable
-    scenario = Scenario(obj=obj, limits=limits, obstacles=obstacles)
+    faults = FaultConfig.parse(fault or [])
+    scenario = Scenario(obj=obj, limits=limits, obstacles=obstacles, faults=faults if faults.active else None)
+    _ = scenario.physical_spec  # a mass or friction factor that leaves the object's range is refused here
     check_goal_reach(xy, scenario.limit_profile.v_max, (protocol or EpisodeProtocol()).timeout)
     registry = pushing_registry(controller)
     request = ControllerRequest(limits=limits, obj=obj, seed=seed, model=model, samples=samples, policy=policy,
@@ -164,7 +171,10 @@ def push(
         from mobipush.experiments.video import Clip, save_video
 
         save_video([Clip(result, plans.plans, corridor.guide if corridor is not None else None)], scenario, video)
-    report(result.metrics(), as_json)
+    metrics = result.metrics()
+    if faults.active:
+        metrics["faults"] = faults.to_dict() if as_json else faults.label()
+    report(metrics, as_json)
 
 
 def _all(observers: list):

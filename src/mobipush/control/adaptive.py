@@ -36,7 +36,6 @@ Choices of ours, where the thesis leaves things open (README, "The baselines"):
 from __future__ import annotations
 
 import math
-import warnings
 from collections import deque
 from dataclasses import asdict, dataclass, field
 
@@ -44,7 +43,7 @@ import numpy as np
 from scipy.optimize import brentq
 from scipy.special import i0e, i1e
 
-from mobipush.control.inputs import BAD_STATE, checked_goal, state_arrays
+from mobipush.control.inputs import SafetyGate, checked_goal
 from mobipush.core.protocols import Diagnostics
 from mobipush.errors import InputError
 from mobipush.geometry import wrap_angle
@@ -233,6 +232,7 @@ class AdaptivePushing:
         self._angles: deque[float] = deque(maxlen=self.config.memory)
         self.mu, self.kappa = von_mises_map(np.zeros(0), self.config.prior)
         self.diagnostics = Diagnostics()
+        self._gate = SafetyGate("AdaptivePushing")
         self.reset()
 
     @property
@@ -246,6 +246,7 @@ class AdaptivePushing:
         self._previous: tuple[np.ndarray, float] | None = None  # object xy, alpha at that time
         self._gammas: deque[float] = deque(maxlen=self.config.gamma_window)
         self.diagnostics.clear()
+        self._gate.reset()
         if seed is not None:
             self.forget()
 
@@ -294,15 +295,12 @@ class AdaptivePushing:
     def act(self, state, goal) -> np.ndarray:
         """The command ``[v, omega]`` for ``state`` (a PushState) and goal ``(x, y)``, inside the limits.
 
-        A NaN or malformed state gives a zero command and a warning.
+        A NaN, malformed or stale state gives a zero command and a warning (:class:`SafetyGate`).
         """
         goal = checked_goal(goal)
-        arrays = state_arrays(state)
+        arrays = self._gate.check(state, self.diagnostics)
         if arrays is None:
-            self.reset()
-            self.diagnostics.warning = BAD_STATE
-            warnings.warn(f"AdaptivePushing: {self.last_warning}; commanding zero velocity", RuntimeWarning,
-                          stacklevel=2)
+            self._previous = None  # the next usable state starts the direction errors afresh
             return np.zeros(2)
         robot, obj = arrays
         gamma = self._learn(goal, obj[0:2])

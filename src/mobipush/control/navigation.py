@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from mobipush.control.inputs import BAD_STATE, checked_goal, state_arrays
+from mobipush.control.inputs import SafetyGate, checked_goal
 from mobipush.control.mppi import MPPI, MPPIConfig
 from mobipush.core.protocols import Diagnostics
 from mobipush.core.state import CONTROL_PERIOD, PushState
@@ -107,16 +107,17 @@ class NavigationController:
         self.costs = RobotNavigation((0.0, 0.0))
         self.engine = self.costs.controller(config, self.limits)
         self.diagnostics = Diagnostics()
+        self._gate = SafetyGate("NavigationController")
 
     def reset(self, seed: int | None = None) -> None:
         self.engine.reset(seed)
         self.diagnostics.clear()
+        self._gate.reset()
 
     def act(self, state: PushState, goal) -> np.ndarray:
         goal = checked_goal(goal)
-        arrays = state_arrays(state)
+        arrays = self._gate.check(state, self.diagnostics)
         if arrays is None:
-            self.diagnostics.warning = BAD_STATE
             return np.zeros(2)
         robot = arrays[0]
         self.costs.goal = goal

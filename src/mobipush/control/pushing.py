@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import time
-import warnings
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -19,13 +18,17 @@ import numpy as np
 import torch
 
 from mobipush.control.corridor_planner import CorridorPlanner
-from mobipush.control.inputs import BAD_STATE, checked_goal, state_arrays
+from mobipush.control.inputs import SafetyGate, checked_goal, state_age
 from mobipush.control.mppi import MPPI, MPPIConfig
 from mobipush.control.push_cost import PushCost, PushCostWeights
 from mobipush.control.push_dynamics import PushRollout, rollout_state
 from mobipush.core.protocols import Diagnostics
+from mobipush.core.state import CONTROL_PERIOD
 from mobipush.errors import InputError
 from mobipush.robot import LimitProfile, limit_profile
+
+MAX_COMPENSATED_PERIODS = 20
+"""Longest age a plan compensates (:attr:`PushingConfig.compensate_age`), in control periods (2 s)."""
 
 DEFAULT_SAMPLES = MPPIConfig.samples
 """K of the default controller (README, "Tuning the controller": more samples did not help here)."""
@@ -44,7 +47,8 @@ class PushingConfig:
     Args:
         weights: C1..C8 of eq 4.9-4.15.
         limits: ``"sim"``, ``"real"`` or a :class:`LimitProfile`: the command bounds.
-        stale_timeout: a state whose time has not advanced for this long (wall clock) is stale [s].
+        stale_timeout: a state older than this (its ``age``), or whose time has not advanced for this long
+            (wall clock), is stale [s].
         matmul_dtype: precision of the rollout's matmuls (``auto`` picks bfloat16 on CPUs that have it).
         nominal_command: ``(v, omega)`` that fills the command sequence at a reset and after each shift:
             a brisk straight push, so a fresh plan starts by pushing rather than standing still.
@@ -55,6 +59,10 @@ class PushingConfig:
             come less than ``stall_progress`` [m] closer over the last ``stall_window`` [s] of state time:
             it is then nudging a box that passes the goal to the side, which gains millimetres per second.
             0 turns the rule off. The stop holds until :meth:`PushingMPPI.reset` or a new goal.
+        compensate_age: plan from the state predicted for the moment the command acts: the state's ``age``
+            (latency, a dropout) plus ``command_delay``, rolled forward with the model under the commands
+            already sent (whole control periods, rounded). Off: plan from the state as it is.
+        command_delay: the robot's known actuation delay [s] (0: none known).
     """
 
     weights: PushCostWeights = field(default_factory=PushCostWeights)
@@ -66,11 +74,13 @@ class PushingConfig:
     stall_radius: float = 0.4
     stall_window: float = 1.5
     stall_progress: float = 0.03
+    compensate_age: bool = True
+    command_delay: float = 0.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.stale_timeout) and self.stale_timeout > 0):
             raise InputError(f"stale_timeout={self.stale_timeout} must be positive")
-        for name in ("arrival_radius", "stall_radius", "stall_progress"):
+        for name in ("arrival_radius", "stall_radius", "stall_progress", "command_delay"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise InputError(f"{name}={value} must be >= 0")
@@ -117,6 +127,8 @@ class PushingMPPI:
         self._goal = np.full(2, np.nan)
         self._progress = _ProgressWatch(self.pushing.stall_radius, self.pushing.stall_window,
                                         self.pushing.stall_progress)
+        self._gate = SafetyGate("PushingMPPI", self.pushing.stale_timeout)
+        self._sent: deque[np.ndarray] = deque(maxlen=MAX_COMPENSATED_PERIODS)
 
     @classmethod
     def thesis(cls, model, pushing: PushingConfig | None = None, **overrides) -> PushingMPPI:
@@ -142,21 +154,25 @@ class PushingMPPI:
         self._last_change = self._clock()
         self.diagnostics.clear()
         self._progress.clear()
+        self._gate.reset()
+        self._sent.clear()
         if self.planner is not None:
             self.planner.clear()
 
-    def _stop(self, reason: str) -> np.ndarray:
-        self.diagnostics.warning = reason
-        self.diagnostics.done = False
-        warnings.warn(f"PushingMPPI: {reason}; commanding zero velocity", RuntimeWarning, stacklevel=3)
+    def _stop(self, kind: str, reason: str) -> np.ndarray:
         self.engine.reset()
-        return np.zeros(2)
+        return self._sending(self._gate.stop(kind, reason, self.diagnostics))
+
+    def _sending(self, command: np.ndarray) -> np.ndarray:
+        """Remember a command as sent (for :meth:`predicted_start`) and return it."""
+        self._sent.append(np.asarray(command, dtype=float).copy())
+        return command
 
     def act(self, state, goal) -> np.ndarray:
         """The command ``[v, omega]`` for ``state`` (a PushState) and goal ``(x, y)``, inside the limits.
 
-        A NaN state or a stale one (its ``time`` has not advanced for ``stale_timeout`` seconds) gives a zero
-        command and a warning instead of an exception.
+        A NaN state or a stale one (older than ``stale_timeout``, or its ``time`` has not advanced for that long)
+        gives a zero command and a warning instead of an exception.
         """
         command, start = self.prepare(state, goal)
         if command is not None:
@@ -168,17 +184,20 @@ class PushingMPPI:
         a stall), else ``(None, start)`` with the rollout start ``(14,)`` to plan from, the cost set to the goal
         (or the corridor). :meth:`finish` turns the plan's first command into the answer."""
         goal = checked_goal(goal)
-        arrays = state_arrays(state)
+        arrays = self._gate.check(state, self.diagnostics)
         if arrays is None:
-            return self._stop(BAD_STATE), None
+            self.engine.reset()
+            return self._sending(np.zeros(2)), None
         robot, obj = arrays
         now = self._clock()
         if self._last_time is not None and state.time <= self._last_time:
             if now - self._last_change > self.pushing.stale_timeout:
-                return self._stop(f"state is stale (time {state.time} s has not advanced for "
+                return self._stop("stale", f"state is stale (time {state.time} s has not advanced for "
                                   f"{now - self._last_change:.2f} s)"), None
         else:
             self._last_time, self._last_change = float(state.time), now
+        start = self.predicted_start(robot, obj, state_age(state))
+        obj = start[5:11]
         if not np.array_equal(goal, self._goal):
             self._progress.clear()
             self._goal = goal.copy()
@@ -192,13 +211,32 @@ class PushingMPPI:
         if distance < self.pushing.arrival_radius or self._progress.stalled(float(state.time), distance):
             self.engine.reset()
             self.diagnostics.done = True
-            return np.zeros(2), None
+            return self._sending(np.zeros(2)), None
         self.diagnostics.done = False
-        return None, rollout_state(robot, obj)
+        return None, start
 
     def finish(self, command: np.ndarray) -> np.ndarray:
         """The plan's first command, clipped to the limits (the second half of :meth:`act`)."""
-        return self.limits.clip_command(command)
+        return self._sending(self.limits.clip_command(command))
+
+    def predicted_start(self, robot: np.ndarray, obj: np.ndarray, age: float) -> np.ndarray:
+        """The rollout start ``(14,)`` to plan from: the state's robot ``(5,)`` and object ``(6,)``, rolled forward
+        over ``age + command_delay`` (whole periods) with the model and the commands sent in that time (zero
+        before the first), when ``compensate_age`` is on; the state itself otherwise."""
+        start = rollout_state(robot, obj)
+        periods = int(round((age + self.pushing.command_delay) / CONTROL_PERIOD))
+        if not self.pushing.compensate_age or periods <= 0:
+            return start
+        periods = min(periods, MAX_COMPENSATED_PERIODS)
+        sent = list(self._sent)[-periods:]
+        commands = [np.zeros(2)] * (periods - len(sent)) + sent
+        x0 = self.engine.checked_state(start)
+        actions = torch.as_tensor(np.array(commands), dtype=x0.dtype, device=x0.device).unsqueeze(0)
+        with torch.inference_mode():
+            end = self.rollout.rollout(x0, actions)[0, -1].cpu().numpy().astype(float)
+        if not np.all(np.isfinite(end)):
+            return start
+        return rollout_state(end[0:5], end[5:11])
 
     def planned_path(self) -> np.ndarray | None:
         """The plan of the last :meth:`act`: ``(T, 4)`` robot ``x, y`` and object ``x, y`` in W along the

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from mobipush.control.inputs import BAD_STATE, state_arrays
+from mobipush.control.inputs import SafetyGate
 from mobipush.core.protocols import Diagnostics
 from mobipush.core.state import CONTROL_PERIOD, PushState
 from mobipush.errors import InputError
@@ -32,6 +32,7 @@ class SmoothRandomController:
         self.decay = math.exp(-CONTROL_PERIOD / correlation_time)
         self.forward_bias = forward_bias
         self.diagnostics = Diagnostics()
+        self._gate = SafetyGate("SmoothRandomController")
         self.reset(seed)
 
     def reset(self, seed: int | None = None) -> None:
@@ -39,12 +40,12 @@ class SmoothRandomController:
             self._rng = np.random.default_rng(seed)
         self._z = self._rng.normal(size=2)
         self.diagnostics.clear()
+        self._gate.reset()
 
     def act(self, state: PushState, goal) -> np.ndarray:
         """The next random command; zero (and ``diagnostics.warning``) for a NaN, inf or malformed state, as the
         Controller contract asks (the noise does not advance then, so collected data stay as they were)."""
-        if state_arrays(state) is None:
-            self.diagnostics.warning = BAD_STATE
+        if self._gate.check(state, self.diagnostics) is None:
             return np.zeros(2)
         self.diagnostics.warning = None
         self._z = self.decay * self._z + math.sqrt(1 - self.decay**2) * self._rng.normal(size=2)

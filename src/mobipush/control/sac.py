@@ -10,12 +10,11 @@ from __future__ import annotations
 
 import json
 import math
-import warnings
 from pathlib import Path
 
 import numpy as np
 
-from mobipush.control.inputs import BAD_STATE, checked_goal, state_arrays
+from mobipush.control.inputs import SafetyGate, checked_goal
 from mobipush.core.protocols import Diagnostics
 from mobipush.core.state import CONTROL_PERIOD
 from mobipush.errors import InputError
@@ -80,6 +79,7 @@ class SACPushing:
         self._command = np.zeros(2)
         self._start_distance: float | None = None
         self.diagnostics = Diagnostics()
+        self._gate = SafetyGate("SACPushing")
 
     @property
     def last_warning(self) -> str | None:
@@ -92,17 +92,16 @@ class SACPushing:
         self._command = np.zeros(2)
         self._start_distance = None
         self.diagnostics.clear()
+        self._gate.reset()
 
     def act(self, state, goal) -> np.ndarray:
         """The command ``[v, omega]`` for ``state`` and goal ``(x, y)``, inside the limits.
 
-        A NaN or malformed state gives a zero command and a warning.
+        A NaN, malformed or stale state gives a zero command and a warning (:class:`SafetyGate`).
         """
         goal = checked_goal(goal)
-        arrays = state_arrays(state)
+        arrays = self._gate.check(state, self.diagnostics)
         if arrays is None:
-            self.diagnostics.warning = BAD_STATE
-            warnings.warn(f"SACPushing: {self.last_warning}; commanding zero velocity", RuntimeWarning, stacklevel=2)
             self._command = np.zeros(2)
             return self._command.copy()
         robot, obj = arrays

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -183,6 +184,16 @@ StepObserver = Callable[[PushState, np.ndarray, PushState], None]
 """Called as ``observer(state, command, next_state)`` after every period of the push (not of the rest)."""
 
 
+class Sensor(Protocol):
+    """What stands between the true state and the controller (:class:`mobipush.faults.SensorChannel`: noise,
+    dropouts, latency): ``start`` with the first true state, then ``observe`` every period's; each returns the
+    state the controller is handed."""
+
+    def start(self, state: PushState) -> PushState: ...
+
+    def observe(self, state: PushState) -> PushState: ...
+
+
 def checked_goal(goal) -> np.ndarray:
     """The goal as a float array ``(2,)``; InputError when it is not two finite numbers."""
     arr = np.asarray(goal, dtype=float)
@@ -219,7 +230,8 @@ def check_goal_reach(goal, v_max: float, timeout: float, start=(0.0, 0.0)) -> np
 
 
 def run_episode(plant: Plant, controller: Controller, goal, protocol: EpisodeProtocol | None = None,
-                observer: StepObserver | None = None, seed: int = 0, name: str = "controller") -> EpisodeResult:
+                observer: StepObserver | None = None, seed: int = 0, name: str = "controller",
+                sensor: Sensor | None = None) -> EpisodeResult:
     """Run one episode on a plant that has just been reset, from its current state.
 
     The controller is not reset here (the caller decides how: ``reset(seed)`` for a reproducible episode).
@@ -231,10 +243,12 @@ def run_episode(plant: Plant, controller: Controller, goal, protocol: EpisodePro
         protocol: the stop rule (default: design.md section 2).
         observer: sees every ``(state, command, next_state)`` of the push.
         seed, name: recorded in the result.
+        sensor: what the controller sees instead of the true state (:mod:`mobipush.faults`); the stop rule
+            and the record keep the true states.
     """
-    loop = EpisodeLoop(plant, goal, protocol, observer, seed, name)
+    loop = EpisodeLoop(plant, goal, protocol, observer, seed, name, sensor)
     while loop.pushing:
-        command = controller.act(loop.state, loop.goal)
+        command = controller.act(loop.observed, loop.goal)
         if loop.protocol.stop_when_done and controller.diagnostics.done:
             loop.end("done")
             break
@@ -246,18 +260,22 @@ class EpisodeLoop:
     """One episode of :func:`run_episode`, period by period, for a caller that computes the commands itself
     (:mod:`mobipush.experiments.batched` steps many episodes in lockstep and plans for them together).
 
-    ``state`` is what the controller acts on next; :meth:`advance` applies a command for one period and applies
-    the stop rule; once ``pushing`` is False, :meth:`finish` lets the object come to rest and scores the episode.
+    ``state`` is the true state after the last period and ``observed`` what the controller acts on next (the same
+    state without a ``sensor``); :meth:`advance` applies a command for one period and applies the stop rule; once
+    ``pushing`` is False, :meth:`finish` lets the object come to rest and scores the episode.
     """
 
     def __init__(self, plant: Plant, goal, protocol: EpisodeProtocol | None = None,
-                 observer: StepObserver | None = None, seed: int = 0, name: str = "controller"):
+                 observer: StepObserver | None = None, seed: int = 0, name: str = "controller",
+                 sensor: Sensor | None = None):
         self.plant, self.observer, self.seed, self.name = plant, observer, seed, name
         self.goal = checked_goal(goal)
         self.protocol = protocol or EpisodeProtocol()
         self.dt = plant.control_dt
         self._limits = plant.limits
         self.state = plant.state
+        self.sensor = sensor
+        self.observed = sensor.start(self.state) if sensor is not None else self.state
         self._rule = StopRule(self.protocol, self.goal, self.dt)
         self._rule.start(self.state)
         self._robots, self._objects, self._commands = [self.state.robot], [self.state.object], []
@@ -274,6 +292,7 @@ class EpisodeLoop:
         if self.observer is not None:
             self.observer(self.state, command, next_state)
         self.state = next_state
+        self.observed = self.sensor.observe(next_state) if self.sensor is not None else next_state
         self._commands.append(command)
         self._robots.append(next_state.robot)
         self._objects.append(next_state.object)

@@ -31,6 +31,9 @@ class PushState:
         object_collision: the object touches an obstacle.
         friction: current object-floor friction coefficient (nan when unknown, as on a real robot).
         goal: ``(2,)`` goal of the episode in W.
+        age: how old the poses in this state are when it is handed over [s]: 0 for a fresh measurement, the
+            latency of the sensing chain, or the time since the last pose during a motion-capture dropout
+            (:mod:`mobipush.faults`; a real robot's state estimator sets it the same way).
     """
 
     robot: np.ndarray
@@ -44,6 +47,7 @@ class PushState:
     object_collision: bool
     friction: float
     goal: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    age: float = 0.0
 
     @classmethod
     def from_poses(cls, robot, obj, time: float = 0.0, goal=(0.0, 0.0)) -> PushState:

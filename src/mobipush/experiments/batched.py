@@ -20,6 +20,7 @@ from mobipush.control.pushing import PushingMPPI
 from mobipush.core.episode import EpisodeLoop, EpisodeProtocol, EpisodeResult, checked_goal
 from mobipush.core.protocols import Controller
 from mobipush.experiments.episode import collision_free_start, protocol_for
+from mobipush.faults import fault_layers
 from mobipush.world import Scenario, World
 
 
@@ -59,7 +60,9 @@ def run_batch(jobs: Sequence[BatchJob], precision: str = "episode") -> list[Epis
         world = World(replace(base, seed=int(job.seed)))
         collision_free_start(world, goal, int(job.seed))
         job.controller.reset(int(job.seed))
-        loops.append(EpisodeLoop(world, goal, job.protocol or protocol_for(base), seed=int(job.seed), name=job.name))
+        plant, sensor = fault_layers(world, base.faults, int(job.seed))
+        loops.append(EpisodeLoop(plant, goal, job.protocol or protocol_for(base), seed=int(job.seed), name=job.name,
+                                 sensor=sensor))
     groups: dict[int, list[int]] = {}
     for i, job in enumerate(jobs):
         if isinstance(job.controller, PushingMPPI):
@@ -73,13 +76,13 @@ def run_batch(jobs: Sequence[BatchJob], precision: str = "episode") -> list[Epis
             break
         commands = {}
         for slot, members, planner in planners:
-            requests = [(slot[i], loops[i].state, loops[i].goal) for i in active if i in slot]
+            requests = [(slot[i], loops[i].observed, loops[i].goal) for i in active if i in slot]
             if requests:
                 for n, command in planner.act(requests).items():
                     commands[members[n]] = command
         for i in active:
             if i not in planned:
-                commands[i] = jobs[i].controller.act(loops[i].state, loops[i].goal)
+                commands[i] = jobs[i].controller.act(loops[i].observed, loops[i].goal)
         for i in active:
             if loops[i].protocol.stop_when_done and jobs[i].controller.diagnostics.done:
                 loops[i].end("done")

@@ -20,6 +20,7 @@ from mobipush.core.episode import run_episode as run_loop
 from mobipush.core.protocols import Controller
 from mobipush.core.state import InitialCondition, sample_initial_condition
 from mobipush.errors import InputError
+from mobipush.faults import fault_layers
 from mobipush.world import Scenario, World
 
 
@@ -60,7 +61,7 @@ def run_episode(controller: Controller, goal, seed: int, scenario: Scenario | No
         controller: any :class:`~mobipush.core.Controller`.
         goal: ``(x, y)`` [m].
         seed: fixes the initial condition, the world's friction and noise, and the controller's sampling.
-        scenario: the world (its seed is replaced by ``seed``).
+        scenario: the world (its seed is replaced by ``seed``), with its faults (:mod:`mobipush.faults`).
         protocol: stop rule (default: design.md section 2; 90 s timeout when there are obstacles).
         initial_condition: overrides the sampled Table 4.2 condition (which is redrawn while it collides,
             :func:`collision_free_start`).
@@ -76,5 +77,6 @@ def run_episode(controller: Controller, goal, seed: int, scenario: Scenario | No
         world.reset(goal=tuple(goal), robot_angle=init.robot_angle, object_angle=init.object_angle,
                     contact_offset=init.contact_offset, seed=int(seed))
     controller.reset(int(seed))
-    return run_loop(world, controller, goal, protocol or protocol_for(base), observer=observer, seed=int(seed),
-                    name=name)
+    plant, sensor = fault_layers(world, base.faults, int(seed))
+    return run_loop(plant, controller, goal, protocol or protocol_for(base), observer=observer, seed=int(seed),
+                    name=name, sensor=sensor)

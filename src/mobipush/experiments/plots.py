@@ -176,3 +176,51 @@ def scene_background(scene: str, start=(0.0, 0.0)) -> Background:
         return spec.obstacles
 
     return draw
+
+
+@styled
+def plot_degradation(rows: Sequence, sweep, path: str | Path) -> Path:
+    """Degradation curves of a fault sweep (:mod:`mobipush.experiments.faults`): per fault family, success and
+    mean accuracy (successful episodes) against severity, one line per controller, the clean run at severity 0."""
+    from mobipush.experiments.faults import SEVERITIES
+
+    families = [f.name for f in sweep.families]
+    controllers = sorted({r.controller for r in rows}, key=_controller_order)
+    columns = 4
+    blocks = -(-len(families) // columns)
+    fig, axes = plt.subplots(2 * blocks, columns, figsize=(3.3 * columns, 2.5 * 2 * blocks), squeeze=False)
+    markers = ("o-", "s--", "^:", "d-.")
+    levels = ["clean", *SEVERITIES]
+    for n, family in enumerate(families):
+        block, column = divmod(n, columns)
+        top, bottom = axes[2 * block, column], axes[2 * block + 1, column]
+        values = {r.severity: r.value for r in rows if r.family == family}
+        for k, controller in enumerate(controllers):
+            by_level = {"clean": next((r for r in rows if r.family == "clean" and r.controller == controller), None)}
+            by_level.update({r.severity: r for r in rows if r.family == family and r.controller == controller})
+            xs = [i for i, level in enumerate(levels) if by_level.get(level) is not None]
+            colour = controller_colour(controller, k)
+            style = markers[k % len(markers)]
+            top.plot(xs, [by_level[levels[i]].success for i in xs], style, color=colour, label=controller, ms=4)
+            bottom.plot(xs, [by_level[levels[i]].accuracy for i in xs], style, color=colour, label=controller, ms=4)
+        top.set_title(family, fontsize=10)
+        top.set_ylim(-0.05, 1.05)
+        top.set_ylabel("success")
+        bottom.set_ylabel("accuracy [m]")
+        bottom.set_ylim(bottom=0)
+        for ax in (top, bottom):
+            ax.grid(alpha=0.3)
+        top.set_xticks(range(len(levels)), [])
+        bottom.set_xticks(range(len(levels)), ["clean"] + [f"{s}\n{values.get(s, '')}" for s in SEVERITIES],
+                          fontsize=7)
+    for n in range(len(families), blocks * columns):
+        block, column = divmod(n, columns)
+        axes[2 * block, column].axis("off")
+        axes[2 * block + 1, column].axis("off")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=len(controllers), frameon=False,
+               bbox_to_anchor=(0.5, 1.02))
+    fig.suptitle(f"Fault sweep '{sweep.name}': success (all episodes) and mean accuracy (successful ones)",
+                 y=1.05, fontsize=11)
+    fig.tight_layout()
+    return save_figure(fig, path)

@@ -40,7 +40,8 @@ BACKENDS = ("local", "ray")
 
 EPISODE_DIR = "episodes"
 SUITE_FILE = "suite.json"
-_PHYSICS_FIELDS = ("first_seed", "limits", "pose_noise", "model", "samples", "scene")
+_PHYSICS_FIELDS = ("first_seed", "limits", "pose_noise", "model", "samples", "scene", "faults",
+                   "controller_options")
 """Suite fields that change an episode's outcome: a resumed run must agree on them."""
 
 
@@ -80,8 +81,9 @@ class ControllerCache:
 
     def request(self, controller: str, obj: str, seed: int = 0) -> ControllerRequest:
         suite = self.suite
+        options = dict((suite.controller_options or {}).get(controller, {}))
         return ControllerRequest(limits=suite.limits, obj=obj, seed=seed, model=suite.model, samples=suite.samples,
-                                 scene=suite.scene, device=self.device)
+                                 scene=suite.scene, device=self.device, options=options)
 
     def controller(self, spec: EpisodeSpec) -> Controller:
         key = (spec.controller, spec.obj)
@@ -115,7 +117,9 @@ def run_one(suite: SuiteConfig, spec: EpisodeSpec, keep_trajectory: bool, cache:
 
 
 def _record(suite: SuiteConfig, spec: EpisodeSpec, result, keep_trajectory: bool, cache: ControllerCache) -> dict:
-    record = {"suite": suite.name, "scene": suite.scene, "object": spec.obj, **result.metrics(),
+    faults = suite.fault_config()
+    record = {"suite": suite.name, "scene": suite.scene, "object": spec.obj,
+              "faults": faults.to_dict() if faults is not None else {}, **result.metrics(),
               "settings": cache.settings(spec.controller, spec.obj)}
     if keep_trajectory:
         record["trajectory"] = {"robot": np.round(result.robot, 5).tolist(),

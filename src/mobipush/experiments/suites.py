@@ -11,6 +11,10 @@ own as a TOML file with the same fields, e.g. ``configs/suites/example.toml``::
     limits = "sim"
     pose_noise = false
 
+    [faults]            # optional: design.md section 8's keys (mobipush.faults)
+    latency = 0.1
+    dropout = [0.1, 0.3]
+
 Every controller runs on exactly the same seeds: seed ``first_seed + i`` fixes the Table 4.2 initial
 condition, the friction draw and the pose noise of episode ``i`` for all controllers alike.
 """
@@ -24,6 +28,7 @@ from pathlib import Path
 
 from mobipush.core.episode import THESIS_GOALS, EpisodeProtocol, check_goal_reach
 from mobipush.errors import InputError
+from mobipush.faults import FaultConfig
 from mobipush.objects import parse_object_spec
 from mobipush.registry import default_registry
 from mobipush.scenes import load_scene
@@ -33,6 +38,8 @@ EVALUATION_FIRST_SEED = 10_000
 """Evaluation seeds start here: no controller was tuned on them (tuning used seeds below 2000)."""
 MOCAP_NOISE = PoseNoise(position_std=0.001, angle_std=math.radians(0.3))
 """Pose noise of a motion-capture system in the ``real-profile`` suite (sub-millimetre to millimetre)."""
+MOCAP_NOISE_FAULT = FaultConfig(pose_noise=(MOCAP_NOISE.position_std, math.degrees(MOCAP_NOISE.angle_std)))
+""":data:`MOCAP_NOISE` as a sensing fault: what ``pose_noise = true`` adds to a suite's faults."""
 
 
 @dataclass(frozen=True)
@@ -47,11 +54,17 @@ class SuiteConfig:
         objects: object specs (``box``, ``extra-box``, ``cylinder`` or a parametrised spec).
         controllers: controller names (``mppi``, ``adaptive``, ``sac``).
         limits: limit profile of the robot and the controllers: ``sim`` or ``real``.
-        pose_noise: add motion-capture noise to the poses the controllers see.
+        pose_noise: add motion-capture noise (:data:`MOCAP_NOISE`) to the poses the controllers see; the
+            records keep the true poses.
         model: the MPPI's dynamics model: a checkpoint folder or ``default`` (the box model, for every object).
         samples: the MPPI's K (None: the tuned default).
         scene: a shipped scene or a scene TOML file (:mod:`mobipush.scenes`): its obstacles, its timeout, and
             its goals and limits unless the suite gives its own. None: free space.
+        faults: design.md section 8's faults as a mapping (a TOML ``[faults]`` table), e.g.
+            ``{"latency": 0.1}``; kept normalised (:meth:`mobipush.faults.FaultConfig.to_dict`).
+        controller_options: per controller, settings that differ from its defaults (the registry's
+            ``ControllerRequest.options``), e.g. ``{"mppi": {"compensate_age": False}}`` (a TOML
+            ``[controller_options.mppi]`` table); they are recorded with the controller's settings.
     """
 
     name: str
@@ -65,6 +78,8 @@ class SuiteConfig:
     model: str = "default"
     samples: int | None = None
     scene: str | None = None
+    faults: dict | None = None
+    controller_options: dict | None = None
 
     def __post_init__(self) -> None:
         if not self.name or any(c in self.name for c in "/\\"):
@@ -97,6 +112,17 @@ class SuiteConfig:
             raise InputError(f"suite samples={self.samples!r} must be a positive integer")
         if self.limits not in ("sim", "real"):
             raise InputError(f"suite limits={self.limits!r} must be 'sim' or 'real'")
+        if self.faults is not None:
+            if not isinstance(self.faults, dict):
+                raise InputError(f"suite faults={self.faults!r} must be a table of design.md section 8's keys")
+            object.__setattr__(self, "faults", FaultConfig.from_mapping(self.faults).to_dict() or None)
+        if self.controller_options is not None:
+            options = self.controller_options
+            if not (isinstance(options, dict) and all(isinstance(v, dict) for v in options.values())):
+                raise InputError(f"suite controller_options={options!r} must map controller names to tables")
+            strays = sorted(set(options) - set(self.controllers))
+            if strays:
+                raise InputError(f"suite controller_options name controllers the suite does not run: {strays}")
         v_max, timeout = self.scenario(self.objects[0]).limit_profile.v_max, self.protocol().timeout
         for goal in self.goals:
             check_goal_reach(goal, v_max, timeout)
@@ -108,8 +134,15 @@ class SuiteConfig:
     def scenario(self, obj: str) -> Scenario:
         """The world of this suite for one object (the seed is set per episode)."""
         obstacles = load_scene(self.scene).obstacles if self.scene is not None else ()
-        return Scenario(obj=obj, limits=self.limits, pose_noise=MOCAP_NOISE if self.pose_noise else None,
-                        obstacles=obstacles)
+        return Scenario(obj=obj, limits=self.limits, obstacles=obstacles, faults=self.fault_config())
+
+    def fault_config(self) -> FaultConfig | None:
+        """The episodes' faults: the ``faults`` table, with the mocap noise of ``pose_noise = true`` (a table's
+        own ``pose_noise`` wins); None for a clean suite."""
+        faults = FaultConfig.from_mapping(self.faults)
+        if self.pose_noise and faults.pose_noise is None:
+            faults = MOCAP_NOISE_FAULT.merged(faults)
+        return faults if faults.active else None
 
     def protocol(self) -> EpisodeProtocol:
         """The episode protocol: design.md section 2, with the scene's timeout in a scene."""

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import cast
 
 import numpy as np
 
 from mobipush.core.state import CONTROL_PERIOD
 from mobipush.errors import InputError
+from mobipush.faults.config import FaultConfig
 from mobipush.objects import ObjectSpec, parse_object_spec
 from mobipush.robot import LimitProfile, RobotGeometry, limit_profile
 from mobipush.scenes import Obstacle  # noqa: F401  (re-exported: defined without the simulator)
@@ -121,6 +122,8 @@ class Scenario:
         bumper_friction: friction between bumper and object.
         robot: robot geometry.
         timestep: MuJoCo physics step [s]; must divide the 0.1 s control period.
+        faults: faults of a real lab (:mod:`mobipush.faults`). The world applies the physical ones (mass,
+            friction, a friction patch, a shove); the sensing ones act in the episode loop.
     """
 
     obj: str | ObjectSpec = "box"
@@ -132,6 +135,7 @@ class Scenario:
     bumper_friction: float = 0.2
     robot: RobotGeometry = field(default_factory=RobotGeometry)
     timestep: float = 0.004
+    faults: FaultConfig | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "obj", parse_object_spec(self.obj))
@@ -147,6 +151,8 @@ class Scenario:
         _require(all(isinstance(o, Obstacle) for o in self.obstacles), "scenario obstacles must be Obstacle objects")
         _require(math.isfinite(self.bumper_friction) and 0 < self.bumper_friction <= 2,
                  f"scenario bumper_friction={self.bumper_friction} outside (0, 2]")
+        _require(self.faults is None or isinstance(self.faults, FaultConfig),
+                 "scenario faults must be a FaultConfig (mobipush.faults) or None")
         steps = CONTROL_PERIOD / self.timestep if self.timestep > 0 else 0.0
         _require(math.isfinite(self.timestep) and 1e-4 <= self.timestep <= 0.01 and abs(steps - round(steps)) < 1e-6,
                  f"scenario timestep={self.timestep} must be in [1e-4, 0.01] and divide 0.1 s")
@@ -154,6 +160,18 @@ class Scenario:
     @property
     def object_spec(self) -> ObjectSpec:
         return cast(ObjectSpec, self.obj)  # normalised in __post_init__
+
+    @property
+    def physical_spec(self) -> ObjectSpec:
+        """The object as the world simulates it: :attr:`object_spec` with the ``mass`` and ``friction`` faults
+        applied (a controller built for :attr:`object_spec` is not told)."""
+        spec, faults = self.object_spec, self.faults
+        if faults is None or (faults.mass is None and faults.friction is None):
+            return spec
+        try:
+            return replace(spec, mass=spec.mass * (faults.mass or 1.0), friction=spec.friction * (faults.friction or 1.0))
+        except InputError as err:
+            raise ScenarioError(f"faults mass/friction give an object out of range: {err}") from None
 
     @property
     def limit_profile(self) -> LimitProfile:

@@ -85,7 +85,7 @@ def _pair(g1: str, g2: str, mu: float, name: str | None = None) -> str:
 def build_mjcf(scenario: Scenario) -> tuple[str, SceneNames]:
     """Return the MJCF text of the scene and the names of its obstacle geoms."""
     robot = scenario.robot
-    spec = scenario.object_spec
+    spec = scenario.physical_spec
     verts = " ".join(f"{v:.5f}" for v in _bumper_mesh_vertices(robot).ravel())
     chassis_half = (0.5 * robot.length, 0.5 * robot.width, 0.5 * (CHASSIS_HEIGHT[1] - CHASSIS_HEIGHT[0]))
     chassis_z = 0.5 * (CHASSIS_HEIGHT[0] + CHASSIS_HEIGHT[1])
@@ -95,7 +95,7 @@ def build_mjcf(scenario: Scenario) -> tuple[str, SceneNames]:
         f'size="{o.size[0] / 2} {o.size[1] / 2} {o.height / 2}" euler="0 0 {o.yaw}" rgba="0.4 0.4 0.45 1"/>'
         for n, o in zip(obstacle_names, scenario.obstacles)
     )
-    mu = scenario.object_spec.friction
+    mu = spec.friction
     pairs = [
         _pair(OBJECT_GEOM, FLOOR_GEOM, mu, OBJECT_FLOOR_PAIR),
         _pair(OBJECT_GEOM, BUMPER_GEOM, scenario.bumper_friction),

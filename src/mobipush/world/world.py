@@ -29,6 +29,10 @@ CONTACT_GAP = 0.05
 PLACEMENT_GAP = 0.001
 """Gap left between bumper and object when an episode starts [m]."""
 _DISTANCE_PROBE = 1.0
+FRICTION_PATCH_SPAN = (0.3, 0.7)
+"""The ``friction_patch`` fault's strip: from this fraction to that of the way from the object's start to the goal."""
+FRICTION_PATCH_HALF_WIDTH = 2.0
+"""... and this far to either side of that line [m]."""
 
 
 @dataclass(frozen=True)
@@ -102,12 +106,15 @@ class World:
         self._period_start_time = 0.0
         self._substeps_done = 0
         self._state: PushState | None = None
+        self._start = np.zeros(2)
+        self._friction_factor = 1.0
+        self._shoved = False
 
     # ------------------------------------------------------------------ properties
     @property
     def spec(self):
-        """The object's :class:`~mobipush.objects.ObjectSpec`."""
-        return self.scenario.object_spec
+        """The object's :class:`~mobipush.objects.ObjectSpec` as simulated (with the mass and friction faults)."""
+        return self.scenario.physical_spec
 
     @property
     def limits(self):
@@ -169,6 +176,9 @@ class World:
         origin = _finite_vector("object_position", object_position, 2)
         self._set_object_pose(float(origin[0]), float(origin[1]), float(angles[1]))
         self._place_robot_in_contact(float(angles[0]), float(angles[1]), float(angles[2]), origin)
+        self._start = origin.copy()
+        self._shoved = False
+        self._friction_factor = self._patch_factor()
         self._set_friction(self._friction.value)
         self._target = np.zeros(2)
         self._time = self._period_start_time = 0.0
@@ -217,9 +227,53 @@ class World:
         for _ in range(periods):
             self._period_start_time += self.control_dt
             self._time = self._period_start_time + self._substeps_done * dt
-            self._set_friction(self._friction.advance(self.control_dt))
+            self._friction.advance(self.control_dt)
+            self._friction_factor = self._patch_factor()
+            self._set_friction(self._friction.value)
+            self._apply_shove()
         self._state = self._read_state()
         return self._state
+
+    @property
+    def friction(self) -> float:
+        """The object-floor friction coefficient now (its drift, and a ``friction_patch`` under the object)."""
+        return self._friction.value * self._friction_factor
+
+    def shove(self, impulse) -> None:
+        """Give the object a horizontal impulse ``(Jx, Jy)`` in W [N s] (its velocity changes by J / m)."""
+        j = _finite_vector("impulse", impulse, 2)
+        v = self._ids.object_v
+        self.data.qvel[v : v + 2] += j / self.spec.mass
+
+    def _path_frame(self) -> tuple[np.ndarray, float]:
+        """Unit vector from the object's start towards the goal, and that distance [m]."""
+        line = self._goal - self._start
+        length = float(np.hypot(*line))
+        return (line / length if length > 0 else np.array([1.0, 0.0])), length
+
+    def _patch_factor(self) -> float:
+        """The ``friction_patch`` factor where the object is now (1 outside the strip or without the fault)."""
+        faults = self.scenario.faults
+        if faults is None or faults.friction_patch is None:
+            return 1.0
+        u, length = self._path_frame()
+        q = self._ids.object_q
+        rel = self.data.qpos[q : q + 2] - self._start
+        along, across = float(rel @ u), float(rel[1] * u[0] - rel[0] * u[1])
+        lo, hi = FRICTION_PATCH_SPAN
+        inside = lo * length <= along <= hi * length and abs(across) <= FRICTION_PATCH_HALF_WIDTH
+        return faults.friction_patch if inside else 1.0
+
+    def _apply_shove(self) -> None:
+        """The ``shove`` fault: once, at the end of the first period in which the object has come half way."""
+        faults = self.scenario.faults
+        if faults is None or not faults.shove or self._shoved:
+            return
+        u, length = self._path_frame()
+        q = self._ids.object_q
+        if float(np.hypot(*(self.data.qpos[q : q + 2] - self._goal))) <= 0.5 * length:
+            self._shoved = True
+            self.shove(faults.shove * np.array([-u[1], u[0]]))
 
     def scan(self, lidar: LidarConfig | None = None) -> tuple[np.ndarray, np.ndarray]:
         """A 2D laser scan from the robot's centre: beam angles in R ``(B,)`` and ranges ``(B,)`` [m]
@@ -250,7 +304,7 @@ class World:
 
     # ------------------------------------------------------------------ internals
     def _set_friction(self, mu: float) -> None:
-        self.model.pair_friction[self._ids.object_floor_pair, 0:2] = mu
+        self.model.pair_friction[self._ids.object_floor_pair, 0:2] = mu * self._friction_factor
 
     def display(self, robot_pose, object_pose, goal=None) -> None:
         """Place the robot and the object at ``(x, y, theta)`` poses (and the goal marker at ``goal``) for a
@@ -335,7 +389,7 @@ class World:
         return PushState(
             robot=robot, object=obj, time=round(self._time, 10), in_contact=bool(in_contact),
             contact_gap=float(gap), contact_angle=float(angle), touching=touching, robot_collision=robot_hit,
-            object_collision=object_hit, friction=self._friction.value, goal=self._goal.copy(),
+            object_collision=object_hit, friction=self.friction, goal=self._goal.copy(),
         )
 
     def _add_pose_noise(self, robot: np.ndarray, obj: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
