@@ -23,12 +23,13 @@ _SENSOR_STREAM = 0x5E750
 
 
 def dropout_start_probability(rate: float, mean_burst: float) -> float:
-    """The probability that a burst starts in a period with a fresh pose, for a long-run fraction ``rate`` of
-    periods without one when bursts last ``mean_burst`` periods on average: from ``rate = L / (L + (1 - q) / q)``,
-    ``q = rate / (L (1 - rate) + rate)``."""
+    """The probability that a burst starts in a period, for a long-run fraction ``rate`` of periods without a fresh
+    pose when bursts last ``L = mean_burst`` periods on average and at least one fresh pose separates two bursts:
+    the gap then lasts ``1 / q`` periods on average, ``rate = L / (L + 1 / q)``, so ``q = rate / (L (1 - rate))``
+    (capped at 1: a rate above ``L / (L + 1)`` cannot be had with such bursts)."""
     if rate <= 0:
         return 0.0
-    return rate / (mean_burst * (1.0 - rate) + rate)
+    return min(1.0, rate / (mean_burst * (1.0 - rate)))
 
 
 class SensorChannel:
@@ -58,6 +59,7 @@ class SensorChannel:
         self._history: deque[PushState] = deque()
         self._delivered: PushState | None = None
         self._burst_left = 0
+        self._after_burst = False
         self.dropped = 0
         self.periods = 0
 
@@ -66,6 +68,7 @@ class SensorChannel:
         self._history.clear()
         self._history.append(state)
         self._burst_left, self.dropped, self.periods = 0, 0, 0
+        self._after_burst = False
         self._delivered = self._noisy(self._delayed(state.time))
         return self._handed(state.time)
 
@@ -88,9 +91,14 @@ class SensorChannel:
     def _drops(self) -> bool:
         if self._burst_left > 0:
             self._burst_left -= 1
+            self._after_burst = self._burst_left == 0
             return True
+        if self._after_burst:  # a fresh pose between two bursts
+            self._after_burst = False
+            return False
         if self._start_p > 0 and self._rng.random() < self._start_p:
             self._burst_left = int(self._rng.integers(1, self._max_burst + 1)) - 1
+            self._after_burst = self._burst_left == 0
             return True
         return False
 
