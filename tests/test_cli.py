@@ -180,7 +180,8 @@ def test_tune_trials_on_ray_match_the_local_ones(tiny_data, tmp_path):
     pytest.importorskip("ray")
     common = ("--data", str(tiny_data), "--epochs", "1", "--json")
     local = run_cli("tune", "--out", str(tmp_path / "local"), *common)
-    on_ray = run_cli("tune", "--out", str(tmp_path / "ray"), "--backend", "ray", "--workers", "2", *common)
+    on_ray = run_cli("tune", "--out", str(tmp_path / "ray"), "--backend", "ray", "--workers", "2", *common,
+                     timeout=1200)  # a Ray start on a loaded 2-core machine takes minutes
     assert local.returncode == 0 and on_ray.returncode == 0, on_ray.stderr
     def scores(name):
         lines = (tmp_path / name / "trials.jsonl").read_text().splitlines()

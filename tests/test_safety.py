@@ -62,3 +62,77 @@ def test_non_finite_states_give_zero(controllers):
                     warnings.simplefilter("ignore")
                     command = controller.act(_state(robot, obj, 0.1), (3.0, 0.0))
                 assert not np.any(command), (name, where, bad, command)
+
+
+AGE = st.one_of(st.floats(0, 2, allow_nan=False), st.sampled_from([math.nan, math.inf, -1.0, 1e12]))
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(robot=st.lists(st.floats(-20, 20, allow_nan=False), min_size=5, max_size=5),
+       obj=st.lists(st.floats(-20, 20, allow_nan=False), min_size=6, max_size=6), age=AGE)
+def test_any_state_age_gives_a_safe_command_and_old_ones_give_zero(controllers, robot, obj, age):
+    from dataclasses import replace
+
+    from mobipush.control.inputs import STALE_AGE
+
+    state = replace(_state(robot, obj, 1.0), age=age)
+    for name, controller in controllers.items():
+        controller.reset(0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            command = np.asarray(controller.act(state, (3.0, 0.0)), dtype=float)
+        assert command.shape == (2,) and np.all(np.isfinite(command)), (name, command)
+        assert np.all(command >= SIM_LIMITS.command_low - 1e-9) and np.all(command <= SIM_LIMITS.command_high + 1e-9)
+        if not (age <= STALE_AGE):  # NaN and inf count as stale
+            assert not np.any(command), (name, age, command)
+
+
+FAULTS = st.fixed_dictionaries({}, optional={
+    "pose_noise": st.tuples(st.floats(0, 0.5), st.floats(0, 45)),
+    "dropout": st.tuples(st.floats(0, 0.95), st.floats(0.01, 10)),
+    "latency": st.floats(0, 2),
+    "friction_patch": st.floats(0.05, 10),
+    "mass": st.floats(0.05, 10),
+    "friction": st.floats(0.05, 3),
+    "shove": st.floats(-100, 100),
+})
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(faults=FAULTS, seed=st.integers(0, 2**31 - 1), goal=st.sampled_from([(1.0, 0.0), (1.0, 1.0), (-1.0, 0.5)]))
+def test_no_fault_at_any_severity_gives_a_bad_command_or_an_exception(controllers, faults, seed, goal):
+    from mobipush.core import EpisodeProtocol
+    from mobipush.experiments.episode import run_episode
+    from mobipush.faults import FaultConfig
+    from mobipush.world import Scenario
+
+    scenario = Scenario(faults=FaultConfig.from_mapping(faults))
+    protocol = EpisodeProtocol(timeout=1.5, rest_timeout=0.0)
+    for name, controller in controllers.items():
+        watched = _Watched(controller)  # the loop clips what it applies: check what the controller answered
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            result = run_episode(watched, goal, seed, scenario, protocol, name=name)
+        commands = np.array(watched.answers)
+        assert commands.shape == (result.steps, 2) and np.all(np.isfinite(commands)), (name, faults)
+        assert np.all(commands >= SIM_LIMITS.command_low - 1e-9) and np.all(commands <= SIM_LIMITS.command_high + 1e-9)
+        assert np.all(np.isfinite(result.object)), (name, faults)
+
+
+class _Watched:
+    """A controller that keeps every answer of the one it wraps."""
+
+    def __init__(self, inner):
+        self.inner, self.answers = inner, []
+
+    @property
+    def diagnostics(self):
+        return self.inner.diagnostics
+
+    def reset(self, seed=None):
+        self.inner.reset(seed)
+
+    def act(self, state, goal):
+        answer = np.asarray(self.inner.act(state, goal), dtype=float)
+        self.answers.append(answer.copy())
+        return answer

@@ -103,10 +103,10 @@ def push(
     live_port: Annotated[int, typer.Option(help="Port of the live view's WebSocket server.")] = 8765,
     mcap: Annotated[Path | None, typer.Option(metavar="FILE.mcap", help="Record the live view's scene into this "
                                                                         "MCAP file.")] = None,
-    fault: Annotated[list[str] | None, typer.Option(metavar="KEY=VALUE", help="A fault of a real lab (repeatable): "
-                                                    "pose_noise=POS_M,ANGLE_DEG, dropout=RATE,MAX_BURST_S, "
-                                                    "latency=S, friction_patch=FACTOR, mass=FACTOR, "
-                                                    "friction=FACTOR, shove=N_S.")] = None,
+    fault: Annotated[list[str] | None, typer.Option(metavar="KEY=VALUE", help="A fault of a real lab, repeatable, "
+                                                    "e.g. latency=0.1 or dropout=0.1,0.3: pose_noise (m, deg), "
+                                                    "dropout (rate, max burst s), latency (s), friction_patch, "
+                                                    "mass, friction (factors), shove (N s).")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
 ) -> None:
     """Run one pushing episode under the protocol of design.md section 2."""
