@@ -4,7 +4,8 @@ The hardening (``PushingConfig.compensate_age``, on by default) plans from the s
 latency, or the time since the last pose in a dropout, rolled forward with the model under the commands already
 sent. This benchmark reruns the MPPI episodes of the sweep's latency and dropout conditions without it
 ("before"), pairs them with the sweep's own episodes ("after", from ``--sweep``), and, for latency, adds a
-robot whose actuation delay is known (``command_delay`` = the latency, as a lab would calibrate it: "calibrated").
+robot whose actuation delay is known (``command_delay`` = the latency, as a lab would calibrate it: "calibrated")
+and one that infers it while pushing (``estimate_delay``: "estimated").
 
     python benchmarks/fault_hardening.py [--sweep results/faults] [--out results/faults/hardening] [--workers 2]
 
@@ -39,6 +40,7 @@ def variants(family_key: str, value) -> dict[str, dict]:
     out = {"before": {"compensate_age": False}}
     if family_key == "latency":
         out["calibrated"] = {"compensate_age": True, "command_delay": float(value)}
+        out["estimated"] = {"compensate_age": True, "estimate_delay": True}
     return out
 
 
@@ -90,9 +92,10 @@ def main() -> None:
                 print(f"{suite.name}: {len(results[variant])} episodes", flush=True)
             row = {"family": family.name, "severity": severity, "value": family.value_label(severity),
                    "after_vs_before": paired(results["before"], results["after"])}
-            if "calibrated" in results:
-                row["calibrated_vs_before"] = paired(results["before"], results["calibrated"])
-                row["calibrated_vs_after"] = paired(results["after"], results["calibrated"])
+            for variant in ("calibrated", "estimated"):
+                if variant in results:
+                    row[f"{variant}_vs_before"] = paired(results["before"], results[variant])
+                    row[f"{variant}_vs_after"] = paired(results["after"], results[variant])
             rows.append(row)
     commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
     report = {"command": " ".join(["python", "benchmarks/fault_hardening.py", *sys.argv[1:]]), "commit": commit,
@@ -106,13 +109,15 @@ def markdown(report: dict) -> str:
     lines = ["# MPPI hardening against old states: before and after, paired on the same seeds", "",
              f"`{report['command']}` at commit `{report['commit'][:10]}`. Before: `compensate_age = false`; after: "
              "the default (plans from the state predicted over its age); calibrated: also the actuation delay "
-             "(`command_delay` = the latency). Success over all episodes (exact McNemar p on the discordant seeds); "
+             "(`command_delay` = the latency); estimated: the actuation delay inferred while pushing "
+             "(`estimate_delay = true`). Success over all episodes (exact McNemar p on the discordant seeds); "
              "accuracy over the seeds where both succeeded (mean change, bootstrap 95 % CI, Wilcoxon p).", "",
              "| Fault | Severity | Comparison | Episodes | Success | p | Accuracy [m] | Change [m] | 95 % CI | p |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for row in report["rows"]:
-        for name, label in (("after_vs_before", "after vs before"), ("calibrated_vs_before", "calibrated vs before"),
-                            ("calibrated_vs_after", "calibrated vs after")):
+        for name in ("after_vs_before", "calibrated_vs_before", "calibrated_vs_after", "estimated_vs_before",
+                     "estimated_vs_after"):
+            label = name.replace("_vs_", " vs ")
             c = row.get(name)
             if c is None:
                 continue

@@ -352,3 +352,67 @@ def test_push_takes_faults_and_refuses_bad_ones():
     bad = run_cli("push", "--goal", "1.5,0", "--fault", "dropout=2,0.3")
     assert bad.returncode == 2 and bad.stdout == "" and "dropout rate" in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1
+
+
+# ---------------------------------------------------------------------------- the actuation delay, inferred
+def _replayed_speeds(lag: int, periods: int = 30):
+    """Commands of a push that speeds up, turns and slows down, and the speeds a base with ``lag`` periods of
+    actuation delay would measure (the acceleration ramp of the sim limits)."""
+    step = SIM_LIMITS.accel_bounds * DT
+    commands = [np.array([min(0.5, 0.05 * k), 0.3 if 10 <= k < 16 else 0.0]) for k in range(periods)]
+    speeds, speed = [], np.zeros(2)
+    for k in range(periods):
+        held = commands[k - lag] if k - lag >= 0 else np.zeros(2)
+        speed = speed + np.clip(held - speed, -step, step)
+        speeds.append(speed.copy())
+    return commands, speeds
+
+
+@pytest.mark.parametrize("lag", [0, 1, 2, 3])
+def test_the_delay_estimator_finds_the_delay_of_a_replayed_base(lag):
+    from mobipush.control.delay import ActuationDelayEstimator
+
+    estimator = ActuationDelayEstimator(SIM_LIMITS)
+    commands, speeds = _replayed_speeds(lag)
+    estimator.measured(0.0, 0.0, 0.0)
+    for k, (command, speed) in enumerate(zip(commands, speeds)):
+        estimator.sent(k * DT, command)
+        estimator.measured((k + 1) * DT, *speed)
+    assert estimator.periods == lag
+    errors = estimator.replay_errors()
+    assert errors[lag] == pytest.approx(0.0, abs=1e-12) and np.all(np.delete(errors, lag) > 1e-3)
+
+
+def test_the_delay_estimator_keeps_its_estimate_while_a_steady_push_says_nothing():
+    from mobipush.control.delay import ActuationDelayEstimator
+
+    estimator = ActuationDelayEstimator(SIM_LIMITS, window=10)
+    commands, speeds = _replayed_speeds(2)
+    estimator.measured(0.0, 0.0, 0.0)
+    for k, (command, speed) in enumerate(zip(commands, speeds)):
+        estimator.sent(k * DT, command)
+        estimator.measured((k + 1) * DT, *speed)
+    for k in range(30, 60):  # a steady 0.5 m/s push: every delay replays it alike
+        estimator.sent(k * DT, (0.5, 0.0))
+        estimator.measured((k + 1) * DT, 0.5, 0.0)
+    assert estimator.periods == 2
+
+
+def test_resuming_accepts_records_from_before_a_setting_existed_only_at_its_default(tmp_path):
+    from mobipush.experiments import run_suite
+    from mobipush.experiments.runner import EPISODE_DIR
+    from mobipush.experiments.suites import SuiteConfig
+
+    suite = SuiteConfig(name="x", goals=((1.5, 0.0),), seeds=2, controllers=("mppi",), samples=32)
+    run_suite(suite, tmp_path)
+    files = sorted((tmp_path / EPISODE_DIR).glob("*.json"))
+    record = json.loads(files[0].read_text())
+    del record["settings"]["pushing"]["estimate_delay"]  # as written before the setting existed
+    files[0].write_text(json.dumps(record))
+    files[1].unlink()
+    assert len(run_suite(suite, tmp_path)) == 2  # the missing field's default is today's value: resumed
+    other = SuiteConfig(name="x", goals=((1.5, 0.0),), seeds=2, controllers=("mppi",), samples=32,
+                        controller_options={"mppi": {"estimate_delay": True}})
+    (tmp_path / "suite.json").unlink()  # only the settings check stands between the two runs now
+    with pytest.raises(ValueError, match="estimate_delay"):
+        run_suite(other, tmp_path)

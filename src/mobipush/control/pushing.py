@@ -18,6 +18,7 @@ import numpy as np
 import torch
 
 from mobipush.control.corridor_planner import CorridorPlanner
+from mobipush.control.delay import ActuationDelayEstimator
 from mobipush.control.inputs import SafetyGate, checked_goal, state_age
 from mobipush.control.mppi import MPPI, MPPIConfig
 from mobipush.control.push_cost import PushCost, PushCostWeights
@@ -63,6 +64,8 @@ class PushingConfig:
             (latency, a dropout) plus ``command_delay``, rolled forward with the model under the commands
             already sent (whole control periods, rounded). Off: plan from the state as it is.
         command_delay: the robot's known actuation delay [s] (0: none known).
+        estimate_delay: also infer the actuation delay while pushing, from how the measured speeds follow the
+            commands sent (:class:`~mobipush.control.delay.ActuationDelayEstimator`), and plan over it too.
     """
 
     weights: PushCostWeights = field(default_factory=PushCostWeights)
@@ -76,6 +79,7 @@ class PushingConfig:
     stall_progress: float = 0.03
     compensate_age: bool = True
     command_delay: float = 0.0
+    estimate_delay: bool = False
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.stale_timeout) and self.stale_timeout > 0):
@@ -129,6 +133,8 @@ class PushingMPPI:
                                         self.pushing.stall_progress)
         self._gate = SafetyGate("PushingMPPI", self.pushing.stale_timeout)
         self._sent: deque[np.ndarray] = deque(maxlen=MAX_COMPENSATED_PERIODS)
+        self.delay = ActuationDelayEstimator(self.limits)
+        self._now = 0.0
 
     @classmethod
     def thesis(cls, model, pushing: PushingConfig | None = None, **overrides) -> PushingMPPI:
@@ -156,6 +162,7 @@ class PushingMPPI:
         self._progress.clear()
         self._gate.reset()
         self._sent.clear()
+        self.delay.clear()
         if self.planner is not None:
             self.planner.clear()
 
@@ -164,8 +171,10 @@ class PushingMPPI:
         return self._sending(self._gate.stop(kind, reason, self.diagnostics))
 
     def _sending(self, command: np.ndarray) -> np.ndarray:
-        """Remember a command as sent (for :meth:`predicted_start`) and return it."""
+        """Remember a command as sent (for :meth:`predicted_start` and the delay estimate) and return it."""
         self._sent.append(np.asarray(command, dtype=float).copy())
+        if self.pushing.estimate_delay:
+            self.delay.sent(self._now, command)
         return command
 
     def act(self, state, goal) -> np.ndarray:
@@ -196,7 +205,11 @@ class PushingMPPI:
                                   f"{now - self._last_change:.2f} s)"), None
         else:
             self._last_time, self._last_change = float(state.time), now
-        start = self.predicted_start(robot, obj, state_age(state))
+        age = state_age(state)
+        self._now = float(state.time)
+        if self.pushing.estimate_delay:
+            self.delay.measured(self._now - age, float(robot[3]), float(robot[4]))
+        start = self.predicted_start(robot, obj, age)
         obj = start[5:11]
         if not np.array_equal(goal, self._goal):
             self._progress.clear()
@@ -221,10 +234,13 @@ class PushingMPPI:
 
     def predicted_start(self, robot: np.ndarray, obj: np.ndarray, age: float) -> np.ndarray:
         """The rollout start ``(14,)`` to plan from: the state's robot ``(5,)`` and object ``(6,)``, rolled forward
-        over ``age + command_delay`` (whole periods) with the model and the commands sent in that time (zero
-        before the first), when ``compensate_age`` is on; the state itself otherwise."""
+        over ``age + command_delay`` (plus the estimated delay with ``estimate_delay``; whole periods) with the
+        model and the commands sent in that time (zero before the first), when ``compensate_age`` is on; the state
+        itself otherwise."""
         start = rollout_state(robot, obj)
-        periods = int(round((age + self.pushing.command_delay) / CONTROL_PERIOD))
+        estimated = self.delay.periods * CONTROL_PERIOD if self.pushing.estimate_delay else 0.0
+        delay = self.pushing.command_delay + estimated
+        periods = int(round((age + delay) / CONTROL_PERIOD))
         if not self.pushing.compensate_age or periods <= 0:
             return start
         periods = min(periods, MAX_COMPENSATED_PERIODS)

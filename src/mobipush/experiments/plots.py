@@ -211,8 +211,8 @@ def plot_degradation(rows: Sequence, sweep, path: str | Path) -> Path:
         for ax in (top, bottom):
             ax.grid(alpha=0.3)
         top.set_xticks(range(len(levels)), [])
-        bottom.set_xticks(range(len(levels)), ["clean"] + [f"{s}\n{values.get(s, '')}" for s in SEVERITIES],
-                          fontsize=7)
+        ticks = [f"{s}\n{values.get(s, '')}".replace(", ", "\n") for s in SEVERITIES]
+        bottom.set_xticks(range(len(levels)), ["clean", *ticks], fontsize=7)
     for n in range(len(families), blocks * columns):
         block, column = divmod(n, columns)
         axes[2 * block, column].axis("off")

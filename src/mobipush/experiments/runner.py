@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 import re
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -216,22 +216,43 @@ def _check_suite_file(suite: SuiteConfig, out: Path) -> None:
 def _check_controller_settings(suite: SuiteConfig, out: Path, finished: list[EpisodeSpec]) -> None:
     """Refuse to resume from episodes that were run with other controller settings than the current ones.
 
-    Records written before settings were kept (no ``settings`` field) are accepted as they are.
+    Records written before settings were kept (no ``settings`` field) are accepted as they are, and so is a
+    setting added since that a record lacks while its current value is the controller's default (a new setting's
+    default keeps the earlier behaviour).
     """
     cache = ControllerCache(suite)
+    defaults = ControllerCache(replace(suite, controller_options=None))
     stale = []
     for spec, record in zip(finished, load_records(out, finished), strict=True):
         if "settings" not in record:
             continue
         current = cache.settings(spec.controller, spec.obj)
         if record["settings"] != current:
-            stale.append((spec, _differing_fields(record["settings"], current)))
+            default = defaults.settings(spec.controller, spec.obj)
+            fields = [f for f in _differing_fields(record["settings"], current)
+                      if not (_lookup(record["settings"], f) is _MISSING
+                              and _lookup(current, f) == _lookup(default, f))]
+            if fields:
+                stale.append((spec, fields))
     if stale:
         spec, fields = stale[0]
         raise InputError(
             f"{len(stale)} episode(s) in {out / EPISODE_DIR} were run with other controller settings than "
             f"now (first: {spec.key}.json, differing in {', '.join(fields[:4])}); delete them to rerun them, "
             f"or use another --out")
+
+
+_MISSING = object()
+
+
+def _lookup(settings: dict, dotted: str):
+    """The value at a dotted field name of nested settings, or ``_MISSING``."""
+    value = settings
+    for part in dotted.split("."):
+        if not isinstance(value, dict) or part not in value:
+            return _MISSING
+        value = value[part]
+    return value
 
 
 def _differing_fields(old: dict, new: dict, prefix: str = "") -> list[str]:

@@ -7,7 +7,8 @@ missing or flagged stale, and once the episode protocol has ended the push. Publ
 finished and why) and ``~diagnostics`` (JSON: cost, latency, warnings) with every command.
 
 Parameters: ``~controller`` (mppi), ``~goal`` "X,Y" (published on ``push_goal``; optional), ``~seed``, ``~obj``,
-``~limits``, ``~samples``, ``~model``, ``~scene``, ``~device``, ``~stale_timeout``, ``~timeout`` (the protocol's, s),
+``~limits``, ``~samples``, ``~model``, ``~scene``, ``~device``, ``~stale_timeout``, ``~command_delay`` (the base's
+measured actuation delay the MPPI plans ahead over, s; 0), ``~timeout`` (the protocol's, s),
 ``~stop_when_done`` (use the controller's own stop rule too), ``~latency_log`` (a file for the latencies),
 ``~costmap_topic`` (plan the corridor MPPI's corridors on a corridor_planner's costmap instead of ``~scene``'s),
 ``~live_port`` (stream the push to Foxglove on this port; 0: off) and ``~live_mcap`` (record that scene to a file).
@@ -51,9 +52,11 @@ def build_loop() -> tuple[PushControlLoop, str]:
     samples = param("samples", 0, int) or None
     scene = param("scene", "", str) or None
     limits = param("limits", "sim", str)
+    command_delay = param("command_delay", 0.0, float)  # the base's measured actuation delay [s] (mppi only)
+    options = {"command_delay": command_delay} if name == "mppi" and command_delay else {}
     request = ControllerRequest(limits=limits, obj=param("obj", "box", str), seed=param("seed", 0, int),
                                 device=param("device", "cpu", str), model=param("model", "default", str),
-                                samples=samples, scene=scene)
+                                samples=samples, scene=scene, options=options)
     controller = default_registry().build(name, request)
     timeout = param("timeout", 90.0 if scene else 30.0, float)
     protocol = EpisodeProtocol(timeout=timeout, stop_when_done=param("stop_when_done", False, bool))

@@ -15,6 +15,8 @@ push_controller:
   samples: 256
   stale_timeout: 0.25
   threads: 1
+  command_delay: 0.0               # your base's actuation delay [s], measured: the MPPI plans from the state
+                                   #   predicted over it and the state's age (docs: "Faults of a real lab")
 data_saver:
   limits: real
   source: robot
