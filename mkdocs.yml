@@ -18,6 +18,7 @@ nav:
       - Push between obstacles: tutorials/obstacles.md
       - On the robot (ROS): tutorials/robot.md
       - Many episodes at once: tutorials/scale.md
+      - Faults of a real lab: tutorials/faults.md
   - Reference:
       - Command line: cli.md
       - Python API: api.md

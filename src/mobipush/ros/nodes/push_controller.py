@@ -8,7 +8,8 @@ finished and why) and ``~diagnostics`` (JSON: cost, latency, warnings) with ever
 
 Parameters: ``~controller`` (mppi), ``~goal`` "X,Y" (published on ``push_goal``; optional), ``~seed``, ``~obj``,
 ``~limits``, ``~samples``, ``~model``, ``~scene``, ``~device``, ``~stale_timeout``, ``~command_delay`` (the base's
-measured actuation delay the MPPI plans ahead over, s; 0), ``~timeout`` (the protocol's, s),
+measured actuation delay the MPPI plans ahead over, s; 0), ``~estimate_delay`` (infer it while pushing;
+false), ``~timeout`` (the protocol's, s),
 ``~stop_when_done`` (use the controller's own stop rule too), ``~latency_log`` (a file for the latencies),
 ``~costmap_topic`` (plan the corridor MPPI's corridors on a corridor_planner's costmap instead of ``~scene``'s),
 ``~live_port`` (stream the push to Foxglove on this port; 0: off) and ``~live_mcap`` (record that scene to a file).
@@ -53,7 +54,12 @@ def build_loop() -> tuple[PushControlLoop, str]:
     scene = param("scene", "", str) or None
     limits = param("limits", "sim", str)
     command_delay = param("command_delay", 0.0, float)  # the base's measured actuation delay [s] (mppi only)
-    options = {"command_delay": command_delay} if name == "mppi" and command_delay else {}
+    estimate_delay = param("estimate_delay", False, bool)  # ... or inferred while pushing
+    options = {}
+    if name == "mppi" and command_delay:
+        options["command_delay"] = command_delay
+    if name == "mppi" and estimate_delay:
+        options["estimate_delay"] = True
     request = ControllerRequest(limits=limits, obj=param("obj", "box", str), seed=param("seed", 0, int),
                                 device=param("device", "cpu", str), model=param("model", "default", str),
                                 samples=samples, scene=scene, options=options)

@@ -17,6 +17,8 @@ push_controller:
   threads: 1
   command_delay: 0.0               # your base's actuation delay [s], measured: the MPPI plans from the state
                                    #   predicted over it and the state's age (docs: "Faults of a real lab")
+  estimate_delay: false            # or let the MPPI infer the delay while it pushes (0.15 -> 0.98 success at
+                                   #   200 ms in simulation; results/faults/hardening)
 data_saver:
   limits: real
   source: robot
