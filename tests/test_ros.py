@@ -112,9 +112,22 @@ class ConstantController:
         self.resets.append(seed)
 
     def act(self, state, goal):
+        self.seen = state
         if self.fail:
             raise RuntimeError("boom")
         return self.command
+
+
+def test_the_controller_is_told_how_old_the_state_is_when_it_acts():
+    ctrl = ConstantController()
+    loop = PushControlLoop(ctrl, SIM_LIMITS, seed=0)
+    loop.set_goal((3.0, 0.0))
+    loop.on_state(state_at(0.1), now=0.18)
+    assert ctrl.seen.age == pytest.approx(0.08) and ctrl.seen.time == pytest.approx(0.1)
+    est = MocapStateEstimator()
+    t, _, _ = drive(est, 1.0)
+    state, _ = est.estimate(t + 0.05)
+    assert state.age == pytest.approx(0.05)
 
 
 def test_loop_waits_for_goal_and_state_and_clips_commands():

@@ -131,4 +131,4 @@ class MocapStateEstimator:
         contact = bumper_contact(robot, obj, self.spec, contact_gap=self.config.contact_gap)
         state = PushState.from_poses(robot, obj, time=min(self.robot.last_time, self.object.last_time))
         return replace(state, in_contact=contact.in_contact, contact_gap=contact.gap, contact_angle=contact.angle,
-                       touching=contact.gap <= 1e-3), health
+                       touching=contact.gap <= 1e-3, age=max(0.0, now - state.time)), health

@@ -10,7 +10,7 @@ raises on a bad state: a command is always finite, inside the limits, or zero.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -106,8 +106,9 @@ class PushControlLoop:
                 reason = "timeout"
             if reason is not None:
                 return self._finish(reason)
+        seen = replace(state, age=max(0.0, round(now - state.time, 6)))  # how old its poses are when acted on
         try:
-            command = np.asarray(self.controller.act(state, self.goal), dtype=float)
+            command = np.asarray(self.controller.act(seen, self.goal), dtype=float)
         except Exception as err:  # a controller bug must not leave the robot driving
             return self._stop(f"controller error: {type(err).__name__}: {err}")
         if command.shape != (2,) or not np.all(np.isfinite(command)):
