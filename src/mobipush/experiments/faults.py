@@ -21,8 +21,9 @@ import numpy as np
 
 from mobipush.core.io import atomic_write_bytes
 from mobipush.errors import InputError
+from mobipush.experiments.groups import run_group
 from mobipush.experiments.report import paired_bootstrap_ci
-from mobipush.experiments.runner import episode_specs, load_records, run_suite
+from mobipush.experiments.runner import episode_specs, load_records
 from mobipush.experiments.suites import SuiteConfig
 from mobipush.faults import FaultConfig
 
@@ -110,19 +111,8 @@ BUILTIN_SWEEPS: dict[str, FaultSweep] = {
 def run_sweep(sweep: FaultSweep, out: str | Path, workers: int = 1,
               progress: Callable[[int, int, str], None] | None = None, **options) -> list[dict]:
     """Run every condition into ``out/<condition>`` (resumably, as :func:`run_suite`, which takes the
-    ``options``); return all records."""
-    out = Path(out)
-    records: list[dict] = []
-    members = sweep.members
-    sizes = [len(episode_specs(m)) for m in members]
-    for i, member in enumerate(members):
-        def member_progress(done: int, _total: int, key: str, offset: int = sum(sizes[:i]),
-                            name: str = member.name) -> None:
-            if progress is not None:
-                progress(offset + done, sum(sizes), f"{name}: {key}" if key else name)
-
-        records += run_suite(member, out / member.name, workers=workers, progress=member_progress, **options)
-    return records
+    ``options``); return all records. The sweep's members run as a suite group's do."""
+    return run_group(sweep, out, workers, progress, **options)
 
 
 @dataclass

@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Protocol
 
 from mobipush.core.io import atomic_write_bytes
 from mobipush.errors import InputError
@@ -80,21 +81,28 @@ BUILTIN_GROUPS: dict[str, SuiteGroup] = {
 """``obstacles``: Table 5.3 (MPPI and the corridor Krivic et al. in both clutter scenes, 30 seeds each)."""
 
 
-def run_group(group: SuiteGroup, out: str | Path, workers: int = 1,
+class Members(Protocol):
+    """Anything made of member suites run one after the other (a :class:`SuiteGroup`, a fault sweep)."""
+
+    @property
+    def members(self) -> tuple[SuiteConfig, ...]: ...
+
+
+def run_group(group: Members, out: str | Path, workers: int = 1,
               progress: Callable[[int, int, str], None] | None = None, **options) -> list[dict]:
     """Run every member into ``out/<member>`` (resumably, as :func:`run_suite`, which takes the ``options``:
     batch, precision, backend, address); return all records."""
     out = Path(out)
+    members = group.members
+    sizes = [len(episode_specs(m)) for m in members]
     records: list[dict] = []
-    before = 0
-    total = sum(len(m.goals) * len(m.objects) * len(m.controllers) * m.seeds for m in group.members)
-    for member in group.members:
-        def member_progress(done: int, _total: int, key: str, offset: int = before, name: str = member.name) -> None:
+    for i, member in enumerate(members):
+        def member_progress(done: int, _total: int, key: str, offset: int = sum(sizes[:i]),
+                            name: str = member.name) -> None:
             if progress is not None:
-                progress(offset + done, total, f"{name}: {key}" if key else name)
+                progress(offset + done, sum(sizes), f"{name}: {key}" if key else name)
 
         records += run_suite(member, out / member.name, workers=workers, progress=member_progress, **options)
-        before += len(member.goals) * len(member.objects) * len(member.controllers) * member.seeds
     return records
 
 
