@@ -2,7 +2,8 @@
 
 Each ``--set`` overrides one default: ``weights.<field>`` (PushCostWeights), ``pushing.<field>``
 (PushingConfig), ``mppi.<field>`` (default_mppi_config) or, with ``--scene``, ``corridor.<field>``
-(CorridorWeights); values are JSON (``pushing.nominal_command=[0.5,0]``). ``--scene`` runs the scene's suite
+(CorridorWeights) and ``planner.<argument>`` (CorridorPlanner's replanning and route settings); values are
+JSON (``pushing.nominal_command=[0.5,0]``). ``--scene`` runs the scene's suite
 protocol (its goals, obstacles, limits and 90 s timeout) with the corridor MPPI.
 Prints per goal the success rate, mean accuracy, mean pushing time and the mean "creep" time (seconds of
 pushing after the object first came within 3 cm of where it ended), then appends one JSON line to ``--log``.
@@ -10,6 +11,7 @@ pushing after the object first came within 3 cm of where it ended), then appends
     python benchmarks/tune_pushing.py --seeds 3000-3012 --set weights.c4_angle=10 --set pushing.stall_radius=0
     python benchmarks/tune_pushing.py --goals 2,1 --seeds 3000-3024 --set weights.c4_angle=30
     python benchmarks/tune_pushing.py --scene clutter-detour --seeds 20000-20008 --set corridor.c11_path_angle=10
+    python benchmarks/tune_pushing.py --scene clutter-detour --seeds 20016-20048 --set planner.heading_weight=0
 
 The README's "Tuning the controller" figures come from runs like these (seeds 3000-3011 unless noted; the
 corridor's from seeds 20000 on, away from the obstacle suite's 10000-10029).
@@ -26,7 +28,7 @@ from multiprocessing import get_context
 import numpy as np
 
 THESIS_GOALS = [(3.0, 0.0), (2.0, 1.0), (4.0, 2.0), (5.5, 2.0), (3.0, -1.0), (3.0, -1.5)]
-SECTIONS = ("weights", "pushing", "mppi", "corridor")
+SECTIONS = ("weights", "pushing", "mppi", "corridor", "planner")
 
 
 def parse_overrides(items: list[str]) -> dict[str, dict]:
@@ -37,7 +39,7 @@ def parse_overrides(items: list[str]) -> dict[str, dict]:
         section, dot, name = key.partition(".")
         if not sep or not dot or section not in SECTIONS:
             raise SystemExit(f"--set {item!r}: use weights.NAME=VALUE, pushing.NAME=VALUE, mppi.NAME=VALUE or "
-                             "corridor.NAME=VALUE")
+                             "corridor.NAME=VALUE or planner.NAME=VALUE")
         parsed = json.loads(value)
         out[section][name] = tuple(parsed) if isinstance(parsed, list) else parsed
     return out
@@ -65,7 +67,8 @@ def run_case(overrides: dict[str, dict], goal: tuple[float, float], seed: int, s
     planner, scenario, protocol, limits = None, None, None, "sim"
     if scene is not None:
         spec, suite = load_scene(scene), load_suite(scene)
-        planner = CorridorPlanner(scene_costmap(spec), weights, CorridorWeights(**overrides["corridor"]))
+        planner = CorridorPlanner(scene_costmap(spec), weights, CorridorWeights(**overrides["corridor"]),
+                                   **overrides["planner"])
         scenario, protocol, limits = suite.scenario("box"), suite.protocol(), suite.limits
     pushing = PushingConfig(weights=weights, limits=limits, **overrides["pushing"])
     controller = PushingMPPI(default_model(), default_mppi_config(seed=seed, **overrides["mppi"]), pushing,

@@ -339,3 +339,45 @@ def test_the_cost_to_go_runs_inside_the_corridor_and_weighs_the_costmap():
     assert weighted[row(0.8), col] == pytest.approx(over)  # its way to the goal crosses no inflated cell
     near = row(0.4)  # 0.2 m above the post's edge, in its inflation (inside the corridor)
     assert 0 < costmap.costs[near, col] < INSCRIBED and weighted[near, col] > to_go[near, col] + 0.05
+
+
+def test_route_scores_add_the_turn_from_the_heading_to_the_length():
+    from mobipush.planning.route import initial_direction, route_score
+
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])  # 2 m, straight on for the first 1 m
+    assert initial_direction(path, 1.0) == pytest.approx(0.0)
+    assert initial_direction(path, 1.5) == pytest.approx(math.pi / 4)  # to (1, 1), the next point past 1.5 m
+    assert route_score(path, None) == pytest.approx(2.0)
+    assert route_score(path, 0.5, heading_weight=2.0, probe=1.0) == pytest.approx(2.0 + 2.0 * 0.5)
+    assert route_score(path, -3.0, heading_weight=1.0, probe=1.0) == pytest.approx(2.0 + 3.0)
+    assert route_score(path, 3.0, heading_weight=0.0, probe=1.0) == pytest.approx(2.0)
+    assert initial_direction(np.zeros((3, 2)), 1.0) is None
+
+
+def test_the_way_round_a_post_follows_the_object_heading():
+    from mobipush.control.corridor_planner import CorridorPlanner
+    from mobipush.planning.route import plan_route, route_score
+
+    grid = GridSpec((0.0, -1.5), 0.05, (60, 80))  # 4 x 3 m, a post in the middle: two equal ways round it
+    costmap = Costmap.from_rectangles(grid, [Box((2.0, 0.0), (0.4, 0.4))], SMALL_ROBOT)
+    start, goal = (0.4, 0.0), (3.6, 0.0)
+
+    def side(path):
+        return np.sign(path[np.abs(path[:, 0] - 2.0) < 0.1, 1].mean())
+
+    shortest = plan_path(costmap, start, goal)
+    assert np.array_equal(plan_route(costmap, start, goal, heading=None), shortest)
+    assert np.array_equal(plan_route(costmap, start, goal, heading=0.4, heading_weight=0.0), shortest)
+    for heading in (0.4, -0.4):
+        way = plan_route(costmap, start, goal, heading=heading)
+        assert side(way) == np.sign(heading)
+        assert np.allclose(way[0], start) and np.allclose(way[-1], goal)
+        assert route_score(way, heading) <= route_score(shortest, heading)
+    # the planner hands the object's heading to the route: a corridor round the side the object points to
+    planner = CorridorPlanner(costmap)
+    up, _ = planner.corridor_for(start, goal, 0.4)
+    planner.clear()
+    down, _ = planner.corridor_for(start, goal, -0.4)
+    assert side(up.path) == 1 and side(down.path) == -1
+    with pytest.raises(InputError, match="heading_weight"):
+        CorridorPlanner(costmap, heading_weight=-1.0)

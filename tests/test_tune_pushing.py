@@ -18,9 +18,9 @@ def tune():
 
 def test_overrides_are_parsed_by_section(tune):
     got = tune.parse_overrides(["weights.c4_angle=20", "pushing.nominal_command=[0.5, 0]", "mppi.horizon=30",
-                                "corridor.c11_path_angle=10"])
+                                "corridor.c11_path_angle=10", "planner.heading_weight=0"])
     assert got == {"weights": {"c4_angle": 20}, "pushing": {"nominal_command": (0.5, 0)}, "mppi": {"horizon": 30},
-                   "corridor": {"c11_path_angle": 10}}
+                   "corridor": {"c11_path_angle": 10}, "planner": {"heading_weight": 0}}
     for bad in ("c4_angle=20", "cost.c4_angle=20", "weights.c4_angle"):
         with pytest.raises(SystemExit, match="--set"):
             tune.parse_overrides([bad])

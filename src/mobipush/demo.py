@@ -20,10 +20,11 @@ from mobipush.core.episode import THESIS_GOALS, EpisodeProtocol
 from mobipush.core.io import atomic_write_bytes
 from mobipush.errors import InputError
 from mobipush.experiments import run_episode
+from mobipush.experiments.episode import FirstCorridor, all_observers
 from mobipush.experiments.plots import plot_episodes
 from mobipush.experiments.video import Clip, PlanLog, save_video
 from mobipush.figures import save_figure, styled
-from mobipush.planning import plan_corridor, scene_costmap
+from mobipush.planning import scene_costmap
 from mobipush.registry import ControllerRequest, default_registry
 from mobipush.scenes import load_scene
 from mobipush.world import Scenario, World
@@ -106,20 +107,23 @@ def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None
     if not goals:
         raise InputError(f"scene {spec.name!r} has no goals for the demo")
     costmap = scene_costmap(spec) if spec is not None else None
-    corridors = [plan_corridor(costmap, (0.0, 0.0), goal) for goal in goals] if spec is not None else []
     out.mkdir(parents=True, exist_ok=True)
     limits = spec.limits if spec is not None else "sim"
     scenario = Scenario(obj="box", limits=limits, obstacles=spec.obstacles if spec is not None else ())
     controller = default_registry().build("mppi", ControllerRequest(samples=samples, seed=seed, scene=scene,
                                                                     limits=limits, device=device))
     protocol = EpisodeProtocol(timeout=spec.timeout) if spec is not None else None
-    results, clips = [], []
-    for i, goal in enumerate(goals):
+    results, clips, corridors = [], [], []
+    for goal in goals:
         plans = PlanLog(controller) if videos else None
-        result = run_episode(controller, goal, seed, scenario, protocol, name="mppi", observer=plans)
+        first = FirstCorridor(controller)
+        result = run_episode(controller, goal, seed, scenario, protocol, name="mppi",
+                             observer=all_observers(plans, first))
         results.append(result)
+        if first.corridor is not None:
+            corridors.append(first.corridor)
         if videos:
-            clips.append(Clip(result, plans.plans, corridors[i].guide if corridors else None))
+            clips.append(Clip(result, plans.plans, first.corridor.guide if first.corridor is not None else None))
         if progress:
             progress(result)
     if videos:

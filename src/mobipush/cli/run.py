@@ -112,6 +112,7 @@ def push(
     """Run one pushing episode under the protocol of design.md section 2."""
     from mobipush.core import EpisodeProtocol, check_goal_reach
     from mobipush.experiments import run_episode
+    from mobipush.experiments.episode import FirstCorridor, all_observers
     from mobipush.faults import FaultConfig
     from mobipush.registry import ControllerRequest
     from mobipush.world import Scenario
@@ -157,11 +158,14 @@ def push(
 
         plans = PlanLog(ctrl)
         observers.append(plans)
+    first = FirstCorridor(ctrl, corridor)
+    observers.append(first)
     try:
-        result = run_episode(ctrl, xy, seed, scenario, protocol, name=controller, observer=_all(observers))
+        result = run_episode(ctrl, xy, seed, scenario, protocol, name=controller, observer=all_observers(*observers))
     finally:
         if view is not None:
             view.close()
+    corridor = first.corridor
     if plot is not None:
         from mobipush.experiments.plots import plot_episodes
 
@@ -177,16 +181,9 @@ def push(
     report(metrics, as_json)
 
 
-def _all(observers: list):
-    """One observer calling each of ``observers`` (None when there are none)."""
-    if not observers:
-        return None
-
-    def observe(state, command, next_state) -> None:
-        for observer in observers:
-            observer(state, command, next_state)
-
-    return observe
+def _planner_corridor(controller):
+    """The corridor the controller's corridor planner holds now, or None (free space)."""
+    return getattr(getattr(controller, "planner", None), "corridor", None)
 
 
 def _live_observer(view, controller, goal, corridor, real_time: bool):
@@ -194,11 +191,12 @@ def _live_observer(view, controller, goal, corridor, real_time: bool):
     import time
 
     start = time.monotonic()
-    guide = corridor.guide if corridor is not None else None
 
     def observe(_state, _command, next_state) -> None:
         planned = getattr(controller, "planned_path", None)
         plan = planned() if planned is not None else None
+        current = _planner_corridor(controller) or corridor  # the corridor as replanned
+        guide = current.guide if current is not None else None
         view.show(next_state, goal, plan=plan[:, 2:4] if plan is not None else None, guide=guide)
         if real_time:
             time.sleep(max(0.0, start + next_state.time - time.monotonic()))

@@ -1,5 +1,8 @@
 """Keeps a pushing corridor for the controller: plans it for a goal, replans when the object leaves it, when a
-shorter way opens from where the object is, or when the costmap changes (a new scan)."""
+shorter way opens from where the object is, or when the costmap changes (a new scan).
+
+Where the object can go round an obstacle either way, the way is chosen for the object's heading as well as for
+its length (:mod:`mobipush.planning.route`)."""
 
 from __future__ import annotations
 
@@ -11,7 +14,8 @@ from mobipush.control.push_cost import PushCostWeights
 from mobipush.errors import InputError
 from mobipush.planning.corridor import Corridor, build_corridor
 from mobipush.planning.costmap import Costmap
-from mobipush.planning.voronoi import PlanningError, VoronoiGraph, plan_path, voronoi_graph
+from mobipush.planning.route import HEADING_PROBE, HEADING_WEIGHT, plan_route, route_score
+from mobipush.planning.voronoi import PlanningError, VoronoiGraph, voronoi_graph
 
 
 class CorridorPlanner:
@@ -24,20 +28,30 @@ class CorridorPlanner:
         replan_margin: replan once the object's ``M`` exceeds this (1: the corridor's edge).
         reroute_every: this many calls after the last plan (10: a second at 10 Hz), and as often again after
             that, the way from the object's position is planned afresh ...
-        reroute_gain: ... and taken when it is this much shorter [m] than what is left of the current one: a
-            box that drifts to the other side of an obstacle is pushed round that side (0 turns this off).
+        reroute_gain: ... and taken when it scores (:func:`route_score`) this much [m] better than what is left
+            of the current one: a box that drifts to the other side of an obstacle is pushed round that side
+            (0 turns this off).
+        heading_weight: a way's score adds this [m/rad] per radian its first ``heading_probe`` metres turn from
+            the object's heading, where the heading is given (0: the shortest way, whatever the heading).
+        heading_probe: how far along a way its initial direction is taken [m]; a way that starts by pushing
+            this far straight along the heading is planned beside the shortest one.
         device: where the cost's fields live.
     """
 
     def __init__(self, costmap: Costmap, weights: PushCostWeights | None = None,
                  corridor_weights: CorridorWeights | None = None, replan_margin: float = 1.0,
-                 reroute_every: int = 10, reroute_gain: float = 0.5, device: str = "cpu"):
+                 reroute_every: int = 10, reroute_gain: float = 0.5, heading_weight: float = HEADING_WEIGHT,
+                 heading_probe: float = HEADING_PROBE, device: str = "cpu"):
         if reroute_every < 1 or not (np.isfinite(reroute_gain) and reroute_gain >= 0):
             raise InputError(f"reroute_every={reroute_every} must be >= 1 and reroute_gain={reroute_gain} >= 0")
+        if not (np.isfinite(heading_weight) and heading_weight >= 0 and np.isfinite(heading_probe)
+                and heading_probe > 0):
+            raise InputError(f"heading_weight={heading_weight} must be >= 0 and heading_probe={heading_probe} > 0")
         self.costmap = costmap
         self.weights, self.corridor_weights = weights, corridor_weights or CorridorWeights()
         self.replan_margin, self.device = replan_margin, device
         self.reroute_every, self.reroute_gain = reroute_every, reroute_gain
+        self.heading_weight, self.heading_probe = heading_weight, heading_probe
         self.voronoi: VoronoiGraph = voronoi_graph(costmap)
         self.corridor: Corridor | None = None
         self.cost: CorridorCost | None = None
@@ -51,7 +65,8 @@ class CorridorPlanner:
         """A planner on the same costmap and settings with its own corridor state (another episode in a
         batch)."""
         return CorridorPlanner(self.costmap, self.weights, self.corridor_weights, self.replan_margin,
-                               self.reroute_every, self.reroute_gain, self.device)
+                               self.reroute_every, self.reroute_gain, self.heading_weight, self.heading_probe,
+                               self.device)
 
     def clear(self) -> None:
         """Forget the corridor (a new episode)."""
@@ -69,40 +84,55 @@ class CorridorPlanner:
         self.replans += 1
         return True
 
-    def _remaining(self, object_xy) -> float:
-        """What is left of the current path from ``object_xy`` [m] (to its nearest point, then along it)."""
-        i = self.corridor.nearest_index(object_xy)
-        return float(np.hypot(*(self.corridor.path[i] - object_xy))) + self.corridor.remaining_length(i)
+    def _score(self, path: np.ndarray, heading: float | None) -> float:
+        return route_score(path, heading, self.heading_weight, self.heading_probe)
 
-    def _plan_from(self, object_xy: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
-        """A fresh path from the object, or None where there is none from there (the object's centre is in an
+    def _remaining_score(self, object_xy: np.ndarray, heading: float | None) -> float:
+        """The score of what is left of the current path from ``object_xy`` (to its nearest point, then along
+        it)."""
+        i = self.corridor.nearest_index(object_xy)
+        return self._score(np.vstack([object_xy, self.corridor.path[i:]]), heading)
+
+    def route(self, object_xy, goal, heading: float | None = None) -> np.ndarray:
+        """The way ``(N, 2)`` from ``object_xy`` to ``goal`` for an object heading ``heading`` [rad]
+        (:func:`~mobipush.planning.route.plan_route` with this planner's weights).
+
+        Raises:
+            PlanningError: no way from ``object_xy`` (or an unreachable goal).
+        """
+        return plan_route(self.costmap, object_xy, goal, self.voronoi, heading, self.heading_weight,
+                          self.heading_probe)
+
+    def _route_from(self, object_xy: np.ndarray, goal: np.ndarray, heading: float | None) -> np.ndarray | None:
+        """A fresh way from the object, or None where there is none from there (the object's centre is in an
         obstacle's inscribed inflation, where the robot's could not be): the current corridor then stays."""
         try:
-            return plan_path(self.costmap, object_xy, goal, self.voronoi)
+            return self.route(object_xy, goal, heading)
         except PlanningError:
             self.failed_replans += 1
             return None
 
-    def corridor_for(self, object_xy, goal) -> tuple[Corridor, bool]:
-        """The corridor for pushing from ``object_xy`` to ``goal``, and whether it was (re)planned now: for a new
-        goal, once the object is outside the corridor by more than ``replan_margin``, or when a fresh plan is
-        ``reroute_gain`` shorter than the rest of the current one."""
+    def corridor_for(self, object_xy, goal, heading: float | None = None) -> tuple[Corridor, bool]:
+        """The corridor for pushing from ``object_xy`` (heading ``heading`` [rad], if known) to ``goal``, and
+        whether it was (re)planned now: for a new goal, once the object is outside the corridor by more than
+        ``replan_margin``, or when a fresh way scores ``reroute_gain`` better than the rest of the current one."""
         goal = np.asarray(goal, dtype=float)
         object_xy = np.asarray(object_xy, dtype=float)
+        heading = None if heading is None or not np.isfinite(heading) else float(heading)
         stale = self.corridor is None or not np.array_equal(goal, self._goal)
         outside = not stale and float(self.corridor.normalized_at(object_xy)) > self.replan_margin
         self._calls += 1
         path = None
         if stale:
-            path = plan_path(self.costmap, object_xy, goal, self.voronoi)  # a goal it cannot reach: PlanningError
+            path = self.route(object_xy, goal, heading)  # a goal it cannot reach: PlanningError
         elif outside:
-            path = self._plan_from(object_xy, goal)
+            path = self._route_from(object_xy, goal, heading)
             self.replans += path is not None
         elif self.reroute_gain > 0 and self._calls >= self.reroute_every:
             self._calls = 0
-            fresh = self._plan_from(object_xy, goal)
-            if fresh is not None and float(np.hypot(*np.diff(fresh, axis=0).T).sum()) < (
-                    self._remaining(object_xy) - self.reroute_gain):
+            fresh = self._route_from(object_xy, goal, heading)
+            if fresh is not None and self._score(fresh, heading) < (
+                    self._remaining_score(object_xy, heading) - self.reroute_gain):
                 path = fresh
                 self.reroutes += 1
         if path is not None:
@@ -113,9 +143,9 @@ class CorridorPlanner:
             self._calls = 0
         return self.corridor, path is not None
 
-    def cost_for(self, object_xy, goal) -> tuple[CorridorCost, bool]:
+    def cost_for(self, object_xy, goal, heading: float | None = None) -> tuple[CorridorCost, bool]:
         """The cost for pushing from ``object_xy`` to ``goal`` (with :meth:`corridor_for`'s corridor)."""
-        corridor, planned = self.corridor_for(object_xy, goal)
+        corridor, planned = self.corridor_for(object_xy, goal, heading)
         if self.cost is None:
             self.cost = CorridorCost(goal, self.costmap, corridor, self.weights, self.corridor_weights, self.device)
         return self.cost, planned
@@ -161,5 +191,5 @@ class CorridorFollower:
             return self.controller.act(state, goal)  # its own answer to a bad state: zero and a warning
         if np.hypot(*(goal - obj[0:2])) <= self.lookahead:
             return self.controller.act(state, goal)
-        corridor, _ = self.planner.corridor_for(obj[0:2], goal)
+        corridor, _ = self.planner.corridor_for(obj[0:2], goal, obj[2])
         return self.controller.act(state, corridor.target(obj[0:2], self.lookahead))

@@ -215,7 +215,7 @@ class PushingMPPI:
             self._progress.clear()
             self._goal = goal.copy()
         if self.planner is not None:
-            cost, _ = self.planner.cost_for(obj[0:2], goal)
+            cost, _ = self.planner.cost_for(obj[0:2], goal, obj[2])
             self.engine.running_cost, self.engine.terminal_cost = cost.running_cost, cost.terminal_cost
         else:
             self.cost.set_goal(goal)

@@ -80,3 +80,35 @@ def run_episode(controller: Controller, goal, seed: int, scenario: Scenario | No
     plant, sensor = fault_layers(world, base.faults, int(seed))
     return run_loop(plant, controller, goal, protocol or protocol_for(base), observer=observer, seed=int(seed),
                     name=name, sensor=sensor)
+
+
+class FirstCorridor:
+    """An episode observer that keeps the corridor the controller's corridor planner made for the object's start
+    and heading (the ``controller.planner.corridor`` after the first period), to draw under the trajectory;
+    ``fallback`` for a controller without one (free space).
+
+    Attributes:
+        corridor: that corridor, or ``fallback`` until the first period (or for good, without a planner).
+    """
+
+    def __init__(self, controller: Controller, fallback=None):
+        self.controller, self.corridor, self._seen = controller, fallback, False
+
+    def __call__(self, _state, _command, _next_state) -> None:
+        if not self._seen:
+            self._seen = True
+            planned = getattr(getattr(self.controller, "planner", None), "corridor", None)
+            self.corridor = planned if planned is not None else self.corridor
+
+
+def all_observers(*observers: StepObserver | None) -> StepObserver | None:
+    """One episode observer calling each of ``observers`` that is not None, in order (None when none is)."""
+    chosen = [o for o in observers if o is not None]
+    if not chosen:
+        return None
+
+    def observe(state, command, next_state) -> None:
+        for observer in chosen:
+            observer(state, command, next_state)
+
+    return observe

@@ -18,7 +18,7 @@ from mobipush.figures import COLOURS, controller_colour, save_figure, styled  # 
 CORRIDOR_COLOUR = "tab:gray"
 GUIDE_COLOUR = "tab:purple"
 from mobipush.objects import ObjectSpec, parse_object_spec  # noqa: E402
-from mobipush.planning import Corridor, Costmap, plan_corridor, scene_costmap  # noqa: E402
+from mobipush.planning import Corridor, Costmap, scene_costmap  # noqa: E402
 from mobipush.scenes import load_scene  # noqa: E402
 from mobipush.world.plot import plot_trajectory, trajectory_key  # noqa: E402
 
@@ -159,17 +159,21 @@ def _controller_order(name: str) -> tuple[int, str]:
 
 
 def scene_background(scene: str, start=(0.0, 0.0)) -> Background:
-    """A :data:`Background` for the records of a scene's suite: its costmap, and the corridor planned from
-    ``start`` (the object's start) to each record's goal, as the controller first planned it."""
+    """A :data:`Background` for the records of a scene's suite: its costmap, and the corridor as the controller
+    first planned it (the suite's planner settings, from the record's first object pose, or from ``start``
+    with no heading for a record without a trajectory) to the record's goal."""
+    from mobipush.control.corridor_planner import CorridorPlanner
+
     spec = load_scene(scene)
     costmap = scene_costmap(spec)
-    corridors: dict[tuple[float, float], Corridor] = {}
+    planner = CorridorPlanner(costmap)
 
     def draw(ax: Axes, record: dict) -> Sequence:
-        goal = tuple(record["goal"])
-        if goal not in corridors:
-            corridors[goal] = plan_corridor(costmap, start, goal)
-        draw_planning_background(ax, costmap, corridors[goal])
+        first = record["trajectory"]["object"][0] if "trajectory" in record else None
+        planner.clear()
+        corridor, _ = planner.corridor_for(first[0:2] if first is not None else start, record["goal"],
+                                           first[2] if first is not None else None)
+        draw_planning_background(ax, costmap, corridor)
         x0, x1, y0, y1 = costmap.grid.extent
         ax.set_xlim(x0, x1)
         ax.set_ylim(y0, y1)

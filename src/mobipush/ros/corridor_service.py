@@ -3,7 +3,8 @@
 Maps arrive as ``nav_msgs/OccupancyGrid`` values (0-100, -1 unknown; occupied from ``occupied_threshold`` on,
 as ROS's map_server reads them), scans as a ``sensor_msgs/LaserScan`` with the robot's pose
 (:meth:`~mobipush.planning.costmap.Costmap.from_scan`, on a fixed grid). The corridor is replanned for a new
-goal, a changed costmap, or an object that left it (``M > replan_margin``), from the object's position.
+goal, a changed costmap, or an object that left it (``M > replan_margin``), from the object's position and
+heading (:func:`~mobipush.planning.route.plan_route`, the controller's way round obstacles).
 
 Published corridors are ``OccupancyGrid`` values too: ``round(50 M)`` clipped at 100, so 0 is the path, 50 the
 corridor's edge and 100 twice as far out or more (:func:`corridor_grid_values`). Costmaps go out with costmap_2d's
@@ -15,9 +16,10 @@ from __future__ import annotations
 import numpy as np
 
 from mobipush.errors import InputError
-from mobipush.planning.corridor import Corridor, plan_corridor
+from mobipush.planning.corridor import Corridor, build_corridor
 from mobipush.planning.costmap import INSCRIBED, LETHAL, UNKNOWN, Costmap, InflationConfig, inflate
 from mobipush.planning.grid import GridSpec
+from mobipush.planning.route import plan_route
 from mobipush.planning.voronoi import PlanningError, voronoi_graph
 
 OCCUPIED_THRESHOLD = 65
@@ -88,16 +90,17 @@ class CorridorService:
         if self.goal is None or not np.allclose(goal, self.goal):
             self.goal, self._stale = goal, True
 
-    def update(self, object_xy) -> Corridor | None:
-        """The corridor to publish now (a new plan), or None when the current one still holds or none can be made
-        (then ``last_error`` says why and the old corridor stays)."""
+    def update(self, object_xy, heading: float | None = None) -> Corridor | None:
+        """The corridor to publish now (a new plan) for the object at ``object_xy`` heading ``heading`` [rad],
+        or None when the current one still holds or none can be made (then ``last_error`` says why and the old
+        corridor stays)."""
         if self.costmap is None or self.goal is None:
             return None
         xy = np.asarray(object_xy, dtype=float)
         if not self._stale and self.corridor is not None and float(self.corridor.normalized_at(xy)) <= self.replan_margin:
             return None
         try:
-            corridor = plan_corridor(self.costmap, xy, self.goal, self._voronoi)
+            corridor = build_corridor(self.costmap, plan_route(self.costmap, xy, self.goal, self._voronoi, heading))
         except (PlanningError, InputError) as err:
             self.failures += 1
             self.last_error = str(err)

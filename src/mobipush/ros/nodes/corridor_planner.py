@@ -52,7 +52,7 @@ def main() -> None:
     def plan() -> None:
         if robot["object"] is None:
             return
-        corridor = service.update(robot["object"])
+        corridor = service.update(robot["object"][0:2], robot["object"][2])
         if corridor is not None:
             now = rospy.get_time()
             corridor_pub.publish(grid_msg(corridor_grid_values(corridor), corridor.grid, now))
@@ -63,7 +63,7 @@ def main() -> None:
     def on_state(msg: Float64MultiArray) -> None:
         state, _ = push_state_of(msg)
         with lock:
-            robot["pose"], robot["object"] = state.robot[0:3].copy(), state.object[0:2].copy()
+            robot["pose"], robot["object"] = state.robot[0:3].copy(), state.object[0:3].copy()
             plan()
 
     def on_goal(msg: PointStamped) -> None:
