@@ -356,7 +356,7 @@ def test_route_scores_add_the_turn_from_the_heading_to_the_length():
 
 def test_the_way_round_a_post_follows_the_object_heading():
     from mobipush.control.corridor_planner import CorridorPlanner
-    from mobipush.planning.route import plan_route, route_score
+    from mobipush.planning.route import plan_route, route_score, straight_clearance
 
     grid = GridSpec((0.0, -1.5), 0.05, (60, 80))  # 4 x 3 m, a post in the middle: two equal ways round it
     costmap = Costmap.from_rectangles(grid, [Box((2.0, 0.0), (0.4, 0.4))], SMALL_ROBOT)
@@ -369,12 +369,17 @@ def test_the_way_round_a_post_follows_the_object_heading():
     assert np.array_equal(plan_route(costmap, start, goal, heading=None), shortest)
     assert np.array_equal(plan_route(costmap, start, goal, heading=0.4, heading_weight=0.0), shortest)
     for heading in (0.4, -0.4):
-        way = plan_route(costmap, start, goal, heading=heading)
+        way = plan_route(costmap, start, goal, heading=heading, probe_clearance=0.3)  # a small robot's room
         assert side(way) == np.sign(heading)
         assert np.allclose(way[0], start) and np.allclose(way[-1], goal)
         assert route_score(way, heading) <= route_score(shortest, heading)
     # the planner hands the object's heading to the route: a corridor round the side the object points to
-    planner = CorridorPlanner(costmap)
+    # the straight start keeps its clearance: 0.3 m short of the post's face at x = 1.8 m (to a cell), off the map 0
+    vor = voronoi_graph(costmap)
+    assert straight_clearance(vor, grid, start, (1.5, 0.0)) == pytest.approx(0.3, abs=0.051)
+    assert straight_clearance(vor, grid, start, (-1.0, 0.0)) == 0.0
+    assert np.array_equal(plan_route(costmap, start, goal, heading=0.4, probe_clearance=5.0), shortest)
+    planner = CorridorPlanner(costmap, corridor_weights=CorridorWeights(guide_clearance=0.3))
     up, _ = planner.corridor_for(start, goal, 0.4)
     planner.clear()
     down, _ = planner.corridor_for(start, goal, -0.4)

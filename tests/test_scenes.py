@@ -75,6 +75,7 @@ def test_plan_cli_draws_the_five_panels_and_refuses_bad_goals(tmp_path):
 def test_corridor_mppi_pushes_round_an_obstacle_without_touching_it(tmp_path):
     """A quick obstacle push: the straight way to the goal is blocked; the corridor MPPI goes round."""
     from mobipush.experiments import run_episode
+    from mobipush.experiments.episode import FirstCorridor
     from mobipush.experiments.suites import SuiteConfig
     from mobipush.registry import ControllerRequest, default_registry
 
@@ -83,8 +84,14 @@ def test_corridor_mppi_pushes_round_an_obstacle_without_touching_it(tmp_path):
                      '[[obstacles]]\ncenter = [2.2, 0.0]\nsize = [0.4, 0.9]\n')
     suite = SuiteConfig(name="block", scene=str(scene), controllers=("mppi",), seeds=1)
     controller = default_registry().build("mppi", ControllerRequest(scene=str(scene), samples=64))
-    result = run_episode(controller, (4.0, 0.0), 10_000, suite.scenario("box"), suite.protocol(), name="mppi")
+    first = FirstCorridor(controller)
+    result = run_episode(controller, (4.0, 0.0), 10_000, suite.scenario("box"), suite.protocol(), name="mppi",
+                         observer=first)
     assert result.success and result.stop_reason in ("reached", "settled")  # no collision, no lost box
+    # the corridor drawn under the push is the one planned for the object's start and heading
+    start = result.object[0]
+    planned, _ = controller.planner.sibling().corridor_for(start[0:2], (4.0, 0.0), start[2])
+    assert first.corridor is not None and np.array_equal(first.corridor.path, planned.path)
     passed = result.object[np.abs(result.object[:, 0] - 2.2) < 0.1]
     assert len(passed) and np.abs(passed[:, 1]).min() > 0.45 + 0.16  # beside the block, not through it
     assert result.accuracy < 0.4  # K = 64 here; the suites' K = 256 ends within 0.1 m (README)

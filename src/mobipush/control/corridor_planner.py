@@ -34,7 +34,8 @@ class CorridorPlanner:
         heading_weight: a way's score adds this [m/rad] per radian its first ``heading_probe`` metres turn from
             the object's heading, where the heading is given (0: the shortest way, whatever the heading).
         heading_probe: how far along a way its initial direction is taken [m]; a way that starts by pushing
-            this far straight along the heading is planned beside the shortest one.
+            this far straight along the heading (half as far where that would pass closer than the corridor
+            guide's clearance to an obstacle) is planned beside the shortest one.
         device: where the cost's fields live.
     """
 
@@ -101,7 +102,7 @@ class CorridorPlanner:
             PlanningError: no way from ``object_xy`` (or an unreachable goal).
         """
         return plan_route(self.costmap, object_xy, goal, self.voronoi, heading, self.heading_weight,
-                          self.heading_probe)
+                          self.heading_probe, probe_clearance=self.corridor_weights.guide_clearance)
 
     def _route_from(self, object_xy: np.ndarray, goal: np.ndarray, heading: float | None) -> np.ndarray | None:
         """A fresh way from the object, or None where there is none from there (the object's centre is in an

@@ -14,14 +14,17 @@ import numpy as np
 
 from mobipush.geometry import wrap_angle
 from mobipush.planning.costmap import Costmap
-from mobipush.planning.voronoi import PlanningError, VoronoiGraph, plan_path, segment_free
+from mobipush.planning.voronoi import PlanningError, VoronoiGraph, plan_path, voronoi_graph
 
 HEADING_WEIGHT = 1.0
 """[m/rad] of :func:`route_score`, chosen on tuning seeds 20016-20047 of both clutter scenes (README, "Pushing
 between obstacles")."""
 HEADING_PROBE = 1.5
 """[m]: how far along a way its initial direction is taken, and how long the straight start of the heading's
-way is."""
+way is at most."""
+PROBE_CLEARANCE = 0.7
+"""[m]: the straight start keeps this far from obstacles (the corridor guide's clearance: room for the box and
+the bumper); where the full length would come closer, half of it is tried."""
 
 
 def path_length(path: np.ndarray) -> float:
@@ -49,28 +52,45 @@ def route_score(path: np.ndarray, heading: float | None, heading_weight: float =
     return length + heading_weight * abs(float(wrap_angle(direction - heading)))
 
 
+def straight_clearance(voronoi: VoronoiGraph, grid, a, b) -> float:
+    """The least clearance [m] (distance to the nearest obstacle cell) along the segment from ``a`` to ``b`` in W,
+    sampled every half cell (0 where it leaves the map)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    samples = max(2, int(np.ceil(2 * np.hypot(*(b - a)) / grid.resolution)) + 1)
+    cells = grid.to_cell(np.linspace(a, b, samples))
+    if not np.all(grid.contains(cells)):
+        return 0.0
+    return float(voronoi.clearance[cells[:, 0], cells[:, 1]].min())
+
+
 def plan_route(costmap: Costmap, start, goal, voronoi: VoronoiGraph | None = None, heading: float | None = None,
-               heading_weight: float = HEADING_WEIGHT, probe: float = HEADING_PROBE) -> np.ndarray:
+               heading_weight: float = HEADING_WEIGHT, probe: float = HEADING_PROBE,
+               probe_clearance: float = PROBE_CLEARANCE) -> np.ndarray:
     """The better-scored (:func:`route_score`) of two ways ``(N, 2)`` in W from ``start`` to ``goal``: the
     shortest Voronoi path (:func:`~mobipush.planning.voronoi.plan_path`), and, given the object's ``heading``
-    [rad], a straight push ``probe`` metres along it (where that segment is free and the goal farther) followed
-    by the Voronoi path from there.
+    [rad], a straight push along it followed by the Voronoi path from its end. The straight push is ``probe``
+    metres long, or half that where the full length would come closer than ``probe_clearance`` to an obstacle
+    (none where both would, or where the goal is nearer than ``probe``).
 
     Raises:
         PlanningError: start or goal off the map or in an obstacle's inscribed inflation, or no way between.
     """
     start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
+    voronoi = voronoi or voronoi_graph(costmap)
     shortest = plan_path(costmap, start, goal, voronoi)
-    if heading is None or not np.isfinite(heading) or heading_weight <= 0:
+    if heading is None or not np.isfinite(heading) or heading_weight <= 0 or np.hypot(*(goal - start)) <= probe:
         return shortest
-    ahead = start + probe * np.array([np.cos(heading), np.sin(heading)])
-    if np.hypot(*(goal - start)) <= probe or not segment_free(costmap, start, ahead):
+    direction = np.array([np.cos(heading), np.sin(heading)])
+    ahead = next((start + length * direction for length in (probe, probe / 2)
+                  if straight_clearance(voronoi, costmap.grid, start, start + length * direction) >= probe_clearance),
+                 None)
+    if ahead is None:
         return shortest
     try:
         rest = plan_path(costmap, ahead, goal, voronoi)
     except PlanningError:
         return shortest
-    straight = np.linspace(start, ahead, max(2, int(np.ceil(probe / costmap.grid.resolution)) + 1))
+    straight = np.linspace(start, ahead, max(2, int(np.ceil(np.hypot(*(ahead - start)) / costmap.grid.resolution)) + 1))
     probed = np.vstack([straight[:-1], rest])
     if route_score(probed, heading, heading_weight, probe) < route_score(shortest, heading, heading_weight, probe):
         return probed
