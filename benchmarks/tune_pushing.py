@@ -1,9 +1,12 @@
-"""Try PushingMPPI settings on tuning seeds, away from the evaluation seeds of the suites.
+"""Try PushingMPPI (or, with ``--controller adaptive``, AdaptivePushing) settings on tuning seeds, away from the
+evaluation seeds of the suites.
 
 Each ``--set`` overrides one default: ``weights.<field>`` (PushCostWeights), ``pushing.<field>``
 (PushingConfig), ``mppi.<field>`` (default_mppi_config) or, with ``--scene``, ``corridor.<field>``
 (CorridorWeights) and ``planner.<argument>`` (CorridorPlanner's replanning and route settings); values are
-JSON (``pushing.nominal_command=[0.5,0]``). ``--scene`` runs the scene's suite
+JSON (``pushing.nominal_command=[0.5,0]``). The adaptive controller takes ``adaptive.<field>`` (AdaptiveConfig;
+between obstacles its push speed starts at the suites' 0.3 m/s) and, with ``--scene``, ``follower.lookahead``
+(the CorridorFollower's) and ``planner.<argument>``. ``--scene`` runs the scene's suite
 protocol (its goals, obstacles, limits and 90 s timeout) with the corridor MPPI.
 Prints per goal the success rate, mean accuracy, mean pushing time and the mean "creep" time (seconds of
 pushing after the object first came within 3 cm of where it ended), then appends one JSON line to ``--log``.
@@ -12,6 +15,8 @@ pushing after the object first came within 3 cm of where it ended), then appends
     python benchmarks/tune_pushing.py --goals 2,1 --seeds 3000-3024 --set weights.c4_angle=30
     python benchmarks/tune_pushing.py --scene clutter-detour --seeds 20000-20008 --set corridor.c11_path_angle=10
     python benchmarks/tune_pushing.py --scene clutter-detour --seeds 20016-20048 --set planner.heading_weight=0
+    python benchmarks/tune_pushing.py --controller adaptive --scene clutter-turn --seeds 20016-20048 \
+        --set adaptive.push_speed=0.4
 
 The README's "Tuning the controller" figures come from runs like these (seeds 3000-3011 unless noted; the
 corridor's from seeds 20000 on, away from the obstacle suite's 10000-10029).
@@ -28,7 +33,7 @@ from multiprocessing import get_context
 import numpy as np
 
 THESIS_GOALS = [(3.0, 0.0), (2.0, 1.0), (4.0, 2.0), (5.5, 2.0), (3.0, -1.0), (3.0, -1.5)]
-SECTIONS = ("weights", "pushing", "mppi", "corridor", "planner")
+SECTIONS = ("weights", "pushing", "mppi", "corridor", "planner", "adaptive", "follower")
 
 
 def parse_overrides(items: list[str]) -> dict[str, dict]:
@@ -38,15 +43,16 @@ def parse_overrides(items: list[str]) -> dict[str, dict]:
         key, sep, value = item.partition("=")
         section, dot, name = key.partition(".")
         if not sep or not dot or section not in SECTIONS:
-            raise SystemExit(f"--set {item!r}: use weights.NAME=VALUE, pushing.NAME=VALUE, mppi.NAME=VALUE or "
-                             "corridor.NAME=VALUE or planner.NAME=VALUE")
+            raise SystemExit(f"--set {item!r}: use SECTION.NAME=VALUE with SECTION one of {', '.join(SECTIONS)}")
         parsed = json.loads(value)
         out[section][name] = tuple(parsed) if isinstance(parsed, list) else parsed
     return out
 
 
-def run_case(overrides: dict[str, dict], goal: tuple[float, float], seed: int, scene: str | None = None) -> dict:
-    """One protocol episode with the overridden controller (in a worker process)."""
+def run_case(overrides: dict[str, dict], goal: tuple[float, float], seed: int, scene: str | None = None,
+             controller: str = "mppi") -> dict:
+    """One protocol episode with the overridden ``controller`` (``mppi`` or ``adaptive``; in a worker
+    process)."""
     import warnings
 
     import torch
@@ -70,10 +76,21 @@ def run_case(overrides: dict[str, dict], goal: tuple[float, float], seed: int, s
         planner = CorridorPlanner(scene_costmap(spec), weights, CorridorWeights(**overrides["corridor"]),
                                    **overrides["planner"])
         scenario, protocol, limits = suite.scenario("box"), suite.protocol(), suite.limits
-    pushing = PushingConfig(weights=weights, limits=limits, **overrides["pushing"])
-    controller = PushingMPPI(default_model(), default_mppi_config(seed=seed, **overrides["mppi"]), pushing,
-                             planner=planner)
-    result = run_episode(controller, goal, seed, scenario, protocol, name="mppi")
+    if controller == "adaptive":
+        from mobipush.control.adaptive import AdaptiveConfig, AdaptivePushing
+        from mobipush.control.corridor_planner import FOLLOWER_LOOKAHEAD, CorridorFollower
+        from mobipush.registry import CORRIDOR_PUSH_SPEED
+
+        options = ({"push_speed": CORRIDOR_PUSH_SPEED} if scene is not None else {}) | overrides["adaptive"]
+        pushing_controller = AdaptivePushing(AdaptiveConfig(limits=limits, **options))
+        if planner is not None:
+            lookahead = overrides["follower"].get("lookahead", FOLLOWER_LOOKAHEAD)
+            pushing_controller = CorridorFollower(pushing_controller, planner, lookahead)
+    else:
+        pushing = PushingConfig(weights=weights, limits=limits, **overrides["pushing"])
+        pushing_controller = PushingMPPI(default_model(), default_mppi_config(seed=seed, **overrides["mppi"]),
+                                         pushing, planner=planner)
+    result = run_episode(pushing_controller, goal, seed, scenario, protocol, name=controller)
     distance = np.hypot(result.object[:, 0] - goal[0], result.object[:, 1] - goal[1])
     near = int(np.nonzero(distance < result.accuracy + 0.03)[0][0])
     moving = np.nonzero(np.any(np.abs(result.commands) > 1e-9, axis=1))[0]
@@ -88,6 +105,7 @@ def main() -> None:
     parser.add_argument("--goals", default="all", help="'all' or goals like '2,1;3,0'")
     parser.add_argument("--seeds", default="3000-3012", help="half-open range A-B")
     parser.add_argument("--scene", default=None, help="a shipped scene or scene file (its goals by default)")
+    parser.add_argument("--controller", choices=("mppi", "adaptive"), default="mppi")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--log", default="tune_pushing.jsonl")
     args = parser.parse_args()
@@ -102,8 +120,10 @@ def main() -> None:
     cases = [(g, s) for g in goals for s in range(first, last)]
     start = time.perf_counter()
     with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
-        records = list(pool.map(run_case, [overrides] * len(cases), *zip(*cases), [args.scene] * len(cases)))
-    summary = {"set": args.set, "scene": args.scene, "seeds": args.seeds, "wall_s": round(time.perf_counter() - start)}
+        records = list(pool.map(run_case, [overrides] * len(cases), *zip(*cases), [args.scene] * len(cases),
+                                [args.controller] * len(cases)))
+    summary = {"controller": args.controller, "set": args.set, "scene": args.scene, "seeds": args.seeds,
+               "wall_s": round(time.perf_counter() - start)}
     for r in records:
         print(f"  seed {r['seed']} goal {r['goal']}: {r['stop_reason']}, {r['accuracy']:.2f} m, {r['time']:.1f} s")
     print(f"{'goal':>12} {'success':>8} {'accuracy':>9} {'time':>6} {'creep':>6}")

@@ -18,9 +18,11 @@ def tune():
 
 def test_overrides_are_parsed_by_section(tune):
     got = tune.parse_overrides(["weights.c4_angle=20", "pushing.nominal_command=[0.5, 0]", "mppi.horizon=30",
-                                "corridor.c11_path_angle=10", "planner.heading_weight=0"])
+                                "corridor.c11_path_angle=10", "planner.heading_weight=0", "adaptive.push_speed=0.4",
+                                "follower.lookahead=1.2"])
     assert got == {"weights": {"c4_angle": 20}, "pushing": {"nominal_command": (0.5, 0)}, "mppi": {"horizon": 30},
-                   "corridor": {"c11_path_angle": 10}, "planner": {"heading_weight": 0}}
+                   "corridor": {"c11_path_angle": 10}, "planner": {"heading_weight": 0},
+                   "adaptive": {"push_speed": 0.4}, "follower": {"lookahead": 1.2}}
     for bad in ("c4_angle=20", "cost.c4_angle=20", "weights.c4_angle"):
         with pytest.raises(SystemExit, match="--set"):
             tune.parse_overrides([bad])
@@ -33,3 +35,12 @@ def test_an_override_changes_the_episode(tune):
     assert record["success"] and 0.35 < record["accuracy"] < 0.55 and record["time"] > 0
     with pytest.raises(TypeError, match="no_such_field"):
         tune.run_case(tune.parse_overrides(["weights.no_such_field=1"]), (1.5, 0.0), 3)
+
+
+def test_the_adaptive_controller_takes_its_own_overrides(tune):
+    slow = tune.run_case(tune.parse_overrides(["adaptive.push_speed=0.25"]), (1.5, 0.0), 3, controller="adaptive")
+    fast = tune.run_case(tune.parse_overrides([]), (1.5, 0.0), 3, controller="adaptive")
+    assert slow["success"] and fast["success"]
+    assert slow["time"] > 1.4 * fast["time"]  # half the push speed (0.5 m/s by default): much longer on the way
+    with pytest.raises(TypeError, match="no_such_field"):
+        tune.run_case(tune.parse_overrides(["adaptive.no_such_field=1"]), (1.5, 0.0), 3, controller="adaptive")
