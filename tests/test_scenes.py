@@ -68,6 +68,8 @@ def test_plan_cli_draws_the_five_panels_and_refuses_bad_goals(tmp_path):
     assert scan.returncode == 0, scan.stderr and json.loads(scan.stdout.strip().splitlines()[-1])["from_scan"]
     inside = run_cli("plan", "--scene", "clutter-detour", "--goal", "3,0", "--plot", str(tmp_path / "x.png"))
     assert inside.returncode == 2 and "inside an obstacle" in inside.stderr and not (tmp_path / "x.png").exists()
+    spin = run_cli("plan", "--scene", "clutter-detour", "--heading", "nan", "--plot", str(tmp_path / "z.png"))
+    assert spin.returncode == 2 and "--heading" in spin.stderr and not (tmp_path / "z.png").exists()
     unknown = run_cli("plan", "--scene", "moon", "--plot", str(tmp_path / "y.png"))
     assert unknown.returncode == 2 and "neither a shipped scene" in unknown.stderr
 

@@ -215,6 +215,10 @@ def plan(
                                                                 "scene.")] = False,
     seed: Annotated[int, typer.Option(help="Seed of the Table 4.2 start (robot pose of the scan).")] = 0,
     resolution: Annotated[float, typer.Option(help="Cell size [m], in [0.005, 0.5].")] = 0.05,
+    heading: Annotated[float | None, typer.Option(metavar="RAD", help="The object's heading: the way round "
+                                                                       "obstacles then follows it as the "
+                                                                       "controller's does (default: the "
+                                                                       "shortest way).")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the plan's figures as one JSON object.")] = False,
 ) -> None:
     """Plan a pushing corridor (section 4.1.3): costmap, Voronoi grid, A* path, corridor."""
@@ -222,7 +226,8 @@ def plan(
 
     import numpy as np
 
-    from mobipush.planning import Costmap, build_corridor, plan_path, scene_grid, voronoi_graph
+    from mobipush.control.corridor_cost import CorridorWeights
+    from mobipush.planning import Costmap, build_corridor, plan_route, scene_grid, voronoi_graph
     from mobipush.planning.plots import plot_planning
     from mobipush.scenes import load_scene
 
@@ -236,6 +241,8 @@ def plan(
     if not (math.isfinite(resolution) and 0.005 <= resolution <= 0.5):
         raise BadInput(f"--resolution={resolution} must be in [0.005, 0.5] m")
     check_episode_options(seed, None)
+    if heading is not None and not (math.isfinite(heading) and abs(heading) <= 2 * math.pi):
+        raise BadInput(f"--heading={heading} must be an angle in [-2 pi, 2 pi] rad")
     check_folder_of("--plot", plot)
     grid = scene_grid(scene_spec.bounds, resolution)
     scan_points = unknown = None
@@ -252,14 +259,15 @@ def plan(
         started = time.perf_counter()
         costmap, unknown = Costmap.from_scan(grid, state.robot[0:3], angles, ranges, lidar.max_range)
         hit = np.isfinite(ranges)
-        heading = state.robot[2] + angles[hit]
-        scan_points = np.stack([state.robot[0] + ranges[hit] * np.cos(heading),
-                                state.robot[1] + ranges[hit] * np.sin(heading)], axis=1)
+        beam = state.robot[2] + angles[hit]
+        scan_points = np.stack([state.robot[0] + ranges[hit] * np.cos(beam),
+                                state.robot[1] + ranges[hit] * np.sin(beam)], axis=1)
     else:
         costmap = Costmap.from_rectangles(grid, scene_spec.obstacles)
     voronoi = voronoi_graph(costmap)
-    path = plan_path(costmap, (0.0, 0.0), xy, voronoi)
-    corridor = build_corridor(costmap, path)
+    path = plan_route(costmap, (0.0, 0.0), xy, voronoi, heading)
+    shape = CorridorWeights()  # the controller's corridor: its guide's clearance and circle sizes
+    corridor = build_corridor(costmap, path, max_radius=shape.max_radius or None, guide_clearance=shape.guide_clearance)
     seconds = time.perf_counter() - started
     plot_planning(plot, costmap, voronoi, corridor, (0.0, 0.0), xy, scan_points, unknown,
                   title=f"{scene_spec.name}: corridor to ({xy[0]:g}, {xy[1]:g})" + (" from the LiDAR scan" if from_scan
