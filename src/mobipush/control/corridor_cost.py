@@ -32,7 +32,7 @@ from mobipush.geometry import wrap_angle
 from mobipush.planning.corridor import Corridor
 from mobipush.planning.costmap import INSCRIBED, Costmap
 
-FIELDS = ("normalized", "lethal", "cost_to_go", "cos_path", "sin_path", "inflation")
+FIELDS = ("normalized", "lethal", "cost_to_go", "cos_path", "sin_path", "inflation", "c11")
 ROBOT_FOOTPRINT = ((0.0, 0.0), (0.5, 0.0), (0.371, 0.335), (0.371, -0.335), (-0.619, 0.335), (-0.619, -0.335))
 """Points of the Husky's footprint in R [m]: its centre, the bumper's front and the chassis' corners (the 0.99 x 0.67 m
 chassis sits 0.124 m behind the robot centre, its front corners on the 0.5 m bumper circle)."""
@@ -53,7 +53,11 @@ class CorridorWeights:
     Args:
         c9_robot_corridor: C9 on ``M`` at the robot centre.
         c10_object_corridor: C10 on ``M`` at the object centre.
-        c11_path_angle: C11 on ``|theta_o - theta_path|`` [1/rad].
+        c11_path_angle: C11 on ``|theta_o - theta_path|`` [1/rad] near obstacles ...
+        c11_open_space: ... and where the object is at least ``open_clearance`` from every obstacle; linear in
+            between, from ``open_clearance / 2`` (ours: in the open a box turned away from the way costs only
+            time, and a strong C11 there holds the robot still rather than pushing the box round).
+        open_clearance: [m], see ``c11_open_space``.
         collision: per step with the robot's footprint or the object in an obstacle.
         lookahead: distance along the path of the intermediate target of ``theta_path`` [m].
         object_half_size: the object's half extents ``(along O-x, along O-y)`` [m] (the thesis box: 0.16, 0.24).
@@ -72,6 +76,8 @@ class CorridorWeights:
     c9_robot_corridor: float = 5.0
     c10_object_corridor: float = 10.0
     c11_path_angle: float = 30.0
+    c11_open_space: float = 30.0
+    open_clearance: float = 3.0
     collision: float = 1000.0
     lookahead: float = 1.0
     object_half_size: tuple[float, float] = (0.16, 0.24)
@@ -89,8 +95,9 @@ class CorridorWeights:
 
 
 def corridor_fields(costmap: Costmap, corridor: Corridor, goal, weights: CorridorWeights) -> np.ndarray:
-    """The fields ``(6, rows, cols)`` float32 of :data:`FIELDS` on the corridor's grid (``inflation``: the
-    costmap's cost over 252, 1 from the inscribed radius in).
+    """The fields ``(7, rows, cols)`` float32 of :data:`FIELDS` on the corridor's grid (``inflation``: the
+    costmap's cost over 252, 1 from the inscribed radius in; ``c11``: C11 at the cell, see
+    :class:`CorridorWeights`).
 
     ``cost_to_go`` is the geodesic distance [m] to the goal through the corridor's cells that the robot's
     centre may occupy (cost below inscribed), see :func:`_corridor_geodesic`. ``theta_path`` (towards the
@@ -112,8 +119,11 @@ def corridor_fields(costmap: Costmap, corridor: Corridor, goal, weights: Corrido
     at_goal = np.hypot(target[..., 0] - x, target[..., 1] - y) < 1e-6
     theta = np.where(at_goal, 0.0, theta)
     inflation = np.minimum(costmap.costs, INSCRIBED - 1) / (INSCRIBED - 1.0)
+    half = weights.open_clearance / 2
+    openness = np.clip((obstacle_distance - half) / half, 0.0, 1.0) if half > 0 else np.zeros_like(obstacle_distance)
+    c11 = weights.c11_path_angle + (weights.c11_open_space - weights.c11_path_angle) * openness
     return np.stack([corridor.normalized, lethal, cost_to_go, np.cos(theta), np.sin(theta),
-                     inflation]).astype(np.float32)
+                     inflation, c11]).astype(np.float32)
 
 
 def _corridor_geodesic(costmap: Costmap, corridor: Corridor, goal_cell, costmap_factor: float = 0.0) -> np.ndarray:
@@ -202,13 +212,13 @@ class CorridorCost(PushCost):
         the collision term (and the inflation term when weighted): one field lookup per point set."""
         cw = self.corridor_weights
         robot, obj = states[..., ROBOT], states[..., OBJECT]
-        m_obj, _, to_go, cos_p, sin_p, near_obj = self.sampler(obj[..., 0:2])
+        m_obj, _, to_go, cos_p, sin_p, near_obj, c11 = self.sampler(obj[..., 0:2])
         robot_fields = self.sampler(robot[..., 0:2])
         hit = self._hits(robot[..., 0:3], self._robot_points) | self._hits(obj[..., 0:3], self._object_points)
         theta_path = torch.atan2(sin_p, cos_p)
         terms = {
             "distance": self.weights.c_distance * to_go,
-            "angle": cw.c11_path_angle * wrap_angle(obj[..., 2] - theta_path).abs() * self._angle_fade(dist),
+            "angle": c11 * wrap_angle(obj[..., 2] - theta_path).abs() * self._angle_fade(dist),
             "robot_corridor": cw.c9_robot_corridor * robot_fields[0],
             "object_corridor": cw.c10_object_corridor * m_obj,
             "collision": cw.collision * hit.to(states.dtype),
