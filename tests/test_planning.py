@@ -386,3 +386,23 @@ def test_the_way_round_a_post_follows_the_object_heading():
     assert side(up.path) == 1 and side(down.path) == -1
     with pytest.raises(InputError, match="heading_weight"):
         CorridorPlanner(costmap, heading_weight=-1.0)
+
+
+def test_c11_weakens_away_from_obstacles_as_set():
+    from mobipush.control.corridor_cost import FIELDS, corridor_fields
+
+    grid = GridSpec((0.0, -2.0), 0.05, (80, 160))  # 8 x 4 m, one post at its left end
+    costmap = Costmap.from_rectangles(grid, [Box((0.2, 0.0), (0.2, 0.2))], SMALL_ROBOT)
+    corridor = build_corridor(costmap, np.array([[1.0, 1.0], [7.5, 1.0]]))
+    weights = CorridorWeights(c11_path_angle=30.0, c11_open_space=10.0, open_clearance=3.0)
+    c11 = corridor_fields(costmap, corridor, (7.5, 1.0), weights)[FIELDS.index("c11")]
+
+    def at(x):  # C11 at the cell centre nearest (x, 0): the post's right edge is at x = 0.3 m
+        r, c = grid.to_cell((x, 0.0))
+        return float(c11[r, c])
+
+    assert at(1.0) == pytest.approx(30.0)  # 0.7 m out: within open_clearance / 2, full C11
+    assert at(2.55) == pytest.approx(30.0 - 20.0 * (2.25 - 1.5) / 1.5, abs=0.8)  # half way: 20 (a cell is 0.7)
+    assert at(4.0) == pytest.approx(10.0) and at(7.0) == pytest.approx(10.0)  # 3 m or more out: the open value
+    plain = corridor_fields(costmap, corridor, (7.5, 1.0), CorridorWeights())[FIELDS.index("c11")]
+    assert np.all(plain == 30.0)  # by default C11 is the same everywhere

@@ -42,13 +42,16 @@ chassis sits 0.124 m behind the robot centre, its front corners on the 0.5 m bum
 class CorridorWeights:
     """C9-C11, the collision weight and the corridor's shape (thesis eq 4.16-4.18; the thesis publishes no values).
 
-    The defaults were chosen on tuning seeds 20000-20015 of both clutter scenes, never on the suite's
+    The defaults were chosen on tuning seeds 20000-20047 of both clutter scenes, never on the suite's
     (README, "Pushing between obstacles"): with the corridor as wide as the clearance and the cost-to-go as
     plain path length, 12 / 16 detour episodes kept the box; with the guide, rerouting, the costmap weighting
     and the 0.15 m margin, 15 / 16; on 32 fresh tuning seeds 28 / 32, and with the guide keeping 0.7 m from
     obstacles 29 / 32; after making the planning deterministic 28 / 32, and with C11 = 30 instead of 20
     30 / 32 (C11 = 10: 19 / 32). Capping the circles at 1 m did no better and, where the Voronoi path swings wide of an
-    obstacle in open space, made the corridor follow the swing.
+    obstacle in open space, made the corridor follow the swing. With the heading-aware way round (32 / 32),
+    C11 = 10 in the open (3 m or more from obstacles) cut clutter-turn's time from 24.6 to 22.9 s and kept the
+    detour at 32 / 32; a weaker C11 near obstacles (20, 15) or an open space from 2 m cost the detour accuracy
+    or boxes.
 
     Args:
         c9_robot_corridor: C9 on ``M`` at the robot centre.

@@ -155,7 +155,7 @@ class CorridorPlanner:
 FOLLOWER_LOOKAHEAD = 1.5
 """The follower's lookahead [m] for the adaptive controller, tuned with its push speed on seeds 20000-20011 of
 both clutter scenes (1.0 m: 4 / 12 and 8 / 12 episodes without a collision or a lost box; 1.5 m: 10 / 12 and
-12 / 12 at 0.3 m/s)."""
+12 / 12 at 0.3 m/s; the speed is now 0.4 m/s, see ``mobipush.registry.CORRIDOR_PUSH_SPEED``)."""
 
 
 class CorridorFollower:

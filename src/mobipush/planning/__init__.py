@@ -23,9 +23,9 @@ from mobipush.planning.costmap import (
 )
 from mobipush.planning.grid import GridSpec
 from mobipush.planning.route import plan_route, route_score
-from mobipush.planning.voronoi import PlanningError, VoronoiGraph, plan_path, segment_free, voronoi_graph
+from mobipush.planning.voronoi import PlanningError, VoronoiGraph, plan_path, voronoi_graph
 
 __all__ = ["INSCRIBED", "LETHAL", "UNKNOWN", "Corridor", "Costmap", "GridSpec", "InflationConfig", "PlanningError",
            "VoronoiGraph", "build_corridor", "clearance", "inflate", "normalized_corridor", "occupancy_from_scan",
            "plan_corridor", "plan_path", "plan_route", "rasterize_rectangles", "route_score", "scene_costmap",
-           "scene_grid", "segment_free", "to_occupancy_grid", "voronoi_graph"]
+           "scene_grid", "to_occupancy_grid", "voronoi_graph"]

@@ -94,15 +94,6 @@ def _segment_free(costmap: Costmap, a: tuple[int, int], b: tuple[int, int]) -> b
     return bool(np.all(costmap.costs[rr, cc] < INSCRIBED))
 
 
-def segment_free(costmap: Costmap, a, b) -> bool:
-    """Whether the straight segment from ``a`` to ``b`` (points in W [m]) stays on the map and out of every
-    obstacle's inscribed inflation (where the robot's centre cannot be)."""
-    cells = costmap.grid.to_cell(np.array([a, b], dtype=float))
-    if not np.all(costmap.grid.contains(cells)):
-        return False
-    return _segment_free(costmap, (int(cells[0, 0]), int(cells[0, 1])), (int(cells[1, 0]), int(cells[1, 1])))
-
-
 def _xy(values) -> str:
     """``(1.5, -0.25)``: a point (or range) for a message, to the millimetre."""
     return "(" + ", ".join(f"{float(v):.3f}".rstrip("0").rstrip(".") for v in values) + ")"
