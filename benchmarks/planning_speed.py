@@ -1,8 +1,9 @@
 """Time the planning pipeline of section 4.1.3, costmap to corridor, on one core.
 
 For a 10 x 6 m map at 0.05 m with eight rectangular obstacles (drawn from a seed) and for the shipped scenes:
-the inflated costmap, the Voronoi graph, the A* path, the corridor (circles, ``M``, guide) and the corridor
-cost's fields (geodesic cost-to-go, ``theta_path``), as the controller replans them. Prints the median of
+the inflated costmap, the Voronoi graph, the way (A* paths: the shortest and the one along an object heading
+of 0.4 rad, as the controller plans it), the corridor (circles, ``M``, guide) and the corridor cost's fields
+(geodesic cost-to-go, ``theta_path``), as the controller replans them. Prints the median of
 ``--repeats`` runs of each stage and writes them as JSON.
 
     python benchmarks/planning_speed.py --repeats 20 --out results/obstacles/planning_speed.json
@@ -31,13 +32,15 @@ def _median_ms(fn, repeats: int) -> tuple[float, object]:
 
 def time_pipeline(bounds, obstacles, start, goal, repeats: int) -> dict:
     from mobipush.control.corridor_cost import CorridorWeights, corridor_fields
-    from mobipush.planning import Costmap, build_corridor, plan_path, scene_grid, voronoi_graph
+    from mobipush.planning import Costmap, build_corridor, plan_route, scene_grid, voronoi_graph
 
     grid = scene_grid(bounds, margin=0.0)
     costmap_ms, costmap = _median_ms(lambda: Costmap.from_rectangles(grid, obstacles), repeats)
     voronoi_ms, voronoi = _median_ms(lambda: voronoi_graph(costmap), repeats)
-    path_ms, path = _median_ms(lambda: plan_path(costmap, start, goal, voronoi), repeats)
-    corridor_ms, corridor = _median_ms(lambda: build_corridor(costmap, path), repeats)
+    path_ms, path = _median_ms(lambda: plan_route(costmap, start, goal, voronoi, heading=0.4), repeats)
+    shape = CorridorWeights()
+    corridor_ms, corridor = _median_ms(lambda: build_corridor(costmap, path, guide_clearance=shape.guide_clearance),
+                                       repeats)
     fields_ms, _ = _median_ms(lambda: corridor_fields(costmap, corridor, np.asarray(goal), CorridorWeights()), repeats)
     return {"cells": list(grid.shape), "costmap_ms": round(costmap_ms, 1), "voronoi_ms": round(voronoi_ms, 1),
             "path_ms": round(path_ms, 1), "corridor_ms": round(corridor_ms, 1), "fields_ms": round(fields_ms, 1),
