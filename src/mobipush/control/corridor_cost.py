@@ -50,8 +50,9 @@ class CorridorWeights:
     30 / 32 (C11 = 10: 19 / 32). Capping the circles at 1 m did no better and, where the Voronoi path swings wide of an
     obstacle in open space, made the corridor follow the swing. With the heading-aware way round (32 / 32),
     C11 = 10 in the open (3 m or more from obstacles) cut clutter-turn's time from 24.6 to 22.9 s and kept the
-    detour at 32 / 32; a weaker C11 near obstacles (20, 15) or an open space from 2 m cost the detour accuracy
-    or boxes.
+    detour at 32 / 32, but lost the box in open space beside a lone post (the CI scene of tests/test_scenes.py,
+    two seeds of two), so ``c11_open_space`` stays at C11 by default; a weaker C11 near obstacles (20, 15) or
+    an open space from 2 m cost the detour accuracy or boxes.
 
     Args:
         c9_robot_corridor: C9 on ``M`` at the robot centre.

@@ -97,8 +97,14 @@ class FirstCorridor:
     def __call__(self, _state, _command, _next_state) -> None:
         if not self._seen:
             self._seen = True
-            planned = getattr(getattr(self.controller, "planner", None), "corridor", None)
+            planned = planner_corridor(self.controller)
             self.corridor = planned if planned is not None else self.corridor
+
+
+def planner_corridor(controller: Controller):
+    """The corridor the controller's corridor planner (``controller.planner``) holds now, or None (free space,
+    or before the first plan)."""
+    return getattr(getattr(controller, "planner", None), "corridor", None)
 
 
 def all_observers(*observers: StepObserver | None) -> StepObserver | None:
