@@ -288,8 +288,9 @@ def test_corridor_cost_terms_by_hand():
     costmap = Costmap.from_rectangles(ROOM, [BLOCK], SMALL_ROBOT)
     goal = (2.7, 0.3)
     path = plan_path(costmap, (0.3, 0.3), goal)
-    weights = CorridorWeights(c9_robot_corridor=1.0, c10_object_corridor=2.0, c11_path_angle=3.0, collision=100.0,
-                              lookahead=0.5, collision_margin=0.05, costmap_factor=0.0, max_radius=0.0)
+    weights = CorridorWeights(path_distance=7.0, path_terminal=9.0, c9_robot_corridor=1.0, c10_object_corridor=2.0,
+                              c11_path_angle=3.0, collision=100.0, lookahead=0.5, collision_margin=0.05,
+                              costmap_factor=0.0, max_radius=0.0)
     cost = CorridorCost(goal, costmap, build_corridor(costmap, path), corridor_weights=weights)
     on_path = path[len(path) // 2]  # over the block, in the gap
     heading = cost.corridor.theta_path(on_path, 0.5)
@@ -305,12 +306,13 @@ def test_corridor_cost_terms_by_hand():
     # the footprint counts, not only the centre: the robot 0.45 m left of the block faces it with its bumper
     beside = _state((1.2 - 0.45, 0.6), 0.0, (0.3, 1.6), 0.0).float()[None]
     assert cost.terms(beside, torch.zeros(1, 2))["collision"].item() == 100.0
-    to_go = terms["distance"] / cost.weights.c_distance
+    to_go = terms["distance"] / 7.0  # path_distance, not the free cost's c_distance
     assert to_go[2] > 2.4 + 0.8  # round the block: far longer than the 2.4 m straight line through it
     # the taut string round the block inflated by the 0.1 m inscribed radius: (0.3, 0.3) -> (1.1, 1.3) ->
     # (1.9, 1.3) -> (2.7, 0.3), 1.281 + 0.8 + 1.281 = 3.36 m
     assert float(to_go[2]) == pytest.approx(3.36, abs=0.1)
-    assert cost.terminal_cost(_state(goal, 0.0, goal, 0.0).float()) < 0.1 * cost.weights.c8_terminal
+    assert cost.terminal_cost(_state(goal, 0.0, goal, 0.0).float()) < 0.1 * 9.0
+    assert float(cost.terminal_cost(states[2])) == pytest.approx(9.0 * 3.36, abs=0.9)  # path_terminal, not C8
     batch = states[:, None, :].expand(3, 4, 14)  # (K, T, 14) as inside the engine
     assert cost.running_cost(batch, torch.zeros(3, 4, 2)).shape == (3, 4)
     with pytest.raises(InputError, match="one goal"):

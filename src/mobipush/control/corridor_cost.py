@@ -52,11 +52,17 @@ class CorridorWeights:
     C11 = 10 in the open (3 m or more from obstacles) cut clutter-turn's time from 24.6 to 22.9 s and kept the
     detour at 32 / 32, but lost the box in open space beside a lone post (the CI scene of tests/test_scenes.py,
     two seeds of two), so ``c11_open_space`` stays at C11 by default; a weaker C11 near obstacles (20, 15) or
-    an open space from 2 m cost the detour accuracy or boxes.
+    an open space from 2 m cost the detour accuracy or boxes. Paying more for progress along the corridor
+    (``path_distance`` 20 and ``path_terminal`` 40 in place of the free cost's ``c_distance`` 10 and C8 20) cut
+    clutter-turn's time from 24.4 to 22.4 s and the detour's from 18.4 to 17.0 s at 32 / 32 (0.074 and 0.091 m);
+    30 and 20 lost the detour 3 boxes, 25 and 40 or 20 and 60 one.
 
     Args:
         c9_robot_corridor: C9 on ``M`` at the robot centre.
         c10_object_corridor: C10 on ``M`` at the object centre.
+        path_distance: per step, on the distance to the goal along the corridor (in place of the free cost's
+            ``c_distance``).
+        path_terminal: C8 of eq 4.15 on that distance at the horizon's end (in place of the free cost's).
         c11_path_angle: C11 on ``|theta_o - theta_path|`` [1/rad] near obstacles ...
         c11_open_space: ... and where the object is at least ``open_clearance`` from every obstacle; linear in
             between, from ``open_clearance / 2`` (ours: in the open a box turned away from the way costs only
@@ -77,6 +83,8 @@ class CorridorWeights:
             thesis); see :func:`~mobipush.planning.corridor.build_corridor`.
     """
 
+    path_distance: float = 20.0
+    path_terminal: float = 40.0
     c9_robot_corridor: float = 5.0
     c10_object_corridor: float = 10.0
     c11_path_angle: float = 30.0
@@ -221,7 +229,7 @@ class CorridorCost(PushCost):
         hit = self._hits(robot[..., 0:3], self._robot_points) | self._hits(obj[..., 0:3], self._object_points)
         theta_path = torch.atan2(sin_p, cos_p)
         terms = {
-            "distance": self.weights.c_distance * to_go,
+            "distance": cw.path_distance * to_go,
             "angle": c11 * wrap_angle(obj[..., 2] - theta_path).abs() * self._angle_fade(dist),
             "robot_corridor": cw.c9_robot_corridor * robot_fields[0],
             "object_corridor": cw.c10_object_corridor * m_obj,
@@ -232,5 +240,5 @@ class CorridorCost(PushCost):
         return terms
 
     def terminal_cost(self, final_states: torch.Tensor) -> torch.Tensor:
-        """Eq 4.15 with the distance along free space."""
-        return self.weights.c8_terminal * self.sampler(final_states[..., OBJECT][..., 0:2])[2]
+        """Eq 4.15 with the distance along free space (weighted by ``path_terminal``)."""
+        return self.corridor_weights.path_terminal * self.sampler(final_states[..., OBJECT][..., 0:2])[2]
