@@ -30,7 +30,8 @@ from mobipush.control.navigation import NAVIGATION_MPPI, NavigationController
 from mobipush.control.pushing import PushingConfig, PushingMPPI
 from mobipush.control.random_walk import SmoothRandomController
 from mobipush.control.sac import POLICY_FILE, SACPushing
-from mobipush.core.assets import DEFAULT_POLICY, asset_path
+from mobipush.core.assets import DEFAULT_MODEL, DEFAULT_POLICY, asset_path
+from mobipush.core.io import folder_digest
 from mobipush.core.protocols import Controller
 from mobipush.errors import InputError
 from mobipush.models.workflow import load_model
@@ -172,10 +173,17 @@ def _build_mppi(request: ControllerRequest) -> PushingMPPI:
 def _mppi_settings(request: ControllerRequest) -> dict:
     mppi, pushing = _pushing_configs(request)
     engine = {k: v for k, v in asdict(mppi).items() if k not in ("seed", "device")}
-    settings = {"mppi": engine, "pushing": asdict(pushing), "model": request.model}
+    settings = {"mppi": engine, "pushing": asdict(pushing), "model": request.model,
+                "model_sha256": _model_digest(request.model)}
     if request.scene is not None:
         settings["corridor"] = {"scene": request.scene, **asdict(CorridorWeights()), **_planner_settings()}
     return settings
+
+
+def _model_digest(model: str) -> str | None:
+    """SHA-256 of a dynamics checkpoint's files (``default``: the shipped model's); None for no such folder."""
+    folder = asset_path(DEFAULT_MODEL) if model == "default" else Path(model)
+    return folder_digest(folder) if folder.is_dir() else None
 
 
 def _planner_settings() -> dict:
@@ -192,16 +200,28 @@ took 45 s in clutter-turn, 10 s more than the thesis's Krivic row; at 0.4 m/s bo
 as that row on the tuning seeds; at 0.5 m/s it cannot turn the box inside the detour's corridor (22 / 32)."""
 
 
+CORRIDOR_FOLLOWER = {"open_scale": 1.25, "open_clearance": 1.5}
+"""How the corridor follower speeds the adaptive controller up away from obstacles (:class:`CorridorFollower`):
+from its 0.4 m/s to the base's 0.5 m/s where the object is 1.5 m or more from every obstacle. On tuning seeds
+20016-20047 (``benchmarks/tune_pushing.py --controller adaptive --set follower.open_scale=1.25 ...``) it took
+clutter-turn from 34.3 to 29.8 s and the detour from 25.4 to 21.9 s, with 25 / 32 detour boxes kept against 24;
+open from 2 m: 31.3 and 23.9 s, 25 / 32; open from 1 m: 28.9 and 20.7 s but 23 / 32; open from 3 m: 33.2 s and
+24.5 s, 24 / 32. The other way round (the controller at 0.5 m/s, slowed to 0.4 m/s near obstacles) took 31.6 s
+in clutter-turn at 25 / 32; slowing its turn rate as well kept 19 / 32."""
+
+
 def _build_adaptive(request: ControllerRequest):
     controller = AdaptivePushing(_adaptive_config(request))
     planner = _planner(request)
-    return controller if planner is None else CorridorFollower(controller, planner, FOLLOWER_LOOKAHEAD)
+    return controller if planner is None else CorridorFollower(controller, planner, FOLLOWER_LOOKAHEAD,
+                                                               **CORRIDOR_FOLLOWER)
 
 
 def _adaptive_settings(request: ControllerRequest) -> dict:
     settings = {"adaptive": asdict(_adaptive_config(request))}
     if request.scene is not None:
-        settings["corridor"] = {"scene": request.scene, "lookahead": FOLLOWER_LOOKAHEAD, **_planner_settings()}
+        settings["corridor"] = {"scene": request.scene, "lookahead": FOLLOWER_LOOKAHEAD, **CORRIDOR_FOLLOWER,
+                                **_planner_settings()}
     return settings
 
 

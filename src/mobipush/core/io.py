@@ -1,7 +1,8 @@
-"""Writing files so that an interrupt never leaves a half-written one."""
+"""Writing files so that an interrupt never leaves a half-written one; hashing a folder of files."""
 
 from __future__ import annotations
 
+import hashlib
 import os
 from pathlib import Path
 
@@ -32,3 +33,13 @@ def remove_temporary_files(folder: str | Path, pattern: str = ".*.tmp") -> int:
             tmp.unlink(missing_ok=True)
             removed += 1
     return removed
+
+
+def folder_digest(folder: str | Path) -> str:
+    """SHA-256 over the names and bytes of every file under ``folder`` (a model checkpoint, a policy)."""
+    folder = Path(folder)
+    digest = hashlib.sha256()
+    for file in sorted(p for p in folder.rglob("*") if p.is_file()):
+        digest.update(file.relative_to(folder).as_posix().encode() + b"\0")
+        digest.update(file.read_bytes())
+    return digest.hexdigest()

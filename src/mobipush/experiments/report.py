@@ -25,6 +25,7 @@ import numpy as np
 from scipy.stats import wilcoxon
 
 from mobipush.data.dataset import atomic_write_bytes
+from mobipush.experiments.provenance import common_provenance, describe_provenance
 
 CSV_FIELDS = ("suite", "scene", "object", "goal_x", "goal_y", "controller", "seed", "success", "success_at_0_2",
               "success_at_0_1", "accuracy", "time", "path_length_object", "path_length_robot", "stop_reason")
@@ -236,6 +237,8 @@ def markdown_report(suite_name: str, records: Sequence[dict], reference: str = R
             lines.append(f"| {t.object} | {goal} | {t.baseline} | {t.pairs} | {t.mean_difference:+.3f} | "
                          f"[{t.ci_low:+.3f}, {t.ci_high:+.3f}] | {p} | {'yes' if t.significant else 'no'} |")
         lines.append("")
+    provenance = common_provenance(list(records), f"suite {suite_name!r}")
+    lines += ["## Provenance", "", describe_provenance(provenance), ""]
     return "\n".join(lines)
 
 
@@ -273,9 +276,15 @@ def json_safe(value):
 
 
 def write_report(suite_name: str, records: Sequence[dict], out: Path) -> dict:
-    """Write ``episodes.csv``, ``summary.md`` and ``summary.json`` to ``out``; return the summary object."""
+    """Write ``episodes.csv``, ``summary.md`` and ``summary.json`` to ``out``; return the summary object.
+
+    Raises:
+        InputError: the records mix provenances (:func:`~mobipush.experiments.provenance.common_provenance`);
+            nothing is written then.
+    """
+    provenance = common_provenance(list(records), str(out))
     write_csv(records, out / "episodes.csv")
     atomic_write_bytes(out / "summary.md", markdown_report(suite_name, records).encode())
-    summary = summary_object(suite_name, records)
+    summary = summary_object(suite_name, records) | {"provenance": provenance}
     atomic_write_bytes(out / "summary.json", json.dumps(summary, indent=2, default=float).encode())
     return summary

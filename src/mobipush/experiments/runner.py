@@ -6,8 +6,9 @@ Output folder layout:
 - ``episodes/<key>.json``: one file per finished episode, written atomically; a rerun skips these, so an
   interrupted run loses at most the episodes in flight. Each keeps the controller's settings
   (:meth:`mobipush.registry.ControllerRegistry.settings`): a rerun after a change of controller
-  defaults is refused until those episodes are deleted. The first seed's episodes also keep their
-  trajectories, for the figures;
+  defaults is refused until those episodes are deleted. Each also keeps its provenance (the commit, the
+  library versions and torch's thread count: :mod:`mobipush.experiments.provenance`), and a rerun from another
+  checkout is refused in the same way. The first seed's episodes also keep their trajectories, for the figures;
 - ``episodes.csv``, ``summary.md``, ``summary.json`` and the figures: written from the episode files by
   :func:`mobipush.experiments.report.write_report`.
 """
@@ -30,6 +31,7 @@ from mobipush.core.protocols import Controller
 from mobipush.errors import InputError
 from mobipush.experiments.batched import BatchJob, batch_controllers, run_batch
 from mobipush.experiments.episode import run_episode
+from mobipush.experiments.provenance import common_provenance, current_provenance, provenance_clash, source_commit
 from mobipush.experiments.plots import plot_suite_distributions, plot_suite_trajectories, scene_background
 from mobipush.experiments.report import write_report
 from mobipush.experiments.suites import SuiteConfig
@@ -40,6 +42,9 @@ BACKENDS = ("local", "ray")
 
 EPISODE_DIR = "episodes"
 SUITE_FILE = "suite.json"
+RUNNER_THREADS = 1
+"""torch threads per episode: every backend runs each episode on one thread (an MPPI episode's outcome depends on
+the thread count), and records it."""
 _PHYSICS_FIELDS = ("first_seed", "limits", "pose_noise", "model", "samples", "scene", "faults",
                    "controller_options")
 """Suite fields that change an episode's outcome: a resumed run must agree on them."""
@@ -78,6 +83,14 @@ class ControllerCache:
         self._controllers: dict[tuple[str, str], Controller] = {}
         self._settings: dict[tuple[str, str], dict] = {}
         self._batches: dict[tuple[str, str], list[Controller]] = {}
+        self._commit: tuple[str | None, bool | None] | None = None
+
+    def provenance(self) -> dict:
+        """This process's provenance now (:func:`~mobipush.experiments.provenance.current_provenance`; the git
+        lookup is done once)."""
+        if self._commit is None:
+            self._commit = source_commit()
+        return current_provenance(self._commit)
 
     def request(self, controller: str, obj: str, seed: int = 0) -> ControllerRequest:
         suite = self.suite
@@ -120,7 +133,7 @@ def _record(suite: SuiteConfig, spec: EpisodeSpec, result, keep_trajectory: bool
     faults = suite.fault_config()
     record = {"suite": suite.name, "scene": suite.scene, "object": spec.obj,
               "faults": faults.to_dict() if faults is not None else {}, **result.metrics(),
-              "settings": cache.settings(spec.controller, spec.obj)}
+              "settings": cache.settings(spec.controller, spec.obj), "provenance": cache.provenance()}
     if keep_trajectory:
         record["trajectory"] = {"robot": np.round(result.robot, 5).tolist(),
                                 "object": np.round(result.object, 5).tolist()}
@@ -182,7 +195,7 @@ class _Worker:
 
 
 def _worker_init(suite: SuiteConfig, device: str = "cpu") -> None:
-    torch.set_num_threads(1)  # one core per worker process
+    torch.set_num_threads(RUNNER_THREADS)  # one core per worker process
     _Worker.cache = ControllerCache(suite, device=device)
 
 
@@ -211,6 +224,30 @@ def check_output(suite: SuiteConfig, out: str | Path) -> None:
 def _check_suite_file(suite: SuiteConfig, out: Path) -> None:
     check_output(suite, out)
     atomic_write_bytes(out / SUITE_FILE, json.dumps(suite.to_dict(), indent=2).encode())
+
+
+def expected_provenance() -> dict:
+    """The provenance this checkout's runner writes (with :data:`RUNNER_THREADS`)."""
+    return current_provenance() | {"torch_threads": RUNNER_THREADS}
+
+
+def _check_provenance(out: Path, finished: list[EpisodeSpec]) -> None:
+    """Refuse to resume from episodes of another provenance (another commit, a dirty tree, other library versions
+    or thread count), or without one: their table would mix the two."""
+    records = load_records(out, finished)
+    if not records:
+        return
+    where = str(out / EPISODE_DIR)
+    found = common_provenance(records, where)
+    expected = expected_provenance()
+    if found is None:
+        raise InputError(f"{where} holds {len(records)} episode(s) without provenance (from before it was kept); "
+                         f"delete them to rerun them, or use another --out")
+    clash = provenance_clash(found, expected)
+    if clash:
+        detail = ", ".join(f"{n} {found.get(n)!r} now {expected.get(n)!r}" for n in clash[:3])
+        raise InputError(f"{where} holds episodes of another provenance ({detail}); resume from that checkout, "
+                         f"delete them to rerun them, or use another --out")
 
 
 def _check_controller_settings(suite: SuiteConfig, out: Path, finished: list[EpisodeSpec]) -> None:
@@ -314,6 +351,7 @@ def run_suite(suite: SuiteConfig, out: str | Path, workers: int = 1,
     todo = [s for s in specs if not (out / EPISODE_DIR / f"{s.key}.json").is_file()]
     pending = set(todo)
     _check_controller_settings(suite, out, [s for s in specs if s not in pending])
+    _check_provenance(out, [s for s in specs if s not in pending])
     done = len(specs) - len(todo)
     if progress is not None:
         progress(done, len(specs), "")
@@ -341,7 +379,7 @@ def run_suite(suite: SuiteConfig, out: str | Path, workers: int = 1,
             ray_map(suite, chunks, precision, workers, save, address=address, device=device)
         elif workers <= 1:
             previous_threads = torch.get_num_threads()
-            torch.set_num_threads(1)  # as in a worker: episodes do not depend on the thread count
+            torch.set_num_threads(RUNNER_THREADS)  # as in a worker: episodes do not depend on the thread count
             cache = ControllerCache(suite, device=device)
             try:
                 for chunk in chunks:

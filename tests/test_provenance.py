@@ -1,0 +1,119 @@
+"""Every suite record carries where it came from, and a table never mixes two origins."""
+
+import json
+import subprocess
+from pathlib import Path
+
+import pytest
+import torch
+
+from mobipush.core.io import folder_digest
+from mobipush.errors import InputError
+from mobipush.experiments import SuiteConfig, run_suite
+from mobipush.experiments.provenance import (
+    PROVENANCE_FIELDS,
+    common_provenance,
+    describe_provenance,
+    provenance_clash,
+    source_commit,
+)
+from mobipush.experiments.report import write_report
+
+REPO = Path(__file__).resolve().parents[1]
+SUITE = SuiteConfig(name="prov", goals=((3.0, 0.0),), seeds=2, controllers=("adaptive",), first_seed=1000)
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("prov")
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)  # the runner pins one thread per episode, whatever the caller uses
+    try:
+        records = run_suite(SUITE, out, workers=1)
+    finally:
+        torch.set_num_threads(threads)
+    return out, records
+
+
+def _rewrite(out: Path, change) -> None:
+    for file in sorted((out / "episodes").glob("*.json"))[:1]:
+        record = json.loads(file.read_text())
+        change(record)
+        file.write_text(json.dumps(record))
+
+
+def test_every_record_carries_its_provenance(run):
+    out, records = run
+    for record in records:
+        provenance = record["provenance"]
+        assert set(provenance) == set(PROVENANCE_FIELDS)
+        assert provenance["torch_threads"] == 1 and provenance["torch"] == torch.__version__
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True)
+    if head.returncode == 0:  # a checkout (CI clones one): the record names its commit
+        assert records[0]["provenance"]["git_commit"] == head.stdout.strip() == source_commit()[0]
+
+
+def test_the_report_names_the_provenance_and_refuses_a_mix(run, tmp_path):
+    out, records = run
+    (tmp_path / "ok").mkdir()
+    summary = write_report("prov", records, tmp_path / "ok")
+    assert summary["provenance"] == records[0]["provenance"]
+    assert "## Provenance" in (tmp_path / "ok" / "summary.md").read_text()
+    other = [records[0], {**records[1], "provenance": {**records[1]["provenance"], "git_commit": "0" * 40}}]
+    (tmp_path / "mixed").mkdir()
+    with pytest.raises(InputError, match="mix provenances.*git_commit"):
+        write_report("prov", other, tmp_path / "mixed")
+    assert not any((tmp_path / "mixed").iterdir())  # nothing half-written
+    legacy = [records[0], {k: v for k, v in records[1].items() if k != "provenance"}]
+    with pytest.raises(InputError, match="1 of 2 episode records have no provenance"):
+        common_provenance(legacy, "here")
+    assert common_provenance([{k: v for k, v in r.items() if k != "provenance"} for r in records], "x") is None
+
+
+def test_resuming_refuses_episodes_of_another_provenance(run, tmp_path):
+    out, records = run
+    copy = tmp_path / "copy"
+    (copy / "episodes").mkdir(parents=True)
+    for file in (out / "episodes").glob("*.json"):
+        (copy / "episodes" / file.name).write_bytes(file.read_bytes())
+    (copy / "suite.json").write_bytes((out / "suite.json").read_bytes())
+    assert len(run_suite(SUITE, copy)) == 2  # same checkout: resumes without running anything
+    _rewrite(copy, lambda r: r["provenance"].update(torch="1.0.0"))
+    with pytest.raises(InputError, match="mix provenances"):
+        run_suite(SUITE, copy)
+    _rewrite(copy, lambda r: r["provenance"].update(torch=torch.__version__, torch_threads=2))
+    for file in (copy / "episodes").glob("*.json"):  # all of them from a two-thread run
+        record = json.loads(file.read_text())
+        record["provenance"]["torch_threads"] = 2
+        file.write_text(json.dumps(record))
+    with pytest.raises(InputError, match="another provenance.*torch_threads 2 now 1"):
+        run_suite(SUITE, copy)
+    for file in (copy / "episodes").glob("*.json"):
+        record = json.loads(file.read_text())
+        del record["provenance"]
+        file.write_text(json.dumps(record))
+    with pytest.raises(InputError, match="2 episode\\(s\\) without provenance"):
+        run_suite(SUITE, copy)
+
+
+def test_provenance_helpers_by_hand(tmp_path):
+    a = {name: 1 for name in PROVENANCE_FIELDS}
+    assert provenance_clash(a, dict(a)) == [] and provenance_clash(a, {**a, "numpy": 2, "mujoco": 3}) == ["numpy", "mujoco"]
+    line = describe_provenance({"git_commit": "abcdef1234567890", "git_dirty": True, "mobipush": "0.1.0",
+                                "python": "3.11.2", "torch": "2.13.0", "torch_threads": 1, "numpy": "2.0",
+                                "mujoco": "3.3"})
+    assert line.startswith("commit `abcdef123456` with local changes;") and "torch 2.13.0 on 1 thread(s)" in line
+    assert describe_provenance(None).startswith("Not recorded")
+    assert source_commit(tmp_path) == (None, None)  # not a git checkout
+    (tmp_path / "m").mkdir()
+    (tmp_path / "m" / "w.bin").write_bytes(b"\x00\x01")
+    before = folder_digest(tmp_path / "m")
+    (tmp_path / "m" / "w.bin").write_bytes(b"\x00\x02")
+    assert folder_digest(tmp_path / "m") != before
+
+
+def test_mppi_settings_name_the_models_digest():
+    from mobipush.core.assets import DEFAULT_MODEL, asset_path
+    from mobipush.registry import controller_settings
+
+    assert controller_settings("mppi")["model_sha256"] == folder_digest(asset_path(DEFAULT_MODEL))
