@@ -4,10 +4,11 @@ evaluation seeds of the suites.
 Each ``--set`` overrides one default: ``weights.<field>`` (PushCostWeights), ``pushing.<field>``
 (PushingConfig), ``mppi.<field>`` (default_mppi_config) or, with ``--scene``, ``corridor.<field>``
 (CorridorWeights) and ``planner.<argument>`` (CorridorPlanner's replanning and route settings); values are
-JSON (``pushing.nominal_command=[0.5,0]``). The adaptive controller takes ``adaptive.<field>`` (AdaptiveConfig;
-between obstacles its push speed starts at the suites') and, with ``--scene``, ``follower.<argument>``
-(the CorridorFollower's: ``lookahead``, ``open_scale``, ``open_clearance``) and ``planner.<argument>``. ``--scene`` runs the scene's suite
-protocol (its goals, obstacles, limits and 90 s timeout) with the corridor MPPI.
+JSON (``pushing.nominal_command=[0.5,0]``). The adaptive controller takes ``adaptive.<field>``
+(AdaptiveConfig; between obstacles its push speed starts at the suites') and, with ``--scene``,
+``follower.<argument>`` (the CorridorFollower's: ``lookahead``, ``open_scale``, ``open_clearance``) and
+``planner.<argument>``. ``--scene`` runs the scene's suite protocol (its goals, obstacles, limits and 90 s
+timeout) with the corridor MPPI.
 Prints per goal the success rate, mean accuracy, mean pushing time and the mean "creep" time (seconds of
 pushing after the object first came within 3 cm of where it ended), then appends one JSON line to ``--log``.
 

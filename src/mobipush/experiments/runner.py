@@ -31,8 +31,8 @@ from mobipush.core.protocols import Controller
 from mobipush.errors import InputError
 from mobipush.experiments.batched import BatchJob, batch_controllers, run_batch
 from mobipush.experiments.episode import run_episode
-from mobipush.experiments.provenance import common_provenance, current_provenance, provenance_clash, source_commit
 from mobipush.experiments.plots import plot_suite_distributions, plot_suite_trajectories, scene_background
+from mobipush.experiments.provenance import common_provenance, current_provenance, provenance_clash, source_commit
 from mobipush.experiments.report import write_report
 from mobipush.experiments.suites import SuiteConfig
 from mobipush.registry import ControllerRegistry, ControllerRequest, default_registry
