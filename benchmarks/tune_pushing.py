@@ -6,7 +6,7 @@ Each ``--set`` overrides one default: ``weights.<field>`` (PushCostWeights), ``p
 (CorridorWeights) and ``planner.<argument>`` (CorridorPlanner's replanning and route settings); values are
 JSON (``pushing.nominal_command=[0.5,0]``). The adaptive controller takes ``adaptive.<field>``
 (AdaptiveConfig; between obstacles its push speed starts at the suites') and, with ``--scene``,
-``follower.<argument>`` (the CorridorFollower's: ``lookahead``, ``open_scale``, ``open_clearance``) and
+``follower.lookahead`` (the CorridorFollower's) and
 ``planner.<argument>``. ``--scene`` runs the scene's suite protocol (its goals, obstacles, limits and 90 s
 timeout) with the corridor MPPI.
 Prints per goal the success rate, mean accuracy, mean pushing time and the mean "creep" time (seconds of
@@ -80,12 +80,12 @@ def run_case(overrides: dict[str, dict], goal: tuple[float, float], seed: int, s
     if controller == "adaptive":
         from mobipush.control.adaptive import AdaptiveConfig, AdaptivePushing
         from mobipush.control.corridor_planner import FOLLOWER_LOOKAHEAD, CorridorFollower
-        from mobipush.registry import CORRIDOR_FOLLOWER, CORRIDOR_PUSH_SPEED
+        from mobipush.registry import CORRIDOR_PUSH_SPEED
 
         options = ({"push_speed": CORRIDOR_PUSH_SPEED} if scene is not None else {}) | overrides["adaptive"]
         pushing_controller = AdaptivePushing(AdaptiveConfig(limits=limits, **options))
         if planner is not None:
-            follower = {"lookahead": FOLLOWER_LOOKAHEAD, **CORRIDOR_FOLLOWER} | overrides["follower"]
+            follower = {"lookahead": FOLLOWER_LOOKAHEAD} | overrides["follower"]
             pushing_controller = CorridorFollower(pushing_controller, planner, **follower)
     else:
         pushing = PushingConfig(weights=weights, limits=limits, **overrides["pushing"])

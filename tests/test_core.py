@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from mobipush.core import (
+    OWN_STOP,
     ContactLossTimer,
     Controller,
     Diagnostics,
@@ -119,11 +120,31 @@ def test_contracts_are_met_by_world_and_every_registered_controller():
 def test_reached_at_the_first_period_inside_the_radius():
     plant = PointPlant()
     plant.reset(goal=(1.0, 0.0))
-    result = run_episode(plant, Scripted((0.5, 0.0)), (1.0, 0.0), EpisodeProtocol(rest_timeout=0.0))
+    result = run_episode(plant, Scripted((0.5, 0.0)), (1.0, 0.0), EpisodeProtocol(rest_timeout=0.0, **OWN_STOP))
     # the object starts 0.34 m short and moves 0.05 m per period: inside 0.05 m after 6 periods (0.04 m)
     assert result.stop_reason == "reached" and result.steps == 6 and result.success
     assert result.accuracy == pytest.approx(0.04) and result.time == pytest.approx(0.6)
     assert result.path_length_object == pytest.approx(0.30) and result.path_length_robot == pytest.approx(0.30)
+
+
+def test_the_shared_stop_ends_every_controllers_push_on_arrival_or_a_stall():
+    plant = PointPlant()
+    plant.reset(goal=(1.0, 0.0))
+    arrived = run_episode(plant, Scripted((0.5, 0.0)), (1.0, 0.0), EpisodeProtocol(rest_timeout=0.0, arrival_radius=0.12))
+    # 0.34 m short, 0.05 m per period: 0.09 m after 5 periods, inside 0.12 m; the 0.05 m 'reached' comes later
+    assert arrived.stop_reason == "arrived" and arrived.steps == 5 and arrived.success
+    # 0.44 m short; 0.05 m per period for three periods (0.29 m), then 1.5 mm per period: more than the settle
+    # rule's 1 mm, so never settled; the stall window (1.5 s, inside 0.4 m from 0.1 s on) first starts after the
+    # fast periods at t = 1.8 s (from 0.3 s): 15 x 1.5 mm = 0.0225 m < 0.03 m closer, stalled
+    creep = PointPlant(creep=lambda t: 0.05 if t < 0.35 else 0.0015)
+    creep.reset(goal=(1.1, 0.0))
+    stalled = run_episode(creep, Scripted((0.2, 0.0)), (1.1, 0.0), EpisodeProtocol(rest_timeout=0.0))
+    assert stalled.stop_reason == "stalled" and stalled.steps == 18 and stalled.success
+    creep.reset(goal=(1.1, 0.0))
+    own = run_episode(creep, Scripted((0.2, 0.0)), (1.1, 0.0), EpisodeProtocol(timeout=3.0, rest_timeout=0.0, **OWN_STOP))
+    assert own.stop_reason == "timeout" and own.steps == 30  # each controller's own stop: this one never stops
+    with pytest.raises(InputError, match="stall_window"):
+        EpisodeProtocol(stall_window=0.0)
 
 
 def test_contact_lost_after_the_allowed_time_only():
@@ -161,7 +182,7 @@ def test_rest_phase_stops_the_robot_and_observer_sees_every_push_period():
     plant = PointPlant()
     plant.reset(goal=(1.0, 0.0))
     seen = []
-    result = run_episode(plant, Scripted((0.5, 0.0)), (1.0, 0.0), EpisodeProtocol(),
+    result = run_episode(plant, Scripted((0.5, 0.0)), (1.0, 0.0), EpisodeProtocol(**OWN_STOP),
                          observer=lambda s, u, s2: seen.append((s.time, tuple(u), s2.time)))
     assert len(seen) == 6 and seen[0] == (0.0, (0.5, 0.0), 0.1)
     assert np.all(result.commands[6:] == 0.0) and len(result.commands) > 6  # stopped, then at rest
@@ -171,7 +192,8 @@ def test_contact_loss_timer_and_stop_rule_by_hand():
     timer = ContactLossTimer(0.5, 0.1)
     assert [timer.update(c) for c in (False,) * 5] == [False] * 5
     assert timer.update(False) and not timer.update(True)  # 0.6 s off: lost; back on: reset
-    rule = StopRule(EpisodeProtocol(reach_radius=None, settle_radius=None, contact_loss_time=None), (1.0, 0.0), 0.1)
+    rule = StopRule(EpisodeProtocol(reach_radius=None, settle_radius=None, contact_loss_time=None, **OWN_STOP),
+                    (1.0, 0.0), 0.1)
     plant = PointPlant()
     rule.start(plant.reset(goal=(1.0, 0.0)))
     assert all(rule.update(plant.step((0.5, 0.0))) is None for _ in range(10))  # every rule off

@@ -163,7 +163,7 @@ def test_episode_protocol_reached_and_metrics():
     from mobipush.world import InitialCondition
 
     result = run_episode(Straight(), (1.0, 0.0), 0, initial_condition=InitialCondition(0.0, 0.0, 0.0))
-    assert result.stop_reason == "reached" and result.success and result.success_at_0_1
+    assert result.stop_reason == "arrived" and result.success and result.success_at_0_1  # the shared stop, 0.09 m
     assert result.accuracy < 0.1 and 3.0 < result.time < 4.5
     assert result.path_length_object == pytest.approx(1.0, abs=0.1)
     metrics = result.metrics()

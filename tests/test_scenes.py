@@ -89,7 +89,7 @@ def test_corridor_mppi_pushes_round_an_obstacle_without_touching_it(tmp_path):
     first = FirstCorridor(controller)
     result = run_episode(controller, (4.0, 0.0), 10_000, suite.scenario("box"), suite.protocol(), name="mppi",
                          observer=first)
-    assert result.success and result.stop_reason in ("reached", "settled")  # no collision, no lost box
+    assert result.success and result.stop_reason in ("reached", "arrived", "stalled", "settled")  # no collision, no lost box
     # the corridor drawn under the push is the one planned for the object's start and heading
     start = result.object[0]
     planned, _ = controller.planner.sibling().corridor_for(start[0:2], (4.0, 0.0), start[2])
@@ -169,41 +169,10 @@ def test_the_corridor_baseline_pushes_slower_and_looks_further():
     free = controller_settings("adaptive", ControllerRequest())
     corridor = controller_settings("adaptive", ControllerRequest(scene="clutter-detour"))
     assert free["adaptive"]["push_speed"] == 0.5 and corridor["adaptive"]["push_speed"] == 0.4
-    assert corridor["corridor"] == {"scene": "clutter-detour", "lookahead": 1.5, "open_scale": 1.25,
-                                    "open_clearance": 1.5, "replan_margin": 1.0, "reroute_every": 10,
-                                    "reroute_gain": 0.5}
+    assert corridor["corridor"] == {"scene": "clutter-detour", "lookahead": 1.5, "replan_margin": 1.0,
+                                    "reroute_every": 10, "reroute_gain": 0.5}
     follower = make_controller("adaptive", scene="clutter-detour")
     assert isinstance(follower, CorridorFollower) and follower.lookahead == 1.5
-
-
-def test_the_corridor_follower_speeds_up_only_in_the_open():
-    """0.4 m/s within 0.75 m of an obstacle, 0.5 m/s from 1.5 m on, linear between; the turn rate untouched."""
-    from mobipush.control.corridor_planner import CorridorFollower, CorridorPlanner
-    from mobipush.core.state import PushState
-    from mobipush.planning import Costmap, GridSpec
-    from mobipush.robot import limit_profile
-
-    grid = GridSpec((0.0, -3.0), 0.05, (120, 200))  # 10 x 6 m; the map's border counts as an obstacle
-    costmap = Costmap.from_rectangles(grid, [Obstacle((2.0, 0.0), (0.2, 0.2))])
-
-    class Fixed:  # a controller that always answers (0.4, 0.3)
-        limits = limit_profile("sim")
-
-        def act(self, state, goal):
-            return np.array([0.4, 0.3])
-
-    follower = CorridorFollower(Fixed(), CorridorPlanner(costmap), open_scale=1.25, open_clearance=1.5)
-    edge = 2.1  # the obstacle's right face
-    for gap, scale in ((0.5, 1.0), (0.75, 1.0), (1.125, 1.125), (1.5, 1.25), (2.0, 1.25)):
-        assert follower.speed_scale((edge + gap + 0.025, 0.0)) == pytest.approx(scale, abs=0.035)
-    state = PushState(robot=np.array([4.0, 0.0, 0.0, 0.0, 0.0]), object=np.array([4.5, 0.0, 0.0, 0.0, 0.0, 0.0]),
-                      time=0.0, in_contact=True, contact_gap=0.0, contact_angle=0.0, touching=True,
-                      robot_collision=False, object_collision=False, friction=0.3)
-    assert np.allclose(follower.act(state, (5.5, 0.0)), [0.5, 0.3])  # 2.4 m from the block, 3 m from the border
-    follower.open_scale = 2.0
-    assert np.allclose(follower.act(state, (5.5, 0.0)), [0.5, 0.3])  # never past the base's 0.5 m/s
-    with pytest.raises(InputError, match="open_scale"):
-        CorridorFollower(Fixed(), CorridorPlanner(costmap), open_scale=0.0)
 
 
 def test_the_demo_pushes_to_a_scenes_goals_over_its_costmap(tmp_path):

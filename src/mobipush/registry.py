@@ -200,28 +200,16 @@ took 45 s in clutter-turn, 10 s more than the thesis's Krivic row; at 0.4 m/s bo
 as that row on the tuning seeds; at 0.5 m/s it cannot turn the box inside the detour's corridor (22 / 32)."""
 
 
-CORRIDOR_FOLLOWER = {"open_scale": 1.25, "open_clearance": 1.5}
-"""How the corridor follower speeds the adaptive controller up away from obstacles (:class:`CorridorFollower`):
-from its 0.4 m/s to the base's 0.5 m/s where the object is 1.5 m or more from every obstacle. On tuning seeds
-20016-20047 (``benchmarks/tune_pushing.py --controller adaptive --set follower.open_scale=1.25 ...``) it took
-clutter-turn from 34.3 to 29.8 s and the detour from 25.4 to 21.9 s, with 25 / 32 detour boxes kept against 24;
-open from 2 m: 31.3 and 23.9 s, 25 / 32; open from 1 m: 28.9 and 20.7 s but 23 / 32; open from 3 m: 33.2 s and
-24.5 s, 24 / 32. The other way round (the controller at 0.5 m/s, slowed to 0.4 m/s near obstacles) took 31.6 s
-in clutter-turn at 25 / 32; slowing its turn rate as well kept 19 / 32."""
-
-
 def _build_adaptive(request: ControllerRequest):
     controller = AdaptivePushing(_adaptive_config(request))
     planner = _planner(request)
-    return controller if planner is None else CorridorFollower(controller, planner, FOLLOWER_LOOKAHEAD,
-                                                               **CORRIDOR_FOLLOWER)
+    return controller if planner is None else CorridorFollower(controller, planner, FOLLOWER_LOOKAHEAD)
 
 
 def _adaptive_settings(request: ControllerRequest) -> dict:
     settings = {"adaptive": asdict(_adaptive_config(request))}
     if request.scene is not None:
-        settings["corridor"] = {"scene": request.scene, "lookahead": FOLLOWER_LOOKAHEAD, **CORRIDOR_FOLLOWER,
-                                **_planner_settings()}
+        settings["corridor"] = {"scene": request.scene, "lookahead": FOLLOWER_LOOKAHEAD, **_planner_settings()}
     return settings
 
 

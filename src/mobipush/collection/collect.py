@@ -24,7 +24,7 @@ import numpy as np
 import torch
 
 from mobipush import __version__
-from mobipush.core.episode import EpisodeProtocol
+from mobipush.core.episode import OWN_STOP, EpisodeProtocol
 from mobipush.core.episode import run_episode as run_loop
 from mobipush.core.io import remove_temporary_files
 from mobipush.core.parallel import parallel_map
@@ -78,10 +78,11 @@ def collection_policy(name: str, registry: ControllerRegistry | None = None) -> 
 
 def collection_protocol(policy: str, max_steps: int) -> EpisodeProtocol:
     """The stop rule of collection: the first period without contact, the policy's own stop, or
-    ``max_steps``; a pushing controller also stops once the object is within 0.05 m of its goal. No rest."""
+    ``max_steps``; a pushing controller also stops once the object is within 0.05 m of its goal. No rest, and
+    none of the suites' arrival and stall stops (:data:`~mobipush.core.episode.OWN_STOP`)."""
     return EpisodeProtocol(reach_radius=0.05 if policy.startswith("controller:") else None, settle_radius=None,
                            timeout=max_steps * CONTROL_PERIOD, contact_loss_time=0.0, rest_timeout=0.0,
-                           stop_on_collision=False, stop_when_done=True)
+                           stop_on_collision=False, stop_when_done=True, **OWN_STOP)
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ from mobipush.control.inputs import checked_goal
 from mobipush.control.push_cost import PushCostWeights
 from mobipush.errors import InputError
 from mobipush.planning.corridor import Corridor, build_corridor
-from mobipush.planning.costmap import Costmap, clearance
+from mobipush.planning.costmap import Costmap
 from mobipush.planning.route import HEADING_PROBE, HEADING_WEIGHT, plan_route, route_score
 from mobipush.planning.voronoi import PlanningError, VoronoiGraph, voronoi_graph
 
@@ -163,26 +163,15 @@ class CorridorFollower:
     path instead of the goal (how the thesis ran Krivic et al. between obstacles), the goal itself once the
     object is within ``lookahead`` of it. A :class:`~mobipush.core.Controller`.
 
-    In the open it can also speed the controller up: its speed ``v`` is scaled by ``open_scale`` once the object
-    is ``open_clearance`` or more from every obstacle, by 1 within half of that, linearly in between (its turn
-    rate is left alone). The controller keeps the speed it was tuned for where obstacles are near.
-
     Args:
         controller: the controller to steer.
         planner: plans and replans the corridor.
         lookahead: [m].
-        open_scale: the speed scale in the open (1: the controller's own speed everywhere).
-        open_clearance: [m], see above.
     """
 
-    def __init__(self, controller, planner: CorridorPlanner, lookahead: float = FOLLOWER_LOOKAHEAD,
-                 open_scale: float = 1.0, open_clearance: float = 2.0):
-        if not (np.isfinite(open_scale) and open_scale > 0 and np.isfinite(open_clearance) and open_clearance > 0):
-            raise InputError(f"open_scale={open_scale} and open_clearance={open_clearance} must be positive")
+    def __init__(self, controller, planner: CorridorPlanner, lookahead: float = FOLLOWER_LOOKAHEAD):
         self.controller, self.planner, self.lookahead = controller, planner, lookahead
-        self.open_scale, self.open_clearance = open_scale, open_clearance
         self.limits = getattr(controller, "limits", None)
-        self._clearance: tuple[Costmap, np.ndarray] | None = None
 
     @property
     def diagnostics(self):
@@ -196,29 +185,12 @@ class CorridorFollower:
         self.controller.reset(seed)
         self.planner.clear()
 
-    def speed_scale(self, object_xy) -> float:
-        """The speed scale at ``object_xy`` (see the class docstring)."""
-        if self.open_scale == 1.0:
-            return 1.0
-        costmap = self.planner.costmap
-        if self._clearance is None or self._clearance[0] is not costmap:
-            self._clearance = (costmap, clearance(costmap.occupied, costmap.grid.resolution))
-        field = self._clearance[1]
-        row, col = np.clip(costmap.grid.to_cell(object_xy), 0, np.array(field.shape) - 1)
-        half = self.open_clearance / 2
-        openness = float(np.clip((field[row, col] - half) / half, 0.0, 1.0))
-        return 1.0 + (self.open_scale - 1.0) * openness
-
     def act(self, state, goal) -> np.ndarray:
         goal = checked_goal(goal)
         obj = np.asarray(state.object, dtype=float)
         if obj.shape != (6,) or not np.all(np.isfinite(obj)):
             return self.controller.act(state, goal)  # its own answer to a bad state: zero and a warning
         if np.hypot(*(goal - obj[0:2])) <= self.lookahead:
-            target = goal
-        else:
-            corridor, _ = self.planner.corridor_for(obj[0:2], goal, obj[2])
-            target = corridor.target(obj[0:2], self.lookahead)
-        command = np.array(self.controller.act(state, target), dtype=float)
-        command[0] *= self.speed_scale(obj[0:2])
-        return self.limits.clip_command(command) if hasattr(self.limits, "clip_command") else command
+            return self.controller.act(state, goal)
+        corridor, _ = self.planner.corridor_for(obj[0:2], goal, obj[2])
+        return self.controller.act(state, corridor.target(obj[0:2], self.lookahead))

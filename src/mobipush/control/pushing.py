@@ -23,6 +23,7 @@ from mobipush.control.inputs import SafetyGate, checked_goal, state_age
 from mobipush.control.mppi import MPPI, MPPIConfig
 from mobipush.control.push_cost import PushCost, PushCostWeights
 from mobipush.control.push_dynamics import PushRollout, rollout_state
+from mobipush.core.episode import ProgressWatch
 from mobipush.core.protocols import Diagnostics
 from mobipush.core.state import CONTROL_PERIOD
 from mobipush.errors import InputError
@@ -129,7 +130,7 @@ class PushingMPPI:
         self._last_change = clock()
         self.diagnostics = Diagnostics()
         self._goal = np.full(2, np.nan)
-        self._progress = _ProgressWatch(self.pushing.stall_radius, self.pushing.stall_window,
+        self._progress = ProgressWatch(self.pushing.stall_radius, self.pushing.stall_window,
                                         self.pushing.stall_progress)
         self._gate = SafetyGate("PushingMPPI", self.pushing.stale_timeout)
         self._sent: deque[np.ndarray] = deque(maxlen=MAX_COMPENSATED_PERIODS)
@@ -263,37 +264,3 @@ class PushingMPPI:
         best = int(torch.argmax(step.weights))
         states = step.states[best]
         return states[:, [0, 1, 5, 6]].detach().cpu().numpy().astype(float)
-
-
-class _ProgressWatch:
-    """Decides when pushing near the goal has stalled (``PushingConfig.stall_radius``).
-
-    Keeps ``(time, goal distance)`` of the last ``window`` seconds while the object is within ``radius``;
-    once stalled it stays stalled until :meth:`clear`.
-    """
-
-    def __init__(self, radius: float, window: float, progress: float):
-        self.radius, self.window, self.progress = radius, window, progress
-        self._history: deque[tuple[float, float]] = deque()
-        self._stalled = False
-
-    def clear(self) -> None:
-        self._history.clear()
-        self._stalled = False
-
-    def stalled(self, time_s: float, distance: float) -> bool:
-        """Record a distance at state time ``time_s`` and say whether pushing has stalled."""
-        if self._stalled or self.radius <= 0:
-            return self._stalled
-        if distance >= self.radius:
-            self._history.clear()
-            return False
-        if self._history and time_s <= self._history[-1][0]:
-            return False  # a repeated (stale) state says nothing new
-        self._history.append((time_s, distance))
-        while len(self._history) > 1 and time_s - self._history[1][0] >= self.window:
-            self._history.popleft()
-        start_time, start_distance = self._history[0]
-        if time_s - start_time >= self.window - 1e-9 and start_distance - distance < self.progress:
-            self._stalled = True
-        return self._stalled

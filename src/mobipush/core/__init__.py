@@ -5,11 +5,14 @@ Nothing under ``mobipush.core`` imports MuJoCo, Gymnasium or torch: a ROS node o
 
 from mobipush.core.assets import asset_path
 from mobipush.core.episode import (
+    CLEAN_STOPS,
     OBSTACLE_PROTOCOL,
+    OWN_STOP,
     THESIS_GOALS,
     ContactLossTimer,
     EpisodeProtocol,
     EpisodeResult,
+    ProgressWatch,
     StopRule,
     check_goal_reach,
     checked_goal,
@@ -24,8 +27,8 @@ from mobipush.core.protocols import Controller, Diagnostics, Plant
 from mobipush.core.state import CONTROL_PERIOD, InitialCondition, PushState, sample_initial_condition
 
 __all__ = [
-    "CONTROL_PERIOD", "OBSTACLE_PROTOCOL", "THESIS_GOALS", "ContactLossTimer", "Controller", "Diagnostics",
-    "EpisodeProtocol", "EpisodeResult", "InitialCondition", "Plant", "PushState", "StopRule", "asset_path",
-    "atomic_write_bytes", "check_goal_reach", "checked_goal", "goal_reach", "parallel_map", "path_length",
-    "pushing_time", "run_episode", "sample_initial_condition",
+    "CLEAN_STOPS", "CONTROL_PERIOD", "OBSTACLE_PROTOCOL", "OWN_STOP", "THESIS_GOALS", "ContactLossTimer",
+    "Controller", "Diagnostics", "EpisodeProtocol", "EpisodeResult", "InitialCondition", "Plant", "ProgressWatch",
+    "PushState", "StopRule", "asset_path", "atomic_write_bytes", "check_goal_reach", "checked_goal", "goal_reach",
+    "parallel_map", "path_length", "pushing_time", "run_episode", "sample_initial_condition",
 ]

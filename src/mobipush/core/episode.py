@@ -2,7 +2,10 @@
 
 An episode ends at the first of: reached (object within 0.05 m of the goal), collision (obstacle scenes),
 contact lost (off the bumper for more than 0.5 s continuously), settled (within 1.0 m and its goal
-distance has not decreased for 1.0 s) or timeout (30 s, 90 s with obstacles). Then the robot is
+distance has not decreased for 1.0 s) or timeout (30 s, 90 s with obstacles). Beside design.md's rules, the
+harness stops every controller under the same two conditions (the MPPI's own stop, made everyone's): arrived
+(within 0.09 m) and stalled (within 0.4 m, and less than 0.03 m closer over the last 1.5 s); turning both off
+(:data:`OWN_STOP`) leaves each controller to stop itself, as design.md alone does. Then the robot is
 commanded to stop and the object comes to rest; the metrics of section 4.3 come from the whole record.
 
 Experiments, the demo, data collection (with its own :class:`EpisodeProtocol`) and the Gymnasium
@@ -12,6 +15,7 @@ environment's termination (:class:`ContactLossTimer`) all use what is here.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import Protocol
@@ -44,6 +48,10 @@ class EpisodeProtocol:
         rest_timeout: ... or for at most this long [s]; 0 skips the rest phase.
         stop_on_collision: a robot or object collision with an obstacle ends the episode.
         stop_when_done: end when the controller reports ``diagnostics.done`` (its own stop rule).
+        arrival_radius: the push ends ("arrived") once the object is this close to the goal [m] ...
+        stall_radius: ... or ("stalled") once, within this distance [m], the object has come less than
+            ``stall_progress`` [m] closer over the last ``stall_window`` [s]: it is then being nudged past the
+            goal, millimetres a second. None turns either rule off.
     """
 
     reach_radius: float | None = 0.05
@@ -57,12 +65,17 @@ class EpisodeProtocol:
     rest_timeout: float = 5.0
     stop_on_collision: bool = True
     stop_when_done: bool = False
+    arrival_radius: float | None = 0.09
+    stall_radius: float | None = 0.4
+    stall_window: float = 1.5
+    stall_progress: float = 0.03
 
     def __post_init__(self) -> None:
         for name in ("reach_radius", "settle_radius", "settle_time", "settle_tolerance", "timeout",
-                     "success_radius", "rest_speed"):
+                     "success_radius", "rest_speed", "arrival_radius", "stall_radius", "stall_window",
+                     "stall_progress"):
             value = getattr(self, name)
-            if value is None and name in ("reach_radius", "settle_radius"):
+            if value is None and name in ("reach_radius", "settle_radius", "arrival_radius", "stall_radius"):
                 continue
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise InputError(f"episode protocol {name}={value} must be positive")
@@ -84,6 +97,12 @@ class EpisodeProtocol:
 OBSTACLE_PROTOCOL = EpisodeProtocol(timeout=90.0)
 """The protocol in scenes with obstacles: a 90 s timeout."""
 
+OWN_STOP = {"arrival_radius": None, "stall_radius": None}
+"""Protocol changes that leave each controller to stop itself (design.md section 2 alone)."""
+
+CLEAN_STOPS = ("reached", "arrived", "stalled", "settled", "done")
+"""Stop reasons of an episode that can succeed (the others: timeout, contact lost, collision)."""
+
 
 class ContactLossTimer:
     """How long the object has been off the bumper, continuously; ``lost`` once past ``limit`` seconds."""
@@ -101,6 +120,40 @@ class ContactLossTimer:
         return self.off_for > self.limit + _EPS
 
 
+class ProgressWatch:
+    """Decides when pushing near the goal has stalled (the protocol's stall rule, and the MPPI's own).
+
+    Keeps ``(time, goal distance)`` of the last ``window`` seconds while the object is within ``radius``;
+    once stalled it stays stalled until :meth:`clear`.
+    """
+
+    def __init__(self, radius: float, window: float, progress: float):
+        self.radius, self.window, self.progress = radius, window, progress
+        self._history: deque[tuple[float, float]] = deque()
+        self._stalled = False
+
+    def clear(self) -> None:
+        self._history.clear()
+        self._stalled = False
+
+    def stalled(self, time_s: float, distance: float) -> bool:
+        """Record a distance at state time ``time_s`` and say whether pushing has stalled."""
+        if self._stalled or self.radius <= 0:
+            return self._stalled
+        if distance >= self.radius:
+            self._history.clear()
+            return False
+        if self._history and time_s <= self._history[-1][0]:
+            return False  # a repeated (stale) state says nothing new
+        self._history.append((time_s, distance))
+        while len(self._history) > 1 and time_s - self._history[1][0] >= self.window:
+            self._history.popleft()
+        start_time, start_distance = self._history[0]
+        if time_s - start_time >= self.window - 1e-9 and start_distance - distance < self.progress:
+            self._stalled = True
+        return self._stalled
+
+
 class StopRule:
     """Decides, period by period, whether and why an episode ends under an :class:`EpisodeProtocol`."""
 
@@ -111,11 +164,14 @@ class StopRule:
         self._contact = ContactLossTimer(limit, dt) if limit is not None else None
         self._best = math.inf
         self._since_improvement = 0.0
+        self._progress = ProgressWatch(protocol.stall_radius or 0.0, protocol.stall_window, protocol.stall_progress)
 
     def start(self, state: PushState) -> None:
         """The state the episode starts from."""
         self._best = state.goal_distance(self.goal)
         self._since_improvement = 0.0
+        self._progress.clear()
+        self._progress.stalled(float(state.time), self._best)
         if self._contact is not None:
             self._contact.clear()
 
@@ -128,12 +184,17 @@ class StopRule:
             self._best, self._since_improvement = dist, 0.0
         else:
             self._since_improvement += self.dt
+        stalled = self._progress.stalled(float(state.time), dist)
         if p.reach_radius is not None and dist < p.reach_radius:
             return "reached"
         if p.stop_on_collision and (state.robot_collision or state.object_collision):
             return "collision"
         if lost:
             return "contact_lost"
+        if p.arrival_radius is not None and dist < p.arrival_radius:
+            return "arrived"
+        if stalled:
+            return "stalled"
         if p.settle_radius is not None and dist < p.settle_radius and self._since_improvement >= p.settle_time - _EPS:
             return "settled"
         return None
@@ -329,7 +390,7 @@ def episode_result(name: str, goal, seed: int, reason: str, robot: np.ndarray, o
     and a recording read back from a dataset (the ROS data saver's) score an episode alike."""
     goal = checked_goal(goal)
     accuracy = float(np.hypot(*(obj[-1, 0:2] - goal)))
-    clean = reason in ("reached", "settled", "done")
+    clean = reason in CLEAN_STOPS
     return EpisodeResult(
         controller=name, goal=(float(goal[0]), float(goal[1])), seed=int(seed),
         success=bool(clean and accuracy < protocol.success_radius), accuracy=accuracy,

@@ -46,7 +46,7 @@ RUNNER_THREADS = 1
 """torch threads per episode: every backend runs each episode on one thread (an MPPI episode's outcome depends on
 the thread count), and records it."""
 _PHYSICS_FIELDS = ("first_seed", "limits", "pose_noise", "model", "samples", "scene", "faults",
-                   "controller_options")
+                   "controller_options", "stop")
 """Suite fields that change an episode's outcome: a resumed run must agree on them."""
 
 
@@ -133,7 +133,8 @@ def _record(suite: SuiteConfig, spec: EpisodeSpec, result, keep_trajectory: bool
     faults = suite.fault_config()
     record = {"suite": suite.name, "scene": suite.scene, "object": spec.obj,
               "faults": faults.to_dict() if faults is not None else {}, **result.metrics(),
-              "settings": cache.settings(spec.controller, spec.obj), "provenance": cache.provenance()}
+              "settings": cache.settings(spec.controller, spec.obj), "protocol": suite.protocol().to_dict(),
+              "provenance": cache.provenance()}
     if keep_trajectory:
         record["trajectory"] = {"robot": np.round(result.robot, 5).tolist(),
                                 "object": np.round(result.object, 5).tolist()}

@@ -26,7 +26,7 @@ import tomllib
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
-from mobipush.core.episode import THESIS_GOALS, EpisodeProtocol, check_goal_reach
+from mobipush.core.episode import OWN_STOP, THESIS_GOALS, EpisodeProtocol, check_goal_reach
 from mobipush.errors import InputError
 from mobipush.faults import FaultConfig
 from mobipush.objects import parse_object_spec
@@ -35,6 +35,8 @@ from mobipush.scenes import load_scene
 from mobipush.world import PoseNoise, Scenario
 
 EVALUATION_FIRST_SEED = 10_000
+STOP_RULES = ("shared", "own")
+"""A suite's ``stop``: the harness's shared arrival and stall stop, or each controller's own."""
 """Evaluation seeds start here: no controller was tuned on them (tuning used seeds below 2000)."""
 MOCAP_NOISE = PoseNoise(position_std=0.001, angle_std=math.radians(0.3))
 """Pose noise of a motion-capture system in the ``real-profile`` suite (sub-millimetre to millimetre)."""
@@ -65,6 +67,9 @@ class SuiteConfig:
         controller_options: per controller, settings that differ from its defaults (the registry's
             ``ControllerRequest.options``), e.g. ``{"mppi": {"compensate_age": False}}`` (a TOML
             ``[controller_options.mppi]`` table); they are recorded with the controller's settings.
+        stop: ``shared``: the harness stops every controller under the same arrival and stall rule
+            (:class:`~mobipush.core.EpisodeProtocol`); ``own``: each stops itself (the MPPI at 0.09 m or a stall,
+            the baselines never), as before the rule was shared.
     """
 
     name: str
@@ -80,8 +85,11 @@ class SuiteConfig:
     scene: str | None = None
     faults: dict | None = None
     controller_options: dict | None = None
+    stop: str = "shared"
 
     def __post_init__(self) -> None:
+        if self.stop not in STOP_RULES:
+            raise InputError(f"suite stop={self.stop!r}: choose one of {', '.join(STOP_RULES)}")
         if not self.name or any(c in self.name for c in "/\\"):
             raise InputError(f"suite name {self.name!r} must be a plain, non-empty name")
         scene = load_scene(self.scene) if self.scene is not None else None
@@ -145,8 +153,10 @@ class SuiteConfig:
         return faults if faults.active else None
 
     def protocol(self) -> EpisodeProtocol:
-        """The episode protocol: design.md section 2, with the scene's timeout in a scene."""
-        return EpisodeProtocol(timeout=load_scene(self.scene).timeout) if self.scene is not None else EpisodeProtocol()
+        """The episode protocol: design.md section 2 and the shared stop (unless ``stop = "own"``), with the scene's
+        timeout in a scene."""
+        timeout = {"timeout": load_scene(self.scene).timeout} if self.scene is not None else {}
+        return EpisodeProtocol(**timeout, **(OWN_STOP if self.stop == "own" else {}))
 
     def with_overrides(self, seeds: int | None = None, goals=None, controllers=None) -> SuiteConfig:
         """The suite with the CLI's ``--seeds``, ``--goals`` and ``--controllers`` applied."""
