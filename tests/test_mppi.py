@@ -175,6 +175,38 @@ def test_push_rollout_fast_path_matches_reference_step():
     assert (bf16[..., 5:7] - fast[..., 5:7].float()).abs().max() < 1e-3
 
 
+def test_trajectory_sampling_follows_one_member_per_sample_and_sub_ensembles_keep_theirs():
+    from mobipush.control.push_dynamics import OBJECT, VARIANCE, PushRollout, rollout_state
+    from mobipush.errors import InputError
+    from mobipush.models import default_model
+    from mobipush.models.analytical import QuasiStaticPushModel
+    from mobipush.objects import parse_object_spec
+    from mobipush.models.ensemble import sub_ensemble
+
+    model = default_model()
+    first = sub_ensemble(model, 1)
+    z = torch.randn(7, 12)
+    torch.testing.assert_close(first.normalised_forward(z)[0][0], model.normalised_forward(z)[0][0])
+    x0 = torch.tensor(rollout_state(np.array([-0.66, 0.05, 0.1, 0.3, 0.1]), np.zeros(6)), dtype=torch.float32)
+    actions = torch.tensor([0.45, 0.2]).expand(6, 15, 2).contiguous()  # six equal command sequences
+    with torch.no_grad():
+        spread = PushRollout(model, matmul_dtype="float32", propagation="members").rollout(x0, actions)
+        mean = PushRollout(model, matmul_dtype="float32").rollout(x0, actions)
+        alone = PushRollout(first, matmul_dtype="float32").rollout(x0, actions)
+    # sample k follows member k mod 3: samples 0 and 3 agree with each other and with member 0 alone
+    torch.testing.assert_close(spread[0, :, OBJECT], alone[0, :, OBJECT], atol=1e-5, rtol=0)
+    torch.testing.assert_close(spread[3], spread[0], atol=0, rtol=0)
+    assert (spread[1, -1, 5:7] - spread[0, -1, 5:7]).abs().max() > 1e-4  # the members disagree
+    assert (mean[:, -1, 5:7] - mean[0, -1, 5:7]).abs().max() == 0  # the mean moves every sample alike
+    torch.testing.assert_close(spread[..., VARIANCE], mean[..., VARIANCE])  # the cost sees the same variance
+    with pytest.raises(InputError, match="members=4"):
+        sub_ensemble(model, 4)
+    with pytest.raises(InputError, match="needs an ensemble"):
+        PushRollout(QuasiStaticPushModel(parse_object_spec("box")), propagation="members")
+    with pytest.raises(InputError, match="propagation='moments'"):
+        PushRollout(model, propagation="moments")
+
+
 def test_mppi_runs_on_cuda_when_present():
     if not torch.cuda.is_available():
         pytest.skip("no CUDA device on this machine")

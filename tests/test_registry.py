@@ -75,6 +75,26 @@ def test_settings_follow_the_request():
     assert registry.settings("adaptive")["adaptive"]["push_direction"] == "face"
 
 
+def test_mppi_ablation_options_reach_the_controller_and_its_record(tmp_path):
+    from mobipush.models.analytical import QuasiStaticPushModel
+    from mobipush.models.checkpoint import save
+    from mobipush.objects import parse_object_spec
+
+    registry = default_registry(plugins=False)
+    request = ControllerRequest(options={"weights": {"c3_variance": 0.0}, "members": 1, "propagation": "members"})
+    settings = registry.settings("mppi", request)
+    assert settings["pushing"]["weights"]["c3_variance"] == 0.0 and settings["members"] == 1
+    assert settings["pushing"]["weights"]["c4_angle"] == registry.settings("mppi")["pushing"]["weights"]["c4_angle"]
+    controller = registry.build("mppi", request)
+    assert controller.cost.weights.c3_variance == 0.0 and controller.model.members == 1
+    assert controller.rollout.propagation == "members" and "members" not in registry.settings("mppi")
+    with pytest.raises(ControllerError, match="weights.*c3_varianc"):
+        registry.settings("mppi", ControllerRequest(options={"weights": {"c3_varianc": 0.0}}))
+    with pytest.raises(ControllerError, match="needs an ensemble"):
+        analytical = save(QuasiStaticPushModel(parse_object_spec("box")), tmp_path / "analytical")
+        registry.build("mppi", ControllerRequest(model=str(analytical), options={"members": 1}))
+
+
 @pytest.fixture()
 def plugin_path(tmp_path):
     (tmp_path / "mobipush_plugin_demo.py").write_text(PLUGIN)

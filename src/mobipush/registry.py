@@ -27,6 +27,7 @@ from mobipush.control.corridor_cost import CorridorWeights
 from mobipush.control.corridor_planner import FOLLOWER_LOOKAHEAD, CorridorFollower, CorridorPlanner
 from mobipush.control.mppi import MPPIConfig
 from mobipush.control.navigation import NAVIGATION_MPPI, NavigationController
+from mobipush.control.push_cost import PushCostWeights
 from mobipush.control.pushing import PushingConfig, PushingMPPI
 from mobipush.control.random_walk import SmoothRandomController
 from mobipush.control.sac import POLICY_FILE, SACPushing
@@ -34,6 +35,7 @@ from mobipush.core.assets import DEFAULT_MODEL, DEFAULT_POLICY, asset_path
 from mobipush.core.io import folder_digest
 from mobipush.core.protocols import Controller
 from mobipush.errors import InputError
+from mobipush.models.ensemble import GaussianEnsemble, sub_ensemble
 from mobipush.models.workflow import load_model
 from mobipush.objects import parse_object_spec
 from mobipush.planning.corridor import scene_costmap
@@ -145,15 +147,41 @@ class ControllerRegistry:
 
 
 # ----------------------------------------------------------------------------- the built-in controllers
+MPPI_MODEL_OPTIONS = ("members",)
+"""mppi options that change the model rather than the controller: ``members``, the first M members of the
+ensemble (:func:`~mobipush.models.ensemble.sub_ensemble`; the ensemble-size ablation)."""
+
+
 def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingConfig]:
+    """The MPPI and pushing configs of a request; its ``options`` may hold PushingConfig fields, ``weights`` (a
+    table of PushCostWeights fields over the tuned ones) and :data:`MPPI_MODEL_OPTIONS`."""
     overrides = {"seed": request.seed, "device": request.device}
     if request.samples is not None:
         overrides["samples"] = request.samples
-    known = {f.name for f in fields(PushingConfig)} - {"limits", "weights"}
+    known = ({f.name for f in fields(PushingConfig)} - {"limits"}) | set(MPPI_MODEL_OPTIONS)
     unknown = sorted(set(request.options) - known)
     if unknown:
         raise ControllerError(f"mppi options {unknown} unknown; known: {', '.join(sorted(known))}")
-    return MPPIConfig(**overrides), PushingConfig(limits=request.limits, **request.options)
+    options = {k: v for k, v in request.options.items() if k not in MPPI_MODEL_OPTIONS}
+    weights = options.pop("weights", {})
+    if not isinstance(weights, dict):
+        raise ControllerError(f"mppi option weights={weights!r} must be a table of PushCostWeights fields")
+    try:
+        options["weights"] = PushCostWeights(**weights)
+    except TypeError as err:
+        raise ControllerError(f"mppi option weights: {err}") from None
+    return MPPIConfig(**overrides), PushingConfig(limits=request.limits, **options)
+
+
+def _mppi_model(request: ControllerRequest):
+    """The request's dynamics model (with ``members``, its first members only)."""
+    model = load_model(request.model, request.device)
+    members = request.options.get("members")
+    if members is None:
+        return model
+    if not isinstance(model, GaussianEnsemble):
+        raise ControllerError(f"mppi option members={members!r} needs an ensemble model; {request.model} is not one")
+    return sub_ensemble(model, members)
 
 
 def _planner(request: ControllerRequest, pushing: PushingConfig | None = None) -> CorridorPlanner | None:
@@ -167,7 +195,7 @@ def _planner(request: ControllerRequest, pushing: PushingConfig | None = None) -
 
 def _build_mppi(request: ControllerRequest) -> PushingMPPI:
     mppi, pushing = _pushing_configs(request)
-    return PushingMPPI(load_model(request.model, request.device), mppi, pushing, planner=_planner(request, pushing))
+    return PushingMPPI(_mppi_model(request), mppi, pushing, planner=_planner(request, pushing))
 
 
 def _mppi_settings(request: ControllerRequest) -> dict:
@@ -175,6 +203,8 @@ def _mppi_settings(request: ControllerRequest) -> dict:
     engine = {k: v for k, v in asdict(mppi).items() if k not in ("seed", "device")}
     settings = {"mppi": engine, "pushing": asdict(pushing), "model": request.model,
                 "model_sha256": _model_digest(request.model)}
+    if "members" in request.options:
+        settings["members"] = request.options["members"]
     if request.scene is not None:
         settings["corridor"] = {"scene": request.scene, **asdict(CorridorWeights()), **_planner_settings()}
     return settings

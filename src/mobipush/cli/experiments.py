@@ -17,8 +17,9 @@ from mobipush.errors import BadInput
 def bench(
     suite: Annotated[str, typer.Option(metavar="NAME|FILE", help="Built-in suite (free, objects, real-profile, "
                                                                  "clutter-turn, clutter-detour), suite group "
-                                                                 "(obstacles: Table 5.3), fault sweep (faults) or "
-                                                                 "a suite TOML file.")] = "free",
+                                                                 "(obstacles: Table 5.3), fault sweep (faults), "
+                                                                 "ablation study (ablations) or a suite TOML "
+                                                                 "file.")] = "free",
     controllers: Annotated[str | None, typer.Option(metavar="A,B", help="Controllers, e.g. mppi,adaptive "
                                                                             "(default: the suite's).")] = None,
     seeds: Annotated[int | None, typer.Option(help="Seeds per goal, object and controller (default: the "
@@ -45,20 +46,24 @@ def bench(
     from mobipush.control.batched import PRECISIONS
     from mobipush.experiments import (
         BUILTIN_GROUPS,
+        BUILTIN_STUDIES,
         BUILTIN_SWEEPS,
         load_suite,
         report_group,
+        report_study,
         report_suite,
         report_sweep,
         run_group,
+        run_study,
         run_suite,
         run_sweep,
     )
     from mobipush.experiments.runner import BACKENDS
 
-    swept = suite in BUILTIN_SWEEPS
-    grouped = suite in BUILTIN_GROUPS or swept
-    chosen = BUILTIN_SWEEPS[suite] if swept else BUILTIN_GROUPS[suite] if grouped else load_suite(suite)
+    swept, studied = suite in BUILTIN_SWEEPS, suite in BUILTIN_STUDIES
+    grouped = suite in BUILTIN_GROUPS or swept or studied
+    chosen = (BUILTIN_SWEEPS[suite] if swept else BUILTIN_STUDIES[suite] if studied else BUILTIN_GROUPS[suite]
+              if grouped else load_suite(suite))
     config = chosen.with_overrides(
         seeds=seeds, goals=[parse_xy(g) for g in goals.split()] if goals else None,
         controllers=[c.strip() for c in controllers.split(",") if c.strip()] if controllers else None)
@@ -80,8 +85,8 @@ def bench(
 
     for member, folder in ([(m, out / m.name) for m in config.members] if grouped else [(config, out)]):
         check_output(member, folder)  # another suite's results there are refused before the progress bar
-    run, summarise = ((run_sweep, report_sweep) if swept else (run_group, report_group) if grouped
-                      else (run_suite, report_suite))
+    run, summarise = ((run_sweep, report_sweep) if swept else (run_study, report_study) if studied
+                      else (run_group, report_group) if grouped else (run_suite, report_suite))
     with progress_bar(quiet=as_json) as bar:
         task = bar.add_task(f"suite {config.name}", total=None, info="")
         with on_interrupt(f"finished episodes are kept in {out}; rerun to continue"):

@@ -80,7 +80,8 @@ class BatchedPlanner:
             drawn = {i: engines[i].sample() for i in active}
             actions = torch.cat([drawn[i][0] for i in active])
             x0 = torch.cat([starts[i].expand(k, -1) for i in active])
-            states = self._rollout.rollout(x0, actions, precision_batch=k if self.precision == "episode" else None)
+            states = self._rollout.rollout(x0, actions, precision_batch=k if self.precision == "episode" else None,
+                                           episode_samples=k)
             still = []
             for n, i in enumerate(active):
                 part = states[n * k:(n + 1) * k]

@@ -36,6 +36,8 @@ OBJECT = slice(5, 11)
 VARIANCE = 11
 PREVIOUS_XY = slice(12, 14)
 BF16_MIN_BATCH = 512
+PROPAGATIONS = ("mean", "members")
+"""How a rollout propagates the ensemble (:class:`PushRollout`)."""
 
 
 def rollout_state(robot: np.ndarray, obj: np.ndarray) -> np.ndarray:
@@ -65,19 +67,29 @@ class PushRollout:
             on CPUs with AMX or AVX512-BF16; the state itself stays in float32) or ``"auto"``: bfloat16 on
             such CPUs for batches of at least ``BF16_MIN_BATCH`` samples (below it the casts cost more than
             the faster matmuls save), float32 elsewhere.
+        propagation: how an ensemble's prediction moves the object along a rollout: ``mean`` (the ensemble
+            mean, eq 4.2, as the thesis does) or ``members`` (PETS's trajectory sampling: sample ``k`` of a
+            rollout follows member ``k mod M`` all the way, so the samples spread as the members disagree).
+            Either way the state carries the ensemble's variance for the cost (eq 4.10).
 
     Raises:
-        InputError: the model is not a StepDynamics (it names the model's type).
+        InputError: the model is not a StepDynamics (it names the model's type), or ``members`` propagation
+            for a model that is not an ensemble.
     """
 
     def __init__(self, model: StepDynamics, dt: float = CONTROL_PERIOD, per_member: bool | None = None,
-                 matmul_dtype: str = "auto"):
+                 matmul_dtype: str = "auto", propagation: str = "mean"):
         if matmul_dtype not in ("auto", "float32", "bfloat16"):
             raise InputError(f"matmul_dtype={matmul_dtype!r} must be 'auto', 'float32' or 'bfloat16'")
         if not isinstance(model, StepDynamics):
             raise InputError(f"a {type(model).__name__} cannot drive the MPPI rollout: it has no "
                              "rollout_step(inputs, hidden) / initial_hidden(batch) (mobipush.models.interface)")
+        if propagation not in PROPAGATIONS:
+            raise InputError(f"propagation={propagation!r}: choose one of {', '.join(PROPAGATIONS)}")
+        if propagation != "mean" and not isinstance(model, FusedEnsemble):
+            raise InputError(f"propagation={propagation!r} needs an ensemble; a {type(model).__name__} has no members")
         self.model = model
+        self.propagation = propagation
         self.dt = dt
         self.device = model_device(model)
         self.fused = isinstance(model, FusedEnsemble)
@@ -117,8 +129,9 @@ class PushRollout:
             return self._layers["float32"]
         return self._layers[self.matmul_dtype]
 
-    def _object_step(self, z: torch.Tensor, layers: LayerStack | None, hidden):
-        """Eq 3.9 inputs ``(K, 12)`` -> object-frame change mean ``(K, 6)``, summed x-y variance ``(K,)``, hidden."""
+    def _object_step(self, z: torch.Tensor, layers: LayerStack | None, hidden, members: torch.Tensor | None = None):
+        """Eq 3.9 inputs ``(K, 12)`` -> object-frame change ``(K, 6)`` (the ensemble mean, or with ``members (K,)``
+        each sample's member's mean), summed x-y variance ``(K,)``, hidden."""
         model = self.model
         if layers is None:
             mean, var, hidden = model.rollout_step(z, hidden)
@@ -133,14 +146,18 @@ class PushRollout:
         delta = means.mean(dim=0)
         xy_means = means[..., 0:2]
         xy_var = (torch.exp(logvar_n[..., 0:2]) * out_std[0:2] ** 2 + xy_means**2).mean(dim=0) - delta[:, 0:2] ** 2
+        if members is not None:
+            delta = means[members, torch.arange(means.shape[1], device=means.device)]
         return delta, xy_var.clamp(min=0.0).sum(dim=-1), hidden
 
-    def rollout(self, x0: torch.Tensor, actions: torch.Tensor, precision_batch: int | None = None) -> torch.Tensor:
+    def rollout(self, x0: torch.Tensor, actions: torch.Tensor, precision_batch: int | None = None,
+                episode_samples: int | None = None) -> torch.Tensor:
         """``x0 (14,)`` (or one start per sequence, ``(K, 14)``), ``actions (K, T, 2)`` -> states ``(K, T, 14)``
         after each command.
 
         ``precision_batch``: pick the matmul dtype as for a rollout of this many samples (a batch of several
-        episodes' samples computes each as its own rollout of K would)."""
+        episodes' samples computes each as its own rollout of K would); ``episode_samples``: the samples of one
+        episode in such a batch (consecutive blocks), so ``members`` propagation assigns members as alone."""
         k, horizon = actions.shape[0], actions.shape[1]
         layers = self.weights_for(precision_batch or k) if self.fused else None
         hidden = None if self.fused else self.model.initial_hidden(k)
@@ -151,6 +168,9 @@ class PushRollout:
         # robot state at the start of each step: x0 for t = 0, then the previous step's result
         robot_before = torch.cat([starts[:, ROBOT].unsqueeze(1).expand(k, 1, 5), robots[:, :-1]], dim=1)
         obj = starts[:, OBJECT].expand(k, 6)
+        members = None
+        if self.propagation == "members":  # sample i of each episode's K follows member i mod M
+            members = (torch.arange(k, device=actions.device) % (episode_samples or k)) % self.model.members
         for t in range(horizon):
             r = robot_before[:, t]
             u = actions[:, t]
@@ -163,7 +183,7 @@ class PushRollout:
                 dx * c + dy * s, dy * c - dx * s, torch.atan2(sr, cr), r[:, 3] * cr, r[:, 3] * sr,
                 r[:, 4] - obj[:, 5], vx * c + vy * s, vy * c - vx * s, obj[:, 5], u[:, 0] * cr, u[:, 0] * sr, u[:, 1],
             ], dim=-1)
-            delta, xy_var, hidden = self._object_step(z, layers, hidden)
+            delta, xy_var, hidden = self._object_step(z, layers, hidden, members)
             wdx = delta[:, 0] * c - delta[:, 1] * s
             wdy = delta[:, 0] * s + delta[:, 1] * c
             wdvx = delta[:, 3] * c - delta[:, 4] * s

@@ -22,7 +22,7 @@ from mobipush.control.delay import ActuationDelayEstimator
 from mobipush.control.inputs import SafetyGate, checked_goal, state_age
 from mobipush.control.mppi import MPPI, MPPIConfig
 from mobipush.control.push_cost import PushCost, PushCostWeights
-from mobipush.control.push_dynamics import PushRollout, rollout_state
+from mobipush.control.push_dynamics import PROPAGATIONS, PushRollout, rollout_state
 from mobipush.core.episode import ProgressWatch
 from mobipush.core.protocols import Diagnostics
 from mobipush.core.state import CONTROL_PERIOD
@@ -67,6 +67,8 @@ class PushingConfig:
         command_delay: the robot's known actuation delay [s] (0: none known).
         estimate_delay: also infer the actuation delay while pushing, from how the measured speeds follow the
             commands sent (:class:`~mobipush.control.delay.ActuationDelayEstimator`), and plan over it too.
+        propagation: how the rollout propagates the ensemble: ``mean`` (eq 4.2) or ``members`` (trajectory
+            sampling; :class:`~mobipush.control.push_dynamics.PushRollout`).
     """
 
     weights: PushCostWeights = field(default_factory=PushCostWeights)
@@ -81,8 +83,11 @@ class PushingConfig:
     compensate_age: bool = True
     command_delay: float = 0.0
     estimate_delay: bool = False
+    propagation: str = "mean"
 
     def __post_init__(self) -> None:
+        if self.propagation not in PROPAGATIONS:
+            raise InputError(f"propagation={self.propagation!r}: choose one of {', '.join(PROPAGATIONS)}")
         if not (math.isfinite(self.stale_timeout) and self.stale_timeout > 0):
             raise InputError(f"stale_timeout={self.stale_timeout} must be positive")
         for name in ("arrival_radius", "stall_radius", "stall_progress", "command_delay"):
@@ -121,7 +126,7 @@ class PushingMPPI:
         self.pushing = pushing or PushingConfig()
         self.limits = self.pushing.limit_profile
         self.cost = PushCost((0.0, 0.0), self.pushing.weights)
-        self.rollout = PushRollout(model, matmul_dtype=self.pushing.matmul_dtype)
+        self.rollout = PushRollout(model, matmul_dtype=self.pushing.matmul_dtype, propagation=self.pushing.propagation)
         self.engine = MPPI(self.rollout, self.cost.running_cost, self.cost.terminal_cost,
                            self.limits.command_low, self.limits.command_high, self.config,
                            u_init=self.pushing.nominal_command)

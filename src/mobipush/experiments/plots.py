@@ -228,3 +228,29 @@ def plot_degradation(rows: Sequence, sweep, path: str | Path) -> Path:
                  y=1.05, fontsize=11)
     fig.tight_layout()
     return save_figure(fig, path)
+
+
+@styled
+def plot_ablations(rows: Sequence, default: dict, path: str | Path) -> Path:
+    """Each ablation's paired differences against the default (:class:`~mobipush.experiments.ablations.VariantRow`):
+    success and accuracy, the mean with its 95% bootstrap CI; zero is the default."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 0.55 * len(rows) + 1.8), sharey=True)
+    names = [r.variant for r in rows]
+    y = np.arange(len(rows))[::-1]
+    for ax, (label, value, ci, unit) in zip(axes, (
+            ("success", "success_difference", "success_ci", "rate"),
+            ("accuracy", "accuracy_difference", "accuracy_ci", "m"))):
+        means = np.array([getattr(r, value) for r in rows], dtype=float)
+        lows = np.array([getattr(r, ci)[0] for r in rows], dtype=float)
+        highs = np.array([getattr(r, ci)[1] for r in rows], dtype=float)
+        ax.errorbar(means, y, xerr=[np.nan_to_num(means - lows), np.nan_to_num(highs - means)], fmt="o",
+                    color=COLOURS[0], capsize=4)
+        ax.axvline(0.0, color="black", lw=0.8)
+        base = default["success"] if label == "success" else default["accuracy"]
+        ax.set_xlabel(f"{label}: variant - default [{unit}] (default {base:.3f})")
+        ax.grid(alpha=0.3, axis="x")
+    axes[0].set_yticks(y, names)
+    axes[0].set_title("success over all pairs (higher is better)", fontsize=9)
+    axes[1].set_title("accuracy over pairs where both succeeded (lower is better)", fontsize=9)
+    fig.tight_layout()
+    return save_figure(fig, path)

@@ -8,7 +8,7 @@ the (normalised) state change; eq 3.4-3.5 combine them.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -286,6 +286,27 @@ class GaussianEnsemble(nn.Module):
         """Physical input -> per-member mean and variance in physical units, ``(M, N, out)`` each."""
         z = (x - self.input_mean) / self.input_std
         return self._to_physical(*self.normalised_forward(z))
+
+
+@torch.no_grad()
+def sub_ensemble(model: GaussianEnsemble, members: int) -> GaussianEnsemble:
+    """The ensemble of ``model``'s first ``members`` members (their weights, bounds and the shared normalisation
+    copied): an ensemble-size ablation without retraining, each member as it was trained.
+
+    Raises:
+        InputError: ``members`` is not in ``1 .. model.members``.
+    """
+    if not (isinstance(members, int) and 1 <= members <= model.members):
+        raise InputError(f"members={members!r} must be an integer in 1..{model.members} (the model has {model.members})")
+    small = GaussianEnsemble(replace(model.config, members=members)).to(model.output_mean.device)
+    state = {name: (value[:members] if value.dim() >= 1 and value.shape[0] == model.members
+                    and not name.endswith(("_mean", "_std")) else value)
+             for name, value in model.state_dict().items()}
+    small.load_state_dict(state)
+    small.metadata = {**getattr(model, "metadata", {}), "members_of": model.members, "members": members}
+    for parameter in small.parameters():
+        parameter.requires_grad_(False)
+    return small.eval()
 
 
 def gaussian_nll(mean: torch.Tensor, logvar: torch.Tensor, target: torch.Tensor) -> torch.Tensor:

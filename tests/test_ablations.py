@@ -1,0 +1,69 @@
+"""The ablation study: variants of the MPPI on the default's seeds, compared pair by pair."""
+
+import json
+
+import pytest
+
+from mobipush.errors import InputError
+from mobipush.experiments import SuiteConfig
+from mobipush.experiments.ablations import (
+    BUILTIN_STUDIES,
+    DEFAULT,
+    Ablation,
+    AblationStudy,
+    report_study,
+    run_study,
+    variant_rows,
+)
+
+BASE = SuiteConfig(name="tiny-ablations", goals=((2.0, 1.0),), seeds=2, controllers=("mppi",), samples=32)
+
+
+def _record(variant, seed, success, accuracy):
+    return {"controller": variant, "object": "box", "goal": [3.0, 0.0], "seed": seed, "success": success,
+            "success_at_0_1": success and accuracy < 0.1, "accuracy": accuracy, "time": 10.0}
+
+
+def test_variant_rows_pair_each_variant_with_the_default_by_hand():
+    study = AblationStudy("s", BASE, (Ablation("worse", "by hand"),))
+    records = [_record(DEFAULT, s, True, 0.10) for s in range(8)]
+    records += [_record("worse", s, s != 0, 0.10 + 0.01 * s) for s in range(8)]  # seed 0 fails, the rest worse
+    (row,) = variant_rows(study, records)
+    assert row.success == pytest.approx(7 / 8) and row.success_difference == pytest.approx(-1 / 8)
+    # accuracy over the 7 pairs where both succeeded: +0.01 .. +0.07, mean +0.04
+    assert row.pairs == 7 and row.accuracy_difference == pytest.approx(0.04)
+    assert row.accuracy_ci[0] > 0 and row.accuracy_ci[1] < 0.08 and row.accuracy == pytest.approx(0.14)
+
+
+def test_a_tiny_study_runs_every_variant_on_the_defaults_seeds(tmp_path):
+    study = AblationStudy("tiny", BASE, (
+        Ablation("no-variance-cost", "C3 = 0", {"controller_options": {"mppi": {"weights": {"c3_variance": 0.0}}}}),
+        Ablation("trajectory-sampling", "members", {"controller_options": {"mppi": {"propagation": "members"}}}),
+    ))
+    records = run_study(study, tmp_path, workers=1)
+    assert len(records) == 6
+    seeds = {m.name: sorted(json.loads(f.read_text())["seed"] for f in (tmp_path / m.name / "episodes").glob("*.json"))
+             for m in study.members}
+    assert seeds == {DEFAULT: [10000, 10001], "no-variance-cost": [10000, 10001], "trajectory-sampling": [10000, 10001]}
+    cost = json.loads(next((tmp_path / "no-variance-cost" / "episodes").glob("*.json")).read_text())
+    assert cost["settings"]["pushing"]["weights"]["c3_variance"] == 0.0
+    summary = report_study(study, tmp_path, figures=True)
+    assert summary["complete"] and [v["variant"] for v in summary["variants"]] == ["no-variance-cost",
+                                                                                   "trajectory-sampling"]
+    text = (tmp_path / "summary.md").read_text()
+    assert "| default |" in text and "| trajectory-sampling |" in text and "## Provenance" in text
+    assert (tmp_path / "ablations.png").stat().st_size > 10000
+    assert (tmp_path / "ablations.csv").read_text().startswith("variant,question,")
+
+
+def test_the_built_in_study_and_bad_studies():
+    study = BUILTIN_STUDIES["ablations"]
+    assert [m.name for m in study.members][:2] == [DEFAULT, "no-variance-cost"]
+    assert all(m.controllers == ("mppi",) and m.seeds == 30 and len(m.goals) == 6 for m in study.members)
+    assert {m.name: m.samples for m in study.members}["k1024"] == 1024
+    with pytest.raises(InputError, match="not 'default'"):
+        AblationStudy("x", BASE, (Ablation(DEFAULT, "twice"),))
+    with pytest.raises(InputError, match="changes \\['seeds'\\]"):
+        AblationStudy("x", BASE, (Ablation("more", "seeds", {"seeds": 100}),))
+    with pytest.raises(InputError, match="runs the MPPI only"):
+        study.with_overrides(controllers=["adaptive"])
