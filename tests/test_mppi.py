@@ -180,8 +180,8 @@ def test_trajectory_sampling_follows_one_member_per_sample_and_sub_ensembles_kee
     from mobipush.errors import InputError
     from mobipush.models import default_model
     from mobipush.models.analytical import QuasiStaticPushModel
-    from mobipush.objects import parse_object_spec
     from mobipush.models.ensemble import sub_ensemble
+    from mobipush.objects import parse_object_spec
 
     model = default_model()
     first = sub_ensemble(model, 1)
