@@ -117,3 +117,29 @@ def test_mppi_settings_name_the_models_digest():
     from mobipush.registry import controller_settings
 
     assert controller_settings("mppi")["model_sha256"] == folder_digest(asset_path(DEFAULT_MODEL))
+
+
+AWAITING_RERUN = ("faults", "generalise", "k1024", "objects", "real-profile")
+"""Committed result folders from before records kept their provenance and the stop rule was shared; each is to be
+rerun (and taken off this list). A folder not listed must have a provenance in every record."""
+
+
+def test_committed_records_carry_their_provenance_unless_awaiting_a_rerun():
+    results = REPO / "results"
+    files = sorted(results.glob("**/episodes/*.json"))
+    assert files, "no committed episode records found"
+    missing, stale = [], set()
+    for file in files:
+        top = file.relative_to(results).parts[0]
+        record = json.loads(file.read_text())
+        if top in AWAITING_RERUN:
+            if "provenance" not in record:
+                stale.add(top)
+            continue
+        if set(record.get("provenance", {})) != set(PROVENANCE_FIELDS) or "protocol" not in record:
+            missing.append(str(file.relative_to(REPO)))
+    assert not missing, f"{len(missing)} committed records lack provenance or protocol, e.g. {missing[:3]}"
+    rerun = set(AWAITING_RERUN) - stale
+    assert not rerun, f"rerun with provenance: take {sorted(rerun)} off AWAITING_RERUN"
+    for folder in ("free", "obstacles"):  # the tables of the README's Results section
+        assert any(f.relative_to(results).parts[0] == folder for f in files)
