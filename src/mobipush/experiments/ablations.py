@@ -50,6 +50,8 @@ ABLATIONS: tuple[Ablation, ...] = (
     Ablation("k64", "K = 64 samples", {"samples": 64}),
     Ablation("k150", "K = 150 samples (the thesis's)", {"samples": 150}),
     Ablation("k1024", "K = 1024 samples", {"samples": 1024}),
+    Ablation("k1024-no-overshoot", "K = 1024 with the near-goal overshoot cost C5 off (retuned for large K)",
+             {"samples": 1024, "controller_options": {"mppi": {"weights": {"c5_overshoot": 0.0}}}}),
 )
 """The variants of the built-in study (the default: K = 256, C3 = 1000, the mean of 3 members)."""
 
