@@ -67,3 +67,19 @@ def test_the_built_in_study_and_bad_studies():
         AblationStudy("x", BASE, (Ablation("more", "seeds", {"seeds": 100}),))
     with pytest.raises(InputError, match="runs the MPPI only"):
         study.with_overrides(controllers=["adaptive"])
+
+
+def test_every_model_of_the_built_in_study_is_committed_and_drives_the_rollout():
+    """The study's model variants point at committed checkpoints that the MPPI rollout accepts."""
+    from pathlib import Path
+
+    from mobipush.control.push_dynamics import PushRollout
+    from mobipush.models import load_model
+
+    root = Path(__file__).resolve().parents[1]
+    paths = {m.model for m in BUILTIN_STUDIES["ablations"].members if m.model != "default"}
+    assert {Path(p).name for p in paths} == {"five-member", "det-mlp", "det-ensemble", "pnn", "lstm", "mdn"}
+    for path in sorted(paths):
+        model = load_model(root / path)
+        PushRollout(model)  # raises for a model the rollout cannot drive
+    assert load_model(root / "results/ablations/models/five-member").members == 5

@@ -98,6 +98,25 @@ def test_feedforward_and_feedback_by_hand():
     assert np.linalg.norm(ctrl.planar_velocity(robot, obj, side_goal, 0.0)) == pytest.approx(0.4 * math.exp(-0.5))
 
 
+def test_contact_feedback_by_hand():
+    """k_contact steers a contact that sits left of the face's centre back to the right, in the object frame."""
+    from mobipush.control.adaptive import contact_offset
+
+    # box turned 90 deg: its face normal is +y, its left (+y in O) is -x in W; the robot 0.1 m to that side
+    obj = np.array([0.0, 0.0, math.pi / 2, 0, 0, 0])
+    robot = np.array([-0.1, -0.66, math.pi / 2, 0, 0])
+    assert contact_offset(robot, obj) == pytest.approx(0.1)
+    goal = np.array([0.0, 3.0])
+    cfg = AdaptiveConfig(push_speed=0.4, k_gamma=0.0, k_mu=0.0, k_spin=0.0, max_feedback=1.0, slow_radius=0.1,
+                         k_contact=2.0)
+    # feedback 2.0 * 0.1 = 0.2 of 0.4 m/s along the normal's right (+x in W)
+    assert AdaptivePushing(cfg).planar_velocity(robot, obj, goal, 0.0) == pytest.approx([0.08, 0.4])
+    off = AdaptivePushing(AdaptiveConfig(push_speed=0.4, k_gamma=0.0, k_mu=0.0, k_spin=0.0, slow_radius=0.1))
+    assert off.planar_velocity(robot, obj, goal, 0.0) == pytest.approx([0.0, 0.4])  # the default leaves it out
+    with pytest.raises(InputError, match="k_contact"):
+        AdaptiveConfig(k_contact=float("nan"))
+
+
 def test_learning_records_successful_pushes():
     ctrl = AdaptivePushing(AdaptiveConfig(prior=VonMisesPrior(kappa0=1.0, strength=5.0)))
     goal = np.array([3.0, 0.6])

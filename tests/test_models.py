@@ -241,3 +241,15 @@ def test_folded_layers_drop_subnormal_weights_without_changing_the_rollout(monke
         fast._layers["float32"] = model.folded_layers()
         assert any(int(((w.abs() < tiny) & (w != 0)).sum()) for w in fast._layers["float32"].weights)
         assert torch.equal(fast.rollout(x, actions), flushed)
+
+
+def test_the_zoo_keeps_the_member_count_asked_for():
+    """``train --members 5`` builds 5 members (the ensembles once forced 3); the single networks have one."""
+    from mobipush.models import zoo
+    from mobipush.models.ensemble import EnsembleConfig
+
+    asked = EnsembleConfig(members=5, layers=2, width=16)
+    assert zoo.build("pe-ensemble", ensemble=asked).members == 5
+    assert zoo.build("det-ensemble", ensemble=asked).members == 5 and not zoo.build("det-ensemble").probabilistic
+    assert zoo.build("pe-ensemble").members == 3 and zoo.build("pe-ensemble").probabilistic
+    assert zoo.build("pnn", ensemble=asked).members == 1 and zoo.build("det-mlp", ensemble=asked).members == 1

@@ -203,8 +203,48 @@ def test_trajectory_sampling_follows_one_member_per_sample_and_sub_ensembles_kee
         sub_ensemble(model, 4)
     with pytest.raises(InputError, match="needs an ensemble"):
         PushRollout(QuasiStaticPushModel(parse_object_spec("box")), propagation="members")
-    with pytest.raises(InputError, match="propagation='moments'"):
-        PushRollout(model, propagation="moments")
+    with pytest.raises(InputError, match="propagation='sideways'"):
+        PushRollout(model, propagation="sideways")
+
+
+def test_moment_matching_draws_the_mixture_gaussian_reproducibly():
+    """``moments`` propagation: each step's object change is the mixture mean plus its standard deviation (eq 3.5,
+    all six dimensions) times fixed standard normal draws; sample i's draws do not depend on K or on batching."""
+    from mobipush.control.push_dynamics import OBJECT, PushRollout, rollout_state
+    from mobipush.errors import InputError
+    from mobipush.models import default_model, ensemble_moments
+    from mobipush.models.analytical import QuasiStaticPushModel
+    from mobipush.models.interface import model_input
+    from mobipush.objects import parse_object_spec
+
+    model = default_model()
+    x0 = torch.tensor(rollout_state(np.array([-0.66, 0.05, 0.1, 0.3, 0.1]), np.zeros(6)), dtype=torch.float32)
+    many = torch.tensor([0.45, 0.2]).expand(4000, 1, 2).contiguous()
+    with torch.no_grad():
+        rollout = PushRollout(model, matmul_dtype="float32", propagation="moments")
+        first = rollout.rollout(x0, many)[:, 0, OBJECT]
+        means, variances = model.shared_forward(model_input(x0[None, 0:5], x0[None, 5:11], many[:1, 0]))
+        mu, var = ensemble_moments(means, variances)
+    # one step from the object at rest in W = O: the change is the position, heading and velocities themselves
+    torch.testing.assert_close(first.mean(dim=0), mu[0], atol=4 * var[0].sqrt().max().item() / 60, rtol=0)
+    torch.testing.assert_close(first.var(dim=0), var[0], atol=0, rtol=0.1)
+    noise = rollout.moment_noise(4000, 1, x0.device, torch.float32)
+    torch.testing.assert_close(first, mu + var.sqrt() * noise[:, 0], atol=1e-5, rtol=1e-4)
+    actions = torch.tensor([0.45, 0.2]).expand(6, 15, 2).contiguous()
+    with torch.no_grad():
+        six = PushRollout(model, matmul_dtype="float32", propagation="moments").rollout(x0, actions)
+        again = PushRollout(model, matmul_dtype="float32", propagation="moments").rollout(x0, actions)
+        three = PushRollout(model, matmul_dtype="float32", propagation="moments").rollout(x0, actions[:3])
+        batched = PushRollout(model, matmul_dtype="float32", propagation="moments").rollout(
+            x0, torch.cat([actions[:3], actions[:3]]), episode_samples=3)
+        mean = PushRollout(model, matmul_dtype="float32").rollout(x0, actions)
+    torch.testing.assert_close(again, six, atol=0, rtol=0)  # the same draws every time
+    torch.testing.assert_close(three, six[:3], atol=1e-6, rtol=1e-5)  # sample i's draws do not depend on K
+    torch.testing.assert_close(batched[3:], batched[:3], atol=1e-6, rtol=1e-5)  # each episode of a batch as alone
+    assert (six[:, -1, 5:7] - six[0, -1, 5:7]).abs().max() > 1e-3  # equal commands, spread by the draws
+    assert (six[:, -1, 5:7] - mean[:, -1, 5:7]).abs().max() > 1e-3
+    with pytest.raises(InputError, match="needs an ensemble"):
+        PushRollout(QuasiStaticPushModel(parse_object_spec("box")), propagation="moments")
 
 
 def test_mppi_runs_on_cuda_when_present():

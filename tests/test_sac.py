@@ -10,7 +10,7 @@ import pytest
 from mobipush.control.sac import SACPushing, load_sac
 from mobipush.core.assets import DEFAULT_POLICY, asset_path
 from mobipush.envs import PushEnv
-from mobipush.envs.sac_training import SACTrainConfig, train_sac
+from mobipush.envs.sac_training import SACTrainConfig, parse_hyperparameters, read_learning_curve, train_sac
 from mobipush.errors import InputError
 from mobipush.experiments import run_episode
 from mobipush.observation import acceleration_command, push_observation
@@ -67,10 +67,74 @@ def test_training_resumes_from_the_checkpoint(trained):
     config, out, _ = trained
     from dataclasses import replace
 
-    result = train_sac(replace(config, timesteps=400), out)
-    assert result.timesteps == 400  # 100 more, not 400 from scratch
+    before = read_learning_curve(out)["timesteps"].tolist()
+    result = train_sac(replace(config, timesteps=450), out)
+    assert result.timesteps == 450  # 150 more, not 450 from scratch
+    # one learning curve across the pieces: the first piece's evaluations, then the new one at 450
+    assert before == [150, 300] and read_learning_curve(out)["timesteps"].tolist() == [150, 300, 450]
+    pieces = json.loads((out / "policy.json").read_text())["pieces"]
+    assert [(p["from"], p["to"]) for p in pieces] == [(0, 300), (300, 450)] and pieces[1]["torch_threads"] >= 1
     with pytest.raises(InputError, match="other settings"):
         train_sac(replace(config, timesteps=500, max_steps=60), out)
+    with pytest.raises(InputError, match="other settings"):
+        train_sac(replace(config, timesteps=500, hyperparameters={"gamma": 0.9}), out)
+
+
+def test_hyperparameters_reach_sb3_and_bad_ones_are_named(tmp_path):
+    from stable_baselines3 import SAC
+
+    config = SACTrainConfig(timesteps=120, eval_freq=60, eval_episodes=1, checkpoint_freq=60, max_steps=30,
+                            hyperparameters=parse_hyperparameters(["learning_rate=1e-3", "width=32", "layers=3",
+                                                                   "batch_size=16", "learning_starts=50"]))
+    assert config.hyperparameters == {"learning_rate": 0.001, "width": 32, "layers": 3, "batch_size": 16,
+                                      "learning_starts": 50}
+    train_sac(config, tmp_path)
+    model = SAC.load(tmp_path / "policy.zip")
+    assert model.learning_rate == pytest.approx(1e-3) and model.batch_size == 16
+    assert [m.out_features for m in model.actor.latent_pi if hasattr(m, "out_features")] == [32, 32, 32]
+    info = json.loads((tmp_path / "policy.json").read_text())
+    assert info["settings"]["hyperparameters"]["width"] == 32 and "hyperparameters in settings" in info["algorithm"]
+    assert "hyperparameters" not in SACTrainConfig().settings()  # a default run's settings read as they always did
+    for bad, match in ((["gamma=2"], "outside"), (["momentum=0.9"], "not one of|NAME one of"),
+                       (["batch_size=12.5"], "integer"), (["tau"], "NAME=VALUE"), (["tau=fast"], "not a number")):
+        with pytest.raises(InputError, match=match):
+            SACTrainConfig(hyperparameters=parse_hyperparameters(bad))
+    with pytest.raises(InputError, match="momentum"):
+        SACTrainConfig(hyperparameters={"momentum": 0.9})
+
+
+def test_learning_curve_figure_and_a_corrupt_log(trained, tmp_path):
+    from mobipush.envs.plots import plot_learning_curves
+
+    _, out, _ = trained
+    figure = plot_learning_curves({"tiny": read_learning_curve(out)}, tmp_path / "curve.png")
+    assert figure.stat().st_size > 10_000
+    (tmp_path / "evaluations.npz").write_bytes(b"garbage")
+    with pytest.raises(InputError, match="cannot be read"):
+        read_learning_curve(tmp_path)
+    with pytest.raises(InputError, match="cannot be read"):
+        read_learning_curve(tmp_path / "missing")
+
+
+def test_the_optuna_search_runs_trials_and_resumes(tmp_path):
+    import importlib.util
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "tune_sac.py"
+    spec = importlib.util.spec_from_file_location("tune_sac", script)
+    tune = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tune)
+    args = ["--out", str(tmp_path), "--steps", "120", "--eval-freq", "60", "--eval-episodes", "1", "--score-last",
+            "1", "--max-steps", "30"]
+    first = tune.main([*args, "--trials", "2"])
+    assert [t["state"] for t in first["trials"]] == ["COMPLETE", "COMPLETE"]
+    assert set(first["best"]["hyperparameters"]) == {"learning_rate", "batch_size", "gamma", "tau", "width",
+                                                     "train_freq"}
+    trial = json.loads((tmp_path / "trial-0" / "policy.json").read_text())
+    assert trial["settings"]["hyperparameters"]["width"] == first["trials"][0]["hyperparameters"]["width"]
+    again = tune.main([*args, "--trials", "3"])  # continues the study: one more trial, the first two kept
+    assert len(again["trials"]) == 3 and again["trials"][:2] == first["trials"]
+    assert json.loads((tmp_path / "search.json").read_text())["best"] is not None
 
 
 def test_wrapper_gives_valid_commands(trained):

@@ -1,4 +1,5 @@
-"""Model and policy commands: ``train``, ``evaluate-model``, ``compare-models``, ``tune``, ``train-sac``."""
+"""Model and policy commands: ``train``, ``evaluate-model``, ``compare-models``, ``tune``, ``train-sac``,
+``sac-curve``."""
 
 from __future__ import annotations
 
@@ -203,13 +204,17 @@ def train_sac_command(
     checkpoint_freq: Annotated[int, typer.Option(help="Save a resumable checkpoint every this many steps.")] = 20_000,
     fresh: Annotated[bool, typer.Option("--fresh", help="Start over instead of continuing DIR/checkpoint.")] = False,
     device: Annotated[str, typer.Option(metavar="cpu|cuda", help="Torch device.")] = "cpu",
+    hyper: Annotated[list[str] | None, typer.Option(
+        "--hyper", metavar="NAME=VALUE", help="Override an SB3 SAC default (learning_rate, batch_size, "
+        "buffer_size, learning_starts, tau, gamma, train_freq, gradient_steps, width, layers); repeatable.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print a summary as one JSON object.")] = False,
 ) -> None:
     """Train the SAC baseline on mobipush/Push-v0 (section 4.2.2); Ctrl-C saves a checkpoint to resume from."""
-    from mobipush.envs.sac_training import SACTrainConfig, train_sac
+    from mobipush.envs.sac_training import SACTrainConfig, parse_hyperparameters, train_sac
 
     config = SACTrainConfig(timesteps=timesteps, seed=seed, obj=obj, limits=limits, eval_freq=eval_freq,
-                            eval_episodes=eval_episodes, checkpoint_freq=checkpoint_freq, device=device)
+                            eval_episodes=eval_episodes, checkpoint_freq=checkpoint_freq, device=device,
+                            hyperparameters=parse_hyperparameters(hyper or []))
     with progress_bar(quiet=as_json) as bar:
         task = bar.add_task("training SAC", total=timesteps, info="")
         result = train_sac(config, out, resume=not fresh, progress=lambda done, total, best: bar.update(
@@ -219,3 +224,23 @@ def train_sac_command(
             "interrupted": result.interrupted}, as_json)
     if result.interrupted:
         raise Interrupted(f"the checkpoint in {out} resumes on the next run")
+
+
+@command("sac-curve", "models")
+def sac_curve_command(
+    runs: Annotated[list[Path], typer.Argument(metavar="DIR...", help="SAC training folders (their evaluations.npz).")],
+    out: Annotated[Path, typer.Option(metavar="PNG", help="Figure to write.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print a summary as one JSON object.")] = False,
+) -> None:
+    """Plot the learning curve of one or more SAC runs (evaluation reward and success against steps)."""
+    import numpy as np
+
+    from mobipush.envs.plots import plot_learning_curves
+    from mobipush.envs.sac_training import read_learning_curve
+
+    curves = {run.name: read_learning_curve(run) for run in runs}
+    plot_learning_curves(curves, out)
+    report({"out": str(out), "runs": {
+        name: {"evaluations": int(len(log["timesteps"])), "last_timestep": int(log["timesteps"][-1]) if len(
+            log["timesteps"]) else 0, "best_mean_reward": float(np.max(log["results"].mean(axis=1))) if len(
+            log["timesteps"]) else None} for name, log in curves.items()}}, as_json)

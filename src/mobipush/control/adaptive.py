@@ -28,6 +28,9 @@ Choices of ours, where the thesis leaves things open (README, "The baselines"):
   error (with ``K_omega = 1`` 1/s, as printed).
 - The speed ramps down inside ``slow_radius`` of the goal, so the object stops near it instead of being run
   through it.
+- ``k_contact`` (off by default, so the controller is Krivic et al.'s): a feedback term on where the bumper
+  touches the pushed face, steering the contact back to the face's centre. A box pushed off-centre turns and
+  slides sideways; the direction feedback corrects only after the box has gone astray.
 - Relocation (``psi_relocate``) is off, as in the thesis; ``relocate=True`` turns it on, with ``d_relocate``
   across the push direction, to the side that turns it towards ``mu`` (for a disc: the robot moves right to
   turn the push line left).
@@ -129,6 +132,13 @@ def push_direction(robot: np.ndarray, obj: np.ndarray, mode: str) -> float:
     return math.atan2(line[1], line[0])
 
 
+def contact_offset(robot: np.ndarray, obj: np.ndarray) -> float:
+    """The robot centre's offset along the pushed face [m]: its y in the object frame (positive: left of the
+    face's centre, seen from behind the box)."""
+    dx, dy = robot[0] - obj[0], robot[1] - obj[1]
+    return float(-math.sin(obj[2]) * dx + math.cos(obj[2]) * dy)
+
+
 def push_angle(direction: float, obj_xy: np.ndarray, goal: np.ndarray) -> float:
     """``alpha``: the object-goal direction relative to the push direction [rad] (0: pushing at the goal)."""
     to_goal = goal - obj_xy
@@ -178,6 +188,9 @@ class AdaptiveConfig:
             largest steering angle it may add), so the bumper keeps the object inside its +-35 deg arc.
         k_spin: damping of the object's yaw rate in the feedback [s/rad]: our addition (Krivic et al.
             ignore angular velocities).
+        k_contact: feedback on the robot's offset along the pushed face from its centre [1/m] (``face`` push
+            direction only; 0, the default, leaves it out): our addition, it steers the contact back to the
+            middle of the face.
         relocate: use ``psi_relocate`` (off in the thesis, since the base cannot move sideways).
         limits: ``"sim"``, ``"real"`` or a :class:`LimitProfile`.
     """
@@ -198,15 +211,16 @@ class AdaptiveConfig:
     push_direction: str = "face"
     max_feedback: float = 0.4
     k_spin: float = 2.0
+    k_contact: float = 0.0
     limits: str | LimitProfile = "sim"
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
-            if name in ("prior", "limits", "relocate", "k_gamma", "k_mu", "push_direction", "k_spin"):
+            if name in ("prior", "limits", "relocate", "k_gamma", "k_mu", "push_direction", "k_spin", "k_contact"):
                 continue
             if not (math.isfinite(value) and value > 0):
                 raise InputError(f"AdaptiveConfig.{name}={value} must be positive")
-        for name in ("k_gamma", "k_mu", "k_spin"):
+        for name in ("k_gamma", "k_mu", "k_spin", "k_contact"):
             if not math.isfinite(getattr(self, name)):
                 raise InputError(f"AdaptiveConfig.{name}={getattr(self, name)} must be finite")
         if self.push_direction not in ("face", "line"):
@@ -289,6 +303,8 @@ class AdaptivePushing:
             v_ref = v_ref - psi_relocate * speed * math.copysign(1.0, math.sin(alpha - self.mu)) * left
         mu_gamma = float(np.mean(self._gammas)) if self._gammas else 0.0
         feedback = cfg.k_mu * mu_gamma + cfg.k_gamma * gamma - cfg.k_spin * float(obj[5])
+        if cfg.k_contact and cfg.push_direction == "face":  # robot left of the face's centre: steer right
+            feedback += cfg.k_contact * contact_offset(robot, obj)
         feedback = float(np.clip(feedback, -cfg.max_feedback, cfg.max_feedback))
         return v_ref - feedback * psi_push * speed * left  # eq 4.27
 

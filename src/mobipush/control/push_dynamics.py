@@ -36,8 +36,11 @@ OBJECT = slice(5, 11)
 VARIANCE = 11
 PREVIOUS_XY = slice(12, 14)
 BF16_MIN_BATCH = 512
-PROPAGATIONS = ("mean", "members")
+PROPAGATIONS = ("mean", "members", "moments")
 """How a rollout propagates the ensemble (:class:`PushRollout`)."""
+MOMENT_NOISE_SEED = 0
+"""Seed of the standard normal draws of ``moments`` propagation (fixed: common random numbers)."""
+MOMENT_NOISE_BLOCK = 256
 
 
 def rollout_state(robot: np.ndarray, obj: np.ndarray) -> np.ndarray:
@@ -69,8 +72,13 @@ class PushRollout:
             the faster matmuls save), float32 elsewhere.
         propagation: how an ensemble's prediction moves the object along a rollout: ``mean`` (the ensemble
             mean, eq 4.2, as the thesis does) or ``members`` (PETS's trajectory sampling: sample ``k`` of a
-            rollout follows member ``k mod M`` all the way, so the samples spread as the members disagree).
-            Either way the state carries the ensemble's variance for the cost (eq 4.10).
+            rollout follows member ``k mod M`` all the way, so the samples spread as the members disagree) or
+            ``moments`` (PETS's moment matching with one particle per sample: each step draws the object change
+            from the Gaussian with the mixture's mean and variance, eq 3.4-3.5, all six dimensions, aleatoric and
+            epistemic). The draws are common random numbers: standard normal ``(K, T, 6)`` drawn once from
+            :data:`MOMENT_NOISE_SEED`, the same at every MPPI iteration, so plans differ only by their commands
+            and a seeded episode stays reproducible. Every way, the state carries the ensemble's x-y variance
+            for the cost (eq 4.10).
 
     Raises:
         InputError: the model is not a StepDynamics (it names the model's type), or ``members`` propagation
@@ -99,6 +107,7 @@ class PushRollout:
         self.matmul_dtype = matmul_dtype
         self.per_member = self.device.type == "cpu" if per_member is None else per_member
         self._layers: dict[str, LayerStack] = {}
+        self._moment_noise: torch.Tensor | None = None
         if self.fused:
             self._input_low, self._input_high = (t.detach() for t in model.input_bounds())
             self._out_std, self._out_mean = model.output_std.detach(), model.output_mean.detach()
@@ -129,9 +138,24 @@ class PushRollout:
             return self._layers["float32"]
         return self._layers[self.matmul_dtype]
 
-    def _object_step(self, z: torch.Tensor, layers: LayerStack | None, hidden, members: torch.Tensor | None = None):
-        """Eq 3.9 inputs ``(K, 12)`` -> object-frame change ``(K, 6)`` (the ensemble mean, or with ``members (K,)``
-        each sample's member's mean), summed x-y variance ``(K,)``, hidden."""
+    def moment_noise(self, samples: int, horizon: int, device: torch.device, dtype: torch.dtype) -> torch.Tensor:
+        """The standard normal draws ``(samples, horizon, 6)`` of ``moments`` propagation, made once and kept.
+        Drawn in blocks of :data:`MOMENT_NOISE_BLOCK` samples, block ``b`` from seed ``MOMENT_NOISE_SEED + b``,
+        so sample ``i``'s draws depend only on ``i`` and the horizon, not on how many samples there are."""
+        noise = self._moment_noise
+        if noise is None or noise.shape[0] < samples or noise.shape[1] != horizon:
+            blocks = -(-samples // MOMENT_NOISE_BLOCK)
+            noise = torch.cat([torch.randn((MOMENT_NOISE_BLOCK, horizon, 6),
+                                           generator=torch.Generator().manual_seed(MOMENT_NOISE_SEED + b))
+                               for b in range(blocks)])
+            self._moment_noise = noise
+        return noise[:samples].to(device=device, dtype=dtype)
+
+    def _object_step(self, z: torch.Tensor, layers: LayerStack | None, hidden, members: torch.Tensor | None = None,
+                     noise: torch.Tensor | None = None):
+        """Eq 3.9 inputs ``(K, 12)`` -> object-frame change ``(K, 6)`` (the ensemble mean; with ``members (K,)``
+        each sample's member's mean; with ``noise (K, 6)`` the mean plus the mixture's standard deviation times
+        it), summed x-y variance ``(K,)``, hidden."""
         model = self.model
         if layers is None:
             mean, var, hidden = model.rollout_step(z, hidden)
@@ -148,6 +172,9 @@ class PushRollout:
         xy_var = (torch.exp(logvar_n[..., 0:2]) * out_std[0:2] ** 2 + xy_means**2).mean(dim=0) - delta[:, 0:2] ** 2
         if members is not None:
             delta = means[members, torch.arange(means.shape[1], device=means.device)]
+        if noise is not None:  # eq 3.5 for all six dimensions
+            variance = (torch.exp(logvar_n) * out_std**2 + means**2).mean(dim=0) - delta**2
+            delta = delta + variance.clamp(min=0.0).sqrt() * noise
         return delta, xy_var.clamp(min=0.0).sum(dim=-1), hidden
 
     def rollout(self, x0: torch.Tensor, actions: torch.Tensor, precision_batch: int | None = None,
@@ -168,9 +195,13 @@ class PushRollout:
         # robot state at the start of each step: x0 for t = 0, then the previous step's result
         robot_before = torch.cat([starts[:, ROBOT].unsqueeze(1).expand(k, 1, 5), robots[:, :-1]], dim=1)
         obj = starts[:, OBJECT].expand(k, 6)
-        members = None
-        if self.propagation == "members":  # sample i of each episode's K follows member i mod M
-            members = (torch.arange(k, device=actions.device) % (episode_samples or k)) % self.model.members
+        members = noise = None
+        if self.propagation != "mean":
+            per_episode = torch.arange(k, device=actions.device) % (episode_samples or k)
+            if self.propagation == "members":  # sample i of each episode's K follows member i mod M
+                members = per_episode % self.model.members
+            else:  # moments: sample i of each episode's K takes draws i
+                noise = self.moment_noise(episode_samples or k, horizon, actions.device, actions.dtype)[per_episode]
         for t in range(horizon):
             r = robot_before[:, t]
             u = actions[:, t]
@@ -183,7 +214,8 @@ class PushRollout:
                 dx * c + dy * s, dy * c - dx * s, torch.atan2(sr, cr), r[:, 3] * cr, r[:, 3] * sr,
                 r[:, 4] - obj[:, 5], vx * c + vy * s, vy * c - vx * s, obj[:, 5], u[:, 0] * cr, u[:, 0] * sr, u[:, 1],
             ], dim=-1)
-            delta, xy_var, hidden = self._object_step(z, layers, hidden, members)
+            delta, xy_var, hidden = self._object_step(z, layers, hidden, members,
+                                                      None if noise is None else noise[:, t])
             wdx = delta[:, 0] * c - delta[:, 1] * s
             wdy = delta[:, 0] * s + delta[:, 1] * c
             wdvx = delta[:, 3] * c - delta[:, 4] * s

@@ -67,8 +67,8 @@ class PushingConfig:
         command_delay: the robot's known actuation delay [s] (0: none known).
         estimate_delay: also infer the actuation delay while pushing, from how the measured speeds follow the
             commands sent (:class:`~mobipush.control.delay.ActuationDelayEstimator`), and plan over it too.
-        propagation: how the rollout propagates the ensemble: ``mean`` (eq 4.2) or ``members`` (trajectory
-            sampling; :class:`~mobipush.control.push_dynamics.PushRollout`).
+        propagation: how the rollout propagates the ensemble: ``mean`` (eq 4.2), ``members`` (trajectory
+            sampling) or ``moments`` (moment matching; :class:`~mobipush.control.push_dynamics.PushRollout`).
     """
 
     weights: PushCostWeights = field(default_factory=PushCostWeights)

@@ -6,16 +6,21 @@ highest evaluation reward; so does :func:`train_sac`. A training folder holds:
 - ``policy.zip``: the best model so far (by mean evaluation reward), the one to ship and test;
 - ``policy.json``: settings, timings and the best evaluation's reward and success rate;
 - ``checkpoint/``: the latest model and replay buffer, from which a rerun resumes;
-- ``evaluations.npz``: SB3's evaluation log.
+- ``evaluations.npz``: SB3's evaluation log, the learning curve (kept across resumes: a run continued in
+  pieces has one curve).
+
+Hyperparameters default to SB3's (the thesis's choice); :attr:`SACTrainConfig.hyperparameters` overrides
+any of :data:`SAC_HYPERPARAMETERS` (``benchmarks/tune_sac.py`` searches them with optuna).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +32,21 @@ from mobipush.errors import InputError
 from mobipush.world import Scenario
 
 CHECKPOINT_DIR = "checkpoint"
+EVALUATIONS_FILE = "evaluations.npz"
+SAC_HYPERPARAMETERS: dict[str, tuple[type, float, float]] = {
+    "learning_rate": (float, 1e-6, 1.0),
+    "batch_size": (int, 8, 4096),
+    "buffer_size": (int, 1_000, 10_000_000),
+    "learning_starts": (int, 0, 1_000_000),
+    "tau": (float, 1e-4, 1.0),
+    "gamma": (float, 0.5, 0.9999),
+    "train_freq": (int, 1, 1_000),
+    "gradient_steps": (int, 1, 1_000),
+    "width": (int, 16, 1024),
+    "layers": (int, 1, 8),
+}
+"""The SAC settings a run may change: name -> (type, lowest, highest). ``width`` and ``layers`` shape the actor
+and critic networks (SB3's default: 2 layers of 256); the rest are SB3 SAC arguments."""
 TRAINING_MAX_STEPS = 300
 """Episode length while training [steps of 0.1 s]: the 30 s of the episode protocol. The thesis's 120
 steps (eq 4.33) are too short at our 0.1 s control period to reach (5.5, 2) at 0.5 m/s."""
@@ -47,6 +67,8 @@ class SACTrainConfig:
         eval_episodes: episodes per evaluation.
         checkpoint_freq: save the resumable checkpoint every this many steps.
         device: torch device for SB3.
+        hyperparameters: overrides of SB3's SAC defaults, names and ranges in :data:`SAC_HYPERPARAMETERS`
+            (empty: the defaults, as in the thesis).
     """
 
     timesteps: int = 1_000_000
@@ -59,8 +81,18 @@ class SACTrainConfig:
     eval_episodes: int = 12
     checkpoint_freq: int = 20_000
     device: str = "cpu"
+    hyperparameters: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        for name, value in self.hyperparameters.items():
+            if name not in SAC_HYPERPARAMETERS:
+                raise InputError(f"SAC hyperparameter {name!r} is not one of {', '.join(SAC_HYPERPARAMETERS)}")
+            kind, low, high = SAC_HYPERPARAMETERS[name]
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or (kind is int and value != int(value)):
+                wanted = "an integer" if kind is int else "a number"
+                raise InputError(f"SAC hyperparameter {name}={value!r} must be {wanted}")
+            if not (math.isfinite(value) and low <= value <= high):
+                raise InputError(f"SAC hyperparameter {name}={value!r} is outside [{low:g}, {high:g}]")
         for name in ("timesteps", "max_steps", "eval_freq", "eval_episodes", "checkpoint_freq"):
             if int(getattr(self, name)) <= 0:
                 raise InputError(f"SAC training {name}={getattr(self, name)} must be positive")
@@ -72,6 +104,24 @@ class SACTrainConfig:
         scenario = Scenario(obj=self.obj, limits=self.limits, seed=self.seed + seed_offset)
         return PushEnv(scenario, PushEnvConfig(goals=tuple(self.goals), max_steps=self.max_steps))
 
+    def sac_arguments(self) -> dict:
+        """Keyword arguments for SB3's ``SAC`` beyond the defaults (``policy_kwargs`` for width and layers)."""
+        args = {name: SAC_HYPERPARAMETERS[name][0](value) for name, value in self.hyperparameters.items()
+                if name not in ("width", "layers")}
+        if "width" in self.hyperparameters or "layers" in self.hyperparameters:
+            width, layers = int(self.hyperparameters.get("width", 256)), int(self.hyperparameters.get("layers", 2))
+            args["policy_kwargs"] = {"net_arch": [width] * layers}
+        return args
+
+    def settings(self) -> dict:
+        """What must match for a run to resume (not the step budget or the device); ``hyperparameters`` only
+        when set, so a default run's settings read as they always have."""
+        settings = {k: v for k, v in asdict(self).items() if k not in ("timesteps", "device", "hyperparameters")}
+        settings["goals"] = [list(g) for g in self.goals]
+        if self.hyperparameters:
+            settings["hyperparameters"] = dict(sorted(self.hyperparameters.items()))
+        return settings
+
 
 @dataclass
 class SACTrainResult:
@@ -82,6 +132,28 @@ class SACTrainResult:
     best_mean_reward: float
     best_success_rate: float
     interrupted: bool
+
+
+def parse_hyperparameters(items: list[str]) -> dict:
+    """``["learning_rate=3e-4", "batch_size=512"]`` -> ``{"learning_rate": 0.0003, "batch_size": 512}`` (types by
+    :data:`SAC_HYPERPARAMETERS`; :class:`SACTrainConfig` checks the ranges).
+
+    Raises:
+        InputError: an item is not ``NAME=VALUE``, names no known setting, or its value does not parse.
+    """
+    out: dict = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or name not in SAC_HYPERPARAMETERS:
+            raise InputError(f"--hyper {item!r}: expected NAME=VALUE with NAME one of {', '.join(SAC_HYPERPARAMETERS)}")
+        kind = SAC_HYPERPARAMETERS[name][0]
+        try:
+            value = float(text)
+            out[name] = int(value) if kind is int and value == int(value) else value
+        except ValueError:
+            raise InputError(f"--hyper {item!r}: {text!r} is not a number") from None
+    return out
 
 
 def _make_callbacks(config: SACTrainConfig, out: Path, start_best: float, progress):
@@ -117,7 +189,40 @@ def _make_callbacks(config: SACTrainConfig, out: Path, start_best: float, progre
                               best_model_save_path=str(out), log_path=str(out), deterministic=True,
                               callback_on_new_best=KeepBest(), verbose=0)
     evaluation.best_mean_reward = start_best
+    _restore_evaluation_log(evaluation, out / EVALUATIONS_FILE)
     return CallbackList([evaluation, Checkpoint()])
+
+
+def _restore_evaluation_log(evaluation, file: Path) -> None:
+    """Seed an EvalCallback's log with an earlier piece's, so the log it rewrites keeps the whole run."""
+    if not file.is_file():
+        return
+    log = read_learning_curve(file)
+    evaluation.evaluations_timesteps = [int(t) for t in log["timesteps"]]
+    evaluation.evaluations_results = [list(r) for r in log["results"]]
+    evaluation.evaluations_length = [list(r) for r in log["ep_lengths"]]
+    if "successes" in log:
+        evaluation.evaluations_successes = [list(r) for r in log["successes"]]
+
+
+def read_learning_curve(file: str | Path) -> dict[str, np.ndarray]:
+    """A training folder's (or file's) ``evaluations.npz``: ``timesteps (E,)``, ``results (E, n)`` (episode
+    rewards), ``ep_lengths (E, n)`` and, when recorded, ``successes (E, n)``.
+
+    Raises:
+        InputError: the file is missing or is not such a log (it names the file).
+    """
+    file = Path(file)
+    if file.is_dir():
+        file = file / EVALUATIONS_FILE
+    try:
+        with np.load(file) as data:
+            log = {name: np.asarray(data[name]) for name in data.files}
+    except (OSError, ValueError, EOFError) as error:
+        raise InputError(f"SAC learning curve {file} cannot be read: {error}") from None
+    if not {"timesteps", "results", "ep_lengths"} <= set(log) or len(log["timesteps"]) != len(log["results"]):
+        raise InputError(f"SAC learning curve {file} lacks timesteps/results/ep_lengths of equal length")
+    return log
 
 
 def save_checkpoint(model, out: Path) -> None:
@@ -154,16 +259,18 @@ def train_sac(config: SACTrainConfig, out: str | Path, resume: bool = True,
 
     An interrupt (Ctrl-C) saves a checkpoint first, so a rerun continues where it stopped.
     """
+    import torch
     from stable_baselines3 import SAC
+
+    from mobipush.core.source import source_commit
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    settings = {k: v for k, v in asdict(config).items() if k not in ("timesteps", "device")}
-    settings["goals"] = [list(g) for g in config.goals]
+    settings = config.settings()
     info = read_info(out)
     checkpoint = out / CHECKPOINT_DIR
     if resume and checkpoint.is_dir() and info.get("settings") not in (None, settings):
-        raise InputError(f"{out} holds a training run with other settings; use another --out or --no-resume")
+        raise InputError(f"{out} holds a training run with other settings; use another --out or --fresh")
     env = config.make_env()
     start_best, seconds_before = -np.inf, 0.0
     if resume and (checkpoint / "model.zip").is_file():
@@ -173,12 +280,15 @@ def train_sac(config: SACTrainConfig, out: str | Path, resume: bool = True,
         seconds_before = float(info.get("train_seconds", 0.0))
     else:
         shutil.rmtree(checkpoint, ignore_errors=True)
-        model = SAC("MlpPolicy", env, seed=config.seed, device=config.device, verbose=0)
+        model = SAC("MlpPolicy", env, seed=config.seed, device=config.device, verbose=0, **config.sac_arguments())
         info = {}
-    info.update(settings=settings, algorithm="SAC (stable-baselines3 defaults)", observation="Table 4.1",
-                action_type="acceleration")
+        (out / EVALUATIONS_FILE).unlink(missing_ok=True)
+    info.update(settings=settings, observation="Table 4.1", action_type="acceleration",
+                algorithm="SAC (stable-baselines3 defaults)" if not config.hyperparameters else
+                "SAC (stable-baselines3, hyperparameters in settings)")
     atomic_write_bytes(out / POLICY_INFO_FILE, json.dumps(info, indent=2).encode())
     remaining = config.timesteps - int(model.num_timesteps)
+    first_step = int(model.num_timesteps)
     callbacks = _make_callbacks(config, out, start_best, progress)
     started, interrupted = time.monotonic(), False
     try:
@@ -189,7 +299,16 @@ def train_sac(config: SACTrainConfig, out: str | Path, resume: bool = True,
     save_checkpoint(model, out)
     info = read_info(out)
     seconds = seconds_before + time.monotonic() - started
-    info.update(timesteps=int(model.num_timesteps), train_seconds=round(seconds, 1),
+    piece_seconds = time.monotonic() - started
+    commit, dirty = source_commit()
+    pieces = list(info.get("pieces", []))
+    if not pieces and first_step > 0:  # resumed from a run made before pieces were recorded
+        pieces.append({"from": 0, "to": first_step, "git_commit": None, "note": "not recorded"})
+    if int(model.num_timesteps) > first_step:
+        pieces.append({"from": first_step, "to": int(model.num_timesteps), "seconds": round(piece_seconds, 1),
+                       "git_commit": commit, "git_dirty": dirty, "torch_threads": torch.get_num_threads(),
+                       "interrupted": interrupted})
+    info.update(timesteps=int(model.num_timesteps), train_seconds=round(seconds, 1), pieces=pieces,
                 steps_per_second=round((model.num_timesteps) / max(seconds, 1e-9), 1))
     if not (out / POLICY_FILE).is_file():  # no evaluation ran yet: keep the latest model
         model.save(out / POLICY_FILE)

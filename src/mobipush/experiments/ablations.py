@@ -27,6 +27,11 @@ from mobipush.experiments.runner import episode_specs, load_records
 from mobipush.experiments.suites import SuiteConfig
 
 DEFAULT = "default"
+APPENDIX_A_MODELS = "results/model-comparison/models"
+"""The Appendix A models of ``mobipush compare-models`` (paths are relative to the repository root)."""
+ABLATION_MODELS = "results/ablations/models"
+"""Models trained for the study: ``five-member`` (``mobipush train --members 5``) and ``mdn``."""
+FIVE_MEMBERS = f"{ABLATION_MODELS}/five-member"
 
 
 @dataclass(frozen=True)
@@ -45,15 +50,31 @@ ABLATIONS: tuple[Ablation, ...] = (
              {"controller_options": {"mppi": {"weights": {"c3_variance": 0.0}}}}),
     Ablation("trajectory-sampling", "propagation: each sample follows one member (PETS) instead of the mean",
              {"controller_options": {"mppi": {"propagation": "members"}}}),
+    Ablation("moment-matching", "propagation: each step draws from the Gaussian matched to the ensemble's mixture "
+             "(PETS's moment matching, one particle per sample)",
+             {"controller_options": {"mppi": {"propagation": "moments"}}}),
     Ablation("one-member", "ensemble size 1 (the first of the 3 members)",
              {"controller_options": {"mppi": {"members": 1}}}),
+    Ablation("five-member", "ensemble size 5 (5 members trained as the shipped 3 were)", {"model": FIVE_MEMBERS}),
+    Ablation("five-member-first-3", "ensemble size 3: the first 3 of the 5-member training",
+             {"model": FIVE_MEMBERS, "controller_options": {"mppi": {"members": 3}}}),
+    Ablation("five-member-first-1", "ensemble size 1: the first of the 5-member training",
+             {"model": FIVE_MEMBERS, "controller_options": {"mppi": {"members": 1}}}),
     Ablation("k64", "K = 64 samples", {"samples": 64}),
     Ablation("k150", "K = 150 samples (the thesis's)", {"samples": 150}),
     Ablation("k1024", "K = 1024 samples", {"samples": 1024}),
     Ablation("k1024-no-overshoot", "K = 1024 with the near-goal overshoot cost C5 off (retuned for large K)",
              {"samples": 1024, "controller_options": {"mppi": {"weights": {"c5_overshoot": 0.0}}}}),
+    *(Ablation(f"model-{arch}", f"Appendix A in the loop: {what}", {"model": f"{APPENDIX_A_MODELS}/{arch}"})
+      for arch, what in (("det-mlp", "one deterministic MLP (no variance: C3 sees 0)"),
+                         ("det-ensemble", "3 deterministic MLPs (epistemic variance only)"),
+                         ("pnn", "one probabilistic network (aleatoric variance only)"),
+                         ("lstm", "4 LSTM layers (no variance; hidden state from zero at each plan)"))),
+    Ablation("model-mdn", "Appendix A in the loop: a mixture density network of 35 Gaussians (its mixture's mean "
+             "and variance)", {"model": f"{ABLATION_MODELS}/mdn"}),
 )
-"""The variants of the built-in study (the default: K = 256, C3 = 1000, the mean of 3 members)."""
+"""The variants of the built-in study (the default: K = 256, C3 = 1000, the mean of the shipped model's 3
+members). Model paths are relative to the repository root, where the study runs."""
 
 
 @dataclass(frozen=True)

@@ -9,33 +9,17 @@ made only of records of one provenance (:func:`common_provenance`).
 from __future__ import annotations
 
 import platform
-import subprocess
-from pathlib import Path
 
 import mujoco
 import numpy as np
 import torch
 
 import mobipush
+from mobipush.core.source import source_commit
 from mobipush.errors import InputError
 
 PROVENANCE_FIELDS = ("mobipush", "git_commit", "git_dirty", "python", "torch", "torch_threads", "numpy", "mujoco")
 """The fields of a provenance; all of them must agree between the records of one table."""
-
-
-def source_commit(path: str | Path | None = None) -> tuple[str | None, bool | None]:
-    """The git commit of the checkout that holds ``path`` (default: this package's source) and whether its
-    tracked files differ from that commit; ``(None, None)`` outside a git checkout (an installed wheel)."""
-    where = Path(path) if path is not None else Path(mobipush.__file__).resolve().parent
-    try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True, timeout=30)
-        if head.returncode != 0:
-            return None, None
-        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "."], cwd=where,
-                                capture_output=True, text=True, timeout=30)
-    except (OSError, subprocess.TimeoutExpired):
-        return None, None
-    return head.stdout.strip(), bool(status.stdout.strip())
 
 
 def current_provenance(commit: tuple[str | None, bool | None] | None = None) -> dict:

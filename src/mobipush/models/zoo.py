@@ -12,21 +12,23 @@ from mobipush.models.training import TrainConfig
 from mobipush.objects import ObjectSpec
 
 ARCHITECTURES = {
-    "pe-ensemble": "ensemble of 3 probabilistic MLPs (the thesis model)",
+    "pe-ensemble": "ensemble of probabilistic MLPs (3 by default; the thesis model)",
     "pnn": "one probabilistic MLP",
     "det-mlp": "one deterministic MLP",
-    "det-ensemble": "ensemble of 3 deterministic MLPs",
+    "det-ensemble": "ensemble of deterministic MLPs (3 by default)",
     "lstm": "4 LSTM layers of 128 + linear 128 (Appendix A)",
     "mdn": "3 layers of 128 + 35 Gaussians (Appendix A)",
     "analytical": "quasi-static, ellipsoidal limit surface (Lynch et al. 1992)",
 }
 
 _ENSEMBLES = {
-    "pe-ensemble": dict(members=3, probabilistic=True),
+    "pe-ensemble": dict(probabilistic=True),
     "pnn": dict(members=1, probabilistic=True),
     "det-mlp": dict(members=1, probabilistic=False),
-    "det-ensemble": dict(members=3, probabilistic=False),
+    "det-ensemble": dict(probabilistic=False),
 }
+"""What each MLP architecture fixes; the ensembles take their member count from the EnsembleConfig (3 unless
+``--members`` says otherwise), the single networks have one."""
 
 
 def build(name: str, manifest: dict | None = None, ensemble: EnsembleConfig | None = None):

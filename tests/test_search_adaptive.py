@@ -1,0 +1,46 @@
+"""benchmarks/search_adaptive.py: the distance to the thesis's Krivic row by hand, and a tiny resumable search."""
+
+import importlib.util
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "search_adaptive.py"
+
+
+@pytest.fixture(scope="module")
+def search():
+    spec = importlib.util.spec_from_file_location("search_adaptive", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_distance_to_the_krivic_row_by_hand(search):
+    meets = {g: {"success": s, "accuracy": a, "time": t} for g, (s, a, t) in search.THESIS_KRIVIC.items()}
+    assert search.distance_to_row(meets) == 0.0  # the thesis's own row (0.90 success at (2, 1))
+    meets[(2.0, 1.0)] = {"success": 1.0, "accuracy": 0.1, "time": 5.0}  # better than the row counts 0 too
+    assert search.distance_to_row(meets) == 0.0
+    worse = dict(meets)
+    # (3, 0): accuracy 0.22 is 100 % over 0.11, time 8.3 * 1.5 is 50 % over, half the episodes fail (1.0 - 0.5)
+    worse[(3.0, 0.0)] = {"success": 0.5, "accuracy": 0.22, "time": 8.3 * 1.5}
+    worse[(4.0, 2.0)] = {"success": 0.0, "accuracy": math.nan, "time": math.nan}  # none: 2 * 0.97 + 2 + 2
+    assert search.distance_to_row(worse) == pytest.approx(1.0 + 0.5 + 1.0 + 1.94 + 4.0)
+    options = search.adaptive_options(search.DEFAULTS)
+    from mobipush.control.adaptive import AdaptiveConfig
+
+    assert AdaptiveConfig(**options) == AdaptiveConfig()  # trial 0 is the shipped controller
+
+
+def test_a_tiny_search_scores_trials_and_resumes(search, tmp_path):
+    args = ["--out", str(tmp_path), "--goals", "3,0", "--seeds", "3000-3001", "--workers", "1"]
+    first = search.main([*args, "--trials", "1"])
+    (trial,) = first["trials"]
+    assert trial["state"] == "COMPLETE" and trial["settings"]["k_contact"] == 0.0  # the defaults go first
+    figures = trial["figures"]["[3.0, 0.0]"]
+    assert figures["success"] in (0.0, 1.0) and trial["score"] >= 0.0
+    again = search.main([*args, "--trials", "2"])
+    assert len(again["trials"]) == 2 and again["trials"][0] == first["trials"][0]
+    assert json.loads((tmp_path / "search.json").read_text())["best"]["score"] <= trial["score"]
