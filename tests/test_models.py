@@ -253,3 +253,22 @@ def test_the_zoo_keeps_the_member_count_asked_for():
     assert zoo.build("det-ensemble", ensemble=asked).members == 5 and not zoo.build("det-ensemble").probabilistic
     assert zoo.build("pe-ensemble").members == 3 and zoo.build("pe-ensemble").probabilistic
     assert zoo.build("pnn", ensemble=asked).members == 1 and zoo.build("det-mlp", ensemble=asked).members == 1
+
+
+def test_model_specs_resolve_to_folders_by_object():
+    """``default`` is the object's own shipped model when there is one, else the box model; shipped models go by
+    name; anything else must be a folder, and an unknown name lists the shipped ones."""
+    from mobipush.core.assets import DEFAULT_MODEL, asset_path, shipped_models
+    from mobipush.errors import InputError
+    from mobipush.models.workflow import model_folder
+
+    box = asset_path(DEFAULT_MODEL)
+    assert "box-sim" in shipped_models()
+    assert model_folder("default") == box and model_folder("default", "box") == box and model_folder("box-sim") == box
+    for obj in ("cylinder", "extra-box"):
+        own = f"{obj}-sim"
+        assert model_folder("default", obj) == (asset_path(f"models/{own}") if own in shipped_models() else box)
+    assert model_folder("default", "box:length=0.5,width=0.3,height=0.3,mass=3,friction=0.3") == box  # no preset
+    with pytest.raises(InputError, match="box-sim"):
+        model_folder("wooden-crate")
+    assert model_folder("results/ablations/models/five-member").name == "five-member"

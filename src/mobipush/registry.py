@@ -31,12 +31,12 @@ from mobipush.control.push_cost import PushCostWeights
 from mobipush.control.pushing import PushingConfig, PushingMPPI
 from mobipush.control.random_walk import SmoothRandomController
 from mobipush.control.sac import POLICY_FILE, SACPushing
-from mobipush.core.assets import DEFAULT_MODEL, DEFAULT_POLICY, asset_path
+from mobipush.core.assets import DEFAULT_POLICY, asset_path
 from mobipush.core.io import folder_digest
 from mobipush.core.protocols import Controller
 from mobipush.errors import InputError
 from mobipush.models.ensemble import GaussianEnsemble, sub_ensemble
-from mobipush.models.workflow import load_model
+from mobipush.models.workflow import load_model, model_folder
 from mobipush.objects import parse_object_spec
 from mobipush.planning.corridor import scene_costmap
 from mobipush.scenes import load_scene
@@ -175,7 +175,7 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
 
 def _mppi_model(request: ControllerRequest):
     """The request's dynamics model (with ``members``, its first members only)."""
-    model = load_model(request.model, request.device)
+    model = load_model(request.model, request.device, obj=request.obj)
     members = request.options.get("members")
     if members is None:
         return model
@@ -202,7 +202,7 @@ def _mppi_settings(request: ControllerRequest) -> dict:
     mppi, pushing = _pushing_configs(request)
     engine = {k: v for k, v in asdict(mppi).items() if k not in ("seed", "device")}
     settings = {"mppi": engine, "pushing": asdict(pushing), "model": request.model,
-                "model_sha256": _model_digest(request.model)}
+                "model_sha256": _model_digest(request.model, request.obj)}
     if "members" in request.options:
         settings["members"] = request.options["members"]
     if request.scene is not None:
@@ -210,9 +210,13 @@ def _mppi_settings(request: ControllerRequest) -> dict:
     return settings
 
 
-def _model_digest(model: str) -> str | None:
-    """SHA-256 of a dynamics checkpoint's files (``default``: the shipped model's); None for no such folder."""
-    folder = asset_path(DEFAULT_MODEL) if model == "default" else Path(model)
+def _model_digest(model: str, obj: str | None = None) -> str | None:
+    """SHA-256 of a dynamics checkpoint's files (a spec as :func:`~mobipush.models.workflow.model_folder` reads
+    it: ``default`` is the object's own shipped model or the box model); None for no such folder."""
+    try:
+        folder = model_folder(model, obj)
+    except InputError:
+        return None
     return folder_digest(folder) if folder.is_dir() else None
 
 

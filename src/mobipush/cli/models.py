@@ -77,7 +77,7 @@ def train(
 @command("evaluate-model", "models")
 def evaluate_model_command(
     data: Annotated[Path, typer.Option(metavar="DIR", help="Dataset folder (its test split is used).")],
-    model: Annotated[str, typer.Option(metavar="DIR|default", help="Checkpoint folder.")] = "default",
+    model: Annotated[str, typer.Option(metavar="DIR|NAME|default", help="Checkpoint folder or shipped model.")] = "default",
     horizon: Annotated[int, typer.Option(help="Open-loop prediction steps.")] = 20,
     plot: Annotated[Path | None, typer.Option(metavar="FILE.png", help="Write the error figure (Figure 5.1).")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,

@@ -25,7 +25,9 @@ def ros_sim(
                                                                         "scene or a scene file.")] = None,
     obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help=OBJECT_HELP)] = "box",
     samples: Annotated[int, typer.Option(help="MPPI samples K.")] = 256,
-    model: Annotated[str, typer.Option(metavar="DIR|default", help="Dynamics model checkpoint folder.")] = "default",
+    model: Annotated[str, typer.Option(metavar="DIR|NAME|default", help=(
+        "Dynamics model: a checkpoint folder, a shipped model (box-sim, ...) or default: the object's own "
+        "shipped model, else the box model."))] = "default",
     profile: Annotated[str, typer.Option(metavar="sim|real", help="Parameter profile: sim (0.5 m/s) or real "
                                                                   "(0.3 m/s).")] = "sim",
     out: Annotated[Path, typer.Option(metavar="DIR", help="The data saver's dataset folder (appended to).")] = Path(

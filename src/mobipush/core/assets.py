@@ -10,6 +10,19 @@ from mobipush.errors import InputError
 DEFAULT_DATASET = "datasets/box-sim"
 DEFAULT_MODEL = "models/box-sim"
 DEFAULT_POLICY = "policies/sac-box-sim"
+MODEL_ASSETS = "models"
+"""Shipped dynamics models live in ``models/<name>``; ``<preset>-sim`` is the model of an object preset."""
+
+
+def object_model_name(preset: str) -> str:
+    """The shipped model name of an object preset: ``cylinder`` -> ``cylinder-sim``."""
+    return f"{preset}-sim"
+
+
+def shipped_models() -> list[str]:
+    """Names of the dynamics models this installation ships (``box-sim``, ...)."""
+    root = Path(str(files("mobipush") / "assets" / MODEL_ASSETS))
+    return sorted(p.name for p in root.iterdir() if (p / "config.json").is_file()) if root.is_dir() else []
 
 
 def asset_path(name: str) -> Path:

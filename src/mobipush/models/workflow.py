@@ -8,7 +8,7 @@ from pathlib import Path
 
 import torch
 
-from mobipush.core.assets import DEFAULT_MODEL, asset_path
+from mobipush.core.assets import DEFAULT_MODEL, MODEL_ASSETS, asset_path, object_model_name, shipped_models
 from mobipush.data import Dataset, manifest_hash
 from mobipush.data.dataset import atomic_write_bytes
 from mobipush.errors import InputError
@@ -57,11 +57,38 @@ def train_model(data_dir: str | Path, out: str | Path, architecture: str = "pe-e
     return model, result, metrics
 
 
-def load_model(spec: str | Path, device: str = "cpu"):
-    """``default`` (the shipped model) or a checkpoint folder."""
-    if str(spec) == "default":
-        return load(asset_path(DEFAULT_MODEL), device)
-    return load(spec, device)
+def model_folder(spec: str | Path, obj: str | None = None) -> Path:
+    """The checkpoint folder of a model spec.
+
+    Args:
+        spec: a checkpoint folder; the name of a shipped model (``box-sim``, ``cylinder-sim``, ...); or
+            ``default``: the shipped model of ``obj``'s preset (``cylinder`` -> ``cylinder-sim``) when there
+            is one, else the box model.
+        obj: the object spec being pushed (only ``default`` reads it).
+
+    Raises:
+        InputError: ``spec`` is neither an existing folder nor a shipped model's name (it names them).
+    """
+    text = str(spec)
+    if text == "default":
+        preset = str(obj) if obj is not None and ":" not in str(obj) else None  # parametrised specs have none
+        own = object_model_name(preset) if preset else None
+        return asset_path(f"{MODEL_ASSETS}/{own}" if own in shipped_models() else DEFAULT_MODEL)
+    path = Path(text)
+    if path.is_dir():
+        return path
+    if text in shipped_models():
+        return asset_path(f"{MODEL_ASSETS}/{text}")
+    if "/" not in text and "\\" not in text:
+        raise InputError(f"model {text!r} is neither a checkpoint folder nor a shipped model "
+                         f"({', '.join(['default', *shipped_models()])})")
+    return path  # a missing folder: load() names what is missing
+
+
+def load_model(spec: str | Path, device: str = "cpu", obj: str | None = None):
+    """Load a model spec (:func:`model_folder`: a checkpoint folder, a shipped model's name, or ``default``:
+    ``obj``'s own shipped model, else the box model)."""
+    return load(model_folder(spec, obj), device)
 
 
 def evaluate_model(model, data_dir: str | Path, horizon: int = 20, split_seed: int | None = None) -> Evaluation:
