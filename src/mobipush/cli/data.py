@@ -21,6 +21,8 @@ def collect(
     policy: Annotated[str, typer.Option(metavar="NAME", help="navigation, random or controller:NAME.")] = "navigation",
     limits: Annotated[str, typer.Option(metavar="sim|real", help="Limit profile (Table 4.3).")] = "sim",
     workers: Annotated[int, typer.Option(help="Worker processes (0: all cores).")] = 0,
+    model: Annotated[str, typer.Option(metavar="DIR|NAME|default", help="Dynamics model of a controller:mppi "
+                                                                        "policy.")] = "default",
     resume: Annotated[bool, typer.Option("--resume", help="Continue an interrupted collection in DIR.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the counts as one JSON object.")] = False,
 ) -> None:
@@ -28,7 +30,8 @@ def collect(
     from mobipush.collection import CollectionConfig, check_output_folder
     from mobipush.collection import collect as run_collection
 
-    config = CollectionConfig(episodes=episodes, seed=seed, obj=obj, policy=policy, limits=limits)  # validates
+    config = CollectionConfig(episodes=episodes, seed=seed, obj=obj, policy=policy, limits=limits,
+                              model=model)  # validates
     if workers < 0:
         raise BadInput(f"--workers={workers} must be >= 0")
     check_output_folder(out, resume)

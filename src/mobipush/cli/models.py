@@ -1,5 +1,5 @@
-"""Model and policy commands: ``train``, ``evaluate-model``, ``compare-models``, ``tune``, ``train-sac``,
-``sac-curve``."""
+"""Model and policy commands: ``train``, ``evaluate-model``, ``compare-models``, ``tune``, ``learn``,
+``train-sac``, ``sac-curve``."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import typer
 
 from mobipush.cli.app import command
 from mobipush.cli.common import (
+    OBJECT_HELP,
     Interrupted,
     check_folder_of,
     check_positive,
@@ -189,6 +190,52 @@ def tune(
         emit_json(summary)
     else:
         typer.echo(f"best: {summary['best']} (validation NLL {summary['validation_nll']:.4f} nats)")
+
+
+@command("learn", "models")
+def learn_command(
+    out: Annotated[Path, typer.Option(metavar="DIR", help="Learning folder (a rerun continues it).")],
+    obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help=OBJECT_HELP)] = "box",
+    rounds: Annotated[int, typer.Option(help="Rounds in all, round 0 (navigation data) included.")] = 3,
+    start_episodes: Annotated[int, typer.Option(help="Navigation episodes of round 0.")] = 200,
+    episodes_per_round: Annotated[int, typer.Option(help="MPPI episodes of each later round.")] = 100,
+    test_episodes: Annotated[int, typer.Option(help="Held-out navigation episodes (20-step error).")] = 60,
+    eval_seeds: Annotated[int, typer.Option(help="Closed-loop seeds per goal (from 5000).")] = 3,
+    members: Annotated[int, typer.Option(help="Ensemble members.")] = 3,
+    warm_epochs: Annotated[int, typer.Option(help="Epochs of each warm-started retraining.")] = 100,
+    seed: Annotated[int, typer.Option(help="Seed of collection and training.")] = 0,
+    workers: Annotated[int, typer.Option(help="Worker processes (0: all cores).")] = 0,
+    plot: Annotated[Path | None, typer.Option(metavar="FILE.png", help="Draw the learning curve.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the rounds as one JSON object.")] = False,
+) -> None:
+    """Learn in the loop (section 6.2): collect with the MPPI, retrain (warm start), evaluate, repeat."""
+    import os
+    from dataclasses import asdict
+
+    from mobipush.learning import LearnConfig, learn
+    from mobipush.learning.plots import plot_learning_rounds
+
+    config = LearnConfig(obj=obj, rounds=rounds, start_episodes=start_episodes, episodes_per_round=episodes_per_round,
+                         test_episodes=test_episodes, eval_seeds=eval_seeds, members=members, warm_epochs=warm_epochs,
+                         seed=seed)
+    if workers < 0:
+        raise BadInput(f"--workers={workers} must be >= 0")
+    with progress_bar(quiet=as_json) as bar:
+        task = bar.add_task("learning", total=rounds, info="")
+
+        def progress(message: str) -> None:
+            done = int(message.split()[1].rstrip(":")) if message.startswith("round ") else 0
+            bar.update(task, completed=done, info=message)
+
+        with on_interrupt(f"finished rounds are kept in {out}; rerun the command to continue"):
+            rounds_done = learn(config, out, workers=workers or os.cpu_count() or 1, progress=progress)
+        bar.update(task, completed=len(rounds_done))
+    if plot is not None:
+        plot_learning_rounds({obj: rounds_done}, plot)
+    report({"out": str(out), "rounds": [asdict(r) | {"seconds": round(r.seconds, 1)} for r in rounds_done]}
+           if as_json else {"out": str(out), **{f"round {r.round}": (
+               f"{r.samples} samples, 20-step error {r.position_error_mm:.1f} mm, success {r.success:.2f}, "
+               f"accuracy {r.accuracy:.3f} m, {r.seconds:.0f} s") for r in rounds_done}}, as_json)
 
 
 @command("train-sac", "models")

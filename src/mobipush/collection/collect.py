@@ -99,6 +99,7 @@ class CollectionConfig:
         min_distance: the object starts at least this far from the origin [m].
         max_steps: episode length cap (0.1 s steps).
         friction: friction variability of the world.
+        model: the dynamics model of a ``controller:mppi`` policy (a spec as ``--model`` takes it).
     """
 
     episodes: int = THESIS_EPISODES
@@ -110,6 +111,7 @@ class CollectionConfig:
     min_distance: float = 1.0
     max_steps: int = 300
     friction: FrictionVariability = field(default_factory=FrictionVariability)
+    model: str = "default"
 
     def __post_init__(self) -> None:
         if not (isinstance(self.episodes, int) and self.episodes >= 1):
@@ -175,7 +177,7 @@ def run_episode(config: CollectionConfig, episode: int, controller: Controller |
     goal = collection_goal(config, start, seed)
     world.reset(goal=tuple(goal), seed=seed, **start)
     if controller is None:
-        request = ControllerRequest(limits=config.limits, obj=config.obj, seed=seed)
+        request = ControllerRequest(limits=config.limits, obj=config.obj, seed=seed, model=config.model)
         controller = default_registry().build(collection_policy(config.policy), request)
     controller.reset(seed)
     rows: dict[str, list] = {}

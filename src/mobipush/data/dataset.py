@@ -106,6 +106,49 @@ def appended_manifest(directory: str | Path, obj: dict, robot: dict, limits: dic
     }
 
 
+def merge_datasets(sources: list[str | Path], out: str | Path, **extra) -> dict:
+    """Copy the episodes of several datasets of one object, robot and limits into ``out``, numbered on from 0 in
+    the order given, and write its manifest: ``parts`` lists each source with its first and last new episode id
+    and its own manifest's policy, seed and SHA-256; ``extra`` fields are added. Episodes already in ``out`` are
+    rewritten (the merge is idempotent).
+
+    Raises:
+        DatasetError: a source does not open, or the sources disagree on the object, robot or limits.
+    """
+    out = Path(out)
+    opened = [Dataset.open(source) for source in sources]
+    if not opened:
+        raise DatasetError("merge_datasets needs at least one source dataset")
+    first = opened[0].manifest
+    for data in opened[1:]:
+        for key in ("object", "robot", "limits"):
+            if data.manifest.get(key) != first.get(key):
+                raise DatasetError(f"cannot merge {data.directory} into {out}: its {key} differs from "
+                                   f"{opened[0].directory}'s")
+    parts, next_id = [], 0
+    for data in opened:
+        start = next_id
+        table = data.table()
+        ids = table.column("episode").to_numpy()
+        for episode in data.episodes:
+            rows = table.filter(pa.array(ids == episode))
+            column = SCHEMA.field("episode")
+            renumbered = rows.set_column(rows.schema.get_field_index("episode"), column,
+                                         pa.array(np.full(rows.num_rows, next_id), type=column.type))
+            write_episode(out, next_id, renumbered)
+            next_id += 1
+        parts.append({"source": str(data.directory), "episodes": [start, next_id - 1],
+                      "policy": data.manifest.get("policy"), "seed": data.manifest.get("seed"),
+                      "manifest_sha256": manifest_hash(data.directory)})
+    for stale in sorted((out / SHARD_DIR).glob("episode-*.parquet")):
+        if int(stale.stem.split("-")[1]) >= next_id:
+            stale.unlink()
+    manifest = appended_manifest(out, first["object"], first["robot"], first["limits"],
+                                 first.get("source", "simulation"), "mixed", parts=parts, **extra)
+    write_manifest(out, manifest)
+    return manifest
+
+
 def read_manifest(directory: str | Path) -> dict:
     """The dataset's manifest, validated."""
     path = Path(directory) / MANIFEST_FILE

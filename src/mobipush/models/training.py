@@ -63,8 +63,11 @@ class TrainResult:
 
 
 def fit(model, train: Transitions, validation: Transitions, config: TrainConfig | None = None,
-        progress: Callable[[int, float], None] | None = None) -> TrainResult:
+        progress: Callable[[int, float], None] | None = None, keep_normalisation: bool = False) -> TrainResult:
     """Train ``model`` in place and leave it holding each member's best validation weights.
+
+    ``keep_normalisation``: a warm start: keep the model's input and output normalisation (its weights were
+    trained on it) instead of fitting it to ``train``.
 
     ``model`` implements the training protocol of :class:`~mobipush.models.ensemble.GaussianEnsemble`
     (``fit_normalisation``, ``batch_losses``, ``validation_losses``, ``member_state``,
@@ -76,7 +79,8 @@ def fit(model, train: Transitions, validation: Transitions, config: TrainConfig 
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
     model.to(config.device).train()
-    model.fit_normalisation(train)
+    if not keep_normalisation:
+        model.fit_normalisation(train)
     optimiser = torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     members = model.members
     best = [math.inf] * members

@@ -9,6 +9,7 @@ from pathlib import Path
 import torch
 
 from mobipush.core.assets import DEFAULT_MODEL, MODEL_ASSETS, asset_path, object_model_name, shipped_models
+from mobipush.core.io import folder_digest
 from mobipush.data import Dataset, manifest_hash
 from mobipush.data.dataset import atomic_write_bytes
 from mobipush.errors import InputError
@@ -35,14 +36,27 @@ def split_data(dataset: Dataset, split_seed: int = 0) -> SplitData:
 
 def train_model(data_dir: str | Path, out: str | Path, architecture: str = "pe-ensemble",
                 ensemble: EnsembleConfig | None = None, train: TrainConfig | None = None, split_seed: int = 0,
-                horizon: int = 20, progress=None) -> tuple[object, TrainResult, Evaluation | None]:
-    """Train one architecture on the train split, early-stop on validation, evaluate on test, save."""
+                horizon: int = 20, progress=None, initial: str | Path | None = None,
+                ) -> tuple[object, TrainResult, Evaluation | None]:
+    """Train one architecture on the train split, early-stop on validation, evaluate on test, save.
+
+    ``initial``: a checkpoint to start from (a warm start, with its normalisation kept) instead of fresh
+    weights; ``ensemble`` is then ignored.
+    """
     dataset = Dataset.open(data_dir)
     data = split_data(dataset, split_seed)
-    model = zoo.build(architecture, dataset.manifest, ensemble)
+    if initial is not None:
+        model = load(initial)  # loaded for inference: parameters frozen
+        if not hasattr(model, "member_state"):
+            raise InputError(f"cannot warm-start from {initial}: a {type(model).__name__} is not trainable")
+        for parameter in model.parameters():
+            parameter.requires_grad_(True)
+    else:
+        model = zoo.build(architecture, dataset.manifest, ensemble)
     result = None
     if architecture != "analytical":
-        result = fit(model, data.train, data.validation, zoo.train_config(architecture, train), progress=progress)
+        result = fit(model, data.train, data.validation, zoo.train_config(architecture, train), progress=progress,
+                     keep_normalisation=initial is not None)
     # interrupted: keep the best weights so far, without spending time on the test evaluation
     metrics = None if result is not None and result.interrupted else evaluate(model, data.test, horizon, architecture)
     # every architecture leaves a checkpoint (the analytical one: its parameters in config.json)
@@ -53,6 +67,7 @@ def train_model(data_dir: str | Path, out: str | Path, architecture: str = "pe-e
         "test": metrics.to_dict() if metrics is not None else None, "interrupted": metrics is None,
         "frames": "inputs eq 3.9 in the object frame; targets the object-frame change",
         "object": dataset.manifest["object"],
+        **({"warm_start": {"from": str(initial), "sha256": folder_digest(Path(initial))}} if initial else {}),
     })
     return model, result, metrics
 

@@ -1,0 +1,61 @@
+"""The learning loop on tiny data: rounds grow the dataset with provenance, warm-start the model, resume."""
+
+import json
+
+import pytest
+
+from mobipush.data import Dataset
+from mobipush.errors import InputError
+from mobipush.learning import LearnConfig, learn
+from mobipush.learning.loop import finished_rounds
+from mobipush.learning.plots import plot_learning_rounds
+
+TINY = LearnConfig(obj="box", rounds=2, start_episodes=10, episodes_per_round=3, test_episodes=2,
+                   eval_goals=((2.0, 0.0),), eval_seeds=1, members=2, layers=2, width=16, epochs=3, warm_epochs=2,
+                   samples=32)
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("learn")
+    messages = []
+    rounds = learn(TINY, out, workers=1, progress=messages.append)
+    return out, rounds, messages
+
+
+def test_a_tiny_loop_grows_the_data_and_warm_starts(tiny_run):
+    out, rounds, messages = tiny_run
+    assert [r.round for r in rounds] == [0, 1] and [r.episodes for r in rounds] == [10, 13]
+    assert rounds[1].samples > rounds[0].samples and all(r.position_error_mm > 0 for r in rounds)
+    assert all(0.0 <= r.success <= 1.0 and r.model_sha256 for r in rounds)
+    merged = Dataset.open(out / "rounds" / "1" / "dataset").manifest
+    assert [p["episodes"] for p in merged["parts"]] == [[0, 9], [10, 12]]
+    assert [p["policy"] for p in merged["parts"]] == ["navigation", "controller:mppi"]
+    second = Dataset.open(out / "rounds" / "1" / "data").manifest
+    assert second["collection"]["model"].endswith("rounds/0/model")  # collected with round 0's model
+    config = json.loads((out / "rounds" / "1" / "model" / "config.json").read_text())
+    assert config["metadata"]["warm_start"]["from"].endswith("rounds/0/model")
+    assert json.loads((out / "curve.json").read_text())[1]["round"] == 1
+    assert any("round 1: training" in m for m in messages)
+
+
+def test_a_rerun_continues_and_other_settings_are_refused(tiny_run, tmp_path):
+    from dataclasses import replace
+
+    out, rounds, _ = tiny_run
+    again = learn(TINY, out, workers=1)  # nothing left to do: the same two rounds
+    assert [r.model_sha256 for r in again] == [r.model_sha256 for r in rounds]
+    assert len(finished_rounds(out)) == 2
+    with pytest.raises(InputError, match="other settings.*members"):
+        learn(replace(TINY, members=3), out)
+    figure = plot_learning_rounds({"box": rounds}, tmp_path / "curve.png")
+    assert figure.stat().st_size > 10_000
+
+
+def test_bad_learning_settings_are_named():
+    with pytest.raises(InputError, match="rounds"):
+        LearnConfig(rounds=0)
+    with pytest.raises(InputError, match="samples"):
+        LearnConfig(samples=-5)
+    with pytest.raises(InputError):
+        LearnConfig(obj="pyramid")
