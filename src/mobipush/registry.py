@@ -22,6 +22,7 @@ from dataclasses import asdict, dataclass, field, fields
 from importlib.metadata import entry_points
 from pathlib import Path
 
+from mobipush.control.adapting import ContextAdaptingMPPI
 from mobipush.control.adaptive import AdaptiveConfig, AdaptivePushing
 from mobipush.control.corridor_cost import CorridorWeights
 from mobipush.control.corridor_planner import FOLLOWER_LOOKAHEAD, CorridorFollower, CorridorPlanner
@@ -35,6 +36,7 @@ from mobipush.core.assets import DEFAULT_POLICY, asset_path
 from mobipush.core.io import folder_digest
 from mobipush.core.protocols import Controller
 from mobipush.errors import InputError
+from mobipush.models.context import ContextEstimator, candidate_contexts, condition, is_contextual, object_context
 from mobipush.models.ensemble import GaussianEnsemble, sub_ensemble
 from mobipush.models.workflow import load_model, model_folder
 from mobipush.objects import parse_object_spec
@@ -147,9 +149,13 @@ class ControllerRegistry:
 
 
 # ----------------------------------------------------------------------------- the built-in controllers
-MPPI_MODEL_OPTIONS = ("members",)
+MPPI_MODEL_OPTIONS = ("members", "context")
 """mppi options that change the model rather than the controller: ``members``, the first M members of the
-ensemble (:func:`~mobipush.models.ensemble.sub_ensemble`; the ensemble-size ablation)."""
+ensemble (:func:`~mobipush.models.ensemble.sub_ensemble`; the ensemble-size ablation); ``context``, for a
+contextual model (:mod:`mobipush.models.context`): ``known`` (the default: conditioned on the pushed object's
+spec) or ``infer`` (mass and friction inferred during the push, from the spec's as the prior:
+:class:`~mobipush.control.adapting.ContextAdaptingMPPI`)."""
+CONTEXT_MODES = ("known", "infer")
 
 
 def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingConfig]:
@@ -193,9 +199,22 @@ def _planner(request: ControllerRequest, pushing: PushingConfig | None = None) -
                            device=request.device)
 
 
-def _build_mppi(request: ControllerRequest) -> PushingMPPI:
+def _build_mppi(request: ControllerRequest) -> PushingMPPI | ContextAdaptingMPPI:
     mppi, pushing = _pushing_configs(request)
-    return PushingMPPI(_mppi_model(request), mppi, pushing, planner=_planner(request, pushing))
+    model = _mppi_model(request)
+    mode = request.options.get("context")
+    if mode is not None and mode not in CONTEXT_MODES:
+        raise ControllerError(f"mppi option context={mode!r}: choose one of {', '.join(CONTEXT_MODES)}")
+    if not is_contextual(model):
+        if mode is not None:
+            raise ControllerError(f"mppi option context={mode!r} needs a contextual model; {request.model} is not one")
+        return PushingMPPI(model, mppi, pushing, planner=_planner(request, pushing))
+    prior = object_context(request.obj)
+    controller = PushingMPPI(condition(model, prior), mppi, pushing, planner=_planner(request, pushing))
+    if mode != "infer":
+        return controller
+    estimator = ContextEstimator(model, candidate_contexts(request.obj), prior=prior)
+    return ContextAdaptingMPPI(controller, model, estimator, prior)
 
 
 def _mppi_settings(request: ControllerRequest) -> dict:
@@ -203,8 +222,9 @@ def _mppi_settings(request: ControllerRequest) -> dict:
     engine = {k: v for k, v in asdict(mppi).items() if k not in ("seed", "device")}
     settings = {"mppi": engine, "pushing": asdict(pushing), "model": request.model,
                 "model_sha256": _model_digest(request.model, request.obj)}
-    if "members" in request.options:
-        settings["members"] = request.options["members"]
+    for option in MPPI_MODEL_OPTIONS:
+        if option in request.options:
+            settings[option] = request.options[option]
     if request.scene is not None:
         settings["corridor"] = {"scene": request.scene, **asdict(CorridorWeights()), **_planner_settings()}
     return settings

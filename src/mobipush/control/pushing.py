@@ -142,6 +142,13 @@ class PushingMPPI:
         self.delay = ActuationDelayEstimator(self.limits)
         self._now = 0.0
 
+    def set_model(self, model) -> None:
+        """Plan with ``model`` from the next step on (online adaptation swaps in a model conditioned on what it
+        learnt); the warm start and the episode's state are kept."""
+        self.model = model
+        self.rollout = PushRollout(model, matmul_dtype=self.pushing.matmul_dtype, propagation=self.pushing.propagation)
+        self.engine.dynamics = self.rollout
+
     @classmethod
     def thesis(cls, model, pushing: PushingConfig | None = None, **overrides) -> PushingMPPI:
         """The controller with the thesis's MPPI values (:meth:`MPPIConfig.thesis`) and our cost."""

@@ -85,11 +85,13 @@ class AblationStudy:
         name: the experiment's name (default output folder ``results/<name>``).
         base: the default suite.
         ablations: the variants.
+        default_question: what the default is, for the table.
     """
 
     name: str
     base: SuiteConfig
     ablations: tuple[Ablation, ...] = ABLATIONS
+    default_question: str = "K = 256, C3 = 1000, ensemble mean of 3"
 
     def __post_init__(self) -> None:
         names = [a.name for a in self.ablations]
@@ -115,8 +117,15 @@ class AblationStudy:
 
 BUILTIN_STUDIES: dict[str, AblationStudy] = {
     "ablations": AblationStudy("ablations", SuiteConfig(name="ablations", controllers=("mppi",))),
+    "objects-models": AblationStudy(
+        "objects-models", SuiteConfig(name="objects-models", objects=("cylinder", "extra-box"), controllers=("mppi",)),
+        (Ablation("box-model", "the box model for every object (the thesis's extra box; our objects suite before)",
+                  {"model": "box-sim"}),),
+        default_question="each object's own model (cylinder-sim, extra-box-sim)"),
 }
-"""``ablations``: the free suite's six goals and 30 seeds, the MPPI with each of :data:`ABLATIONS`."""
+"""``ablations``: the free suite's six goals and 30 seeds, the MPPI with each of :data:`ABLATIONS`;
+``objects-models``: the cylinder and the extra box (Appendix B) pushed with their own models and with the box
+model, on the same seeds."""
 
 
 def run_study(study: AblationStudy, out: str | Path, workers: int = 1, progress=None, **options) -> list[dict]:
@@ -132,6 +141,7 @@ class VariantRow:
 
     variant: str
     question: str
+    object: str
     episodes: int
     success: float
     success_at_0_1: float
@@ -155,36 +165,38 @@ def _labelled(study: AblationStudy, out: Path) -> list[dict]:
 
 
 def variant_rows(study: AblationStudy, records: Sequence[dict]) -> list[VariantRow]:
-    """The comparison table (:class:`VariantRow`) from :func:`_labelled` records."""
-    by_key = {(r["controller"], tuple(r["goal"]), r["seed"]): r for r in records}
-    tests = {t.baseline: t for t in paired_tests(records, "accuracy", reference=DEFAULT) if t.goal is None}
+    """The comparison table (:class:`VariantRow`, one per variant and object) from :func:`_labelled` records."""
+    by_key = {(r["controller"], r["object"], tuple(r["goal"]), r["seed"]): r for r in records}
+    tests = {(t.object, t.baseline): t for t in paired_tests(records, "accuracy", reference=DEFAULT)
+             if t.goal is None}
     rows = []
-    for ablation in study.ablations:
-        mine = [r for r in records if r["controller"] == ablation.name]
-        if not mine:
-            continue
-        twins = [(r, by_key.get((DEFAULT, tuple(r["goal"]), r["seed"]))) for r in mine]
-        twins = [(r, d) for r, d in twins if d is not None]
-        success = np.array([float(r["success"]) - float(d["success"]) for r, d in twins])
-        ok = [r for r in mine if r["success"]]
-        test = tests.get(ablation.name)
-        rows.append(VariantRow(
-            variant=ablation.name, question=ablation.question, episodes=len(mine),
-            success=float(np.mean([r["success"] for r in mine])),
-            success_at_0_1=float(np.mean([r["success_at_0_1"] for r in mine])),
-            accuracy=float(np.mean([r["accuracy"] for r in ok])) if ok else math.nan,
-            time=float(np.mean([r["time"] for r in ok])) if ok else math.nan,
-            success_difference=float(success.mean()) if len(success) else math.nan,
-            success_ci=paired_bootstrap_ci(success) if len(success) else (math.nan, math.nan),
-            # paired_tests' difference is the variant's ("baseline's") minus the default's
-            accuracy_difference=test.mean_difference if test else math.nan,
-            accuracy_ci=(test.ci_low, test.ci_high) if test else (math.nan, math.nan),
-            accuracy_p=test.p_holm if test else math.nan, pairs=test.pairs if test else 0))
+    for obj in sorted({r["object"] for r in records}):
+        for ablation in study.ablations:
+            mine = [r for r in records if r["controller"] == ablation.name and r["object"] == obj]
+            if not mine:
+                continue
+            twins = [(r, by_key.get((DEFAULT, obj, tuple(r["goal"]), r["seed"]))) for r in mine]
+            twins = [(r, d) for r, d in twins if d is not None]
+            success = np.array([float(r["success"]) - float(d["success"]) for r, d in twins])
+            ok = [r for r in mine if r["success"]]
+            test = tests.get((obj, ablation.name))
+            rows.append(VariantRow(
+                variant=ablation.name, question=ablation.question, object=obj, episodes=len(mine),
+                success=float(np.mean([r["success"] for r in mine])),
+                success_at_0_1=float(np.mean([r["success_at_0_1"] for r in mine])),
+                accuracy=float(np.mean([r["accuracy"] for r in ok])) if ok else math.nan,
+                time=float(np.mean([r["time"] for r in ok])) if ok else math.nan,
+                success_difference=float(success.mean()) if len(success) else math.nan,
+                success_ci=paired_bootstrap_ci(success) if len(success) else (math.nan, math.nan),
+                # paired_tests' difference is the variant's ("baseline's") minus the default's
+                accuracy_difference=test.mean_difference if test else math.nan,
+                accuracy_ci=(test.ci_low, test.ci_high) if test else (math.nan, math.nan),
+                accuracy_p=test.p_holm if test else math.nan, pairs=test.pairs if test else 0))
     return rows
 
 
-def _default_row(records: Sequence[dict]) -> dict:
-    mine = [r for r in records if r["controller"] == DEFAULT]
+def _default_row(records: Sequence[dict], obj: str | None = None) -> dict:
+    mine = [r for r in records if r["controller"] == DEFAULT and (obj is None or r["object"] == obj)]
     ok = [r for r in mine if r["success"]]
     return {"episodes": len(mine), "success": float(np.mean([r["success"] for r in mine])) if mine else math.nan,
             "success_at_0_1": float(np.mean([r["success_at_0_1"] for r in mine])) if mine else math.nan,
@@ -192,26 +204,33 @@ def _default_row(records: Sequence[dict]) -> dict:
             "time": float(np.mean([r["time"] for r in ok])) if ok else math.nan}
 
 
-def study_markdown(study: AblationStudy, rows: Sequence[VariantRow], default: dict, provenance: dict | None) -> str:
-    """The summary table: each variant beside the default, with the paired differences."""
+def study_markdown(study: AblationStudy, rows: Sequence[VariantRow], defaults: dict[str, dict],
+                   provenance: dict | None) -> str:
+    """The summary table: each variant beside the default (per object when there are several), with the paired
+    differences."""
     lines = [f"# Ablation study `{study.name}`", "",
              f"The MPPI of the `{study.base.name}` suite with one choice changed at a time; {len(study.base.goals)} "
              f"goals x {study.base.seeds} seeds (from {study.base.first_seed}), the same for every variant. Success "
              "over all episodes, accuracy and time over the successful ones. Differences are variant minus default, "
              "paired on (goal, seed): success over all pairs, accuracy over the pairs where both succeeded (negative: "
              "the variant is more accurate); 95% paired bootstrap CIs; Wilcoxon p Holm-corrected over all the study's "
-             "accuracy tests (each goal and pooled).", "",
-             "| variant | what it tests | success | @0.1 m | accuracy [m] | time [s] | success diff [95% CI] "
-             "| accuracy diff [m] [95% CI] | p (Holm) |",
-             "|---|---|---|---|---|---|---|---|---|",
-             f"| {DEFAULT} | K = 256, C3 = 1000, ensemble mean of 3 | {default['success']:.3f} | "
-             f"{default['success_at_0_1']:.3f} | {default['accuracy']:.3f} | {default['time']:.1f} | | | |"]
-    for r in rows:
-        p = "-" if not math.isfinite(r.accuracy_p) else f"{r.accuracy_p:.2g}"
-        lines.append(f"| {r.variant} | {r.question} | {r.success:.3f} | {r.success_at_0_1:.3f} | {r.accuracy:.3f} | "
-                     f"{r.time:.1f} | {r.success_difference:+.3f} [{r.success_ci[0]:+.3f}, {r.success_ci[1]:+.3f}] | "
-                     f"{r.accuracy_difference:+.4f} [{r.accuracy_ci[0]:+.4f}, {r.accuracy_ci[1]:+.4f}] | {p} |")
-    lines += ["", "## Provenance", "", describe_provenance(provenance), ""]
+             "accuracy tests (each goal and pooled).", ""]
+    for obj, default in defaults.items():
+        if len(defaults) > 1:
+            lines += [f"## {obj}", ""]
+        lines += ["| variant | what it tests | success | @0.1 m | accuracy [m] | time [s] | success diff [95% CI] "
+                  "| accuracy diff [m] [95% CI] | p (Holm) |",
+                  "|---|---|---|---|---|---|---|---|---|",
+                  f"| {DEFAULT} | {study.default_question} | {default['success']:.3f} | "
+                  f"{default['success_at_0_1']:.3f} | {default['accuracy']:.3f} | {default['time']:.1f} | | | |"]
+        for r in (r for r in rows if r.object == obj):
+            p = "-" if not math.isfinite(r.accuracy_p) else f"{r.accuracy_p:.2g}"
+            lines.append(f"| {r.variant} | {r.question} | {r.success:.3f} | {r.success_at_0_1:.3f} | "
+                         f"{r.accuracy:.3f} | {r.time:.1f} | {r.success_difference:+.3f} [{r.success_ci[0]:+.3f}, "
+                         f"{r.success_ci[1]:+.3f}] | {r.accuracy_difference:+.4f} [{r.accuracy_ci[0]:+.4f}, "
+                         f"{r.accuracy_ci[1]:+.4f}] | {p} |")
+        lines.append("")
+    lines += ["## Provenance", "", describe_provenance(provenance), ""]
     return "\n".join(lines)
 
 
@@ -229,8 +248,10 @@ def report_study(study: AblationStudy, out: str | Path, figures: bool = True) ->
         raise InputError(f"{out} holds no finished episodes of the ablation study {study.name!r}")
     provenance = common_provenance(records, str(out))
     rows = variant_rows(study, records)
-    default = _default_row(records)
-    text = study_markdown(study, rows, default, provenance)
+    objects = sorted({r["object"] for r in records})
+    defaults = {obj: _default_row(records, obj) for obj in objects}
+    default = _default_row(records) if len(objects) == 1 else defaults
+    text = study_markdown(study, rows, defaults, provenance)
     text += "\n" + markdown_report(study.name, records, reference=DEFAULT)
     atomic_write_bytes(out / "summary.md", text.encode())
     buffer = io.StringIO()
@@ -246,5 +267,5 @@ def report_study(study: AblationStudy, out: str | Path, figures: bool = True) ->
     if figures and rows:
         from mobipush.experiments.plots import plot_ablations
 
-        plot_ablations(rows, default, out / "ablations.png")
+        plot_ablations(rows, defaults, out / "ablations.png")
     return summary

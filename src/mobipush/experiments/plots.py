@@ -231,11 +231,13 @@ def plot_degradation(rows: Sequence, sweep, path: str | Path) -> Path:
 
 
 @styled
-def plot_ablations(rows: Sequence, default: dict, path: str | Path) -> Path:
+def plot_ablations(rows: Sequence, defaults: dict, path: str | Path) -> Path:
     """Each ablation's paired differences against the default (:class:`~mobipush.experiments.ablations.VariantRow`):
-    success and accuracy, the mean with its 95% bootstrap CI; zero is the default."""
+    success and accuracy, the mean with its 95% bootstrap CI; zero is the default. ``defaults``: the default's
+    figures per object (rows are labelled with their object when there are several)."""
     fig, axes = plt.subplots(1, 2, figsize=(12, 0.55 * len(rows) + 1.8), sharey=True)
-    names = [r.variant for r in rows]
+    several = len(defaults) > 1
+    names = [f"{r.variant} ({r.object})" if several else r.variant for r in rows]
     y = np.arange(len(rows))[::-1]
     for ax, (label, value, ci, unit) in zip(axes, (
             ("success", "success_difference", "success_ci", "rate"),
@@ -246,8 +248,8 @@ def plot_ablations(rows: Sequence, default: dict, path: str | Path) -> Path:
         ax.errorbar(means, y, xerr=[np.nan_to_num(means - lows), np.nan_to_num(highs - means)], fmt="o",
                     color=COLOURS[0], capsize=4)
         ax.axvline(0.0, color="black", lw=0.8)
-        base = default["success"] if label == "success" else default["accuracy"]
-        ax.set_xlabel(f"{label}: variant - default [{unit}] (default {base:.3f})")
+        bases = ", ".join(f"{obj} {d[label]:.3f}" if several else f"{d[label]:.3f}" for obj, d in defaults.items())
+        ax.set_xlabel(f"{label}: variant - default [{unit}] (default {bases})")
         ax.grid(alpha=0.3, axis="x")
     axes[0].set_yticks(y, names)
     axes[0].set_title("success over all pairs (higher is better)", fontsize=9)

@@ -183,7 +183,8 @@ BUILTIN_SUITES: dict[str, SuiteConfig] = {
     "objects": SuiteConfig(name="objects", objects=("cylinder", "extra-box")),
     "real-profile": SuiteConfig(name="real-profile", limits="real", pose_noise=True),
 }
-"""``free``: Table 5.2; ``objects``: Tables B.2-B.3 (other objects, the box model); ``real-profile``: the
+"""``free``: Table 5.2; ``objects``: Tables B.2-B.3 (other objects, the MPPI with each object's own shipped
+model); ``real-profile``: the
 real robot's limits of section 5.2.2 with motion-capture noise."""
 
 

@@ -1,0 +1,79 @@
+"""``ContextAdaptingMPPI``: pushing MPPI that infers the object's mass and friction during the push.
+
+It plans with a contextual ensemble (:mod:`mobipush.models.context`) conditioned on its current estimate of
+the object's context, starting from a prior (the object's nominal spec). After every step it records the
+transition it saw, and every ``every`` steps re-scores the candidate contexts on the latest transitions; when
+the best one changes it swaps the conditioned model into the planner (:meth:`PushingMPPI.set_model`). A
+rescoring costs one batched forward pass of ``candidates x window`` rows (108 x 40 by default: about 3 ms on
+one CPU core), so it fits the 10 Hz loop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mobipush.control.pushing import PushingMPPI
+from mobipush.models.context import ContextEstimator, condition
+
+
+class ContextAdaptingMPPI:
+    """A :class:`~mobipush.core.Controller` around a :class:`PushingMPPI` and a :class:`ContextEstimator`.
+
+    Args:
+        controller: the MPPI, planning with the contextual ``model`` conditioned on ``prior``.
+        model: the contextual ensemble.
+        estimator: scores candidate contexts (its prior is where each push starts).
+        prior: the context ``(5,)`` each push starts from.
+        every: re-estimate after this many new transitions.
+    """
+
+    def __init__(self, controller: PushingMPPI, model, estimator: ContextEstimator, prior: np.ndarray, every: int = 5):
+        self.controller = controller
+        self.contextual = model
+        self.estimator = estimator
+        self.prior = np.asarray(prior, dtype=float)
+        self.every = int(every)
+        self.context = self.prior.copy()
+        self.history: list[tuple[float, np.ndarray]] = []
+        self._previous: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # robot, object, command
+        self._since = 0
+
+    @property
+    def diagnostics(self):
+        return self.controller.diagnostics
+
+    @property
+    def last_warning(self) -> str | None:
+        return self.controller.last_warning
+
+    def reset(self, seed: int | None = None) -> None:
+        """A new push: back to the prior, with no transitions."""
+        self.controller.reset(seed)
+        self.estimator.reset()
+        self._previous = None
+        self._since = 0
+        self.history = []
+        self._use(self.prior, 0.0)
+
+    def _use(self, context: np.ndarray, time: float) -> None:
+        self.context = np.asarray(context, dtype=float).copy()
+        self.controller.set_model(condition(self.contextual, self.context))
+        self.history.append((time, self.context.copy()))
+
+    def act(self, state, goal) -> np.ndarray:
+        """Learn from the last transition (while in contact: the model knows only pushes), maybe re-estimate the
+        context, then plan as :class:`PushingMPPI`."""
+        robot, obj = np.asarray(state.robot, dtype=float), np.asarray(state.object, dtype=float)
+        if self._previous is not None:
+            self.estimator.observe(*self._previous, obj)
+            self._since += 1
+        self._previous = None
+        if self._since >= self.every:
+            self._since = 0
+            best, _ = self.estimator.estimate()
+            if not np.array_equal(best, self.context):
+                self._use(best, float(getattr(state, "time", 0.0)))
+        command = self.controller.act(state, goal)
+        if bool(getattr(state, "in_contact", True)):
+            self._previous = (robot, obj, np.asarray(command, dtype=float).copy())
+        return command
