@@ -137,3 +137,33 @@ def test_the_registry_conditions_or_adapts_a_contextual_model(trained, tmp_path)
         registry.build("mppi", ControllerRequest(options={"context": "infer"}))
     with pytest.raises(ControllerError, match="context='guess'"):
         registry.build("mppi", ControllerRequest(model=str(folder), options={"context": "guess"}))
+
+
+def test_a_tiny_family_trains_one_contextual_model(tmp_path):
+    """collect-family then train --context: every object's data in one model, each evaluated conditioned on it."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from mobipush.cli import app
+    from mobipush.collection.family import FamilyConfig, collect_family
+    from mobipush.data.family import family_datasets
+    from mobipush.models import load_model
+
+    family = collect_family(FamilyConfig(objects=2, episodes=12, seed=3), tmp_path / "family", workers=1)
+    assert len(family["objects"]) == 2 and family["objects"][0].split(":")[0] in ("box", "cylinder")
+    assert FamilyConfig(objects=3, episodes=12, seed=3).object_spec(1) == family["objects"][1]  # a prefix
+    with pytest.raises(InputError, match="other settings"):
+        collect_family(FamilyConfig(objects=2, episodes=5, seed=3), tmp_path / "family", workers=1)
+    folders = family_datasets(tmp_path / "family")
+    result = CliRunner().invoke(app, ["train", "--data", str(tmp_path / "family"), "--out", str(tmp_path / "model"),
+                                      "--context", "--epochs", "3", "--members", "2", "--layers", "2", "--width",
+                                      "16", "--json"])
+    assert result.exit_code == 0, result.output
+    model = load_model(tmp_path / "model")
+    assert is_contextual(model) and model.metadata["context_features"] == list(CONTEXT_FEATURES)
+    assert [d["data"] for d in model.metadata["datasets"]] == [str(f) for f in folders]
+    assert json.loads(result.output)["epochs"] == 3
+    twice = CliRunner().invoke(app, ["train", "--data", str(folders[0]), "--data", str(folders[1]), "--out",
+                                     str(tmp_path / "m2")])
+    assert twice.exit_code != 0 and "--context" in str(twice.exception)

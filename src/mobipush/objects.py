@@ -15,6 +15,8 @@ import math
 from dataclasses import dataclass, replace
 from typing import Literal
 
+import numpy as np
+
 from mobipush.errors import InputError
 
 ObjectKind = Literal["box", "cylinder"]
@@ -136,3 +138,24 @@ def parse_object_spec(spec: str | ObjectSpec) -> ObjectSpec:
             raise ObjectSpecError(f"object {key}={raw.strip()!r} is not a number") from None
     base = THESIS_BOX if kind == "box" else CYLINDER
     return replace(base, name=text, **values)
+
+
+RANDOM_OBJECT_RANGES: dict[str, tuple[float, float]] = {
+    "length": (0.30, 0.60), "width": (0.20, 0.45), "radius": (0.12, 0.28), "height": (0.25, 0.40),
+    "mass": (1.0, 8.0), "friction": (0.2, 0.6),
+}
+"""Uniform ranges of :func:`random_object_spec` (mass log-uniform); they hold the presets' values."""
+
+
+def random_object_spec(rng, cylinder_fraction: float = 0.3) -> str:
+    """A random box or upright cylinder as a spec string (``box:length=...``), its parameters drawn from
+    :data:`RANDOM_OBJECT_RANGES` with ``rng`` (a numpy Generator): the objects of a multi-object dataset."""
+    r = RANDOM_OBJECT_RANGES
+    kind = "cylinder" if rng.uniform() < cylinder_fraction else "box"
+    names = ("radius", "height") if kind == "cylinder" else ("length", "width", "height")
+    values = {name: rng.uniform(*r[name]) for name in names}
+    values["mass"] = float(np.exp(rng.uniform(np.log(r["mass"][0]), np.log(r["mass"][1]))))
+    values["friction"] = rng.uniform(*r["friction"])
+    text = f"{kind}:" + ",".join(f"{name}={value:.3f}" for name, value in values.items())
+    parse_object_spec(text)  # validates
+    return text

@@ -1,4 +1,4 @@
-"""Data commands: ``collect``, ``inspect-data``."""
+"""Data commands: ``collect``, ``collect-family``, ``inspect-data``."""
 
 from __future__ import annotations
 
@@ -42,6 +42,31 @@ def collect(
                                       progress=lambda done, total: bar.update(task, completed=done))
     report({"out": str(out), "episodes": manifest["episodes"], "samples": manifest["samples"],
             "complete": manifest["complete"]}, as_json)
+
+
+@command("collect-family", "data")
+def collect_family(
+    out: Annotated[Path, typer.Option(metavar="DIR", help="Family folder (a rerun continues it).")],
+    objects: Annotated[int, typer.Option(help="Random objects (boxes and cylinders).")] = 40,
+    episodes: Annotated[int, typer.Option(help="Episodes per object.")] = 30,
+    seed: Annotated[int, typer.Option(help="Seed of the objects and their episodes.")] = 0,
+    policy: Annotated[str, typer.Option(metavar="NAME", help="navigation, random or controller:NAME.")] = "navigation",
+    workers: Annotated[int, typer.Option(help="Worker processes (0: all cores).")] = 0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the counts as one JSON object.")] = False,
+) -> None:
+    """Collect data from many random objects, one dataset each, for one model of them all (train --context)."""
+    from mobipush.collection.family import FamilyConfig
+    from mobipush.collection.family import collect_family as run_family
+
+    config = FamilyConfig(objects=objects, episodes=episodes, seed=seed, policy=policy)  # validates
+    if workers < 0:
+        raise BadInput(f"--workers={workers} must be >= 0")
+    with progress_bar(quiet=as_json) as bar:
+        task = bar.add_task("collecting", total=objects * episodes, info="")
+        with on_interrupt(f"finished episodes are kept in {out}; rerun the command to continue"):
+            family = run_family(config, out, workers=workers or None,
+                                progress=lambda done, total: bar.update(task, completed=done))
+    report({"out": str(out), "objects": len(family["objects"]), "episodes_per_object": episodes}, as_json)
 
 
 @command("inspect-data", "data")

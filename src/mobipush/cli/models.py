@@ -34,7 +34,8 @@ def _open_dataset(data: Path):
 
 @command("train", "models")
 def train(
-    data: Annotated[Path, typer.Option(metavar="DIR", help="Dataset folder.")],
+    data: Annotated[list[Path], typer.Option(metavar="DIR", help="Dataset folder (with --context: repeatable, or a "
+                                                                 "family folder).")],
     out: Annotated[Path, typer.Option(metavar="DIR", help="Checkpoint folder to write.")],
     arch: Annotated[str, typer.Option(metavar="NAME", help="pe-ensemble, pnn, det-mlp, det-ensemble, lstm or "
                                                            "mdn.")] = "pe-ensemble",
@@ -48,6 +49,8 @@ def train(
     activation: Annotated[str, typer.Option(metavar="NAME", help="relu, tanh, sigmoid or silu.")] = "relu",
     seed: Annotated[int, typer.Option(help="Seed of initialisation and batches.")] = 0,
     split_seed: Annotated[int, typer.Option(help="Seed of the 70/10/20 episode split.")] = 0,
+    context: Annotated[bool, typer.Option("--context", help="One model for every object of the data, the object's "
+                                                            "parameters as extra inputs.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the test metrics as one JSON object.")] = False,
 ) -> None:
     """Train a dynamics model (section 3.2) and save it with its test metrics."""
@@ -60,6 +63,12 @@ def train(
         raise BadInput(f"--arch {arch!r}: choose one of {', '.join(a for a in zoo.ARCHITECTURES if a != 'analytical')}")
     ens = EnsembleConfig(members=members, layers=layers, width=width, activation=activation)
     tc = TrainConfig(epochs=epochs, patience=patience, batch_size=batch_size, lr=lr, seed=seed)
+    if context:
+        _train_contextual(data, out, arch, ens, tc, split_seed, as_json)
+        return
+    if len(data) != 1:
+        raise BadInput(f"--data was given {len(data)} times; several datasets make one model only with --context")
+    data = data[0]
     _open_dataset(data)
     with progress_bar(quiet=as_json) as bar:
         task = bar.add_task(f"training {arch}", total=epochs, info="")
@@ -73,6 +82,29 @@ def train(
             "position_error_mm_at_horizon": metrics.position_error_mm[-1],
             "angle_error_deg_at_horizon": metrics.angle_error_deg[-1], "nll": metrics.nll,
             "coverage": metrics.coverage}, as_json)
+
+
+def _train_contextual(data: list[Path], out: Path, arch: str, ens, tc, split_seed: int, as_json: bool) -> None:
+    import numpy as np
+
+    from mobipush.data.family import family_datasets
+    from mobipush.models.workflow import train_contextual_model
+
+    if arch != "pe-ensemble":
+        raise BadInput(f"--context trains a probabilistic ensemble; --arch {arch!r} does not apply")
+    for folder in (d for directory in data for d in family_datasets(directory)):
+        _open_dataset(folder)
+    with progress_bar(quiet=as_json) as bar:
+        task = bar.add_task("training a contextual ensemble", total=tc.epochs, info="")
+        _, result, metrics = train_contextual_model(
+            data, out, ens, tc, split_seed,
+            progress=lambda e, v: bar.update(task, completed=e, info=f"best validation NLL {v:.3f}"))
+    if result.interrupted:
+        raise Interrupted(f"the best weights so far (epoch {max(result.best_epoch)}) are saved in {out}")
+    errors = [m.position_error_mm[-1] for m in metrics.values()]
+    report({"out": str(out), "datasets": len(metrics), "epochs": result.epochs,
+            "train_seconds": round(result.seconds, 1),
+            "position_error_mm_at_horizon": float(np.mean(errors)) if errors else None}, as_json)
 
 
 @command("evaluate-model", "models")

@@ -6,16 +6,19 @@ import json
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from mobipush.core.assets import DEFAULT_MODEL, MODEL_ASSETS, asset_path, object_model_name, shipped_models
 from mobipush.core.io import folder_digest
 from mobipush.data import Dataset, manifest_hash
 from mobipush.data.dataset import atomic_write_bytes
+from mobipush.data.family import family_datasets
 from mobipush.errors import InputError
 from mobipush.models import zoo
 from mobipush.models.checkpoint import load, save
-from mobipush.models.ensemble import EnsembleConfig
+from mobipush.models.context import CONTEXT_FEATURES, condition, contextual_config, object_context, with_context
+from mobipush.models.ensemble import EnsembleConfig, GaussianEnsemble
 from mobipush.models.evaluation import Evaluation, evaluate
 from mobipush.models.features import Transitions, load_transitions
 from mobipush.models.training import TrainConfig, TrainResult, fit
@@ -68,6 +71,59 @@ def train_model(data_dir: str | Path, out: str | Path, architecture: str = "pe-e
         "frames": "inputs eq 3.9 in the object frame; targets the object-frame change",
         "object": dataset.manifest["object"],
         **({"warm_start": {"from": str(initial), "sha256": folder_digest(Path(initial))}} if initial else {}),
+    })
+    return model, result, metrics
+
+
+def _concat(parts: list[Transitions]) -> Transitions:
+    return Transitions(*(np.concatenate(arrays) for arrays in zip(*parts)))
+
+
+def train_contextual_model(data_dirs: list[str | Path], out: str | Path, ensemble: EnsembleConfig | None = None,
+                           train: TrainConfig | None = None, split_seed: int = 0, horizon: int = 20,
+                           progress=None) -> tuple[GaussianEnsemble, TrainResult, dict[str, Evaluation]]:
+    """One probabilistic ensemble for many objects (:mod:`mobipush.models.context`): each dataset's 70/10/20
+    episode split, its transitions with its object's context appended; trained on all training splits together,
+    early-stopped on all validation splits, evaluated per dataset on its test split (conditioned on its
+    object). ``data_dirs`` may name family folders (:func:`~mobipush.data.family.family_datasets`).
+
+    Returns:
+        The model, the training result and the test metrics by dataset folder.
+    """
+    folders = [d for directory in data_dirs for d in family_datasets(directory)]
+    if not folders:
+        raise InputError("a contextual model needs at least one dataset")
+    parts: dict[str, list[Transitions]] = {"train": [], "validation": [], "test": []}
+    contexts, sources = [], []
+    for folder in folders:
+        dataset = Dataset.open(folder)
+        context = object_context(dataset.manifest["object"])
+        data = split_data(dataset, split_seed)
+        parts["train"].append(with_context(data.train, context))
+        parts["validation"].append(with_context(data.validation, context))
+        parts["test"].append(data.test)
+        contexts.append(context)
+        sources.append({"data": str(folder), "manifest_sha256": manifest_hash(folder),
+                        "object": dataset.manifest["object"]})
+    model = GaussianEnsemble(contextual_config(ensemble))
+    result = fit(model, _concat(parts["train"]), _concat(parts["validation"]), train or TrainConfig(),
+                 progress=progress)
+    metrics: dict[str, Evaluation] = {}
+    if not result.interrupted:
+        for folder, context, test in zip(folders, contexts, parts["test"]):
+            try:
+                metrics[str(folder)] = evaluate(condition(model, context), test, horizon, "contextual")
+            except InputError:  # a small dataset may have no window of ``horizon`` steps in its test split
+                continue
+    errors = [m.position_error_mm[-1] for m in metrics.values()]
+    save(model, out, metadata={
+        "architecture": "contextual-pe-ensemble", "context_features": list(CONTEXT_FEATURES), "datasets": sources,
+        "split_seed": split_seed, "train": (train or TrainConfig()).to_dict(),
+        "training": asdict(result) | {"history": result.history[-5:]},
+        "test": {"position_error_mm_at_horizon_mean": float(np.mean(errors)) if errors else None,
+                 "by_dataset": {k: {"position_error_mm": m.position_error_mm[-1], "angle_error_deg":
+                                    m.angle_error_deg[-1], "nll": m.nll} for k, m in metrics.items()}},
+        "frames": "inputs eq 3.9 in the object frame, then the object context; targets the object-frame change",
     })
     return model, result, metrics
 
