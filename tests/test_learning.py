@@ -59,3 +59,18 @@ def test_bad_learning_settings_are_named():
         LearnConfig(samples=-5)
     with pytest.raises(InputError):
         LearnConfig(obj="pyramid")
+
+
+def test_new_object_prints_the_data_it_needed_and_the_wall_time(tmp_path):
+    from typer.testing import CliRunner
+
+    from mobipush.cli import app
+
+    result = CliRunner().invoke(app, ["new-object", "--obj", "cylinder:radius=0.18,mass=2", "--out", str(tmp_path),
+                                      "--episodes", "10", "--eval-seeds", "1", "--test-episodes", "2", "--epochs",
+                                      "3", "--samples", "32", "--workers", "1", "--json"])
+    assert result.exit_code == 0, result.output
+    out = json.loads(result.output)
+    assert out["episodes"] == 10 and out["samples"] > 10 and out["wall_seconds"] >= out["train_seconds"] > 0
+    assert out["model"].endswith("rounds/0/model") and "--model" in out["use_it"]
+    assert 0.0 <= out["success"] <= 1.0

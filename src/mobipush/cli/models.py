@@ -270,6 +270,49 @@ def learn_command(
                f"accuracy {r.accuracy:.3f} m, {r.seconds:.0f} s") for r in rounds_done}}, as_json)
 
 
+@command("new-object", "models")
+def new_object_command(
+    obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help=OBJECT_HELP)],
+    out: Annotated[Path, typer.Option(metavar="DIR", help="Folder for the data, the model and its benchmark.")],
+    episodes: Annotated[int, typer.Option(help="Navigation episodes to collect (the thesis: 422).")] = 422,
+    rounds: Annotated[int, typer.Option(help="Learning rounds; more than 1 adds MPPI data (mobipush learn).")] = 1,
+    eval_seeds: Annotated[int, typer.Option(help="Benchmark seeds per goal of Figure 4.6 (from 5000).")] = 5,
+    test_episodes: Annotated[int, typer.Option(help="Held-out navigation episodes (20-step error).")] = 60,
+    epochs: Annotated[int, typer.Option(help="Maximum training epochs (early stopping).")] = 300,
+    samples: Annotated[int | None, typer.Option(help="MPPI samples K (default: the controller's 256).")] = None,
+    workers: Annotated[int, typer.Option(help="Worker processes (0: all cores).")] = 0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the result as one JSON object.")] = False,
+) -> None:
+    """From an object spec to a trained model and a benchmark: collect, train, evaluate, push the six goals."""
+    import os
+    import time
+    from dataclasses import asdict
+
+    from mobipush.learning import LearnConfig, learn
+
+    config = LearnConfig(obj=obj, rounds=rounds, start_episodes=episodes, eval_seeds=eval_seeds,
+                         test_episodes=test_episodes, epochs=epochs, samples=samples)
+    if workers < 0:
+        raise BadInput(f"--workers={workers} must be >= 0")
+    started = time.monotonic()
+    with progress_bar(quiet=as_json) as bar:
+        task = bar.add_task(f"new object {obj}", total=rounds, info="")
+        with on_interrupt(f"finished steps are kept in {out}; rerun the command to continue"):
+            done = learn(config, out, workers=workers or os.cpu_count() or 1,
+                         progress=lambda message: bar.update(task, info=message))
+        bar.update(task, completed=len(done))
+    last = done[-1]
+    model = out / "rounds" / str(last.round) / "model"
+    result = {"object": obj, "model": str(model), "episodes": last.episodes, "samples": last.samples,
+              "position_error_mm_at_20_steps": round(last.position_error_mm, 2), "success": last.success,
+              "accuracy": last.accuracy, "collect_seconds": round(sum(r.collect_seconds for r in done), 1),
+              "train_seconds": round(sum(r.train_seconds for r in done), 1),
+              "evaluate_seconds": round(sum(r.evaluate_seconds for r in done), 1),
+              "wall_seconds": round(time.monotonic() - started, 1),
+              "use_it": f"mobipush push --obj '{obj}' --model {model} --goal 3,0"}
+    report(result | {"rounds": [asdict(r) for r in done]} if as_json else result, as_json)
+
+
 @command("train-sac", "models")
 def train_sac_command(
     out: Annotated[Path, typer.Option(metavar="DIR", help="Training folder: policy.zip (best), policy.json, "
