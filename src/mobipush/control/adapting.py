@@ -4,8 +4,9 @@ It plans with a contextual ensemble (:mod:`mobipush.models.context`) conditioned
 the object's context, starting from a prior (the object's nominal spec). After every step it records the
 transition it saw, and every ``every`` steps re-scores the candidate contexts on the latest transitions; when
 the best one changes it swaps the conditioned model into the planner (:meth:`PushingMPPI.set_model`). A
-rescoring costs one batched forward pass of ``candidates x window`` rows (108 x 40 by default: about 3 ms on
-one CPU core), so it fits the 10 Hz loop.
+rescoring costs one batched forward pass of ``candidates x window`` rows (108 x 40 by default: 34 ms on one
+core of this shared 2-core CPU while other jobs ran, for a 3 x 4 x 128 ensemble), once every ``every`` steps
+(0.5 s), so it fits the 10 Hz loop beside the plan.
 """
 
 from __future__ import annotations
