@@ -74,3 +74,15 @@ def test_new_object_prints_the_data_it_needed_and_the_wall_time(tmp_path):
     assert out["episodes"] == 10 and out["samples"] > 10 and out["wall_seconds"] >= out["train_seconds"] > 0
     assert out["model"].endswith("rounds/0/model") and "--model" in out["use_it"]
     assert 0.0 <= out["success"] <= 1.0
+
+
+def test_merging_datasets_of_different_objects_is_refused(tmp_path):
+    from mobipush.collection import CollectionConfig, collect
+    from mobipush.data.dataset import DatasetError, merge_datasets
+
+    collect(CollectionConfig(episodes=2, obj="box"), tmp_path / "box", workers=1)
+    collect(CollectionConfig(episodes=2, obj="cylinder"), tmp_path / "cylinder", workers=1)
+    with pytest.raises(DatasetError, match="object differs"):
+        merge_datasets([tmp_path / "box", tmp_path / "cylinder"], tmp_path / "merged")
+    merged = merge_datasets([tmp_path / "box", tmp_path / "box"], tmp_path / "twice")
+    assert merged["episodes"] == 4 and Dataset.open(tmp_path / "twice").episodes == [0, 1, 2, 3]
