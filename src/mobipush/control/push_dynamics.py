@@ -151,10 +151,10 @@ class PushRollout:
             self._moment_noise = noise
         return noise[:samples].to(device=device, dtype=dtype)
 
-    def _object_step(self, z: torch.Tensor, layers: LayerStack | None, hidden, members: torch.Tensor | None = None,
-                     noise: torch.Tensor | None = None):
-        """Eq 3.9 inputs ``(K, 12)`` -> object-frame change ``(K, 6)`` (the ensemble mean; with ``members (K,)``
-        each sample's member's mean; with ``noise (K, 6)`` the mean plus the mixture's standard deviation times
+    def _object_step(self, z: torch.Tensor, layers: LayerStack | None, hidden,
+                     members: tuple[torch.Tensor, torch.Tensor] | None = None, noise: torch.Tensor | None = None):
+        """Eq 3.9 inputs ``(K, 12)`` -> object-frame change ``(K, 6)`` (the ensemble mean; with ``members``, the
+        index pair ``(member (K,), sample (K,))``, each sample's member's mean; with ``noise (K, 6)`` the mean plus the mixture's standard deviation times
         it), summed x-y variance ``(K,)``, hidden."""
         model = self.model
         if layers is None:
@@ -170,8 +170,8 @@ class PushRollout:
         delta = means.mean(dim=0)
         xy_means = means[..., 0:2]
         xy_var = (torch.exp(logvar_n[..., 0:2]) * out_std[0:2] ** 2 + xy_means**2).mean(dim=0) - delta[:, 0:2] ** 2
-        if members is not None:
-            delta = means[members, torch.arange(means.shape[1], device=means.device)]
+        if members is not None:  # (members (K,), sample index (K,)) of "members" propagation
+            delta = means[members]
         if noise is not None:  # eq 3.5 for all six dimensions
             variance = (torch.exp(logvar_n) * out_std**2 + means**2).mean(dim=0) - delta**2
             delta = delta + variance.clamp(min=0.0).sqrt() * noise
@@ -199,7 +199,7 @@ class PushRollout:
         if self.propagation != "mean":
             per_episode = torch.arange(k, device=actions.device) % (episode_samples or k)
             if self.propagation == "members":  # sample i of each episode's K follows member i mod M
-                members = per_episode % self.model.members
+                members = (per_episode % self.model.members, torch.arange(k, device=actions.device))
             else:  # moments: sample i of each episode's K takes draws i
                 noise = self.moment_noise(episode_samples or k, horizon, actions.device, actions.dtype)[per_episode]
         for t in range(horizon):
