@@ -35,6 +35,29 @@ def test_cost_terms_hand_computed():
     assert float(cost.running_cost(x, u)) == pytest.approx(sum(terms.values()))
 
 
+def test_line_heading_ignores_how_far_a_cylinder_has_rolled():
+    """heading="line": C4 and C7 take the robot-to-object direction, not the object's angle."""
+    from dataclasses import replace
+
+    from mobipush.errors import InputError
+    from mobipush.registry import ControllerRequest, default_registry
+
+    weights = replace(W, angle_fade_radius=0.0)
+    face, line = PushCost((3.0, 0.0), weights), PushCost((3.0, 0.0), weights, heading="line")
+    u = torch.zeros(2, dtype=torch.float64)
+    # the object has rolled 2 rad; it sits 0.1 m left of the robot's axis, 0.6 m ahead
+    x = state([0.0, 0.0, 0.0, 0.3, 0.0], [0.6, 0.1, 2.0, 0.3, 0.0, 0.0])
+    push_line = math.atan2(0.1, 0.6)
+    assert float(line.terms(x, u)["angle"]) == pytest.approx(2.0 * abs(push_line - math.atan2(-0.1, 2.4)))
+    assert float(face.terms(x, u)["angle"]) == pytest.approx(2.0 * abs(2.0 - math.atan2(-0.1, 2.4)))
+    assert float(line.terms(x, u)["relative_angle"]) == 0.0 and float(face.terms(x, u)["relative_angle"]) == 13.0
+    with pytest.raises(InputError, match="heading='side'"):
+        PushCost((3.0, 0.0), weights, heading="side")
+    registry = default_registry(plugins=False)
+    assert registry.build("mppi", ControllerRequest(obj="cylinder", samples=8)).cost.heading == "line"
+    assert registry.build("mppi", ControllerRequest(obj="box", samples=8)).cost.heading == "face"
+
+
 def test_angle_term_fades_near_the_goal():
     from dataclasses import replace
 

@@ -169,6 +169,8 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
     if unknown:
         raise ControllerError(f"mppi options {unknown} unknown; known: {', '.join(sorted(known))}")
     options = {k: v for k, v in request.options.items() if k not in MPPI_MODEL_OPTIONS}
+    if "heading" not in options and parse_object_spec(request.obj).kind == "cylinder":
+        options["heading"] = "line"  # a cylinder's own angle is how far it rolled
     weights = options.pop("weights", {})
     if not isinstance(weights, dict):
         raise ControllerError(f"mppi option weights={weights!r} must be a table of PushCostWeights fields")

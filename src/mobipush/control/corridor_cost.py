@@ -230,7 +230,7 @@ class CorridorCost(PushCost):
         theta_path = torch.atan2(sin_p, cos_p)
         terms = {
             "distance": cw.path_distance * to_go,
-            "angle": c11 * wrap_angle(obj[..., 2] - theta_path).abs() * self._angle_fade(dist),
+            "angle": c11 * wrap_angle(self.object_heading(states) - theta_path).abs() * self._angle_fade(dist),
             "robot_corridor": cw.c9_robot_corridor * robot_fields[0],
             "object_corridor": cw.c10_object_corridor * m_obj,
             "collision": cw.collision * hit.to(states.dtype),

@@ -66,15 +66,26 @@ class PushCostWeights:
                 raise InputError(f"push cost weight {name}={value} must be finite and >= 0")
 
 
+HEADINGS = ("face", "line")
+"""What the angle terms (C4, C7; C11 between obstacles) take as the object's heading (:class:`PushCost`)."""
+
+
 class PushCost:
     """Running cost ``q`` (eq 4.8) and terminal cost ``phi`` (eq 4.15) for a goal.
 
     Args:
         goal: ``(x, y)`` of the object goal in W.
         weights: :class:`PushCostWeights`.
+        heading: the object heading of the angle terms: ``face``, the object's own angle (a box pushed on
+            its face, the thesis's eq 4.11 and 4.14), or ``line``, the direction from the robot to the object
+            centre (a cylinder: its own angle is how far it has rolled, which says nothing about where a push
+            sends it).
     """
 
-    def __init__(self, goal, weights: PushCostWeights | None = None):
+    def __init__(self, goal, weights: PushCostWeights | None = None, heading: str = "face"):
+        if heading not in HEADINGS:
+            raise InputError(f"push cost heading={heading!r}: choose one of {', '.join(HEADINGS)}")
+        self.heading = heading
         self.weights = weights or PushCostWeights()
         self.goal = np.full(2, np.nan)
         self._goal_t: torch.Tensor | None = None
@@ -94,6 +105,14 @@ class PushCost:
             self._goal_t = torch.as_tensor(self.goal, dtype=like.dtype, device=like.device)
         return self._goal_t
 
+    def object_heading(self, states: torch.Tensor) -> torch.Tensor:
+        """The object heading of the angle terms, shaped like ``states[..., 0]`` (see ``heading``)."""
+        obj = states[..., OBJECT]
+        if self.heading == "face":
+            return obj[..., 2]
+        line = obj[..., 0:2] - states[..., ROBOT][..., 0:2]
+        return torch.atan2(line[..., 1], line[..., 0])
+
     def terms(self, states: torch.Tensor, actions: torch.Tensor) -> dict[str, torch.Tensor]:
         """Each term of eq 4.8 separately, shaped like ``states[..., 0]`` (for tests and plots)."""
         w = self.weights
@@ -103,7 +122,7 @@ class PushCost:
         dist = torch.linalg.vector_norm(to_goal, dim=-1)
         prev_dist = torch.linalg.vector_norm(goal - states[..., PREVIOUS_XY], dim=-1)
         obj_in_robot = point_in_frame(obj[..., 0:2], robot[..., 0:2], robot[..., 2])
-        relative = wrap_angle(robot[..., 2] - obj[..., 2])
+        relative = wrap_angle(robot[..., 2] - self.object_heading(states))
         zero = torch.zeros_like(dist)
         goal_terms = self._goal_terms(states, to_goal, dist)
         return {
@@ -123,7 +142,7 @@ class PushCost:
         after eq 4.12-4.14's terms)."""
         w = self.weights
         angle_to_goal = torch.atan2(to_goal[..., 1], to_goal[..., 0])
-        angle = w.c4_angle * wrap_angle(states[..., OBJECT][..., 2] - angle_to_goal).abs() * self._angle_fade(dist)
+        angle = w.c4_angle * wrap_angle(self.object_heading(states) - angle_to_goal).abs() * self._angle_fade(dist)
         return {"distance": w.c_distance * dist, "angle": angle}
 
     def _angle_fade(self, dist: torch.Tensor) -> torch.Tensor | float:

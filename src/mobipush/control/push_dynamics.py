@@ -154,8 +154,8 @@ class PushRollout:
     def _object_step(self, z: torch.Tensor, layers: LayerStack | None, hidden,
                      members: tuple[torch.Tensor, torch.Tensor] | None = None, noise: torch.Tensor | None = None):
         """Eq 3.9 inputs ``(K, 12)`` -> object-frame change ``(K, 6)`` (the ensemble mean; with ``members``, the
-        index pair ``(member (K,), sample (K,))``, each sample's member's mean; with ``noise (K, 6)`` the mean plus the mixture's standard deviation times
-        it), summed x-y variance ``(K,)``, hidden."""
+        index pair ``(member (K,), sample (K,))``, each sample's member's mean; with ``noise (K, 6)`` the mean plus
+        the mixture's standard deviation times it), summed x-y variance ``(K,)``, hidden."""
         model = self.model
         if layers is None:
             mean, var, hidden = model.rollout_step(z, hidden)

@@ -21,7 +21,7 @@ from mobipush.control.corridor_planner import CorridorPlanner
 from mobipush.control.delay import ActuationDelayEstimator
 from mobipush.control.inputs import SafetyGate, checked_goal, state_age
 from mobipush.control.mppi import MPPI, MPPIConfig
-from mobipush.control.push_cost import PushCost, PushCostWeights
+from mobipush.control.push_cost import HEADINGS, PushCost, PushCostWeights
 from mobipush.control.push_dynamics import PROPAGATIONS, PushRollout, rollout_state
 from mobipush.core.episode import ProgressWatch
 from mobipush.core.protocols import Diagnostics
@@ -69,6 +69,8 @@ class PushingConfig:
             commands sent (:class:`~mobipush.control.delay.ActuationDelayEstimator`), and plan over it too.
         propagation: how the rollout propagates the ensemble: ``mean`` (eq 4.2), ``members`` (trajectory
             sampling) or ``moments`` (moment matching; :class:`~mobipush.control.push_dynamics.PushRollout`).
+        heading: the object heading of the cost's angle terms: ``face`` (a box) or ``line`` (robot to object
+            centre; a cylinder), :class:`~mobipush.control.push_cost.PushCost`.
     """
 
     weights: PushCostWeights = field(default_factory=PushCostWeights)
@@ -84,8 +86,11 @@ class PushingConfig:
     command_delay: float = 0.0
     estimate_delay: bool = False
     propagation: str = "mean"
+    heading: str = "face"
 
     def __post_init__(self) -> None:
+        if self.heading not in HEADINGS:
+            raise InputError(f"heading={self.heading!r}: choose one of {', '.join(HEADINGS)}")
         if self.propagation not in PROPAGATIONS:
             raise InputError(f"propagation={self.propagation!r}: choose one of {', '.join(PROPAGATIONS)}")
         if not (math.isfinite(self.stale_timeout) and self.stale_timeout > 0):
@@ -125,7 +130,7 @@ class PushingMPPI:
         self.config = config or default_mppi_config()
         self.pushing = pushing or PushingConfig()
         self.limits = self.pushing.limit_profile
-        self.cost = PushCost((0.0, 0.0), self.pushing.weights)
+        self.cost = PushCost((0.0, 0.0), self.pushing.weights, self.pushing.heading)
         self.rollout = PushRollout(model, matmul_dtype=self.pushing.matmul_dtype, propagation=self.pushing.propagation)
         self.engine = MPPI(self.rollout, self.cost.running_cost, self.cost.terminal_cost,
                            self.limits.command_low, self.limits.command_high, self.config,
