@@ -51,9 +51,9 @@ def parse_overrides(items: list[str]) -> dict[str, dict]:
 
 
 def run_case(overrides: dict[str, dict], goal: tuple[float, float], seed: int, scene: str | None = None,
-             controller: str = "mppi") -> dict:
+             controller: str = "mppi", obj: str = "box") -> dict:
     """One protocol episode with the overridden ``controller`` (``mppi`` or ``adaptive``; in a worker
-    process)."""
+    process), pushing ``obj`` (the MPPI with that object's own shipped model, as ``mobipush push`` does)."""
     import warnings
 
     import torch
@@ -64,33 +64,38 @@ def run_case(overrides: dict[str, dict], goal: tuple[float, float], seed: int, s
     from mobipush.control.pushing import PushingConfig, PushingMPPI, default_mppi_config
     from mobipush.experiments import run_episode
     from mobipush.experiments.suites import load_suite
-    from mobipush.models import default_model
+    from mobipush.models.workflow import load_model
+    from mobipush.objects import parse_object_spec
     from mobipush.planning import scene_costmap
     from mobipush.scenes import load_scene
+    from mobipush.world import Scenario
 
     torch.set_num_threads(1)
     warnings.simplefilter("ignore", RuntimeWarning)
     weights = PushCostWeights(**overrides["weights"])
-    planner, scenario, protocol, limits = None, None, None, "sim"
+    planner, scenario, protocol, limits = None, Scenario(obj=obj), None, "sim"
     if scene is not None:
         spec, suite = load_scene(scene), load_suite(scene)
         planner = CorridorPlanner(scene_costmap(spec), weights, CorridorWeights(**overrides["corridor"]),
                                    **overrides["planner"])
-        scenario, protocol, limits = suite.scenario("box"), suite.protocol(), suite.limits
+        scenario, protocol, limits = suite.scenario(obj), suite.protocol(), suite.limits
     if controller == "adaptive":
         from mobipush.control.adaptive import AdaptiveConfig, AdaptivePushing
         from mobipush.control.corridor_planner import FOLLOWER_LOOKAHEAD, CorridorFollower
         from mobipush.registry import CORRIDOR_PUSH_SPEED
 
         options = ({"push_speed": CORRIDOR_PUSH_SPEED} if scene is not None else {}) | overrides["adaptive"]
+        if parse_object_spec(obj).kind == "cylinder":
+            options = {"push_direction": "line"} | options  # as the registry does
         pushing_controller = AdaptivePushing(AdaptiveConfig(limits=limits, **options))
         if planner is not None:
             follower = {"lookahead": FOLLOWER_LOOKAHEAD} | overrides["follower"]
             pushing_controller = CorridorFollower(pushing_controller, planner, **follower)
     else:
-        pushing = PushingConfig(weights=weights, limits=limits, **overrides["pushing"])
-        pushing_controller = PushingMPPI(default_model(), default_mppi_config(seed=seed, **overrides["mppi"]),
-                                         pushing, planner=planner)
+        heading = {"heading": "line"} if parse_object_spec(obj).kind == "cylinder" else {}
+        pushing = PushingConfig(weights=weights, limits=limits, **(heading | overrides["pushing"]))
+        pushing_controller = PushingMPPI(load_model("default", obj=obj), default_mppi_config(seed=seed,
+                                         **overrides["mppi"]), pushing, planner=planner)
     result = run_episode(pushing_controller, goal, seed, scenario, protocol, name=controller)
     distance = np.hypot(result.object[:, 0] - goal[0], result.object[:, 1] - goal[1])
     near = int(np.nonzero(distance < result.accuracy + 0.03)[0][0])
@@ -107,6 +112,7 @@ def main() -> None:
     parser.add_argument("--seeds", default="3000-3012", help="half-open range A-B")
     parser.add_argument("--scene", default=None, help="a shipped scene or scene file (its goals by default)")
     parser.add_argument("--controller", choices=("mppi", "adaptive"), default="mppi")
+    parser.add_argument("--obj", default="box", help="object spec (the MPPI plans with its own shipped model)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--log", default="tune_pushing.jsonl")
     args = parser.parse_args()
@@ -122,8 +128,8 @@ def main() -> None:
     start = time.perf_counter()
     with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
         records = list(pool.map(run_case, [overrides] * len(cases), *zip(*cases), [args.scene] * len(cases),
-                                [args.controller] * len(cases)))
-    summary = {"controller": args.controller, "set": args.set, "scene": args.scene, "seeds": args.seeds,
+                                [args.controller] * len(cases), [args.obj] * len(cases)))
+    summary = {"controller": args.controller, "obj": args.obj, "set": args.set, "scene": args.scene, "seeds": args.seeds,
                "wall_s": round(time.perf_counter() - start)}
     for r in records:
         print(f"  seed {r['seed']} goal {r['goal']}: {r['stop_reason']}, {r['accuracy']:.2f} m, {r['time']:.1f} s")
