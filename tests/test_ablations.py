@@ -76,10 +76,15 @@ def test_every_model_of_the_built_in_study_is_committed_and_drives_the_rollout()
     from mobipush.control.push_dynamics import PushRollout
     from mobipush.models import load_model
 
+    import subprocess
+
     root = Path(__file__).resolve().parents[1]
     paths = {m.model for m in BUILTIN_STUDIES["ablations"].members if m.model != "default"}
     assert {Path(p).name for p in paths} == {"five-member", "det-mlp", "det-ensemble", "pnn", "lstm", "mdn"}
+    tracked = subprocess.run(["git", "ls-files", "results"], cwd=root, capture_output=True, text=True)
     for path in sorted(paths):
         model = load_model(root / path)
         PushRollout(model)  # raises for a model the rollout cannot drive
+        if tracked.returncode == 0 and tracked.stdout:  # in a git checkout: the files are committed, not just here
+            assert f"{path}/config.json" in tracked.stdout.splitlines(), f"{path} is not committed"
     assert load_model(root / "results/ablations/models/five-member").members == 5
