@@ -1,4 +1,5 @@
 import os
+from pathlib import Path
 
 import pytest
 
@@ -14,3 +15,14 @@ def tiny_data(tmp_path_factory):
     proc = run_cli("collect", "--out", str(out), "--episodes", "12", "--seed", "5", "--workers", "1")
     assert proc.returncode == 0, proc.stderr
     return out
+
+
+def load_benchmark(name: str):
+    """A script of ``benchmarks/`` (``name`` without ``.py``) imported as a module, for testing its functions."""
+    import importlib.util
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

@@ -71,12 +71,11 @@ def test_the_built_in_study_and_bad_studies():
 
 def test_every_model_of_the_built_in_study_is_committed_and_drives_the_rollout():
     """The study's model variants point at committed checkpoints that the MPPI rollout accepts."""
+    import subprocess
     from pathlib import Path
 
     from mobipush.control.push_dynamics import PushRollout
     from mobipush.models import load_model
-
-    import subprocess
 
     root = Path(__file__).resolve().parents[1]
     paths = {m.model for m in BUILTIN_STUDIES["ablations"].members if m.model != "default"}

@@ -117,13 +117,9 @@ def test_learning_curve_figure_and_a_corrupt_log(trained, tmp_path):
 
 
 def test_the_optuna_search_runs_trials_and_resumes(tmp_path):
-    import importlib.util
-    from pathlib import Path
+    from conftest import load_benchmark
 
-    script = Path(__file__).resolve().parents[1] / "benchmarks" / "tune_sac.py"
-    spec = importlib.util.spec_from_file_location("tune_sac", script)
-    tune = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tune)
+    tune = load_benchmark("tune_sac")
     args = ["--out", str(tmp_path), "--steps", "120", "--eval-freq", "60", "--eval-episodes", "1", "--score-last",
             "1", "--max-steps", "30"]
     first = tune.main([*args, "--trials", "2"])

@@ -1,21 +1,15 @@
 """benchmarks/search_adaptive.py: the distance to the thesis's Krivic row by hand, and a tiny resumable search."""
 
-import importlib.util
 import json
 import math
-from pathlib import Path
 
 import pytest
-
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "search_adaptive.py"
+from conftest import load_benchmark
 
 
 @pytest.fixture(scope="module")
 def search():
-    spec = importlib.util.spec_from_file_location("search_adaptive", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("search_adaptive")
 
 
 def test_distance_to_the_krivic_row_by_hand(search):

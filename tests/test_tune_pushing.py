@@ -1,19 +1,12 @@
 """benchmarks/tune_pushing.py: the overrides reach the controller and bad ones are refused."""
 
-import importlib.util
-from pathlib import Path
-
 import pytest
-
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "tune_pushing.py"
+from conftest import load_benchmark
 
 
 @pytest.fixture(scope="module")
 def tune():
-    spec = importlib.util.spec_from_file_location("tune_pushing", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("tune_pushing")
 
 
 def test_overrides_are_parsed_by_section(tune):
