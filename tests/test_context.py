@@ -131,8 +131,15 @@ def test_the_registry_conditions_or_adapts_a_contextual_model(trained, tmp_path)
     adapting = registry.build("mppi", request)
     assert isinstance(adapting, ContextAdaptingMPPI) and registry.settings("mppi", request)["context"] == "infer"
     result = run_episode(adapting, (1.5, 0.0), seed=0, name="mppi")
-    assert len(result.commands) > 10 and adapting.history[0][1][3] == 6.0  # each push starts from the prior
+    # each push starts from the prior (the thesis box's 4 kg, 0.3: it is not told the 6 kg), with the spec's shape
+    assert len(result.commands) > 10 and adapting.history[0][1][3:].tolist() == [4.0, 0.3]
     assert len(adapting.estimator) > 0
+    assert np.allclose(adapting.estimator.candidates[:, :3], object_context("box:mass=6")[:3])  # the shape is known
+    guessed = registry.build("mppi", ControllerRequest(obj="box:mass=6", model=str(folder), samples=16, options={
+        "context": "infer", "prior_mass": 7.0, "prior_friction": 0.5}))
+    assert guessed.prior[3:].tolist() == [7.0, 0.5]
+    with pytest.raises(ControllerError, match="only with context='infer'"):
+        registry.build("mppi", ControllerRequest(model=str(folder), options={"prior_mass": 7.0}))
     with pytest.raises(ControllerError, match="needs a contextual model"):
         registry.build("mppi", ControllerRequest(options={"context": "infer"}))
     with pytest.raises(ControllerError, match="context='guess'"):

@@ -22,6 +22,8 @@ from dataclasses import asdict, dataclass, field, fields
 from importlib.metadata import entry_points
 from pathlib import Path
 
+import numpy as np
+
 from mobipush.control.adapting import ContextAdaptingMPPI
 from mobipush.control.adaptive import AdaptiveConfig, AdaptivePushing
 from mobipush.control.corridor_cost import CorridorWeights
@@ -149,12 +151,15 @@ class ControllerRegistry:
 
 
 # ----------------------------------------------------------------------------- the built-in controllers
-MPPI_MODEL_OPTIONS = ("members", "context")
+MPPI_MODEL_OPTIONS = ("members", "context", "prior_mass", "prior_friction")
 """mppi options that change the model rather than the controller: ``members``, the first M members of the
 ensemble (:func:`~mobipush.models.ensemble.sub_ensemble`; the ensemble-size ablation); ``context``, for a
 contextual model (:mod:`mobipush.models.context`): ``known`` (the default: conditioned on the pushed object's
-spec) or ``infer`` (mass and friction inferred during the push, from the spec's as the prior:
-:class:`~mobipush.control.adapting.ContextAdaptingMPPI`)."""
+spec) or ``infer`` (the shape from the spec, the mass and friction inferred during the push:
+:class:`~mobipush.control.adapting.ContextAdaptingMPPI`), starting from ``prior_mass`` [kg] and
+``prior_friction`` (default :data:`PRIOR_MASS`, :data:`PRIOR_FRICTION`: the thesis box's; the controller is
+not told the object's own)."""
+PRIOR_MASS, PRIOR_FRICTION = 4.0, 0.3
 CONTEXT_MODES = ("known", "infer")
 
 
@@ -211,10 +216,17 @@ def _build_mppi(request: ControllerRequest) -> PushingMPPI | ContextAdaptingMPPI
         if mode is not None:
             raise ControllerError(f"mppi option context={mode!r} needs a contextual model; {request.model} is not one")
         return PushingMPPI(model, mppi, pushing, planner=_planner(request, pushing))
-    prior = object_context(request.obj)
-    controller = PushingMPPI(condition(model, prior), mppi, pushing, planner=_planner(request, pushing))
+    priors = {k: request.options[k] for k in ("prior_mass", "prior_friction") if k in request.options}
+    if priors and mode != "infer":
+        raise ControllerError(f"mppi options {sorted(priors)} apply only with context='infer'")
+    context = object_context(request.obj)
     if mode != "infer":
-        return controller
+        return PushingMPPI(condition(model, context), mppi, pushing, planner=_planner(request, pushing))
+    prior = context.copy()
+    prior[3:] = priors.get("prior_mass", PRIOR_MASS), priors.get("prior_friction", PRIOR_FRICTION)
+    if not (np.isfinite(prior[3:]).all() and prior[3] > 0 and prior[4] > 0):
+        raise ControllerError(f"mppi prior_mass / prior_friction must be positive, got {prior[3:].tolist()}")
+    controller = PushingMPPI(condition(model, prior), mppi, pushing, planner=_planner(request, pushing))
     estimator = ContextEstimator(model, candidate_contexts(request.obj), prior=prior)
     return ContextAdaptingMPPI(controller, model, estimator, prior)
 
