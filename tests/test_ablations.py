@@ -60,7 +60,7 @@ def test_the_built_in_study_and_bad_studies():
     study = BUILTIN_STUDIES["ablations"]
     assert [m.name for m in study.members][:2] == [DEFAULT, "no-variance-cost"]
     assert all(m.controllers == ("mppi",) and m.seeds == 30 and len(m.goals) == 6 for m in study.members)
-    assert {m.name: m.samples for m in study.members}["k1024"] == 1024
+    assert {m.name: m.samples for m in BUILTIN_STUDIES["ablations-samples"].members}["k1024"] == 1024
     with pytest.raises(InputError, match="not 'default'"):
         AblationStudy("x", BASE, (Ablation(DEFAULT, "twice"),))
     with pytest.raises(InputError, match="changes \\['seeds'\\]"):

@@ -60,11 +60,6 @@ ABLATIONS: tuple[Ablation, ...] = (
              {"model": FIVE_MEMBERS, "controller_options": {"mppi": {"members": 3}}}),
     Ablation("five-member-first-1", "ensemble size 1: the first of the 5-member training",
              {"model": FIVE_MEMBERS, "controller_options": {"mppi": {"members": 1}}}),
-    Ablation("k64", "K = 64 samples", {"samples": 64}),
-    Ablation("k150", "K = 150 samples (the thesis's)", {"samples": 150}),
-    Ablation("k1024", "K = 1024 samples", {"samples": 1024}),
-    Ablation("k1024-no-overshoot", "K = 1024 with the near-goal overshoot cost C5 off (retuned for large K)",
-             {"samples": 1024, "controller_options": {"mppi": {"weights": {"c5_overshoot": 0.0}}}}),
     *(Ablation(f"model-{arch}", f"Appendix A in the loop: {what}", {"model": f"{APPENDIX_A_MODELS}/{arch}"})
       for arch, what in (("det-mlp", "one deterministic MLP (no variance: C3 sees 0)"),
                          ("det-ensemble", "3 deterministic MLPs (epistemic variance only)"),
@@ -73,8 +68,18 @@ ABLATIONS: tuple[Ablation, ...] = (
     Ablation("model-mdn", "Appendix A in the loop: a mixture density network of 35 Gaussians (its mixture's mean "
              "and variance)", {"model": f"{ABLATION_MODELS}/mdn"}),
 )
-"""The variants of the built-in study (the default: K = 256, C3 = 1000, the mean of the shipped model's 3
-members). Model paths are relative to the repository root, where the study runs."""
+"""The variants of the built-in ``ablations`` study, on uncertainty and the model (the default: K = 256, C3 =
+1000, the mean of the shipped model's 3 members). Model paths are relative to the repository root, where the
+study runs."""
+
+SAMPLE_ABLATIONS: tuple[Ablation, ...] = (
+    Ablation("k64", "K = 64 samples", {"samples": 64}),
+    Ablation("k150", "K = 150 samples (the thesis's)", {"samples": 150}),
+    Ablation("k1024", "K = 1024 samples", {"samples": 1024}),
+    Ablation("k1024-no-overshoot", "K = 1024 with the near-goal overshoot cost C5 off (retuned for large K)",
+             {"samples": 1024, "controller_options": {"mppi": {"weights": {"c5_overshoot": 0.0}}}}),
+)
+"""The variants of the built-in ``ablations-samples`` study: the number of MPPI samples."""
 
 
 @dataclass(frozen=True)
@@ -117,6 +122,8 @@ class AblationStudy:
 
 BUILTIN_STUDIES: dict[str, AblationStudy] = {
     "ablations": AblationStudy("ablations", SuiteConfig(name="ablations", controllers=("mppi",))),
+    "ablations-samples": AblationStudy("ablations-samples", SuiteConfig(name="ablations-samples",
+                                                                        controllers=("mppi",)), SAMPLE_ABLATIONS),
     "objects-models": AblationStudy(
         "objects-models", SuiteConfig(name="objects-models", objects=("cylinder", "extra-box"), controllers=("mppi",)),
         (Ablation("box-model", "the box model for every object (the thesis's extra box; our objects suite before)",
@@ -124,6 +131,7 @@ BUILTIN_STUDIES: dict[str, AblationStudy] = {
         default_question="each object's own model (cylinder-sim, extra-box-sim)"),
 }
 """``ablations``: the free suite's six goals and 30 seeds, the MPPI with each of :data:`ABLATIONS`;
+``ablations-samples``: the same with each of :data:`SAMPLE_ABLATIONS`;
 ``objects-models``: the cylinder and the extra box (Appendix B) pushed with their own models and with the box
 model, on the same seeds."""
 
