@@ -61,7 +61,8 @@ class ControllerRequest:
         obj: the object spec being pushed.
         seed: seed of the controller's own randomness (MPPI sampling); ``reset(seed)`` reseeds it.
         device: torch device.
-        model: dynamics checkpoint folder or ``default`` (mppi).
+        model: dynamics model (mppi): a checkpoint folder, a shipped model's name, or ``default``, the
+            object's own shipped model, else the box model.
         samples: MPPI samples K (None: the tuned default).
         policy: SAC policy folder or ``default`` (the shipped one).
         scene: a shipped scene or scene file: the controller then plans around its obstacles (mppi: the

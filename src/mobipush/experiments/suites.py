@@ -58,7 +58,8 @@ class SuiteConfig:
         limits: limit profile of the robot and the controllers: ``sim`` or ``real``.
         pose_noise: add motion-capture noise (:data:`MOCAP_NOISE`) to the poses the controllers see; the
             records keep the true poses.
-        model: the MPPI's dynamics model: a checkpoint folder or ``default`` (the box model, for every object).
+        model: the MPPI's dynamics model: a checkpoint folder, a shipped model's name, or ``default``: each
+            object's own shipped model, else the box model (:func:`mobipush.models.workflow.model_folder`).
         samples: the MPPI's K (None: the tuned default).
         scene: a shipped scene or a scene TOML file (:mod:`mobipush.scenes`): its obstacles, its timeout, and
             its goals and limits unless the suite gives its own. None: free space.
