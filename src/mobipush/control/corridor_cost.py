@@ -219,7 +219,8 @@ class CorridorCost(PushCost):
             raise InputError("a CorridorCost is built for one goal; plan a new corridor for another")
         super().set_goal(goal)
 
-    def _goal_terms(self, states: torch.Tensor, to_goal: torch.Tensor, dist: torch.Tensor) -> dict[str, torch.Tensor]:
+    def _goal_terms(self, states: torch.Tensor, to_goal: torch.Tensor, dist: torch.Tensor,
+                    heading: torch.Tensor) -> dict[str, torch.Tensor]:
         """The distance along the corridor in place of eq 4.8's straight line, C11 in place of C4, then C9, C10,
         the collision term (and the inflation term when weighted): one field lookup per point set."""
         cw = self.corridor_weights
@@ -230,7 +231,7 @@ class CorridorCost(PushCost):
         theta_path = torch.atan2(sin_p, cos_p)
         terms = {
             "distance": cw.path_distance * to_go,
-            "angle": c11 * wrap_angle(self.object_heading(states) - theta_path).abs() * self._angle_fade(dist),
+            "angle": c11 * wrap_angle(heading - theta_path).abs() * self._angle_fade(dist),
             "robot_corridor": cw.c9_robot_corridor * robot_fields[0],
             "object_corridor": cw.c10_object_corridor * m_obj,
             "collision": cw.collision * hit.to(states.dtype),

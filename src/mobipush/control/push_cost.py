@@ -122,9 +122,10 @@ class PushCost:
         dist = torch.linalg.vector_norm(to_goal, dim=-1)
         prev_dist = torch.linalg.vector_norm(goal - states[..., PREVIOUS_XY], dim=-1)
         obj_in_robot = point_in_frame(obj[..., 0:2], robot[..., 0:2], robot[..., 2])
-        relative = wrap_angle(robot[..., 2] - self.object_heading(states))
+        heading = self.object_heading(states)
+        relative = wrap_angle(robot[..., 2] - heading)
         zero = torch.zeros_like(dist)
-        goal_terms = self._goal_terms(states, to_goal, dist)
+        goal_terms = self._goal_terms(states, to_goal, dist, heading)
         return {
             "distance": goal_terms.pop("distance"),
             "velocity": w.c1_velocity * actions[..., 0] ** 2 + w.c2_turn_rate * actions[..., 1] ** 2,
@@ -136,13 +137,14 @@ class PushCost:
             **goal_terms,
         }
 
-    def _goal_terms(self, states: torch.Tensor, to_goal: torch.Tensor, dist: torch.Tensor) -> dict[str, torch.Tensor]:
+    def _goal_terms(self, states: torch.Tensor, to_goal: torch.Tensor, dist: torch.Tensor,
+                    heading: torch.Tensor) -> dict[str, torch.Tensor]:
         """The terms that depend on where the goal is and how to get there: ``distance`` (eq 4.8's straight
         line) and ``angle`` (C4, eq 4.11). A cost between obstacles replaces them and adds its own (they come
-        after eq 4.12-4.14's terms)."""
+        after eq 4.12-4.14's terms); ``heading`` is :meth:`object_heading`'s."""
         w = self.weights
         angle_to_goal = torch.atan2(to_goal[..., 1], to_goal[..., 0])
-        angle = w.c4_angle * wrap_angle(self.object_heading(states) - angle_to_goal).abs() * self._angle_fade(dist)
+        angle = w.c4_angle * wrap_angle(heading - angle_to_goal).abs() * self._angle_fade(dist)
         return {"distance": w.c_distance * dist, "angle": angle}
 
     def _angle_fade(self, dist: torch.Tensor) -> torch.Tensor | float:
