@@ -13,7 +13,9 @@ with its per-goal figures and the best.
 The searched settings (all of :class:`mobipush.control.adaptive.AdaptiveConfig` that shape the push): the
 push speed, the gains K_gamma, K_mu, K_omega, the running-mean window, the slow-down radius and slowest
 speed, the feedback bound, the yaw-rate damping, the contact feedback (0 = Krivic et al.'s controller), the
-success tolerance and the von Mises prior (kappa0, weight). The defaults are trial 0.
+success tolerance and the von Mises prior (kappa0, weight). Trial 0 is the hand-tuned controller that was
+shipped before the search (``mobipush.control.adaptive.HAND_TUNED``); the shipped defaults are trial 62 of the
+80-trial run in ``results/adaptive-search/``, to three significant digits.
 """
 
 from __future__ import annotations
@@ -34,9 +36,11 @@ THESIS_KRIVIC = {  # Table 5.2, Krivic et al.: goal -> (success, accuracy [m], t
     (3.0, 0.0): (1.0, 0.11, 8.3), (2.0, 1.0): (0.90, 0.22, 9.7), (4.0, 2.0): (0.97, 0.08, 16.4),
     (5.5, 2.0): (1.0, 0.11, 20.1), (3.0, -1.0): (1.0, 0.31, 11.8), (3.0, -1.5): (1.0, 0.13, 14.1),
 }
-DEFAULTS = {"push_speed": 0.5, "k_gamma": 0.6, "k_mu": 0.2, "k_omega": 1.0, "gamma_window": 10, "slow_radius": 0.5,
-            "min_speed_fraction": 0.15, "max_feedback": 0.4, "k_spin": 2.0, "k_contact": 0.0,
-            "success_tolerance_deg": 10.0, "kappa0": 1.0, "strength": 20.0}
+DEFAULTS = {  # trial 0: HAND_TUNED in the search's terms
+    "push_speed": 0.5, "k_gamma": 0.6, "k_mu": 0.2, "k_omega": 1.0, "gamma_window": 10, "slow_radius": 0.5,
+    "min_speed_fraction": 0.15, "max_feedback": 0.4, "k_spin": 2.0, "k_contact": 0.0,
+    "success_tolerance_deg": 10.0, "kappa0": 1.0, "strength": 20.0,
+}
 
 
 def suggest(trial) -> dict:

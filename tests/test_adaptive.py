@@ -86,7 +86,8 @@ def test_unicycle_conversion_eq_4_28_4_29():
 
 
 def test_feedforward_and_feedback_by_hand():
-    cfg = AdaptiveConfig(push_speed=0.4, k_gamma=0.5, k_mu=0.0, k_spin=0.0, max_feedback=1.0, slow_radius=0.1)
+    cfg = AdaptiveConfig(push_speed=0.4, k_gamma=0.5, k_mu=0.0, k_spin=0.0, max_feedback=1.0, slow_radius=0.1,
+                         k_contact=0.0, prior=VonMisesPrior(kappa0=1.0, strength=20.0))
     ctrl = AdaptivePushing(cfg)
     robot, obj, goal = np.array([-0.66, 0.0, 0.0, 0, 0]), np.array([0.0, 0.0, 0.0, 0, 0, 0]), np.array([3.0, 0.0])
     # pushing straight at the goal, no direction error: full speed along the face normal
@@ -111,8 +112,9 @@ def test_contact_feedback_by_hand():
                          k_contact=2.0)
     # feedback 2.0 * 0.1 = 0.2 of 0.4 m/s along the normal's right (+x in W)
     assert AdaptivePushing(cfg).planar_velocity(robot, obj, goal, 0.0) == pytest.approx([0.08, 0.4])
-    off = AdaptivePushing(AdaptiveConfig(push_speed=0.4, k_gamma=0.0, k_mu=0.0, k_spin=0.0, slow_radius=0.1))
-    assert off.planar_velocity(robot, obj, goal, 0.0) == pytest.approx([0.0, 0.4])  # the default leaves it out
+    off = AdaptivePushing(AdaptiveConfig(push_speed=0.4, k_gamma=0.0, k_mu=0.0, k_spin=0.0, slow_radius=0.1,
+                                         k_contact=0.0))
+    assert off.planar_velocity(robot, obj, goal, 0.0) == pytest.approx([0.0, 0.4])  # Krivic et al.: no contact term
     with pytest.raises(InputError, match="k_contact"):
         AdaptiveConfig(k_contact=float("nan"))
 

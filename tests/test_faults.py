@@ -339,7 +339,13 @@ def test_a_small_fault_sweep_runs_reports_and_pairs_with_the_clean_run(tmp_path)
     record = json.loads(next((tmp_path / "latency-severe" / "episodes").glob("*.json")).read_text())
     assert record["faults"] == {"latency": 0.2}
     severe = summary["rows"][-1]
-    assert severe["severity"] == "severe" and severe["paired_pairs"] in (0, 2)
+    def successes(member: str) -> dict:
+        files = (tmp_path / member / "episodes").glob("*.json")
+        return {(r["seed"], tuple(r["goal"])): r["success"] for r in map(json.loads, (f.read_text() for f in files))}
+
+    clean, faulty = successes("clean"), successes("latency-severe")
+    assert severe["severity"] == "severe"  # pairs: the seeds where both the clean and the faulty push succeeded
+    assert severe["paired_pairs"] == sum(clean[key] and faulty[key] for key in clean)
     assert (tmp_path / "degradation.png").stat().st_size > 10_000
     assert "| latency | severe | 200 ms | adaptive |" in (tmp_path / "summary.md").read_text()
 

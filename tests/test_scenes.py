@@ -168,7 +168,7 @@ def test_the_corridor_baseline_pushes_slower_and_looks_further():
 
     free = controller_settings("adaptive", ControllerRequest())
     corridor = controller_settings("adaptive", ControllerRequest(scene="clutter-detour"))
-    assert free["adaptive"]["push_speed"] == 0.5 and corridor["adaptive"]["push_speed"] == 0.4
+    assert free["adaptive"]["push_speed"] == 0.449 and corridor["adaptive"]["push_speed"] == 0.4
     assert corridor["corridor"] == {"scene": "clutter-detour", "lookahead": 1.5, "replan_margin": 1.0,
                                     "reroute_every": 10, "reroute_gain": 0.5}
     follower = make_controller("adaptive", scene="clutter-detour")

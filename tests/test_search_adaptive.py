@@ -2,9 +2,12 @@
 
 import json
 import math
+from pathlib import Path
 
 import pytest
 from conftest import load_benchmark
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -23,9 +26,23 @@ def test_distance_to_the_krivic_row_by_hand(search):
     worse[(4.0, 2.0)] = {"success": 0.0, "accuracy": math.nan, "time": math.nan}  # none: 2 * 0.97 + 2 + 2
     assert search.distance_to_row(worse) == pytest.approx(1.0 + 0.5 + 1.0 + 1.94 + 4.0)
     options = search.adaptive_options(search.DEFAULTS)
+    from mobipush.control.adaptive import HAND_TUNED, AdaptiveConfig
+
+    assert AdaptiveConfig(**options) == AdaptiveConfig(**HAND_TUNED)  # trial 0 is the controller before the search
+
+
+def test_the_shipped_adaptive_defaults_are_the_searchs_best_trial(search):
     from mobipush.control.adaptive import AdaptiveConfig
 
-    assert AdaptiveConfig(**options) == AdaptiveConfig()  # trial 0 is the shipped controller
+    record = json.loads((ROOT / "results" / "adaptive-search" / "search.json").read_text())
+    best = search.adaptive_options(record["best"]["settings"])
+    shipped = AdaptiveConfig()
+    for name, value in best.items():
+        if name == "prior":
+            assert shipped.prior.kappa0 == pytest.approx(value.kappa0, rel=5e-3)
+            assert shipped.prior.strength == pytest.approx(value.strength, rel=5e-3)
+        else:  # three significant digits
+            assert getattr(shipped, name) == pytest.approx(value, rel=5e-3), name
 
 
 def test_a_tiny_search_scores_trials_and_resumes(search, tmp_path):

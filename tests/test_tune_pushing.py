@@ -31,9 +31,9 @@ def test_an_override_changes_the_episode(tune):
 
 
 def test_the_adaptive_controller_takes_its_own_overrides(tune):
-    slow = tune.run_case(tune.parse_overrides(["adaptive.push_speed=0.25"]), (1.5, 0.0), 3, controller="adaptive")
-    fast = tune.run_case(tune.parse_overrides([]), (1.5, 0.0), 3, controller="adaptive")
+    slow = tune.run_case(tune.parse_overrides(["adaptive.push_speed=0.2"]), (3.0, 0.0), 3, controller="adaptive")
+    fast = tune.run_case(tune.parse_overrides([]), (3.0, 0.0), 3, controller="adaptive")
     assert slow["success"] and fast["success"]
-    assert slow["time"] > 1.4 * fast["time"]  # half the push speed (0.5 m/s by default): much longer on the way
+    assert slow["time"] > 1.4 * fast["time"]  # under half the push speed (0.449 m/s by default): much longer
     with pytest.raises(TypeError, match="no_such_field"):
         tune.run_case(tune.parse_overrides(["adaptive.no_such_field=1"]), (1.5, 0.0), 3, controller="adaptive")

@@ -189,29 +189,32 @@ class AdaptiveConfig:
         k_spin: damping of the object's yaw rate in the feedback [s/rad]: our addition (Krivic et al.
             ignore angular velocities).
         k_contact: feedback on the robot's offset along the pushed face from its centre [1/m] (``face`` push
-            direction only; 0, the default, leaves it out): our addition, it steers the contact back to the
-            middle of the face.
+            direction only; 0 leaves it out, as Krivic et al. do): our addition, it steers the contact back to
+            the middle of the face.
+
+    The defaults are trial 62 of the joint search in ``benchmarks/search_adaptive.py`` (to three significant
+    digits; ``results/adaptive-search/``); :data:`HAND_TUNED` are the settings before it.
         relocate: use ``psi_relocate`` (off in the thesis, since the base cannot move sideways).
         limits: ``"sim"``, ``"real"`` or a :class:`LimitProfile`.
     """
 
-    push_speed: float = 0.5
-    k_gamma: float = 0.6
-    k_mu: float = 0.2
-    k_omega: float = 1.0
-    gamma_window: int = 10
-    prior: VonMisesPrior = field(default_factory=VonMisesPrior)
+    push_speed: float = 0.449
+    k_gamma: float = 0.354
+    k_mu: float = 0.702
+    k_omega: float = 1.73
+    gamma_window: int = 5
+    prior: VonMisesPrior = field(default_factory=lambda: VonMisesPrior(kappa0=2.12, strength=40.0))
     min_motion: float = 0.002
-    success_tolerance: float = math.radians(10.0)
+    success_tolerance: float = math.radians(12.2)
     min_displacement: float = 0.005
     memory: int = 500
-    slow_radius: float = 0.5
-    min_speed_fraction: float = 0.15
+    slow_radius: float = 0.751
+    min_speed_fraction: float = 0.0991
     relocate: bool = False
     push_direction: str = "face"
-    max_feedback: float = 0.4
-    k_spin: float = 2.0
-    k_contact: float = 0.0
+    max_feedback: float = 0.508
+    k_spin: float = 1.15
+    k_contact: float = 2.02
     limits: str | LimitProfile = "sim"
 
     def __post_init__(self) -> None:
@@ -232,6 +235,12 @@ class AdaptiveConfig:
     def limit_profile(self) -> LimitProfile:
         return limit_profile(self.limits)
 
+
+HAND_TUNED: dict = {  # AdaptiveConfig before the joint search (its trial 0): Krivic et al. without the contact term
+    "push_speed": 0.5, "k_gamma": 0.6, "k_mu": 0.2, "k_omega": 1.0, "gamma_window": 10, "slow_radius": 0.5,
+    "min_speed_fraction": 0.15, "max_feedback": 0.4, "k_spin": 2.0, "k_contact": 0.0,
+    "success_tolerance": math.radians(10.0), "prior": VonMisesPrior(kappa0=1.0, strength=20.0),
+}
 
 class AdaptivePushing:
     """The adaptive pushing controller (``reset()``, ``act(state, goal)``), learning ``(mu, kappa)`` online.
