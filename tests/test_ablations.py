@@ -87,3 +87,27 @@ def test_every_model_of_the_built_in_study_is_committed_and_drives_the_rollout()
         if tracked.returncode == 0 and tracked.stdout:  # in a git checkout: the files are committed, not just here
             assert f"{path}/config.json" in tracked.stdout.splitlines(), f"{path} is not committed"
     assert load_model(root / "results/ablations/models/five-member").members == 5
+
+
+def test_the_objects_context_study_pushes_unseen_objects_with_the_committed_family_model():
+    import subprocess
+    from pathlib import Path
+
+    from mobipush.experiments.ablations import FAMILY_MODEL, UNSEEN_OBJECTS
+    from mobipush.models import load_model
+    from mobipush.models.context import CONTEXT_FEATURES, is_contextual
+    from mobipush.objects import parse_object_spec
+
+    root = Path(__file__).resolve().parents[1]
+    study = BUILTIN_STUDIES["objects-context"]
+    assert [m.name for m in study.members] == [DEFAULT, "family-known", "family-infer"]
+    assert [m.controller_options["mppi"]["context"] for m in study.members[1:]] == ["known", "infer"]
+    model = load_model(root / FAMILY_MODEL)
+    assert is_contextual(model) and model.config.in_dim == 12 + len(CONTEXT_FEATURES)
+    family = {d["object"]["name"] for d in model.metadata["datasets"]}
+    assert len(family) == 40
+    for spec in (*UNSEEN_OBJECTS, *study.base.objects):  # none of the study's objects was trained on
+        assert parse_object_spec(spec).name not in family
+    tracked = subprocess.run(["git", "ls-files", "results"], cwd=root, capture_output=True, text=True)
+    if tracked.returncode == 0 and tracked.stdout:
+        assert f"{FAMILY_MODEL}/config.json" in tracked.stdout.splitlines()

@@ -81,6 +81,24 @@ SAMPLE_ABLATIONS: tuple[Ablation, ...] = (
 )
 """The variants of the built-in ``ablations-samples`` study: the number of MPPI samples."""
 
+FAMILY_MODEL = "results/objects-context/models/family"
+"""One contextual model of 40 random objects (``mobipush collect-family --objects 40 --episodes 30`` with seed 0,
+then ``mobipush train --context``; the object's shape, mass and friction are inputs)."""
+HEAVY_BOX = "box:mass=8,friction=0.5"
+"""Issue 18's heavy box: the thesis box at twice its mass with grippier friction."""
+UNSEEN_OBJECTS = ("box:length=0.40,width=0.44,height=0.35,mass=1.5,friction=0.35",
+                  "cylinder:radius=0.15,height=0.40,mass=6.0,friction=0.5")
+"""A light wide box and a slim heavy cylinder: in no training set (no shipped model, not in the family)."""
+CONTEXT_ABLATIONS: tuple[Ablation, ...] = (
+    Ablation("family-known", "one model of 40 random objects, told the pushed object's shape, mass and friction",
+             {"model": FAMILY_MODEL, "controller_options": {"mppi": {"context": "known"}}}),
+    Ablation("family-infer", "the same model told the shape only: mass and friction are inferred online from the "
+             "push (from the thesis box's 4 kg and 0.3)",
+             {"model": FAMILY_MODEL, "controller_options": {"mppi": {"context": "infer"}}}),
+)
+"""The variants of the built-in ``objects-context`` study (the default: each object's own shipped model, else
+the box's)."""
+
 
 @dataclass(frozen=True)
 class AblationStudy:
@@ -129,11 +147,16 @@ BUILTIN_STUDIES: dict[str, AblationStudy] = {
         (Ablation("box-model", "the box model for every object (the thesis's extra box; our objects suite before)",
                   {"model": "box-sim"}),),
         default_question="each object's own model (cylinder-sim, extra-box-sim)"),
+    "objects-context": AblationStudy(
+        "objects-context", SuiteConfig(name="objects-context", objects=("cylinder", "extra-box", HEAVY_BOX,
+                                                                        *UNSEEN_OBJECTS), controllers=("mppi",)),
+        CONTEXT_ABLATIONS, default_question="the object's own shipped model, else the box model"),
 }
 """``ablations``: the free suite's six goals and 30 seeds, the MPPI with each of :data:`ABLATIONS`;
 ``ablations-samples``: the same with each of :data:`SAMPLE_ABLATIONS`;
 ``objects-models``: the cylinder and the extra box (Appendix B) pushed with their own models and with the box
-model, on the same seeds."""
+model, on the same seeds; ``objects-context``: the Appendix B objects, the heavy box and two unseen objects pushed
+with per-object models and with one contextual model of many objects (told the object, or inferring it)."""
 
 
 def run_study(study: AblationStudy, out: str | Path, workers: int = 1, progress=None, **options) -> list[dict]:
