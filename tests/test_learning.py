@@ -52,6 +52,20 @@ def test_a_rerun_continues_and_other_settings_are_refused(tiny_run, tmp_path):
     assert figure.stat().st_size > 10_000
 
 
+def test_learn_curve_draws_several_folders_and_names_an_empty_one(tiny_run, tmp_path):
+    from _cli import run_cli
+
+    out, rounds, _ = tiny_run
+    result = run_cli("learn-curve", str(out), "--out", str(tmp_path / "c.png"), "--json", timeout=600)
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout.strip().splitlines()[-1])
+    assert [r["samples"] for r in summary["runs"]["box"]] == [r.samples for r in rounds]
+    assert (tmp_path / "c.png").stat().st_size > 10_000
+    (tmp_path / "empty").mkdir()
+    result = run_cli("learn-curve", str(tmp_path / "empty"), "--out", str(tmp_path / "d.png"), timeout=600)
+    assert result.returncode == 2 and "no finished round" in result.stderr and not (tmp_path / "d.png").exists()
+
+
 def test_bad_learning_settings_are_named():
     with pytest.raises(InputError, match="rounds"):
         LearnConfig(rounds=0)

@@ -262,11 +262,12 @@ def _planner_settings() -> dict:
 
 
 CORRIDOR_PUSH_SPEED = 0.4
-"""The adaptive controller's push speed between obstacles [m/s] (0.5 in free space): tuned with the follower's
-lookahead on seeds 20000-20011 of both clutter scenes, then, with the heading-aware corridor, on seeds
-20016-20047 (docs/tutorials/obstacles.md): 0.3 m/s kept more boxes in the detour (29 / 32 against 24 / 32) but
-took 45 s in clutter-turn, 10 s more than the thesis's Krivic row; at 0.4 m/s both scenes are at least as good
-as that row on the tuning seeds; at 0.5 m/s it cannot turn the box inside the detour's corridor (22 / 32)."""
+"""The adaptive controller's push speed between obstacles [m/s] (free space: 0.449; 0.5 when this was tuned):
+tuned with the follower's lookahead on seeds 20000-20011 of both clutter scenes, then, with the heading-aware
+corridor, on seeds 20016-20047 (docs/tutorials/obstacles.md): 0.3 m/s kept more boxes in the detour (29 / 32
+against 24 / 32) but took 45 s in clutter-turn, 10 s more than the thesis's Krivic row; at 0.4 m/s both scenes
+are at least as good as that row on the tuning seeds; at 0.5 m/s it cannot turn the box inside the detour's
+corridor (22 / 32)."""
 
 
 def _build_adaptive(request: ControllerRequest):

@@ -270,6 +270,31 @@ def learn_command(
                f"accuracy {r.accuracy:.3f} m, {r.seconds:.0f} s") for r in rounds_done}}, as_json)
 
 
+@command("learn-curve", "models")
+def learn_curve_command(
+    runs: Annotated[list[Path], typer.Argument(metavar="DIR...", help="Folders of `mobipush learn`.")],
+    out: Annotated[Path, typer.Option(metavar="PNG", help="Figure to write.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print the rounds as one JSON object.")] = False,
+) -> None:
+    """Plot the learning curves of one or more `mobipush learn` folders on one figure, one line per object."""
+    import json
+
+    from mobipush.learning import finished_rounds
+    from mobipush.learning.plots import plot_learning_rounds
+
+    curves = {}
+    for run in runs:
+        rounds = finished_rounds(run)
+        if not rounds:
+            raise BadInput(f"learn-curve: {run} has no finished round (rounds/0/round.json)")
+        settings = json.loads((run / "learn.json").read_text()) if (run / "learn.json").is_file() else {}
+        curves[settings.get("obj", run.name)] = rounds
+    plot_learning_rounds(curves, out)
+    report({"out": str(out), "runs": {label: [{"round": r.round, "samples": r.samples, "success": r.success,
+                                                "accuracy": r.accuracy, "position_error_mm": r.position_error_mm}
+                                               for r in rounds] for label, rounds in curves.items()}}, as_json)
+
+
 @command("new-object", "models")
 def new_object_command(
     obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help=OBJECT_HELP)],
