@@ -111,3 +111,11 @@ def test_the_objects_context_study_pushes_unseen_objects_with_the_committed_fami
     tracked = subprocess.run(["git", "ls-files", "results"], cwd=root, capture_output=True, text=True)
     if tracked.returncode == 0 and tracked.stdout:
         assert f"{FAMILY_MODEL}/config.json" in tracked.stdout.splitlines()
+
+
+def test_short_object_names_label_the_study_figure():
+    from mobipush.experiments.plots import short_object_name
+
+    assert short_object_name("box:mass=8,friction=0.5") == "box m8 f0.5"
+    assert short_object_name("cylinder:radius=0.15,height=0.40") == "cylinder r0.15 h0.40"
+    assert short_object_name("extra-box") == "extra-box"

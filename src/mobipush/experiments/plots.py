@@ -230,6 +230,14 @@ def plot_degradation(rows: Sequence, sweep, path: str | Path) -> Path:
     return save_figure(fig, path)
 
 
+def short_object_name(spec: str) -> str:
+    """A short label of an object spec: ``box:mass=8,friction=0.5`` -> ``box m8 f0.5`` (presets unchanged)."""
+    if ":" not in spec:
+        return spec
+    kind, params = spec.split(":", 1)
+    return " ".join([kind, *(f"{key[:1]}{value}" for key, value in (p.split("=", 1) for p in params.split(",")))])
+
+
 @styled
 def plot_ablations(rows: Sequence, defaults: dict, path: str | Path) -> Path:
     """Each ablation's paired differences against the default (:class:`~mobipush.experiments.ablations.VariantRow`):
@@ -237,7 +245,7 @@ def plot_ablations(rows: Sequence, defaults: dict, path: str | Path) -> Path:
     figures per object (rows are labelled with their object when there are several)."""
     fig, axes = plt.subplots(1, 2, figsize=(12, 0.55 * len(rows) + 1.8), sharey=True)
     several = len(defaults) > 1
-    names = [f"{r.variant} ({r.object})" if several else r.variant for r in rows]
+    names = [f"{r.variant} ({short_object_name(r.object)})" if several else r.variant for r in rows]
     y = np.arange(len(rows))[::-1]
     for ax, (label, value, ci, unit) in zip(axes, (
             ("success", "success_difference", "success_ci", "rate"),
@@ -248,8 +256,11 @@ def plot_ablations(rows: Sequence, defaults: dict, path: str | Path) -> Path:
         ax.errorbar(means, y, xerr=[np.nan_to_num(means - lows), np.nan_to_num(highs - means)], fmt="o",
                     color=COLOURS[0], capsize=4)
         ax.axvline(0.0, color="black", lw=0.8)
-        bases = ", ".join(f"{obj} {d[label]:.3f}" if several else f"{d[label]:.3f}" for obj, d in defaults.items())
-        ax.set_xlabel(f"{label}: variant - default [{unit}] (default {bases})")
+        if several:
+            bases = "\n".join(f"{short_object_name(obj)}: {d[label]:.3f}" for obj, d in defaults.items())
+            ax.set_xlabel(f"{label}: variant - default [{unit}]; the default's:\n{bases}", fontsize=8)
+        else:
+            ax.set_xlabel(f"{label}: variant - default [{unit}] (default {defaults[next(iter(defaults))][label]:.3f})")
         ax.grid(alpha=0.3, axis="x")
     axes[0].set_yticks(y, names)
     axes[0].set_title("success over all pairs (higher is better)", fontsize=9)
