@@ -127,3 +127,35 @@ def test_train_sac_saves_a_checkpoint_that_resumes(tmp_path):
     interrupt(proc)
     state = json.loads((out / "checkpoint" / "state.json").read_text())
     assert state["timesteps"] > 0 and (out / "checkpoint" / "model.zip").is_file() and no_temporary_files(out)
+
+
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (from /proc)."""
+    children = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            children.append(int(stat.parent.name))
+    return children
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process table from /proc")
+def test_sigterm_to_the_parent_alone_stops_its_workers_and_keeps_records(tmp_path):
+    """`kill PID` (or pkill) reaches only the parent: it must stop its worker processes too, not orphan them."""
+    out = tmp_path / "suite"
+    proc = start("bench", "--suite", "free", "--controllers", "adaptive", "--seeds", "4", "--goals", "3,0 2,1",
+                 "--workers", "2", "--out", str(out), "--no-figures")
+    wait_for(lambda: len(list((out / "episodes").glob("*.json"))) >= 1, proc)
+    workers = _children(proc.pid)
+    assert workers, "the bench runs in worker processes"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
+    deadline = time.monotonic() + STOP_WITHIN
+    while any(Path(f"/proc/{pid}").exists() for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(Path(f"/proc/{pid}").exists() for pid in workers), "workers outlived the parent"
+    assert no_temporary_files(out) and list((out / "episodes").glob("*.json"))

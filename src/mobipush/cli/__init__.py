@@ -10,6 +10,7 @@ import typer
 from mobipush.cli import data, experiments, models, robot, run  # noqa: F401  (registers the commands, in order)
 from mobipush.cli.app import app
 from mobipush.cli.common import INTERRUPT_EXIT, Interrupted
+from mobipush.core.parallel import interrupt_on_sigterm
 from mobipush.errors import InputError
 
 __all__ = ["INTERRUPT_EXIT", "app", "click_command", "main"]
@@ -21,7 +22,9 @@ def click_command():
 
 
 def main() -> None:
-    """Entry point with the project's exit codes: 2 for bad input, 1 for internal failures, 130 after Ctrl-C."""
+    """Entry point with the project's exit codes: 2 for bad input, 1 for internal failures, 130 after Ctrl-C or
+    SIGTERM (both stop the worker processes and keep what finished)."""
+    interrupt_on_sigterm()  # `kill PID` ends a command as Ctrl-C does
     try:
         app()  # standalone mode: usage errors already exit with 2
     except InputError as err:

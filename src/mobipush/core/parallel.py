@@ -13,6 +13,16 @@ from multiprocessing import get_context
 from typing import Any
 
 
+def _raise_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+def interrupt_on_sigterm() -> None:
+    """Make SIGTERM (``kill PID``, ``pkill``) stop this process as Ctrl-C does: a :class:`KeyboardInterrupt`,
+    so :func:`parallel_map` terminates its workers and finished work is kept. Call it in a main process only."""
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+
+
 def _init_worker(initializer: Callable[..., None] | None, initargs: tuple) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides what an interrupt means
     if initializer is not None:
