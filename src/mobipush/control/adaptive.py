@@ -191,11 +191,11 @@ class AdaptiveConfig:
         k_contact: feedback on the robot's offset along the pushed face from its centre [1/m] (``face`` push
             direction only; 0 leaves it out, as Krivic et al. do): our addition, it steers the contact back to
             the middle of the face.
+        relocate: use ``psi_relocate`` (off in the thesis, since the base cannot move sideways).
+        limits: ``"sim"``, ``"real"`` or a :class:`LimitProfile`.
 
     The defaults are trial 62 of the joint search in ``benchmarks/search_adaptive.py`` (to three significant
     digits; ``results/adaptive-search/``); :data:`HAND_TUNED` are the settings before it.
-        relocate: use ``psi_relocate`` (off in the thesis, since the base cannot move sideways).
-        limits: ``"sim"``, ``"real"`` or a :class:`LimitProfile`.
     """
 
     push_speed: float = 0.449
@@ -241,6 +241,7 @@ HAND_TUNED: dict = {  # AdaptiveConfig before the joint search (its trial 0): Kr
     "min_speed_fraction": 0.15, "max_feedback": 0.4, "k_spin": 2.0, "k_contact": 0.0,
     "success_tolerance": math.radians(10.0), "prior": VonMisesPrior(kappa0=1.0, strength=20.0),
 }
+
 
 class AdaptivePushing:
     """The adaptive pushing controller (``reset()``, ``act(state, goal)``), learning ``(mu, kappa)`` online.
