@@ -102,6 +102,8 @@ def test_the_objects_context_study_pushes_unseen_objects_with_the_committed_fami
     study = BUILTIN_STUDIES["objects-context"]
     assert [m.name for m in study.members] == [DEFAULT, "family-known", "family-infer"]
     assert [m.controller_options["mppi"]["context"] for m in study.members[1:]] == ["known", "infer"]
+    # the per-object baseline is made from navigation data, as the family's data is, not the learned models
+    assert [m.model for m in study.members] == ["navigation", FAMILY_MODEL, FAMILY_MODEL]
     model = load_model(root / FAMILY_MODEL)
     assert is_contextual(model) and model.config.in_dim == 12 + len(CONTEXT_FEATURES)
     family = {d["object"]["name"] for d in model.metadata["datasets"]}
@@ -111,6 +113,19 @@ def test_the_objects_context_study_pushes_unseen_objects_with_the_committed_fami
     tracked = subprocess.run(["git", "ls-files", "results"], cwd=root, capture_output=True, text=True)
     if tracked.returncode == 0 and tracked.stdout:
         assert f"{FAMILY_MODEL}/config.json" in tracked.stdout.splitlines()
+
+
+def test_the_objects_models_study_compares_learned_navigation_and_box_models():
+    from mobipush.core.assets import asset_path
+    from mobipush.models.workflow import model_folder
+
+    study = BUILTIN_STUDIES["objects-models"]
+    assert [m.name for m in study.members] == [DEFAULT, "navigation-model", "box-model"]
+    folders = {(m.name, obj): model_folder(m.model, obj).name for m in study.members for obj in study.base.objects}
+    assert folders == {(DEFAULT, "cylinder"): "cylinder-learned", (DEFAULT, "extra-box"): "extra-box-learned",
+                       ("navigation-model", "cylinder"): "cylinder-sim", ("navigation-model", "extra-box"): "extra-box-sim",
+                       ("box-model", "cylinder"): "box-sim", ("box-model", "extra-box"): "box-sim"}
+    assert model_folder("default", "cylinder") == asset_path("models/cylinder-learned")
 
 
 def test_short_object_names_label_the_study_figure():

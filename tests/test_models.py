@@ -256,19 +256,26 @@ def test_the_zoo_keeps_the_member_count_asked_for():
 
 
 def test_model_specs_resolve_to_folders_by_object():
-    """``default`` is the object's own shipped model when there is one, else the box model; shipped models go by
-    name; anything else must be a folder, and an unknown name lists the shipped ones."""
+    """``default`` is the object's learned model, else its navigation-only model, else the box model;
+    ``navigation`` skips the learned one; shipped models go by name; anything else must be a folder, and an
+    unknown name lists the shipped ones and the recipes."""
     from mobipush.core.assets import DEFAULT_MODEL, asset_path, shipped_models
     from mobipush.errors import InputError
     from mobipush.models.workflow import model_folder
 
     box = asset_path(DEFAULT_MODEL)
-    assert "box-sim" in shipped_models()
+    shipped = shipped_models()
+    assert {"box-sim", "cylinder-sim", "cylinder-learned", "extra-box-sim", "extra-box-learned"} <= set(shipped)
+    assert "box-learned" not in shipped  # the box keeps its navigation model: the free-space results are its
     assert model_folder("default") == box and model_folder("default", "box") == box and model_folder("box-sim") == box
+    assert model_folder("navigation", "box") == box
     for obj in ("cylinder", "extra-box"):
-        own = f"{obj}-sim"
-        assert model_folder("default", obj) == (asset_path(f"models/{own}") if own in shipped_models() else box)
-    assert model_folder("default", "box:length=0.5,width=0.3,height=0.3,mass=3,friction=0.3") == box  # no preset
-    with pytest.raises(InputError, match="box-sim"):
+        assert model_folder("default", obj) == asset_path(f"models/{obj}-learned")
+        assert model_folder("navigation", obj) == asset_path(f"models/{obj}-sim")
+        assert model_folder(f"{obj}-sim", "box") == asset_path(f"models/{obj}-sim")  # a name ignores the object
+    custom = "box:length=0.5,width=0.3,height=0.3,mass=3,friction=0.3"
+    assert model_folder("default", custom) == box and model_folder("navigation", custom) == box  # no preset
+    with pytest.raises(InputError, match="box-sim.*cylinder-learned") as error:
         model_folder("wooden-crate")
+    assert "navigation" in str(error.value)
     assert model_folder("results/ablations/models/five-member").name == "five-member"

@@ -61,8 +61,9 @@ class ControllerRequest:
         obj: the object spec being pushed.
         seed: seed of the controller's own randomness (MPPI sampling); ``reset(seed)`` reseeds it.
         device: torch device.
-        model: dynamics model (mppi): a checkpoint folder, a shipped model's name, or ``default``, the
-            object's own shipped model, else the box model.
+        model: dynamics model (mppi): a checkpoint folder, a shipped model's name, or a recipe
+            (:func:`~mobipush.models.workflow.model_folder`: ``default``, the object's learned model, else its
+            navigation-data model, else the box model; ``navigation``, the latter two).
         samples: MPPI samples K (None: the tuned default).
         policy: SAC policy folder or ``default`` (the shipped one).
         scene: a shipped scene or scene file: the controller then plans around its obstacles (mppi: the
@@ -247,7 +248,7 @@ def _mppi_settings(request: ControllerRequest) -> dict:
 
 def _model_digest(model: str, obj: str | None = None) -> str | None:
     """SHA-256 of a dynamics checkpoint's files (a spec as :func:`~mobipush.models.workflow.model_folder` reads
-    it: ``default`` is the object's own shipped model or the box model); None for no such folder."""
+    it, recipes per object); None for no such folder."""
     try:
         folder = model_folder(model, obj)
     except InputError:

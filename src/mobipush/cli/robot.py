@@ -10,7 +10,15 @@ from typing import Annotated
 import typer
 
 from mobipush.cli.app import command
-from mobipush.cli.common import OBJECT_HELP, check_episode_options, on_interrupt, parse_xy, pushing_registry, report
+from mobipush.cli.common import (
+    MODEL_HELP,
+    OBJECT_HELP,
+    check_episode_options,
+    on_interrupt,
+    parse_xy,
+    pushing_registry,
+    report,
+)
 from mobipush.cli.run import GOAL_HELP
 from mobipush.errors import BadInput
 
@@ -25,9 +33,7 @@ def ros_sim(
                                                                         "scene or a scene file.")] = None,
     obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help=OBJECT_HELP)] = "box",
     samples: Annotated[int, typer.Option(help="MPPI samples K.")] = 256,
-    model: Annotated[str, typer.Option(metavar="DIR|NAME|default", help=(
-        "Dynamics model: a checkpoint folder, a shipped model (box-sim, ...) or default: the object's own "
-        "shipped model, else the box model."))] = "default",
+    model: Annotated[str, typer.Option(metavar="DIR|NAME|default|navigation", help=MODEL_HELP)] = "default",
     profile: Annotated[str, typer.Option(metavar="sim|real", help="Parameter profile: sim (0.5 m/s) or real "
                                                                   "(0.3 m/s).")] = "sim",
     out: Annotated[Path, typer.Option(metavar="DIR", help="The data saver's dataset folder (appended to).")] = Path(

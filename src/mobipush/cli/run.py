@@ -10,6 +10,7 @@ import typer
 
 from mobipush.cli.app import command
 from mobipush.cli.common import (
+    MODEL_HELP,
     OBJECT_HELP,
     check_device,
     check_episode_options,
@@ -88,9 +89,7 @@ def push(
                                                                  "registered one.")] = "mppi",
     seed: Annotated[int, typer.Option(help="Seed of the Table 4.2 initial condition and the world.")] = 0,
     obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help=OBJECT_HELP)] = "box",
-    model: Annotated[str, typer.Option(metavar="DIR|NAME|default", help=(
-        "Dynamics model: a checkpoint folder, a shipped model (box-sim, ...) or default: the object's own "
-        "shipped model, else the box model."))] = "default",
+    model: Annotated[str, typer.Option(metavar="DIR|NAME|default|navigation", help=MODEL_HELP)] = "default",
     samples: Annotated[int | None, typer.Option(help="MPPI samples K (default: the controller's 256).")] = None,
     policy: Annotated[str, typer.Option(metavar="DIR|default", help="SAC policy folder.")] = "default",
     device: Annotated[str, typer.Option(metavar="cpu|cuda", help="The controller's torch device.")] = "cpu",

@@ -11,12 +11,26 @@ DEFAULT_DATASET = "datasets/box-sim"
 DEFAULT_MODEL = "models/box-sim"
 DEFAULT_POLICY = "policies/sac-box-sim"
 MODEL_ASSETS = "models"
-"""Shipped dynamics models live in ``models/<name>``; ``<preset>-sim`` is the model of an object preset."""
+"""Shipped dynamics models live in ``models/<name>``: ``<preset>-sim`` is an object preset's model trained on
+navigation data alone (Table B.1's recipe), ``<preset>-learned`` one grown by ``mobipush learn`` (navigation
+data, then rounds of the MPPI's own pushes)."""
 
 
-def object_model_name(preset: str) -> str:
-    """The shipped model name of an object preset: ``cylinder`` -> ``cylinder-sim``."""
-    return f"{preset}-sim"
+MODEL_RECIPES = ("default", "navigation")
+"""Model specs that name a recipe rather than a model: resolved per object (:func:`object_model_names`)."""
+
+
+def object_model_names(preset: str, recipe: str = "default") -> tuple[str, ...]:
+    """The shipped model names an object preset may have, in the order they are preferred.
+
+    Args:
+        preset: an object preset (``cylinder``).
+        recipe: ``default`` (``cylinder-learned``, then ``cylinder-sim``) or ``navigation`` (``cylinder-sim``
+            only: the model made from navigation data alone).
+    """
+    if recipe == "navigation":
+        return (f"{preset}-sim",)
+    return (f"{preset}-learned", f"{preset}-sim")
 
 
 def shipped_models() -> list[str]:

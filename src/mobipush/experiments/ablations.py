@@ -96,8 +96,8 @@ CONTEXT_ABLATIONS: tuple[Ablation, ...] = (
              "push (from the thesis box's 4 kg and 0.3)",
              {"model": FAMILY_MODEL, "controller_options": {"mppi": {"context": "infer"}}}),
 )
-"""The variants of the built-in ``objects-context`` study (the default: each object's own shipped model, else
-the box's)."""
+"""The variants of the built-in ``objects-context`` study (the default: each object's own model from navigation
+data, else the box's)."""
 
 
 @dataclass(frozen=True)
@@ -144,19 +144,24 @@ BUILTIN_STUDIES: dict[str, AblationStudy] = {
                                                                         controllers=("mppi",)), SAMPLE_ABLATIONS),
     "objects-models": AblationStudy(
         "objects-models", SuiteConfig(name="objects-models", objects=("cylinder", "extra-box"), controllers=("mppi",)),
-        (Ablation("box-model", "the box model for every object (the thesis's extra box; our objects suite before)",
-                  {"model": "box-sim"}),),
-        default_question="each object's own model (cylinder-sim, extra-box-sim)"),
+        (Ablation("navigation-model", "each object's model from navigation data alone (Table B.1's recipe: "
+                  "cylinder-sim, extra-box-sim)", {"model": "navigation"}),
+         Ablation("box-model", "the box model for every object (the thesis's extra box; our objects suite before)",
+                  {"model": "box-sim"})),
+        default_question="each object's shipped default model, grown by learning in the loop (cylinder-learned, "
+                         "extra-box-learned)"),
     "objects-context": AblationStudy(
         "objects-context", SuiteConfig(name="objects-context", objects=("cylinder", "extra-box", HEAVY_BOX,
-                                                                        *UNSEEN_OBJECTS), controllers=("mppi",)),
-        CONTEXT_ABLATIONS, default_question="the object's own shipped model, else the box model"),
+                                                                        *UNSEEN_OBJECTS), controllers=("mppi",),
+                                         model="navigation"),
+        CONTEXT_ABLATIONS, default_question="the object's own model from navigation data, else the box model"),
 }
 """``ablations``: the free suite's six goals and 30 seeds, the MPPI with each of :data:`ABLATIONS`;
 ``ablations-samples``: the same with each of :data:`SAMPLE_ABLATIONS`;
-``objects-models``: the cylinder and the extra box (Appendix B) pushed with their own models and with the box
-model, on the same seeds; ``objects-context``: the Appendix B objects, the heavy box and two unseen objects pushed
-with per-object models and with one contextual model of many objects (told the object, or inferring it)."""
+``objects-models``: the cylinder and the extra box (Appendix B) pushed with their learned models, their
+navigation-only models and the box model, on the same seeds; ``objects-context``: the Appendix B objects, the
+heavy box and two unseen objects pushed with per-object models made from navigation data (as the family's
+data is) and with one contextual model of many objects (told the object, or inferring it)."""
 
 
 def run_study(study: AblationStudy, out: str | Path, workers: int = 1, progress=None, **options) -> list[dict]:

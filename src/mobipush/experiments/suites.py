@@ -58,8 +58,9 @@ class SuiteConfig:
         limits: limit profile of the robot and the controllers: ``sim`` or ``real``.
         pose_noise: add motion-capture noise (:data:`MOCAP_NOISE`) to the poses the controllers see; the
             records keep the true poses.
-        model: the MPPI's dynamics model: a checkpoint folder, a shipped model's name, or ``default``: each
-            object's own shipped model, else the box model (:func:`mobipush.models.workflow.model_folder`).
+        model: the MPPI's dynamics model: a checkpoint folder, a shipped model's name, or a recipe resolved per
+            object (:func:`mobipush.models.workflow.model_folder`): ``default``, each object's learned model,
+            else its navigation-data model, else the box model; ``navigation``, the latter two.
         samples: the MPPI's K (None: the tuned default).
         scene: a shipped scene or a scene TOML file (:mod:`mobipush.scenes`): its obstacles, its timeout, and
             its goals and limits unless the suite gives its own. None: free space.
@@ -184,9 +185,8 @@ BUILTIN_SUITES: dict[str, SuiteConfig] = {
     "objects": SuiteConfig(name="objects", objects=("cylinder", "extra-box")),
     "real-profile": SuiteConfig(name="real-profile", limits="real", pose_noise=True),
 }
-"""``free``: Table 5.2; ``objects``: Tables B.2-B.3 (other objects, the MPPI with each object's own shipped
-model); ``real-profile``: the
-real robot's limits of section 5.2.2 with motion-capture noise."""
+"""``free``: Table 5.2; ``objects``: Tables B.2-B.3 (other objects, the MPPI with each object's default model,
+the learned one); ``real-profile``: the real robot's limits of section 5.2.2 with motion-capture noise."""
 
 
 def load_suite(name_or_path: str | Path) -> SuiteConfig:

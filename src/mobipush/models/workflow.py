@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from mobipush.core.assets import DEFAULT_MODEL, MODEL_ASSETS, asset_path, object_model_name, shipped_models
+from mobipush.core.assets import DEFAULT_MODEL, MODEL_ASSETS, MODEL_RECIPES, asset_path, object_model_names, shipped_models
 from mobipush.core.io import folder_digest
 from mobipush.data import Dataset, manifest_hash
 from mobipush.data.dataset import atomic_write_bytes
@@ -132,19 +132,21 @@ def model_folder(spec: str | Path, obj: str | None = None) -> Path:
     """The checkpoint folder of a model spec.
 
     Args:
-        spec: a checkpoint folder; the name of a shipped model (``box-sim``, ``cylinder-sim``, ...); or
-            ``default``: the shipped model of ``obj``'s preset (``cylinder`` -> ``cylinder-sim``) when there
-            is one, else the box model.
-        obj: the object spec being pushed (only ``default`` reads it).
+        spec: a checkpoint folder; the name of a shipped model (``box-sim``, ``cylinder-learned``, ...);
+            ``default``: the best shipped model of ``obj``'s preset (``cylinder`` -> ``cylinder-learned``,
+            else ``cylinder-sim``), else the box model; or ``navigation``: the preset's model trained on
+            navigation data alone (``cylinder-sim``), else the box model.
+        obj: the object spec being pushed (only ``default`` and ``navigation`` read it).
 
     Raises:
         InputError: ``spec`` is neither an existing folder nor a shipped model's name (it names them).
     """
     text = str(spec)
-    if text == "default":
+    if text in MODEL_RECIPES:
         preset = str(obj) if obj is not None and ":" not in str(obj) else None  # parametrised specs have none
-        own = object_model_name(preset) if preset else None
-        return asset_path(f"{MODEL_ASSETS}/{own}" if own in shipped_models() else DEFAULT_MODEL)
+        shipped = shipped_models()
+        own = [name for name in object_model_names(preset, text) if name in shipped] if preset else []
+        return asset_path(f"{MODEL_ASSETS}/{own[0]}" if own else DEFAULT_MODEL)
     path = Path(text)
     if path.is_dir():
         return path
@@ -152,7 +154,7 @@ def model_folder(spec: str | Path, obj: str | None = None) -> Path:
         return asset_path(f"{MODEL_ASSETS}/{text}")
     if "/" not in text and "\\" not in text:
         raise InputError(f"model {text!r} is neither a checkpoint folder nor a shipped model "
-                         f"({', '.join(['default', *shipped_models()])})")
+                         f"({', '.join([*MODEL_RECIPES, *shipped_models()])})")
     return path  # a missing folder: load() names what is missing
 
 
