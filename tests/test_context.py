@@ -1,5 +1,6 @@
 """One model for many objects: the context inputs, conditioning, and inferring mass and friction online."""
 
+import json
 import math
 
 import numpy as np
@@ -135,6 +136,10 @@ def test_the_registry_conditions_or_adapts_a_contextual_model(trained, tmp_path)
     assert len(result.commands) > 10 and adapting.history[0][1][3:].tolist() == [4.0, 0.3]
     assert len(adapting.estimator) > 0
     assert np.allclose(adapting.estimator.candidates[:, :3], object_context("box:mass=6")[:3])  # the shape is known
+    report = adapting.episode_report()  # what the push inferred, for the episode's record
+    assert report["prior"]["mass"] == 4.0 and report["prior"]["friction"] == 0.3
+    assert [report["context"][k] for k in ("mass", "friction")] == adapting.history[-1][1][3:].tolist()
+    assert len(report["updates"]) == len(adapting.history) - 1
     guessed = registry.build("mppi", ControllerRequest(obj="box:mass=6", model=str(folder), samples=16, options={
         "context": "infer", "prior_mass": 7.0, "prior_friction": 0.5}))
     assert guessed.prior[3:].tolist() == [7.0, 0.5]
@@ -144,6 +149,25 @@ def test_the_registry_conditions_or_adapts_a_contextual_model(trained, tmp_path)
         registry.build("mppi", ControllerRequest(options={"context": "infer"}))
     with pytest.raises(ControllerError, match="context='guess'"):
         registry.build("mppi", ControllerRequest(model=str(folder), options={"context": "guess"}))
+
+
+def test_a_suite_record_keeps_the_context_the_push_inferred(trained, tmp_path):
+    """An inferring MPPI's episode record carries its final estimate; a plain MPPI's record has no report."""
+    from mobipush.experiments.runner import ControllerCache, EpisodeSpec, run_one
+    from mobipush.experiments.suites import SuiteConfig
+    from mobipush.models.checkpoint import save
+
+    folder = save(trained, tmp_path / "contextual")
+    suite = SuiteConfig(name="tiny", objects=("box:mass=6",), controllers=("mppi",), goals=((1.5, 0.0),), seeds=1,
+                        samples=16, model=str(folder), controller_options={"mppi": {"context": "infer"}})
+    cache = ControllerCache(suite)
+    record = run_one(suite, EpisodeSpec("box:mass=6", (1.5, 0.0), "mppi", suite.first_seed), False, cache)
+    report = record["controller_report"]
+    assert report["prior"]["mass"] == 4.0 and set(report["context"]) == set(CONTEXT_FEATURES)
+    assert report["context"]["mass"] in candidate_contexts("box:mass=6")[:, 3]
+    assert json.loads(json.dumps(record))["controller_report"] == report  # JSON as written
+    plain = SuiteConfig(name="tiny", objects=("box",), controllers=("mppi",), goals=((1.5, 0.0),), seeds=1, samples=16)
+    assert "controller_report" not in run_one(plain, EpisodeSpec("box", (1.5, 0.0), "mppi", plain.first_seed), False)
 
 
 def test_a_tiny_family_trains_one_contextual_model(tmp_path):

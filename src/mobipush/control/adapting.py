@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from mobipush.control.pushing import PushingMPPI
-from mobipush.models.context import ContextEstimator, condition
+from mobipush.models.context import CONTEXT_FEATURES, ContextEstimator, condition
 
 
 class ContextAdaptingMPPI:
@@ -55,6 +55,15 @@ class ContextAdaptingMPPI:
         self._since = 0
         self.history = []
         self._use(self.prior, 0.0)
+
+    def episode_report(self) -> dict:
+        """What this push inferred: the final ``context`` by feature name (:data:`CONTEXT_FEATURES`), the
+        ``prior`` it started from, and each change as ``[time s, mass kg, friction]``."""
+        names = list(CONTEXT_FEATURES)
+        mass, friction = names.index("mass"), names.index("friction")
+        return {"context": dict(zip(names, map(float, self.context))),
+                "prior": dict(zip(names, map(float, self.prior))),
+                "updates": [[round(t, 3), float(c[mass]), float(c[friction])] for t, c in self.history[1:]]}
 
     def _use(self, context: np.ndarray, time: float) -> None:
         self.context = np.asarray(context, dtype=float).copy()

@@ -126,15 +126,21 @@ def run_one(suite: SuiteConfig, spec: EpisodeSpec, keep_trajectory: bool, cache:
     cache = cache or ControllerCache(suite)
     result = run_episode(cache.controller(spec), spec.goal, spec.seed, suite.scenario(spec.obj), suite.protocol(),
                          name=spec.controller)
-    return _record(suite, spec, result, keep_trajectory, cache)
+    return _record(suite, spec, result, keep_trajectory, cache, cache.controller(spec))
 
 
-def _record(suite: SuiteConfig, spec: EpisodeSpec, result, keep_trajectory: bool, cache: ControllerCache) -> dict:
+def _record(suite: SuiteConfig, spec: EpisodeSpec, result, keep_trajectory: bool, cache: ControllerCache,
+            controller: Controller | None = None) -> dict:
+    """An episode's record; a controller with an ``episode_report()`` (what it learned during the push, e.g. the
+    context an adapting MPPI inferred) adds it as ``controller_report``."""
     faults = suite.fault_config()
     record = {"suite": suite.name, "scene": suite.scene, "object": spec.obj,
               "faults": faults.to_dict() if faults is not None else {}, **result.metrics(),
               "settings": cache.settings(spec.controller, spec.obj), "protocol": suite.protocol().to_dict(),
               "provenance": cache.provenance()}
+    report = getattr(controller, "episode_report", None)
+    if callable(report):
+        record["controller_report"] = report()
     if keep_trajectory:
         record["trajectory"] = {"robot": np.round(result.robot, 5).tolist(),
                                 "object": np.round(result.object, 5).tolist()}
@@ -181,8 +187,8 @@ def run_chunk(suite: SuiteConfig, chunk: list[EpisodeSpec], precision: str = "ep
             for c, spec in zip(controllers, chunk)]
     results = run_batch(jobs, precision)
     records = []
-    for spec, result in zip(chunk, results, strict=True):
-        record = _record(suite, spec, result, spec.seed == suite.first_seed, cache)
+    for spec, result, controller in zip(chunk, results, controllers, strict=True):
+        record = _record(suite, spec, result, spec.seed == suite.first_seed, cache, controller)
         if precision != "episode":
             record["runner"] = {"batch_precision": precision}
         records.append(record)
