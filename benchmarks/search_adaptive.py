@@ -26,8 +26,6 @@ import json
 import math
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -117,7 +115,10 @@ def main(argv: list[str] | None = None) -> dict:
 
     import optuna
 
-    run_case = _tune_pushing().run_case
+    from mobipush.core.parallel import interrupt_on_sigterm
+
+    interrupt_on_sigterm()
+    run_cases = _tune_pushing().run_cases
     goals = list(THESIS_KRIVIC) if args.goals == "all" else [tuple(map(float, g.split(","))) for g in
                                                             args.goals.split(";")]
     first, last = map(int, args.seeds.split("-"))
@@ -134,9 +135,7 @@ def main(argv: list[str] | None = None) -> dict:
         overrides = {section: {} for section in ("weights", "pushing", "mppi", "corridor", "planner", "follower")}
         overrides["adaptive"] = adaptive_options(settings)
         started = time.monotonic()
-        with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
-            records = list(pool.map(run_case, [overrides] * len(cases), *zip(*cases), [None] * len(cases),
-                                    ["adaptive"] * len(cases)))
+        records = run_cases(overrides, cases, args.workers, controller="adaptive")
         figures = goal_figures(records)
         trial.set_user_attr("figures", {str(list(g)): f for g, f in figures.items()})
         trial.set_user_attr("seconds", round(time.monotonic() - started, 1))
@@ -163,4 +162,7 @@ def main(argv: list[str] | None = None) -> dict:
 if __name__ == "__main__":
     import sys
 
-    main(sys.argv[1:])
+    try:
+        main(sys.argv[1:])
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the workers are stopped; finished trials stay in study.db
+        raise SystemExit("search_adaptive: interrupted; the finished trials are kept, rerun to continue") from None

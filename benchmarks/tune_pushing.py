@@ -28,10 +28,10 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 
 import numpy as np
+
+from mobipush.core.parallel import interrupt_on_sigterm, parallel_map
 
 THESIS_GOALS = [(3.0, 0.0), (2.0, 1.0), (4.0, 2.0), (5.5, 2.0), (3.0, -1.0), (3.0, -1.5)]
 SECTIONS = ("weights", "pushing", "mppi", "corridor", "planner", "adaptive", "follower")
@@ -105,6 +105,21 @@ def run_case(overrides: dict[str, dict], goal: tuple[float, float], seed: int, s
             "time": result.time, "creep": creep, "stop_reason": result.stop_reason}
 
 
+def _run_case_item(item: tuple) -> dict:
+    """:func:`run_case` on one numbered case ``(index, overrides, goal, seed, scene, controller, obj)``."""
+    return run_case(*item[1:])
+
+
+def run_cases(overrides: dict[str, dict], cases: list[tuple[tuple[float, float], int]], workers: int,
+              scene: str | None = None, controller: str = "mppi", obj: str = "box") -> list[dict]:
+    """:func:`run_case` on every ``(goal, seed)`` of ``cases`` in ``workers`` spawned processes, the records in
+    case order. Ctrl-C (or SIGTERM after :func:`interrupt_on_sigterm`) stops the workers at once."""
+    records: dict[int, dict] = {}
+    items = [(i, overrides, goal, seed, scene, controller, obj) for i, (goal, seed) in enumerate(cases)]
+    parallel_map(_run_case_item, items, workers, on_result=lambda item, record: records.__setitem__(item[0], record))
+    return [records[i] for i in range(len(cases))]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--set", action="append", default=[], metavar="SECTION.NAME=VALUE")
@@ -116,6 +131,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--log", default="tune_pushing.jsonl")
     args = parser.parse_args()
+    interrupt_on_sigterm()
     overrides = parse_overrides(args.set)
     default_goals = THESIS_GOALS
     if args.scene is not None:
@@ -126,9 +142,7 @@ def main() -> None:
     first, last = map(int, args.seeds.split("-"))
     cases = [(g, s) for g in goals for s in range(first, last)]
     start = time.perf_counter()
-    with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
-        records = list(pool.map(run_case, [overrides] * len(cases), *zip(*cases), [args.scene] * len(cases),
-                                [args.controller] * len(cases), [args.obj] * len(cases)))
+    records = run_cases(overrides, cases, args.workers, args.scene, args.controller, args.obj)
     summary = {"controller": args.controller, "obj": args.obj, "set": args.set, "scene": args.scene, "seeds": args.seeds,
                "wall_s": round(time.perf_counter() - start)}
     for r in records:
@@ -146,4 +160,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the workers are already stopped; nothing is logged
+        raise SystemExit("tune_pushing: interrupted; no summary was logged") from None
