@@ -31,6 +31,17 @@ def test_demo_pushes_to_the_six_goals(tmp_path):
     assert film.shape[1:3] == (192, 512) and film.shape[0] >= sum(e["steps"] + 1 for e in episodes)
 
 
+def test_push_names_the_objects_own_model():
+    """``push --obj cylinder`` plans with the cylinder's learned model; ``--model navigation`` with the one
+    made from navigation data alone; the baselines name none."""
+    for extra, expected in (((), "cylinder-learned"), (("--model", "navigation"), "cylinder-sim")):
+        proc = run_cli("push", "--obj", "cylinder", "--goal", "1,0", "--seed", "2", "--samples", "32", "--json", *extra)
+        assert proc.returncode == 0, proc.stderr
+        assert json.loads(proc.stdout.strip().splitlines()[-1])["model"] == expected
+    proc = run_cli("push", "--controller", "adaptive", "--goal", "1,0", "--json")
+    assert proc.returncode == 0 and "model" not in json.loads(proc.stdout.strip().splitlines()[-1])
+
+
 def test_push_cli_json_and_plot(tmp_path):
     proc = run_cli("push", "--controller", "mppi", "--goal", "3,0", "--seed", "2", "--samples", "128", "--json",
                    "--plot", str(tmp_path / "push.png"))
@@ -39,6 +50,7 @@ def test_push_cli_json_and_plot(tmp_path):
     for key in ("success", "accuracy", "time", "path_length_object", "path_length_robot", "seed", "stop_reason"):
         assert key in result
     assert result["seed"] == 2 and (tmp_path / "push.png").stat().st_size > 10000
+    assert result["model"] == "box-sim"  # the checkpoint the default recipe resolved to, for the box
     bad = run_cli("push", "--goal", "3")
     assert bad.returncode == 2 and "X,Y" in bad.stderr
     bad = run_cli("push", "--goal", "3,0", "--controller", "magic")

@@ -177,6 +177,10 @@ def push(
 
         save_video([Clip(result, plans.plans, corridor.guide if corridor is not None else None)], scenario, video)
     metrics = result.metrics()
+    if "model" in registry.settings(controller, request):  # which checkpoint a recipe (default) resolved to
+        from mobipush.models.workflow import model_folder
+
+        metrics["model"] = model_folder(model, obj).name
     if faults.active:
         metrics["faults"] = faults.to_dict() if as_json else faults.label()
     report(metrics, as_json)
