@@ -255,6 +255,24 @@ def test_the_zoo_keeps_the_member_count_asked_for():
     assert zoo.build("pnn", ensemble=asked).members == 1 and zoo.build("det-mlp", ensemble=asked).members == 1
 
 
+def test_the_shipped_learned_models_are_the_committed_learning_runs_last_rounds():
+    """``models/<preset>-learned`` are byte for byte the last-round models of ``results/learning/<preset>``, whose
+    round records say how they were made (data, timings, commit)."""
+    from pathlib import Path
+
+    from mobipush.core.io import folder_digest
+    from mobipush.models.workflow import load_model
+
+    root = Path(__file__).resolve().parents[1] / "results" / "learning"
+    for preset in ("cylinder", "extra-box"):
+        shipped = asset_path(f"models/{preset}-learned")
+        digest = folder_digest(shipped)
+        assert digest == folder_digest(root / preset / "model"), preset
+        curve = json.loads((root / preset / "curve.json").read_text())
+        assert [r["round"] for r in curve] == [0, 1, 2, 3] and curve[-1]["model_sha256"] == digest
+        assert load_model(shipped).metadata["object"]["name"] == preset
+
+
 def test_model_specs_resolve_to_folders_by_object():
     """``default`` is the object's learned model, else its navigation-only model, else the box model;
     ``navigation`` skips the learned one; shipped models go by name; anything else must be a folder, and an
