@@ -129,6 +129,14 @@ def test_train_sac_saves_a_checkpoint_that_resumes(tmp_path):
     assert state["timesteps"] > 0 and (out / "checkpoint" / "model.zip").is_file() and no_temporary_files(out)
 
 
+def assert_gone_soon(pids: list[int]) -> None:
+    """Every process of ``pids`` exits within :data:`STOP_WITHIN` seconds."""
+    deadline = time.monotonic() + STOP_WITHIN
+    while any(Path(f"/proc/{pid}").exists() for pid in pids) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(Path(f"/proc/{pid}").exists() for pid in pids), "workers outlived the parent"
+
+
 def _children(pid: int) -> list[int]:
     """The processes whose parent is ``pid`` (from /proc)."""
     children = []
@@ -154,10 +162,7 @@ def test_sigterm_to_the_parent_alone_stops_its_workers_and_keeps_records(tmp_pat
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
-    deadline = time.monotonic() + STOP_WITHIN
-    while any(Path(f"/proc/{pid}").exists() for pid in workers) and time.monotonic() < deadline:
-        time.sleep(0.1)
-    assert not any(Path(f"/proc/{pid}").exists() for pid in workers), "workers outlived the parent"
+    assert_gone_soon(workers)
     assert no_temporary_files(out) and list((out / "episodes").glob("*.json"))
 
 
@@ -174,7 +179,4 @@ def test_sigterm_to_a_tuning_script_stops_its_workers():
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 1 and "interrupted" in err and "Traceback" not in err, err
-    deadline = time.monotonic() + STOP_WITHIN
-    while any(Path(f"/proc/{pid}").exists() for pid in workers) and time.monotonic() < deadline:
-        time.sleep(0.1)
-    assert not any(Path(f"/proc/{pid}").exists() for pid in workers), "workers outlived the parent"
+    assert_gone_soon(workers)
