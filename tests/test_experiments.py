@@ -2,6 +2,7 @@
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -182,6 +183,28 @@ def test_markdown_has_every_controller_and_the_stats():
     md = markdown_report("t", records)
     assert md.index("| mppi |") < md.index("| adaptive |")
     assert "## Relative differences" in md and "| box | adaptive | +" in md and "Wilcoxon" in md
+
+
+def test_a_suite_runs_sac_with_the_policy_it_names(tmp_path):
+    """``policy`` picks the SAC policy a suite evaluates (a candidate from ``train-sac``); its hash goes into
+    the records; a folder without a policy is refused by name."""
+    import shutil
+
+    from mobipush.core.assets import DEFAULT_POLICY, asset_path
+    from mobipush.experiments.runner import EpisodeSpec, run_one
+
+    candidate = tmp_path / "candidate"
+    shutil.copytree(asset_path(DEFAULT_POLICY), candidate)
+    shipped = SuiteConfig(name="p", controllers=("sac",), goals=((1.5, 0.0),), seeds=1)
+    named = replace(shipped, policy=str(candidate))
+    spec = EpisodeSpec("box", (1.5, 0.0), "sac", shipped.first_seed)
+    a, b = run_one(shipped, spec, False), run_one(named, spec, False)
+    assert a["settings"]["sac"]["policy"] == "default" and b["settings"]["sac"]["policy"] == str(candidate)
+    assert a["settings"]["sac"]["sha256"] == b["settings"]["sac"]["sha256"]  # the same file, the same hash
+    assert a["accuracy"] == b["accuracy"]
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(InputError, match="empty"):
+        SuiteConfig(name="p", controllers=("sac",), policy=str(tmp_path / "empty"))
 
 
 def test_suite_files_and_bad_values(tmp_path):

@@ -96,7 +96,7 @@ class ControllerCache:
         suite = self.suite
         options = dict((suite.controller_options or {}).get(controller, {}))
         return ControllerRequest(limits=suite.limits, obj=obj, seed=seed, model=suite.model, samples=suite.samples,
-                                 scene=suite.scene, device=self.device, options=options)
+                                 policy=suite.policy, scene=suite.scene, device=self.device, options=options)
 
     def controller(self, spec: EpisodeSpec) -> Controller:
         key = (spec.controller, spec.obj)

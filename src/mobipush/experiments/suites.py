@@ -10,6 +10,8 @@ own as a TOML file with the same fields, e.g. ``configs/suites/example.toml``::
     controllers = ["mppi", "adaptive"]
     limits = "sim"
     pose_noise = false
+    model = "default"   # the MPPI's: a recipe, a shipped model or a checkpoint folder
+    policy = "default"  # the SAC's: the shipped one or a train-sac folder
 
     [faults]            # optional: design.md section 8's keys (mobipush.faults)
     latency = 0.1
@@ -26,6 +28,7 @@ import tomllib
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
+from mobipush.control.sac import POLICY_FILE
 from mobipush.core.episode import OWN_STOP, THESIS_GOALS, EpisodeProtocol, check_goal_reach
 from mobipush.errors import InputError
 from mobipush.faults import FaultConfig
@@ -62,6 +65,7 @@ class SuiteConfig:
             object (:func:`mobipush.models.workflow.model_folder`): ``default``, each object's learned model,
             else its navigation-data model, else the box model; ``navigation``, the latter two.
         samples: the MPPI's K (None: the tuned default).
+        policy: the SAC policy: a ``mobipush train-sac`` folder, or ``default`` (the shipped one).
         scene: a shipped scene or a scene TOML file (:mod:`mobipush.scenes`): its obstacles, its timeout, and
             its goals and limits unless the suite gives its own. None: free space.
         faults: design.md section 8's faults as a mapping (a TOML ``[faults]`` table), e.g.
@@ -84,6 +88,7 @@ class SuiteConfig:
     pose_noise: bool = False
     model: str = "default"
     samples: int | None = None
+    policy: str = "default"
     scene: str | None = None
     faults: dict | None = None
     controller_options: dict | None = None
@@ -118,6 +123,9 @@ class SuiteConfig:
         if not self.controllers or unknown:
             raise InputError(f"suite controllers {list(self.controllers)}: unknown {unknown}; "
                              f"available: {', '.join(available)}")
+        if self.policy != "default" and not (Path(str(self.policy)) / POLICY_FILE).is_file():
+            raise InputError(f"suite policy={self.policy!r} must be 'default' or a SAC policy folder (with "
+                             f"{POLICY_FILE}); none there")
         if self.samples is not None and not (isinstance(self.samples, int) and self.samples > 0):
             raise InputError(f"suite samples={self.samples!r} must be a positive integer")
         if self.limits not in ("sim", "real"):
