@@ -125,8 +125,9 @@ def main(argv: list[str] | None = None) -> dict:
     cases = [(g, s) for g in goals for s in range(first, last)]
     args.out.mkdir(parents=True, exist_ok=True)
     study = optuna.create_study(study_name="adaptive", storage=f"sqlite:///{args.out / 'study.db'}",
-                                direction="minimize", load_if_exists=True,
-                                sampler=optuna.samplers.TPESampler(seed=args.seed))
+                                direction="minimize", load_if_exists=True)
+    # a resumed search must not replay the sampler's first draws: seed it past the trials already run
+    study.sampler = optuna.samplers.TPESampler(seed=args.seed + len(study.trials))
     if not study.trials:
         study.enqueue_trial(DEFAULTS)
 

@@ -65,8 +65,10 @@ def main(argv: list[str] | None = None) -> dict:
     use_threads(1)
     args.out.mkdir(parents=True, exist_ok=True)
     study = optuna.create_study(study_name="sac", storage=f"sqlite:///{args.out / 'study.db'}", direction="maximize",
-                                load_if_exists=True, sampler=optuna.samplers.TPESampler(seed=args.seed),
+                                load_if_exists=True,
                                 pruner=optuna.pruners.MedianPruner(n_startup_trials=2, n_warmup_steps=args.steps // 2))
+    # a resumed search must not replay the sampler's first draws: seed it past the trials already run
+    study.sampler = optuna.samplers.TPESampler(seed=args.seed + len(study.trials))
 
     def objective(trial) -> float:
         hyper = suggest(trial)

@@ -130,6 +130,8 @@ def test_the_optuna_search_runs_trials_and_resumes(tmp_path):
     assert trial["settings"]["hyperparameters"]["width"] == first["trials"][0]["hyperparameters"]["width"]
     again = tune.main([*args, "--trials", "3"])  # continues the study: one more trial, the first two kept
     assert len(again["trials"]) == 3 and again["trials"][:2] == first["trials"]
+    # the resumed sampler draws anew: a sampler restarted from the same seed would replay trial 0's settings
+    assert again["trials"][2]["hyperparameters"] != first["trials"][0]["hyperparameters"]
     assert json.loads((tmp_path / "search.json").read_text())["best"] is not None
 
 
