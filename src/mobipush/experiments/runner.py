@@ -124,9 +124,10 @@ class ControllerCache:
 def run_one(suite: SuiteConfig, spec: EpisodeSpec, keep_trajectory: bool, cache: ControllerCache | None = None) -> dict:
     """Run one episode in this process and return its record (metrics, and the trajectory if asked)."""
     cache = cache or ControllerCache(suite)
-    result = run_episode(cache.controller(spec), spec.goal, spec.seed, suite.scenario(spec.obj), suite.protocol(),
+    controller = cache.controller(spec)
+    result = run_episode(controller, spec.goal, spec.seed, suite.scenario(spec.obj), suite.protocol(),
                          name=spec.controller)
-    return _record(suite, spec, result, keep_trajectory, cache, cache.controller(spec))
+    return _record(suite, spec, result, keep_trajectory, cache, controller)
 
 
 def _record(suite: SuiteConfig, spec: EpisodeSpec, result, keep_trajectory: bool, cache: ControllerCache,

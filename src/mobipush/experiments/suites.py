@@ -33,7 +33,7 @@ from mobipush.core.episode import OWN_STOP, THESIS_GOALS, EpisodeProtocol, check
 from mobipush.errors import InputError
 from mobipush.faults import FaultConfig
 from mobipush.objects import parse_object_spec
-from mobipush.registry import default_registry
+from mobipush.registry import default_registry, policy_dir
 from mobipush.scenes import load_scene
 from mobipush.world import PoseNoise, Scenario
 
@@ -123,7 +123,7 @@ class SuiteConfig:
         if not self.controllers or unknown:
             raise InputError(f"suite controllers {list(self.controllers)}: unknown {unknown}; "
                              f"available: {', '.join(available)}")
-        if self.policy != "default" and not (Path(str(self.policy)) / POLICY_FILE).is_file():
+        if not (policy_dir(str(self.policy)) / POLICY_FILE).is_file():
             raise InputError(f"suite policy={self.policy!r} must be 'default' or a SAC policy folder (with "
                              f"{POLICY_FILE}); none there")
         if self.samples is not None and not (isinstance(self.samples, int) and self.samples > 0):
