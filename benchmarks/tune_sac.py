@@ -5,7 +5,9 @@ Each trial trains a policy for ``--steps`` environment steps with the trial's se
 ``OUT/trial-<n>/`` (a ``mobipush train-sac`` folder) and scores it by the mean evaluation reward of its last
 ``--score-last`` evaluations (the plateau, not one lucky evaluation). Trials report each evaluation to optuna,
 whose median pruner stops a trial that trails the median of the finished ones. The study lives in
-``OUT/study.db`` (SQLite): an interrupted search keeps its finished trials and a rerun continues it.
+``OUT/study.db`` (SQLite): an interrupted search keeps its finished trials and a rerun continues it; the trial
+that was in flight is marked failed (``FAIL`` in ``search.json``) and does not count towards ``--trials`` (one search per
+folder at a time).
 ``OUT/search.json`` lists every trial (settings, score, state, seconds) and the best one.
 
     python benchmarks/tune_sac.py --out runs/sac-search --trials 8 --steps 150000
@@ -67,6 +69,9 @@ def main(argv: list[str] | None = None) -> dict:
     study = optuna.create_study(study_name="sac", storage=f"sqlite:///{args.out / 'study.db'}", direction="maximize",
                                 load_if_exists=True,
                                 pruner=optuna.pruners.MedianPruner(n_startup_trials=2, n_warmup_steps=args.steps // 2))
+    # a trial still running when the search starts was in flight when an earlier search stopped
+    for stale in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+        study.tell(stale.number, state=optuna.trial.TrialState.FAIL)
     # a resumed search must not replay the sampler's first draws: seed it past the trials already run
     study.sampler = optuna.samplers.TPESampler(seed=args.seed + len(study.trials))
 
@@ -96,7 +101,8 @@ def main(argv: list[str] | None = None) -> dict:
         trial.set_user_attr("seconds", round(time.monotonic() - started, 1))
         return score(read_learning_curve(folder), args.score_last)
 
-    remaining = args.trials - len([t for t in study.trials if t.state.is_finished()])
+    counted = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
+    remaining = args.trials - len(study.get_trials(deepcopy=False, states=counted))
     if remaining > 0:
         study.optimize(objective, n_trials=remaining, catch=())
     rows = [{"number": t.number, "state": t.state.name, "score": t.value, "hyperparameters": t.params,
