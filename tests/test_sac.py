@@ -63,10 +63,12 @@ def test_training_smoke_run(trained):
     assert np.isfinite(info["best_mean_reward"])
 
 
-def test_training_resumes_from_the_checkpoint(trained):
+def test_training_resumes_from_the_checkpoint(trained, tmp_path, monkeypatch):
     config, out, _ = trained
+    import tempfile
     from dataclasses import replace
 
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # SB3's default logger would leave a folder here
     before = read_learning_curve(out)["timesteps"].tolist()
     result = train_sac(replace(config, timesteps=450), out)
     assert result.timesteps == 450  # 150 more, not 450 from scratch
@@ -74,6 +76,7 @@ def test_training_resumes_from_the_checkpoint(trained):
     assert before == [150, 300] and read_learning_curve(out)["timesteps"].tolist() == [150, 300, 450]
     pieces = json.loads((out / "policy.json").read_text())["pieces"]
     assert [(p["from"], p["to"]) for p in pieces] == [(0, 300), (300, 450)] and pieces[1]["torch_threads"] >= 1
+    assert list(tmp_path.iterdir()) == []
     with pytest.raises(InputError, match="other settings"):
         train_sac(replace(config, timesteps=500, max_steps=60), out)
     with pytest.raises(InputError, match="other settings"):

@@ -261,6 +261,7 @@ def train_sac(config: SACTrainConfig, out: str | Path, resume: bool = True,
     """
     import torch
     from stable_baselines3 import SAC
+    from stable_baselines3.common.logger import configure
 
     from mobipush.core.source import source_commit
 
@@ -283,6 +284,8 @@ def train_sac(config: SACTrainConfig, out: str | Path, resume: bool = True,
         model = SAC("MlpPolicy", env, seed=config.seed, device=config.device, verbose=0, **config.sac_arguments())
         info = {}
         (out / EVALUATIONS_FILE).unlink(missing_ok=True)
+    # no logger outputs (the learning curve is evaluations.npz); without one SB3 makes an empty temp folder per run
+    model.set_logger(configure(str(out), format_strings=[]))
     info.update(settings=settings, observation="Table 4.1", action_type="acceleration",
                 algorithm="SAC (stable-baselines3 defaults)" if not config.hyperparameters else
                 "SAC (stable-baselines3, hyperparameters in settings)")
