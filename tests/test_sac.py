@@ -119,6 +119,32 @@ def test_learning_curve_figure_and_a_corrupt_log(trained, tmp_path):
         read_learning_curve(tmp_path / "missing")
 
 
+def test_a_killed_run_keeps_the_account_of_its_checkpointed_steps(tmp_path, monkeypatch):
+    import mobipush.envs.sac_training as training
+
+    saves = []
+    real_save = training.save_checkpoint
+
+    def dies_at_the_second_checkpoint(model, out):
+        saves.append(int(model.num_timesteps))
+        if len(saves) == 2:
+            raise RuntimeError("killed")  # the process dies: no end-of-piece record
+        real_save(model, out)
+
+    config = SACTrainConfig(timesteps=300, eval_freq=150, eval_episodes=1, checkpoint_freq=150, max_steps=50)
+    monkeypatch.setattr(training, "save_checkpoint", dies_at_the_second_checkpoint)
+    with pytest.raises(RuntimeError, match="killed"):
+        train_sac(config, tmp_path)
+    monkeypatch.setattr(training, "save_checkpoint", real_save)
+    first = json.loads((tmp_path / "policy.json").read_text())["pieces"]
+    assert [(p["from"], p["to"], p["interrupted"]) for p in first] == [(0, 150, None)] and first[0]["seconds"] > 0
+    train_sac(config, tmp_path)  # resumes from the checkpoint at 150
+    info = json.loads((tmp_path / "policy.json").read_text())
+    assert [(p["from"], p["to"], p["interrupted"]) for p in info["pieces"]] == [(0, 150, None), (150, 300, False)]
+    assert info["train_seconds"] == pytest.approx(sum(p["seconds"] for p in info["pieces"]), abs=0.2)
+    assert info["steps_per_second"] == pytest.approx(300 / info["train_seconds"], rel=0.01)
+
+
 def test_the_optuna_search_runs_trials_and_resumes(tmp_path):
     from conftest import load_benchmark
 

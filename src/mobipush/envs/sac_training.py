@@ -156,7 +156,7 @@ def parse_hyperparameters(items: list[str]) -> dict:
     return out
 
 
-def _make_callbacks(config: SACTrainConfig, out: Path, start_best: float, progress):
+def _make_callbacks(config: SACTrainConfig, out: Path, start_best: float, progress, on_checkpoint=None):
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
     from stable_baselines3.common.monitor import Monitor
 
@@ -166,6 +166,8 @@ def _make_callbacks(config: SACTrainConfig, out: Path, start_best: float, progre
         def _on_step(self) -> bool:
             if self.num_timesteps % config.checkpoint_freq == 0:
                 save_checkpoint(self.model, out)
+                if on_checkpoint is not None:
+                    on_checkpoint(int(self.num_timesteps))
             if progress is not None and self.num_timesteps % 1000 == 0:
                 progress(self.num_timesteps, config.timesteps, evaluation.best_mean_reward)
             return True
@@ -225,6 +227,25 @@ def read_learning_curve(file: str | Path) -> dict[str, np.ndarray]:
     return log
 
 
+def _with_piece(pieces: list[dict], piece: dict) -> list[dict]:
+    """``pieces`` with ``piece`` in place of an earlier record of the same piece (same ``from``); steps before
+    it that no piece accounts for (a run killed between a checkpoint and its record, or from before pieces
+    were recorded) become a ``not recorded`` piece."""
+    kept = [p for p in pieces if p["from"] != piece["from"]]
+    covered = kept[-1]["to"] if kept else 0
+    if covered < piece["from"]:
+        kept.append({"from": covered, "to": piece["from"], "git_commit": None, "note": "not recorded"})
+    return [*kept, piece]
+
+
+def _with_totals(info: dict) -> dict:
+    """``info`` with ``train_seconds`` and ``steps_per_second`` over the pieces whose seconds were recorded."""
+    timed = [p for p in info.get("pieces", []) if "seconds" in p]
+    seconds = sum(p["seconds"] for p in timed)
+    steps = sum(p["to"] - p["from"] for p in timed)
+    return {**info, "train_seconds": round(seconds, 1), "steps_per_second": round(steps / max(seconds, 1e-9), 1)}
+
+
 def save_checkpoint(model, out: Path) -> None:
     """Write the model and replay buffer to ``out/checkpoint`` through a temporary folder."""
     final, tmp = out / CHECKPOINT_DIR, out / (CHECKPOINT_DIR + ".tmp")
@@ -273,12 +294,11 @@ def train_sac(config: SACTrainConfig, out: str | Path, resume: bool = True,
     if resume and checkpoint.is_dir() and info.get("settings") not in (None, settings):
         raise InputError(f"{out} holds a training run with other settings; use another --out or --fresh")
     env = config.make_env()
-    start_best, seconds_before = -np.inf, 0.0
+    start_best = -np.inf
     if resume and (checkpoint / "model.zip").is_file():
         model = SAC.load(checkpoint / "model.zip", env=env, device=config.device)
         model.load_replay_buffer(checkpoint / "replay_buffer.pkl")
         start_best = float(info.get("best_mean_reward", -np.inf))
-        seconds_before = float(info.get("train_seconds", 0.0))
     else:
         shutil.rmtree(checkpoint, ignore_errors=True)
         model = SAC("MlpPolicy", env, seed=config.seed, device=config.device, verbose=0, **config.sac_arguments())
@@ -292,27 +312,31 @@ def train_sac(config: SACTrainConfig, out: str | Path, resume: bool = True,
     atomic_write_bytes(out / POLICY_INFO_FILE, json.dumps(info, indent=2).encode())
     remaining = config.timesteps - int(model.num_timesteps)
     first_step = int(model.num_timesteps)
-    callbacks = _make_callbacks(config, out, start_best, progress)
     started, interrupted = time.monotonic(), False
+    commit, dirty = source_commit()
+
+    def record_piece(to: int, finished: bool) -> None:
+        """This piece's steps and seconds into policy.json: at every checkpoint (so a killed run keeps what its
+        checkpoint holds) and at the end."""
+        piece = {"from": first_step, "to": to, "seconds": round(time.monotonic() - started, 1), "git_commit": commit,
+                 "git_dirty": dirty, "torch_threads": torch.get_num_threads(),
+                 "interrupted": interrupted if finished else None}
+        info = read_info(out)
+        info.update(timesteps=to, pieces=_with_piece(info.get("pieces", []), piece))
+        atomic_write_bytes(out / POLICY_INFO_FILE, json.dumps(_with_totals(info), indent=2).encode())
+
+    callbacks = _make_callbacks(config, out, start_best, progress,
+                                on_checkpoint=lambda steps: record_piece(steps, finished=False))
     try:
         if remaining > 0:
             model.learn(remaining, callback=callbacks, reset_num_timesteps=False)
     except KeyboardInterrupt:
         interrupted = True
     save_checkpoint(model, out)
-    info = read_info(out)
-    seconds = seconds_before + time.monotonic() - started
-    piece_seconds = time.monotonic() - started
-    commit, dirty = source_commit()
-    pieces = list(info.get("pieces", []))
-    if not pieces and first_step > 0:  # resumed from a run made before pieces were recorded
-        pieces.append({"from": 0, "to": first_step, "git_commit": None, "note": "not recorded"})
     if int(model.num_timesteps) > first_step:
-        pieces.append({"from": first_step, "to": int(model.num_timesteps), "seconds": round(piece_seconds, 1),
-                       "git_commit": commit, "git_dirty": dirty, "torch_threads": torch.get_num_threads(),
-                       "interrupted": interrupted})
-    info.update(timesteps=int(model.num_timesteps), train_seconds=round(seconds, 1), pieces=pieces,
-                steps_per_second=round((model.num_timesteps) / max(seconds, 1e-9), 1))
+        record_piece(int(model.num_timesteps), finished=True)
+    info = read_info(out)
+    seconds = float(info.get("train_seconds", 0.0))
     if not (out / POLICY_FILE).is_file():  # no evaluation ran yet: keep the latest model
         model.save(out / POLICY_FILE)
     atomic_write_bytes(out / POLICY_INFO_FILE, json.dumps(info, indent=2).encode())
