@@ -138,7 +138,10 @@ def test_a_killed_run_keeps_the_account_of_its_checkpointed_steps(tmp_path, monk
     monkeypatch.setattr(training, "save_checkpoint", real_save)
     first = json.loads((tmp_path / "policy.json").read_text())["pieces"]
     assert [(p["from"], p["to"], p["interrupted"]) for p in first] == [(0, 150, None)] and first[0]["seconds"] > 0
+    assert read_learning_curve(tmp_path)["timesteps"].tolist() == [150, 300]  # evaluated at 300, then killed
     train_sac(config, tmp_path)  # resumes from the checkpoint at 150
+    # the evaluation at 300 of the killed piece is dropped: the resumed run evaluates its own 300
+    assert read_learning_curve(tmp_path)["timesteps"].tolist() == [150, 300]
     info = json.loads((tmp_path / "policy.json").read_text())
     assert [(p["from"], p["to"], p["interrupted"]) for p in info["pieces"]] == [(0, 150, None), (150, 300, False)]
     assert info["train_seconds"] == pytest.approx(sum(p["seconds"] for p in info["pieces"]), abs=0.2)

@@ -156,7 +156,8 @@ def parse_hyperparameters(items: list[str]) -> dict:
     return out
 
 
-def _make_callbacks(config: SACTrainConfig, out: Path, start_best: float, progress, on_checkpoint=None):
+def _make_callbacks(config: SACTrainConfig, out: Path, start_best: float, progress, resumed_at: int,
+                    on_checkpoint=None):
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
     from stable_baselines3.common.monitor import Monitor
 
@@ -191,15 +192,19 @@ def _make_callbacks(config: SACTrainConfig, out: Path, start_best: float, progre
                               best_model_save_path=str(out), log_path=str(out), deterministic=True,
                               callback_on_new_best=KeepBest(), verbose=0)
     evaluation.best_mean_reward = start_best
-    _restore_evaluation_log(evaluation, out / EVALUATIONS_FILE)
+    _restore_evaluation_log(evaluation, out / EVALUATIONS_FILE, resumed_at)
     return CallbackList([evaluation, Checkpoint()])
 
 
-def _restore_evaluation_log(evaluation, file: Path) -> None:
-    """Seed an EvalCallback's log with an earlier piece's, so the log it rewrites keeps the whole run."""
+def _restore_evaluation_log(evaluation, file: Path, resumed_at: int) -> None:
+    """Seed an EvalCallback's log with the earlier pieces', so the log it rewrites keeps the whole run. Only the
+    evaluations up to ``resumed_at`` (the checkpoint's step) are kept: later ones belong to steps that a killed
+    piece ran past its last checkpoint, which the resumed run trains (and evaluates) again."""
     if not file.is_file():
         return
     log = read_learning_curve(file)
+    kept = log["timesteps"] <= resumed_at
+    log = {name: values[kept] for name, values in log.items()}
     evaluation.evaluations_timesteps = [int(t) for t in log["timesteps"]]
     evaluation.evaluations_results = [list(r) for r in log["results"]]
     evaluation.evaluations_length = [list(r) for r in log["ep_lengths"]]
@@ -325,7 +330,7 @@ def train_sac(config: SACTrainConfig, out: str | Path, resume: bool = True,
         info.update(timesteps=to, pieces=_with_piece(info.get("pieces", []), piece))
         atomic_write_bytes(out / POLICY_INFO_FILE, json.dumps(_with_totals(info), indent=2).encode())
 
-    callbacks = _make_callbacks(config, out, start_best, progress,
+    callbacks = _make_callbacks(config, out, start_best, progress, resumed_at=first_step,
                                 on_checkpoint=lambda steps: record_piece(steps, finished=False))
     try:
         if remaining > 0:
