@@ -119,7 +119,7 @@ def test_mppi_settings_name_the_models_digest():
     assert controller_settings("mppi")["model_sha256"] == folder_digest(asset_path(DEFAULT_MODEL))
 
 
-AWAITING_RERUN = ("faults",)
+AWAITING_RERUN: tuple[str, ...] = ()
 """Committed result folders from before records kept their provenance and the stop rule was shared; each is to be
 rerun (and taken off this list). A folder not listed must have a provenance in every record."""
 
