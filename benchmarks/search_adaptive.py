@@ -5,8 +5,9 @@ Each trial runs the adaptive controller with one set of settings on every goal x
 protocol (the shared stop), in worker processes, and scores how far it is from the thesis's row: per goal,
 the relative excess of the mean accuracy (over successful episodes) over the thesis's, the same for the
 time, and twice the failure rate; summed over the goals. A score of 0 meets the row at every goal. The study
-lives in ``OUT/study.db`` (SQLite), so an interrupted search continues; ``OUT/search.json`` lists every trial
-with its per-goal figures and the best.
+lives in ``OUT/study.db`` (SQLite, :mod:`mobipush.experiments.studies`), so an interrupted search continues
+(the trial it had in flight is failed and not counted); ``OUT/search.json`` lists every trial with its per-goal
+figures and the best.
 
     python benchmarks/search_adaptive.py --out runs/adaptive-search --trials 40 --seeds 3000-3012 --workers 2
 
@@ -113,9 +114,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--seed", type=int, default=0, help="seed of the sampler")
     args = parser.parse_args(argv)
 
-    import optuna
-
     from mobipush.core.parallel import interrupt_on_sigterm
+    from mobipush.experiments.studies import open_study, run_until
 
     interrupt_on_sigterm()
     run_cases = _tune_pushing().run_cases
@@ -124,10 +124,7 @@ def main(argv: list[str] | None = None) -> dict:
     first, last = map(int, args.seeds.split("-"))
     cases = [(g, s) for g in goals for s in range(first, last)]
     args.out.mkdir(parents=True, exist_ok=True)
-    study = optuna.create_study(study_name="adaptive", storage=f"sqlite:///{args.out / 'study.db'}",
-                                direction="minimize", load_if_exists=True)
-    # a resumed search must not replay the sampler's first draws: seed it past the trials already run
-    study.sampler = optuna.samplers.TPESampler(seed=args.seed + len(study.trials))
+    study = open_study(args.out / "study.db", "adaptive", "minimize", seed=args.seed)
     if not study.trials:
         study.enqueue_trial(DEFAULTS)
 
@@ -142,9 +139,7 @@ def main(argv: list[str] | None = None) -> dict:
         trial.set_user_attr("seconds", round(time.monotonic() - started, 1))
         return distance_to_row(figures)
 
-    remaining = args.trials - len([t for t in study.trials if t.state.is_finished()])
-    if remaining > 0:
-        study.optimize(objective, n_trials=remaining, show_progress_bar=True)
+    run_until(study, objective, args.trials, show_progress_bar=True)
     rows = [{"number": t.number, "state": t.state.name, "score": t.value, "settings": t.params,
              "figures": t.user_attrs.get("figures"), "seconds": t.user_attrs.get("seconds")} for t in study.trials]
     finished = [t for t in study.trials if t.state.name == "COMPLETE"]

@@ -5,12 +5,14 @@ Each trial trains a policy for ``--steps`` environment steps with the trial's se
 ``OUT/trial-<n>/`` (a ``mobipush train-sac`` folder) and scores it by the mean evaluation reward of its last
 ``--score-last`` evaluations (the plateau, not one lucky evaluation). Trials report each evaluation to optuna,
 whose median pruner stops a trial that trails the median of the finished ones. The study lives in
-``OUT/study.db`` (SQLite): an interrupted search keeps its finished trials and a rerun continues it; the trial
-that was in flight is marked failed (``FAIL`` in ``search.json``) and does not count towards ``--trials`` (one search per
-folder at a time).
+``OUT/study.db`` (SQLite, :mod:`mobipush.experiments.studies`): an interrupted search keeps its finished trials
+and a rerun continues it; the trial that was in flight is marked failed (``FAIL`` in ``search.json``) once its
+heartbeat has been silent for three ``--heartbeat`` periods, and does not count towards ``--trials``. Two searches
+with different ``--worker`` numbers share one folder, one core each.
 ``OUT/search.json`` lists every trial (settings, score, state, seconds) and the best one.
 
     python benchmarks/tune_sac.py --out runs/sac-search --trials 8 --steps 150000
+    python benchmarks/tune_sac.py --out runs/sac-search --trials 8 --steps 150000 --worker 1   # a second core
     mobipush train-sac --out DIR --timesteps 1000000 --hyper learning_rate=... --hyper ...   # the best, to 1M
 
 The search space: learning rate (log, 1e-4 .. 3e-3), batch size (128, 256, 512), discount (0.98, 0.99,
@@ -57,23 +59,21 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--score-last", type=int, default=3, help="evaluations averaged for the score")
     parser.add_argument("--max-steps", type=int, default=None, help="episode length (default: train-sac's)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the sampler and of every trial's training")
+    parser.add_argument("--worker", type=int, default=0, help="this search's number among those sharing --out")
+    parser.add_argument("--heartbeat", type=int, default=60, help="seconds between a running trial's heartbeats")
     args = parser.parse_args(argv)
 
     import optuna
 
     from mobipush.control.threads import use_threads
     from mobipush.envs.sac_training import SACTrainConfig, read_learning_curve, train_sac
+    from mobipush.experiments.studies import open_study, run_until
 
     use_threads(1)
     args.out.mkdir(parents=True, exist_ok=True)
-    study = optuna.create_study(study_name="sac", storage=f"sqlite:///{args.out / 'study.db'}", direction="maximize",
-                                load_if_exists=True,
-                                pruner=optuna.pruners.MedianPruner(n_startup_trials=2, n_warmup_steps=args.steps // 2))
-    # a trial still running when the search starts was in flight when an earlier search stopped
-    for stale in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
-        study.tell(stale.number, state=optuna.trial.TrialState.FAIL)
-    # a resumed search must not replay the sampler's first draws: seed it past the trials already run
-    study.sampler = optuna.samplers.TPESampler(seed=args.seed + len(study.trials))
+    pruner = optuna.pruners.MedianPruner(n_startup_trials=2, n_warmup_steps=args.steps // 2)
+    study = open_study(args.out / "study.db", "sac", "maximize", seed=args.seed, worker=args.worker, pruner=pruner,
+                       heartbeat_s=args.heartbeat)
 
     def objective(trial) -> float:
         hyper = suggest(trial)
@@ -101,10 +101,7 @@ def main(argv: list[str] | None = None) -> dict:
         trial.set_user_attr("seconds", round(time.monotonic() - started, 1))
         return score(read_learning_curve(folder), args.score_last)
 
-    counted = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
-    remaining = args.trials - len(study.get_trials(deepcopy=False, states=counted))
-    if remaining > 0:
-        study.optimize(objective, n_trials=remaining, catch=())
+    run_until(study, objective, args.trials)
     rows = [{"number": t.number, "state": t.state.name, "score": t.value, "hyperparameters": t.params,
              "seconds": t.user_attrs.get("seconds")} for t in study.trials]
     finished = [t for t in study.trials if t.state.name == "COMPLETE"]

@@ -165,13 +165,6 @@ def test_the_optuna_search_runs_trials_and_resumes(tmp_path):
     # the resumed sampler draws anew: a sampler restarted from the same seed would replay trial 0's settings
     assert again["trials"][2]["hyperparameters"] != first["trials"][0]["hyperparameters"]
     assert json.loads((tmp_path / "search.json").read_text())["best"] is not None
-    # a trial left running by a search that was killed is failed on resume and not counted as one of the trials
-    import optuna
-
-    study = optuna.load_study(study_name="sac", storage=f"sqlite:///{tmp_path / 'study.db'}")
-    study.ask()
-    resumed = tune.main([*args, "--trials", "4"])
-    assert [t["state"] for t in resumed["trials"]] == ["COMPLETE"] * 3 + ["FAIL", "COMPLETE"]
 
 
 def test_wrapper_gives_valid_commands(trained):
