@@ -114,6 +114,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--seed", type=int, default=0, help="seed of the sampler")
     args = parser.parse_args(argv)
 
+    from mobipush.core.io import atomic_write_bytes
     from mobipush.core.parallel import interrupt_on_sigterm
     from mobipush.experiments.studies import open_study, run_until
 
@@ -139,16 +140,22 @@ def main(argv: list[str] | None = None) -> dict:
         trial.set_user_attr("seconds", round(time.monotonic() - started, 1))
         return distance_to_row(figures)
 
-    run_until(study, objective, args.trials, show_progress_bar=True)
-    rows = [{"number": t.number, "state": t.state.name, "score": t.value, "settings": t.params,
-             "figures": t.user_attrs.get("figures"), "seconds": t.user_attrs.get("seconds")} for t in study.trials]
-    finished = [t for t in study.trials if t.state.name == "COMPLETE"]
-    best = min(finished, key=lambda t: t.value) if finished else None
-    summary = {"command": "python benchmarks/search_adaptive.py " + " ".join(argv or []), "seeds": args.seeds,
-               "thesis_krivic": {str(list(g)): v for g, v in THESIS_KRIVIC.items()}, "trials": rows,
-               "best": None if best is None else {"number": best.number, "score": best.value, "settings": best.params,
-                                                  "figures": best.user_attrs.get("figures")}}
-    (args.out / "search.json").write_text(json.dumps(summary, indent=2))
+    def summarize(study) -> dict:
+        """search.json: every trial so far and the best, rewritten after each trial and at the end."""
+        rows = [{"number": t.number, "state": t.state.name, "score": t.value, "settings": t.params,
+                 "figures": t.user_attrs.get("figures"), "seconds": t.user_attrs.get("seconds")} for t in study.trials]
+        finished = [t for t in study.trials if t.state.name == "COMPLETE"]
+        best = min(finished, key=lambda t: t.value) if finished else None
+        summary = {"command": "python benchmarks/search_adaptive.py " + " ".join(argv or []), "seeds": args.seeds,
+                   "thesis_krivic": {str(list(g)): v for g, v in THESIS_KRIVIC.items()}, "trials": rows,
+                   "best": None if best is None else {"number": best.number, "score": best.value, "settings": best.params,
+                                                      "figures": best.user_attrs.get("figures")}}
+        atomic_write_bytes(args.out / "search.json", json.dumps(summary, indent=2).encode())
+        return summary
+
+    run_until(study, objective, args.trials, after_trial=summarize, show_progress_bar=True)
+    summary = summarize(study)
+    rows = summary["trials"]
     for row in rows:
         print(row["number"], row["state"], row["score"])
     print("best:", json.dumps(summary["best"], indent=1))

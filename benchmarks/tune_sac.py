@@ -66,6 +66,7 @@ def main(argv: list[str] | None = None) -> dict:
     import optuna
 
     from mobipush.control.threads import use_threads
+    from mobipush.core.io import atomic_write_bytes
     from mobipush.envs.sac_training import SACTrainConfig, read_learning_curve, train_sac
     from mobipush.experiments.studies import open_study, run_until
 
@@ -101,15 +102,21 @@ def main(argv: list[str] | None = None) -> dict:
         trial.set_user_attr("seconds", round(time.monotonic() - started, 1))
         return score(read_learning_curve(folder), args.score_last)
 
-    run_until(study, objective, args.trials)
-    rows = [{"number": t.number, "state": t.state.name, "score": t.value, "hyperparameters": t.params,
-             "seconds": t.user_attrs.get("seconds")} for t in study.trials]
-    finished = [t for t in study.trials if t.state.name == "COMPLETE"]
-    best = max(finished, key=lambda t: t.value) if finished else None
-    summary = {"command": "python benchmarks/tune_sac.py " + " ".join(argv or []), "steps_per_trial": args.steps,
-               "trials": rows, "best": None if best is None else {"number": best.number, "score": best.value,
-                                                                   "hyperparameters": best.params}}
-    (args.out / "search.json").write_text(json.dumps(summary, indent=2))
+    def summarize(study) -> dict:
+        """search.json: every trial so far and the best, rewritten after each trial and at the end."""
+        rows = [{"number": t.number, "state": t.state.name, "score": t.value, "hyperparameters": t.params,
+                 "seconds": t.user_attrs.get("seconds")} for t in study.trials]
+        finished = [t for t in study.trials if t.state.name == "COMPLETE"]
+        best = max(finished, key=lambda t: t.value) if finished else None
+        summary = {"command": "python benchmarks/tune_sac.py " + " ".join(argv or []), "steps_per_trial": args.steps,
+                   "trials": rows, "best": None if best is None else {"number": best.number, "score": best.value,
+                                                                       "hyperparameters": best.params}}
+        atomic_write_bytes(args.out / "search.json", json.dumps(summary, indent=2).encode())
+        return summary
+
+    run_until(study, objective, args.trials, after_trial=summarize)
+    summary = summarize(study)
+    rows = summary["trials"]
     for row in rows:
         print(row)
     print("best:", summary["best"])

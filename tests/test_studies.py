@@ -75,3 +75,19 @@ def test_a_killed_searchs_trial_is_failed_on_resume_and_not_counted(tmp_path):
     assert [t.state.name for t in resumed.trials] == ["COMPLETE", "FAIL"] and counted_trials(resumed) == 1
     run_until(resumed, quadratic, 2)
     assert [t.state.name for t in resumed.trials] == ["COMPLETE", "FAIL", "COMPLETE"]
+
+
+def test_after_trial_runs_after_each_trial_even_when_a_later_one_fails(tmp_path):
+    study = open_study(tmp_path / "study.db", "q", "minimize", seed=0)
+    seen = []
+
+    def second_one_dies(trial: optuna.Trial) -> float:
+        if trial.number == 1:
+            raise RuntimeError("the search is killed")
+        return quadratic(trial)
+
+    with pytest.raises(RuntimeError, match="killed"):
+        run_until(study, second_one_dies, 3, after_trial=lambda s: seen.append(counted_trials(s)))
+    # the summary after trial 0 was written before the failure; the failed trial is not counted
+    assert seen[0] == 1 and counted_trials(study) == 1
+    assert [t.state.name for t in study.trials] == ["COMPLETE", "FAIL"]
