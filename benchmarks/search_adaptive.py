@@ -115,10 +115,8 @@ def main(argv: list[str] | None = None) -> dict:
     args = parser.parse_args(argv)
 
     from mobipush.core.io import atomic_write_bytes
-    from mobipush.core.parallel import interrupt_on_sigterm
     from mobipush.experiments.studies import open_study, run_until
 
-    interrupt_on_sigterm()
     run_cases = _tune_pushing().run_cases
     goals = list(THESIS_KRIVIC) if args.goals == "all" else [tuple(map(float, g.split(","))) for g in
                                                             args.goals.split(";")]
@@ -165,6 +163,9 @@ def main(argv: list[str] | None = None) -> dict:
 if __name__ == "__main__":
     import sys
 
+    from mobipush.core.parallel import interrupt_on_sigterm
+
+    interrupt_on_sigterm()  # here, not in main(): a caller's (a test's) signal handlers are left alone
     try:
         main(sys.argv[1:])
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the workers are stopped; finished trials stay in study.db

@@ -2,6 +2,7 @@
 
 import json
 import math
+import signal
 from pathlib import Path
 
 import pytest
@@ -47,7 +48,9 @@ def test_the_shipped_adaptive_defaults_are_the_searchs_best_trial(search):
 
 def test_a_tiny_search_scores_trials_and_resumes(search, tmp_path):
     args = ["--out", str(tmp_path), "--goals", "3,0", "--seeds", "3000-3001", "--workers", "1"]
+    handler = signal.getsignal(signal.SIGTERM)
     first = search.main([*args, "--trials", "1"])
+    assert signal.getsignal(signal.SIGTERM) is handler  # main() leaves the caller's signal handlers alone
     (trial,) = first["trials"]
     assert trial["state"] == "COMPLETE" and trial["settings"]["k_contact"] == 0.0  # the defaults go first
     figures = trial["figures"]["[3.0, 0.0]"]
