@@ -83,6 +83,16 @@ def test_training_resumes_from_the_checkpoint(trained, tmp_path, monkeypatch):
         train_sac(replace(config, timesteps=500, hyperparameters={"gamma": 0.9}), out)
 
 
+def test_a_run_resumed_off_the_checkpoint_grid_evaluates_on_the_grid(tmp_path):
+    from dataclasses import replace
+
+    config = SACTrainConfig(timesteps=150, eval_freq=100, eval_episodes=1, checkpoint_freq=1000, max_steps=50)
+    train_sac(config, tmp_path)  # stops at 150, as a Ctrl-C between checkpoints would, and saves a checkpoint there
+    assert read_learning_curve(tmp_path)["timesteps"].tolist() == [100]
+    train_sac(replace(config, timesteps=300), tmp_path)
+    assert read_learning_curve(tmp_path)["timesteps"].tolist() == [100, 200, 300]  # not 250: the grid is absolute
+
+
 def test_hyperparameters_reach_sb3_and_bad_ones_are_named(tmp_path):
     from stable_baselines3 import SAC
 

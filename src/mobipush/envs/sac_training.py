@@ -192,6 +192,10 @@ def _make_callbacks(config: SACTrainConfig, out: Path, start_best: float, progre
                               best_model_save_path=str(out), log_path=str(out), deterministic=True,
                               callback_on_new_best=KeepBest(), verbose=0)
     evaluation.best_mean_reward = start_best
+    # EvalCallback evaluates every eval_freq of its own calls; one call per step (one env), so starting the count
+    # at the resumed step keeps a resumed run's evaluations at multiples of eval_freq (a run stopped with Ctrl-C
+    # between two checkpoints resumes off that grid)
+    evaluation.n_calls = resumed_at
     _restore_evaluation_log(evaluation, out / EVALUATIONS_FILE, resumed_at)
     return CallbackList([evaluation, Checkpoint()])
 
