@@ -67,8 +67,16 @@ def main() -> None:
         "zero_delay": zeros[0] - last_pose if zeros else None, "nonzero_while_stale": len(nonzero_after)}))
     wait_for(lambda: (OUT / "killed").exists(), 60.0, "the controller to be killed")
     killed_at = rospy.get_time()
-    wait_for(lambda: seen["applied"] and seen["applied"][-1][1] == 0.0 and seen["applied"][-1][0] > killed_at - 1,
-             30.0, "the base to stop")
+
+    def stopped_after_the_last_command() -> bool:
+        """The base's latest applied command is zero and came after the last command received (on a loaded
+        machine the zero applied in the mocap gap can still be the latest when the controller is killed)."""
+        if not (seen["applied"] and seen["cmds"]):
+            return False
+        at, speed = seen["applied"][-1]
+        return speed == 0.0 and at > killed_at - 1 and at > seen["cmds"][-1][0]
+
+    wait_for(stopped_after_the_last_command, 30.0, "the base to stop")
     last_cmd = max(t for t, _, _ in seen["cmds"])
     (OUT / "timeout.json").write_text(json.dumps({
         "last_cmd": last_cmd, "applied_zero": seen["applied"][-1][0], "stop_delay": seen["applied"][-1][0] - last_cmd}))
