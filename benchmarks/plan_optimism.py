@@ -1,0 +1,181 @@
+"""How optimistic is the plan the pushing MPPI chooses? A diagnostic of "more samples do not help".
+
+For every plan made within 0.4 m of the goal, the highest-weighted sample's predicted goal distance ``--ahead``
+control steps on is set against the distance the object really has that many steps later; the mean of
+"realized minus predicted" per band of distance is the plan's optimism (positive: the model promised more
+progress than the push made). With K samples the chosen one is the best of K under the learned model, so the
+larger K, the more the choice favours samples whose progress the model overstates (a winner's curse).
+
+    python benchmarks/plan_optimism.py --samples 256 1024 --seeds 3000-3003
+    python benchmarks/plan_optimism.py --samples 1024 --weight c5_overshoot=0 --seeds 3000-3003
+
+Tuning seeds by default (3000 on), away from the suites' 10000 on. Prints a table per K and band and, with
+``--out``, writes the same as JSON (with the command and commit).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from mobipush.core.parallel import parallel_map
+
+THESIS_GOALS = [(3.0, 0.0), (2.0, 1.0), (4.0, 2.0), (5.5, 2.0), (3.0, -1.0), (3.0, -1.5)]
+BANDS = ((0.2, 0.4), (0.09, 0.2), (0.0, 0.09))
+"""Distance bands [m] of the object from the goal at planning time (0.09 m: the shared arrival radius)."""
+
+
+def optimism_by_band(now: np.ndarray, predicted: np.ndarray, realized: np.ndarray, ahead: int,
+                     bands=BANDS) -> list[dict]:
+    """Per band of ``now``, the plans' optimism and the progress actually made.
+
+    Args:
+        now: ``(P,)`` goal distance of the object when plan ``i`` was made (one plan per control step).
+        predicted: ``(P,)`` the chosen sample's predicted goal distance ``ahead`` steps after plan ``i``.
+        realized: ``(N,)`` the object's goal distance at every control step of the push (``N >= P``).
+        ahead: steps between a plan and the distance it is compared with; plans closer than that to the
+            push's end are left out.
+
+    Returns:
+        one dict per band that has plans: ``band``, ``plans``, ``optimism`` (mean realized minus predicted
+        distance [m]) and ``progress`` (mean distance gained in those ``ahead`` steps [m]).
+    """
+    now, predicted, realized = (np.asarray(a, dtype=float) for a in (now, predicted, realized))
+    index = np.arange(len(now))
+    kept = index + ahead < len(realized)
+    later = realized[index[kept] + ahead]
+    rows = []
+    for low, high in bands:
+        in_band = (now[kept] >= low) & (now[kept] < high)
+        if in_band.any():
+            rows.append({"band": [low, high], "plans": int(in_band.sum()),
+                         "optimism": float(np.mean(later[in_band] - predicted[kept][in_band])),
+                         "progress": float(np.mean(now[kept][in_band] - later[in_band]))})
+    return rows
+
+
+def run_push(item: tuple) -> dict:
+    """One push ``(samples, weights, goal, seed, ahead)`` with its plans logged: the push's outcome, ``now``,
+    ``predicted`` and ``realized`` as lists (see :func:`optimism_by_band`)."""
+    import warnings
+
+    import torch
+
+    from mobipush.control.push_cost import PushCostWeights
+    from mobipush.control.pushing import PushingConfig, PushingMPPI, default_mppi_config
+    from mobipush.experiments import run_episode
+    from mobipush.models.workflow import load_model
+
+    samples, weights, goal, seed, ahead = item
+    torch.set_num_threads(1)
+    warnings.simplefilter("ignore", RuntimeWarning)
+    controller = PushingMPPI(load_model("default", obj="box"), default_mppi_config(seed=seed, samples=samples),
+                             PushingConfig(weights=PushCostWeights(**weights)))
+    now, predicted = [], []
+    plan = controller.act
+
+    def act_and_log(state, goal_xy):
+        command = plan(state, goal_xy)
+        step = controller.engine.last
+        chosen = step.states[int(torch.argmax(step.weights)), ahead - 1, 5:7].double().cpu().numpy()
+        now.append(float(np.hypot(state.object[0] - goal_xy[0], state.object[1] - goal_xy[1])))
+        predicted.append(float(np.hypot(chosen[0] - goal_xy[0], chosen[1] - goal_xy[1])))
+        return command
+
+    controller.act = act_and_log
+    result = run_episode(controller, goal, seed, name="mppi")
+    realized = np.hypot(result.object[:, 0] - goal[0], result.object[:, 1] - goal[1])
+    return {"samples": samples, "goal": list(goal), "seed": seed, "stop_reason": result.stop_reason,
+            "accuracy": float(result.accuracy), "now": now, "predicted": predicted, "realized": realized.tolist()}
+
+
+def summarize(pushes: list[dict], ahead: int) -> dict:
+    """Pooled over the pushes of one K: the bands of :func:`optimism_by_band`, mean accuracy and stalls."""
+    # each push's plans compared with its own realized distances, then pooled (weighted by plans per band)
+    per_push = [optimism_by_band(p["now"], p["predicted"], p["realized"], ahead) for p in pushes]
+    bands = []
+    for low, high in BANDS:
+        rows = [r for rows in per_push for r in rows if r["band"] == [low, high]]
+        plans = sum(r["plans"] for r in rows)
+        if plans:
+            bands.append({"band": [low, high], "plans": plans,
+                          "optimism": sum(r["optimism"] * r["plans"] for r in rows) / plans,
+                          "progress": sum(r["progress"] * r["plans"] for r in rows) / plans})
+    return {"pushes": len(pushes), "accuracy": float(np.mean([p["accuracy"] for p in pushes])),
+            "stalled": sum(p["stop_reason"] == "stalled" for p in pushes), "bands": bands}
+
+
+def parse_weights(items: list[str]) -> dict[str, float]:
+    """``NAME=VALUE`` items as PushCostWeights overrides."""
+    out = {}
+    for item in items:
+        name, _, value = item.partition("=")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise SystemExit(f"--weight {item!r}: {value!r} is not a number") from None
+    return out
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--samples", type=int, nargs="+", default=[256, 1024], help="values of K")
+    parser.add_argument("--weight", action="append", default=[], metavar="NAME=VALUE",
+                        help="a PushCostWeights override, e.g. c5_overshoot=0")
+    parser.add_argument("--seeds", default="3000-3003", help="half-open range A-B")
+    parser.add_argument("--ahead", type=int, default=5, help="control steps between a plan and its check")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=None, help="JSON file to write")
+    args = parser.parse_args(argv)
+    weights = parse_weights(args.weight)
+    from mobipush.control.push_cost import PushCostWeights
+
+    from mobipush.errors import InputError
+
+    try:  # a bad name or value is an error before any push runs
+        PushCostWeights(**weights)
+    except TypeError:
+        raise SystemExit(f"--weight: {sorted(weights)} holds a name that PushCostWeights lacks") from None
+    except InputError as error:
+        raise SystemExit(f"--weight: {error}") from None
+    if not 1 <= args.ahead <= 20:
+        raise SystemExit(f"--ahead {args.ahead} must be within the horizon, 1..20")
+    first, last = (int(s) for s in args.seeds.split("-"))
+    items = [(k, weights, goal, seed, args.ahead) for k in args.samples for goal in THESIS_GOALS
+             for seed in range(first, last)]
+    pushes: list[dict] = []
+
+    def report(item, push):
+        pushes.append(push)
+        print(f"  [{len(pushes)}/{len(items)}] K={push['samples']} goal {tuple(push['goal'])} seed {push['seed']}: "
+              f"{push['stop_reason']}, {push['accuracy']:.3f} m", flush=True)
+
+    parallel_map(run_push, items, args.workers, on_result=report)
+    summary = {}
+    print(f"\nplans within 0.4 m of the goal; optimism = realized minus predicted goal distance {args.ahead} steps on")
+    print(f"{'K':>6} {'band [m]':>12} {'plans':>6} {'optimism [m]':>13} {'progress [m]':>13}")
+    for k in args.samples:
+        summary[str(k)] = summarize([p for p in pushes if p["samples"] == k], args.ahead)
+        for band in summary[str(k)]["bands"]:
+            print(f"{k:>6} {band['band'][0]:>5.2f}-{band['band'][1]:<5.2f} {band['plans']:>6} "
+                  f"{band['optimism']:>+13.4f} {band['progress']:>+13.4f}")
+        print(f"{k:>6} accuracy {summary[str(k)]['accuracy']:.3f} m, stalled {summary[str(k)]['stalled']} of "
+              f"{summary[str(k)]['pushes']}")
+    if args.out is not None:
+        from mobipush.core.io import atomic_write_bytes
+        from mobipush.core.source import source_commit
+
+        commit, dirty = source_commit()
+        record = {"command": "python benchmarks/plan_optimism.py " + " ".join(sys.argv[1:] if argv is None else argv),
+                  "git_commit": commit, "git_dirty": dirty, "weights": weights, "ahead": args.ahead,
+                  "seeds": args.seeds, "by_samples": summary}
+        atomic_write_bytes(args.out, json.dumps(record, indent=2).encode())
+    return summary
+
+
+if __name__ == "__main__":
+    main()
