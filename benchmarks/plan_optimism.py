@@ -8,6 +8,7 @@ larger K, the more the choice favours samples whose progress the model overstate
 
     python benchmarks/plan_optimism.py --samples 256 1024 --seeds 3000-3003
     python benchmarks/plan_optimism.py --samples 1024 --weight c5_overshoot=0 --seeds 3000-3003
+    python benchmarks/plan_optimism.py --samples 1024 --mppi temperature=1.0 --mppi noise_sigma=[0.1,0.2]
 
 Tuning seeds by default (3000 on), away from the suites' 10000 on. Prints a table per K and band and, with
 ``--out``, writes the same as JSON (with the command and commit).
@@ -59,8 +60,8 @@ def optimism_by_band(now: np.ndarray, predicted: np.ndarray, realized: np.ndarra
 
 
 def run_push(item: tuple) -> dict:
-    """One push ``(samples, weights, goal, seed, ahead)`` with its plans logged: the push's outcome, ``now``,
-    ``predicted`` and ``realized`` as lists (see :func:`optimism_by_band`)."""
+    """One push ``(samples, weights, mppi, goal, seed, ahead)`` (``mppi``: MPPIConfig overrides) with its plans
+    logged: the push's outcome, ``now``, ``predicted`` and ``realized`` as lists (see :func:`optimism_by_band`)."""
     import warnings
 
     import torch
@@ -70,10 +71,10 @@ def run_push(item: tuple) -> dict:
     from mobipush.experiments import run_episode
     from mobipush.models.workflow import load_model
 
-    samples, weights, goal, seed, ahead = item
+    samples, weights, mppi, goal, seed, ahead = item
     torch.set_num_threads(1)
     warnings.simplefilter("ignore", RuntimeWarning)
-    controller = PushingMPPI(load_model("default", obj="box"), default_mppi_config(seed=seed, samples=samples),
+    controller = PushingMPPI(load_model("default", obj="box"), default_mppi_config(seed=seed, samples=samples, **mppi),
                              PushingConfig(weights=PushCostWeights(**weights)))
     now, predicted = [], []
     plan = controller.act
@@ -109,15 +110,16 @@ def summarize(pushes: list[dict], ahead: int) -> dict:
             "stalled": sum(p["stop_reason"] == "stalled" for p in pushes), "bands": bands}
 
 
-def parse_weights(items: list[str]) -> dict[str, float]:
-    """``NAME=VALUE`` items as PushCostWeights overrides."""
+def parse_overrides(items: list[str], option: str) -> dict:
+    """``NAME=VALUE`` items (JSON values: ``0.5``, ``[0.1,0.2]``) as keyword overrides."""
     out = {}
     for item in items:
         name, _, value = item.partition("=")
         try:
-            out[name] = float(value)
+            parsed = json.loads(value)
         except ValueError:
-            raise SystemExit(f"--weight {item!r}: {value!r} is not a number") from None
+            raise SystemExit(f"{option} {item!r}: {value!r} is not a JSON value") from None
+        out[name] = tuple(parsed) if isinstance(parsed, list) else parsed
     return out
 
 
@@ -126,14 +128,16 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--samples", type=int, nargs="+", default=[256, 1024], help="values of K")
     parser.add_argument("--weight", action="append", default=[], metavar="NAME=VALUE",
                         help="a PushCostWeights override, e.g. c5_overshoot=0")
+    parser.add_argument("--mppi", action="append", default=[], metavar="NAME=VALUE",
+                        help="an MPPIConfig override, e.g. temperature=1.0 or noise_sigma=[0.1,0.2]")
     parser.add_argument("--seeds", default="3000-3003", help="half-open range A-B")
     parser.add_argument("--ahead", type=int, default=5, help="control steps between a plan and its check")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=None, help="JSON file to write")
     args = parser.parse_args(argv)
-    weights = parse_weights(args.weight)
+    weights, mppi = parse_overrides(args.weight, "--weight"), parse_overrides(args.mppi, "--mppi")
+    from mobipush.control.mppi import MPPIConfig
     from mobipush.control.push_cost import PushCostWeights
-
     from mobipush.errors import InputError
 
     try:  # a bad name or value is an error before any push runs
@@ -142,10 +146,16 @@ def main(argv: list[str] | None = None) -> dict:
         raise SystemExit(f"--weight: {sorted(weights)} holds a name that PushCostWeights lacks") from None
     except InputError as error:
         raise SystemExit(f"--weight: {error}") from None
+    try:
+        MPPIConfig(**mppi)
+    except TypeError:
+        raise SystemExit(f"--mppi: {sorted(mppi)} holds a name that MPPIConfig lacks") from None
+    except InputError as error:
+        raise SystemExit(f"--mppi: {error}") from None
     if not 1 <= args.ahead <= 20:
         raise SystemExit(f"--ahead {args.ahead} must be within the horizon, 1..20")
     first, last = (int(s) for s in args.seeds.split("-"))
-    items = [(k, weights, goal, seed, args.ahead) for k in args.samples for goal in THESIS_GOALS
+    items = [(k, weights, mppi, goal, seed, args.ahead) for k in args.samples for goal in THESIS_GOALS
              for seed in range(first, last)]
     pushes: list[dict] = []
 
@@ -171,7 +181,7 @@ def main(argv: list[str] | None = None) -> dict:
 
         commit, dirty = source_commit()
         record = {"command": "python benchmarks/plan_optimism.py " + " ".join(sys.argv[1:] if argv is None else argv),
-                  "git_commit": commit, "git_dirty": dirty, "weights": weights, "ahead": args.ahead,
+                  "git_commit": commit, "git_dirty": dirty, "weights": weights, "mppi": mppi, "ahead": args.ahead,
                   "seeds": args.seeds, "by_samples": summary}
         atomic_write_bytes(args.out, json.dumps(record, indent=2).encode())
     return summary

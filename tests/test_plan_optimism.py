@@ -36,5 +36,9 @@ def test_bad_input_is_named_before_any_push():
         optimism.main(["--weight", "c5_overshoot=lots"])
     with pytest.raises(SystemExit, match="lacks"):
         optimism.main(["--weight", "no_such_weight=1"])
+    with pytest.raises(SystemExit, match="MPPIConfig lacks"):
+        optimism.main(["--mppi", "lambda=1"])
+    with pytest.raises(SystemExit, match="temperature"):
+        optimism.main(["--mppi", "temperature=-1"])
     with pytest.raises(SystemExit, match="--ahead 40"):
         optimism.main(["--ahead", "40"])
