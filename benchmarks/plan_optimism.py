@@ -165,6 +165,7 @@ def main(argv: list[str] | None = None) -> dict:
               f"{push['stop_reason']}, {push['accuracy']:.3f} m", flush=True)
 
     parallel_map(run_push, items, args.workers, on_result=report)
+    pushes.sort(key=lambda p: (p["goal"], p["seed"]))  # completion order varies; the pooled sums must not
     summary = {}
     print(f"\nplans within 0.4 m of the goal; optimism = realized minus predicted goal distance {args.ahead} steps on")
     print(f"{'K':>6} {'band [m]':>12} {'plans':>6} {'optimism [m]':>13} {'progress [m]':>13}")
