@@ -51,7 +51,7 @@ def test_a_killed_searchs_trial_is_failed_on_resume_and_not_counted(tmp_path):
     script = textwrap.dedent(f"""
         import time
         from mobipush.experiments.studies import open_study, run_until
-        study = open_study({str(db)!r}, "q", "minimize", seed=0, heartbeat_s=1)
+        study = open_study({str(db)!r}, "q", "minimize", seed=0, heartbeat_s=2)
         run_until(study, lambda trial: time.sleep(600) or 0.0, 2)
     """)
     search = subprocess.Popen([sys.executable, "-c", script], start_new_session=True)
@@ -64,14 +64,15 @@ def test_a_killed_searchs_trial_is_failed_on_resume_and_not_counted(tmp_path):
             time.sleep(0.5)
         else:
             pytest.fail("the search never started its trial")
-        time.sleep(2.0)  # a heartbeat or two
+        time.sleep(3.0)  # a heartbeat or two
     finally:
         os.killpg(search.pid, signal.SIGKILL)
         search.wait()
-    fresh = open_study(db, "q", "minimize", seed=0, heartbeat_s=1)
+    # grace 3 beats = 6 s; SQLite's clock (optuna's heartbeats) has whole seconds, so the checks keep 2 s from it
+    fresh = open_study(db, "q", "minimize", seed=0, heartbeat_s=2)
     assert [t.state.name for t in fresh.trials] == ["COMPLETE", "RUNNING"]  # still within its grace period
-    time.sleep(3.5)
-    resumed = open_study(db, "q", "minimize", seed=0, heartbeat_s=1)
+    time.sleep(8.0)
+    resumed = open_study(db, "q", "minimize", seed=0, heartbeat_s=2)
     assert [t.state.name for t in resumed.trials] == ["COMPLETE", "FAIL"] and counted_trials(resumed) == 1
     run_until(resumed, quadratic, 2)
     assert [t.state.name for t in resumed.trials] == ["COMPLETE", "FAIL", "COMPLETE"]
