@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
+from mobipush.core.episode import THESIS_GOALS
 from mobipush.core.parallel import parallel_map
 
-THESIS_GOALS = [(3.0, 0.0), (2.0, 1.0), (4.0, 2.0), (5.5, 2.0), (3.0, -1.0), (3.0, -1.5)]
 BANDS = ((0.2, 0.4), (0.09, 0.2), (0.0, 0.09))
 """Distance bands [m] of the object from the goal at planning time (0.09 m: the shared arrival radius)."""
 
@@ -77,18 +77,14 @@ def run_push(item: tuple) -> dict:
     controller = PushingMPPI(load_model("default", obj="box"), default_mppi_config(seed=seed, samples=samples, **mppi),
                              PushingConfig(weights=PushCostWeights(**weights)))
     now, predicted = [], []
-    plan = controller.act
 
-    def act_and_log(state, goal_xy):
-        command = plan(state, goal_xy)
-        step = controller.engine.last
-        chosen = step.states[int(torch.argmax(step.weights)), ahead - 1, 5:7].double().cpu().numpy()
-        now.append(float(np.hypot(state.object[0] - goal_xy[0], state.object[1] - goal_xy[1])))
-        predicted.append(float(np.hypot(chosen[0] - goal_xy[0], chosen[1] - goal_xy[1])))
-        return command
+    def log_plan(state, command, next_state) -> None:
+        """After each period: the plan made for ``state`` (the highest-weighted sample) ``ahead`` steps on."""
+        chosen = controller.planned_path()[ahead - 1, 2:4]  # object x, y
+        now.append(float(np.hypot(state.object[0] - goal[0], state.object[1] - goal[1])))
+        predicted.append(float(np.hypot(chosen[0] - goal[0], chosen[1] - goal[1])))
 
-    controller.act = act_and_log
-    result = run_episode(controller, goal, seed, name="mppi")
+    result = run_episode(controller, goal, seed, name="mppi", observer=log_plan)
     realized = np.hypot(result.object[:, 0] - goal[0], result.object[:, 1] - goal[1])
     return {"samples": samples, "goal": list(goal), "seed": seed, "stop_reason": result.stop_reason,
             "accuracy": float(result.accuracy), "now": now, "predicted": predicted, "realized": realized.tolist()}
