@@ -1,9 +1,12 @@
 import os
+import tempfile
 from pathlib import Path
 
 import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+# the matmul-precision timings of this test session (mobipush.control.precision) stay out of the user's cache
+os.environ.setdefault("MOBIPUSH_CACHE_DIR", tempfile.mkdtemp(prefix="mobipush-test-cache-"))
 
 
 @pytest.fixture(scope="session")

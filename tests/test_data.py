@@ -1,5 +1,6 @@
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -183,20 +184,45 @@ def test_random_policy_collects_within_limits(tmp_path):
     assert np.std(arrays["command_omega"]) > 0.01
 
 
-def test_collection_reproduces_the_shipped_dataset_byte_for_byte(tmp_path):
-    """The episode loop and the registry's navigation controller write the shards the shipped dataset has."""
+COLLECTION_REFERENCES = Path(__file__).parent / "references" / "collection-shards.json"
+CROSS_CPU_TOLERANCE = 1e-4
+"""How far a re-collected shard's float columns may be from the shipped one's on another instruction-set family
+(m, rad, m/s, rad/s). Measured between the AMX machine that wrote the shipped dataset and an AVX2-only one: at most
+9e-6 (command_omega; float32 GEMM rounding of the navigation command at step 0, carried by the physics over the
+episode), so 1e-4 is 11x that and still 10x below the 1 mm of the mocap noise model."""
+
+
+def test_collection_reproduces_the_shipped_dataset(tmp_path):
+    """The episode loop and the registry's navigation controller write the shards the shipped dataset has: the same
+    rows, flags and values within :data:`CROSS_CPU_TOLERANCE` on any CPU, and the same bytes as the reference this
+    CPU's instruction-set family recorded (``tests/references/collection-shards.json``)."""
     import hashlib
 
     from mobipush.collection.collect import collect_episode
     from mobipush.core import asset_path
+    from mobipush.core.cpu import isa_family
 
-    shipped = json.loads((asset_path("datasets/box-sim") / "manifest.json").read_text())
+    dataset = asset_path("datasets/box-sim")
+    shipped = json.loads((dataset / "manifest.json").read_text())
+    references = json.loads(COLLECTION_REFERENCES.read_text())["families"]
+    family = references.get(isa_family())
+    assert references["amx"]["shards"] == {str(s["episode"]): s["sha256"] for s in shipped["shards"]
+                                           if s["episode"] in (0, 1, 2)}  # the shipped dataset's own digests
     config = CollectionConfig(**{k: v for k, v in shipped["collection"].items() if k != "friction"})
     for episode in (0, 1, 2):
         collect_episode(config, tmp_path, episode)
-        shard = tmp_path / SHARD_DIR / f"episode-{episode:06d}.parquet"
-        reference = next(s for s in shipped["shards"] if s["episode"] == episode)
-        assert hashlib.sha256(shard.read_bytes()).hexdigest() == reference["sha256"]
+        name = f"episode-{episode:06d}.parquet"
+        ours, theirs = pq.read_table(tmp_path / SHARD_DIR / name), pq.read_table(dataset / SHARD_DIR / name)
+        assert ours.schema == theirs.schema and ours.num_rows == theirs.num_rows
+        for column in ours.schema.names:
+            a, b = ours[column].to_numpy(), theirs[column].to_numpy()
+            if a.dtype.kind == "f":
+                np.testing.assert_allclose(a, b, atol=CROSS_CPU_TOLERANCE, rtol=0, err_msg=f"{name} {column}")
+            else:
+                assert (a == b).all(), f"{name} {column}"
+        if family is not None:  # bytes within the family that recorded them
+            digest = hashlib.sha256((tmp_path / SHARD_DIR / name).read_bytes()).hexdigest()
+            assert digest == family["shards"][str(episode)], f"{name} on a {isa_family()} CPU"
 
 
 def test_bumper_contact_from_poses_matches_the_simulator():

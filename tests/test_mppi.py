@@ -175,6 +175,46 @@ def test_push_rollout_fast_path_matches_reference_step():
     assert (bf16[..., 5:7] - fast[..., 5:7].float()).abs().max() < 1e-3
 
 
+def test_the_fused_rollout_loop_equals_the_plain_one_bit_for_bit():
+    """The hand-fused loop (``PushRollout._rollout_mean``) is the plain loop's arithmetic in fewer kernels: the same
+    states to the last bit, at sizes with and without a vector tail, from one start or one start per sample, in
+    float32 and bfloat16 matmuls, and again on a second call (its kept buffers carry nothing over)."""
+    from mobipush.control.push_dynamics import PushRollout, rollout_state
+    from mobipush.models import default_model
+
+    model = default_model()
+    gen = torch.Generator().manual_seed(3)
+    x0 = torch.tensor(rollout_state(np.array([-0.66, 0.05, 0.1, 0.3, 0.1]), np.array([0, 0.01, 0.2, 0.1, 0, 0.05])),
+                      dtype=torch.float32)
+    with torch.inference_mode():
+        for dtype in ("float32", "bfloat16"):
+            fused, plain = (PushRollout(model, matmul_dtype=dtype, fused_loop=f) for f in (True, False))
+            for k in (1, 7, 150, 256, 1000):
+                actions = torch.stack([torch.rand(k, 20, generator=gen) * 0.6,
+                                       (torch.rand(k, 20, generator=gen) - 0.5) * 1.2], dim=-1)
+                per_sample = x0.expand(k, 14) + 0.05 * torch.randn(k, 14, generator=gen)
+                for start in (x0, per_sample):
+                    expected = plain.rollout(start, actions)
+                    assert torch.equal(fused.rollout(start, actions), expected), (dtype, k, start.dim())
+                    assert torch.equal(fused.rollout(start, actions), expected), (dtype, k, "second call")
+    assert not torch.equal(expected[:, :, 5:11], expected[:, :1, 5:11].expand_as(expected[:, :, 5:11]))  # it moved
+
+
+def test_forward_pass_into_a_workspace_equals_the_allocating_one():
+    """``forward_layers`` with a workspace (buffers kept, activations in place) gives the allocating pass's values
+    bit for bit, for every activation, and its buffers are reused from call to call."""
+    from mobipush.models import EnsembleConfig, GaussianEnsemble
+
+    for activation in ("relu", "tanh", "sigmoid", "silu"):
+        model = GaussianEnsemble(EnsembleConfig(activation=activation, layers=2, width=32)).eval()
+        layers = model.folded_layers()
+        x = torch.randn(64, 12, generator=torch.Generator().manual_seed(1))
+        with torch.inference_mode():
+            into = model.forward_layers(x, layers, True, layers.workspace(64))
+            assert torch.equal(into, model.forward_layers(x, layers, True)), activation
+            assert model.forward_layers(x * 2, layers, True, layers.workspace(64)).data_ptr() == into.data_ptr()
+
+
 def test_trajectory_sampling_follows_one_member_per_sample_and_sub_ensembles_keep_theirs():
     from mobipush.control.push_dynamics import OBJECT, VARIANCE, PushRollout, rollout_state
     from mobipush.errors import InputError
@@ -197,7 +237,9 @@ def test_trajectory_sampling_follows_one_member_per_sample_and_sub_ensembles_kee
     torch.testing.assert_close(spread[0, :, OBJECT], alone[0, :, OBJECT], atol=1e-5, rtol=0)
     torch.testing.assert_close(spread[3], spread[0], atol=0, rtol=0)
     assert (spread[1, -1, 5:7] - spread[0, -1, 5:7]).abs().max() > 1e-4  # the members disagree
-    assert (mean[:, -1, 5:7] - mean[0, -1, 5:7]).abs().max() == 0  # the mean moves every sample alike
+    # the mean moves every sample alike: to float32 GEMM rounding, which differs between rows of a matmul on some
+    # CPUs (AVX2-only: rows 4-5 of 6 by 3.5e-7 after 15 steps), 300x below the members' spread asserted above
+    assert (mean[:, -1, 5:7] - mean[0, -1, 5:7]).abs().max() < 1e-6 * 3
     torch.testing.assert_close(spread[..., VARIANCE], mean[..., VARIANCE])  # the cost sees the same variance
     with pytest.raises(InputError, match="members=4"):
         sub_ensemble(model, 4)
@@ -239,8 +281,12 @@ def test_moment_matching_draws_the_mixture_gaussian_reproducibly():
             x0, torch.cat([actions[:3], actions[:3]]), episode_samples=3)
         mean = PushRollout(model, matmul_dtype="float32").rollout(x0, actions)
     torch.testing.assert_close(again, six, atol=0, rtol=0)  # the same draws every time
-    torch.testing.assert_close(three, six[:3], atol=1e-6, rtol=1e-5)  # sample i's draws do not depend on K
-    torch.testing.assert_close(batched[3:], batched[:3], atol=1e-6, rtol=1e-5)  # each episode of a batch as alone
+    # Sample i's draws do not depend on K, and each episode of a batch rolls out as alone. Not bit for bit: float32
+    # GEMM kernels sum in another order for another batch size, and which order depends on the instruction set.
+    # Measured over K = 1..1000 against K = 1024 on an AVX2-only CPU: at most 8.4e-5 after 15 steps (state scale 0.6);
+    # samples with other draws differ by 0.19-0.39, so 3e-4 still tells same draws from other draws 600x over.
+    torch.testing.assert_close(three, six[:3], atol=3e-4, rtol=0)
+    torch.testing.assert_close(batched[3:], batched[:3], atol=3e-4, rtol=0)
     assert (six[:, -1, 5:7] - six[0, -1, 5:7]).abs().max() > 1e-3  # equal commands, spread by the draws
     assert (six[:, -1, 5:7] - mean[:, -1, 5:7]).abs().max() > 1e-3
     with pytest.raises(InputError, match="needs an ensemble"):

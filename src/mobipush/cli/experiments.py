@@ -105,10 +105,12 @@ def bench(
 def bench_mppi_command(
     samples: Annotated[int, typer.Option("--samples", "-K", help="Sampled trajectories K.")] = 1024,
     horizon: Annotated[int, typer.Option("--horizon", "-T", help="Horizon T.")] = 20,
-    members: Annotated[int, typer.Option("--members", "-M", help="Ensemble members (random model).")] = 3,
+    members: Annotated[int, typer.Option("--members", "-M", help="Ensemble members of --random-model.")] = 3,
     device: Annotated[str, typer.Option(metavar="cpu|cuda", help="Torch device.")] = "cpu",
-    model: Annotated[Path | None, typer.Option(metavar="DIR", help="Checkpoint folder instead of a random "
-                                                                   "ensemble.")] = None,
+    model: Annotated[Path | None, typer.Option(metavar="DIR", help="Checkpoint folder instead of the shipped "
+                                                                   "model.")] = None,
+    random_model: Annotated[bool, typer.Option("--random-model", help="Plan with a freshly initialised "
+                                                                      "M x 4 x 128 ensemble instead.")] = False,
     matmul_dtype: Annotated[str, typer.Option(metavar="auto|float32|bfloat16", help="Matmul precision in our "
                                                                                     "rollout.")] = "auto",
     repeats: Annotated[int, typer.Option(help="Timed control steps (median reported).")] = 20,
@@ -116,9 +118,12 @@ def bench_mppi_command(
                                                                                 "package.")] = False,
     scene: Annotated[str | None, typer.Option(metavar="NAME|FILE", help="Also time the step with this scene's "
                                                                         "corridor terms.")] = None,
+    plain_loop: Annotated[bool, typer.Option("--plain-loop", help="Time the rollout's plain loop instead of the "
+                                                                  "hand-fused one (the same values).")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
-    """Time one MPPI control step against the bare forward passes and pytorch-mppi."""
+    """Time the pushing controller's control period (act), its engine step and each phase, against the bare
+    forward passes of its model, pytorch-mppi and this CPU's matmul rate, all in one run."""
 
     from mobipush.control.bench import bench_mppi
 
@@ -127,6 +132,8 @@ def bench_mppi_command(
     check_device(device)
     if matmul_dtype not in ("auto", "float32", "bfloat16"):
         raise BadInput(f"--matmul-dtype {matmul_dtype!r} must be auto, float32 or bfloat16")
+    if random_model and model is not None:
+        raise BadInput("--model and --random-model exclude each other")
     ensemble = None
     if model is not None:
         from mobipush.models import load
@@ -145,5 +152,5 @@ def bench_mppi_command(
         corridor_cost, _ = planner.cost_for((0.0, 0.0), goal)
     result = bench_mppi(samples, horizon, members, device=device, model=ensemble, repeats=repeats,
                         with_pytorch_mppi=not skip_pytorch_mppi, matmul_dtype=matmul_dtype,
-                        corridor_cost=corridor_cost)
+                        corridor_cost=corridor_cost, random_model=random_model, fused_loop=not plain_loop)
     report(result, as_json)

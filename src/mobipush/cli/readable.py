@@ -39,13 +39,14 @@ KNOWN_UNITS: dict[str, Formatter] = {
     "control_dt": with_unit("g", "ms", 1e3),
     "effective_samples": plain, "inference_ms_per_batch": milliseconds, "train_seconds": seconds,
     "best_mean_reward": lambda v: f"{v:.1f}",
+    "ms_per_step": milliseconds, "pytorch_mppi_ms_per_step": milliseconds,
 }
 """Units of keys whose names carry none."""
 
 _SUFFIXES: tuple[tuple[str, Formatter], ...] = (
     ("_mm_at_horizon", millimetres), ("_deg_at_horizon", degrees), ("_mm", millimetres), ("_ms", milliseconds),
     ("_deg", degrees), ("_seconds", seconds), ("_s", seconds), ("_m", metres), ("_rate", percent),
-    ("_fraction", percent),
+    ("_fraction", percent), ("_gflops", with_unit(".1f", "GFLOP/s")),
 )
 
 LABELS: dict[str, str] = {
@@ -56,6 +57,8 @@ LABELS: dict[str, str] = {
     "angle_error_deg_at_horizon": "angle error at the horizon", "inference_ms_per_batch": "inference per batch",
     "inference_batch": "batch size", "windows": "test windows", "best_validation": "best validation NLL",
     "planning_ms": "planning time", "train_seconds": "training time",
+    "ms_per_step": "engine step", "pytorch_mppi_ms_per_step": "pytorch-mppi step", "act_ms": "act (control period)",
+    "forward_ms": "bare forward passes", "phases_ms": "phases",
 }
 """Labels of keys that read badly with underscores turned into spaces."""
 

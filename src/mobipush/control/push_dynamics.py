@@ -19,10 +19,12 @@ model, written with the generic :mod:`mobipush.geometry` functions; tests check 
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import torch
 
+from mobipush.control.precision import PrecisionChooser, cache_path, chooser_key, forward_timer
 from mobipush.core.state import CONTROL_PERIOD
 from mobipush.errors import InputError
 from mobipush.geometry import apply_object_delta
@@ -35,7 +37,6 @@ ROBOT = slice(0, 5)
 OBJECT = slice(5, 11)
 VARIANCE = 11
 PREVIOUS_XY = slice(12, 14)
-BF16_MIN_BATCH = 512
 PROPAGATIONS = ("mean", "members", "moments")
 """How a rollout propagates the ensemble (:class:`PushRollout`)."""
 MOMENT_NOISE_SEED = 0
@@ -46,13 +47,6 @@ MOMENT_NOISE_BLOCK = 256
 def rollout_state(robot: np.ndarray, obj: np.ndarray) -> np.ndarray:
     """The ``(14,)`` rollout state of a robot ``(5,)`` and object ``(6,)`` state."""
     return np.concatenate([robot, obj, [0.0], obj[0:2]])
-
-
-def resolve_matmul_dtype(device: torch.device) -> str:
-    """``"bfloat16"`` on CPUs with fast bf16 matmuls (oneDNN reports support), else ``"float32"``."""
-    if device.type == "cpu" and torch.ops.mkldnn._is_mkldnn_bf16_supported():
-        return "bfloat16"
-    return "float32"
 
 
 class PushRollout:
@@ -67,9 +61,10 @@ class PushRollout:
         per_member: run the ensemble as one matmul per member (faster on CPU) or one batched matmul
             (faster on GPU); ``None`` picks by the model's device.
         matmul_dtype: dtype of the fused path's matmuls: ``"float32"``, ``"bfloat16"`` (about 1.4x faster
-            on CPUs with AMX or AVX512-BF16; the state itself stays in float32) or ``"auto"``: bfloat16 on
-            such CPUs for batches of at least ``BF16_MIN_BATCH`` samples (below it the casts cost more than
-            the faster matmuls save), float32 elsewhere.
+            on CPUs with AMX or AVX512-BF16 for large batches, 20x slower where it is emulated; the state itself
+            stays in float32; warns with both times where it is slower) or ``"auto"``: bfloat16 only where it is
+            native and a timing of this forward pass at the rollout's batch size shows it faster, float32
+            elsewhere (:mod:`mobipush.control.precision`; timed once per machine and kept).
         propagation: how an ensemble's prediction moves the object along a rollout: ``mean`` (the ensemble
             mean, eq 4.2, as the thesis does) or ``members`` (PETS's trajectory sampling: sample ``k`` of a
             rollout follows member ``k mod M`` all the way, so the samples spread as the members disagree) or
@@ -79,6 +74,9 @@ class PushRollout:
             :data:`MOMENT_NOISE_SEED`, the same at every MPPI iteration, so plans differ only by their commands
             and a seeded episode stays reproducible. Every way, the state carries the ensemble's x-y variance
             for the cost (eq 4.10).
+        fused_loop: roll the ``mean`` propagation of an ensemble out with :meth:`_rollout_mean`, the hand-fused
+            loop (preallocated buffers, several columns per kernel, no per-step allocation); False runs the plain
+            loop, which gives the same states bit for bit (tested) and serves the other propagations.
 
     Raises:
         InputError: the model is not a StepDynamics (it names the model's type), or ``members`` propagation
@@ -86,7 +84,7 @@ class PushRollout:
     """
 
     def __init__(self, model: StepDynamics, dt: float = CONTROL_PERIOD, per_member: bool | None = None,
-                 matmul_dtype: str = "auto", propagation: str = "mean"):
+                 matmul_dtype: str = "auto", propagation: str = "mean", fused_loop: bool = True):
         if matmul_dtype not in ("auto", "float32", "bfloat16"):
             raise InputError(f"matmul_dtype={matmul_dtype!r} must be 'auto', 'float32' or 'bfloat16'")
         if not isinstance(model, StepDynamics):
@@ -98,22 +96,24 @@ class PushRollout:
             raise InputError(f"propagation={propagation!r} needs an ensemble; a {type(model).__name__} has no members")
         self.model = model
         self.propagation = propagation
+        self.fused_loop = fused_loop
         self.dt = dt
         self.device = model_device(model)
         self.fused = isinstance(model, FusedEnsemble)
-        self._auto = matmul_dtype == "auto"
-        if self._auto:
-            matmul_dtype = resolve_matmul_dtype(self.device) if self.fused else "float32"
-        self.matmul_dtype = matmul_dtype
+        self._auto = matmul_dtype == "auto" and self.fused
+        self.matmul_dtype = "float32" if matmul_dtype == "auto" and not self.fused else matmul_dtype
         self.per_member = self.device.type == "cpu" if per_member is None else per_member
         self._layers: dict[str, LayerStack] = {}
+        self._dtype_for: dict[tuple[int, int], str] = {}
         self._moment_noise: torch.Tensor | None = None
         if self.fused:
             self._input_low, self._input_high = (t.detach() for t in model.input_bounds())
             self._out_std, self._out_mean = model.output_std.detach(), model.output_mean.detach()
             self._layers["float32"] = model.folded_layers(None)
-            if "bfloat16" in (matmul_dtype, resolve_matmul_dtype(self.device) if self._auto else None):
-                self._layers["bfloat16"] = model.folded_layers(torch.bfloat16)
+            self._out_std_xy_squared = self._out_std[0:2] ** 2
+            self.precision = PrecisionChooser(
+                forward_timer(model, self.weights_for_dtype, self.per_member, self.device),
+                lambda: chooser_key(self._layers["float32"], self.device), self.device, cache_path())
 
     # -------------------------------------------------------------- reference step
     def step(self, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
@@ -132,11 +132,30 @@ class PushRollout:
         return torch.cat([next_robot, next_obj, (var[:, 0] + var[:, 1]).unsqueeze(-1), obj[:, 0:2]], dim=-1)
 
     # -------------------------------------------------------------- fast rollout
+    def dtype_for(self, batch: int) -> str:
+        """The matmul dtype of a rollout of ``batch`` samples: ``matmul_dtype``, or with ``auto`` the measured
+        choice (:meth:`PrecisionChooser.auto`); a forced bfloat16 slower than float32 warns once per size."""
+        key = (batch, torch.get_num_threads())  # a timing holds for one thread count
+        dtype = self._dtype_for.get(key)
+        if dtype is None:
+            if self._auto:
+                dtype = self.precision.auto(batch)
+            else:
+                dtype = self.matmul_dtype
+                if dtype == "bfloat16":
+                    self.precision.check_forced(batch)
+            self._dtype_for[key] = dtype
+        return dtype
+
     def weights_for(self, batch: int) -> LayerStack:
-        """The folded layers the rollout of ``batch`` samples uses (by ``matmul_dtype``)."""
-        if self._auto and batch < BF16_MIN_BATCH:
-            return self._layers["float32"]
-        return self._layers[self.matmul_dtype]
+        """The folded layers the rollout of ``batch`` samples uses (:meth:`dtype_for`)."""
+        return self.weights_for_dtype(self.dtype_for(batch))
+
+    def weights_for_dtype(self, dtype: str) -> LayerStack:
+        """The folded layers in ``dtype`` (``"float32"`` or ``"bfloat16"``), made on first use and kept."""
+        if dtype not in self._layers:
+            self._layers[dtype] = self.model.folded_layers(torch.bfloat16 if dtype == "bfloat16" else None)
+        return self._layers[dtype]
 
     def moment_noise(self, samples: int, horizon: int, device: torch.device, dtype: torch.dtype) -> torch.Tensor:
         """The standard normal draws ``(samples, horizon, 6)`` of ``moments`` propagation, made once and kept.
@@ -187,6 +206,8 @@ class PushRollout:
         episode in such a batch (consecutive blocks), so ``members`` propagation assigns members as alone."""
         k, horizon = actions.shape[0], actions.shape[1]
         layers = self.weights_for(precision_batch or k) if self.fused else None
+        if self.fused and self.propagation == "mean" and self.fused_loop:
+            return self._rollout_mean(x0, actions, layers)
         hidden = None if self.fused else self.model.initial_hidden(k)
         out = torch.empty((k, horizon, STATE_DIM), dtype=actions.dtype, device=actions.device)
         starts = x0.reshape(-1, STATE_DIM)
@@ -228,4 +249,120 @@ class PushRollout:
             out[:, t, VARIANCE] = xy_var
             out[:, t, 12:14] = obj[:, 0:2]
             obj = nxt
+        return out
+
+    def _scratch(self, k: int, dtype: torch.dtype, device: torch.device) -> SimpleNamespace:
+        """The fused loop's scratch tensors for ``k`` samples and the views into them it uses, made once per size
+        and kept (creating a view costs about as much as a small kernel)."""
+        key = (k, dtype, device)
+        kept = self.__dict__.setdefault("_scratch_by_size", {})
+        if key not in kept:
+            kept[key] = self._make_scratch(k, dtype, device)
+        return kept[key]
+
+    @torch.inference_mode(False)  # normal tensors: usable in and outside inference mode alike
+    def _make_scratch(self, k: int, dtype: torch.dtype, device: torch.device) -> SimpleNamespace:
+        empty = lambda *shape: torch.empty(shape, dtype=dtype, device=device)  # noqa: E731
+        m = self.model.members
+        b = SimpleNamespace(angles=empty(2, k), cos=empty(2, k), sin=empty(2, k), atan=empty(k), z=empty(k, 12),
+                            offsets=empty(k, 2, 2), a=empty(k, 2), b=empty(k, 2), rotated=empty(k, 2, 2),
+                            means=empty(m, k, 6), delta=empty(k, 6), exp=empty(m, k, 2), square=empty(m, k, 2),
+                            xy_var=empty(k, 2), delta_xy2=empty(k, 2), theta=empty(k), wrap=empty(k))
+        b.c, b.s = b.cos[0].unsqueeze(1), b.sin[0].unsqueeze(1)  # (K, 1) of the object's heading
+        b.cos_rel, b.sin_rel = b.cos[1], b.sin[1]
+        b.offset_xy, b.offset_v = b.offsets[:, 0], b.offsets[:, 1]  # (dx, dy), (vx, vy)
+        b.firsts, b.seconds = b.offsets[:, :, 0], b.offsets[:, :, 1]  # (dx, vx), (dy, vy)
+        b.z_cols = {i: b.z[:, i] for i in (2, 3, 4, 5, 8, 9, 10, 11)}
+        b.z_06, b.z_17 = b.z[:, 0::6], b.z[:, 1::6]
+        b.delta_03, b.delta_14 = b.delta[:, 0::3], b.delta[:, 1::3]
+        b.delta_theta, b.delta_omega, b.delta_xy = b.delta[:, 2], b.delta[:, 5], b.delta[:, 0:2]
+        b.means_xy = b.means[..., 0:2]
+        b.exp_x, b.exp_y = b.exp[..., 0], b.exp[..., 1]
+        b.rotated_x, b.rotated_y = b.rotated[:, 0], b.rotated[:, 1]
+        return b
+
+    @torch.no_grad()
+    def _rollout_mean(self, x0: torch.Tensor, actions: torch.Tensor, layers: LayerStack) -> torch.Tensor:
+        """:meth:`rollout` of an ensemble's mean (eq 4.2), hand-fused: the plain loop's arithmetic, value for value,
+        in fewer kernels, on views made before the loop, into preallocated buffers (no gradients: planning only).
+
+        What keeps it bit for bit: every product, sum and difference is the plain loop's (IEEE arithmetic does
+        not depend on memory layout); sine, cosine and exp run through torch's vector-math path, which gathers
+        strided inputs into a buffer and so gives the same values for any layout; ``atan2`` and ``softplus``,
+        whose vector loops finish the last elements of a tensor with a scalar formula, get tensors of the plain
+        loop's shape and layout; the reductions are the plain loop's, over the same shapes."""
+        k, horizon = actions.shape[0], actions.shape[1]
+        b = self._scratch(k, actions.dtype, actions.device)
+        workspace = layers.workspace(k)
+        out = torch.empty((k, horizon, STATE_DIM), dtype=actions.dtype, device=actions.device)
+        starts = x0.reshape(-1, STATE_DIM)
+        robots = unicycle_trajectory(starts[0, ROBOT] if x0.dim() == 1 else starts[:, ROBOT], actions, self.dt)
+        out[:, :, ROBOT] = robots
+        before = torch.cat([starts[:, ROBOT].unsqueeze(1).expand(k, 1, 5), robots[:, :-1]], dim=1)  # (K, T, 5)
+        # per-step views, made in one call each: the robot before step t, the command, the object before and after
+        r_xy, r_theta, r_v, r_omega = (before[:, :, 0:2].unbind(1), before[:, :, 2].unbind(1),
+                                       before[:, :, 3].unbind(1), before[:, :, 4].unbind(1))
+        u_v, u_omega = actions[:, :, 0].unbind(1), actions[:, :, 1].unbind(1)
+        start = starts[:, OBJECT].expand(k, 6)
+        o_xy, o_theta, o_v, o_omega = (out[:, :, 5:7].unbind(1), out[:, :, 7].unbind(1), out[:, :, 8:10].unbind(1),
+                                       out[:, :, 10].unbind(1))
+        o_03, o_14, variance = out[:, :, 5:9:3].unbind(1), out[:, :, 6:10:3].unbind(1), out[:, :, VARIANCE].unbind(1)
+        obj_xy, obj_theta, obj_v, obj_omega = ((start[:, 0:2],) + o_xy[:-1], (start[:, 2],) + o_theta[:-1],
+                                               (start[:, 3:5],) + o_v[:-1], (start[:, 5],) + o_omega[:-1])
+        obj_03, obj_14 = (start[:, 0::3],) + o_03[:-1], (start[:, 1::3],) + o_14[:-1]  # (x, vx), (y, vy)
+        low, high = self._input_low, self._input_high
+        out_std, out_mean, std_xy2 = self._out_std, self._out_mean, self._out_std_xy_squared
+        zc, c, s, a, b_ = b.z_cols, b.c, b.s, b.a, b.b
+        two_pi = 2.0 * math.pi
+        for t in range(horizon):
+            # sine and cosine of the object's heading and of the robot's heading relative to it, two kernels
+            b.angles[0].copy_(obj_theta[t])
+            torch.sub(r_theta[t], obj_theta[t], out=b.angles[1])
+            torch.cos(b.angles, out=b.cos)
+            torch.sin(b.angles, out=b.sin)
+            # eq 3.9 into z: the robot's offset and the object's velocity rotated into O, two columns a kernel
+            torch.sub(r_xy[t], obj_xy[t], out=b.offset_xy)
+            b.offset_v.copy_(obj_v[t])
+            torch.mul(b.firsts, c, out=a)
+            torch.mul(b.seconds, s, out=b_)
+            torch.add(a, b_, out=b.z_06)  # dx c + dy s, vx c + vy s
+            torch.mul(b.seconds, c, out=a)
+            torch.mul(b.firsts, s, out=b_)
+            torch.sub(a, b_, out=b.z_17)  # dy c - dx s, vy c - vx s
+            torch.atan2(b.sin_rel, b.cos_rel, out=b.atan)
+            zc[2].copy_(b.atan)
+            torch.mul(r_v[t], b.cos_rel, out=zc[3])
+            torch.mul(r_v[t], b.sin_rel, out=zc[4])
+            torch.sub(r_omega[t], obj_omega[t], out=zc[5])
+            zc[8].copy_(obj_omega[t])
+            torch.mul(u_v[t], b.cos_rel, out=zc[9])
+            torch.mul(u_v[t], b.sin_rel, out=zc[10])
+            zc[11].copy_(u_omega[t])
+            torch.clamp(b.z, low, high, out=b.z)  # the model's input clip
+            h = b.z if layers.dtype == b.z.dtype else b.z.to(layers.dtype)
+            raw = self.model.forward_layers(h, layers, True, workspace).to(b.z.dtype)
+            mean_n, logvar_n = self.model.split_output(raw)
+            torch.mul(mean_n, out_std, out=b.means).add_(out_mean)  # (M, K, 6) in O
+            torch.mean(b.means, dim=0, out=b.delta)
+            # the ensemble's x-y variance (eq 3.5): E[var + mean^2] - E[mean]^2 over the members
+            torch.exp(logvar_n[..., 0], out=b.exp_x)
+            torch.exp(logvar_n[..., 1], out=b.exp_y)
+            b.exp.mul_(std_xy2).add_(torch.pow(b.means_xy, 2, out=b.square))
+            torch.mean(b.exp, dim=0, out=b.xy_var).sub_(torch.pow(b.delta_xy, 2, out=b.delta_xy2))
+            torch.sum(b.xy_var.clamp_(min=0.0), dim=-1, out=variance[t])
+            # the change back into W, two columns a kernel: (dx, dvx) and (dy, dvy)
+            torch.mul(b.delta_03, c, out=a)
+            torch.mul(b.delta_14, s, out=b_)
+            torch.sub(a, b_, out=b.rotated_x)
+            torch.mul(b.delta_03, s, out=a)
+            torch.mul(b.delta_14, c, out=b_)
+            torch.add(a, b_, out=b.rotated_y)
+            torch.add(obj_03[t], b.rotated_x, out=o_03[t])  # x + dx, vx + dvx
+            torch.add(obj_14[t], b.rotated_y, out=o_14[t])  # y + dy, vy + dvy
+            theta = torch.add(obj_theta[t], b.delta_theta, out=b.theta)
+            torch.add(theta, math.pi, out=b.wrap).div_(two_pi).floor_().mul_(two_pi)
+            torch.sub(theta, b.wrap, out=o_theta[t])
+            torch.add(obj_omega[t], b.delta_omega, out=o_omega[t])
+        out[:, 0, PREVIOUS_XY] = starts[:, 5:7].expand(k, 2)
+        out[:, 1:, PREVIOUS_XY] = out[:, :-1, 5:7]
         return out

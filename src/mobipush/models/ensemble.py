@@ -17,9 +17,12 @@ from torch import nn
 
 from mobipush.errors import InputError
 from mobipush.geometry import apply_object_delta, object_delta_to_world
-from mobipush.models.interface import LayerStack, model_input
+from mobipush.models.interface import LayerStack, LayerWorkspace, model_input
 
 _ACTIVATIONS = {"relu": nn.functional.relu, "tanh": torch.tanh, "sigmoid": torch.sigmoid, "silu": nn.functional.silu}
+_IN_PLACE_ACTIVATIONS = {"relu": torch.relu_, "tanh": torch.tanh_, "sigmoid": torch.sigmoid_,
+                         "silu": lambda t: nn.functional.silu(t, inplace=True)}
+"""The same activations, overwriting their input (the same values bit for bit: one kernel, another output)."""
 LOGVAR_BOUND_PENALTY = 0.01
 """Weight of the soft log-variance bound term (PETS uses 0.01)."""
 DETERMINISTIC_LOGVAR = -30.0
@@ -102,6 +105,7 @@ class GaussianEnsemble(nn.Module):
         self.register_buffer("output_mean", torch.zeros(cfg.out_dim))
         self.register_buffer("output_std", torch.ones(cfg.out_dim))
         self.activation = _ACTIVATIONS[cfg.activation]
+        self._activation_ = _IN_PLACE_ACTIVATIONS[cfg.activation]
 
     @property
     def members(self) -> int:
@@ -147,15 +151,29 @@ class GaussianEnsemble(nn.Module):
         clip = self.config.input_clip
         return self.input_mean - clip * self.input_std, self.input_mean + clip * self.input_std
 
-    def forward_layers(self, h: torch.Tensor, layers: LayerStack, per_member: bool) -> torch.Tensor:
+    def forward_layers(self, h: torch.Tensor, layers: LayerStack, per_member: bool,
+                       workspace: LayerWorkspace | None = None) -> torch.Tensor:
         """The one forward pass of the ensemble: ``h`` through ``layers`` -> raw output ``(M, N, 2 out)``.
 
         ``h (N, in)`` is shared by all members, ``h (M, N, in)`` gives each its own batch. With
         ``per_member`` (shared input only) each member runs as its own ``addmm``: on the CPU about 1.25x
         faster than one ``baddbmm`` (3 x 4 x 128 at N = 1024: 200 vs 160 GFLOP/s), because MKL's batched
-        GEMM on small matrices is less tuned; on CUDA one ``baddbmm`` per layer is faster.
+        GEMM on small matrices is less tuned; on CUDA one ``baddbmm`` per layer is faster. With a
+        ``workspace`` (``layers.workspace(N)``, per-member form) the same matmuls write into its buffers and the
+        activations work in place: the same values bit for bit, with no allocation; the result is
+        ``workspace.output``, overwritten by the next such call.
         """
         last = len(layers.weights) - 1
+        if per_member and h.dim() == 2 and workspace is not None:
+            for m in range(self.members):
+                hm = h
+                for i in range(last):
+                    hm = torch.addmm(layers.member_biases[i][m], hm, layers.member_weights[i][m],
+                                     out=workspace.hidden[i])
+                    self._activation_(hm)
+                torch.addmm(layers.member_biases[last][m], hm, layers.member_weights[last][m],
+                            out=workspace.output[m])
+            return workspace.output
         if per_member and h.dim() == 2:
             outs = []
             for m in range(self.members):

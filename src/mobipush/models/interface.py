@@ -71,6 +71,28 @@ class LayerStack:
     def dtype(self) -> torch.dtype:
         return self.weights[0].dtype
 
+    def workspace(self, batch: int) -> LayerWorkspace:
+        """The activation buffers of a per-member forward pass over ``batch`` inputs, made on first use for each
+        batch size and kept (so a planner's forward passes allocate nothing)."""
+        kept = self.__dict__.setdefault("_workspaces", {})
+        if batch not in kept:
+            with torch.inference_mode(False):  # normal tensors: usable in and outside inference mode alike
+                kept[batch] = LayerWorkspace(self, batch)
+        return kept[batch]
+
+
+class LayerWorkspace:
+    """Preallocated activations for :meth:`FusedEnsemble.forward_layers` with one batch size: one hidden buffer
+    ``(N, out_i)`` per layer, shared by the members in turn, and the stacked raw output ``(M, N, out_last)``.
+    Its contents are overwritten by the next forward pass of that size."""
+
+    def __init__(self, layers: LayerStack, batch: int):
+        w0 = layers.weights[0]
+        members = w0.shape[0]
+        self.batch = batch
+        self.hidden = [torch.empty((batch, w.shape[2]), dtype=w.dtype, device=w.device) for w in layers.weights[:-1]]
+        self.output = torch.empty((members, batch, layers.weights[-1].shape[2]), dtype=w0.dtype, device=w0.device)
+
 
 @runtime_checkable
 class FusedEnsemble(StepDynamics, Protocol):
@@ -93,8 +115,10 @@ class FusedEnsemble(StepDynamics, Protocol):
         """``(low, high)`` ``(12,)``: physical inputs are clamped to these (the training clip)."""
         ...
 
-    def forward_layers(self, h: torch.Tensor, layers: LayerStack, per_member: bool) -> torch.Tensor:
-        """The one forward pass: ``h (N, in)`` (or ``(M, N, in)``) through ``layers`` -> raw ``(M, N, 2 out)``."""
+    def forward_layers(self, h: torch.Tensor, layers: LayerStack, per_member: bool,
+                       workspace: LayerWorkspace | None = None) -> torch.Tensor:
+        """The one forward pass: ``h (N, in)`` (or ``(M, N, in)``) through ``layers`` -> raw ``(M, N, 2 out)``;
+        with a ``workspace`` (per-member form only) into its buffers, the result being ``workspace.output``."""
         ...
 
     def split_output(self, raw: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
