@@ -11,6 +11,7 @@ from mobipush.core.io import folder_digest
 from mobipush.errors import InputError
 from mobipush.experiments import SuiteConfig, run_suite
 from mobipush.experiments.provenance import (
+    LATER_FIELDS,
     PROVENANCE_FIELDS,
     common_provenance,
     describe_provenance,
@@ -46,7 +47,7 @@ def test_every_record_carries_its_provenance(run):
     out, records = run
     for record in records:
         provenance = record["provenance"]
-        assert set(provenance) == set(PROVENANCE_FIELDS)
+        assert set(provenance) == set(PROVENANCE_FIELDS) | set(LATER_FIELDS)
         assert provenance["torch_threads"] == 1 and provenance["torch"] == torch.__version__
     head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True)
     if head.returncode == 0:  # a checkout (CI clones one): the record names its commit
@@ -99,6 +100,9 @@ def test_resuming_refuses_episodes_of_another_provenance(run, tmp_path):
 def test_provenance_helpers_by_hand(tmp_path):
     a = {name: 1 for name in PROVENANCE_FIELDS}
     assert provenance_clash(a, dict(a)) == [] and provenance_clash(a, {**a, "numpy": 2, "mujoco": 3}) == ["numpy", "mujoco"]
+    # the CPU family, recorded since a later version: compared where both records have it
+    assert provenance_clash({**a, "cpu_family": "avx2"}, {**a, "cpu_family": "amx"}) == ["cpu_family"]
+    assert provenance_clash({**a, "cpu_family": "avx2"}, a) == []
     line = describe_provenance({"git_commit": "abcdef1234567890", "git_dirty": True, "mobipush": "0.1.0",
                                 "python": "3.11.2", "torch": "2.13.0", "torch_threads": 1, "numpy": "2.0",
                                 "mujoco": "3.3"})
@@ -136,7 +140,7 @@ def test_committed_records_carry_their_provenance_unless_awaiting_a_rerun():
             if "provenance" not in record:
                 stale.add(top)
             continue
-        if set(record.get("provenance", {})) != set(PROVENANCE_FIELDS) or "protocol" not in record:
+        if not set(PROVENANCE_FIELDS) <= set(record.get("provenance", {})) or "protocol" not in record:
             missing.append(str(file.relative_to(REPO)))
     assert not missing, f"{len(missing)} committed records lack provenance or protocol, e.g. {missing[:3]}"
     rerun = set(AWAITING_RERUN) - stale

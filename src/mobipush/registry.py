@@ -236,7 +236,10 @@ def _build_mppi(request: ControllerRequest) -> PushingMPPI | ContextAdaptingMPPI
 def _mppi_settings(request: ControllerRequest) -> dict:
     mppi, pushing = _pushing_configs(request)
     engine = {k: v for k, v in asdict(mppi).items() if k not in ("seed", "device")}
-    settings = {"mppi": engine, "pushing": asdict(pushing), "model": request.model,
+    pushing_settings = asdict(pushing)
+    if pushing_settings["threads"] is None:  # the process's thread count, which the provenance records
+        del pushing_settings["threads"]
+    settings = {"mppi": engine, "pushing": pushing_settings, "model": request.model,
                 "model_sha256": _model_digest(request.model, request.obj)}
     for option in MPPI_MODEL_OPTIONS:
         if option in request.options:

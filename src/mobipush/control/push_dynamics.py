@@ -293,7 +293,7 @@ class PushRollout:
         loop's shape and layout; the reductions are the plain loop's, over the same shapes."""
         k, horizon = actions.shape[0], actions.shape[1]
         b = self._scratch(k, actions.dtype, actions.device)
-        workspace = layers.workspace(k)
+        workspace = layers.workspace(k) if self.per_member else None  # the CPU's per-member form
         out = torch.empty((k, horizon, STATE_DIM), dtype=actions.dtype, device=actions.device)
         starts = x0.reshape(-1, STATE_DIM)
         robots = unicycle_trajectory(starts[0, ROBOT] if x0.dim() == 1 else starts[:, ROBOT], actions, self.dt)
@@ -340,7 +340,7 @@ class PushRollout:
             zc[11].copy_(u_omega[t])
             torch.clamp(b.z, low, high, out=b.z)  # the model's input clip
             h = b.z if layers.dtype == b.z.dtype else b.z.to(layers.dtype)
-            raw = self.model.forward_layers(h, layers, True, workspace).to(b.z.dtype)
+            raw = self.model.forward_layers(h, layers, self.per_member, workspace).to(b.z.dtype)
             mean_n, logvar_n = self.model.split_output(raw)
             torch.mul(mean_n, out_std, out=b.means).add_(out_mean)  # (M, K, 6) in O
             torch.mean(b.means, dim=0, out=b.delta)

@@ -23,6 +23,7 @@ from mobipush.control.inputs import SafetyGate, checked_goal, state_age
 from mobipush.control.mppi import MPPI, MPPIConfig
 from mobipush.control.push_cost import HEADINGS, PushCost, PushCostWeights
 from mobipush.control.push_dynamics import PROPAGATIONS, PushRollout, rollout_state
+from mobipush.control.threads import AUTO, EpisodeThreadPolicy, use_threads
 from mobipush.core.episode import ProgressWatch
 from mobipush.core.protocols import Diagnostics
 from mobipush.core.state import CONTROL_PERIOD
@@ -71,6 +72,11 @@ class PushingConfig:
             sampling) or ``moments`` (moment matching; :class:`~mobipush.control.push_dynamics.PushRollout`).
         heading: the object heading of the cost's angle terms: ``face`` (a box) or ``line`` (robot to object
             centre; a cylinder), :class:`~mobipush.control.push_cost.PushCost`.
+        threads: torch's thread count while this controller plans (process-wide): None leaves it as it is (the
+            command line's ``--threads``; reproducible), N sets it at each reset, ``"auto"`` chooses it per episode
+            from the step times measured in earlier ones (:class:`~mobipush.control.threads.EpisodeThreadPolicy`:
+            one thread when other processes load the cores, two when they are free, the 10 Hz period as the
+            budget); for a live robot, not for experiments, whose records must share one thread count.
     """
 
     weights: PushCostWeights = field(default_factory=PushCostWeights)
@@ -87,8 +93,12 @@ class PushingConfig:
     estimate_delay: bool = False
     propagation: str = "mean"
     heading: str = "face"
+    threads: int | str | None = None
 
     def __post_init__(self) -> None:
+        if not (self.threads is None or self.threads == AUTO
+                or (isinstance(self.threads, int) and not isinstance(self.threads, bool) and self.threads >= 0)):
+            raise InputError(f"threads={self.threads!r} must be None, an integer >= 0 (0: all cores) or 'auto'")
         if self.heading not in HEADINGS:
             raise InputError(f"heading={self.heading!r}: choose one of {', '.join(HEADINGS)}")
         if self.propagation not in PROPAGATIONS:
@@ -146,6 +156,7 @@ class PushingMPPI:
         self._sent: deque[np.ndarray] = deque(maxlen=MAX_COMPENSATED_PERIODS)
         self.delay = ActuationDelayEstimator(self.limits)
         self._now = 0.0
+        self.thread_policy = EpisodeThreadPolicy(budget=CONTROL_PERIOD) if self.pushing.threads == AUTO else None
 
     def set_model(self, model) -> None:
         """Plan with ``model`` from the next step on (online adaptation swaps in a model conditioned on what it
@@ -183,6 +194,10 @@ class PushingMPPI:
         self.delay.clear()
         if self.planner is not None:
             self.planner.clear()
+        if self.thread_policy is not None:
+            use_threads(self.thread_policy.choose())
+        elif self.pushing.threads is not None:
+            use_threads(self.pushing.threads)
 
     def _stop(self, kind: str, reason: str) -> np.ndarray:
         self.engine.reset()
@@ -204,7 +219,12 @@ class PushingMPPI:
         command, start = self.prepare(state, goal)
         if command is not None:
             return command
-        return self.finish(self.engine.command(start))
+        if self.thread_policy is None:
+            return self.finish(self.engine.command(start))
+        began = time.perf_counter()
+        planned = self.engine.command(start)
+        self.thread_policy.record(time.perf_counter() - began)
+        return self.finish(planned)
 
     def prepare(self, state, goal) -> tuple[np.ndarray | None, np.ndarray | None]:
         """The first half of :meth:`act`: ``(command, None)`` when no plan is needed (a safety stop, arrival,

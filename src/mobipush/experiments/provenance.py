@@ -15,11 +15,15 @@ import numpy as np
 import torch
 
 import mobipush
+from mobipush.core.cpu import isa_family
 from mobipush.core.source import source_commit
 from mobipush.errors import InputError
 
 PROVENANCE_FIELDS = ("mobipush", "git_commit", "git_dirty", "python", "torch", "torch_threads", "numpy", "mujoco")
-"""The fields of a provenance; all of them must agree between the records of one table."""
+"""The fields every provenance has; all of them must agree between the records of one table."""
+LATER_FIELDS = ("cpu_family",)
+"""Fields recorded since a later version (:func:`mobipush.core.cpu.isa_family`: records of two instruction-set
+families differ in their last digits); they must agree where both records have them."""
 
 
 def current_provenance(commit: tuple[str | None, bool | None] | None = None) -> dict:
@@ -28,12 +32,14 @@ def current_provenance(commit: tuple[str | None, bool | None] | None = None) -> 
     sha, dirty = commit if commit is not None else source_commit()
     return {"mobipush": mobipush.__version__, "git_commit": sha, "git_dirty": dirty,
             "python": platform.python_version(), "torch": torch.__version__,
-            "torch_threads": torch.get_num_threads(), "numpy": np.__version__, "mujoco": mujoco.__version__}
+            "torch_threads": torch.get_num_threads(), "numpy": np.__version__, "mujoco": mujoco.__version__,
+            "cpu_family": isa_family()}
 
 
 def provenance_clash(a: dict, b: dict) -> list[str]:
-    """The provenance fields on which ``a`` and ``b`` differ."""
-    return [name for name in PROVENANCE_FIELDS if a.get(name) != b.get(name)]
+    """The provenance fields on which ``a`` and ``b`` differ (:data:`LATER_FIELDS` only where both have them)."""
+    return [name for name in PROVENANCE_FIELDS if a.get(name) != b.get(name)] + [
+        name for name in LATER_FIELDS if name in a and name in b and a[name] != b[name]]
 
 
 def common_provenance(records: list[dict], where: str) -> dict | None:
@@ -66,6 +72,7 @@ def describe_provenance(provenance: dict | None) -> str:
     commit = provenance.get("git_commit")
     where = "no git checkout" if commit is None else f"commit `{commit[:12]}`" + (
         " with local changes" if provenance.get("git_dirty") else "")
+    cpu = f", a CPU of the {provenance['cpu_family']} family" if provenance.get("cpu_family") else ""
     return (f"{where}; mobipush {provenance.get('mobipush')}, Python {provenance.get('python')}, torch "
             f"{provenance.get('torch')} on {provenance.get('torch_threads')} thread(s), NumPy "
-            f"{provenance.get('numpy')}, MuJoCo {provenance.get('mujoco')}.")
+            f"{provenance.get('numpy')}, MuJoCo {provenance.get('mujoco')}{cpu}.")

@@ -29,6 +29,7 @@ from std_msgs.msg import Float64MultiArray, String
 
 from mobipush.core.episode import EpisodeProtocol
 from mobipush.core.state import PushState
+from mobipush.errors import InputError
 from mobipush.registry import ControllerRequest, default_registry
 from mobipush.robot import limit_profile
 from mobipush.ros.corridor_service import costmap_from_occupancy
@@ -48,8 +49,12 @@ from mobipush.ros.push_loop import LoopOutput, PushControlLoop
 def build_loop() -> tuple[PushControlLoop, str]:
     import torch
 
-    torch.set_num_threads(param("threads", 1, int))
+    threads = str(param("threads", "1", str))  # N, or auto: chosen per push from the measured step times (mppi)
     name = param("controller", "mppi", str)
+    if threads != "auto":
+        if not threads.isdigit() or int(threads) < 1:
+            raise InputError(f"parameter ~threads={threads!r}: an integer >= 1 or auto")
+        torch.set_num_threads(int(threads))
     samples = param("samples", 0, int) or None
     scene = param("scene", "", str) or None
     limits = param("limits", "sim", str)
@@ -60,6 +65,10 @@ def build_loop() -> tuple[PushControlLoop, str]:
         options["command_delay"] = command_delay
     if name == "mppi" and estimate_delay:
         options["estimate_delay"] = True
+    if name == "mppi" and threads == "auto":
+        options["threads"] = "auto"
+    elif threads == "auto":
+        torch.set_num_threads(1)
     request = ControllerRequest(limits=limits, obj=param("obj", "box", str), seed=param("seed", 0, int),
                                 device=param("device", "cpu", str), model=param("model", "default", str),
                                 samples=samples, scene=scene, options=options)

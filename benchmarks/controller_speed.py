@@ -1,0 +1,91 @@
+"""The deployed controller's speed on this machine: ``bench-mppi`` over a grid of K, threads and rollout loops.
+
+For each K and thread count it runs ``mobipush --threads N bench-mppi -K K --json`` in a fresh process (the
+shipped model, a mid-push state), with the hand-fused rollout loop and, with ``--plain-loop``, the plain one it
+replaced (the same values), and writes every result, the command, the commit and the machine to
+``OUT/<isa family>-<device>.json`` and a Markdown table beside it. The same script times a GPU when one is
+there (``--device cuda``, K = 1024, 4096 and 16384).
+
+    python benchmarks/controller_speed.py --out results/speed                      # CPU, K = 150, 256, 1024
+    python benchmarks/controller_speed.py --out results/speed --device cuda --samples 1024 4096 16384 --threads 1
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+COLUMNS = ("K", "threads", "loop", "act [ms]", "engine step [ms]", "plain forwards [ms]", "act / step",
+           "step / forwards", "pytorch-mppi [ms]", "speed-up", "features [ms]", "matmul GFLOP/s (square / MPPI)")
+
+
+def run_one(samples: int, threads: int, plain: bool, device: str, repeats: int) -> dict:
+    cmd = [sys.executable, "-m", "mobipush.cli", "--threads", str(threads), "bench-mppi", "-K", str(samples),
+           "--repeats", str(repeats), "--device", device, "--json"] + (["--plain-loop"] if plain else [])
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed:\n{proc.stderr}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def table(rows: list[dict]) -> str:
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    for r in rows:
+        lib = r.get("pytorch_mppi_ms_per_step")
+        lines.append("| " + " | ".join([
+            str(r["samples"]), str(r["torch_threads"]), r["rollout_loop"], f"{r['act_ms']:.1f}",
+            f"{r['ms_per_step']:.1f}", f"{r['forward_ms']:.1f}", f"{r['act_over_step']:.2f}",
+            f"{r['step_over_forward']:.2f}", "-" if lib is None else f"{lib:.1f}",
+            "-" if lib is None else f"{r['speedup_vs_pytorch_mppi']:.2f}x",
+            f"{r['phases_ms']['rollout_features_ms']:.1f}",
+            f"{r.get('square_gemm_gflops', float('nan')):.0f} / {r.get('mppi_gemm_gflops', float('nan')):.0f}",
+        ]) + " |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--samples", type=int, nargs="+", default=[150, 256, 1024])
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--no-plain", action="store_true", help="Skip the plain loop's runs.")
+    parser.add_argument("--out", type=Path, required=True)
+    args = parser.parse_args()
+    rows = []
+    for samples in args.samples:
+        for threads in args.threads:
+            for plain in (False,) if args.no_plain else (False, True):
+                rows.append(run_one(samples, threads, plain, args.device, args.repeats))
+                r = rows[-1]
+                print(f"K={samples} threads={threads} {r['rollout_loop']}: act {r['act_ms']:.1f} ms, step "
+                      f"{r['ms_per_step']:.1f} ms, forwards {r['forward_ms']:.1f} ms", flush=True)
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
+    dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                                text=True, cwd=ROOT).stdout.strip())
+    first = rows[0]
+    machine = {k: first[k] for k in ("cpu", "isa_family", "cpu_flags", "torch", "torch_cpu_capability", "device")}
+    if "gpu" in first:
+        machine["gpu"] = first["gpu"]
+    record = {"command": "python benchmarks/controller_speed.py " + " ".join(sys.argv[1:]), "git_commit": commit,
+              "git_dirty": dirty, "machine": machine, "settings": {"repeats": args.repeats, "horizon": 20,
+                                                                   "model": "shipped (box-sim)"},
+              "rows": rows}
+    args.out.mkdir(parents=True, exist_ok=True)
+    name = f"{machine['isa_family']}-{args.device.split(':')[0]}"
+    (args.out / f"{name}.json").write_text(json.dumps(record, indent=1) + "\n")
+    where = machine.get("gpu") or f"{machine['cpu']} ({machine['isa_family']}: {machine['cpu_flags']})"
+    (args.out / f"{name}.md").write_text(
+        f"# Controller speed on {where}\n\n`{record['command']}` at commit `{commit[:12]}`"
+        f"{' (with local changes)' if dirty else ''}; medians of {args.repeats} interleaved calls, T = 20, the "
+        f"shipped model; torch {machine['torch']} ({machine['torch_cpu_capability']}).\n\n{table(rows)}\n")
+    print(table(rows))
+
+
+if __name__ == "__main__":
+    main()
