@@ -48,6 +48,22 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def readme_table(record: dict, earlier_rows: list[dict]) -> str:
+    """The README's speed table: this record's fused-loop rows beside the earlier CPU's quiet engine step of the
+    same K and threads (``results/under-load/rows.json``, float32, a random ensemble of the same shape)."""
+    earlier = {(r["samples"], r["threads"]): r["quiet"] for r in earlier_rows if r["matmul_dtype"] == "float32"}
+    lines = ["| K | threads | act [ms] | engine step [ms] | plain forwards [ms] | step / forwards | vs pytorch-mppi "
+             "| earlier CPU's engine step [ms] |", "|---|---|---|---|---|---|---|---|"]
+    for r in record["rows"]:
+        if r["rollout_loop"] != "fused":
+            continue
+        before = earlier.get((r["samples"], r["torch_threads"]))
+        lines.append(f"| {r['samples']} | {r['torch_threads']} | {r['act_ms']:.1f} | {r['ms_per_step']:.1f} | "
+                     f"{r['forward_ms']:.1f} | {r['step_over_forward']:.2f} | {r['speedup_vs_pytorch_mppi']:.2f}x | "
+                     f"{'-' if before is None else f'{before:.1f}'} |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--samples", type=int, nargs="+", default=[150, 256, 1024])
@@ -57,6 +73,10 @@ def main() -> None:
     parser.add_argument("--no-plain", action="store_true", help="Skip the plain loop's runs.")
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
+    # the commit measured: taken before the runs (a change made while they run is not what they timed)
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
+    dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                                text=True, cwd=ROOT).stdout.strip())
     rows = []
     for samples in args.samples:
         for threads in args.threads:
@@ -65,9 +85,6 @@ def main() -> None:
                 r = rows[-1]
                 print(f"K={samples} threads={threads} {r['rollout_loop']}: act {r['act_ms']:.1f} ms, step "
                       f"{r['ms_per_step']:.1f} ms, forwards {r['forward_ms']:.1f} ms", flush=True)
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
-    dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                                text=True, cwd=ROOT).stdout.strip())
     first = rows[0]
     machine = {k: first[k] for k in ("cpu", "isa_family", "cpu_flags", "torch", "torch_cpu_capability", "device")}
     if "gpu" in first:

@@ -29,3 +29,19 @@ def test_docs_build_strict_and_cover_every_command(tmp_path):
     for name in ("PushState", "run_episode", "PushingMPPI", "World", "VideoWriter"):
         assert name in api_page, name
     assert (site / "results" / "demo" / "push.gif").is_file()
+
+
+def test_the_readme_speed_table_is_the_committed_records():
+    """The README's speed table is made from ``results/speed/avx2-cpu.json`` and ``results/under-load/rows.json``
+    (``benchmarks/controller_speed.py``), not typed by hand."""
+    import json
+
+    from conftest import load_benchmark
+
+    root = Path(__file__).resolve().parents[1]
+    readme = (root / "README.md").read_text()
+    table = readme.split("<!-- speed-table:start -->\n", 1)[1].split("<!-- speed-table:end -->", 1)[0].strip()
+    record = json.loads((root / "results" / "speed" / "avx2-cpu.json").read_text())
+    earlier = json.loads((root / "results" / "under-load" / "rows.json").read_text())
+    assert table == load_benchmark("controller_speed").readme_table(record, earlier)
+    assert record["machine"]["isa_family"] == "avx2" and not record["git_dirty"]
