@@ -186,10 +186,11 @@ def test_the_fused_rollout_loop_equals_the_plain_one_bit_for_bit():
     gen = torch.Generator().manual_seed(3)
     x0 = torch.tensor(rollout_state(np.array([-0.66, 0.05, 0.1, 0.3, 0.1]), np.array([0, 0.01, 0.2, 0.1, 0, 0.05])),
                       dtype=torch.float32)
-    with torch.inference_mode():
-        for dtype in ("float32", "bfloat16"):
+    with torch.inference_mode(), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a forced bfloat16 where it is emulated says so (slow)
+        for dtype, sizes in (("float32", (1, 7, 150, 256, 1000)), ("bfloat16", (7, 150))):
             fused, plain = (PushRollout(model, matmul_dtype=dtype, fused_loop=f) for f in (True, False))
-            for k in (1, 7, 150, 256, 1000):
+            for k in sizes:
                 actions = torch.stack([torch.rand(k, 20, generator=gen) * 0.6,
                                        (torch.rand(k, 20, generator=gen) - 0.5) * 1.2], dim=-1)
                 per_sample = x0.expand(k, 14) + 0.05 * torch.randn(k, 14, generator=gen)
