@@ -136,3 +136,28 @@ class _Watched:
         answer = np.asarray(self.inner.act(state, goal), dtype=float)
         self.answers.append(answer.copy())
         return answer
+
+
+def test_the_mppi_stops_when_no_sampled_plan_has_a_finite_cost():
+    """A model gone bad (NaN weights: every rollout and cost NaN) gives zero and a warning, not the engine's
+    fallback, the nominal forward push at 0.45 m/s; alone and in a batch."""
+    import torch
+
+    from mobipush.control.batched import BatchedPlanner
+    from mobipush.control.pushing import PushingMPPI
+    from mobipush.core.state import PushState
+    from mobipush.models import GaussianEnsemble
+
+    model = GaussianEnsemble().eval()
+    with torch.no_grad():
+        model.weights[-1].fill_(float("nan"))
+    controller = PushingMPPI(model)
+    state = PushState.from_poses(np.array([-0.66, 0.0, 0.0, 0.2, 0.0]), np.zeros(6), time=0.1)
+    with pytest.warns(RuntimeWarning, match="NaN or inf cost"):
+        command = controller.act(state, (3.0, 0.0))
+    assert np.array_equal(command, np.zeros(2)) and "NaN or inf cost" in controller.last_warning
+    planner = BatchedPlanner([controller, controller.sibling()])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        commands = planner.act([(0, state, (3.0, 0.0)), (1, state, (2.0, 1.0))])
+    assert all(np.array_equal(c, np.zeros(2)) for c in commands.values())

@@ -267,7 +267,12 @@ class PushingMPPI:
         return None, start
 
     def finish(self, command: np.ndarray) -> np.ndarray:
-        """The plan's first command, clipped to the limits (the second half of :meth:`act`)."""
+        """The plan's first command, clipped to the limits (the second half of :meth:`act`); zero and a warning
+        when no sampled plan had a finite cost (the engine's own fallback, ``u_init``, is the nominal forward push,
+        no safe command for a robot whose model or state has gone bad)."""
+        step = self.engine.last
+        if step is not None and not step.valid:
+            return self._stop("no_plan", "every sampled plan had a NaN or inf cost")
         return self._sending(self.limits.clip_command(command))
 
     def predicted_start(self, robot: np.ndarray, obj: np.ndarray, age: float) -> np.ndarray:
