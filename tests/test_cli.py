@@ -61,8 +61,15 @@ def test_bench_mppi_json_keys():
     proc = run_cli("bench-mppi", "--samples", "32", "--horizon", "5", "--repeats", "2", "--json")
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout.strip().splitlines()[-1])
-    for key in ("ms_per_step", "forward_ms", "pytorch_mppi_ms_per_step", "samples_per_second"):
+    for key in ("act_ms", "ms_per_step", "forward_ms", "pytorch_mppi_ms_per_step", "samples_per_second",
+                "square_gemm_gflops", "mppi_gemm_gflops"):
         assert result[key] > 0
+    assert result["model"] == "shipped" and result["rollout_loop"] == "fused" and result["act_p99_ms"] >= result["act_ms"]
+    assert result["isa_family"] in ("amx", "avx512", "avx2", "baseline") and result["torch_threads"] >= 1
+    phases = result["phases_ms"]
+    assert phases["rollout_ms"] >= phases["rollout_features_ms"] and phases["rollout_matmuls_ms"] > 0
+    assert all(value >= 0 for value in phases.values())
+    assert run_cli("bench-mppi", "--random-model", "--model", "x", "--samples", "8").returncode == 2
 
 
 def test_bench_cli_json(tmp_path):

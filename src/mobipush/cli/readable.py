@@ -58,7 +58,7 @@ LABELS: dict[str, str] = {
     "inference_batch": "batch size", "windows": "test windows", "best_validation": "best validation NLL",
     "planning_ms": "planning time", "train_seconds": "training time",
     "ms_per_step": "engine step", "pytorch_mppi_ms_per_step": "pytorch-mppi step", "act_ms": "act (control period)",
-    "forward_ms": "bare forward passes", "phases_ms": "phases",
+    "forward_ms": "bare forward passes", "phases_ms": "phases", "act_p99_ms": "act, 99th percentile",
 }
 """Labels of keys that read badly with underscores turned into spaces."""
 

@@ -2,7 +2,8 @@
 
 One run times, on the same samples, horizon and model (the shipped ensemble unless told otherwise):
 
-* ``act_ms``: :meth:`PushingMPPI.act` on a mid-push state, everything a control period costs;
+* ``act_ms``: :meth:`PushingMPPI.act` on a mid-push state, everything a control period costs (and its 99th
+  percentile, ``act_p99_ms``, against the 10 Hz period: ``within_10_hz``);
 * ``ms_per_step``: the bare engine step of that controller (:meth:`MPPI.command` from the rollout start);
 * ``forward_ms``: the bare forward passes of the model, a plain MLP ensemble forward over ``K`` samples, ``T``
   times (the floor any MPPI with this model pays);
@@ -59,10 +60,10 @@ def median_ms(fn: Callable[[], object], repeats: int, warmup: int, sync: Callabl
     return 1e3 * statistics.median(times)
 
 
-def interleaved_median_ms(fns: dict[str, Callable[[], object]], repeats: int, warmup: int,
-                          sync: Callable[[], None]) -> dict[str, float]:
-    """Median wall time of each of ``fns`` [ms], timed in turn within each of ``repeats`` rounds, so that a
-    machine's drift (another process, clock changes) weighs on all of them alike."""
+def interleaved_times_ms(fns: dict[str, Callable[[], object]], repeats: int, warmup: int,
+                         sync: Callable[[], None]) -> dict[str, list[float]]:
+    """Wall times of each of ``fns`` [ms], timed in turn within each of ``repeats`` rounds, so that a machine's
+    drift (another process, clock changes) weighs on all of them alike."""
     for _ in range(warmup):
         for fn in fns.values():
             fn()
@@ -73,8 +74,14 @@ def interleaved_median_ms(fns: dict[str, Callable[[], object]], repeats: int, wa
             start = time.perf_counter()
             fn()
             sync()
-            times[name].append(time.perf_counter() - start)
-    return {name: 1e3 * statistics.median(t) for name, t in times.items()}
+            times[name].append(1e3 * (time.perf_counter() - start))
+    return times
+
+
+def interleaved_median_ms(fns: dict[str, Callable[[], object]], repeats: int, warmup: int,
+                          sync: Callable[[], None]) -> dict[str, float]:
+    """The median of each of :func:`interleaved_times_ms` [ms]."""
+    return {name: statistics.median(t) for name, t in interleaved_times_ms(fns, repeats, warmup, sync).items()}
 
 
 def _sync_for(device: torch.device) -> Callable[[], None]:
@@ -170,8 +177,10 @@ def bench_mppi(samples: int, horizon: int, members: int = 3, device: str = "cpu"
     library = _pytorch_mppi_call(rollout, controller.cost, start, config) if with_pytorch_mppi else None
     if callable(library):
         timed["pytorch_mppi"] = library
-    ms = interleaved_median_ms(timed, repeats, warmup, sync)
+    times = interleaved_times_ms(timed, repeats, warmup, sync)
+    ms = {name: statistics.median(t) for name, t in times.items()}
     act_ms, ms_step, forward_ms = ms["act"], ms["step"], ms["forward"]
+    act_p99 = float(np.percentile(times["act"], 99))
     phases = {"sampling_ms": ms["sampling"], "rollout_ms": ms["rollout"], "rollout_matmuls_ms": ms["rollout_matmuls"],
               "rollout_features_ms": max(ms["rollout"] - ms["rollout_matmuls"], 0.0), "cost_terms_ms": ms["cost_terms"],
               "weighting_ms": ms["weighting"],
@@ -184,7 +193,8 @@ def bench_mppi(samples: int, horizon: int, members: int = 3, device: str = "cpu"
         "model": label,
         "matmul_dtype": rollout.dtype_for(samples) if rollout.fused else "float32",
         "rollout_loop": "fused" if fused_loop else "plain",
-        "act_ms": round(act_ms, 3), "ms_per_step": round(ms_step, 3), "forward_ms": round(forward_ms, 3),
+        "act_ms": round(act_ms, 3), "act_p99_ms": round(act_p99, 3), "within_10_hz": act_p99 <= 1e3 * CONTROL_PERIOD,
+        "ms_per_step": round(ms_step, 3), "forward_ms": round(forward_ms, 3),
         "act_over_step": round(act_ms / ms_step, 3), "step_over_forward": round(ms_step / forward_ms, 3),
         "act_over_forward": round(act_ms / forward_ms, 3),
         "samples_per_second": round(samples / (act_ms / 1e3), 1),
