@@ -75,7 +75,7 @@ class PushRollout:
             and a seeded episode stays reproducible. Every way, the state carries the ensemble's x-y variance
             for the cost (eq 4.10).
         fused_loop: roll the ``mean`` propagation of an ensemble out with :meth:`_rollout_mean`, the hand-fused
-            loop (preallocated buffers, several columns per kernel, no per-step allocation); False runs the plain
+            loop (kept buffers, several columns per kernel, fewer kernels and allocations); False runs the plain
             loop, which gives the same states bit for bit (tested) and serves the other propagations.
 
     Raises:
@@ -196,6 +196,17 @@ class PushRollout:
             delta = delta + variance.clamp(min=0.0).sqrt() * noise
         return delta, xy_var.clamp(min=0.0).sum(dim=-1), hidden
 
+    def _robot_part(self, x0: torch.Tensor, actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """What both rollout loops start from: the output ``(K, T, 14)`` with the robot's closed-form trajectory
+        filled in, the starts ``(1 or K, 14)`` and the robot state before each step ``(K, T, 5)`` (x0's at t = 0)."""
+        k, horizon = actions.shape[0], actions.shape[1]
+        out = torch.empty((k, horizon, STATE_DIM), dtype=actions.dtype, device=actions.device)
+        starts = x0.reshape(-1, STATE_DIM)
+        robots = unicycle_trajectory(starts[0, ROBOT] if x0.dim() == 1 else starts[:, ROBOT], actions, self.dt)
+        out[:, :, ROBOT] = robots
+        before = torch.cat([starts[:, ROBOT].unsqueeze(1).expand(k, 1, 5), robots[:, :-1]], dim=1)
+        return out, starts, before
+
     def rollout(self, x0: torch.Tensor, actions: torch.Tensor, precision_batch: int | None = None,
                 episode_samples: int | None = None) -> torch.Tensor:
         """``x0 (14,)`` (or one start per sequence, ``(K, 14)``), ``actions (K, T, 2)`` -> states ``(K, T, 14)``
@@ -209,12 +220,7 @@ class PushRollout:
         if self.fused and self.propagation == "mean" and self.fused_loop:
             return self._rollout_mean(x0, actions, layers)
         hidden = None if self.fused else self.model.initial_hidden(k)
-        out = torch.empty((k, horizon, STATE_DIM), dtype=actions.dtype, device=actions.device)
-        starts = x0.reshape(-1, STATE_DIM)
-        robots = unicycle_trajectory(starts[0, ROBOT] if x0.dim() == 1 else starts[:, ROBOT], actions, self.dt)
-        out[:, :, ROBOT] = robots
-        # robot state at the start of each step: x0 for t = 0, then the previous step's result
-        robot_before = torch.cat([starts[:, ROBOT].unsqueeze(1).expand(k, 1, 5), robots[:, :-1]], dim=1)
+        out, starts, robot_before = self._robot_part(x0, actions)
         obj = starts[:, OBJECT].expand(k, 6)
         members = noise = None
         if self.propagation != "mean":
@@ -294,11 +300,7 @@ class PushRollout:
         k, horizon = actions.shape[0], actions.shape[1]
         b = self._scratch(k, actions.dtype, actions.device)
         workspace = layers.workspace(k) if self.per_member else None  # the CPU's per-member form
-        out = torch.empty((k, horizon, STATE_DIM), dtype=actions.dtype, device=actions.device)
-        starts = x0.reshape(-1, STATE_DIM)
-        robots = unicycle_trajectory(starts[0, ROBOT] if x0.dim() == 1 else starts[:, ROBOT], actions, self.dt)
-        out[:, :, ROBOT] = robots
-        before = torch.cat([starts[:, ROBOT].unsqueeze(1).expand(k, 1, 5), robots[:, :-1]], dim=1)  # (K, T, 5)
+        out, starts, before = self._robot_part(x0, actions)
         # per-step views, made in one call each: the robot before step t, the command, the object before and after
         r_xy, r_theta, r_v, r_omega = (before[:, :, 0:2].unbind(1), before[:, :, 2].unbind(1),
                                        before[:, :, 3].unbind(1), before[:, :, 4].unbind(1))
