@@ -83,28 +83,27 @@ def main() -> None:
 
 
 def corridor() -> None:
-    from geometry_msgs.msg import PointStamped
     from nav_msgs.msg import OccupancyGrid, Path
-    from std_msgs.msg import Float64MultiArray
+    from std_msgs.msg import Float64MultiArray, String
 
     from mobipush.core import PushState
     from mobipush.ros.codec import EstimatorHealth
-    from mobipush.ros.nodes.common import push_state_msg
+    from mobipush.ros.messages import push_state_msg
+    from mobipush.ros.ros1 import Ros1Port
 
     rospy.init_node("probe")
     got = {}
     rospy.Subscriber("costmap", OccupancyGrid, lambda m: got.setdefault("costmap", m))
     rospy.Subscriber("corridor", OccupancyGrid, lambda m: got.setdefault("corridor", m))
     rospy.Subscriber("push_path", Path, lambda m: got.setdefault("path", m))
-    goal_pub = rospy.Publisher("push_goal", PointStamped, queue_size=1, latch=True)
+    status_pub = rospy.Publisher("push_status", String, queue_size=1, latch=True)  # as a controller that took a goal
     state_pub = rospy.Publisher("push_state", Float64MultiArray, queue_size=1, latch=True)
-    goal = PointStamped()
-    goal.point.x, goal.point.y = 7.5, 3.5
-    goal_pub.publish(goal)
+    status_pub.publish(String(data=json.dumps({"state": "pushing", "goal": [7.5, 3.5], "distance": 8.3,
+                                               "stop_reason": None, "controller": "probe"})))
     state = PushState.from_poses([-0.66, 0, 0, 0, 0], [0, 0, 0, 0, 0, 0], time=0.0)
     deadline = time.monotonic() + 60
     while len(got) < 3 and time.monotonic() < deadline:
-        state_pub.publish(push_state_msg(state, EstimatorHealth()))
+        state_pub.publish(push_state_msg(Ros1Port(), state, EstimatorHealth()))
         time.sleep(0.2)
     path = got.get("path")
     (OUT / "corridor.json").write_text(json.dumps({

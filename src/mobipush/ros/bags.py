@@ -239,3 +239,47 @@ def convert_to_mcap(bag: str | Path, dst: str | Path) -> Path:
     finally:
         shutil.rmtree(tmp.parent, ignore_errors=True)
     return dst
+
+
+class Rosbag2Writer:
+    """A ROS 2 bag folder in MCAP storage, written from serialized (CDR) messages: the ROS 2 data saver's bags.
+    It is written under a temporary name and renamed when complete, so a bag that exists is whole.
+
+    Example::
+
+        bag = Rosbag2Writer("episode-000000-mcap")
+        bag.write("/cmd_vel", "geometry_msgs/Twist", cdr_bytes, stamp_ns)
+        bag.close()
+    """
+
+    def __init__(self, path: str | Path):
+        from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.typesys import Stores, get_typestore
+
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._tmp = self.path.with_name(f".{self.path.name}.tmp")
+        if self._tmp.exists():
+            shutil.rmtree(self._tmp)
+        self._typestore = get_typestore(Stores.ROS2_JAZZY)
+        self._writer = Writer(self._tmp, version=9, storage_plugin=StoragePlugin.MCAP)
+        self._writer.open()
+        self._connections: dict[str, object] = {}
+        self.messages = 0
+
+    def write(self, topic: str, msgtype: str, data: bytes, stamp_ns: int) -> None:
+        """``data``: one message of ``msgtype`` (``package/Type`` or ``package/msg/Type``) in CDR."""
+        connection = self._connections.get(topic)
+        if connection is None:
+            package, _, name = msgtype.replace("/msg/", "/").partition("/")
+            connection = self._writer.add_connection(topic, f"{package}/msg/{name}", typestore=self._typestore)
+            self._connections[topic] = connection
+        self._writer.write(connection, int(stamp_ns), data)
+        self.messages += 1
+
+    def close(self) -> Path:
+        self._writer.close()
+        if self.path.exists():
+            shutil.rmtree(self.path)
+        self._tmp.rename(self.path)
+        return self.path

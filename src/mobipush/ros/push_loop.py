@@ -173,3 +173,36 @@ class PushControlLoop:
 
     def _warn(self, kind: str) -> None:
         self.warnings[kind] = self.warnings.get(kind, 0) + 1
+
+
+STATUS_STATES = ("idle", "pushing", "arrived", "stalled", "failed", "stale")
+"""``push_status`` ``state`` values (design.md section 7)."""
+
+_ARRIVING_STOPS = ("reached", "arrived", "settled", "done")
+
+
+def push_status(loop: PushControlLoop, controller: str) -> dict:
+    """The ``push_status`` JSON object of ``loop`` now: ``state`` (:data:`STATUS_STATES`), ``goal`` ([x, y] or
+    None), ``distance`` (object to goal [m], None before a state), ``stop_reason`` and ``controller``.
+
+    ``arrived``: the protocol ended the push cleanly within its success radius; ``stalled``: it ended cleanly
+    farther away, or stopped making progress; ``failed``: timeout, contact lost, collision or a controller
+    error; ``stale``: a goal but no usable state (old, NaN, missing or flagged stale); ``idle``: no goal.
+    """
+    distance = None
+    if loop.goal is not None and loop.state is not None and np.all(np.isfinite(loop.state.object[0:2])):
+        distance = round(float(np.hypot(*(loop.state.object[0:2] - loop.goal))), 4)
+    if loop.goal is None:
+        state = "idle"
+    elif loop.status == "running":
+        state = "pushing"
+    elif loop.status == "finished":
+        near = distance is not None and distance < loop.protocol.success_radius
+        state = ("arrived" if near else "stalled") if loop.reason in _ARRIVING_STOPS else (
+            "stalled" if loop.reason == "stalled" else "failed")
+    elif loop.status == "stopped" and loop.reason is not None and loop.reason.startswith("controller"):
+        state = "failed"
+    else:
+        state = "stale"
+    return {"state": state, "goal": None if loop.goal is None else [float(v) for v in loop.goal],
+            "distance": distance, "stop_reason": loop.reason, "controller": controller}

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import signal
 import socket
 import subprocess
 import sys
@@ -20,6 +19,8 @@ from importlib.resources import files
 from pathlib import Path
 
 from mobipush.errors import InputError
+from mobipush.ros.processes import descendants as descendants  # re-exported for the tests and benchmarks
+from mobipush.ros.processes import terminate
 
 
 class RosUnavailable(InputError):
@@ -28,6 +29,37 @@ class RosUnavailable(InputError):
 
 ROS_HINT = ("install ROS 1 from Debian's packages and let the virtual environment see them: "
             "scripts/setup-ros.sh (README, 'On the robot')")
+
+
+ROS1_DIST = Path("/usr/lib/python3/dist-packages")
+"""Where Debian's ROS 1 Python packages are."""
+
+SHARED_PACKAGES = ("std_msgs", "geometry_msgs", "nav_msgs", "sensor_msgs", "rosgraph_msgs", "diagnostic_msgs",
+                   "visualization_msgs", "actionlib_msgs")
+"""Message packages both ROS versions name alike: in one environment with the ros2 extra, ROS 2's would win."""
+
+
+def ros1_python_path() -> str:
+    """A folder of links to Debian's ROS 1 message packages that share a name with ROS 2's: first on a ROS 1
+    process's ``PYTHONPATH``, it gives rospy its own messages in an environment that also has ROS 2's (made
+    on first use, inside the environment, ``sys.prefix``)."""
+    folder = Path(sys.prefix) / "mobipush-ros1-python"
+    folder.mkdir(exist_ok=True)
+    for name in SHARED_PACKAGES:
+        link, target = folder / name, ROS1_DIST / name
+        if target.is_dir() and not link.exists():
+            try:
+                link.symlink_to(target, target_is_directory=True)
+            except FileExistsError:  # another process made it first
+                pass
+    return str(folder)
+
+
+def ros1_environment(env: dict[str, str] | None = None) -> dict[str, str]:
+    """``env`` (default: this process's) with :func:`ros1_python_path` first on ``PYTHONPATH``."""
+    env = dict(os.environ if env is None else env)
+    env["PYTHONPATH"] = os.pathsep.join([ros1_python_path()] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+    return env
 
 
 def package_dir() -> Path:
@@ -47,7 +79,9 @@ def ros_available() -> str | None:
     for tool in ("roscore", "roslaunch"):
         if shutil.which(tool) is None:
             return f"{tool} is not on PATH; {ROS_HINT}"
-    probe = subprocess.run([sys.executable, "-c", "import rospy, rosbag"], capture_output=True, text=True)
+    probe = subprocess.run([sys.executable, "-c", "import rospy, rosbag, geometry_msgs.msg, genpy; "
+                            "assert issubclass(geometry_msgs.msg.Twist, genpy.Message)"],
+                           capture_output=True, text=True, env=ros1_environment())
     if probe.returncode != 0:
         return f"rospy is not importable from {sys.executable}; {ROS_HINT}"
     return None
@@ -83,7 +117,7 @@ class RosStack:
         self.core: subprocess.Popen | None = None
 
     def _environment(self) -> dict[str, str]:
-        env = dict(os.environ)
+        env = ros1_environment()
         paths = [str(package_dir())] + [p for p in env.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
         env.update(ROS_MASTER_URI=self.uri, ROS_HOSTNAME="127.0.0.1", ROS_HOME=str(self.log_dir),
                    ROS_LOG_DIR=str(self.log_dir / "log"), ROS_PACKAGE_PATH=os.pathsep.join(paths),
@@ -130,8 +164,8 @@ class RosStack:
         return self.spawn(argv, Path(name).stem)
 
     def node(self, module: str, name: str, *remaps: str, **params) -> subprocess.Popen:
-        """Run one node module (``python -m mobipush.ros.nodes.MODULE``) with private parameters."""
-        argv = [sys.executable, "-m", f"mobipush.ros.nodes.{module}", f"__name:={name}", *remaps]
+        """Run one node (``python -m mobipush.ros.ros1 MODULE``) with private parameters."""
+        argv = [sys.executable, "-m", "mobipush.ros.ros1", module, f"__name:={name}", *remaps]
         argv += [f"_{k}:={v}" for k, v in params.items()]
         return self.spawn(argv, name)
 
@@ -146,21 +180,7 @@ class RosStack:
     @staticmethod
     def terminate(proc: subprocess.Popen, grace: float = 10.0) -> None:
         """SIGINT the process group (ROS's clean shutdown), then SIGKILL what is left after ``grace`` seconds."""
-        family = descendants(proc.pid)  # roslaunch puts each node in a session of its own
-        if proc.poll() is None:
-            _kill_group(proc.pid, signal.SIGINT)
-            try:
-                proc.wait(grace)
-            except subprocess.TimeoutExpired:
-                pass
-        deadline = time.monotonic() + grace
-        while time.monotonic() < deadline and any(_alive(pid) for pid in family):
-            time.sleep(0.1)
-        for pid in [proc.pid, *family]:
-            _kill_group(pid, signal.SIGKILL)
-            _kill(pid, signal.SIGKILL)
-        if proc.poll() is None:
-            proc.wait(5.0)
+        terminate(proc, grace)
 
     def stop(self) -> None:
         """Stop every process started here, launched ones first and roscore last."""
@@ -168,41 +188,3 @@ class RosStack:
             self.terminate(proc)
         self.processes.clear()
 
-
-def descendants(pid: int) -> list[int]:
-    """PIDs of every living descendant of ``pid`` (from ``/proc``; empty where there is none)."""
-    children: dict[int, list[int]] = {}
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
-    found, todo = [], [pid]
-    while todo:
-        for child in children.get(todo.pop(), []):
-            found.append(child)
-            todo.append(child)
-    return found
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except (ProcessLookupError, PermissionError):
-        return False
-    return Path(f"/proc/{pid}/stat").is_file() and " Z " not in Path(f"/proc/{pid}/stat").read_text()
-
-
-def _kill(pid: int, sig: int) -> None:
-    try:
-        os.kill(pid, sig)
-    except (ProcessLookupError, PermissionError):
-        pass
-
-
-def _kill_group(pid: int, sig: int) -> None:
-    try:
-        os.killpg(pid, sig)
-    except (ProcessLookupError, PermissionError):
-        pass

@@ -1,18 +1,27 @@
 """``push_controller``: a registered controller behind the watchdog (:class:`~mobipush.ros.push_loop.PushControlLoop`).
 
-Subscribes ``push_state`` and ``push_goal`` (geometry_msgs/PointStamped); acts on every new state and publishes
-``cmd_vel``; a 50 Hz watchdog sends zero as soon as the state is older than ``~stale_timeout`` (0.25 s), NaN,
-missing or flagged stale, and once the episode protocol has ended the push. Publishes ``planned_path``
-(nav_msgs/Path of the object along the plan), ``push_status`` (JSON, latched: waiting / running / stopped /
-finished and why) and ``~diagnostics`` (JSON: cost, latency, warnings) with every command.
+Subscribes ``push_state``, ``goal_pose`` (geometry_msgs/PoseStamped, frame ``world`` or empty; its heading is
+not used yet) and ``push_goal`` (geometry_msgs/PointStamped); a goal in another frame is refused with a log
+line. Acts on every new state and publishes ``cmd_vel`` (``geometry_msgs/Twist``, or ``TwistStamped`` with
+``cmd_vel_stamped``); a 50 Hz watchdog sends zero as soon as the state is older than ``stale_timeout``
+(0.25 s), NaN, missing or flagged stale, and once the episode protocol has ended the push. Publishes
+``push_status`` (JSON, :func:`~mobipush.ros.push_loop.push_status`; on every change and at 1 Hz), the accepted
+goal on ``push_goal`` (latched), ``planned_path`` (nav_msgs/Path of the object along the plan),
+``/diagnostics`` (diagnostic_msgs/DiagnosticArray at 1 Hz: state age, step time, warnings),
+``push_markers`` (visualization_msgs/MarkerArray: robot, bumper, object, goal, sampled rollouts; only while
+someone subscribes) and ``~diagnostics`` (JSON per command: cost, latency, warnings).
 
-Parameters: ``~controller`` (mppi), ``~goal`` "X,Y" (published on ``push_goal``; optional), ``~seed``, ``~obj``,
-``~limits``, ``~samples``, ``~model``, ``~scene``, ``~device``, ``~stale_timeout``, ``~command_delay`` (the base's
-measured actuation delay the MPPI plans ahead over, s; 0), ``~estimate_delay`` (infer it while pushing;
-false), ``~timeout`` (the protocol's, s),
-``~stop_when_done`` (use the controller's own stop rule too), ``~latency_log`` (a file for the latencies),
-``~costmap_topic`` (plan the corridor MPPI's corridors on a corridor_planner's costmap instead of ``~scene``'s),
-``~live_port`` (stream the push to Foxglove on this port; 0: off) and ``~live_mcap`` (record that scene to a file).
+A managed node on ROS 2: ``configure`` loads the controller (and plans once, so the first state pays no
+first-call costs), ``activate`` starts acting, ``deactivate`` and shutdown publish one zero command and then
+nothing.
+
+Parameters: ``controller`` (mppi), ``goal`` "X,Y" (optional), ``seed``, ``obj``, ``limits``, ``samples``,
+``model``, ``scene``, ``device``, ``threads`` (N or auto), ``stale_timeout``, ``command_delay`` (the base's
+measured actuation delay the MPPI plans ahead over, s; 0), ``estimate_delay`` (infer it while pushing; false),
+``timeout`` (the protocol's, s), ``stop_when_done`` (the controller's own stop rule too), ``latency_log`` (a
+file for the latencies), ``costmap_topic`` (plan the corridor MPPI's corridors on a corridor_planner's costmap
+instead of ``scene``'s), ``cmd_vel_stamped``, ``live_port`` (stream the push to Foxglove on this port; 0:
+off) and ``live_mcap`` (record that scene to a file).
 """
 
 from __future__ import annotations
@@ -22,48 +31,49 @@ import threading
 import time
 
 import numpy as np
-import rospy
-from geometry_msgs.msg import PointStamped, Twist
-from nav_msgs.msg import OccupancyGrid, Path
-from std_msgs.msg import Float64MultiArray, String
 
 from mobipush.core.episode import EpisodeProtocol
 from mobipush.core.state import PushState
 from mobipush.errors import InputError
-from mobipush.registry import ControllerRequest, default_registry
-from mobipush.robot import limit_profile
-from mobipush.ros.corridor_service import costmap_from_occupancy
-from mobipush.ros.nodes.common import (
-    TOPICS,
+from mobipush.ros.messages import (
+    goal_of_point,
+    goal_of_pose,
     goal_param,
     grid_of,
     json_msg,
-    param,
     path_msg,
+    point_msg,
     push_state_of,
     twist_msg,
 )
-from mobipush.ros.push_loop import LoopOutput, PushControlLoop
+from mobipush.ros.port import TOPICS, NodeLogic
+from mobipush.ros.push_loop import LoopOutput, PushControlLoop, push_status
+
+WATCHDOG_PERIOD = 0.02
+"""s between watchdog checks (50 Hz)."""
 
 
-def build_loop() -> tuple[PushControlLoop, str]:
+def build_loop(param) -> tuple[PushControlLoop, str]:
+    """The controller the parameters name, behind its watchdog (``param(name, default, kind)`` reads one)."""
     import torch
+
+    from mobipush.registry import ControllerRequest, default_registry
+    from mobipush.robot import limit_profile
 
     threads = str(param("threads", "1", str))  # N, or auto: chosen per push from the measured step times (mppi)
     name = param("controller", "mppi", str)
     if threads != "auto":
         if not threads.isdigit() or int(threads) < 1:
-            raise InputError(f"parameter ~threads={threads!r}: an integer >= 1 or auto")
+            raise InputError(f"parameter threads={threads!r}: an integer >= 1 or auto")
         torch.set_num_threads(int(threads))
     samples = param("samples", 0, int) or None
     scene = param("scene", "", str) or None
     limits = param("limits", "sim", str)
-    command_delay = param("command_delay", 0.0, float)  # the base's measured actuation delay [s] (mppi only)
-    estimate_delay = param("estimate_delay", False, bool)  # ... or inferred while pushing
+    command_delay = param("command_delay", 0.0, float)
     options = {}
     if name == "mppi" and command_delay:
         options["command_delay"] = command_delay
-    if name == "mppi" and estimate_delay:
+    if name == "mppi" and param("estimate_delay", False, bool):
         options["estimate_delay"] = True
     if name == "mppi" and threads == "auto":
         options["threads"] = "auto"
@@ -87,130 +97,255 @@ def warm_up(controller) -> None:
     controller.reset(0)
 
 
-def use_costmap(controller, costmap, device: str) -> None:
+def use_costmap(controller, costmap, device: str) -> str | None:
     """Plan the corridor MPPI's corridors on ``costmap`` (a corridor_planner's): the first one gives the controller
-    its planner, later ones replan it when their costs changed."""
+    its planner, later ones replan it when their costs changed. Returns a problem to log, or None."""
     from mobipush.control.corridor_cost import CorridorWeights
     from mobipush.control.corridor_planner import CorridorPlanner
 
     if not hasattr(controller, "planner"):
-        rospy.logerr_once("push_controller: this controller does not plan corridors; ~costmap_topic is ignored")
-        return
+        return "this controller does not plan corridors; costmap_topic is ignored"
     if controller.planner is None:
         controller.planner = CorridorPlanner(costmap, controller.pushing.weights, CorridorWeights(), device=device)
     else:
         controller.planner.update_costmap(costmap)
+    return None
 
 
-def main() -> None:
-    rospy.init_node("push_controller")
-    loop, name = build_loop()
-    lock = threading.RLock()
-    cmd_pub = rospy.Publisher(TOPICS["cmd_vel"], Twist, queue_size=1, tcp_nodelay=True)
-    path_pub = rospy.Publisher(TOPICS["planned_path"], Path, queue_size=1)
-    status_pub = rospy.Publisher(TOPICS["push_status"], String, queue_size=10, latch=True)
-    goal_pub = rospy.Publisher(TOPICS["push_goal"], PointStamped, queue_size=1, latch=True)
-    diag_pub = rospy.Publisher("~diagnostics", String, queue_size=10)
-    latencies: list[float] = []
-    state_times: list[float] = []
-    ages: list[float] = []  # ROS time from the measurements a state rests on to its command
-    act_times: list[float] = []  # of the latency, the controller's own computation
-    last = {"status": None, "reason": None}
-    log_path = param("latency_log", "", str)
-    view = None
-    live_port, live_mcap = param("live_port", 0, int), param("live_mcap", "", str)
-    if live_port or live_mcap:
-        from mobipush.live import LiveView
-        from mobipush.objects import parse_object_spec
+class LatencyLog:
+    """The controller's timings while pushing, written as JSON at shutdown (``mobipush ros-sim`` reads them)."""
 
-        view = LiveView(parse_object_spec(param("obj", "box", str)), port=live_port or None, mcap=live_mcap or None)
-        rospy.loginfo("push_controller: live view %s", f"on ws://127.0.0.1:{view.port}" if live_port else live_mcap)
+    def __init__(self, path: str, controller: str):
+        self.path, self.controller = path, controller
+        self.latencies: list[float] = []  # state message in -> cmd_vel out [s]
+        self.state_times: list[float] = []
+        self.ages: list[float] = []  # ROS time from the measurements a state rests on to its command
+        self.act_times: list[float] = []  # of the latency, the controller's own computation
 
-    def report(out: LoopOutput, now: float, latency: float | None = None) -> None:
-        if (out.status, out.reason) != (last["status"], last["reason"]):
-            last["status"], last["reason"] = out.status, out.reason
-            status_pub.publish(json_msg({"status": out.status, "reason": out.reason, "time": now, "controller": name,
-                                         "goal": None if loop.goal is None else loop.goal.tolist()}))
-        if out.command is not None:
-            info = {k: v for k, v in out.info.items() if isinstance(v, int | float)}
-            diag_pub.publish(json_msg({"time": now, "status": out.status, "reason": out.reason,
-                                       "command": out.command.tolist(), "latency": latency, "info": info,
-                                       "warnings": loop.warnings}))
+    def add(self, latency: float, act: float, state_time: float, age: float) -> None:
+        self.latencies.append(latency)
+        self.act_times.append(act)
+        self.state_times.append(state_time)
+        self.ages.append(age)
 
-    def on_state(msg: Float64MultiArray) -> None:
+    def write(self) -> None:
+        if self.path and self.latencies:
+            with open(self.path, "w") as f:
+                json.dump({"controller": self.controller, "latencies_s": self.latencies,
+                           "state_times_s": self.state_times, "state_ages_s": self.ages, "act_s": self.act_times}, f)
+
+
+class PushControllerNode(NodeLogic):
+    name = "push_controller"
+    managed = True
+
+    def __init__(self, port):
+        super().__init__(port)
+        self.lock = threading.RLock()
+        self.loop: PushControlLoop | None = None
+        self.controller_name = ""
+        self.view = None
+        self._last_status: tuple | None = None
+        self._last_act_ms: float | None = None
+        self._zero_pending = False
+
+    # ------------------------------------------------------------------ lifecycle
+    def configure(self) -> None:
+        port = self.port
+        self.loop, self.controller_name = build_loop(port.param)
+        self.stamped = port.param("cmd_vel_stamped", False, bool)
+        self.device = port.param("device", "cpu", str)
+        self.latency = LatencyLog(port.param("latency_log", "", str), self.controller_name)
+        self.cmd_pub = port.publisher(TOPICS["cmd_vel"], "geometry_msgs/TwistStamped" if self.stamped
+                                      else "geometry_msgs/Twist", "reliable", 1)
+        self.path_pub = port.publisher(TOPICS["planned_path"], "nav_msgs/Path", "reliable", 1)
+        self.status_pub = port.publisher(TOPICS["push_status"], "std_msgs/String", "latched", 10)
+        self.goal_pub = port.publisher(TOPICS["push_goal"], "geometry_msgs/PointStamped", "latched", 1)
+        self.json_diag_pub = port.publisher("~diagnostics", "std_msgs/String", "reliable", 10)
+        self.diag_pub = port.publisher(TOPICS["diagnostics"], "diagnostic_msgs/DiagnosticArray", "reliable", 10)
+        self.marker_pub = port.publisher(TOPICS["markers"], "visualization_msgs/MarkerArray", "reliable", 1)
+        port.subscribe(TOPICS["push_state"], "std_msgs/Float64MultiArray", self.on_state, "reliable", 1)
+        port.subscribe(TOPICS["goal_pose"], "geometry_msgs/PoseStamped", self.on_goal_pose, "reliable", 1)
+        port.subscribe(TOPICS["push_goal"], "geometry_msgs/PointStamped", self.on_push_goal, "reliable", 1)
+        costmap_topic = port.param("costmap_topic", "", str)
+        if costmap_topic:
+            port.subscribe(costmap_topic, "nav_msgs/OccupancyGrid", self.on_costmap, "latched", 1)
+        port.timer(WATCHDOG_PERIOD, self.on_watchdog)
+        port.timer(1.0, self.on_heartbeat)
+        live_port, live_mcap = port.param("live_port", 0, int), port.param("live_mcap", "", str)
+        if live_port or live_mcap:
+            from mobipush.live import LiveView
+            from mobipush.objects import parse_object_spec
+
+            self.view = LiveView(parse_object_spec(port.param("obj", "box", str)), port=live_port or None,
+                                 mcap=live_mcap or None)
+            where = f"on ws://127.0.0.1:{self.view.port}" if live_port else live_mcap
+            port.log("info", f"push_controller: live view {where}")
+        goal = goal_param(port.param("goal", ""))
+        if goal is not None:
+            self.set_goal(goal)
+        self.publish_status(force=True)
+
+    def activate(self) -> None:
+        with self.lock:
+            super().activate()
+
+    def deactivate(self) -> None:
+        """Stop acting: one zero command, then nothing until activated again."""
+        with self.lock:
+            if self.active:
+                self.cmd_pub.publish(self.command_msg(np.zeros(2)))
+            super().deactivate()
+
+    def cleanup(self) -> None:
+        with self.lock:
+            self.loop = None
+            self.close_view()
+
+    def shutdown(self) -> None:
+        with self.lock:
+            super().shutdown()
+            if self.loop is not None:
+                self.latency.write()
+            self.close_view()
+
+    def close_view(self) -> None:
+        if self.view is not None:
+            self.view.close()
+            self.view = None
+
+    # ------------------------------------------------------------------ inputs
+    def set_goal(self, goal) -> None:
+        with self.lock:
+            self.loop.set_goal(goal)
+            self.goal_pub.publish(point_msg(self.port, self.port.now(), self.loop.goal))
+            self.publish_status()
+
+    def on_goal_pose(self, msg) -> None:
+        try:
+            x, y, _yaw = goal_of_pose(msg)
+            self.set_goal((x, y))
+        except InputError as err:
+            self.port.log("warn", f"push_controller: goal refused: {err}")
+
+    def on_push_goal(self, msg) -> None:
+        try:
+            goal = goal_of_point(msg)
+            if self.loop.goal is None or not np.allclose(goal, self.loop.goal):
+                self.set_goal(goal)
+        except InputError as err:
+            self.port.log("warn", f"push_controller: goal refused: {err}")
+
+    def on_costmap(self, msg) -> None:
+        from mobipush.ros.corridor_service import costmap_from_occupancy
+
+        values, grid = grid_of(msg)
+        with self.lock:
+            problem = use_costmap(self.loop.controller, costmap_from_occupancy(values, grid), self.device)
+        if problem:
+            self.port.log("error", f"push_controller: {problem}", throttle=60.0)
+
+    def on_state(self, msg) -> None:
         received = time.perf_counter()
-        with lock:
-            now = rospy.get_time()
+        with self.lock:
+            if not self.active or self.loop is None:
+                return
+            now = self.port.now()
             try:
                 state, health = push_state_of(msg)
             except ValueError as err:
-                rospy.logerr_throttle(5.0, f"push_controller: {err}")
+                self.port.log("error", f"push_controller: {err}", throttle=5.0)
                 return
             acting = time.perf_counter()
-            out = loop.on_state(state, now, health.stale)
+            out = self.loop.on_state(state, now, health.stale)
             acted = time.perf_counter()
             if out.command is not None:
-                cmd_pub.publish(twist_msg(out.command))
+                self.cmd_pub.publish(self.command_msg(out.command, now))
             latency = time.perf_counter() - received
             if out.status == "running":
-                latencies.append(latency)
-                act_times.append(acted - acting)
-                state_times.append(state.time)
-                ages.append(rospy.get_time() - state.time)
-            planner = getattr(loop.controller, "planned_path", None)
+                self._last_act_ms = (acted - acting) * 1e3
+                self.latency.add(latency, acted - acting, state.time, self.port.now() - state.time)
+            planner = getattr(self.loop.controller, "planned_path", None)
             plan = planner() if planner is not None and out.status == "running" else None
-            report(out, now, latency)
+            self.report(out, now, latency)
+            goal = self.loop.goal
         if plan is not None:
-            path_pub.publish(path_msg(plan[:, 2:4], now))
-        if view is not None and loop.goal is not None:
-            corridor = getattr(getattr(loop.controller, "planner", None), "corridor", None)
-            view.show(state, loop.goal, plan=plan[:, 2:4] if plan is not None else None,
-                      guide=corridor.guide if corridor is not None else None)
+            self.path_pub.publish(path_msg(self.port, plan[:, 2:4], now))
+        self.show(state, goal, plan, now)
 
-    def on_goal(msg: PointStamped) -> None:
-        with lock:
-            loop.set_goal((msg.point.x, msg.point.y))
+    def show(self, state: PushState, goal, plan, now: float) -> None:
+        """Markers (when someone watches) and the live view."""
+        if goal is None:
+            return
+        if self.marker_pub.subscribers():
+            from mobipush.objects import parse_object_spec
+            from mobipush.ros.markers import push_markers, sampled_object_paths
 
-    def watchdog(_event) -> None:
-        with lock:
-            now = rospy.get_time()
-            out = loop.watchdog(now)
+            samples = sampled_object_paths(self.loop.controller) if plan is not None else None
+            self.marker_pub.publish(push_markers(self.port, now, state, goal,
+                                                 parse_object_spec(self.port.param("obj", "box", str)),
+                                                 plan=None if plan is None else plan[:, 2:4], samples=samples))
+        if self.view is not None:
+            corridor = getattr(getattr(self.loop.controller, "planner", None), "corridor", None)
+            self.view.show(state, goal, plan=plan[:, 2:4] if plan is not None else None,
+                           guide=corridor.guide if corridor is not None else None)
+
+    def on_watchdog(self) -> None:
+        with self.lock:
+            if not self.active or self.loop is None:
+                return
+            now = self.port.now()
+            out = self.loop.watchdog(now)
             if out.command is not None:
-                cmd_pub.publish(twist_msg(out.command))
-                report(out, now)
+                self.cmd_pub.publish(self.command_msg(out.command, now))
+                self.report(out, now)
 
-    def on_shutdown() -> None:
-        cmd_pub.publish(twist_msg(np.zeros(2)))
-        if view is not None:
-            view.close()
-        if log_path and latencies:
-            with open(log_path, "w") as f:
-                json.dump({"controller": name, "latencies_s": latencies, "state_times_s": state_times,
-                           "state_ages_s": ages, "act_s": act_times}, f)
+    def on_heartbeat(self) -> None:
+        with self.lock:
+            if self.loop is None:
+                return
+            self.publish_status(force=True)
+            self.diag_pub.publish(self.diagnostics(self.port.now()))
 
-    rospy.on_shutdown(on_shutdown)
-    rospy.Subscriber(TOPICS["push_goal"], PointStamped, on_goal, queue_size=1)
-    rospy.Subscriber(TOPICS["push_state"], Float64MultiArray, on_state, queue_size=1, tcp_nodelay=True)
-    goal = goal_param(param("goal", ""))
-    if goal is not None:
-        with lock:
-            loop.set_goal(goal)
-        point = PointStamped()
-        point.header.stamp = rospy.Time.from_sec(rospy.get_time())
-        point.header.frame_id = "world"
-        point.point.x, point.point.y = goal
-        goal_pub.publish(point)
-    costmap_topic = param("costmap_topic", "", str)
-    if costmap_topic:
-        def on_costmap(msg: OccupancyGrid) -> None:
-            values, grid = grid_of(msg)
-            with lock:
-                use_costmap(loop.controller, costmap_from_occupancy(values, grid), param("device", "cpu", str))
+    # ------------------------------------------------------------------ outputs
+    def command_msg(self, command, now: float | None = None):
+        return twist_msg(self.port, command, self.stamped, self.port.now() if now is None else now)
 
-        rospy.Subscriber(costmap_topic, OccupancyGrid, on_costmap, queue_size=1)
-    rospy.Timer(rospy.Duration(0.02), watchdog)
-    rospy.spin()
+    def report(self, out: LoopOutput, now: float, latency: float | None = None) -> None:
+        self.publish_status()
+        if out.command is not None:
+            info = {k: v for k, v in out.info.items() if isinstance(v, int | float)}
+            self.json_diag_pub.publish(json_msg(self.port, {
+                "time": now, "status": out.status, "reason": out.reason, "command": out.command.tolist(),
+                "latency": latency, "info": info, "warnings": self.loop.warnings}))
 
+    def publish_status(self, force: bool = False) -> None:
+        """``push_status`` on a change of state, goal or stop reason (and at 1 Hz with ``force``)."""
+        status = push_status(self.loop, self.controller_name)
+        key = (status["state"], tuple(status["goal"] or ()), status["stop_reason"])
+        if force or key != self._last_status:
+            self._last_status = key
+            self.status_pub.publish(json_msg(self.port, status))
 
-if __name__ == "__main__":
-    main()
+    def diagnostics(self, now: float):
+        """The controller's ``DiagnosticArray``: OK while pushing or idle, WARN on a stale state, ERROR on a
+        failure."""
+        array = self.port.msg("diagnostic_msgs/DiagnosticArray")()
+        array.header.stamp = self.port.stamp(now)
+        entry = self.port.msg("diagnostic_msgs/DiagnosticStatus")()
+        status = push_status(self.loop, self.controller_name)
+        entry.level = {"stale": b"\x01", "failed": b"\x02"}.get(status["state"], b"\x00")
+        if self.port.ros_version == 1:
+            entry.level = entry.level[0]
+        entry.name, entry.hardware_id = "mobipush: push_controller", "push_controller"
+        entry.message = status["state"] + (f" ({status['stop_reason']})" if status["stop_reason"] else "")
+        state = self.loop.state
+        values = {"state": status["state"], "controller": self.controller_name,
+                  "state_age_s": "" if state is None else f"{now - state.time:.3f}",
+                  "step_ms": "" if self._last_act_ms is None else f"{self._last_act_ms:.1f}",
+                  "warnings": json.dumps(self.loop.warnings, sort_keys=True)}
+        kv = self.port.msg("diagnostic_msgs/KeyValue")
+        entry.values = [kv(key=k, value=str(v)) for k, v in values.items()]
+        array.status = [entry]
+        return array
+

@@ -1,9 +1,13 @@
 """``state_estimator``: the two mocap poses -> ``push_state`` at 10 Hz (its logic:
 :class:`~mobipush.ros.estimator.MocapStateEstimator`).
 
-Publishes ``push_state`` (std_msgs/Float64MultiArray, layout in :mod:`mobipush.ros.codec`) at ``~rate`` Hz of
-ROS time, and its health as JSON on ``~health`` once a second. Parameters: ``~rate`` (10), ``~stale_after``
-(0.25 s), ``~position_std`` and ``~angle_std`` (the mocap's noise), ``~outlier_sigma``, ``~max_jump``.
+Subscribes the two mocap topics (sensor-data QoS on ROS 2) as ``geometry_msgs/PoseStamped``,
+``PoseWithCovarianceStamped`` or ``nav_msgs/Odometry`` (parameter ``mocap_type``: ``pose``,
+``pose_covariance`` or ``odometry``). Publishes ``push_state`` (std_msgs/Float64MultiArray, layout in
+:mod:`mobipush.ros.codec`) at ``rate`` Hz of ROS time while active, and its health as JSON on ``~health``
+once a second. A managed node on ROS 2: poses are taken from ``configure`` on, states published only while
+active. Parameters: ``rate`` (10), ``stale_after`` (0.25 s), ``position_std`` and ``angle_std`` (the mocap's
+noise), ``outlier_sigma``, ``max_jump``, ``obj``, ``mocap_type``.
 """
 
 from __future__ import annotations
@@ -12,52 +16,64 @@ import threading
 from dataclasses import asdict, replace
 
 import numpy as np
-import rospy
-from geometry_msgs.msg import PoseStamped
-from std_msgs.msg import Float64MultiArray, String
 
 from mobipush.data.pose_filter import PoseFilter
+from mobipush.errors import InputError
 from mobipush.ros.estimator import LIVE_POSE_FILTER, EstimatorConfig, MocapStateEstimator
-from mobipush.ros.nodes.common import TOPICS, json_msg, param, pose_of, push_state_msg
+from mobipush.ros.messages import POSE_TYPES, json_msg, pose_of, push_state_msg
+from mobipush.ros.port import TOPICS, NodeLogic
 
 
-def main() -> None:
-    rospy.init_node("state_estimator")
-    flt = replace(LIVE_POSE_FILTER, position_std=param("position_std", LIVE_POSE_FILTER.position_std, float),
-                  angle_std=param("angle_std", LIVE_POSE_FILTER.angle_std, float))
-    config = EstimatorConfig(pose_filter=flt, stale_after=param("stale_after", 0.25, float),
-                             outlier_sigma=param("outlier_sigma", 8.0, float), max_jump=param("max_jump", 0.25, float),
-                             obj=param("obj", "box", str))
-    estimator = MocapStateEstimator(config)
-    PoseFilter(np.zeros(3), flt).predict(0.01)  # load filterpy/scipy now, not inside the first pose's callback
-    lock = threading.RLock()
-    state_pub = rospy.Publisher(TOPICS["push_state"], Float64MultiArray, queue_size=10, tcp_nodelay=True)
-    health_pub = rospy.Publisher("~health", String, queue_size=2, latch=True)
+class StateEstimatorNode(NodeLogic):
+    name = "state_estimator"
+    managed = True
 
-    def on_robot(msg: PoseStamped) -> None:
-        with lock:
-            estimator.robot_pose(*pose_of(msg))
+    def __init__(self, port):
+        super().__init__(port)
+        self.lock = threading.RLock()
+        self.estimator: MocapStateEstimator | None = None
+        self.ticks = 0
 
-    def on_object(msg: PoseStamped) -> None:
-        with lock:
-            estimator.object_pose(*pose_of(msg))
+    def configure(self) -> None:
+        param = self.port.param
+        flt = replace(LIVE_POSE_FILTER, position_std=param("position_std", LIVE_POSE_FILTER.position_std, float),
+                      angle_std=param("angle_std", LIVE_POSE_FILTER.angle_std, float))
+        config = EstimatorConfig(pose_filter=flt, stale_after=param("stale_after", 0.25, float),
+                                 outlier_sigma=param("outlier_sigma", 8.0, float),
+                                 max_jump=param("max_jump", 0.25, float), obj=param("obj", "box", str))
+        mocap_type = param("mocap_type", "pose", str)
+        if mocap_type not in POSE_TYPES:
+            raise InputError(f"parameter mocap_type={mocap_type!r}: one of {', '.join(POSE_TYPES)}")
+        self.estimator = MocapStateEstimator(config)
+        PoseFilter(np.zeros(3), flt).predict(0.01)  # load filterpy/scipy now, not inside the first pose's callback
+        self.state_pub = self.port.publisher(TOPICS["push_state"], "std_msgs/Float64MultiArray", "reliable", 10)
+        self.health_pub = self.port.publisher("~health", "std_msgs/String", "latched", 2)
+        self.port.subscribe(TOPICS["robot_pose"], POSE_TYPES[mocap_type], self.on_robot, "sensor", 50)
+        self.port.subscribe(TOPICS["object_pose"], POSE_TYPES[mocap_type], self.on_object, "sensor", 50)
+        self.port.timer(1.0 / param("rate", 10.0, float), self.on_tick)
 
-    rospy.Subscriber(TOPICS["robot_pose"], PoseStamped, on_robot, queue_size=50, tcp_nodelay=True)
-    rospy.Subscriber(TOPICS["object_pose"], PoseStamped, on_object, queue_size=50, tcp_nodelay=True)
-    ticks = [0]
+    def cleanup(self) -> None:
+        with self.lock:
+            self.estimator = None
 
-    def publish(_event) -> None:
-        with lock:
-            state, health = estimator.estimate(rospy.get_time())
+    def on_robot(self, msg) -> None:
+        with self.lock:
+            if self.estimator is not None:
+                self.estimator.robot_pose(*pose_of(self.port, msg))
+
+    def on_object(self, msg) -> None:
+        with self.lock:
+            if self.estimator is not None:
+                self.estimator.object_pose(*pose_of(self.port, msg))
+
+    def on_tick(self) -> None:
+        with self.lock:
+            if not self.active or self.estimator is None:
+                return
+            state, health = self.estimator.estimate(self.port.now())
         if state is not None:
-            state_pub.publish(push_state_msg(state, health))
-        ticks[0] += 1
-        if ticks[0] % 10 == 0:
-            health_pub.publish(json_msg({"published": state is not None, **asdict(health)}))
+            self.state_pub.publish(push_state_msg(self.port, state, health))
+        self.ticks += 1
+        if self.ticks % 10 == 0:
+            self.health_pub.publish(json_msg(self.port, {"published": state is not None, **asdict(health)}))
 
-    rospy.Timer(rospy.Duration(1.0 / param("rate", 10.0, float)), publish)
-    rospy.spin()
-
-
-if __name__ == "__main__":
-    main()

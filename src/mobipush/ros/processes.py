@@ -1,0 +1,67 @@
+"""Processes of a ROS graph, started and stopped by their PIDs (ROS 1's roslaunch and the ROS 2 launcher alike)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+
+def terminate(proc: subprocess.Popen, grace: float = 10.0) -> None:
+    """SIGINT ``proc``'s process group (ROS's clean shutdown), then SIGKILL it and every descendant left after
+    ``grace`` seconds."""
+    family = descendants(proc.pid)  # roslaunch puts each node in a session of its own
+    if proc.poll() is None:
+        _kill_group(proc.pid, signal.SIGINT)
+        try:
+            proc.wait(grace)
+        except subprocess.TimeoutExpired:
+            pass
+    deadline = time.monotonic() + grace
+    while time.monotonic() < deadline and any(_alive(pid) for pid in family):
+        time.sleep(0.1)
+    for pid in [proc.pid, *family]:
+        _kill_group(pid, signal.SIGKILL)
+        _kill(pid, signal.SIGKILL)
+    if proc.poll() is None:
+        proc.wait(5.0)
+
+def descendants(pid: int) -> list[int]:
+    """PIDs of every living descendant of ``pid`` (from ``/proc``; empty where there is none)."""
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    found, todo = [], [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            found.append(child)
+            todo.append(child)
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except (ProcessLookupError, PermissionError):
+        return False
+    return Path(f"/proc/{pid}/stat").is_file() and " Z " not in Path(f"/proc/{pid}/stat").read_text()
+
+
+def _kill(pid: int, sig: int) -> None:
+    try:
+        os.kill(pid, sig)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def _kill_group(pid: int, sig: int) -> None:
+    try:
+        os.killpg(pid, sig)
+    except (ProcessLookupError, PermissionError):
+        pass
