@@ -1,5 +1,5 @@
-"""Robot commands: ``ros-sim`` (a push over ROS on the simulated lab) and ``import-bag`` (recorded bags into the
-dataset format)."""
+"""Robot commands: ``ros-sim`` (a push over ROS on the simulated lab), ``ros-lab`` (the simulated lab serving goals
+until Ctrl-C) and ``import-bag`` (recorded bags into the dataset format)."""
 
 from __future__ import annotations
 
@@ -46,6 +46,8 @@ def ros_sim(
                                                                         "'map' plans on the scene's map.")] = "map",
     pin_cpus: Annotated[bool, typer.Option("--pin-cpus", help="The controller node on CPU 0 alone, the lab's nodes "
                                                               "on the others (taskset).")] = False,
+    ros: Annotated[int, typer.Option("--ros", metavar="1|2", help="2: ROS 2 Jazzy over DDS (a private domain); "
+                                                                  "1: ROS 1 (a private roscore, legacy).")] = 1,
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
 ) -> None:
     """Push once over ROS on the simulated lab (the nodes of Figure 4.8, sim_bridge for the robot)."""
@@ -62,6 +64,8 @@ def ros_sim(
         raise BadInput(f"--rate={rate} must be in [0.05, 20]")
     if corridor_from not in ("scan", "map"):
         raise BadInput(f"--corridor-from {corridor_from!r}: choose scan or map")
+    if ros not in (1, 2):
+        raise BadInput(f"--ros {ros}: choose 1 or 2")
     default_timeout = (OBSTACLE_PROTOCOL if scene is not None else EpisodeProtocol()).timeout
     check_goal_reach(xy, limit_profile(profile).v_max, timeout or default_timeout)
     pushing_registry(controller)
@@ -78,10 +82,49 @@ def ros_sim(
     with on_interrupt(f"the episodes saved so far in {out}; every ROS process was stopped"):
         run = run_ros_sim(xy, out, seed=seed, controller=controller, scene=scene, obj=obj, samples=samples,
                           profile=profile, model=model, rate=rate, timeout=timeout,
-                          corridor_from="scan" if corridor_from == "scan" else "", pin_cpus=pin_cpus)
+                          corridor_from="scan" if corridor_from == "scan" else "", pin_cpus=pin_cpus, ros=ros)
     summary = run.result.metrics() | {"episode": run.episode, "dataset": str(run.out)}
     summary["controller_latency"] = run.latency_summary()
     report(summary, as_json)
+
+
+@command("ros-lab", "robot")
+def ros_lab(
+    ros: Annotated[int, typer.Option("--ros", metavar="1|2", help="2: ROS 2 Jazzy over DDS; 1: ROS 1 (a roscore "
+                                                                  "on a free port, legacy).")] = 2,
+    scene: Annotated[str | None, typer.Option(metavar="NAME|FILE", help="The lab's obstacles: a shipped scene or a "
+                                                                        "scene file.")] = None,
+    seed: Annotated[int, typer.Option(help="Seed of the start layout, the world and the controller.")] = 0,
+    controller: Annotated[str, typer.Option(metavar="NAME", help="mppi, adaptive, sac or a registered one.")] = "mppi",
+    obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help=OBJECT_HELP)] = "box",
+    samples: Annotated[int, typer.Option(help="MPPI samples K.")] = 256,
+    profile: Annotated[str, typer.Option(metavar="sim|real", help="Parameter profile.")] = "sim",
+    out: Annotated[Path, typer.Option(metavar="DIR", help="The data saver's dataset folder (appended to).")] = Path(
+        "mobipush-ros-lab"),
+    record: Annotated[Path | None, typer.Option(metavar="BAG", help="Record the whole session into this bag (ROS 2: "
+                                                                    "a rosbag2 folder in MCAP storage).")] = None,
+    domain_id: Annotated[int | None, typer.Option(help="ROS_DOMAIN_ID (ROS 2; default: yours, else 0).")] = None,
+) -> None:
+    """The simulated lab and the robot's stack, serving goals until Ctrl-C: send ``goal_pose`` (RViz's or
+    Foxglove's "2D Goal Pose", frame world) or ``push_goal``, and watch ``push_status``."""
+    from mobipush.ros.lab import run_ros_lab
+
+    if ros not in (1, 2):
+        raise BadInput(f"--ros {ros}: choose 1 or 2")
+    if profile not in ("sim", "real"):
+        raise BadInput(f"--profile {profile!r}: choose sim or real")
+    check_episode_options(seed, samples)
+    pushing_registry(controller)
+    from mobipush.objects import parse_object_spec
+
+    parse_object_spec(obj)
+    if scene is not None:
+        from mobipush.scenes import load_scene
+
+        load_scene(scene)
+    with on_interrupt(f"the episodes saved in {out}; every ROS process was stopped"):
+        run_ros_lab(ros=ros, scene=scene or "", seed=seed, controller=controller, obj=obj, samples=samples,
+                    profile=profile, out=out, record=record, domain_id=domain_id, say=typer.echo)
 
 
 @command("import-bag", "robot")

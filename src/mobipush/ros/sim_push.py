@@ -66,7 +66,7 @@ class RosSimRun:
 def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", scene: str | None = None,
                 obj: str = "box", samples: int = 256, profile: str = "sim", model: str = "default",
                 rate: float = 1.0, timeout: float | None = None, log_dir: str | Path | None = None,
-                corridor_from: str = "", pin_cpus: bool = False) -> RosSimRun:
+                corridor_from: str = "", pin_cpus: bool = False, ros: int = 1) -> RosSimRun:
     """Push once over ROS on the simulated lab and return the recorded episode.
 
     Args:
@@ -83,6 +83,7 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
             controller plans on the scene's known obstacles itself.
         pin_cpus: the controller node on CPU 0 alone and the lab's nodes on the others (``taskset``), as a robot's
             computer would give its controller a core of its own (needs two or more CPUs).
+        ros: 2 (ROS 2 Jazzy over DDS, on a private domain) or 1 (a private ``roscore``).
     """
     goal = checked_goal(goal)
     if profile not in ("sim", "real"):
@@ -96,21 +97,45 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
     if pin_cpus and len(cpus) < 2:
         raise InputError(f"pin_cpus needs two or more CPUs; this process may use {len(cpus)}")
     pinning = {"controller_cpus": str(cpus[0]), "lab_cpus": ",".join(map(str, cpus[1:]))} if pin_cpus else {}
+    if ros not in (1, 2):
+        raise InputError(f"ros={ros} must be 1 or 2")
     out = Path(out).resolve()
     episode = EpisodeRecorder(out).next_episode_id()
-    with RosStack(log_dir) as ros:
-        latency_log = ros.log_dir / f"latency-{episode:06d}.json"
-        lab = ros.launch("sim_lab.launch", goal=f"{goal[0]},{goal[1]}", seed=int(seed), controller=controller,
-                         scene=scene or "", obj=obj, samples=int(samples), profile=profile, model=model,
-                         out=str(out), rate=rate, timeout=timeout, latency_log=str(latency_log),
-                         corridor_from=corridor_from, **pinning)
-        code = ros.wait(lab, timeout / rate + STARTUP_ALLOWANCE)
-        logs = ros.log_dir
-    if code is None:
-        raise RuntimeError(f"the simulated lab did not finish the episode in time; see the logs in {logs}")
+    args = dict(goal=f"{goal[0]},{goal[1]}", seed=int(seed), controller=controller, scene=scene or "", obj=obj,
+                samples=int(samples), profile=profile, model=model, out=str(out), rate=rate, timeout=timeout,
+                corridor_from=corridor_from, **pinning)
+    finished = (_run_ros1 if ros == 1 else _run_ros2)(args, episode, timeout / rate + STARTUP_ALLOWANCE, log_dir)
+    logs, latency_log, failed = finished
+    if failed:
+        raise RuntimeError(f"the simulated lab did not finish the episode ({failed}); see the logs in {logs}")
     result = recorded_episode_result(out, episode, EpisodeProtocol(timeout=timeout), name=controller)
     log = json.loads(latency_log.read_text()) if latency_log.is_file() else {}
     if log_dir is None:  # a temporary log folder is kept only when something went wrong
         shutil.rmtree(logs, ignore_errors=True)
     return RosSimRun(result, episode, out, np.array(log.get("latencies_s", [])), np.array(log.get("state_times_s", [])),
                      np.array(log.get("state_ages_s", [])), np.array(log.get("act_s", [])), logs)
+
+
+def _run_ros1(args: dict, episode: int, limit: float, log_dir) -> tuple[Path, Path, str | None]:
+    with RosStack(log_dir) as ros:
+        latency_log = ros.log_dir / f"latency-{episode:06d}.json"
+        lab = ros.launch("sim_lab.launch", latency_log=str(latency_log), **args)
+        code = ros.wait(lab, limit)
+    return ros.log_dir, latency_log, "timed out" if code is None else None
+
+
+def _run_ros2(args: dict, episode: int, limit: float, log_dir) -> tuple[Path, Path, str | None]:
+    import time
+
+    from mobipush.ros.launch_plan import sim_lab_plan
+    from mobipush.ros.stack2 import Ros2Stack, private_domain_id
+
+    with Ros2Stack(private_domain_id(), log_dir) as ros:
+        latency_log = ros.log_dir / f"latency-{episode:06d}.json"
+        plan = sim_lab_plan(latency_log=str(latency_log), exit_when_saved="true", **args)
+        procs = ros.launch(plan)
+        deadline = time.monotonic() + limit
+        failed = ros.watch(procs, until=deadline, ends_with="data_saver")
+        if failed is None and procs["data_saver"].poll() is None:
+            failed = "timed out"
+    return ros.log_dir, latency_log, failed and (failed if failed == "timed out" else f"{failed} exited early")

@@ -1,0 +1,59 @@
+"""``mobipush ros-lab``: the simulated lab and the robot's stack as separate processes, serving goals from any
+ROS client on the machine until Ctrl-C (then every process is stopped by its PID, within 5 s)."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+STOP_GRACE = 3.0
+"""Seconds the nodes get to stop cleanly after Ctrl-C before they are killed."""
+
+
+def run_ros_lab(ros: int = 2, scene: str = "", seed: int = 0, controller: str = "mppi", obj: str = "box",
+                samples: int = 256, profile: str = "sim", out: str | Path = "mobipush-ros-lab",
+                record: str | Path | None = None, domain_id: int | None = None,
+                say: Callable[[str], None] = print) -> None:
+    """Run until Ctrl-C (KeyboardInterrupt, after every process has stopped) or until a node fails (RuntimeError)."""
+    out = Path(out).resolve()
+    args = dict(goal="", seed=seed, controller=controller, samples=samples, obj=obj, scene=scene, out=str(out),
+                profile=profile, exit_when_saved="false")
+    if ros == 2:
+        from mobipush.ros.launch_plan import sim_lab_plan
+        from mobipush.ros.stack2 import Ros2Stack
+
+        stack = Ros2Stack(domain_id)
+        plan = sim_lab_plan(record=str(Path(record).resolve()) if record else "", **args)
+        where = (f"ROS 2, ROS_DOMAIN_ID={stack.domain_id}, "
+                 f"ROS_AUTOMATIC_DISCOVERY_RANGE={stack.env['ROS_AUTOMATIC_DISCOVERY_RANGE']}")
+        goal_hint = ("goal_pose (geometry_msgs/PoseStamped, frame world; RViz/Foxglove '2D Goal Pose') or "
+                     "push_goal (geometry_msgs/PointStamped)")
+    else:
+        from mobipush.ros.stack import RosStack
+
+        stack = RosStack()
+        stack.start()
+        plan = None
+        where = f"ROS 1, ROS_MASTER_URI={stack.uri}"
+        goal_hint = "goal_pose (geometry_msgs/PoseStamped) or push_goal (geometry_msgs/PointStamped)"
+    try:
+        if plan is not None:
+            procs = stack.launch(plan)
+        else:
+            launch_args = {k: v for k, v in args.items() if k != "goal"}
+            procs = {"roslaunch": stack.launch("sim_lab.launch", goal="", **launch_args)}
+        say(f"ros-lab: {where}; logs in {stack.log_dir}; episodes into {out}")
+        say(f"ros-lab: send a goal on {goal_hint}; watch push_status. Ctrl-C stops.")
+        while True:
+            for name, proc in procs.items():
+                if proc.poll() is not None:
+                    raise RuntimeError(f"node {name} exited with {proc.returncode}; see {stack.log_dir}/{name}.log")
+            time.sleep(0.2)
+    finally:
+        if ros == 2:
+            stack.stop(grace=STOP_GRACE)
+        else:
+            for proc in reversed(stack.processes):
+                stack.terminate(proc, grace=STOP_GRACE)
+            stack.processes.clear()
