@@ -22,7 +22,7 @@ PROFILES = ("sim", "real")
 SIM_LAB_ARGUMENTS = {
     "profile": "sim", "goal": "3,0", "seed": "0", "controller": "mppi", "samples": "256", "model": "default",
     "obj": "box", "scene": "", "out": "ros-data", "rate": "1.0", "timeout": "", "exit_when_saved": "false",
-    "latency_log": "", "corridor_from": "", "record": "", "params": "", "threads": "",
+    "latency_log": "", "corridor_from": "", "record": "", "params": "", "threads": "", "frame_log": "",
 }
 """``sim_lab.launch.py``'s arguments and their defaults (strings, as launch arguments are)."""
 
@@ -97,7 +97,7 @@ def _files(profile: str, params: str) -> tuple[Path, ...]:
 
 def sim_lab_plan(profile="sim", goal="3,0", seed="0", controller="mppi", samples="256", model="default",
                  obj="box", scene="", out="ros-data", rate="1.0", timeout="", exit_when_saved="false",
-                 latency_log="", corridor_from="", record="", params="", threads="",
+                 latency_log="", corridor_from="", record="", params="", threads="", frame_log="",
                  controller_cpus: str = "", lab_cpus: str = "") -> LaunchPlan:
     """The simulated lab: ``sim_bridge`` in place of the robot and the mocap, and the nodes of the robot.
 
@@ -114,8 +114,8 @@ def sim_lab_plan(profile="sim", goal="3,0", seed="0", controller="mppi", samples
         raise InputError(f"corridor_from={corridor_from!r} must be '', 'scan' or 'scene', and needs a scene")
     sim = {"use_sim_time": True}
     nodes = [
-        NodeSpec("sim_bridge", {"goal": goal or "3,0", "seed": seed, "obj": obj, "scene": scene, "rate": rate},
-                 cpus=lab_cpus),
+        NodeSpec("sim_bridge", {"goal": goal or "3,0", "seed": seed, "obj": obj, "scene": scene, "rate": rate,
+                                "frame_log": frame_log}, cpus=lab_cpus),
         NodeSpec("state_estimator", {**sim, "obj": obj}, cpus=lab_cpus),
         NodeSpec("push_controller", {**sim, "goal": goal, "seed": seed, "controller": controller, "samples": samples,
                                      "model": model, "obj": obj, "scene": "" if corridor_from else scene,

@@ -11,7 +11,8 @@ import json
 import math
 import os
 import shutil
-from dataclasses import dataclass
+import tempfile
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +39,8 @@ class RosSimRun:
         state_ages: ROS time from the mocap poses a state rests on to its command going out [s] (estimator phase,
             transport and planning together).
         act_times: of each latency, the controller's own ``act`` [s].
+        mocap_to_cmd: wall-clock time from the mocap frame each command's state rests on leaving ``sim_bridge`` to
+            the command leaving the controller [s] (the estimator, the middleware twice and the step).
         logs: the folder of the ROS logs (removed after a successful run unless ``log_dir`` was given).
     """
 
@@ -49,6 +52,7 @@ class RosSimRun:
     state_ages: np.ndarray
     act_times: np.ndarray
     logs: Path
+    mocap_to_cmd: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def latency_summary(self) -> dict:
         lat = self.latencies
@@ -60,7 +64,33 @@ class RosSimRun:
                 "over_100ms": int(np.sum(lat > 0.1)), "skipped_states": int(np.sum(gaps > 0.15)),
                 "state_age_median_ms": float(np.median(self.state_ages) * 1e3) if self.state_ages.size else None,
                 "state_age_max_ms": float(self.state_ages.max() * 1e3) if self.state_ages.size else None,
-                "act_median_ms": float(np.median(self.act_times) * 1e3) if self.act_times.size else None}
+                "act_median_ms": float(np.median(self.act_times) * 1e3) if self.act_times.size else None,
+                **mocap_summary(self.mocap_to_cmd, self.act_times, gaps)}
+
+
+def frame_latencies(frame_log: Path, latency_log: dict) -> np.ndarray:
+    """Per command, wall-clock seconds from its state's mocap frame leaving the bridge to the command leaving the
+    controller (empty without both logs)."""
+    if not frame_log.is_file() or not latency_log.get("sent_wall_s"):
+        return np.zeros(0)
+    frames = json.loads(frame_log.read_text())
+    stamps, walls = np.asarray(frames["stamps_s"]), np.asarray(frames["wall_s"])
+    state_times, sent = np.asarray(latency_log["state_times_s"]), np.asarray(latency_log["sent_wall_s"])
+    index = np.clip(np.searchsorted(stamps, state_times - 1e-6), 0, len(stamps) - 1)
+    known = np.abs(stamps[index] - state_times) < 1e-6
+    return (sent - walls[index])[known]
+
+
+def mocap_summary(mocap_to_cmd: np.ndarray, act: np.ndarray, gaps: np.ndarray) -> dict:
+    """The mocap-to-command distribution, its median less the step's (the middleware's and the estimator's
+    share) and the missed 10 Hz deadlines (a command over 0.1 s after its frame, or a state left unanswered)."""
+    if mocap_to_cmd.size == 0:
+        return {}
+    return {"mocap_to_cmd_median_ms": float(np.median(mocap_to_cmd) * 1e3),
+            "mocap_to_cmd_p95_ms": float(np.percentile(mocap_to_cmd, 95) * 1e3),
+            "mocap_to_cmd_max_ms": float(mocap_to_cmd.max() * 1e3),
+            "middleware_share_ms": float((np.median(mocap_to_cmd) - np.median(act)) * 1e3) if act.size else None,
+            "missed_deadlines": int(np.sum(mocap_to_cmd > 0.1) + np.sum(gaps > 0.15))}
 
 
 def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", scene: str | None = None,
@@ -101,19 +131,22 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
         raise InputError(f"ros={ros} must be 1 or 2")
     out = Path(out).resolve()
     episode = EpisodeRecorder(out).next_episode_id()
-    args = dict(goal=f"{goal[0]},{goal[1]}", seed=int(seed), controller=controller, scene=scene or "", obj=obj,
-                samples=int(samples), profile=profile, model=model, out=str(out), rate=rate, timeout=timeout,
-                corridor_from=corridor_from, **pinning)
+    frames = Path(tempfile.mkdtemp(prefix="mobipush-frames-")) / "frames.json"
+    args = dict(frame_log=str(frames), goal=f"{goal[0]},{goal[1]}", seed=int(seed), controller=controller,
+                scene=scene or "", obj=obj, samples=int(samples), profile=profile, model=model, out=str(out),
+                rate=rate, timeout=timeout, corridor_from=corridor_from, **pinning)
     finished = (_run_ros1 if ros == 1 else _run_ros2)(args, episode, timeout / rate + STARTUP_ALLOWANCE, log_dir)
     logs, latency_log, failed = finished
     if failed:
         raise RuntimeError(f"the simulated lab did not finish the episode ({failed}); see the logs in {logs}")
     result = recorded_episode_result(out, episode, EpisodeProtocol(timeout=timeout), name=controller)
     log = json.loads(latency_log.read_text()) if latency_log.is_file() else {}
+    mocap_to_cmd = frame_latencies(frames, log)
+    shutil.rmtree(frames.parent, ignore_errors=True)
     if log_dir is None:  # a temporary log folder is kept only when something went wrong
         shutil.rmtree(logs, ignore_errors=True)
     return RosSimRun(result, episode, out, np.array(log.get("latencies_s", [])), np.array(log.get("state_times_s", [])),
-                     np.array(log.get("state_ages_s", [])), np.array(log.get("act_s", [])), logs)
+                     np.array(log.get("state_ages_s", [])), np.array(log.get("act_s", [])), logs, mocap_to_cmd)
 
 
 def _run_ros1(args: dict, episode: int, limit: float, log_dir) -> tuple[Path, Path, str | None]:

@@ -121,8 +121,10 @@ class LatencyLog:
         self.state_times: list[float] = []
         self.ages: list[float] = []  # ROS time from the measurements a state rests on to its command
         self.act_times: list[float] = []  # of the latency, the controller's own computation
+        self.sent_wall: list[float] = []  # wall-clock time each command went out
 
     def add(self, latency: float, act: float, state_time: float, age: float) -> None:
+        self.sent_wall.append(time.time())
         self.latencies.append(latency)
         self.act_times.append(act)
         self.state_times.append(state_time)
@@ -132,7 +134,8 @@ class LatencyLog:
         if self.path and self.latencies:
             with open(self.path, "w") as f:
                 json.dump({"controller": self.controller, "latencies_s": self.latencies,
-                           "state_times_s": self.state_times, "state_ages_s": self.ages, "act_s": self.act_times}, f)
+                           "state_times_s": self.state_times, "state_ages_s": self.ages, "act_s": self.act_times,
+                           "sent_wall_s": self.sent_wall}, f)
 
 
 class PushControllerNode(NodeLogic):

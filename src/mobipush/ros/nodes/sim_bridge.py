@@ -10,11 +10,13 @@ clock it waits until the topics in ``wait_for`` have their subscribers, so no no
 Parameters: ``goal`` "X,Y" (the start layout's), ``seed``, ``obj``, ``scene``, ``limits``, ``pose_noise``
 [position m, angle rad] or empty, ``mocap_rate``, ``command_timeout``, ``dropout_rate``, ``dropout_frames``,
 ``scan_rate``, ``rate`` (simulated seconds per wall second), ``max_time`` [s], ``wait_for``
-["topic:subscribers", ...], ``wait_timeout``, ``start_delay``, ``cmd_vel_stamped``.
+["topic:subscribers", ...], ``wait_timeout``, ``start_delay``, ``cmd_vel_stamped``, ``frame_log`` (a JSON
+file: the wall-clock time each mocap frame went out, by its stamp; for latency measurements).
 """
 
 from __future__ import annotations
 
+import json
 import math
 import threading
 import time
@@ -64,6 +66,8 @@ class SimBridgeNode(NodeLogic):
         self.wait_for = list(param("wait_for", []) or [])
         self.wait_timeout, self.start_delay = param("wait_timeout", 60.0, float), param("start_delay", 0.5, float)
         stamped = param("cmd_vel_stamped", False, bool)
+        self.frame_log = param("frame_log", "", str)
+        self.frames: list[tuple[float, float]] = []  # (stamp, wall-clock time published)
         self.clock_pub = port.publisher("/clock", "rosgraph_msgs/Clock", "reliable", 10)
         self.robot_pub = port.publisher(TOPICS["robot_pose"], "geometry_msgs/PoseStamped", "sensor", 10)
         self.object_pub = port.publisher(TOPICS["object_pose"], "geometry_msgs/PoseStamped", "sensor", 10)
@@ -120,6 +124,8 @@ class SimBridgeNode(NodeLogic):
             if frame.robot_pose is not None:
                 self.robot_pub.publish(pose_msg(port, stamp, frame.robot_pose))
                 self.object_pub.publish(pose_msg(port, stamp, frame.object_pose))
+                if self.frame_log:
+                    self.frames.append((stamp, time.time()))
             if self.truth_pub.subscribers():
                 self.truth_pub.publish(push_state_msg(port, frame.truth, EstimatorHealth()))
             if applied is None or np.any(frame.command != applied):
@@ -131,3 +137,11 @@ class SimBridgeNode(NodeLogic):
             if delay > 0:
                 time.sleep(delay)
 
+
+    def shutdown(self) -> None:
+        if self.frame_log and self.frames:
+            stamps, walls = zip(*self.frames)
+            with open(self.frame_log, "w") as f:
+                json.dump({"stamps_s": stamps, "wall_s": walls}, f)
+            self.frames = []
+        super().shutdown()

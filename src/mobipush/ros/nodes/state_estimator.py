@@ -5,7 +5,9 @@ Subscribes the two mocap topics (sensor-data QoS on ROS 2) as ``geometry_msgs/Po
 ``PoseWithCovarianceStamped`` or ``nav_msgs/Odometry`` (parameter ``mocap_type``: ``pose``,
 ``pose_covariance`` or ``odometry``). Publishes ``push_state`` (std_msgs/Float64MultiArray, layout in
 :mod:`mobipush.ros.codec`) at ``rate`` Hz of ROS time while active, and its health as JSON on ``~health``
-once a second. A managed node on ROS 2: poses are taken from ``configure`` on, states published only while
+once a second. A state goes out as soon as both bodies have a pose at or past its period's start (no wait for
+a timer's phase: the controller gets it one transport after the mocap frame); when the poses stop, a timer
+publishes the held, stale-flagged estimate every period instead. A managed node on ROS 2: poses are taken from ``configure`` on, states published only while
 active. Parameters: ``rate`` (10), ``stale_after`` (0.25 s), ``position_std`` and ``angle_std`` (the mocap's
 noise), ``outlier_sigma``, ``max_jump``, ``obj``, ``mocap_type``.
 """
@@ -33,6 +35,8 @@ class StateEstimatorNode(NodeLogic):
         self.lock = threading.RLock()
         self.estimator: MocapStateEstimator | None = None
         self.ticks = 0
+        self.next_due = -np.inf  # the period start the next state is for [s]
+        self.published_at = -np.inf  # ROS time of the last state published [s]
 
     def configure(self) -> None:
         param = self.port.param
@@ -50,7 +54,8 @@ class StateEstimatorNode(NodeLogic):
         self.health_pub = self.port.publisher("~health", "std_msgs/String", "latched", 2)
         self.port.subscribe(TOPICS["robot_pose"], POSE_TYPES[mocap_type], self.on_robot, "sensor", 50)
         self.port.subscribe(TOPICS["object_pose"], POSE_TYPES[mocap_type], self.on_object, "sensor", 50)
-        self.port.timer(1.0 / param("rate", 10.0, float), self.on_tick)
+        self.period = 1.0 / param("rate", 10.0, float)
+        self.port.timer(self.period, self.on_tick)
 
     def cleanup(self) -> None:
         with self.lock:
@@ -60,20 +65,39 @@ class StateEstimatorNode(NodeLogic):
         with self.lock:
             if self.estimator is not None:
                 self.estimator.robot_pose(*pose_of(self.port, msg))
+                self.publish_if_due()
 
     def on_object(self, msg) -> None:
         with self.lock:
             if self.estimator is not None:
                 self.estimator.object_pose(*pose_of(self.port, msg))
+                self.publish_if_due()
+
+    def publish_if_due(self) -> None:
+        """A state as soon as both bodies' poses reach the next period's start."""
+        est = self.estimator
+        newest = min(est.robot.last_time, est.object.last_time)
+        if not self.active or newest < self.next_due - 1e-6:
+            return
+        self.publish(newest)
+        self.next_due = (np.floor(newest / self.period + 1e-6) + 1.0) * self.period
+
+    def publish(self, now: float) -> None:
+        state, health = self.estimator.estimate(now)
+        if state is not None:
+            self.state_pub.publish(push_state_msg(self.port, state, health))
+            self.published_at = self.port.now()
 
     def on_tick(self) -> None:
         with self.lock:
             if not self.active or self.estimator is None:
                 return
-            state, health = self.estimator.estimate(self.port.now())
-        if state is not None:
-            self.state_pub.publish(push_state_msg(self.port, state, health))
+            now = self.port.now()
+            if now - self.published_at > 1.5 * self.period - 1e-6:  # no poses: the held estimate, flagged stale
+                self.publish(now)
         self.ticks += 1
         if self.ticks % 10 == 0:
+            with self.lock:
+                state, health = self.estimator.estimate(self.port.now())
             self.health_pub.publish(json_msg(self.port, {"published": state is not None, **asdict(health)}))
 

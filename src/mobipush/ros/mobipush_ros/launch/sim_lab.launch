@@ -14,6 +14,7 @@
   <arg name="timeout" default="30.0"/>
   <arg name="exit_when_saved" default="true"/>
   <arg name="latency_log" default=""/>
+  <arg name="frame_log" default=""/>      <!-- sim_bridge: wall-clock time of each mocap frame (latency checks) -->
   <!-- with a scene: "scan" maps the obstacles from the simulated LiDAR in a corridor_planner node and the
        controller plans on its costmap; "" lets the controller plan on the scene's known obstacles -->
   <arg name="corridor_from" default=""/>
@@ -33,6 +34,7 @@
     <param name="obj" value="$(arg obj)"/>
     <param name="scene" value="$(arg scene)"/>
     <param name="rate" value="$(arg rate)"/>
+    <param name="frame_log" value="$(arg frame_log)"/>
   </node>
   <node pkg="mobipush_ros" type="state_estimator" name="state_estimator" output="log"
         launch-prefix="$(arg lab_prefix)">

@@ -1,0 +1,139 @@
+"""ROS 2 Jazzy end to end over DDS on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST), each test on a
+DDS domain of its own: a push scored from the recorded data, a plain rclpy client's goal, the watchdog, the base's
+command timeout after SIGKILL, and the lifecycle. Every process is stopped by its PID.
+
+Needs the ``ros2`` extra (the README's test command installs it). They skip without it, except under
+MOBIPUSH_REQUIRE_ROS=1 (CI), where a missing ROS 2 fails.
+"""
+
+import json
+import os
+import signal
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+from _cli import run_cli
+
+from mobipush.data import Dataset
+from mobipush.ros.stack2 import ros2_available
+
+PROBLEM = ros2_available()
+if PROBLEM is not None and os.environ.get("MOBIPUSH_REQUIRE_ROS") == "1":
+    raise RuntimeError(f"MOBIPUSH_REQUIRE_ROS=1 but {PROBLEM}")
+pytestmark = pytest.mark.skipif(PROBLEM is not None, reason=f"ROS 2 not available: {PROBLEM}")
+
+PROBE = Path(__file__).with_name("ros2_probe.py")
+_DOMAINS = iter(range(150, 232))
+
+
+def domain() -> int:
+    """A DDS domain for one test (150-231, apart from ros-sim's private 1-101 and the default 0)."""
+    return next(_DOMAINS) if os.environ.get("PYTEST_XDIST_WORKER") is None else 150 + os.getpid() % 80
+
+
+def probe_error(folder: Path) -> str:
+    path = folder / "error.json"
+    return path.read_text() if path.exists() else ""
+
+
+def alive(pid: int) -> bool:
+    stat = Path(f"/proc/{pid}/stat")
+    return stat.exists() and " Z " not in stat.read_text()
+
+
+def wait_for_file(path: Path, procs, timeout: float) -> dict:
+    deadline = time.monotonic() + timeout
+    while not path.exists():
+        for name, proc in procs.items():
+            assert proc.poll() is None, f"{name} exited with {proc.returncode}: {probe_error(path.parent)}"
+        assert time.monotonic() < deadline, f"no {path.name} after {timeout:g} s"
+        time.sleep(0.1)
+    time.sleep(0.1)
+    return json.loads(path.read_text())
+
+
+def test_ros2_sim_pushes_the_box_and_the_mcap_bag_imports(tmp_path):
+    out = tmp_path / "data"
+    proc = run_cli("ros-sim", "--ros", "2", "--goal", "3,0", "--seed", "0", "--out", str(out), "--rate", "0.5",
+                   "--json", timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    report = json.loads(proc.stdout.splitlines()[-1])
+    assert report["success"] and report["accuracy"] < 0.2, (report["stop_reason"], report["accuracy"])
+    assert report["controller_latency"]["commands"] > 20
+    data = Dataset.open(out)  # success above is scored from this: the data saver's recording
+    assert data.episodes == [0] and data.num_rows == report["steps"] + 1
+    bag = out / "bags" / "episode-000000-mcap"
+    assert (bag / "metadata.yaml").is_file() and list(bag.glob("*.mcap"))
+    imported = run_cli("import-bag", str(bag), "--out", str(tmp_path / "imported"), "--limits", "sim",
+                       "--position-std", "0.002", "--angle-std", "0.0087", "--json", timeout=300)
+    assert imported.returncode == 0, imported.stderr[-2000:]
+    again = Dataset.open(tmp_path / "imported").arrays()
+    assert abs(again["object"][-1, 0] - data.arrays()["object"][-1, 0]) < 0.02
+
+
+def test_plain_rclpy_client_sends_goal_pose_and_sees_arrived(tmp_path):
+    from mobipush.ros.launch_plan import sim_lab_plan
+    from mobipush.ros.stack2 import Ros2Stack
+
+    with Ros2Stack(domain(), tmp_path / "logs") as ros:
+        procs = ros.launch(sim_lab_plan(goal="", out=str(tmp_path / "data"), rate="0.5",
+                                        record=str(tmp_path / "session")))
+        # the client imports rclpy and standard messages only (tests/ros2_probe.py), as a lab's own tool would
+        client = ros.spawn([sys.executable, "-I", str(PROBE), str(tmp_path), "goal", "3", "0"], "client")
+        report = wait_for_file(tmp_path / "goal.json", {**procs, "client": client}, 400)
+        started = [p.pid for p in ros.processes]
+    assert report["refused_map_frame"], report  # a goal in frame 'map' is refused, not guessed
+    assert report["final"]["state"] == "arrived" and report["final"]["distance"] < 0.2, report
+    assert report["final"]["goal"] == [3.0, 0.0] and {"idle", "pushing", "arrived"} <= set(report["states"])
+    assert report["keys"] == ["controller", "distance", "goal", "state", "stop_reason"]
+    assert not any(alive(pid) for pid in started)
+    session = tmp_path / "session"  # --record: the whole session as one MCAP bag
+    assert (session / "metadata.yaml").is_file() and list(session.glob("*.mcap"))
+
+
+def test_watchdog_and_command_timeout_over_ros2(tmp_path):
+    """Stop the mocap mid-push: cmd_vel is zero within 0.3 s. SIGKILL the controller: the bridge stops the base
+    within its command timeout."""
+    from mobipush.ros.launch_plan import sim_lab_plan
+    from mobipush.ros.stack2 import Ros2Stack
+
+    with Ros2Stack(domain(), tmp_path / "logs") as ros:
+        procs = ros.launch(sim_lab_plan(goal="4,2", seed="1", out=str(tmp_path / "data"), timeout="60", rate="0.5"))
+        probe = ros.spawn([sys.executable, str(PROBE), str(tmp_path), "watchdog"], "probe")
+        watchdog = wait_for_file(tmp_path / "watchdog.json", {**procs, "probe": probe}, 240)
+        assert watchdog["zero_delay"] is not None and watchdog["zero_delay"] <= 0.3, watchdog
+        assert watchdog["nonzero_while_stale"] == 0, watchdog
+        os.kill(procs["push_controller"].pid, signal.SIGKILL)  # no clean shutdown, no last zero command
+        (tmp_path / "killed").touch()
+        assert ros.wait(probe, 90) == 0, probe_error(tmp_path)
+        stop = json.loads((tmp_path / "timeout.json").read_text())
+        assert 0.4 <= stop["stop_delay"] <= 0.5 + 0.05, stop  # the bridge's 0.5 s command timeout (+ one slice)
+        started = [p.pid for p in ros.processes]
+    assert not any(alive(pid) for pid in started)
+
+
+def test_push_controller_lifecycle_transitions(tmp_path):
+    from mobipush.ros.launch_plan import sim_lab_plan
+    from mobipush.ros.stack2 import Ros2Stack
+
+    plan = sim_lab_plan(goal="3,0", out=str(tmp_path / "data"), rate="0.5")
+    manual = tuple(replace(n, parameters={**n.parameters, "autostart": False}) if n.name == "push_controller" else n
+                   for n in plan.nodes)
+    with Ros2Stack(domain(), tmp_path / "logs") as ros:
+        procs = ros.launch(replace(plan, nodes=manual))
+        probe = ros.spawn([sys.executable, str(PROBE), str(tmp_path), "lifecycle"], "probe")
+        report = wait_for_file(tmp_path / "lifecycle.json", {**procs, "probe": probe}, 300)
+        assert ros.wait(procs["push_controller"], 20) == 0  # the shutdown transition ends the node
+    assert report["start"] == "unconfigured"
+    assert report["configure"] and report["after_configure"] == "inactive"
+    assert report["activate"] and report["after_activate"] == "active" and report["commands_while_active"] >= 5
+    assert report["deactivate"] and report["after_deactivate"] == "inactive"
+    after = report["commands_after_deactivate"]
+    zeros = [c for c in after if c[1] == 0.0 and c[2] == 0.0]
+    assert len(zeros) == 1 and after[-1][1:] == [0.0, 0.0], after  # one zero command ...
+    assert all(t < 0.2 for t, _, _ in after), after  # ... and then nothing
+    assert report["cleanup"] and report["after_cleanup"] == "unconfigured"
+    assert report["configure_again"] and report["shutdown"]
