@@ -34,10 +34,10 @@ def in_process(goal, seed: int, samples: int) -> dict:
     return run_episode(controller, goal, seed, name="mppi").metrics()
 
 
-def over_ros(goal, seed: int, samples: int, data: Path, rate: float, limits_profile: str) -> dict:
+def over_ros(goal, seed: int, samples: int, data: Path, rate: float, limits_profile: str, ros: int = 1) -> dict:
     from mobipush.ros.sim_push import run_ros_sim
 
-    run = run_ros_sim(goal, data, seed=seed, samples=samples, rate=rate, profile=limits_profile)
+    run = run_ros_sim(goal, data, seed=seed, samples=samples, rate=rate, profile=limits_profile, ros=ros)
     return run.result.metrics() | {"latency": run.latency_summary(), "latencies_s": run.latencies.tolist(),
                                    "state_times_s": run.state_times.tolist()}
 
@@ -74,6 +74,7 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=256)
     parser.add_argument("--rate", type=float, default=1.0, help="simulated seconds per wall second over ROS")
     parser.add_argument("--profile", default="sim")
+    parser.add_argument("--ros", type=int, default=1, choices=(1, 2), help="ROS 1 (roscore) or ROS 2 (DDS)")
     parser.add_argument("--out", type=Path, default=Path("results/ros/fidelity"))
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
@@ -89,7 +90,8 @@ def main() -> None:
     for i, (goal, seed) in enumerate(todo):
         if (goal, seed) not in done:
             record = {"goal": list(goal), "seed": seed, "in_process": in_process(goal, seed, args.samples),
-                      "ros": over_ros(goal, seed, args.samples, args.out / "data", args.rate, args.profile)}
+                      "ros": over_ros(goal, seed, args.samples, args.out / "data", args.rate, args.profile,
+                                            args.ros)}
             with episodes_file.open("a") as f:
                 f.write(json.dumps(record) + "\n")
             done[(goal, seed)] = record
@@ -103,6 +105,7 @@ def main() -> None:
                                         text=True).stdout.strip(),
                "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
                "settings": {"samples": args.samples, "rate": args.rate, "profile": args.profile, "goals": goals,
+                            "ros": args.ros,
                             "seeds": [args.first_seed, args.first_seed + args.seeds - 1]},
                **summarise(records)}
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")

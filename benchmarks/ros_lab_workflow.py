@@ -46,22 +46,23 @@ def collection_goal(seed: int) -> tuple[float, float]:
     return round(distance * math.cos(heading), 3), round(distance * math.sin(heading), 3)
 
 
-def stage_collect(out: Path, episodes: int, first_seed: int) -> None:
+def stage_collect(out: Path, episodes: int, first_seed: int, ros: int = 1) -> None:
     raw = out / "collected"
     done = len(list((raw / "shards").glob("episode-*.parquet"))) if (raw / "shards").is_dir() else 0
     for k in range(done, episodes):
         seed = first_seed + k
         goal = collection_goal(seed)
-        r = cli("ros-sim", "--goal", f"{goal[0]},{goal[1]}", "--seed", str(seed), "--profile", "real", "--out", str(raw))
+        r = cli("ros-sim", "--goal", f"{goal[0]},{goal[1]}", "--seed", str(seed), "--profile", "real", "--out", str(raw),
+                "--ros", str(ros))
         print(f"collect {k + 1}/{episodes}: seed {seed} goal {goal} -> {r['stop_reason']} {r['accuracy']:.2f} m, "
               f"{r['steps']} steps", flush=True)
 
 
-def stage_import(out: Path) -> dict:
+def stage_import(out: Path, ros: int = 1) -> dict:
     data = out / "imported"
     if (data / "manifest.json").is_file():
         return json.loads((data / "manifest.json").read_text())
-    bags = sorted((out / "collected" / "bags").glob("episode-*.bag"))
+    bags = sorted((out / "collected" / "bags").glob("episode-*.bag" if ros == 1 else "episode-*-mcap"))
     return cli("import-bag", *map(str, bags), "--out", str(data), "--limits", "real", "--cmd-topic", "/cmd_vel",
                "--position-std", "0.002", "--angle-std", "0.0087")
 
@@ -76,7 +77,7 @@ def stage_train(out: Path) -> dict:
     return metrics
 
 
-def stage_push(out: Path, seeds: int, first_seed: int) -> list[dict]:
+def stage_push(out: Path, seeds: int, first_seed: int, ros: int = 1) -> list[dict]:
     records_file = out / "pushes.jsonl"
     records = [json.loads(line) for line in records_file.read_text().splitlines()] if records_file.is_file() else []
     done = {(tuple(r["goal"]), r["seed"]) for r in records}
@@ -85,7 +86,7 @@ def stage_push(out: Path, seeds: int, first_seed: int) -> list[dict]:
             if (goal, seed) in done:
                 continue
             r = cli("ros-sim", "--goal", f"{goal[0]},{goal[1]}", "--seed", str(seed), "--profile", "real",
-                    "--model", str(out / "model"), "--out", str(out / "pushes"))
+                    "--model", str(out / "model"), "--out", str(out / "pushes"), "--ros", str(ros))
             records.append(r)
             with records_file.open("a") as f:
                 f.write(json.dumps(r) + "\n")
@@ -120,16 +121,17 @@ def main() -> None:
     parser.add_argument("--collect-seed", type=int, default=30000)
     parser.add_argument("--seeds", type=int, default=3, help="pushes per goal")
     parser.add_argument("--first-seed", type=int, default=10000)
+    parser.add_argument("--ros", type=int, default=1, choices=(1, 2), help="ROS 1 (roscore) or ROS 2 (DDS)")
     parser.add_argument("--out", type=Path, default=Path("results/ros/lab-workflow"))
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     started = time.time()
-    stage_collect(args.out, args.collect, args.collect_seed)
-    imported = stage_import(args.out)
+    stage_collect(args.out, args.collect, args.collect_seed, args.ros)
+    imported = stage_import(args.out, args.ros)
     trained = stage_train(args.out)
     evaluation = cli("evaluate-model", "--model", str(args.out / "model"), "--data", str(args.out / "imported"),
                      "--plot", str(args.out / "model-error.png"))
-    records = stage_push(args.out, args.seeds, args.first_seed)
+    records = stage_push(args.out, args.seeds, args.first_seed, args.ros)
     markdown, per_goal = table(records)
     summary = {"command": " ".join([Path(sys.executable).name, *sys.argv]),
                "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
@@ -138,7 +140,8 @@ def main() -> None:
                "label": "simulated lab (MuJoCo behind ROS), not a real robot",
                "settings": {"collect_episodes": args.collect, "collect_seeds": [args.collect_seed,
                                                                                  args.collect_seed + args.collect - 1],
-                            "profile": "real", "push_seeds": [args.first_seed, args.first_seed + args.seeds - 1],
+                            "profile": "real", "ros": args.ros,
+                            "push_seeds": [args.first_seed, args.first_seed + args.seeds - 1],
                             "model": "6 members x 3 layers x 128, batch 64, lr 5e-4 (Table 5.4)"},
                "imported": {k: imported.get(k) for k in ("episodes", "samples", "rows_passing_filters")},
                "training": trained, "evaluation": evaluation,
@@ -147,7 +150,8 @@ def main() -> None:
                            "time": float(np.mean([r["time"] for r in records]))},
                "per_goal": per_goal, "wall_s": round(time.time() - started)}
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
-    (args.out / "table.md").write_text("Simulated lab over ROS (not a real robot): Table 5.5 analogue\n\n" + markdown + "\n")
+    (args.out / "table.md").write_text(f"Simulated lab over ROS {args.ros} (not a real robot): Table 5.5 analogue\n\n"
+                                       + markdown + "\n")
     print(markdown)
     print(json.dumps(summary["overall"]))
 

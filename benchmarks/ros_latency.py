@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mobipush.core.cpu import cpu_info
+
 
 def in_process_step_ms(samples: int, steps: int = 60) -> dict:
     import torch
@@ -48,14 +50,18 @@ def in_process_step_ms(samples: int, steps: int = 60) -> dict:
     return {"median_ms": float(np.median(t)), "p95_ms": float(np.percentile(t, 95))}
 
 
-def over_ros(samples: int, pin: bool, duration: float) -> dict:
+def over_ros(samples: int, pin: bool, duration: float, ros: int = 1) -> dict:
     from mobipush.ros.sim_push import run_ros_sim
 
     out = Path(tempfile.mkdtemp(prefix="mobipush-latency-"))
-    run = run_ros_sim((40.0, 0.0), out, seed=10000, samples=samples, timeout=duration, pin_cpus=pin)
+    run = run_ros_sim((40.0, 0.0), out, seed=10000, samples=samples, timeout=duration, pin_cpus=pin, ros=ros)
     summary = run.latency_summary()
     summary["act_p95_ms"] = float(np.percentile(run.act_times, 95) * 1e3)
-    summary["missed_deadlines"] = summary["over_100ms"] + summary["skipped_states"]
+    if "missed_deadlines" not in summary:  # without the bridge's frame log: in-node latencies and skipped states
+        summary["missed_deadlines"] = summary["over_100ms"] + summary["skipped_states"]
+    if run.mocap_to_cmd.size:
+        lat = run.mocap_to_cmd * 1e3
+        summary["mocap_to_cmd_percentiles_ms"] = {str(q): float(np.percentile(lat, q)) for q in (5, 25, 50, 75, 95, 99)}
     summary["pushed_s"] = run.result.time
     return summary
 
@@ -64,18 +70,25 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--samples", type=int, default=256)
     parser.add_argument("--duration", type=float, default=60.0)
+    parser.add_argument("--ros", type=int, default=1, choices=(1, 2), help="ROS 1 (roscore) or ROS 2 (DDS)")
+    parser.add_argument("--pinned", choices=("both", "no", "yes"), default="both")
     parser.add_argument("--out", type=Path, default=Path("results/ros/latency.json"))
     args = parser.parse_args()
     result = {"command": " ".join([Path(sys.executable).name, *sys.argv]),
               "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                                        text=True).stdout.strip(),
               "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch 1 thread",
+              "cpu": cpu_info(),
               "settings": {"samples": args.samples, "duration_s": args.duration, "goal": [40.0, 0.0], "seed": 10000,
-                           "nodes": "sim_bridge (125 Hz mocap), state_estimator, push_controller, data_saver, roscore"}}
+                           "ros": args.ros,
+                           "nodes": "sim_bridge (125 Hz mocap), state_estimator, push_controller, data_saver" +
+                                    (", roscore" if args.ros == 1 else " (DDS on localhost)")}}
     result["in_process_step"] = in_process_step_ms(args.samples)
     print("in-process step", result["in_process_step"], flush=True)
-    for name, pin in (("ros_unpinned", False), ("ros_pinned", True)):
-        result[name] = over_ros(args.samples, pin, args.duration)
+    runs = {"both": (("ros_unpinned", False), ("ros_pinned", True)), "no": (("ros_unpinned", False),),
+            "yes": (("ros_pinned", True),)}[args.pinned]
+    for name, pin in runs:
+        result[name] = over_ros(args.samples, pin, args.duration, args.ros)
         print(name, result[name], flush=True)
     result["in_process_step_after"] = in_process_step_ms(args.samples)
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -158,3 +158,12 @@ def ros_args(spec: NodeSpec, files: tuple[Path, ...]) -> list[str]:
     for source, target in spec.remaps:
         args += ["-r", f"{source}:={target}"]
     return args
+
+
+def launch_nodes(plan: LaunchPlan, node_type) -> list:
+    """``launch_ros.actions.Node``s (``node_type``) of ``plan``, for the shipped ``*.launch.py`` files: the
+    ``mobipush-ros2`` executable with the node's name, the parameter files then the overrides, and the remaps
+    (what :func:`ros_args` gives the launcher's processes)."""
+    return [node_type(executable="mobipush-ros2", arguments=[spec.name], name=spec.name, output="screen",
+                      parameters=[*map(str, plan.parameter_files), spec.parameters], remappings=list(spec.remaps))
+            for spec in plan.nodes]

@@ -2,14 +2,14 @@
 :class:`~mobipush.ros.estimator.MocapStateEstimator`).
 
 Subscribes the two mocap topics (sensor-data QoS on ROS 2) as ``geometry_msgs/PoseStamped``,
-``PoseWithCovarianceStamped`` or ``nav_msgs/Odometry`` (parameter ``mocap_type``: ``pose``,
-``pose_covariance`` or ``odometry``). Publishes ``push_state`` (std_msgs/Float64MultiArray, layout in
-:mod:`mobipush.ros.codec`) at ``rate`` Hz of ROS time while active, and its health as JSON on ``~health``
-once a second. A state goes out as soon as both bodies have a pose at or past its period's start (no wait for
-a timer's phase: the controller gets it one transport after the mocap frame); when the poses stop, a timer
-publishes the held, stale-flagged estimate every period instead. A managed node on ROS 2: poses are taken from ``configure`` on, states published only while
-active. Parameters: ``rate`` (10), ``stale_after`` (0.25 s), ``position_std`` and ``angle_std`` (the mocap's
-noise), ``outlier_sigma``, ``max_jump``, ``obj``, ``mocap_type``.
+``PoseWithCovarianceStamped`` or ``nav_msgs/Odometry`` (parameter ``mocap_type``: ``pose``, ``pose_covariance`` or
+``odometry``). Publishes ``push_state`` (std_msgs/Float64MultiArray, layout in :mod:`mobipush.ros.codec`) at
+``rate`` Hz of ROS time while active, and its health as JSON on ``~health`` once a second. A state goes out as soon
+as both bodies have a pose at or past its period's start (no wait for a timer's phase: the controller gets it one
+transport after the mocap frame); when the poses stop, a timer publishes the held, stale-flagged estimate every
+period instead. A managed node on ROS 2: poses are taken from ``configure`` on, states published only while active.
+Parameters: ``rate`` (10), ``stale_after`` (0.25 s), ``position_std`` and ``angle_std`` (the mocap's noise),
+``outlier_sigma``, ``max_jump``, ``obj``, ``mocap_type``.
 """
 
 from __future__ import annotations
