@@ -12,6 +12,8 @@ Topics are given as the node sees them: ``"cmd_vel"`` (relative, remappable), ``
 
 from __future__ import annotations
 
+import functools
+import importlib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Protocol
@@ -34,6 +36,23 @@ class Publisher(Protocol):
 
     def subscribers(self) -> int:
         """How many subscriptions this publisher reaches now."""
+
+
+@functools.cache
+def message_class(name: str) -> type:
+    """The message class ``package/Type`` of whichever ROS this process runs (both import as ``package.msg``)."""
+    package, _, kind = name.partition("/")
+    return getattr(importlib.import_module(f"{package}.msg"), kind)
+
+
+class PublisherHandle:
+    """A middleware's publisher as a :class:`Publisher`: its ``publish`` and its subscription count."""
+
+    def __init__(self, publish: Callable[[Any], None], subscribers: Callable[[], int]):
+        self.publish, self._subscribers = publish, subscribers
+
+    def subscribers(self) -> int:
+        return int(self._subscribers())
 
 
 class RosPort(Protocol):

@@ -9,6 +9,39 @@ import time
 from pathlib import Path
 
 
+class ProcessGroup:
+    """Processes started for one ROS graph, each in its own process group, its output in ``log_dir/NAME.log``."""
+
+    def __init__(self, log_dir: Path, env: dict[str, str]):
+        self.log_dir, self.env = log_dir, env
+        self.processes: list[subprocess.Popen] = []
+
+    def spawn(self, argv: list[str], name: str) -> subprocess.Popen:
+        """Start ``argv`` in a session of its own (so it can be stopped as a group)."""
+        log = open(self.log_dir / f"{name}.log", "ab")
+        proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        log.close()
+        self.processes.append(proc)
+        return proc
+
+    @staticmethod
+    def wait(proc: subprocess.Popen, timeout: float) -> int | None:
+        """Wait for ``proc`` to exit; its return code, or None when it still runs after ``timeout``."""
+        try:
+            return proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            return None
+
+
+def import_problem(python: str, code: str, env: dict[str, str]) -> str | None:
+    """None when ``code`` (imports) runs in a child ``python`` with ``env``, else the last line of its error."""
+    probe = subprocess.run([python, "-c", code], capture_output=True, text=True, env=env)
+    if probe.returncode == 0:
+        return None
+    lines = probe.stderr.strip().splitlines()
+    return lines[-1] if lines else f"exit {probe.returncode}"
+
+
 def terminate(proc: subprocess.Popen, grace: float = 10.0) -> None:
     """SIGINT ``proc``'s process group (ROS's clean shutdown), then SIGKILL it and every descendant left after
     ``grace`` seconds."""

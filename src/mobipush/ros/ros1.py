@@ -7,7 +7,6 @@ QoS ``latched`` is rospy's ``latch``, ``sensor`` an unlatched publisher with a d
 
 from __future__ import annotations
 
-import importlib
 import os
 import sys
 from pathlib import Path
@@ -17,18 +16,7 @@ import rospy
 
 from mobipush.errors import InputError
 from mobipush.ros.nodes import NODES, node_logic
-from mobipush.ros.port import QOS_PROFILES
-
-
-class _Publisher:
-    def __init__(self, pub: rospy.Publisher):
-        self._pub = pub
-
-    def publish(self, msg: Any) -> None:
-        self._pub.publish(msg)
-
-    def subscribers(self) -> int:
-        return self._pub.get_num_connections()
+from mobipush.ros.port import QOS_PROFILES, PublisherHandle, message_class
 
 
 class EpisodeBag:
@@ -65,14 +53,8 @@ class Ros1Port:
 
     ros_version = 1
 
-    def __init__(self):
-        self._types: dict[str, type] = {}
-
     def msg(self, name: str) -> type:
-        if name not in self._types:
-            package, _, kind = name.partition("/")
-            self._types[name] = getattr(importlib.import_module(f"{package}.msg"), kind)
-        return self._types[name]
+        return message_class(name)
 
     def param(self, name: str, default: Any, kind=None) -> Any:
         value = rospy.get_param(f"~{name}", default)
@@ -83,10 +65,10 @@ class Ros1Port:
         except (TypeError, ValueError) as err:
             raise InputError(f"parameter ~{name}={value!r}: {err}") from None
 
-    def publisher(self, topic: str, msg_type: str, qos: str = "reliable", depth: int = 10) -> _Publisher:
+    def publisher(self, topic: str, msg_type: str, qos: str = "reliable", depth: int = 10) -> PublisherHandle:
         _check_qos(qos)
-        return _Publisher(rospy.Publisher(topic, self.msg(msg_type), queue_size=depth, latch=qos == "latched",
-                                          tcp_nodelay=True))
+        pub = rospy.Publisher(topic, self.msg(msg_type), queue_size=depth, latch=qos == "latched", tcp_nodelay=True)
+        return PublisherHandle(pub.publish, pub.get_num_connections)
 
     def subscribe(self, topic: str, msg_type: str, callback, qos: str = "reliable", depth: int = 10) -> None:
         _check_qos(qos)

@@ -17,7 +17,6 @@ out), then the process exits 0.
 
 from __future__ import annotations
 
-import importlib
 import signal
 import sys
 import threading
@@ -36,7 +35,7 @@ from rclpy.serialization import serialize_message
 
 from mobipush.errors import InputError
 from mobipush.ros.nodes import NODES, node_logic
-from mobipush.ros.port import QOS_PROFILES, NodeLogic
+from mobipush.ros.port import QOS_PROFILES, NodeLogic, PublisherHandle, message_class
 
 FLUSH_S = 0.2
 """How long a stopping node waits for its last messages (the zero command) to leave [s]."""
@@ -58,17 +57,6 @@ def private(topic: str) -> str:
 def type_name(msg: Any) -> str:
     """``package/msg/Type`` of a message instance."""
     return f"{type(msg).__module__.split('.')[0]}/msg/{type(msg).__name__}"
-
-
-class _Publisher:
-    def __init__(self, pub):
-        self._pub = pub
-
-    def publish(self, msg: Any) -> None:
-        self._pub.publish(msg)
-
-    def subscribers(self) -> int:
-        return self._pub.get_subscription_count()
 
 
 class Ros2Bag:
@@ -93,15 +81,11 @@ class Ros2Port:
 
     def __init__(self, node: Node, stop: threading.Event):
         self.node, self._stop = node, stop
-        self._types: dict[str, type] = {}
         self._entities: list[tuple[str, Any]] = []
         self._group = ReentrantCallbackGroup()
 
     def msg(self, name: str) -> type:
-        if name not in self._types:
-            package, _, kind = name.partition("/")
-            self._types[name] = getattr(importlib.import_module(f"{package}.msg"), kind)
-        return self._types[name]
+        return message_class(name)
 
     def param(self, name: str, default: Any, kind=None) -> Any:
         value = self.node.get_parameter(name).value if self.node.has_parameter(name) else default
@@ -118,10 +102,10 @@ class Ros2Port:
         except (TypeError, ValueError) as err:
             raise InputError(f"parameter {self.node.get_name()}.{name}={value!r}: {err}") from None
 
-    def publisher(self, topic: str, msg_type: str, qos: str = "reliable", depth: int = 10) -> _Publisher:
+    def publisher(self, topic: str, msg_type: str, qos: str = "reliable", depth: int = 10) -> PublisherHandle:
         pub = self.node.create_publisher(self.msg(msg_type), private(topic), qos_profile(qos, depth))
         self._entities.append(("publisher", pub))
-        return _Publisher(pub)
+        return PublisherHandle(pub.publish, pub.get_subscription_count)
 
     def subscribe(self, topic: str, msg_type: str, callback, qos: str = "reliable", depth: int = 10) -> None:
         sub = self.node.create_subscription(self.msg(msg_type), private(topic), callback, qos_profile(qos, depth),

@@ -19,8 +19,8 @@ from importlib.resources import files
 from pathlib import Path
 
 from mobipush.errors import InputError
+from mobipush.ros.processes import ProcessGroup, import_problem, terminate
 from mobipush.ros.processes import descendants as descendants  # re-exported for the tests and benchmarks
-from mobipush.ros.processes import terminate
 
 
 class RosUnavailable(InputError):
@@ -79,12 +79,9 @@ def ros_available() -> str | None:
     for tool in ("roscore", "roslaunch"):
         if shutil.which(tool) is None:
             return f"{tool} is not on PATH; {ROS_HINT}"
-    probe = subprocess.run([sys.executable, "-c", "import rospy, rosbag, geometry_msgs.msg, genpy; "
-                            "assert issubclass(geometry_msgs.msg.Twist, genpy.Message)"],
-                           capture_output=True, text=True, env=ros1_environment())
-    if probe.returncode != 0:
-        return f"rospy is not importable from {sys.executable}; {ROS_HINT}"
-    return None
+    problem = import_problem(sys.executable, "import rospy, rosbag, geometry_msgs.msg, genpy; "
+                             "assert issubclass(geometry_msgs.msg.Twist, genpy.Message)", ros1_environment())
+    return None if problem is None else f"rospy is not importable from {sys.executable} ({problem}); {ROS_HINT}"
 
 
 def free_port() -> int:
@@ -93,7 +90,7 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-class RosStack:
+class RosStack(ProcessGroup):
     """A private ROS master and the processes launched against it.
 
     Example::
@@ -112,8 +109,7 @@ class RosStack:
         self._own_logs = log_dir is None
         self.log_dir = Path(log_dir) if log_dir is not None else Path(tempfile.mkdtemp(prefix="mobipush-ros-"))
         self.log_dir.mkdir(parents=True, exist_ok=True)
-        self.processes: list[subprocess.Popen] = []
-        self.env = self._environment()
+        super().__init__(self.log_dir, self._environment())
         self.core: subprocess.Popen | None = None
 
     def _environment(self) -> dict[str, str]:
@@ -150,14 +146,6 @@ class RosStack:
             time.sleep(0.1)
         raise RuntimeError(f"roscore did not answer on {self.uri} within {timeout:g} s")
 
-    def spawn(self, argv: list[str], name: str) -> subprocess.Popen:
-        """Start a process in its own process group, its output in ``log_dir/NAME.log``."""
-        log = open(self.log_dir / f"{name}.log", "ab")
-        proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-        log.close()
-        self.processes.append(proc)
-        return proc
-
     def launch(self, name: str, **args) -> subprocess.Popen:
         """``roslaunch`` a launch file of the package with ``arg:=value`` arguments."""
         argv = ["roslaunch", "--wait", str(launch_file(name))] + [f"{k}:={v}" for k, v in args.items()]
@@ -168,14 +156,6 @@ class RosStack:
         argv = [sys.executable, "-m", "mobipush.ros.ros1", module, f"__name:={name}", *remaps]
         argv += [f"_{k}:={v}" for k, v in params.items()]
         return self.spawn(argv, name)
-
-    @staticmethod
-    def wait(proc: subprocess.Popen, timeout: float) -> int | None:
-        """Wait for ``proc`` to exit; its return code, or None when it is still running after ``timeout``."""
-        try:
-            return proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            return None
 
     @staticmethod
     def terminate(proc: subprocess.Popen, grace: float = 10.0) -> None:

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from mobipush.errors import InputError
 from mobipush.ros.launch_plan import LaunchPlan, NodeSpec, ros_args
-from mobipush.ros.processes import terminate
+from mobipush.ros.processes import ProcessGroup, import_problem, terminate
 from mobipush.ros.stack import ros1_python_path
 
 ROS2_HINT = 'install the ROS 2 Jazzy packages: pip install -e ".[ros2]" (README, "On the robot")'
@@ -33,12 +33,9 @@ def ros2_available() -> str | None:
     """None when rclpy and the messages are importable from this Python (checked in a child process), else why not."""
     if importlib.util.find_spec("rclpy") is None:
         return f"rclpy is not installed for {sys.executable}; {ROS2_HINT}"
-    probe = subprocess.run([sys.executable, "-c", "import rclpy, geometry_msgs.msg, nav_msgs.msg, "
-                            "diagnostic_msgs.msg, visualization_msgs.msg, lifecycle_msgs.srv, rosgraph_msgs.msg"],
-                           capture_output=True, text=True, env=ros2_environment())
-    if probe.returncode != 0:
-        return f"rclpy does not load ({probe.stderr.strip().splitlines()[-1:]}); {ROS2_HINT}"
-    return None
+    problem = import_problem(sys.executable, "import rclpy, geometry_msgs.msg, nav_msgs.msg, diagnostic_msgs.msg, "
+                             "visualization_msgs.msg, lifecycle_msgs.srv, rosgraph_msgs.msg", ros2_environment())
+    return None if problem is None else f"rclpy does not load ({problem}); {ROS2_HINT}"
 
 
 def private_domain_id() -> int:
@@ -63,7 +60,7 @@ def ros2_environment(domain_id: int | None = None, env: dict[str, str] | None = 
     return env
 
 
-class Ros2Stack:
+class Ros2Stack(ProcessGroup):
     """The processes of one ROS 2 graph.
 
     Args:
@@ -83,24 +80,15 @@ class Ros2Stack:
             raise Ros2Unavailable(problem)
         self.log_dir = Path(log_dir) if log_dir is not None else Path(tempfile.mkdtemp(prefix="mobipush-ros2-"))
         self.log_dir.mkdir(parents=True, exist_ok=True)
-        self.env = ros2_environment(domain_id)
+        super().__init__(self.log_dir, ros2_environment(domain_id))
         self.env["ROS_LOG_DIR"] = str(self.log_dir / "ros")
         self.domain_id = int(self.env.get("ROS_DOMAIN_ID", "0"))
-        self.processes: list[subprocess.Popen] = []
 
     def __enter__(self) -> Ros2Stack:
         return self
 
     def __exit__(self, *exc) -> None:
         self.stop()
-
-    def spawn(self, argv: list[str], name: str) -> subprocess.Popen:
-        """Start a process in its own process group, its output in ``log_dir/NAME.log``."""
-        log = open(self.log_dir / f"{name}.log", "ab")
-        proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-        log.close()
-        self.processes.append(proc)
-        return proc
 
     def node(self, spec: NodeSpec, files: tuple[Path, ...] = ()) -> subprocess.Popen:
         """Start one node of a plan."""
@@ -112,14 +100,6 @@ class Ros2Stack:
     def launch(self, plan: LaunchPlan) -> dict[str, subprocess.Popen]:
         """Start every node of ``plan``; the processes by node name."""
         return {spec.name: self.node(spec, plan.parameter_files) for spec in plan.nodes}
-
-    @staticmethod
-    def wait(proc: subprocess.Popen, timeout: float) -> int | None:
-        """Wait for ``proc`` to exit; its return code, or None when it still runs after ``timeout``."""
-        try:
-            return proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            return None
 
     def watch(self, procs: dict[str, subprocess.Popen], until: float | None = None,
               ends_with: str | None = None) -> str | None:
