@@ -239,6 +239,7 @@ def run_node(name: str, args: list[str] | None = None) -> int:
             node.get_logger().error(f"shutdown: {type(err).__name__}: {err}")
         time.sleep(FLUSH_S)
         executor.shutdown(timeout_sec=1.0)
+        spinner.join(timeout=2.0)  # the spin thread leaves before the node goes: no C++ teardown under a live thread
         node.destroy_node()
         rclpy.try_shutdown()
     return code
