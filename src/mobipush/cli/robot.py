@@ -129,23 +129,58 @@ def ros_lab(
 
 @command("import-bag", "robot")
 def import_bag(
-    bags: Annotated[list[Path], typer.Argument(help="ROS 1 .bag files or ROS 2 bag folders "
-                                                                     "(sqlite3 or MCAP), one episode each.")],
-    out: Annotated[Path, typer.Option(metavar="DIR", help="Dataset folder (created, or appended to).")],
+    bags: Annotated[list[Path], typer.Argument(help="Bags, one episode each: ROS 1 .bag files, ROS 2 bag folders "
+                                                    "(sqlite3 or MCAP storage), or bare .mcap / .db3 files.")],
+    out: Annotated[Path, typer.Option(metavar="DIR", help="Dataset folder: new, empty, or a dataset to append "
+                                                          "to.")],
     obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help="Object spec of the pushed object.")] = "box",
-    limits: Annotated[str, typer.Option(metavar="real|sim", help="Limit profile the robot ran under.")] = "real",
-    robot_topic: Annotated[str, typer.Option(help="Robot pose topic (PoseStamped).")] = "/mocap_node/robot/pose",
-    object_topic: Annotated[str, typer.Option(help="Object pose topic (PoseStamped).")] = "/mocap_node/object/pose",
-    cmd_topic: Annotated[str, typer.Option(help="Command topic (geometry_msgs/Twist).")] = "/cmd_vel",
+    limits: Annotated[str, typer.Option(metavar="real|sim", help="Limit profile the robot ran under (commands "
+                                                                 "outside it are reported).")] = "real",
+    robot_topic: Annotated[str, typer.Option(help="Robot pose topic: PoseStamped, PoseWithCovarianceStamped, "
+                                                  "Odometry, TransformStamped or a custom pose message.")] = (
+        "/mocap_node/robot/pose"),
+    object_topic: Annotated[str, typer.Option(help="Object pose topic (as --robot-topic).")] = "/mocap_node/object/pose",
+    robot_frame: Annotated[str | None, typer.Option(help="Read the robot's pose from TF (/tf, /tf_static): its "
+                                                         "frame.")] = None,
+    object_frame: Annotated[str | None, typer.Option(help="... and the object's frame.")] = None,
+    world_frame: Annotated[str | None, typer.Option(help="The TF frame the poses are taken in (default: the root "
+                                                         "of each chain).")] = None,
+    cmd_topic: Annotated[str, typer.Option(help="Command topic: Twist or TwistStamped.")] = "/cmd_vel",
+    commands: Annotated[str, typer.Option(metavar="topic|measured", help="'measured': no command topic; take the "
+                                                                         "robot's measured velocity (marked in the "
+                                                                         "manifest).")] = "topic",
+    up_axis: Annotated[str, typer.Option(metavar="z|y", help="The world's up axis (Motive streams Y-up).")] = "z",
+    clock: Annotated[str, typer.Option(metavar="align|refuse", help="Topics whose clocks disagree (simulated vs "
+                                                                    "wall time, unsynchronised PCs): shift them "
+                                                                    "onto the recorder's clock, or refuse.")] = "align",
+    distro: Annotated[str, typer.Option(metavar="jazzy|humble|...", help="Message definitions for ROS 2 bags that "
+                                                                         "do not store theirs.")] = "jazzy",
+    typedefs: Annotated[list[Path] | None, typer.Option(metavar="PACKAGE/msg/TYPE.msg",
+                                                        help="A custom message definition (repeat).")] = None,
+    allow_duplicate: Annotated[bool, typer.Option("--allow-duplicate", help="Import a bag already in the "
+                                                                            "dataset again.")] = False,
     position_std: Annotated[float, typer.Option(help="Mocap position noise for the UKF [m].")] = 0.002,
     angle_std: Annotated[float, typer.Option(help="Mocap angle noise for the UKF [rad].")] = 0.005,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as one JSON object.")] = False,
 ) -> None:
-    """Turn recorded bags of mocap poses and commands into the dataset format, ready for `mobipush train`."""
+    """Turn recorded bags of poses and commands into the dataset format, ready for `mobipush train`: one time base
+    for every topic, UKF velocities, 10 Hz rows, and a report of what each step kept and dropped."""
     from mobipush.ros.bags import BagTopics, ImportConfig, import_bags
 
-    config = ImportConfig(topics=BagTopics(robot_topic, object_topic, cmd_topic), obj=obj, limits=limits,
-                          position_std=position_std, angle_std=angle_std)
+    config = ImportConfig(topics=BagTopics(robot_topic, object_topic, cmd_topic, robot_frame, object_frame, world_frame),
+                          obj=obj, limits=limits, position_std=position_std, angle_std=angle_std, commands=commands,
+                          up_axis=up_axis, clock=clock, distro=distro, typedefs=tuple(map(str, typedefs or ())),
+                          allow_duplicate=allow_duplicate)
     manifest = import_bags(bags, out, config)
+    for item in manifest["reports"]:
+        for warning in item["warnings"]:
+            typer.echo(f"warning: {item['bag']}: {warning}", err=True)
     report({"dataset": str(out), "episodes": manifest["episodes"], "samples": manifest["samples"],
-            "imported": len(bags), "rows_passing_filters": manifest["rows_passing_filters"]}, as_json)
+            "imported": len(bags), "rows_passing_filters": manifest["rows_passing_filters"],
+            "reports": manifest["reports"]} if as_json else
+           {"dataset": str(out), "episodes": manifest["episodes"], "samples": manifest["samples"],
+            "imported": len(bags), "rows_passing_filters": manifest["rows_passing_filters"],
+            "time_bases": "; ".join(", ".join(f"{k} {v}" for k, v in r["time_bases"].items()) for r in manifest["reports"]),
+            "dropped": "; ".join(f"{r['steps']['dropped_tracking_gaps']} gap ticks, {r['steps']['dropped_no_contact']} "
+                                 f"off contact, {r['steps']['dropped_spikes']} spikes" for r in manifest["reports"])},
+           as_json)
