@@ -19,6 +19,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -78,7 +79,7 @@ def main() -> None:
               "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                                        text=True).stdout.strip(),
               "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch 1 thread",
-              "cpu": cpu_info(),
+              "cpu": {**asdict(cpu_info()), "family": cpu_info().family},
               "settings": {"samples": args.samples, "duration_s": args.duration, "goal": [40.0, 0.0], "seed": 10000,
                            "ros": args.ros,
                            "nodes": "sim_bridge (125 Hz mocap), state_estimator, push_controller, data_saver" +

@@ -186,3 +186,16 @@ def test_custom_types_need_their_definition_in_sqlite_bags(tmp_path):
     proc = run_cli("import-bag", str(bag), "--out", str(tmp_path / "ds"), "--typedefs", str(typedef), "--json")
     assert proc.returncode == 0, proc.stderr
     check_push_rows(Dataset.open(tmp_path / "ds").arrays())
+
+
+def test_kalman_form_equals_the_ukf_of_the_preprocessing():
+    from mobipush.data.preprocess import kalman_velocities, ukf_velocities
+
+    rng = np.random.default_rng(3)
+    t = np.arange(400) * 0.1
+    truth = np.column_stack([2 * np.sin(0.05 * t), 0.3 * np.cos(0.07 * t), 3.8 * np.sin(0.02 * t)])  # wraps at pi
+    poses = truth + rng.normal(0.0, [0.002, 0.002, 0.0087], truth.shape)
+    poses[:, 2] = (poses[:, 2] + np.pi) % (2 * np.pi) - np.pi
+    fast, ukf = kalman_velocities(poses, 0.1, 0.002, 0.0087), ukf_velocities(poses, 0.1, 0.002, 0.0087)
+    np.testing.assert_allclose(fast, ukf, atol=1e-10)
+    assert np.abs(fast[100:, 2] - np.gradient(truth[:, 2], 0.1)[100:]).max() < 0.1  # it tracks the truth

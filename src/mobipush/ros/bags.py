@@ -4,9 +4,9 @@ One bag is one episode: a ROS 1 ``.bag``, a ROS 2 bag folder (sqlite3 or MCAP st
 ``.db3`` file. It holds the two bodies' poses (any source of :mod:`mobipush.ros.bag_sources`: pose messages or
 TF chains) and the commands (``Twist``, ``TwistStamped``, or, with ``commands="measured"``, the robot's measured
 velocity). :func:`read_bag` reads them onto one clock (:mod:`mobipush.ros.bag_clock`); :func:`bag_rows` samples
-them every control period: the latest pose of each body at each tick, velocities by the UKF of section 3.3
-(:func:`~mobipush.data.preprocess.ukf_velocities`), the command applied until the next tick (zero once the last
-one is older than the base's command timeout), and the bumper contact from the poses as ``in_contact``
+them every control period: the latest pose of each body at each tick, velocities by the UKF of section 3.3 (in
+its Kalman form, :func:`~mobipush.data.preprocess.kalman_velocities`), the command applied until the next tick
+(zero once the last one is older than the base's command timeout), and the bumper contact from the poses as ``in_contact``
 (:func:`~mobipush.data.preprocess.bumper_contact`). The spike and contact filters select the training transitions
 when the dataset is used (:mod:`mobipush.models.features`); :func:`import_bags` reports how many rows each step
 keeps, warns about what looks wrong (never in contact, a workspace over 50 m, commands outside the limit
@@ -30,7 +30,7 @@ import numpy as np
 
 from mobipush.core.state import CONTROL_PERIOD
 from mobipush.data.dataset import appended_manifest, episode_table, shard_entries, write_episode, write_manifest
-from mobipush.data.preprocess import ContactFilter, bumper_contact, contact_mask, spike_mask, ukf_velocities
+from mobipush.data.preprocess import ContactFilter, bumper_contact, contact_mask, kalman_velocities, spike_mask
 from mobipush.data.schema import OBJECT_COLUMNS, ROBOT_COLUMNS
 from mobipush.errors import InputError
 from mobipush.geometry import wrap_angle
@@ -306,9 +306,9 @@ def bag_rows(streams: BagStreams, config: ImportConfig | None = None, dt: float 
     for pose in (robot_pose, object_pose):
         pose[:, 2] = wrap_angle(pose[:, 2])
     rv, ov = np.zeros((len(ticks), 3)), np.zeros((len(ticks), 3))
-    for segment in _runs(fresh):  # the UKF runs over each stretch of fresh poses; a tracking gap restarts it
-        rv[segment] = ukf_velocities(robot_pose[segment], dt, config.position_std, config.angle_std)
-        ov[segment] = ukf_velocities(object_pose[segment], dt, config.position_std, config.angle_std)
+    for segment in _runs(fresh):  # the UKF (its Kalman form) over each stretch of fresh poses; a gap restarts it
+        rv[segment] = kalman_velocities(robot_pose[segment], dt, config.position_std, config.angle_std)
+        ov[segment] = kalman_velocities(object_pose[segment], dt, config.position_std, config.angle_std)
     theta = robot_pose[:, 2]
     robot = np.column_stack([robot_pose, np.cos(theta) * rv[:, 0] + np.sin(theta) * rv[:, 1], rv[:, 2]])
     obj = np.column_stack([object_pose, ov])
