@@ -199,3 +199,15 @@ def test_kalman_form_equals_the_ukf_of_the_preprocessing():
     fast, ukf = kalman_velocities(poses, 0.1, 0.002, 0.0087), ukf_velocities(poses, 0.1, 0.002, 0.0087)
     np.testing.assert_allclose(fast, ukf, atol=1e-10)
     assert np.abs(fast[100:, 2] - np.gradient(truth[:, 2], 0.1)[100:]).max() < 0.1  # it tracks the truth
+
+
+def test_inspect_data_draws_figures_3_6_to_3_8(tmp_path):
+    bag = write(tmp_path / "push", Shape())
+    assert run_cli("import-bag", str(bag), "--out", str(tmp_path / "ds")).returncode == 0
+    proc = run_cli("inspect-data", str(tmp_path / "ds"), "--plot", str(tmp_path / "fig.png"), "--episode", "0",
+                   "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.splitlines()[-1])["plot"] == str(tmp_path / "fig.png")
+    assert (tmp_path / "fig.png").read_bytes()[:4] == b"\x89PNG" and (tmp_path / "fig.png").stat().st_size > 20_000
+    proc = run_cli("inspect-data", str(tmp_path / "ds"), "--plot", str(tmp_path / "x.png"), "--episode", "7")
+    assert proc.returncode == 2 and "--episode 7" in proc.stderr and not (tmp_path / "x.png").exists()

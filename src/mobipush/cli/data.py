@@ -72,15 +72,28 @@ def collect_family(
 @command("inspect-data", "data")
 def inspect_data(
     data: Annotated[Path, typer.Argument(metavar="DIR", help="Dataset folder.")],
+    plot: Annotated[Path | None, typer.Option(metavar="FILE.png", help="Draw Figures 3.6-3.8: the object relative "
+                                                                       "to the robot and both bodies' velocities, "
+                                                                       "before and after preprocessing.")] = None,
+    episode: Annotated[int | None, typer.Option(help="Plot this episode only (default: every row).")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Validate a dataset (manifest, every shard) and print its counts and split sizes."""
     from mobipush.data import Dataset, contact_mask, spike_mask
 
     dataset = Dataset.open(data)
+    if episode is not None and episode not in dataset.episodes:
+        raise BadInput(f"--episode {episode} is not in {data} (episodes {dataset.episodes[0]}-{dataset.episodes[-1]})")
     arrays = dataset.arrays()
     keep = contact_mask(arrays["robot"], arrays["object"]) & spike_mask(arrays["robot"], arrays["object"])
     split = dataset.split()
+    if plot is not None:
+        from mobipush.data.plots import plot_preprocessing
+
+        shown = dataset.arrays([episode]) if episode is not None else arrays
+        plot_preprocessing(shown["robot"], shown["object"], plot,
+                           title=data.name + (f", episode {episode}" if episode is not None else ""))
     report({"episodes": len(dataset.episodes), "rows": dataset.num_rows, "rows_in_contact": int(keep.sum()),
             "object": dataset.manifest["object"]["name"], "policy": dataset.manifest["policy"],
-            "split_episodes": [len(split.train), len(split.validation), len(split.test)]}, as_json)
+            "split_episodes": [len(split.train), len(split.validation), len(split.test)],
+            **({"plot": str(plot)} if plot is not None else {})}, as_json)
