@@ -7,7 +7,7 @@ import sys
 
 import typer
 
-from mobipush.cli import data, experiments, models, robot, run  # noqa: F401  (registers the commands, in order)
+from mobipush.cli import data, doctor, experiments, models, robot, run  # noqa: F401  (registers the commands)
 from mobipush.cli.app import app
 from mobipush.cli.common import INTERRUPT_EXIT, Interrupted
 from mobipush.core.parallel import interrupt_on_sigterm
