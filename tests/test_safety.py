@@ -4,6 +4,7 @@ robot) ``act`` never raises and returns a finite command inside the controller's
 
 import math
 import warnings
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -11,6 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mobipush.core import PushState
+from mobipush.errors import InputError
 from mobipush.registry import default_registry
 from mobipush.robot import SIM_LIMITS
 
@@ -161,3 +163,48 @@ def test_the_mppi_stops_when_no_sampled_plan_has_a_finite_cost():
         warnings.simplefilter("ignore", RuntimeWarning)
         commands = planner.act([(0, state, (3.0, 0.0)), (1, state, (2.0, 1.0))])
     assert all(np.array_equal(c, np.zeros(2)) for c in commands.values())
+
+
+def test_the_mppi_reports_failure_after_max_invalid_steps_and_the_episode_stops():
+    """A model that returns NaN: every step gives zero and a warning; after ``max_invalid_steps`` in a row the
+    controller reports failure and the episode ends as ``controller_failed`` (alone, in a batch, and on the robot
+    side's loop), having commanded nothing but zero."""
+    import torch
+
+    from mobipush.control.pushing import PushingConfig, PushingMPPI
+    from mobipush.core.episode import FAILED_STOP, EpisodeProtocol, run_episode
+    from mobipush.experiments.batched import BatchJob, batch_controllers, run_batch
+    from mobipush.models import GaussianEnsemble
+    from mobipush.robot import SIM_LIMITS
+    from mobipush.ros.push_loop import PushControlLoop, push_status
+    from mobipush.world import World
+
+    model = GaussianEnsemble().eval()
+    with torch.no_grad():
+        model.weights[-1].fill_(float("nan"))
+    with pytest.raises(InputError, match="max_invalid_steps"):
+        PushingConfig(max_invalid_steps=0)
+    controller = _Watched(PushingMPPI(model, pushing=PushingConfig(max_invalid_steps=3)))
+    world = World()
+    world.reset(goal=(3.0, 0.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        result = run_episode(world, controller, (3.0, 0.0), EpisodeProtocol())
+    assert result.stop_reason == FAILED_STOP and len(controller.answers) == 3
+    assert all(np.array_equal(a, np.zeros(2)) for a in controller.answers)
+    assert "3 steps in a row" in controller.inner.diagnostics.failed
+    controller.inner.reset(0)
+    assert controller.inner.diagnostics.failed is None  # a new episode starts clean
+    loop = PushControlLoop(controller.inner, SIM_LIMITS)
+    loop.set_goal((3.0, 0.0))
+    state = world.state
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        outs = [loop.on_state(replace(state, time=state.time + 0.1 * k), state.time + 0.1 * k) for k in range(4)]
+    assert outs[-1].status == "finished" and outs[-1].reason == FAILED_STOP
+    assert push_status(loop, "mppi")["state"] == "failed"
+    pair = batch_controllers(PushingMPPI(model, pushing=PushingConfig(max_invalid_steps=2)), 2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        batch = run_batch([BatchJob(c, (3.0, 0.0), seed) for seed, c in enumerate(pair)])
+    assert [r.stop_reason for r in batch] == [FAILED_STOP, FAILED_STOP] and all(r.steps == 2 for r in batch)

@@ -77,6 +77,9 @@ class PushingConfig:
             from the step times measured in earlier ones (:class:`~mobipush.control.threads.EpisodeThreadPolicy`:
             one thread when other processes load the cores, two when they are free, the 10 Hz period as the
             budget); for a live robot, not for experiments, whose records must share one thread count.
+        max_invalid_steps: after this many steps in a row without one sampled plan of finite cost (each gives
+            zero and a warning), the controller reports failure (``diagnostics.failed``) and the episode stops
+            with the stop reason ``controller_failed``.
     """
 
     weights: PushCostWeights = field(default_factory=PushCostWeights)
@@ -94,8 +97,11 @@ class PushingConfig:
     propagation: str = "mean"
     heading: str = "face"
     threads: int | str | None = None
+    max_invalid_steps: int = 5
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.max_invalid_steps, int) and self.max_invalid_steps >= 1):
+            raise InputError(f"max_invalid_steps={self.max_invalid_steps!r} must be an integer >= 1")
         if not (self.threads is None or self.threads == AUTO
                 or (isinstance(self.threads, int) and not isinstance(self.threads, bool) and self.threads >= 0)):
             raise InputError(f"threads={self.threads!r} must be None, an integer >= 0 (0: all cores) or 'auto'")
@@ -191,6 +197,7 @@ class PushingMPPI:
         self._progress.clear()
         self._gate.reset()
         self._sent.clear()
+        self._invalid_steps = 0
         self.delay.clear()
         if self.planner is not None:
             self.planner.clear()
@@ -272,7 +279,12 @@ class PushingMPPI:
         no safe command for a robot whose model or state has gone bad)."""
         step = self.engine.last
         if step is not None and not step.valid:
+            self._invalid_steps = getattr(self, "_invalid_steps", 0) + 1
+            if self._invalid_steps >= self.pushing.max_invalid_steps:
+                self.diagnostics.failed = (f"no sampled plan had a finite cost in {self._invalid_steps} steps in a "
+                                           "row (the model or the state has gone bad)")
             return self._stop("no_plan", "every sampled plan had a NaN or inf cost")
+        self._invalid_steps = 0
         return self._sending(self.limits.clip_command(command))
 
     def predicted_start(self, robot: np.ndarray, obj: np.ndarray, age: float) -> np.ndarray:

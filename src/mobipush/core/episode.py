@@ -100,6 +100,9 @@ OBSTACLE_PROTOCOL = EpisodeProtocol(timeout=90.0)
 OWN_STOP = {"arrival_radius": None, "stall_radius": None}
 """Protocol changes that leave each controller to stop itself (design.md section 2 alone)."""
 
+FAILED_STOP = "controller_failed"
+"""The stop reason when the controller reports it cannot go on (``diagnostics.failed``)."""
+
 CLEAN_STOPS = ("reached", "arrived", "stalled", "settled", "done")
 """Stop reasons of an episode that can succeed (the others: timeout, contact lost, collision)."""
 
@@ -310,6 +313,9 @@ def run_episode(plant: Plant, controller: Controller, goal, protocol: EpisodePro
     loop = EpisodeLoop(plant, goal, protocol, observer, seed, name, sensor)
     while loop.pushing:
         command = controller.act(loop.observed, loop.goal)
+        if controller.diagnostics.failed:
+            loop.end(FAILED_STOP)
+            break
         if loop.protocol.stop_when_done and controller.diagnostics.done:
             loop.end("done")
             break

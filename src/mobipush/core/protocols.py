@@ -25,14 +25,17 @@ class Diagnostics:
         done: the controller considers its task finished (it arrived, or stopped gaining); it keeps
             commanding zero until :meth:`Controller.reset` or a new goal.
         info: free-form numbers for logs and plots (costs, timings).
+        failed: why the controller cannot go on (it keeps commanding zero); the episode stops with the stop
+            reason ``controller_failed``. None while it can.
     """
 
     warning: str | None = None
     done: bool = False
     info: dict | None = None
+    failed: str | None = None
 
     def clear(self) -> None:
-        self.warning, self.done, self.info = None, False, None
+        self.warning, self.done, self.info, self.failed = None, False, None, None
 
 
 @runtime_checkable

@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 
 from mobipush.control.batched import BatchedPlanner
 from mobipush.control.pushing import PushingMPPI
-from mobipush.core.episode import EpisodeLoop, EpisodeProtocol, EpisodeResult, checked_goal
+from mobipush.core.episode import FAILED_STOP, EpisodeLoop, EpisodeProtocol, EpisodeResult, checked_goal
 from mobipush.core.protocols import Controller
 from mobipush.experiments.episode import collision_free_start, protocol_for
 from mobipush.faults import fault_layers
@@ -84,7 +84,10 @@ def run_batch(jobs: Sequence[BatchJob], precision: str = "episode") -> list[Epis
             if i not in planned:
                 commands[i] = jobs[i].controller.act(loops[i].observed, loops[i].goal)
         for i in active:
-            if loops[i].protocol.stop_when_done and jobs[i].controller.diagnostics.done:
+            diagnostics = jobs[i].controller.diagnostics
+            if diagnostics.failed:
+                loops[i].end(FAILED_STOP)
+            elif loops[i].protocol.stop_when_done and diagnostics.done:
                 loops[i].end("done")
             else:
                 loops[i].advance(commands[i])

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from mobipush.core.episode import EpisodeProtocol, StopRule, checked_goal
+from mobipush.core.episode import FAILED_STOP, EpisodeProtocol, StopRule, checked_goal
 from mobipush.core.protocols import Controller
 from mobipush.core.state import CONTROL_PERIOD, PushState
 from mobipush.errors import InputError
@@ -116,6 +116,9 @@ class PushControlLoop:
         diagnostics = self.controller.diagnostics
         if diagnostics.warning:
             self._warn(diagnostics.warning)
+        if diagnostics.failed:
+            self._warn(diagnostics.failed)
+            return self._finish(FAILED_STOP)
         if self.protocol.stop_when_done and diagnostics.done:
             return self._finish("done")
         self.status, self.reason = "running", None
