@@ -18,6 +18,7 @@ import pytest
 from _cli import run_cli
 
 from mobipush.data import Dataset
+from mobipush.ros.processes import descendants
 from mobipush.ros.stack2 import ros2_available
 
 PROBLEM = ros2_available()
@@ -74,24 +75,41 @@ def test_ros2_sim_pushes_the_box_and_the_mcap_bag_imports(tmp_path):
     assert abs(again["object"][-1, 0] - data.arrays()["object"][-1, 0]) < 0.02
 
 
-def test_plain_rclpy_client_sends_goal_pose_and_sees_arrived(tmp_path):
-    from mobipush.ros.launch_plan import sim_lab_plan
-    from mobipush.ros.stack2 import Ros2Stack
+def test_ros_lab_serves_a_plain_rclpy_client_until_ctrl_c(tmp_path):
+    """`mobipush ros-lab --ros 2` runs until Ctrl-C; a client that imports rclpy and standard messages only
+    (tests/ros2_probe.py, as a lab's own tool would) sends goal_pose and sees push_status reach `arrived`; Ctrl-C
+    then ends the lab with exit 130 within 5 s, nothing left running, and --record's bag whole."""
+    import subprocess
 
-    with Ros2Stack(domain(), tmp_path / "logs") as ros:
-        procs = ros.launch(sim_lab_plan(goal="", out=str(tmp_path / "data"), rate="0.5",
-                                        record=str(tmp_path / "session")))
-        # the client imports rclpy and standard messages only (tests/ros2_probe.py), as a lab's own tool would
-        client = ros.spawn([sys.executable, "-I", str(PROBE), str(tmp_path), "goal", "3", "0"], "client")
-        report = wait_for_file(tmp_path / "goal.json", {**procs, "client": client}, 400)
-        started = [p.pid for p in ros.processes]
+    from mobipush.ros.stack2 import ros2_environment
+
+    ident = domain()
+    env = ros2_environment(ident)
+    lab = subprocess.Popen([sys.executable, "-m", "mobipush.cli", "ros-lab", "--ros", "2", "--domain-id", str(ident),
+                            "--out", str(tmp_path / "data"), "--record", str(tmp_path / "session")],
+                           env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        client = subprocess.Popen([sys.executable, "-I", str(PROBE), str(tmp_path), "goal", "3", "0"], env=env,
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        report = wait_for_file(tmp_path / "goal.json", {"ros-lab": lab, "client": client}, 400)
+        family = [lab.pid, *descendants(lab.pid)]
+        started = time.monotonic()
+        lab.send_signal(signal.SIGINT)
+        code = lab.wait(30)
+        stopped_in = time.monotonic() - started
+    finally:
+        if lab.poll() is None:
+            os.killpg(lab.pid, signal.SIGKILL)
+    assert code == 130 and stopped_in < 5.0, (code, stopped_in, lab.stderr.read()[-2000:])
+    time.sleep(0.5)
+    assert not any(alive(pid) for pid in family)
     assert report["refused_map_frame"], report  # a goal in frame 'map' is refused, not guessed
     assert report["final"]["state"] == "arrived" and report["final"]["distance"] < 0.2, report
     assert report["final"]["goal"] == [3.0, 0.0] and {"idle", "pushing", "arrived"} <= set(report["states"])
     assert report["keys"] == ["controller", "distance", "goal", "state", "stop_reason"]
-    assert not any(alive(pid) for pid in started)
     session = tmp_path / "session"  # --record: the whole session as one MCAP bag
     assert (session / "metadata.yaml").is_file() and list(session.glob("*.mcap"))
+    assert Dataset.open(tmp_path / "data").episodes == [0]
 
 
 def test_watchdog_and_command_timeout_over_ros2(tmp_path):

@@ -42,7 +42,7 @@ def run_ros_lab(ros: int = 2, scene: str = "", seed: int = 0, controller: str = 
             procs = stack.launch(plan)
         else:
             launch_args = {k: v for k, v in args.items() if k != "goal"}
-            procs = {"roslaunch": stack.launch("sim_lab.launch", goal="", **launch_args)}
+            procs = {"roslaunch": stack.launch("sim_lab.launch", serve_goals="true", **launch_args)}
         say(f"ros-lab: {where}; logs in {stack.log_dir}; episodes into {out}")
         say(f"ros-lab: send a goal on {goal_hint}; watch push_status. Ctrl-C stops.")
         while True:

@@ -3,6 +3,8 @@
        motion-capture system, with the same nodes as on the robot. `mobipush ros-sim` runs this file. -->
   <arg name="profile" default="sim"/>            <!-- sim | real: limits and noise (config/PROFILE.yaml) -->
   <arg name="goal" default="3,0"/>
+  <!-- true: the controller starts without a goal and serves goal_pose / push_goal (mobipush ros-lab) -->
+  <arg name="serve_goals" default="false"/>
   <arg name="seed" default="0"/>
   <arg name="controller" default="mppi"/>
   <arg name="samples" default="256"/>
@@ -42,7 +44,7 @@
   </node>
   <node pkg="mobipush_ros" type="push_controller" name="push_controller" output="log"
         launch-prefix="$(arg controller_prefix)">
-    <param name="goal" value="$(arg goal)"/>
+    <param unless="$(arg serve_goals)" name="goal" value="$(arg goal)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="controller" value="$(arg controller)"/>
     <param name="samples" value="$(arg samples)"/>
