@@ -14,12 +14,15 @@ import time
 from pathlib import Path
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Twist
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
+from nav_msgs.msg import Path as PathMsg
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool, String
+from visualization_msgs.msg import MarkerArray
 
 OUT = Path(sys.argv[1])
 LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -47,8 +50,13 @@ def seconds(stamp) -> float:
 
 def goal(x: float, y: float) -> None:
     node = rclpy.create_node("goal_client")
-    statuses = []
+    statuses, seen = [], {"diagnostics": [], "markers": 0, "plans": 0}
     node.create_subscription(String, "push_status", lambda m: statuses.append(json.loads(m.data)), LATCHED)
+    node.create_subscription(DiagnosticArray, "/diagnostics",
+                             lambda m: seen["diagnostics"].extend(s.name for s in m.status), 10)
+    node.create_subscription(MarkerArray, "push_markers",
+                             lambda m: seen.__setitem__("markers", max(seen["markers"], len(m.markers))), 10)
+    node.create_subscription(PathMsg, "planned_path", lambda m: seen.__setitem__("plans", seen["plans"] + 1), 10)
     pub = node.create_publisher(PoseStamped, "goal_pose", 10)
     spin_until(node, lambda: pub.get_subscription_count() > 0 and statuses, 60.0, "the controller")
     msg = PoseStamped()
@@ -63,6 +71,8 @@ def goal(x: float, y: float) -> None:
     spin_until(node, lambda: statuses[-1]["state"] in ("arrived", "stalled", "failed") and statuses[-1]["goal"],
                300.0, "the push to end")
     (OUT / "goal.json").write_text(json.dumps({"refused_map_frame": refused, "final": statuses[-1],
+                                               "diagnostics": sorted(set(seen["diagnostics"])),
+                                               "most_markers": seen["markers"], "plans": seen["plans"],
                                                "states": sorted({s["state"] for s in statuses}),
                                                "keys": sorted(statuses[-1])}))
 

@@ -107,6 +107,8 @@ def test_ros_lab_serves_a_plain_rclpy_client_until_ctrl_c(tmp_path):
     assert report["final"]["state"] == "arrived" and report["final"]["distance"] < 0.2, report
     assert report["final"]["goal"] == [3.0, 0.0] and {"idle", "pushing", "arrived"} <= set(report["states"])
     assert report["keys"] == ["controller", "distance", "goal", "state", "stop_reason"]
+    assert report["diagnostics"] == ["mobipush: push_controller"] and report["plans"] > 10
+    assert report["most_markers"] >= 5 + 20  # robot, bumper, object, goal, plan and 20 sampled rollouts
     session = tmp_path / "session"  # --record: the whole session as one MCAP bag
     assert (session / "metadata.yaml").is_file() and list(session.glob("*.mcap"))
     assert Dataset.open(tmp_path / "data").episodes == [0]
