@@ -5,6 +5,9 @@ mobipush, as a lab's own tools would be. Results as JSON files in OUT_DIR.
     python tests/ros2_probe.py OUT_DIR watchdog       stop the mocap mid-push and time the zero command, then wait
                                                       for the test to kill the controller and time the base's stop
     python tests/ros2_probe.py OUT_DIR lifecycle      drive push_controller through its lifecycle transitions
+    python tests/ros2_probe.py OUT_DIR corridor STATE give a corridor_planner a goal (push_status) and a state
+                                                      (STATE: JSON {"label", "data"} of a push_state), then join
+                                                      late and read the latched costmap, corridor and path
 (with the ROS_DOMAIN_ID of the graph under test)
 """
 
@@ -163,8 +166,39 @@ def lifecycle() -> None:
     (OUT / "lifecycle.json").write_text(json.dumps(report))
 
 
+def corridor(encoded: str) -> None:
+    from nav_msgs.msg import OccupancyGrid
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    state = json.loads(encoded)
+    node = rclpy.create_node("corridor_client")
+    status = node.create_publisher(String, "push_status", LATCHED)
+    states = node.create_publisher(Float64MultiArray, "push_state", 10)
+    spin_until(node, lambda: status.get_subscription_count() > 0 and states.get_subscription_count() > 0, 60.0,
+               "the corridor planner")
+    status.publish(String(data=json.dumps({"state": "pushing", "goal": [7.5, 3.5], "distance": 8.3,
+                                           "stop_reason": None, "controller": "probe"})))
+    msg = Float64MultiArray(data=[float(v) for v in state["data"]])
+    msg.layout.dim = [MultiArrayDimension(label=state["label"], size=len(state["data"]), stride=1)]
+    start = time.monotonic()
+    spin_until(node, lambda: time.monotonic() > start + 3.0 or states.publish(msg) or False, 10.0, "")
+    late = rclpy.create_node("late_joiner")  # joins after everything was published: latching must deliver
+    got = {}
+    late.create_subscription(OccupancyGrid, "costmap", lambda m: got.setdefault("costmap", m), LATCHED)
+    late.create_subscription(OccupancyGrid, "corridor", lambda m: got.setdefault("corridor", m), LATCHED)
+    late.create_subscription(PathMsg, "push_path", lambda m: got.setdefault("path", m), LATCHED)
+    spin_until(late, lambda: len(got) == 3, 60.0, "the latched costmap, corridor and path")
+    path = got["path"]
+    (OUT / "corridor.json").write_text(json.dumps({
+        "topics": sorted(got), "costmap_cells": len(got["costmap"].data),
+        "corridor_values": sorted(set(got["corridor"].data)),
+        "path_start": [path.poses[0].pose.position.x, path.poses[0].pose.position.y],
+        "path_end": [path.poses[-1].pose.position.x, path.poses[-1].pose.position.y]}))
+
+
 if __name__ == "__main__":
     rclpy.init()
     mode = sys.argv[2]
-    {"goal": lambda: goal(float(sys.argv[3]), float(sys.argv[4])), "watchdog": watchdog, "lifecycle": lifecycle}[mode]()
+    {"goal": lambda: goal(float(sys.argv[3]), float(sys.argv[4])), "watchdog": watchdog, "lifecycle": lifecycle,
+     "corridor": lambda: corridor(sys.argv[3])}[mode]()
     rclpy.try_shutdown()

@@ -157,3 +157,20 @@ def test_push_controller_lifecycle_transitions(tmp_path):
     assert all(t < 0.2 for t, _, _ in after), after  # ... and then nothing
     assert report["cleanup"] and report["after_cleanup"] == "unconfigured"
     assert report["configure_again"] and report["shutdown"]
+
+
+def test_corridor_planner_latches_costmap_corridor_and_path_over_ros2(tmp_path):
+    from mobipush.core import PushState
+    from mobipush.ros.codec import PUSH_STATE_LABEL, EstimatorHealth, encode_push_state
+    from mobipush.ros.launch_plan import NodeSpec
+    from mobipush.ros.stack2 import Ros2Stack
+
+    state = PushState.from_poses([-0.66, 0, 0, 0, 0], [0, 0, 0, 0, 0, 0], time=0.0)
+    encoded = json.dumps({"label": PUSH_STATE_LABEL, "data": list(encode_push_state(state, EstimatorHealth()))})
+    with Ros2Stack(domain(), tmp_path / "logs") as ros:
+        planner = ros.node(NodeSpec("corridor_planner", {"source": "scene", "scene": "clutter-turn"}))
+        probe = ros.spawn([sys.executable, str(PROBE), str(tmp_path), "corridor", encoded], "probe")
+        report = wait_for_file(tmp_path / "corridor.json", {"corridor_planner": planner, "probe": probe}, 180)
+    assert report["topics"] == ["corridor", "costmap", "path"], report
+    assert report["costmap_cells"] > 10_000 and 0 in report["corridor_values"] and 100 in report["corridor_values"]
+    assert abs(report["path_start"][0]) < 0.3 and abs(report["path_end"][0] - 7.5) < 0.3  # object to the goal
