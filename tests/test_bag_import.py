@@ -211,3 +211,12 @@ def test_inspect_data_draws_figures_3_6_to_3_8(tmp_path):
     assert (tmp_path / "fig.png").read_bytes()[:4] == b"\x89PNG" and (tmp_path / "fig.png").stat().st_size > 20_000
     proc = run_cli("inspect-data", str(tmp_path / "ds"), "--plot", str(tmp_path / "x.png"), "--episode", "7")
     assert proc.returncode == 2 and "--episode 7" in proc.stderr and not (tmp_path / "x.png").exists()
+
+
+def test_old_sqlite_bags_without_definitions_read_with_a_distribution(tmp_path):
+    bag = write(tmp_path / "humble", Shape(fmt="sqlite", strip_definitions=True))  # as a Humble bag has none
+    manifest = import_bags([bag], tmp_path / "ds", ImportConfig(limits="real", distro="humble"))
+    assert manifest["episodes"] == 1
+    check_push_rows(Dataset.open(tmp_path / "ds").arrays())
+    proc = run_cli("import-bag", str(bag), "--out", str(tmp_path / "ds2"), "--distro", "kinetic")
+    assert proc.returncode == 2 and "distro='kinetic' must be one of jazzy, humble" in proc.stderr
