@@ -16,6 +16,7 @@ import pytest
 
 from mobipush.core import PushState
 from mobipush.core.episode import EpisodeProtocol
+from mobipush.core.protocols import Diagnostics
 from mobipush.errors import InputError
 from mobipush.robot import SIM_LIMITS
 from mobipush.ros.codec import EstimatorHealth
@@ -124,7 +125,7 @@ def test_push_state_message_round_trip_and_markers():
 class _Still:
     """A controller that does nothing (push_status reads only the loop)."""
 
-    diagnostics = types.SimpleNamespace(warning=None, done=False, info={})
+    diagnostics = Diagnostics()
 
     def reset(self, seed):
         pass

@@ -85,7 +85,7 @@ def run_batch(jobs: Sequence[BatchJob], precision: str = "episode") -> list[Epis
                 commands[i] = jobs[i].controller.act(loops[i].observed, loops[i].goal)
         for i in active:
             diagnostics = jobs[i].controller.diagnostics
-            if diagnostics.failed:
+            if getattr(diagnostics, "failed", None):
                 loops[i].end(FAILED_STOP)
             elif loops[i].protocol.stop_when_done and diagnostics.done:
                 loops[i].end("done")

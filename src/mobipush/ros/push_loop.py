@@ -116,8 +116,9 @@ class PushControlLoop:
         diagnostics = self.controller.diagnostics
         if diagnostics.warning:
             self._warn(diagnostics.warning)
-        if diagnostics.failed:
-            self._warn(diagnostics.failed)
+        failed = getattr(diagnostics, "failed", None)
+        if failed:
+            self._warn(failed)
             return self._finish(FAILED_STOP)
         if self.protocol.stop_when_done and diagnostics.done:
             return self._finish("done")
