@@ -5,6 +5,7 @@ mobipush, as a lab's own tools would be. Results as JSON files in OUT_DIR.
     python tests/ros2_probe.py OUT_DIR watchdog       stop the mocap mid-push and time the zero command, then wait
                                                       for the test to kill the controller and time the base's stop
     python tests/ros2_probe.py OUT_DIR lifecycle      drive push_controller through its lifecycle transitions
+                                                      (the lab on stamped commands)
     python tests/ros2_probe.py OUT_DIR corridor STATE give a corridor_planner a goal (push_status) and a state
                                                       (STATE: JSON {"label", "data"} of a push_state), then join
                                                       late and read the latched costmap, corridor and path
@@ -128,9 +129,12 @@ def watchdog() -> None:
 
 
 def lifecycle() -> None:
+    from geometry_msgs.msg import TwistStamped
+
     node = rclpy.create_node("lifecycle_client")
     cmds = []
-    node.create_subscription(Twist, "cmd_vel", lambda m: cmds.append((time.monotonic(), m.linear.x, m.angular.z)), 50)
+    node.create_subscription(TwistStamped, "cmd_vel",
+                             lambda m: cmds.append((time.monotonic(), m.twist.linear.x, m.twist.angular.z)), 50)
     change = node.create_client(ChangeState, "push_controller/change_state")
     get = node.create_client(GetState, "push_controller/get_state")
     spin_until(node, lambda: change.service_is_ready() and get.service_is_ready(), 60.0, "the lifecycle services")

@@ -136,12 +136,15 @@ def test_watchdog_and_command_timeout_over_ros2(tmp_path):
 
 
 def test_push_controller_lifecycle_transitions(tmp_path):
+    """configure / activate / deactivate / cleanup / shutdown on push_controller/change_state, with the whole lab on
+    stamped commands (geometry_msgs/TwistStamped, as nav2 on Jazzy sends them)."""
     from mobipush.ros.launch_plan import sim_lab_plan
     from mobipush.ros.stack2 import Ros2Stack
 
     plan = sim_lab_plan(goal="3,0", out=str(tmp_path / "data"), rate="0.5")
+    stamped = tuple(replace(n, parameters={**n.parameters, "cmd_vel_stamped": True}) for n in plan.nodes)  # nav2's
     manual = tuple(replace(n, parameters={**n.parameters, "autostart": False}) if n.name == "push_controller" else n
-                   for n in plan.nodes)
+                   for n in stamped)
     with Ros2Stack(domain(), tmp_path / "logs") as ros:
         procs = ros.launch(replace(plan, nodes=manual))
         probe = ros.spawn([sys.executable, str(PROBE), str(tmp_path), "lifecycle"], "probe")
