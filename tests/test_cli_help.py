@@ -31,7 +31,7 @@ def test_command_help_has_no_placeholders_or_truncation(name, width):
     assert "[default: no-" not in text and "[default: False]" not in text
     flat = " ".join(text.split()).replace("- ", "-")
     options = [p for p in ROOT.commands[name].params if isinstance(p, TyperOption) and not p.is_flag]
-    assert options or name == "inspect-data"  # the check below must see the options
+    assert options or name == "doctor"  # the check below must see the options
     for param in options:
         if param.default not in (None, "", ()):
             shown = str(param.default)

@@ -146,17 +146,17 @@ def import_bag(
     world_frame: Annotated[str | None, typer.Option(help="The TF frame the poses are taken in (default: the root "
                                                          "of each chain).")] = None,
     cmd_topic: Annotated[str, typer.Option(help="Command topic: Twist or TwistStamped.")] = "/cmd_vel",
-    commands: Annotated[str, typer.Option(metavar="topic|measured", help="'measured': no command topic; take the "
+    commands: Annotated[str, typer.Option(metavar="HOW", help="topic, or 'measured': no command topic; take the "
                                                                          "robot's measured velocity (marked in the "
                                                                          "manifest).")] = "topic",
     up_axis: Annotated[str, typer.Option(metavar="z|y", help="The world's up axis (Motive streams Y-up).")] = "z",
     clock: Annotated[str, typer.Option(metavar="align|refuse", help="Topics whose clocks disagree (simulated vs "
                                                                     "wall time, unsynchronised PCs): shift them "
                                                                     "onto the recorder's clock, or refuse.")] = "align",
-    distro: Annotated[str, typer.Option(metavar="jazzy|humble|...", help="Message definitions for ROS 2 bags that "
-                                                                         "do not store theirs.")] = "jazzy",
-    typedefs: Annotated[list[Path] | None, typer.Option(metavar="PACKAGE/msg/TYPE.msg",
-                                                        help="A custom message definition (repeat).")] = None,
+    distro: Annotated[str, typer.Option(metavar="NAME", help="Message definitions for ROS 2 bags that do not store "
+                                                             "theirs: jazzy, humble, iron, foxy.")] = "jazzy",
+    typedefs: Annotated[list[Path] | None, typer.Option(metavar="FILE.msg", help="A custom message definition, "
+                                                                             "PACKAGE/msg/TYPE.msg (repeat).")] = None,
     allow_duplicate: Annotated[bool, typer.Option("--allow-duplicate", help="Import a bag already in the "
                                                                             "dataset again.")] = False,
     position_std: Annotated[float, typer.Option(help="Mocap position noise for the UKF [m].")] = 0.002,

@@ -313,7 +313,7 @@ def run_episode(plant: Plant, controller: Controller, goal, protocol: EpisodePro
     loop = EpisodeLoop(plant, goal, protocol, observer, seed, name, sensor)
     while loop.pushing:
         command = controller.act(loop.observed, loop.goal)
-        if getattr(controller.diagnostics, "failed", None):  # (a third-party Diagnostics may lack it)
+        if getattr(getattr(controller, "diagnostics", None), "failed", None):  # (a third-party one may lack it)
             loop.end(FAILED_STOP)
             break
         if loop.protocol.stop_when_done and controller.diagnostics.done:

@@ -84,10 +84,10 @@ def run_batch(jobs: Sequence[BatchJob], precision: str = "episode") -> list[Epis
             if i not in planned:
                 commands[i] = jobs[i].controller.act(loops[i].observed, loops[i].goal)
         for i in active:
-            diagnostics = jobs[i].controller.diagnostics
+            diagnostics = getattr(jobs[i].controller, "diagnostics", None)
             if getattr(diagnostics, "failed", None):
                 loops[i].end(FAILED_STOP)
-            elif loops[i].protocol.stop_when_done and diagnostics.done:
+            elif loops[i].protocol.stop_when_done and getattr(diagnostics, "done", False):
                 loops[i].end("done")
             else:
                 loops[i].advance(commands[i])
