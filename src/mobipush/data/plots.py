@@ -42,8 +42,8 @@ def plot_preprocessing(robot: np.ndarray, obj: np.ndarray, path: str | Path, tit
               (axes[2, 0], robot[:, 3], "Fig. 3.8 robot forward velocity [m/s]"),
               (axes[2, 1], robot[:, 4], "Fig. 3.8 robot angular velocity [rad/s]"))
     for ax, values, label in series:
-        ax.plot(index, values, color=ROBOT_COLOUR, lw=0.8, alpha=0.6, label="before")
-        ax.plot(index, np.where(kept, values, np.nan), color=COLOURS[0], lw=1.0, label="after")
+        ax.plot(index, values, color=ROBOT_COLOUR, lw=3.0, alpha=0.35, label="before (every row)")  # shows under "after"
+        ax.plot(index, np.where(kept, values, np.nan), color=COLOURS[0], lw=1.0, label="after (kept rows)")
         ax.set_title(label)
         ax.set_xlabel("row")
         ax.legend(loc="upper right")

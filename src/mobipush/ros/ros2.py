@@ -9,10 +9,10 @@ in the shipped profiles, as nav2's lifecycle manager's) they configure and activ
 node configures and activates at start.
 
 QoS (design.md section 7): ``sensor`` is best effort and volatile, ``reliable`` reliable and volatile,
-``latched`` reliable and transient local. Callbacks run on a multi-threaded executor (the nodes lock their own
-state), so the watchdog and the clock keep running while the controller plans. SIGINT and SIGTERM stop a node
-cleanly: its logic's ``shutdown`` runs while the middleware is still up (a controller's last zero command goes
-out), then the process exits 0.
+``latched`` reliable and transient local. Callbacks run one at a time on a single-threaded executor (rclpy's
+multi-threaded one tripled the controller's step on two cores); the watchdog waits at most one step. SIGINT and
+SIGTERM stop a node cleanly: its logic's ``shutdown`` runs while the middleware is still up (a controller's last
+zero command goes out), then the process exits 0.
 """
 
 from __future__ import annotations
@@ -26,7 +26,6 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
-from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.node import Node
@@ -82,7 +81,6 @@ class Ros2Port:
     def __init__(self, node: Node, stop: threading.Event):
         self.node, self._stop = node, stop
         self._entities: list[tuple[str, Any]] = []
-        self._group = ReentrantCallbackGroup()
 
     def msg(self, name: str) -> type:
         return message_class(name)
@@ -108,12 +106,11 @@ class Ros2Port:
         return PublisherHandle(pub.publish, pub.get_subscription_count)
 
     def subscribe(self, topic: str, msg_type: str, callback, qos: str = "reliable", depth: int = 10) -> None:
-        sub = self.node.create_subscription(self.msg(msg_type), private(topic), callback, qos_profile(qos, depth),
-                                            callback_group=self._group)
+        sub = self.node.create_subscription(self.msg(msg_type), private(topic), callback, qos_profile(qos, depth))
         self._entities.append(("subscription", sub))
 
     def timer(self, period: float, callback) -> None:
-        timer = self.node.create_timer(period, callback, callback_group=self._group)
+        timer = self.node.create_timer(period, callback)
         self._entities.append(("timer", timer))
 
     def release(self) -> None:

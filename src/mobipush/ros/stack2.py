@@ -11,6 +11,7 @@ from __future__ import annotations
 import importlib.util
 import os
 import random
+import signal
 import subprocess
 import sys
 import tempfile
@@ -119,7 +120,7 @@ class Ros2Stack(ProcessGroup):
         for proc in self.processes:
             if proc.poll() is None:
                 try:
-                    os.killpg(proc.pid, 2)
+                    os.killpg(proc.pid, signal.SIGINT)
                 except (ProcessLookupError, PermissionError):
                     pass
         deadline = time.monotonic() + grace

@@ -58,7 +58,7 @@ class DataSaverNode(NodeLogic):
         port.subscribe(TOPICS["push_state"], "std_msgs/Float64MultiArray", self.on_state, "reliable", 20)
         port.subscribe(TOPICS["cmd_vel"], "geometry_msgs/TwistStamped" if stamped else "geometry_msgs/Twist",
                        self.on_cmd, "reliable", 20)
-        port.subscribe(TOPICS["push_goal"], "geometry_msgs/PointStamped", self.on_goal, "latched", 5)
+        port.subscribe(TOPICS["push_goal"], "geometry_msgs/PointStamped", self.on_goal, "reliable", 5)  # any publisher
         port.subscribe(TOPICS["goal_pose"], "geometry_msgs/PoseStamped", self.on_goal_pose, "reliable", 5)
         for key in ("robot_pose", "object_pose"):
             port.subscribe(TOPICS[key], pose_type, self.recording_of(TOPICS[key]), "sensor", 200)
