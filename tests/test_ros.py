@@ -94,6 +94,28 @@ def test_estimator_rejects_outliers_and_non_finite_poses():
     assert health.outliers == 2
 
 
+def test_live_kalman_filter_is_the_ukf_with_the_same_gate():
+    """The estimator's linear filter against the offline UKF at uneven mocap intervals, with outliers."""
+    from mobipush.data.pose_filter import PoseFilter, PoseKalmanFilter
+    from mobipush.ros.estimator import LIVE_POSE_FILTER
+
+    rng = np.random.default_rng(4)
+    dts = rng.uniform(0.004, 0.012, 600)
+    t = np.concatenate([[0.0], np.cumsum(dts[1:])])
+    truth = np.column_stack([0.3 * t, 0.1 * np.sin(t), 3.0 + 0.2 * t])  # the heading wraps at pi
+    poses = truth + rng.normal(0.0, [0.002, 0.002, 0.0087], truth.shape)
+    poses[50::50, 0] += 0.3  # a reflection every 50 frames
+    ukf, kf = PoseFilter(poses[0], LIVE_POSE_FILTER), PoseKalmanFilter(poses[0], LIVE_POSE_FILTER)
+    accepted = []
+    for dt, pose in zip(dts[1:], poses[1:]):
+        accepted.append(kf.gated_update(dt, pose, 8.0))
+        assert ukf.gated_update(dt, pose, 8.0) == accepted[-1]
+        diff = kf.x - ukf.x
+        diff[2] = (diff[2] + np.pi) % (2 * np.pi) - np.pi
+        assert np.abs(diff).max() < 1e-10
+    assert accepted.count(False) == 11 and all(not accepted[i - 1] for i in range(50, 600, 50))
+
+
 def test_estimator_needs_both_bodies():
     est = MocapStateEstimator()
     est.robot_pose(0.0, (0, 0, 0))

@@ -312,6 +312,33 @@ def test_rosbag2_writer_writes_a_whole_mcap_bag_that_imports(tmp_path):
     np.testing.assert_allclose(streams.object[-1], [1.9, 0.38, 0.0, 0.0], atol=1e-9)
 
 
+@needs_ros2
+def test_a_raw_subscriptions_bytes_record_as_the_message_would(tmp_path):
+    """The data saver records mocap poses undeserialized: the bag must hold what the decoded message would."""
+    from geometry_msgs.msg import PoseStamped, Twist
+    from rclpy.serialization import serialize_message
+
+    from mobipush.ros.bags import read_bag
+    from mobipush.ros.port import SerializedMessage
+    from mobipush.ros.ros2 import Ros2Bag
+
+    bags = {}
+    for kind in ("decoded", "raw"):
+        bag = Ros2Bag(tmp_path / kind)
+        for k in range(12):
+            for topic, x in (("/mocap_node/robot/pose", 0.02 * k - 0.66), ("/mocap_node/object/pose", 0.02 * k)):
+                msg = PoseStamped()
+                msg.header.stamp.sec, msg.header.stamp.nanosec = 0, int(k * 1e8)
+                msg.header.frame_id, msg.pose.position.x, msg.pose.orientation.w = "world", x, 1.0
+                if kind == "raw":
+                    msg = SerializedMessage("geometry_msgs/msg/PoseStamped", serialize_message(msg))
+                bag.write(topic, msg, 0.1 * k)
+            bag.write("/cmd_vel", Twist(), 0.1 * k)
+        bags[kind] = read_bag(bag.close()[0])
+    np.testing.assert_array_equal(bags["raw"].object, bags["decoded"].object)
+    np.testing.assert_allclose(bags["raw"].robot[-1, 1:3], [-0.44, 0.0], atol=1e-12)
+
+
 # ---------------------------------------------------------------- the rclpy adapter's pure parts
 @needs_ros2
 def test_ros2_qos_and_private_names():

@@ -1,9 +1,11 @@
-"""An online unscented Kalman filter over one rigid body's planar pose (filterpy).
+"""Online filters over one rigid body's planar pose: velocities from noisy poses.
 
 State ``[x, y, theta, vx, vy, omega]`` in W with a constant-velocity model and white-acceleration process
-noise; measurements are poses ``[x, y, theta]`` whose angle residual is wrapped (the reason for an
-unscented filter rather than a linear one). The offline :func:`mobipush.data.preprocess.ukf_velocities`
-and the ROS state estimator (:mod:`mobipush.ros.estimator`) both run this filter, so a recording
+noise; measurements are poses ``[x, y, theta]`` whose angle residual is wrapped. :class:`PoseFilter` is the
+unscented Kalman filter (filterpy) the offline preprocessing runs (:func:`mobipush.data.preprocess.ukf_velocities`);
+:class:`PoseKalmanFilter` is the same filter in its linear form (three independent ``(position, velocity)``
+Kalman filters, the heading's residual wrapped), equal to it to 1e-10 and ~30x faster, which the live ROS
+state estimator (:mod:`mobipush.ros.estimator`) and the bag import run on 120 Hz poses. A recording
 preprocessed after the fact and a state estimated live get the same velocities.
 """
 
@@ -139,4 +141,78 @@ class PoseFilter:
         if float(np.sqrt(y @ si @ y)) > max_sigma:
             self._ukf.x, self._ukf.P = saved
             return False
+        return True
+
+
+class PoseKalmanFilter:
+    """:class:`PoseFilter` in its linear form, with the same methods: the model is linear apart from the heading's
+    wrap and its noise is separate per axis, so the filter is three two-state ``(position, velocity)`` Kalman
+    filters run side by side, each with its covariance ``[[p11, p12], [p12, p22]]`` (``(3,)`` arrays, one entry per
+    axis ``x, y, theta``).
+
+    Predict over ``dt`` with white acceleration of variance ``q`` per axis:
+    ``p11 += 2 dt p12 + dt^2 p22 + q dt^4/4``, ``p12 += dt p22 + q dt^3/2``, ``p22 += q dt^2``; fuse a pose with
+    innovation ``y`` (heading wrapped) and ``s = p11 + r``: gains ``k1 = p11/s``, ``k2 = p12/s``. The innovation's
+    Mahalanobis distance is ``sqrt(sum(y^2 / s))`` (its covariance is diagonal). It starts where the unscented
+    filter stands after fusing the first pose, and agrees with it to 1e-10 from then on (tested).
+    """
+
+    def __init__(self, pose, config: PoseFilterConfig | None = None):
+        self.config = config or PoseFilterConfig()
+        c = self.config
+        self._r = np.array([c.position_std, c.position_std, c.angle_std]) ** 2
+        self._q = np.array([c.accel_std, c.accel_std, c.angular_accel_std]) ** 2
+        pose = np.asarray(pose, dtype=float)
+        self.position = np.array([pose[0], pose[1], _wrap(float(pose[2]))])
+        self.velocity = np.zeros(3)
+        self.p11, self.p12, self.p22 = self._r.copy(), np.zeros(3), np.ones(3)
+        self._q_dt: float | None = None
+
+    @property
+    def x(self) -> np.ndarray:
+        """``(6,)`` ``[x, y, theta, vx, vy, omega]`` (a new array)."""
+        return np.concatenate([self.position, self.velocity])
+
+    def predict(self, dt: float) -> None:
+        """Move the estimate ``dt`` seconds on (constant velocity)."""
+        if dt <= 0:
+            return
+        if self._q_dt != dt:
+            q = self._q
+            self._q11, self._q12, self._q22 = q * dt**4 / 4.0, q * dt**3 / 2.0, q * dt**2
+            self._q_dt = dt
+        self.position = self.position + dt * self.velocity
+        self.position[2] = _wrap(float(self.position[2]))
+        p11, p12, p22 = self.p11, self.p12, self.p22
+        self.p11 = p11 + 2.0 * dt * p12 + dt * dt * p22 + self._q11
+        self.p12 = p12 + dt * p22 + self._q12
+        self.p22 = p22 + self._q22
+
+    def innovation(self, pose) -> tuple[np.ndarray, np.ndarray]:
+        """The residual ``(3,)`` of ``pose`` against the estimate (heading wrapped) and its variance ``(3,)``."""
+        y = np.asarray(pose, dtype=float) - self.position
+        y[2] = _wrap(float(y[2]))
+        return y, self.p11 + self._r
+
+    def update(self, pose) -> None:
+        """Fuse a measured pose ``(3,)``."""
+        self._fuse(*self.innovation(pose))
+
+    def _fuse(self, y: np.ndarray, s: np.ndarray) -> None:
+        k1, k2 = self.p11 / s, self.p12 / s
+        self.position = self.position + k1 * y
+        self.position[2] = _wrap(float(self.position[2]))
+        self.velocity = self.velocity + k2 * y
+        self.p11, self.p12, self.p22 = self.p11 - k1 * k1 * s, self.p12 - k1 * k2 * s, self.p22 - k2 * k2 * s
+
+    def gated_update(self, dt: float, pose, max_sigma: float) -> bool:
+        """Predict ``dt`` on and fuse ``pose`` unless it lies more than ``max_sigma`` predicted standard deviations
+        away; a rejected pose leaves the filter as it was (no prediction either)."""
+        saved = self.position, self.velocity, self.p11, self.p12, self.p22
+        self.predict(dt)
+        y, s = self.innovation(pose)
+        if math.sqrt(float(np.sum(y * y / s))) > max_sigma:
+            self.position, self.velocity, self.p11, self.p12, self.p22 = saved
+            return False
+        self._fuse(y, s)
         return True

@@ -9,12 +9,11 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from mobipush.data.pose_filter import PoseFilter, PoseFilterConfig
+from mobipush.data.pose_filter import PoseFilter, PoseFilterConfig, PoseKalmanFilter
 from mobipush.errors import InputError
 from mobipush.geometry import point_in_frame, point_to_world
 from mobipush.objects import ObjectSpec
@@ -132,10 +131,9 @@ def kalman_velocities(poses: np.ndarray, dt: float, position_std: float = 0.002,
                       accel_std: float = 0.2, angular_accel_std: float = 0.3) -> np.ndarray:
     """:func:`ukf_velocities`, 50-100x faster, for long recordings (``mobipush import-bag``).
 
-    The pose filter's model is linear apart from the heading's wrap, and its noise is separate per axis, so its
-    unscented filter is three two-state Kalman filters ``(position, velocity)`` with the heading's innovation
-    wrapped; this runs them side by side. It follows filterpy's order (the first pose sets the state, each later
-    one is predicted to and fused) and agrees with :func:`ukf_velocities` to 1e-11 (tested).
+    It runs :class:`~mobipush.data.pose_filter.PoseKalmanFilter`, the unscented filter in its linear form: the
+    first pose sets the state, each later one is predicted to and fused; it agrees with :func:`ukf_velocities` to
+    1e-10 (tested).
 
     Args:
         poses: ``(N, 3)`` ``x, y, theta`` every ``dt`` seconds.
@@ -146,27 +144,11 @@ def kalman_velocities(poses: np.ndarray, dt: float, position_std: float = 0.002,
     out = np.zeros((len(poses), 3))
     if len(poses) == 0:
         return out
-    PoseFilterConfig(position_std, angle_std, accel_std, angular_accel_std)  # the same checks
-    r = np.array([position_std, position_std, angle_std]) ** 2
-    q = np.array([accel_std, accel_std, angular_accel_std]) ** 2
-    q11, q12, q22 = q * dt**4 / 4.0, q * dt**3 / 2.0, q * dt**2  # white acceleration, per axis
-    two_pi = 2.0 * math.pi
-    position, velocity = poses[0].copy(), np.zeros(3)
-    position[2] = (position[2] + math.pi) % two_pi - math.pi
-    p11, p12, p22 = r.copy(), np.zeros(3), np.ones(3)
+    flt = PoseKalmanFilter(poses[0], PoseFilterConfig(position_std, angle_std, accel_std, angular_accel_std))
     for i in range(1, len(poses)):
-        position = position + dt * velocity
-        position[2] = (position[2] + math.pi) % two_pi - math.pi
-        n11, n12, n22 = p11 + 2.0 * dt * p12 + dt * dt * p22 + q11, p12 + dt * p22 + q12, p22 + q22
-        innovation = poses[i] - position
-        innovation[2] = (innovation[2] + math.pi) % two_pi - math.pi
-        s = n11 + r
-        k1, k2 = n11 / s, n12 / s
-        position = position + k1 * innovation
-        position[2] = (position[2] + math.pi) % two_pi - math.pi
-        velocity = velocity + k2 * innovation
-        p11, p12, p22 = n11 - k1 * k1 * s, n12 - k1 * k2 * s, n22 - k2 * k2 * s
-        out[i] = velocity
+        flt.predict(dt)
+        flt.update(poses[i])
+        out[i] = flt.velocity
     return out
 
 

@@ -2,8 +2,8 @@
 
 Plain Python, importable and tested without ROS:
 
-* :mod:`~mobipush.ros.estimator`: motion-capture poses -> :class:`~mobipush.core.PushState` with UKF velocities,
-  gaps, outliers and health;
+* :mod:`~mobipush.ros.estimator`: motion-capture poses -> :class:`~mobipush.core.PushState` with filtered
+  velocities (the preprocessing's UKF in its Kalman form), gaps, outliers and health;
 * :mod:`~mobipush.ros.push_loop`: a registered controller behind the watchdog and the episode protocol;
 * :mod:`~mobipush.ros.recorder`: states and commands at 10 Hz into the dataset format, episode by episode;
 * :mod:`~mobipush.ros.sim_lab`: the MuJoCo world as a lab (commands with a timeout, mocap poses, scans);

@@ -1,7 +1,8 @@
 """Motion-capture state estimation (thesis section 4.4.2): poses of robot and object -> a :class:`PushState`.
 
-Each body has its own :class:`~mobipush.data.pose_filter.PoseFilter` (the UKF the offline preprocessing
-uses), fed with every pose as it arrives (~120 Hz). A pose that jumps further than the filter's prediction
+Each body has its own :class:`~mobipush.data.pose_filter.PoseKalmanFilter` (the offline preprocessing's UKF in
+its linear form, equal to it to 1e-10 at ~20 us a pose instead of ~450 us), fed with every pose as it arrives
+(~120 Hz). A pose that jumps further than the filter's prediction
 allows is an outlier and dropped (a swapped marker, a reflection); a body not seen for ``stale_after``
 seconds makes the estimate stale: it holds the last estimate and says so, and the controller's watchdog
 stops the robot. After a long gap the filter restarts from the next pose rather than trusting a
@@ -16,7 +17,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from mobipush.core.state import PushState
-from mobipush.data.pose_filter import PoseFilter, PoseFilterConfig
+from mobipush.data.pose_filter import PoseFilterConfig, PoseKalmanFilter
 from mobipush.data.preprocess import bumper_contact
 from mobipush.errors import InputError
 from mobipush.objects import parse_object_spec
@@ -61,7 +62,7 @@ class BodyTracker:
 
     def __init__(self, config: EstimatorConfig):
         self.config = config
-        self.filter: PoseFilter | None = None
+        self.filter: PoseKalmanFilter | None = None
         self.last_time = -math.inf
         self.last_pose = np.zeros(3)
         self.outliers = 0
@@ -74,7 +75,7 @@ class BodyTracker:
             return False
         gap = time - self.last_time
         if self.filter is None or gap > self.config.restart_after:
-            self.filter = PoseFilter(pose, self.config.pose_filter)
+            self.filter = PoseKalmanFilter(pose, self.config.pose_filter)
             self.last_time, self.last_pose = time, pose
             return True
         if gap <= 0:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import importlib
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -55,6 +56,15 @@ class PublisherHandle:
         return int(self._subscribers())
 
 
+@dataclass(frozen=True)
+class SerializedMessage:
+    """A message as the middleware carried it (a ``raw`` subscription's delivery on ROS 2): for a bag, not for
+    reading. ``type_name`` is ``package/msg/Type``, ``data`` the CDR bytes."""
+
+    type_name: str
+    data: bytes
+
+
 class RosPort(Protocol):
     """One node's handle on the middleware (the adapters implement it; tests use a fake)."""
 
@@ -71,7 +81,10 @@ class RosPort(Protocol):
     def publisher(self, topic: str, msg_type: str, qos: str = "reliable", depth: int = 10) -> Publisher: ...
 
     def subscribe(self, topic: str, msg_type: str, callback: Callable[[Any], None], qos: str = "reliable",
-                  depth: int = 10) -> None: ...
+                  depth: int = 10, raw: bool = False) -> None:
+        """``callback(msg)`` for each message on ``topic``. With ``raw`` the callback may get the message
+        undeserialized (a :class:`SerializedMessage`, on ROS 2) and should only pass it to :meth:`Bag.write`: a
+        recorder of 250 mocap poses a second saves their decoding and re-encoding."""
 
     def timer(self, period: float, callback: Callable[[], None]) -> None:
         """``callback()`` every ``period`` seconds of ROS time (simulated time under a ``/clock``)."""
@@ -106,7 +119,8 @@ class RosPort(Protocol):
 
 
 class Bag(Protocol):
-    def write(self, topic: str, msg: Any, seconds: float) -> None: ...
+    def write(self, topic: str, msg: Any, seconds: float) -> None:
+        """Record ``msg`` (a message, or a :class:`SerializedMessage` of this ROS) on ``topic`` at ``seconds``."""
 
     def close(self) -> list[Path]:
         """Finish the bag (complete files only appear now); the paths written."""

@@ -9,12 +9,56 @@ import time
 from pathlib import Path
 
 
+def cpu_seconds(pid: int) -> float | None:
+    """CPU time (user + system) process ``pid`` has used so far [s], from ``/proc``; None when it is gone."""
+    try:
+        fields = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+class CpuMeter:
+    """How much of one core each process used: CPU seconds sampled against the wall clock.
+
+    Call :meth:`sample` now and then (a watch loop does); :meth:`shares` gives, per process, its CPU time over the
+    middle half of the sampled span divided by that span's wall time, which leaves out the start (imports, a model
+    loading) and the end (shutdown).
+    """
+
+    def __init__(self) -> None:
+        self.samples: dict[str, list[tuple[float, float]]] = {}
+
+    def sample(self, procs: dict[str, subprocess.Popen]) -> None:
+        now = time.monotonic()
+        for name, proc in procs.items():
+            used = cpu_seconds(proc.pid) if proc.poll() is None else None
+            if used is not None:
+                self.samples.setdefault(name, []).append((now, used))
+
+    def shares(self) -> dict[str, float]:
+        """Per process, the share of one core it used (1.0 = a whole core) over the middle half of the span."""
+        times = [t for series in self.samples.values() for t, _ in series]
+        if not times:
+            return {}
+        first, last = min(times), max(times)
+        start, end = first + 0.25 * (last - first), first + 0.75 * (last - first)
+        out = {}
+        for name, series in self.samples.items():
+            inside = [(t, c) for t, c in series if start <= t <= end]
+            if len(inside) >= 2 and inside[-1][0] > inside[0][0]:
+                out[name] = (inside[-1][1] - inside[0][1]) / (inside[-1][0] - inside[0][0])
+        return out
+
+
 class ProcessGroup:
-    """Processes started for one ROS graph, each in its own process group, its output in ``log_dir/NAME.log``."""
+    """Processes started for one ROS graph, each in its own process group, its output in ``log_dir/NAME.log``;
+    :attr:`cpu` holds what the watch loops sampled of their CPU use."""
 
     def __init__(self, log_dir: Path, env: dict[str, str]):
         self.log_dir, self.env = log_dir, env
         self.processes: list[subprocess.Popen] = []
+        self.cpu = CpuMeter()
 
     def spawn(self, argv: list[str], name: str) -> subprocess.Popen:
         """Start ``argv`` in a session of its own (so it can be stopped as a group)."""

@@ -70,8 +70,9 @@ class Ros1Port:
         pub = rospy.Publisher(topic, self.msg(msg_type), queue_size=depth, latch=qos == "latched", tcp_nodelay=True)
         return PublisherHandle(pub.publish, pub.get_num_connections)
 
-    def subscribe(self, topic: str, msg_type: str, callback, qos: str = "reliable", depth: int = 10) -> None:
-        _check_qos(qos)
+    def subscribe(self, topic: str, msg_type: str, callback, qos: str = "reliable", depth: int = 10,
+                  raw: bool = False) -> None:
+        _check_qos(qos)  # raw: rospy decodes lazily, so the message itself goes to the bag
         rospy.Subscriber(topic, self.msg(msg_type), callback, queue_size=depth, tcp_nodelay=True)
 
     def timer(self, period: float, callback) -> None:

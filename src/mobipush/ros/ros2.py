@@ -34,7 +34,7 @@ from rclpy.serialization import serialize_message
 
 from mobipush.errors import InputError
 from mobipush.ros.nodes import NODES, node_logic
-from mobipush.ros.port import QOS_PROFILES, NodeLogic, PublisherHandle, message_class
+from mobipush.ros.port import QOS_PROFILES, NodeLogic, PublisherHandle, SerializedMessage, message_class
 
 FLUSH_S = 0.2
 """How long a stopping node waits for its last messages (the zero command) to leave [s]."""
@@ -67,7 +67,10 @@ class Ros2Bag:
         self._writer = Rosbag2Writer(path)
 
     def write(self, topic: str, msg, seconds: float) -> None:
-        self._writer.write(topic, type_name(msg), serialize_message(msg), int(round(seconds * 1e9)))
+        if isinstance(msg, SerializedMessage):
+            self._writer.write(topic, msg.type_name, msg.data, int(round(seconds * 1e9)))
+        else:
+            self._writer.write(topic, type_name(msg), serialize_message(msg), int(round(seconds * 1e9)))
 
     def close(self) -> list[Path]:
         return [self._writer.close()]
@@ -105,8 +108,17 @@ class Ros2Port:
         self._entities.append(("publisher", pub))
         return PublisherHandle(pub.publish, pub.get_subscription_count)
 
-    def subscribe(self, topic: str, msg_type: str, callback, qos: str = "reliable", depth: int = 10) -> None:
-        sub = self.node.create_subscription(self.msg(msg_type), private(topic), callback, qos_profile(qos, depth))
+    def subscribe(self, topic: str, msg_type: str, callback, qos: str = "reliable", depth: int = 10,
+                  raw: bool = False) -> None:
+        if raw:
+            package, _, kind = msg_type.partition("/")
+            name = f"{package}/msg/{kind}"
+            deliver = callback
+
+            def callback(data: bytes) -> None:
+                deliver(SerializedMessage(name, data))
+        sub = self.node.create_subscription(self.msg(msg_type), private(topic), callback, qos_profile(qos, depth),
+                                            raw=raw)
         self._entities.append(("subscription", sub))
 
     def timer(self, period: float, callback) -> None:

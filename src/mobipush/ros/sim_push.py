@@ -42,6 +42,8 @@ class RosSimRun:
         mocap_to_cmd: wall-clock time from the mocap frame each command's state rests on leaving ``sim_bridge`` to
             the command leaving the controller [s] (the estimator, the middleware twice and the step).
         logs: the folder of the ROS logs (removed after a successful run unless ``log_dir`` was given).
+        node_cpu: over ROS 2, the share of one core each node's process used over the middle half of the run
+            (:class:`~mobipush.ros.processes.CpuMeter`); empty over ROS 1 (roslaunch owns the node processes).
     """
 
     result: EpisodeResult
@@ -53,6 +55,7 @@ class RosSimRun:
     act_times: np.ndarray
     logs: Path
     mocap_to_cmd: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    node_cpu: dict[str, float] = field(default_factory=dict)
 
     def latency_summary(self) -> dict:
         lat = self.latencies
@@ -65,7 +68,8 @@ class RosSimRun:
                 "state_age_median_ms": float(np.median(self.state_ages) * 1e3) if self.state_ages.size else None,
                 "state_age_max_ms": float(self.state_ages.max() * 1e3) if self.state_ages.size else None,
                 "act_median_ms": float(np.median(self.act_times) * 1e3) if self.act_times.size else None,
-                **mocap_summary(self.mocap_to_cmd, self.act_times, gaps)}
+                **mocap_summary(self.mocap_to_cmd, self.act_times, gaps),
+                **({"node_cpu_share": dict(self.node_cpu)} if self.node_cpu else {})}
 
 
 def frame_latencies(frame_log: Path, latency_log: dict) -> np.ndarray:
@@ -136,7 +140,7 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
                 scene=scene or "", obj=obj, samples=int(samples), profile=profile, model=model, out=str(out),
                 rate=rate, timeout=timeout, corridor_from=corridor_from, **pinning)
     finished = (_run_ros1 if ros == 1 else _run_ros2)(args, episode, timeout / rate + STARTUP_ALLOWANCE, log_dir)
-    logs, latency_log, failed = finished
+    logs, latency_log, failed, node_cpu = finished
     if failed:
         raise RuntimeError(f"the simulated lab did not finish the episode ({failed}); see the logs in {logs}")
     result = recorded_episode_result(out, episode, EpisodeProtocol(timeout=timeout), name=controller)
@@ -146,18 +150,19 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
     if log_dir is None:  # a temporary log folder is kept only when something went wrong
         shutil.rmtree(logs, ignore_errors=True)
     return RosSimRun(result, episode, out, np.array(log.get("latencies_s", [])), np.array(log.get("state_times_s", [])),
-                     np.array(log.get("state_ages_s", [])), np.array(log.get("act_s", [])), logs, mocap_to_cmd)
+                     np.array(log.get("state_ages_s", [])), np.array(log.get("act_s", [])), logs, mocap_to_cmd,
+                     node_cpu)
 
 
-def _run_ros1(args: dict, episode: int, limit: float, log_dir) -> tuple[Path, Path, str | None]:
+def _run_ros1(args: dict, episode: int, limit: float, log_dir) -> tuple[Path, Path, str | None, dict]:
     with RosStack(log_dir) as ros:
         latency_log = ros.log_dir / f"latency-{episode:06d}.json"
         lab = ros.launch("sim_lab.launch", latency_log=str(latency_log), **args)
         code = ros.wait(lab, limit)
-    return ros.log_dir, latency_log, "timed out" if code is None else None
+    return ros.log_dir, latency_log, "timed out" if code is None else None, {}
 
 
-def _run_ros2(args: dict, episode: int, limit: float, log_dir) -> tuple[Path, Path, str | None]:
+def _run_ros2(args: dict, episode: int, limit: float, log_dir) -> tuple[Path, Path, str | None, dict]:
     import time
 
     from mobipush.ros.launch_plan import sim_lab_plan
@@ -171,4 +176,5 @@ def _run_ros2(args: dict, episode: int, limit: float, log_dir) -> tuple[Path, Pa
         failed = ros.watch(procs, until=deadline, ends_with="data_saver")
         if failed is None and procs["data_saver"].poll() is None:
             failed = "timed out"
-    return ros.log_dir, latency_log, failed and (failed if failed == "timed out" else f"{failed} exited early")
+    failed = failed and (failed if failed == "timed out" else f"{failed} exited early")
+    return ros.log_dir, latency_log, failed, ros.cpu.shares()

@@ -105,8 +105,9 @@ class Ros2Stack(ProcessGroup):
     def watch(self, procs: dict[str, subprocess.Popen], until: float | None = None,
               ends_with: str | None = None) -> str | None:
         """Wait until ``ends_with``'s process exits, any process fails, or ``until`` (a ``time.monotonic``);
-        the name of a process that failed, else None."""
+        the name of a process that failed, else None. Samples the processes' CPU use into :attr:`cpu`."""
         while until is None or time.monotonic() < until:
+            self.cpu.sample(procs)
             for name, proc in procs.items():
                 code = proc.poll()
                 if code is not None and (name == ends_with or code != 0):

@@ -61,7 +61,7 @@ class DataSaverNode(NodeLogic):
         port.subscribe(TOPICS["push_goal"], "geometry_msgs/PointStamped", self.on_goal, "reliable", 5)  # any publisher
         port.subscribe(TOPICS["goal_pose"], "geometry_msgs/PoseStamped", self.on_goal_pose, "reliable", 5)
         for key in ("robot_pose", "object_pose"):
-            port.subscribe(TOPICS[key], pose_type, self.recording_of(TOPICS[key]), "sensor", 200)
+            port.subscribe(TOPICS[key], pose_type, self.recording_of(TOPICS[key]), "sensor", 200, raw=True)
 
     # ------------------------------------------------------------------ bags
     def record(self, topic: str, msg) -> None:

@@ -19,7 +19,6 @@ from dataclasses import asdict, replace
 
 import numpy as np
 
-from mobipush.data.pose_filter import PoseFilter
 from mobipush.errors import InputError
 from mobipush.ros.estimator import LIVE_POSE_FILTER, EstimatorConfig, MocapStateEstimator
 from mobipush.ros.messages import POSE_TYPES, json_msg, pose_of, push_state_msg
@@ -49,7 +48,6 @@ class StateEstimatorNode(NodeLogic):
         if mocap_type not in POSE_TYPES:
             raise InputError(f"parameter mocap_type={mocap_type!r}: one of {', '.join(POSE_TYPES)}")
         self.estimator = MocapStateEstimator(config)
-        PoseFilter(np.zeros(3), flt).predict(0.01)  # load filterpy/scipy now, not inside the first pose's callback
         self.state_pub = self.port.publisher(TOPICS["push_state"], "std_msgs/Float64MultiArray", "reliable", 10)
         self.health_pub = self.port.publisher("~health", "std_msgs/String", "latched", 2)
         self.port.subscribe(TOPICS["robot_pose"], POSE_TYPES[mocap_type], self.on_robot, "sensor", 50)
