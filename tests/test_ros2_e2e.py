@@ -177,3 +177,33 @@ def test_corridor_planner_latches_costmap_corridor_and_path_over_ros2(tmp_path):
     assert report["topics"] == ["corridor", "costmap", "path"], report
     assert report["costmap_cells"] > 10_000 and 0 in report["corridor_values"] and 100 in report["corridor_values"]
     assert abs(report["path_start"][0]) < 0.3 and abs(report["path_end"][0] - 7.5) < 0.3  # object to the goal
+
+
+LOGGING_SCRIPT = """
+import threading, rclpy
+from mobipush.ros.ros2 import Ros2Port
+rclpy.init()
+port = Ros2Port(rclpy.create_node("log_probe"), threading.Event())
+port.log("error", "first an error")
+port.log("info", "then info from the same method")
+for k in range(5):
+    port.log("warn", f"throttled warning {k}", throttle=30.0)
+    port.log("error", f"throttled error {k}", throttle=30.0)
+port.log("info", "done")
+rclpy.shutdown()
+"""
+
+
+def test_the_ros2_port_logs_every_level_and_throttles_per_call_site():
+    """rclpy refuses a second severity from one call site; the port must log any level from anywhere."""
+    import subprocess
+
+    from mobipush.ros.stack2 import ros2_environment
+
+    proc = subprocess.run([sys.executable, "-c", LOGGING_SCRIPT], capture_output=True, text=True, timeout=120,
+                          env=ros2_environment(domain()))
+    assert proc.returncode == 0, proc.stderr
+    log = proc.stderr
+    for line in ("first an error", "then info from the same method", "throttled warning 0", "throttled error 0", "done"):
+        assert line in log
+    assert "throttled warning 1" not in log and "throttled error 4" not in log

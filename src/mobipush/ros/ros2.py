@@ -17,6 +17,7 @@ zero command goes out), then the process exits 0.
 
 from __future__ import annotations
 
+import math
 import signal
 import sys
 import threading
@@ -84,6 +85,7 @@ class Ros2Port:
     def __init__(self, node: Node, stop: threading.Event):
         self.node, self._stop = node, stop
         self._entities: list[tuple[str, Any]] = []
+        self._logged: dict[tuple[str, int, str], float] = {}  # throttled call sites: when they last logged
 
     def msg(self, name: str) -> type:
         return message_class(name)
@@ -150,12 +152,24 @@ class Ros2Port:
         return self.node.count_subscribers(self.resolve(topic))
 
     def log(self, level: str, text: str, throttle: float = 0.0) -> None:
-        logger = self.node.get_logger()
-        write = {"info": logger.info, "warn": logger.warning, "error": logger.error}[level]
+        """rclpy keys a log call's severity and filters by its call site (this method's lines) and refuses a change,
+        so each severity has a line of its own and throttling is done here, per call site of the caller."""
+        if level not in ("info", "warn", "error"):
+            raise ValueError(f"log level {level!r}: one of info, warn, error")
         if throttle:
-            write(text, throttle_duration_sec=throttle)
+            caller = sys._getframe(1)
+            site = (caller.f_code.co_filename, caller.f_lineno, level)
+            now = time.monotonic()
+            if now - self._logged.get(site, -math.inf) < throttle:
+                return
+            self._logged[site] = now
+        logger = self.node.get_logger()
+        if level == "info":
+            logger.info(text)
+        elif level == "warn":
+            logger.warning(text)
         else:
-            write(text)
+            logger.error(text)
 
     def shutdown(self, reason: str) -> None:
         self.log("info", f"stopping: {reason}")
