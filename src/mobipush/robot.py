@@ -6,7 +6,7 @@ All dynamics functions take numpy arrays or torch tensors batched over leading d
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import TypeVar
 
 import numpy as np
@@ -89,15 +89,25 @@ def limit_profile(name: str | LimitProfile) -> LimitProfile:
         raise ValueError(f"unknown limit profile {name!r}; choose one of {sorted(LIMIT_PROFILES)}") from None
 
 
+PLATE_DEPTH = 0.04
+"""How deep a flat bumper plate is, front to back [m]."""
+
+
 @dataclass(frozen=True)
 class RobotGeometry:
-    """A Husky with a round front bumper (design.md section 1).
+    """The base's footprint, bumper and mass; by default a Husky with a round front bumper (design.md section 1).
 
     Args:
         length, width: chassis footprint [m].
-        bumper_radius: radius of the bumper circle about the robot centre [m].
-        bumper_arc: half-angle of the usable bumper arc [rad].
+        bumper_radius: a round bumper's radius about the robot centre [m].
+        bumper_arc: half-angle of a round bumper's usable arc [rad].
         mass: base mass [kg].
+        bumper: ``"round"`` (a circular segment about the robot centre) or ``"flat"`` (a plate across the
+            footprint's front, ``length / 2`` ahead of the centre).
+        plate_width: a flat bumper's width [m].
+        name: the robot's name (its spec).
+
+    Robot specs (presets, ``robot:KEY=VALUE``) are in :mod:`mobipush.robots`.
     """
 
     length: float = 0.99
@@ -105,29 +115,82 @@ class RobotGeometry:
     bumper_radius: float = 0.5
     bumper_arc: float = math.radians(35.0)
     mass: float = 50.0
+    bumper: str = "round"
+    plate_width: float = 0.0
+    name: str = "husky"
+
+    def __post_init__(self) -> None:
+        if self.bumper not in ("round", "flat"):
+            raise ValueError(f"robot bumper={self.bumper!r} must be 'round' or 'flat'")
+        for field in ("length", "width", "mass"):
+            if not (math.isfinite(getattr(self, field)) and getattr(self, field) > 0):
+                raise ValueError(f"robot {field}={getattr(self, field)!r} must be positive")
+        if self.bumper == "round":
+            if not (math.isfinite(self.bumper_radius) and self.bumper_radius > 0.5 * self.width):
+                raise ValueError(f"robot bumper radius={self.bumper_radius!r} must exceed half the width "
+                                 f"({0.5 * self.width:g} m): a round bumper spans the chassis")
+            if not (0.0 < self.bumper_arc < 0.5 * math.pi):
+                raise ValueError(f"robot arc={math.degrees(self.bumper_arc):g} deg must be in (0, 90)")
+        elif not (math.isfinite(self.plate_width) and self.plate_width > 0):
+            raise ValueError(f"robot bumper plate width={self.plate_width!r} must be positive")
+        elif self.length <= 2 * PLATE_DEPTH:
+            raise ValueError(f"robot length={self.length!r} leaves no chassis behind a {PLATE_DEPTH} m plate")
+
+    @classmethod
+    def from_record(cls, record: dict) -> RobotGeometry:
+        """The geometry a manifest or checkpoint recorded (``asdict`` of one; older records lack the bumper's kind,
+        plate and name: those were Husky's round bumpers)."""
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in record.items() if k in names})
+
+    @property
+    def bumper_reach(self) -> float:
+        """How far ahead of the robot centre the bumper's front is, straight ahead [m] (round: its radius)."""
+        return self.bumper_radius if self.bumper == "round" else 0.5 * self.length
 
     @property
     def bumper_width(self) -> float:
-        """Chord of the usable arc, ``W_bumper = 2 r sin(arc)`` (0.574 m by default)."""
+        """W_bumper, the usable bumper width [m]: a round bumper's chord ``2 r sin(arc)`` (0.574 m by default),
+        a flat one's plate width."""
+        if self.bumper == "flat":
+            return self.plate_width
         return 2.0 * self.bumper_radius * math.sin(self.bumper_arc)
+
+    @property
+    def chassis_length(self) -> float:
+        """Length of the chassis box [m]: the footprint's, less a flat bumper's plate."""
+        return self.length if self.bumper == "round" else self.length - PLATE_DEPTH
 
     @property
     def chassis_offset(self) -> float:
         """How far the chassis box centre sits behind the robot centre [m].
 
-        The bumper circle (radius 0.5 m) is smaller than the chassis half-diagonal, so a chassis box
+        A round bumper's circle (radius 0.5 m) is smaller than the chassis half-diagonal, so a chassis box
         centred on the robot would poke out in front of the bumper at the corners. We move the box back
         until its front corners lie on the bumper circle; the bumper is then the front-most surface
-        across the whole chassis width, as on the real robot.
+        across the whole chassis width, as on the real robot. Behind a flat plate the box ends where the plate
+        begins.
         """
+        if self.bumper == "flat":
+            return 0.5 * PLATE_DEPTH
         half_w = 0.5 * self.width
         front = math.sqrt(max(self.bumper_radius**2 - half_w**2, 0.0))
         return 0.5 * self.length - front
 
     @property
     def physical_bumper_arc(self) -> float:
-        """Half-angle of the bumper's physical extent: it spans the chassis width [rad]."""
+        """Half-angle of a round bumper's physical extent: it spans the chassis width [rad]."""
         return math.asin(min(0.5 * self.width / self.bumper_radius, 1.0))
+
+    def on_bumper(self, point_in_robot) -> bool:
+        """Whether a contact lies on the usable bumper, given a point ``(x, y)`` in R: for a round bumper the
+        contact's point on the bumper, within the arc; for a flat one the object's nearest point, within the
+        plate's strip ``|y| <= plate_width / 2`` (a box whose corner meets the plate's end from the side is beside
+        it, not on it)."""
+        x, y = float(point_in_robot[0]), float(point_in_robot[1])
+        if self.bumper == "flat":
+            return abs(y) <= 0.5 * self.plate_width
+        return abs(math.atan2(y, x)) <= self.bumper_arc
 
 
 def _unicycle_rhs(pose_theta: Array, v: Array, omega: Array) -> tuple[Array, Array, Array]:

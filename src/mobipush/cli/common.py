@@ -12,6 +12,9 @@ from mobipush.cli.readable import summary_lines
 from mobipush.errors import BadInput
 
 OBJECT_HELP = "Object: box, cylinder, extra-box, or a spec such as box:mass=8,friction=0.5."
+ROBOT_HELP = ("Robot: husky (round bumper), husky-flat, jackal, or a spec such as "
+              "robot:length=0.8,width=0.5,bumper=flat:0.4,v_max=0.4 (keys: length, width, bumper=round:R|flat:W, arc, "
+              "v_max, omega_max, accel, mass).")
 MODEL_HELP = ("Dynamics model: a checkpoint folder, a shipped model (box-sim, cylinder-learned, ...), default: the "
               "object's learned model, else its navigation-data model, else the box model; or navigation: the "
               "object's navigation-data model (Table B.1's recipe), else the box model.")

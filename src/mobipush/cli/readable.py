@@ -35,6 +35,7 @@ KNOWN_UNITS: dict[str, Formatter] = {
     "accuracy": metres, "time": seconds, "path_length_object": metres, "path_length_robot": metres,
     "goal": with_unit("g", "m"), "coverage": percent, "nll": nats, "best_validation": nats, "validation_nll": nats,
     "best_success_rate": percent, "success_rate": percent, "mass": with_unit(".3g", "kg"),
+    "robot_mass": with_unit(".3g", "kg"), "bumper_reach": metres, "bumper_width": metres,
     "friction": plain, "face_length": metres, "sim_dt": with_unit("g", "ms", 1e3),
     "control_dt": with_unit("g", "ms", 1e3),
     "effective_samples": plain, "inference_ms_per_batch": milliseconds, "train_seconds": seconds,

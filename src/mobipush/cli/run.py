@@ -12,6 +12,7 @@ from mobipush.cli.app import command
 from mobipush.cli.common import (
     MODEL_HELP,
     OBJECT_HELP,
+    ROBOT_HELP,
     check_device,
     check_episode_options,
     check_folder_of,
@@ -283,12 +284,25 @@ def plan(
 @command("world-info", "run")
 def world_info(
     obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help=OBJECT_HELP)] = "box",
+    robot: Annotated[str, typer.Option("--robot", metavar="SPEC", help=ROBOT_HELP)] = "husky",
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
-    """Print the simulated object's parameters and the world's time steps (checks an object spec)."""
+    """Print the simulated object's and robot's parameters and the world's time steps (checks the specs)."""
+    from mobipush.robots import parse_robot_spec
     from mobipush.world import Scenario, World
 
-    world = World(Scenario(obj=obj))
+    robot_spec = parse_robot_spec(robot)
+    world = World(Scenario(obj=obj, robot=robot_spec))
     spec = world.spec
+    described = robot_spec.describe()
+    bumper = described["bumper"]
+    shape = (f"round, radius {bumper['radius']:g} m, usable +-{bumper['arc_deg']:g} deg" if bumper["kind"] == "round"
+             else f"flat plate {bumper['width']:g} m wide")
     report({"object": spec.name, "kind": spec.kind, "mass": spec.mass, "friction": spec.friction,
-            "face_length": spec.face_length, "sim_dt": world.sim_dt, "control_dt": world.control_dt}, as_json)
+            "face_length": spec.face_length, "sim_dt": world.sim_dt, "control_dt": world.control_dt,
+            "robot": described["robot"], "footprint": f"{described['length']:g} x {described['width']:g} m",
+            "robot_mass": described["mass"], "bumper": shape, "bumper_reach": bumper["reach"],
+            "bumper_width": bumper["width"],
+            **{f"limits_{name}": (f"v <= {lim['v_max']:g} m/s, |omega| <= {lim['omega_max']:g} rad/s, "
+                                  f"a <= {lim['accel_max']:g} m/s^2")
+               for name, lim in described["limits"].items()}}, as_json)

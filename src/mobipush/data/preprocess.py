@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,8 +27,9 @@ class ContactFilter:
 
     Args:
         contact_distance: robot-object centre distance at centred contact [m]; the thesis writes
-            ``L_husky / 2 + W_box / 2``, with our round bumper that is ``r_bumper + W_box / 2`` (0.66 m).
-        bumper_width: W_bumper, the usable bumper chord [m] (0.574 m).
+            ``L_husky / 2 + W_box / 2``, with our round bumper that is ``r_bumper + W_box / 2`` (0.66 m); in general
+            the bumper's reach plus the object's half depth (:meth:`for_robot`).
+        bumper_width: W_bumper, the usable bumper width [m] (0.574 m, the round bumper's chord).
         epsilon: the slack of both conditions [m]. Off-centre contacts sit further away
             (0.70 m at the face's end for the thesis box), so the default leaves room for them.
     """
@@ -39,6 +41,12 @@ class ContactFilter:
     def __post_init__(self) -> None:
         if not (self.contact_distance > 0 and self.bumper_width > 0 and self.epsilon >= 0):
             raise InputError(f"contact filter values must be positive, got {self}")
+
+    @classmethod
+    def for_robot(cls, geometry: RobotGeometry, spec: ObjectSpec, epsilon: float = 0.08) -> ContactFilter:
+        """Eq 3.16-3.17 for this robot's bumper and this object."""
+        return cls(contact_distance=geometry.bumper_reach + spec.half_depth, bumper_width=geometry.bumper_width,
+                   epsilon=epsilon)
 
 
 def contact_mask(robot: np.ndarray, obj: np.ndarray, flt: ContactFilter | None = None) -> np.ndarray:
@@ -66,26 +74,88 @@ class BumperContact:
 
 def bumper_contact(robot: np.ndarray, obj: np.ndarray, spec: ObjectSpec, geometry: RobotGeometry | None = None,
                    contact_gap: float = 0.05) -> BumperContact:
-    """Contact of the round bumper (``geometry.bumper_radius`` about the robot centre, usable within
-    ``+-geometry.bumper_arc``) with the object's footprint (box rectangle or cylinder circle) for robot ``(>=3,)``
-    and object ``(>=3,)`` poses in W: the simulator's contact flag (``PushState.in_contact``) from poses alone."""
+    """Contact of the robot's bumper with the object's footprint (box rectangle or cylinder circle) for robot
+    ``(>=3,)`` and object ``(>=3,)`` poses in W: the simulator's contact flag (``PushState.in_contact``) from poses
+    alone.
+
+    A round bumper (``geometry.bumper_radius`` about the robot centre, usable within ``+-geometry.bumper_arc``):
+    the gap is the footprint's distance from the robot centre less the radius, the angle that of its nearest point.
+    A flat one (a plate ``geometry.plate_width`` wide, ``geometry.bumper_reach`` ahead of the centre): the gap is
+    how far the plate would move straight ahead to touch the part of the footprint in front of it, the angle that
+    of the point it would touch; a footprint beside the plate gives its distance to the plate and no contact.
+    """
     geometry = geometry or RobotGeometry()
-    centre, o = np.asarray(robot[0:2], dtype=float), np.asarray(obj[0:2], dtype=float)
-    if spec.kind == "cylinder":
-        offset = o - centre
-        distance = float(np.hypot(*offset)) - spec.radius
-        nearest = centre + offset * (1.0 - spec.radius / max(float(np.hypot(*offset)), 1e-9))
-    else:
-        local = point_in_frame(centre, o, obj[2])
-        half = np.array([0.5 * spec.width, 0.5 * spec.length])
-        clipped = np.clip(local, -half, half)
-        outside = float(np.hypot(*(local - clipped)))
-        distance = outside if outside > 0 else -float(np.min(half - np.abs(local)))
-        nearest = point_to_world(clipped, o, obj[2])
+    if geometry.bumper == "flat":
+        return _flat_bumper_contact(robot, obj, spec, geometry, contact_gap)
+    centre = np.asarray(robot[0:2], dtype=float)
+    distance, nearest = _footprint_distance(centre, obj, spec)
     gap = distance - geometry.bumper_radius
     towards = point_in_frame(nearest, centre, robot[2])
     angle = float(np.arctan2(towards[1], towards[0]))
     return BumperContact(bool(gap <= contact_gap and abs(angle) <= geometry.bumper_arc), float(gap), angle)
+
+
+def _footprint_distance(point: np.ndarray, obj: np.ndarray, spec: ObjectSpec) -> tuple[float, np.ndarray]:
+    """Signed distance from ``point (2,)`` in W to the object's footprint (negative inside) and its nearest point."""
+    o = np.asarray(obj[0:2], dtype=float)
+    if spec.kind == "cylinder":
+        offset = o - point
+        norm = float(np.hypot(*offset))
+        return norm - spec.radius, point + offset * (1.0 - spec.radius / max(norm, 1e-9))
+    local = point_in_frame(point, o, obj[2])
+    half = np.array([0.5 * spec.width, 0.5 * spec.length])
+    clipped = np.clip(local, -half, half)
+    outside = float(np.hypot(*(local - clipped)))
+    distance = outside if outside > 0 else -float(np.min(half - np.abs(local)))
+    return distance, point_to_world(clipped, o, obj[2])
+
+
+def _flat_bumper_contact(robot, obj, spec: ObjectSpec, geometry: RobotGeometry, contact_gap: float) -> BumperContact:
+    half, reach = 0.5 * geometry.plate_width, geometry.bumper_reach
+    cx, cy = point_in_frame(np.asarray(obj[0:2], dtype=float), np.asarray(robot[0:2], dtype=float), robot[2])
+    touch = None  # the footprint's rear-most point within the plate's strip |y| <= half, in R
+    if spec.kind == "cylinder":
+        beside = abs(cy) - half
+        if beside <= 0:
+            touch = (cx - spec.radius, cy)
+        elif beside < spec.radius:
+            touch = (cx - math.sqrt(spec.radius**2 - beside**2), math.copysign(half, cy))
+    else:
+        a = float(obj[2]) - float(robot[2])
+        c, s = math.cos(a), math.sin(a)
+        corners = [(cx + c * u - s * v, cy + s * u + c * v)
+                   for u, v in ((-0.5 * spec.width, -0.5 * spec.length), (0.5 * spec.width, -0.5 * spec.length),
+                                (0.5 * spec.width, 0.5 * spec.length), (-0.5 * spec.width, 0.5 * spec.length))]
+        inside = _clip_to_strip(corners, half)
+        if inside:  # the rear-most point; a face parallel to the plate touches at its middle
+            rear = min(x for x, _ in inside)
+            ys = [y for x, y in inside if x <= rear + 1e-9]
+            touch = (rear, 0.5 * (min(ys) + max(ys)))
+    if touch is not None:
+        return BumperContact(bool(touch[0] - reach <= contact_gap), float(touch[0] - reach),
+                             float(math.atan2(touch[1], touch[0])))
+    ends = [point_to_world(np.array([reach, y]), np.asarray(robot[0:2], dtype=float), robot[2]) for y in (-half, half)]
+    distance, nearest = min((_footprint_distance(e, obj, spec) for e in ends), key=lambda d: d[0])
+    towards = point_in_frame(nearest, np.asarray(robot[0:2], dtype=float), robot[2])
+    return BumperContact(False, float(distance), float(math.atan2(towards[1], towards[0])))
+
+
+def _clip_to_strip(polygon: list[tuple[float, float]], half: float) -> list[tuple[float, float]]:
+    """The convex ``polygon``'s part with ``|y| <= half`` (Sutherland-Hodgman on the strip's two edges)."""
+    for sign in (1.0, -1.0):
+        kept: list[tuple[float, float]] = []
+        for i, p in enumerate(polygon):
+            q = polygon[i - 1]
+            p_in, q_in = sign * p[1] <= half, sign * q[1] <= half
+            if p_in != q_in:
+                t = (sign * half - q[1]) / (p[1] - q[1])
+                kept.append((q[0] + t * (p[0] - q[0]), sign * half))
+            if p_in:
+                kept.append(p)
+        polygon = kept
+        if not polygon:
+            break
+    return polygon
 
 
 def spike_mask(robot: np.ndarray, obj: np.ndarray, max_speed: float = 2.0, max_turn_rate: float = 4.0) -> np.ndarray:

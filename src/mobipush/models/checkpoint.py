@@ -91,7 +91,7 @@ def _replace_folder(tmp: Path, directory: Path) -> None:
 def _load_analytical(directory: Path, config: dict) -> QuasiStaticPushModel:
     arch = config.get("architecture", {})
     try:
-        model = QuasiStaticPushModel(ObjectSpec(**arch["spec"]), RobotGeometry(**arch["robot"]),
+        model = QuasiStaticPushModel(ObjectSpec(**arch["spec"]), RobotGeometry.from_record(arch["robot"]),
                                      pusher_friction=float(arch["pusher_friction"]),
                                      contact_tolerance=float(arch["contact_tolerance"]), dt=float(arch["dt"]))
     except (TypeError, KeyError, ValueError, InputError) as err:

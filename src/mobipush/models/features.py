@@ -58,10 +58,10 @@ def object_targets(obj: np.ndarray, next_obj: np.ndarray) -> np.ndarray:
 
 def default_contact_filter(manifest: dict, epsilon: float = 0.08) -> ContactFilter:
     """Eq 3.16-3.17 with the object and robot of a dataset's manifest."""
-    obj, robot = manifest["object"], manifest.get("robot", {})
-    geometry = RobotGeometry(**{k: robot[k] for k in ("length", "width", "bumper_radius", "bumper_arc") if k in robot})
+    obj = manifest["object"]
+    geometry = RobotGeometry.from_record(manifest.get("robot", {}))
     half_depth = obj["width"] / 2 if obj["kind"] == "box" else obj["radius"]
-    return ContactFilter(contact_distance=geometry.bumper_radius + half_depth, bumper_width=geometry.bumper_width,
+    return ContactFilter(contact_distance=geometry.bumper_reach + half_depth, bumper_width=geometry.bumper_width,
                          epsilon=epsilon)
 
 

@@ -13,7 +13,7 @@ from matplotlib.patches import Circle, Patch, Polygon, Wedge
 
 from mobipush.figures import BUMPER_COLOUR, GOAL_COLOUR, OBSTACLE_COLOUR, ROBOT_COLOUR
 from mobipush.objects import ObjectSpec
-from mobipush.robot import RobotGeometry
+from mobipush.robot import PLATE_DEPTH, RobotGeometry
 from mobipush.scenes import Obstacle
 
 
@@ -35,9 +35,19 @@ def object_outline(spec: ObjectSpec, pose: np.ndarray) -> np.ndarray:
 
 def robot_outline(robot: RobotGeometry, pose: np.ndarray) -> np.ndarray:
     """Chassis polygon ``(4, 2)`` of the robot at ``pose = [x, y, theta, ...]``."""
-    hx, hy, off = 0.5 * robot.length, 0.5 * robot.width, robot.chassis_offset
+    hx, hy, off = 0.5 * robot.chassis_length, 0.5 * robot.width, robot.chassis_offset
     local = np.array([[hx - off, hy], [-hx - off, hy], [-hx - off, -hy], [hx - off, -hy]])
     return _transform(local, pose[0], pose[1], pose[2])
+
+
+def _bumper_patch(robot: RobotGeometry, pose: np.ndarray, alpha: float):
+    """The usable bumper: the round one's arc, or the flat plate."""
+    if robot.bumper == "flat":
+        front, half = robot.bumper_reach, 0.5 * robot.plate_width
+        local = np.array([[front, half], [front - PLATE_DEPTH, half], [front - PLATE_DEPTH, -half], [front, -half]])
+        return Polygon(_transform(local, pose[0], pose[1], pose[2]), closed=True, color=BUMPER_COLOUR, alpha=alpha)
+    th, arc = math.degrees(pose[2]), math.degrees(robot.bumper_arc)
+    return Wedge(pose[0:2], robot.bumper_radius, th - arc, th + arc, width=0.03, color=BUMPER_COLOUR, alpha=alpha)
 
 
 def plot_trajectory(
@@ -74,10 +84,7 @@ def plot_trajectory(
         alpha = 0.25 + 0.75 * (k + 1) / len(idx)
         ax.add_patch(Polygon(robot_outline(robot, robot_states[i]), closed=True, fill=False,
                              ec=ROBOT_COLOUR, lw=0.6, alpha=alpha))
-        th = math.degrees(robot_states[i, 2])
-        arc = math.degrees(robot.bumper_arc)
-        ax.add_patch(Wedge(robot_states[i, 0:2], robot.bumper_radius, th - arc, th + arc, width=0.03,
-                           color=BUMPER_COLOUR, alpha=alpha))
+        ax.add_patch(_bumper_patch(robot, robot_states[i], alpha))
         ax.add_patch(Polygon(object_outline(spec, object_states[i]), closed=True, fill=False,
                              ec=color, lw=0.9, alpha=alpha))
     ax.plot(robot_states[:, 0], robot_states[:, 1], color=ROBOT_COLOUR, lw=1.0, ls="--")

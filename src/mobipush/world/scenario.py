@@ -13,6 +13,7 @@ from mobipush.errors import InputError
 from mobipush.faults.config import FaultConfig
 from mobipush.objects import ObjectSpec, parse_object_spec
 from mobipush.robot import LimitProfile, RobotGeometry, limit_profile
+from mobipush.robots import RobotSpec, parse_robot_spec
 from mobipush.scenes import Obstacle  # noqa: F401  (re-exported: defined without the simulator)
 
 
@@ -117,10 +118,12 @@ class Scenario:
         seed: fixes friction draws and pose noise; episodes are reproducible from it.
         friction: friction variability; ``FrictionVariability.none()`` for a deterministic floor.
         obstacles: static rectangular obstacles.
-        limits: ``"sim"``, ``"real"`` or a :class:`LimitProfile`.
+        limits: ``"sim"``, ``"real"`` (that profile of the robot) or a :class:`LimitProfile`.
         pose_noise: noise on returned poses, or ``None`` (default) for exact poses.
         bumper_friction: friction between bumper and object.
-        robot: robot geometry.
+        robot: a robot spec (``husky``, ``jackal``, ``robot:...``; see :mod:`mobipush.robots`), a
+            :class:`~mobipush.robots.RobotSpec` or a :class:`RobotGeometry` (the Husky's limit profiles); kept as its
+            geometry.
         timestep: MuJoCo physics step [s]; must divide the 0.1 s control period.
         faults: faults of a real lab (:mod:`mobipush.faults`). The world applies the physical ones (mass,
             friction, a friction patch, a shove); the sensing ones act in the episode loop.
@@ -133,17 +136,20 @@ class Scenario:
     limits: str | LimitProfile = "sim"
     pose_noise: PoseNoise | None = None
     bumper_friction: float = 0.2
-    robot: RobotGeometry = field(default_factory=RobotGeometry)
+    robot: RobotGeometry | RobotSpec | str = field(default_factory=RobotGeometry)
     timestep: float = 0.004
     faults: FaultConfig | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "obj", parse_object_spec(self.obj))
+        robot = self.robot if isinstance(self.robot, RobotGeometry) else parse_robot_spec(self.robot)
         if isinstance(self.limits, str):
             try:
-                object.__setattr__(self, "limits", limit_profile(self.limits))
-            except ValueError as err:
+                limits = robot.limits(self.limits) if isinstance(robot, RobotSpec) else limit_profile(self.limits)
+            except (ValueError, InputError) as err:
                 raise ScenarioError(str(err)) from None
+            object.__setattr__(self, "limits", limits)
+        object.__setattr__(self, "robot", robot.geometry if isinstance(robot, RobotSpec) else robot)
         _require(isinstance(self.seed, (int, np.integer)) and not isinstance(self.seed, bool) and self.seed >= 0,
                  f"scenario seed={self.seed!r} must be a non-negative integer")
         _require(isinstance(self.friction, FrictionVariability), "scenario friction must be a FrictionVariability")

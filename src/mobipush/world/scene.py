@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mobipush.objects import ObjectSpec
-from mobipush.robot import RobotGeometry
+from mobipush.robot import PLATE_DEPTH, RobotGeometry
 from mobipush.world.scenario import Scenario
 
 ROBOT_BODY = "robot"
@@ -67,6 +67,24 @@ def _bumper_mesh_vertices(robot: RobotGeometry) -> np.ndarray:
     return np.concatenate([bottom, top])
 
 
+def _bumper_asset(robot: RobotGeometry) -> str:
+    """A round bumper's mesh (none for a flat plate)."""
+    if robot.bumper == "flat":
+        return ""
+    verts = " ".join(f"{v:.5f}" for v in _bumper_mesh_vertices(robot).ravel())
+    return f'<mesh name="bumper" vertex="{verts}"/>'
+
+
+def _bumper_geom(robot: RobotGeometry) -> str:
+    """The bumper: the round one's mesh, or a flat plate (a thin box) whose front is ``bumper_reach`` ahead."""
+    look = f'mass="1" group="{MOVING_GROUP}" rgba="0.15 0.15 0.15 1"'
+    if robot.bumper == "round":
+        return f'<geom name="{BUMPER_GEOM}" type="mesh" mesh="bumper" {look}/>'
+    size = f"{0.5 * PLATE_DEPTH} {0.5 * robot.plate_width} {0.5 * (BUMPER_Z[1] - BUMPER_Z[0])}"
+    pos = f"{robot.bumper_reach - 0.5 * PLATE_DEPTH} 0 {0.5 * (BUMPER_Z[0] + BUMPER_Z[1])}"
+    return f'<geom name="{BUMPER_GEOM}" type="box" pos="{pos}" size="{size}" {look}/>'
+
+
 def _object_geom(spec: ObjectSpec) -> str:
     if spec.kind == "box":
         size = f"{spec.width / 2} {spec.length / 2} {spec.height / 2}"
@@ -86,8 +104,7 @@ def build_mjcf(scenario: Scenario) -> tuple[str, SceneNames]:
     """Return the MJCF text of the scene and the names of its obstacle geoms."""
     robot = scenario.robot
     spec = scenario.physical_spec
-    verts = " ".join(f"{v:.5f}" for v in _bumper_mesh_vertices(robot).ravel())
-    chassis_half = (0.5 * robot.length, 0.5 * robot.width, 0.5 * (CHASSIS_HEIGHT[1] - CHASSIS_HEIGHT[0]))
+    chassis_half = (0.5 * robot.chassis_length, 0.5 * robot.width, 0.5 * (CHASSIS_HEIGHT[1] - CHASSIS_HEIGHT[0]))
     chassis_z = 0.5 * (CHASSIS_HEIGHT[0] + CHASSIS_HEIGHT[1])
     obstacle_names = tuple(f"{OBSTACLE_PREFIX}{i}" for i in range(len(scenario.obstacles)))
     obstacles = "\n".join(
@@ -117,7 +134,7 @@ def build_mjcf(scenario: Scenario) -> tuple[str, SceneNames]:
     <geom contype="0" conaffinity="0"/>
   </default>
   <asset>
-    <mesh name="bumper" vertex="{verts}"/>
+    {_bumper_asset(robot)}
     <texture name="grid" type="2d" builtin="checker" rgb1="0.93 0.93 0.93" rgb2="0.85 0.85 0.85"
              width="512" height="512"/>
     <material name="grid" texture="grid" texrepeat="1 1" texuniform="true"/>
@@ -134,7 +151,7 @@ def build_mjcf(scenario: Scenario) -> tuple[str, SceneNames]:
       <geom name="{CHASSIS_GEOM}" type="box" pos="{-robot.chassis_offset} 0 {chassis_z}"
             size="{chassis_half[0]} {chassis_half[1]} {chassis_half[2]}" mass="{robot.mass}" group="{MOVING_GROUP}"
             rgba="0.85 0.7 0.1 1"/>
-      <geom name="{BUMPER_GEOM}" type="mesh" mesh="bumper" mass="1" group="{MOVING_GROUP}" rgba="0.15 0.15 0.15 1"/>
+      {_bumper_geom(robot)}
       <site name="base" pos="0 0 0"/>
     </body>
     <body name="{OBJECT_BODY}" pos="0 0 {spec.height / 2}">

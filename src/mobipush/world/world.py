@@ -345,7 +345,7 @@ class World:
             return self._bumper_distance() - PLACEMENT_GAP
 
         lo = self.spec.half_depth  # robot centre at the face: overlapping
-        hi = self.spec.half_depth + self.scenario.robot.bumper_radius + 0.5
+        hi = self.spec.half_depth + self.scenario.robot.bumper_reach + 0.5
         for _ in range(40):
             mid = 0.5 * (lo + hi)
             if gap_at(mid) > 0:
@@ -372,7 +372,9 @@ class World:
         gap = self._bumper_distance()
         bumper_point = point_in_frame(self._fromto[0:2], robot[0:2], th_r)
         angle = math.atan2(bumper_point[1], bumper_point[0])
-        in_contact = gap <= CONTACT_GAP and abs(angle) <= self.scenario.robot.bumper_arc
+        robot_geometry = self.scenario.robot
+        on = bumper_point if robot_geometry.bumper == "round" else point_in_frame(self._fromto[3:5], robot[0:2], th_r)
+        in_contact = gap <= CONTACT_GAP and robot_geometry.on_bumper(on)
         touching = robot_hit = object_hit = False
         for i in range(d.ncon):
             con = d.contact[i]

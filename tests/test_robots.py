@@ -1,0 +1,127 @@
+"""Robot specs (issue "Your robot, not only a Husky"): presets, parsing and bad fields, the bumper rules for a round
+and a flat bumper against hand values, and the MuJoCo world built from a spec."""
+
+import math
+
+import numpy as np
+import pytest
+from _cli import run_cli
+
+from mobipush.data.preprocess import ContactFilter, bumper_contact
+from mobipush.objects import CYLINDER, THESIS_BOX
+from mobipush.robot import REAL_LIMITS, SIM_LIMITS, RobotGeometry
+from mobipush.robots import HUSKY, JACKAL, PRESETS, RobotSpecError, parse_robot_spec
+from mobipush.world import Scenario, World
+
+PLATE = RobotGeometry(length=0.5, width=0.4, bumper="flat", plate_width=0.3, name="plate")
+"""A flat bumper for hand values: the plate's front 0.25 m ahead of the centre, 0.3 m wide."""
+
+
+# ---------------------------------------------------------------- specs
+def test_the_husky_preset_is_the_thesis_robot_with_the_thesis_profiles():
+    husky = parse_robot_spec("husky")
+    assert husky.geometry == RobotGeometry() and husky.limits("sim") == SIM_LIMITS and husky.limits("real") == REAL_LIMITS
+    assert husky.geometry.bumper_width == pytest.approx(2 * 0.5 * math.sin(math.radians(35)))  # 0.574 m
+    assert set(PRESETS) == {"husky", "husky-flat", "jackal"}
+    assert JACKAL.geometry.bumper == "flat" and JACKAL.geometry.bumper_reach == pytest.approx(0.254)
+
+
+def test_a_custom_spec_takes_every_key_and_derives_its_real_profile():
+    spec = parse_robot_spec("robot:length=0.8,width=0.5,bumper=flat:0.4,v_max=0.4,omega_max=0.6,accel=0.8,mass=30")
+    g = spec.geometry
+    assert (g.length, g.width, g.bumper, g.plate_width, g.mass) == (0.8, 0.5, "flat", 0.4, 30.0)
+    assert g.bumper_reach == 0.4 and g.bumper_width == 0.4 and g.chassis_length == pytest.approx(0.76)
+    real = spec.limits("real")  # 0.6 of the speeds, half the accelerations
+    assert (real.v_max, real.omega_max, real.accel_max, real.angular_accel_max) == (0.24, 0.36, 0.4, 0.8)
+    round_ = parse_robot_spec("robot:bumper=round:0.6,arc=40").geometry
+    assert round_.bumper_width == pytest.approx(2 * 0.6 * math.sin(math.radians(40)))
+    assert round_.length == HUSKY.geometry.length  # unset keys: the Husky's
+
+
+@pytest.mark.parametrize("text, names", [
+    ("walle", "unknown robot 'walle'"), ("robot:speed=1", "unknown robot parameter 'speed'"),
+    ("robot:mass=heavy", "robot mass='heavy' is not a number"), ("robot:v_max=9", "robot v_max=9.0 is outside"),
+    ("robot:bumper=square:0.3", "robot bumper='square:0.3'"), ("robot:bumper=flat:0.01", "robot plate=0.01"),
+    ("robot:bumper=round:0.3", "bumper radius=0.3 must exceed half the width"), ("robot:width", "key=value"),
+    ("robot:arc=95", "robot arc=95.0 is outside"),
+])
+def test_bad_robot_specs_name_the_field(text, names):
+    with pytest.raises(RobotSpecError, match=names.replace("(", r"\(").replace("[", r"\[")):
+        parse_robot_spec(text)
+
+
+def test_world_info_prints_the_robot_and_refuses_a_bad_spec_in_one_line():
+    proc = run_cli("world-info", "--robot", "jackal", "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert '"robot": "jackal"' in proc.stdout and '"bumper_width": 0.33' in proc.stdout
+    bad = run_cli("world-info", "--robot", "robot:bumper=flat:x")
+    assert bad.returncode == 2 and bad.stderr.strip().count("\n") == 0 and "bumper='flat:x'" in bad.stderr
+
+
+# ---------------------------------------------------------------- bumper rules against hand values
+def test_round_bumper_contact_hand_values():
+    robot = np.array([0.0, 0.0, 0.0])
+    centred = bumper_contact(robot, np.array([0.69, 0.0, 0.0]), THESIS_BOX)  # face 0.53 m ahead, r = 0.5
+    assert centred.gap == pytest.approx(0.03) and centred.angle == pytest.approx(0.0) and centred.in_contact
+    # the box's face point nearest the centre at 40 deg is outside the +-35 deg arc
+    far = np.array([0.66 * math.cos(math.radians(40)), 0.66 * math.sin(math.radians(40)), math.radians(40)])
+    side = bumper_contact(robot, far, THESIS_BOX)
+    assert side.gap == pytest.approx(0.0, abs=1e-9) and side.angle == pytest.approx(math.radians(40))
+    assert not side.in_contact
+
+
+def test_flat_bumper_contact_hand_values():
+    robot = np.array([1.0, 2.0, math.pi / 2])  # facing +y: R's x is W's y
+    ahead = bumper_contact(robot, np.array([1.0, 2.0 + 0.25 + 0.16 + 0.03, math.pi / 2]), THESIS_BOX, PLATE)
+    assert ahead.gap == pytest.approx(0.03) and ahead.angle == pytest.approx(0.0, abs=1e-9) and ahead.in_contact
+    # 0.3 m to the robot's right the box (face 0.48 m long) still overlaps the plate's strip |y| <= 0.15 by 0.09 m
+    shifted = bumper_contact(robot, np.array([1.3, 2.0 + 0.25 + 0.16, math.pi / 2]), THESIS_BOX, PLATE)
+    assert shifted.gap == pytest.approx(0.0, abs=1e-9) and shifted.in_contact
+    assert shifted.angle == pytest.approx(math.atan2(-0.105, 0.25))  # the middle of the overlap, y in [-0.15, -0.06]
+    # 0.4 m to the right: the box is beside the plate (its edge at 0.16 m, the plate's end at 0.15 m)
+    beside = bumper_contact(robot, np.array([1.4 + 0.01, 2.0 + 0.25 + 0.16, math.pi / 2]), THESIS_BOX, PLATE)
+    assert not beside.in_contact and beside.gap == pytest.approx(0.02)  # plate end (0.15) to the box corner (0.17)
+    # a box turned 45 deg touches with its corner: the half diagonal is 0.2884 m
+    turned = bumper_contact(np.zeros(3), np.array([0.25 + 0.2884 + 0.01, 0.0, math.radians(45)]), THESIS_BOX, PLATE)
+    corner = 0.5 * (0.32 * math.cos(math.radians(45)) + 0.48 * math.sin(math.radians(45)))  # rear-most extent
+    assert turned.gap == pytest.approx(0.2884 + 0.01 - corner, abs=1e-4)
+    # a cylinder half off the plate: the strip's edge meets the circle at x = cx - sqrt(r^2 - 0.05^2)
+    cyl = bumper_contact(np.zeros(3), np.array([0.5, 0.15 + 0.05, 0.0]), CYLINDER, PLATE)
+    assert cyl.gap == pytest.approx(0.5 - math.sqrt(0.2**2 - 0.05**2) - 0.25)
+    assert cyl.angle == pytest.approx(math.atan2(0.15, 0.5 - math.sqrt(0.2**2 - 0.05**2)))
+
+
+def test_the_preprocessing_contact_filter_follows_the_bumper():
+    assert ContactFilter.for_robot(HUSKY.geometry, THESIS_BOX).contact_distance == pytest.approx(0.66)
+    flat = ContactFilter.for_robot(JACKAL.geometry, THESIS_BOX)
+    assert flat.contact_distance == pytest.approx(0.254 + 0.16) and flat.bumper_width == pytest.approx(0.33)
+    assert RobotGeometry.from_record({"length": 0.99, "width": 0.67, "bumper_radius": 0.5}) == RobotGeometry()
+
+
+# ---------------------------------------------------------------- the world built from a spec
+@pytest.mark.parametrize("robot", ["husky-flat", "jackal"])
+def test_a_flat_bumper_pushes_the_box_and_its_gap_matches_the_pose_rule(robot):
+    spec = parse_robot_spec(robot)
+    world = World(Scenario(obj="box", seed=3, robot=robot))
+    assert world.limits == spec.limits("sim")
+    s = world.reset(goal=(3.0, 0.0), robot_angle=0.0, object_angle=0.0, contact_offset=0.0)
+    assert s.robot[0] == pytest.approx(-(spec.geometry.bumper_reach + 0.16), abs=0.01) and s.in_contact
+    for _ in range(30):
+        s = world.step((0.4, 0.0))
+    assert s.object[0] > 0.9 and s.in_contact  # pushed straight, still on the plate
+    from_poses = bumper_contact(s.robot, s.object, THESIS_BOX, spec.geometry)
+    assert from_poses.gap == pytest.approx(s.contact_gap, abs=0.01) and from_poses.in_contact
+
+
+def test_a_box_beside_the_plate_is_off_the_bumper():
+    """The Jackal's 0.33 m plate ends 0.165 m from its centre, the box's face 0.24 m from the box's: at the face's end
+    the plate still overlaps it; slid 0.42 m aside (the robot moved by the world's own placement helper), the box's
+    corner is near the plate's end but beside it."""
+    world = World(Scenario(obj="box", seed=3, robot="jackal"))
+    at_the_end = world.reset(goal=(3.0, 0.0), robot_angle=0.0, object_angle=0.0, contact_offset=0.24)
+    assert at_the_end.in_contact  # 0.165 m of the plate against the face
+    world._set_robot_pose(at_the_end.robot[0] - 0.005, 0.42, 0.0)
+    beside = world._read_state()
+    assert beside.contact_gap < 0.05 and not beside.in_contact
+    from_poses = bumper_contact(beside.robot, beside.object, THESIS_BOX, JACKAL.geometry)
+    assert not from_poses.in_contact
