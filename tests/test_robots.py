@@ -125,3 +125,38 @@ def test_a_box_beside_the_plate_is_off_the_bumper():
     assert beside.contact_gap < 0.05 and not beside.in_contact
     from_poses = bumper_contact(beside.robot, beside.object, THESIS_BOX, JACKAL.geometry)
     assert not from_poses.in_contact
+
+
+# ---------------------------------------------------------------- a robot through the commands
+def test_a_preset_robot_pushes_with_the_adaptive_controller_and_the_husky_model_is_refused(tmp_path):
+    """`push --robot jackal`: the adaptive controller needs no model and pushes the box within the Jackal's limits;
+    the MPPI's shipped model was learned with the Husky's round bumper, so it is refused with the way out."""
+    import json
+
+    proc = run_cli("push", "--goal", "3,0", "--robot", "jackal", "--controller", "adaptive", "--json",
+                   "--plot", str(tmp_path / "jackal.png"))
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert result["path_length_object"] > 2.5 and result["accuracy"] < 0.4 and (tmp_path / "jackal.png").is_file()
+    refused = run_cli("push", "--goal", "3,0", "--robot", "jackal")
+    assert refused.returncode == 2 and "trained with robot 'husky'" in refused.stderr
+    assert "mobipush learn --robot jackal" in refused.stderr
+
+
+def test_collection_and_models_record_the_robot(tmp_path):
+    from mobipush.collection import CollectionConfig, collect
+    from mobipush.data import Dataset
+    from mobipush.registry import ControllerError, ControllerRequest, _check_model_robot
+
+    collect(CollectionConfig(episodes=1, seed=2, robot="jackal", max_steps=20), tmp_path / "ds", workers=1)
+    manifest = Dataset.open(tmp_path / "ds").manifest
+    assert RobotGeometry.from_record(manifest["robot"]) == JACKAL.geometry
+    assert manifest["limits"]["omega_max"] == JACKAL.omega_max
+
+    class Learned:
+        metadata = {"robot": manifest["robot"]}
+
+    _check_model_robot(Learned(), ControllerRequest(robot="jackal"))  # its own robot: accepted
+    with pytest.raises(ControllerError, match="trained with robot 'jackal'"):
+        _check_model_robot(Learned(), ControllerRequest(robot="husky-flat"))
+    _check_model_robot(type("Old", (), {"metadata": {}})(), ControllerRequest())  # no record: the Husky's

@@ -18,7 +18,7 @@ import hashlib
 import inspect
 import json
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from importlib.metadata import entry_points
 from pathlib import Path
 
@@ -43,6 +43,8 @@ from mobipush.models.ensemble import GaussianEnsemble, sub_ensemble
 from mobipush.models.workflow import load_model, model_folder
 from mobipush.objects import parse_object_spec
 from mobipush.planning.corridor import scene_costmap
+from mobipush.robot import LimitProfile, RobotGeometry
+from mobipush.robots import HUSKY, parse_robot_spec
 from mobipush.scenes import load_scene
 
 ENTRY_POINT_GROUP = "mobipush.controllers"
@@ -57,8 +59,9 @@ class ControllerRequest:
     """What a controller is built for; each factory reads the fields it needs.
 
     Args:
-        limits: limit profile name (``sim`` or ``real``).
+        limits: limit profile name (``sim`` or ``real``): that profile of the robot.
         obj: the object spec being pushed.
+        robot: the robot spec (:mod:`mobipush.robots`; ``husky``, the default, has the shipped profiles).
         seed: seed of the controller's own randomness (MPPI sampling); ``reset(seed)`` reseeds it.
         device: torch device.
         model: dynamics model (mppi): a checkpoint folder, a shipped model's name, or a recipe
@@ -73,6 +76,7 @@ class ControllerRequest:
 
     limits: str = "sim"
     obj: str = "box"
+    robot: str = "husky"
     seed: int = 0
     device: str = "cpu"
     model: str = "default"
@@ -165,6 +169,30 @@ PRIOR_MASS, PRIOR_FRICTION = 4.0, 0.3
 CONTEXT_MODES = ("known", "infer")
 
 
+def robot_limits(request: ControllerRequest) -> str | LimitProfile:
+    """The request's limit profile: its name for the Husky (whose profiles are the shipped ones: records keep
+    naming them), else that profile of the request's robot."""
+    spec = parse_robot_spec(request.robot)
+    return request.limits if spec == HUSKY else spec.limits(request.limits)
+
+
+def _husky_only(request: ControllerRequest, what: str) -> None:
+    """Refuse a controller whose shipped artefact knows only the Husky."""
+    if parse_robot_spec(request.robot) != HUSKY:
+        raise ControllerError(f"{what} was trained for the husky, not for robot {request.robot!r}")
+
+
+def _check_model_robot(model, request: ControllerRequest) -> None:
+    """A model learned with one robot's bumper is refused for another (checkpoints without a robot: the Husky's)."""
+    recorded = getattr(model, "metadata", {}).get("robot") or {}
+    trained = RobotGeometry.from_record(recorded)
+    wanted = parse_robot_spec(request.robot).geometry
+    if replace(trained, name="") != replace(wanted, name=""):
+        raise ControllerError(f"model {request.model!r} was trained with robot {trained.name!r}; robot "
+                              f"{request.robot!r} needs a model trained with it (mobipush learn --robot "
+                              f"{request.robot} --obj {request.obj} --out DIR, then --model DIR/model)")
+
+
 def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingConfig]:
     """The MPPI and pushing configs of a request; its ``options`` may hold PushingConfig fields, ``weights`` (a
     table of PushCostWeights fields over the tuned ones) and :data:`MPPI_MODEL_OPTIONS`."""
@@ -181,16 +209,20 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
     weights = options.pop("weights", {})
     if not isinstance(weights, dict):
         raise ControllerError(f"mppi option weights={weights!r} must be a table of PushCostWeights fields")
+    robot = parse_robot_spec(request.robot)
+    if robot != HUSKY and "bumper_half_width" not in weights:
+        weights = {**weights, "bumper_half_width": 0.5 * robot.geometry.width}  # eq 4.13's W_husky / 2
     try:
         options["weights"] = PushCostWeights(**weights)
     except TypeError as err:
         raise ControllerError(f"mppi option weights: {err}") from None
-    return MPPIConfig(**overrides), PushingConfig(limits=request.limits, **options)
+    return MPPIConfig(**overrides), PushingConfig(limits=robot_limits(request), **options)
 
 
 def _mppi_model(request: ControllerRequest):
     """The request's dynamics model (with ``members``, its first members only)."""
     model = load_model(request.model, request.device, obj=request.obj)
+    _check_model_robot(model, request)
     members = request.options.get("members")
     if members is None:
         return model
@@ -290,7 +322,7 @@ def _adaptive_settings(request: ControllerRequest) -> dict:
 def _adaptive_config(request: ControllerRequest) -> AdaptiveConfig:
     direction = "line" if parse_object_spec(request.obj).kind == "cylinder" else "face"
     speed = {} if request.scene is None else {"push_speed": CORRIDOR_PUSH_SPEED}
-    return AdaptiveConfig(limits=request.limits, push_direction=direction, **speed)
+    return AdaptiveConfig(limits=robot_limits(request), push_direction=direction, **speed)
 
 
 def policy_dir(policy: str) -> Path:
@@ -298,22 +330,32 @@ def policy_dir(policy: str) -> Path:
     return asset_path(DEFAULT_POLICY) if policy == "default" else Path(policy)
 
 
+def _build_sac(request: ControllerRequest) -> SACPushing:
+    if request.policy == "default":
+        _husky_only(request, "the shipped SAC policy")
+    return SACPushing(policy_dir(request.policy), limits=robot_limits(request), device=request.device)
+
+
+def _limits_record(request: ControllerRequest):
+    limits = robot_limits(request)
+    return limits if isinstance(limits, str) else asdict(limits)
+
+
 def _sac_settings(request: ControllerRequest) -> dict:
     file = policy_dir(request.policy) / POLICY_FILE
     digest = hashlib.sha256(file.read_bytes()).hexdigest() if file.is_file() else None
-    return {"sac": {"policy": request.policy, "sha256": digest, "limits": request.limits}}
+    return {"sac": {"policy": request.policy, "sha256": digest, "limits": _limits_record(request)}}
 
 
 BUILTIN_CONTROLLERS = (
     ControllerEntry("mppi", _build_mppi, _mppi_settings, "learning-based MPPI with the ensemble (section 4.1)"),
     ControllerEntry("adaptive", _build_adaptive, _adaptive_settings, "adaptive pushing of Krivic et al. (4.2.1)"),
-    ControllerEntry("sac", lambda r: SACPushing(policy_dir(r.policy), limits=r.limits, device=r.device),
-                    _sac_settings, "the SAC policy (section 4.2.2)"),
-    ControllerEntry("navigation", lambda r: NavigationController(r.limits, NAVIGATION_MPPI),
-                    lambda r: {"navigation": asdict(NAVIGATION_MPPI) | {"limits": r.limits}},
+    ControllerEntry("sac", _build_sac, _sac_settings, "the SAC policy (section 4.2.2)"),
+    ControllerEntry("navigation", lambda r: NavigationController(robot_limits(r), NAVIGATION_MPPI),
+                    lambda r: {"navigation": asdict(NAVIGATION_MPPI) | {"limits": _limits_record(r)}},
                     "MPPI drives the robot to the goal (data collection, section 3.3.1)", pushes=False),
-    ControllerEntry("random", lambda r: SmoothRandomController(r.limits, seed=r.seed),
-                    lambda r: {"random": {"limits": r.limits}}, "smooth random commands (data collection)",
+    ControllerEntry("random", lambda r: SmoothRandomController(robot_limits(r), seed=r.seed),
+                    lambda r: {"random": {"limits": _limits_record(r)}}, "smooth random commands (data collection)",
                     pushes=False),
 )
 

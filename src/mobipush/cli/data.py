@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from mobipush.cli.app import command
-from mobipush.cli.common import OBJECT_HELP, on_interrupt, progress_bar, report
+from mobipush.cli.common import OBJECT_HELP, ROBOT_HELP, on_interrupt, progress_bar, report
 from mobipush.errors import BadInput
 
 
@@ -20,6 +20,7 @@ def collect(
     obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help=OBJECT_HELP)] = "box",
     policy: Annotated[str, typer.Option(metavar="NAME", help="navigation, random or controller:NAME.")] = "navigation",
     limits: Annotated[str, typer.Option(metavar="sim|real", help="Limit profile (Table 4.3).")] = "sim",
+    robot: Annotated[str, typer.Option("--robot", metavar="SPEC", help=ROBOT_HELP)] = "husky",
     workers: Annotated[int, typer.Option(help="Worker processes (0: all cores).")] = 0,
     model: Annotated[str, typer.Option(metavar="DIR|NAME|default", help="Dynamics model of a controller:mppi "
                                                                         "policy.")] = "default",
@@ -30,7 +31,7 @@ def collect(
     from mobipush.collection import CollectionConfig, check_output_folder
     from mobipush.collection import collect as run_collection
 
-    config = CollectionConfig(episodes=episodes, seed=seed, obj=obj, policy=policy, limits=limits,
+    config = CollectionConfig(episodes=episodes, seed=seed, obj=obj, policy=policy, limits=limits, robot=robot,
                               model=model)  # validates
     if workers < 0:
         raise BadInput(f"--workers={workers} must be >= 0")

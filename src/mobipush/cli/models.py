@@ -11,6 +11,7 @@ import typer
 from mobipush.cli.app import command
 from mobipush.cli.common import (
     OBJECT_HELP,
+    ROBOT_HELP,
     Interrupted,
     check_folder_of,
     check_positive,
@@ -228,6 +229,7 @@ def tune(
 def learn_command(
     out: Annotated[Path, typer.Option(metavar="DIR", help="Learning folder (a rerun continues it).")],
     obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help=OBJECT_HELP)] = "box",
+    robot: Annotated[str, typer.Option("--robot", metavar="SPEC", help=ROBOT_HELP)] = "husky",
     rounds: Annotated[int, typer.Option(help="Rounds in all, round 0 (navigation data) included.")] = 3,
     start_episodes: Annotated[int, typer.Option(help="Navigation episodes of round 0.")] = 200,
     episodes_per_round: Annotated[int, typer.Option(help="MPPI episodes of each later round.")] = 100,
@@ -247,9 +249,9 @@ def learn_command(
     from mobipush.learning import LearnConfig, learn
     from mobipush.learning.plots import plot_learning_rounds
 
-    config = LearnConfig(obj=obj, rounds=rounds, start_episodes=start_episodes, episodes_per_round=episodes_per_round,
-                         test_episodes=test_episodes, eval_seeds=eval_seeds, members=members, warm_epochs=warm_epochs,
-                         seed=seed)
+    config = LearnConfig(obj=obj, robot=robot, rounds=rounds, start_episodes=start_episodes,
+                         episodes_per_round=episodes_per_round, test_episodes=test_episodes, eval_seeds=eval_seeds,
+                         members=members, warm_epochs=warm_epochs, seed=seed)
     if workers < 0:
         raise BadInput(f"--workers={workers} must be >= 0")
     with progress_bar(quiet=as_json) as bar:

@@ -95,6 +95,7 @@ def push(
     policy: Annotated[str, typer.Option(metavar="DIR|default", help="SAC policy folder.")] = "default",
     device: Annotated[str, typer.Option(metavar="cpu|cuda", help="The controller's torch device.")] = "cpu",
     limits: Annotated[str, typer.Option(metavar="sim|real", help="Limit profile (Table 4.3).")] = "sim",
+    robot: Annotated[str, typer.Option("--robot", metavar="SPEC", help=ROBOT_HELP)] = "husky",
     scene: Annotated[str | None, typer.Option(metavar="NAME|FILE", help="Push between the obstacles of a shipped "
                                                                         "scene or a scene file.")] = None,
     plot: Annotated[Path | None, typer.Option(metavar="FILE.png", help="Draw the episode (Figure 5.3 style).")] = None,
@@ -138,12 +139,13 @@ def push(
         costmap = scene_costmap(scene_spec)
         corridor = plan_corridor(costmap, (0.0, 0.0), xy)  # refuses a goal off the map, in an obstacle, unreachable
     faults = FaultConfig.parse(fault or [])
-    scenario = Scenario(obj=obj, limits=limits, obstacles=obstacles, faults=faults if faults.active else None)
+    scenario = Scenario(obj=obj, limits=limits, obstacles=obstacles, faults=faults if faults.active else None,
+                        robot=robot)
     _ = scenario.physical_spec  # a mass or friction factor that leaves the object's range is refused here
     check_goal_reach(xy, scenario.limit_profile.v_max, (protocol or EpisodeProtocol()).timeout)
     registry = pushing_registry(controller)
-    request = ControllerRequest(limits=limits, obj=obj, seed=seed, model=model, samples=samples, policy=policy,
-                                scene=scene, device=device)
+    request = ControllerRequest(limits=limits, obj=obj, robot=robot, seed=seed, model=model, samples=samples,
+                                policy=policy, scene=scene, device=device)
     ctrl = registry.build(controller, request)
     observers = []
     view = plans = None
@@ -172,7 +174,8 @@ def push(
         from mobipush.experiments.plots import plot_episodes
 
         plot_episodes([result], scenario.object_spec, plot, title=f"{controller}, seed {seed}"
-                      + (f", scene {scene}" if scene else ""), obstacles=obstacles, corridor=corridor, costmap=costmap)
+                      + (f", scene {scene}" if scene else ""), obstacles=obstacles, corridor=corridor, costmap=costmap,
+                      robot=scenario.robot)
     if video is not None:
         from mobipush.experiments.video import Clip, save_video
 

@@ -93,6 +93,7 @@ class CollectionConfig:
         episodes: number of episodes (422 in the thesis).
         seed: fixes every episode.
         obj: object spec.
+        robot: robot spec (:mod:`mobipush.robots`).
         policy: ``navigation``, ``random`` or ``controller:NAME``.
         limits: ``sim`` or ``real``.
         workspace: half extents ``(ws_x, ws_y)`` of Table 3.1's object positions [m].
@@ -107,6 +108,7 @@ class CollectionConfig:
     obj: str = "box"
     policy: str = "navigation"
     limits: str = "sim"
+    robot: str = "husky"
     workspace: tuple[float, float] = (3.0, 2.0)
     min_distance: float = 1.0
     max_steps: int = 300
@@ -124,7 +126,7 @@ class CollectionConfig:
             raise InputError(f"collection min_distance={self.min_distance} does not fit the workspace")
         if not (isinstance(self.max_steps, int) and self.max_steps >= 1):
             raise InputError(f"collection max_steps={self.max_steps!r} must be a positive integer")
-        Scenario(obj=self.obj, limits=self.limits)  # validates both
+        Scenario(obj=self.obj, limits=self.limits, robot=self.robot)  # validates all three
         collection_policy(self.policy)
 
 
@@ -172,12 +174,14 @@ def run_episode(config: CollectionConfig, episode: int, controller: Controller |
     """
     seed = episode_seed(config.seed, episode) % 2**31
     rng = np.random.default_rng(episode_seed(config.seed, episode))
-    world = World(Scenario(obj=config.obj, seed=seed, friction=config.friction, limits=config.limits))
+    world = World(Scenario(obj=config.obj, seed=seed, friction=config.friction, limits=config.limits,
+                           robot=config.robot))
     start = sample_collection_start(rng, config, world.spec.face_length)
     goal = collection_goal(config, start, seed)
     world.reset(goal=tuple(goal), seed=seed, **start)
     if controller is None:
-        request = ControllerRequest(limits=config.limits, obj=config.obj, seed=seed, model=config.model)
+        request = ControllerRequest(limits=config.limits, obj=config.obj, robot=config.robot, seed=seed,
+                                    model=config.model)
         controller = default_registry().build(collection_policy(config.policy), request)
     controller.reset(seed)
     rows: dict[str, list] = {}
@@ -218,7 +222,7 @@ def _worker_init() -> None:
 
 def build_manifest(directory: Path, config: CollectionConfig, complete: bool) -> dict:
     """The manifest of what is in ``directory/shards`` now."""
-    scenario = Scenario(obj=config.obj, limits=config.limits, friction=config.friction)
+    scenario = Scenario(obj=config.obj, limits=config.limits, friction=config.friction, robot=config.robot)
     shards = []
     for episode in range(config.episodes):
         path = directory / SHARD_DIR / shard_name(episode)

@@ -19,6 +19,7 @@ CORRIDOR_COLOUR = "tab:gray"
 GUIDE_COLOUR = "tab:purple"
 from mobipush.objects import ObjectSpec, parse_object_spec  # noqa: E402
 from mobipush.planning import Corridor, Costmap, scene_costmap  # noqa: E402
+from mobipush.robot import RobotGeometry  # noqa: E402
 from mobipush.scenes import load_scene  # noqa: E402
 from mobipush.world.plot import plot_trajectory, trajectory_key  # noqa: E402
 
@@ -55,9 +56,11 @@ def planning_key(costmap: bool, corridor: bool) -> list:
 @styled
 def plot_episodes(results: Sequence[EpisodeResult], spec: ObjectSpec, path: str | Path, title: str | None = None,
                   every: int = 15, obstacles: Sequence = (), corridor: Corridor | None = None,
-                  costmap: Costmap | None = None, corridors: Sequence[Corridor] = ()) -> Path:
+                  costmap: Costmap | None = None, corridors: Sequence[Corridor] = (),
+                  robot: RobotGeometry | None = None) -> Path:
     """All episodes on one set of axes: outlines over time, centre paths and goals; with obstacles, the
-    costmap and the corridor (or one corridor per episode, ``corridors``) under them."""
+    costmap and the corridor (or one corridor per episode, ``corridors``) under them; ``robot``: whose outline and
+    bumper are drawn (default the Husky)."""
     fig, ax = plt.subplots(figsize=(9, 6))
     draw_planning_background(ax, costmap, corridor)
     for extra in corridors:
@@ -65,7 +68,7 @@ def plot_episodes(results: Sequence[EpisodeResult], spec: ObjectSpec, path: str 
     for i, r in enumerate(results):
         label = f"goal ({r.goal[0]:g}, {r.goal[1]:g}): {r.stop_reason}, {r.accuracy:.2f} m, {r.time:.1f} s"
         plot_trajectory(ax, r.robot, r.object, spec, goal=r.goal, every=every, color=COLOURS[i % len(COLOURS)],
-                        label=label, obstacles=obstacles if i == 0 else ())
+                        label=label, obstacles=obstacles if i == 0 else (), robot=robot)
     episodes = ax.legend(title="object path per episode", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.add_artist(episodes)
     key = trajectory_key(obstacles=bool(obstacles)) + planning_key(costmap is not None,

@@ -78,6 +78,7 @@ class LearnConfig:
         samples: MPPI samples K (None: the tuned default) in collection and evaluation.
         seed: seeds collection (round r collects with ``seed + r``), training and nothing else.
         limits: limit profile.
+        robot: robot spec (:mod:`mobipush.robots`): collection, model and evaluation are for that robot.
     """
 
     obj: str = "box"
@@ -95,6 +96,7 @@ class LearnConfig:
     samples: int | None = None
     seed: int = 0
     limits: str = "sim"
+    robot: str = "husky"
 
     def __post_init__(self) -> None:
         for name in ("rounds", "start_episodes", "episodes_per_round", "test_episodes", "eval_seeds", "members",
@@ -106,7 +108,7 @@ class LearnConfig:
             raise InputError(f"learn samples={self.samples!r} must be a positive integer")
         if not self.eval_goals:
             raise InputError("learn needs at least one evaluation goal")
-        Scenario(obj=self.obj, limits=self.limits)  # validates both
+        Scenario(obj=self.obj, limits=self.limits, robot=self.robot)  # validates all three
 
     def settings(self) -> dict:
         """What must match for a rerun to continue a folder (the number of rounds may grow)."""
@@ -141,9 +143,9 @@ class RoundResult:
 def _collection(config: LearnConfig, round_: int, model: Path | None) -> CollectionConfig:
     if round_ == 0:
         return CollectionConfig(episodes=config.start_episodes, seed=config.seed, obj=config.obj,
-                                limits=config.limits)
+                                limits=config.limits, robot=config.robot)
     return CollectionConfig(episodes=config.episodes_per_round, seed=config.seed + round_, obj=config.obj,
-                            limits=config.limits, policy="controller:mppi", model=str(model))
+                            limits=config.limits, robot=config.robot, policy="controller:mppi", model=str(model))
 
 
 def _evaluate_one(task: tuple[LearnConfig, str, tuple[float, float], int]) -> tuple[bool, float]:
@@ -152,9 +154,11 @@ def _evaluate_one(task: tuple[LearnConfig, str, tuple[float, float], int]) -> tu
 
     config, model, goal, seed = task
     torch.set_num_threads(1)
-    request = ControllerRequest(limits=config.limits, obj=config.obj, seed=seed, model=model, samples=config.samples)
+    request = ControllerRequest(limits=config.limits, obj=config.obj, robot=config.robot, seed=seed, model=model,
+                                samples=config.samples)
     controller = default_registry().build("mppi", request)
-    result = run_episode(controller, goal, seed, Scenario(obj=config.obj, limits=config.limits), name="mppi")
+    result = run_episode(controller, goal, seed, Scenario(obj=config.obj, limits=config.limits, robot=config.robot),
+                         name="mppi")
     return bool(result.success), float(result.accuracy)
 
 
@@ -176,6 +180,7 @@ def _check_settings(out: Path, config: LearnConfig) -> None:
     file = out / SETTINGS_FILE
     if file.is_file():
         saved = json.loads(file.read_text())
+        saved.setdefault("robot", "husky")  # runs from before robot specs were the Husky's
         if saved != config.settings():
             changed = sorted(k for k in set(saved) | set(config.settings()) if saved.get(k) != config.settings().get(k))
             raise InputError(f"{out} holds a learning run with other settings ({', '.join(changed)}); use another "
@@ -209,7 +214,7 @@ def learn(config: LearnConfig, out: str | Path, workers: int = 1,
     if not (test_dir / "manifest.json").is_file() or not Dataset.open(test_dir).manifest.get("complete"):
         say(f"collecting {config.test_episodes} held-out navigation episodes")
         collect(CollectionConfig(episodes=config.test_episodes, seed=config.seed + TEST_SEED_OFFSET, obj=config.obj,
-                                 limits=config.limits), test_dir, workers=workers, resume=True)
+                                 limits=config.limits, robot=config.robot), test_dir, workers=workers, resume=True)
     test = Dataset.open(test_dir)
     test_transitions = load_transitions(test, test.episodes)
     done = finished_rounds(out)

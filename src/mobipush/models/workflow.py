@@ -69,7 +69,7 @@ def train_model(data_dir: str | Path, out: str | Path, architecture: str = "pe-e
         "training": asdict(result) | {"history": result.history[-5:]} if result is not None else None,
         "test": metrics.to_dict() if metrics is not None else None, "interrupted": metrics is None,
         "frames": "inputs eq 3.9 in the object frame; targets the object-frame change",
-        "object": dataset.manifest["object"],
+        "object": dataset.manifest["object"], "robot": dataset.manifest.get("robot"),
         **({"warm_start": {"from": str(initial), "sha256": folder_digest(Path(initial))}} if initial else {}),
     })
     return model, result, metrics

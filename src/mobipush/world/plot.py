@@ -104,7 +104,7 @@ def trajectory_key(obstacles: bool = False, goal_tolerance: float = 0.05) -> lis
     handles: list[Artist] = [
         Line2D([], [], color=ROBOT_COLOUR, lw=1.0, ls="--", label="robot path (base centre)"),
         Patch(fill=False, ec=ROBOT_COLOUR, lw=0.6, label="robot outline (fainter = earlier)"),
-        Patch(color=BUMPER_COLOUR, label="bumper arc"),
+        Patch(color=BUMPER_COLOUR, label="bumper (usable arc or plate)"),
         Patch(fill=False, ec="tab:blue", lw=0.9, label="object outline (in its path's colour)"),
         Line2D([], [], color=GOAL_COLOUR, marker="x", ls="none", ms=7, label=f"goal ({100 * goal_tolerance:g} cm "
                                                                               "disc)"),
