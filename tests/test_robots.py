@@ -113,6 +113,18 @@ def test_a_flat_bumper_pushes_the_box_and_its_gap_matches_the_pose_rule(robot):
     assert from_poses.gap == pytest.approx(s.contact_gap, abs=0.01) and from_poses.in_contact
 
 
+@pytest.mark.parametrize("offset", [-0.2, 0.0, 0.15])
+def test_a_flat_plate_keeps_the_contact_flag_through_a_straight_push(offset):
+    """Parallel faces have no single nearest point: the flag must not flicker while the face is on the plate."""
+    world = World(Scenario(obj="box", seed=4, robot="jackal"))
+    s = world.reset(goal=(3.0, 0.0), robot_angle=0.0, object_angle=0.0, contact_offset=offset)
+    flags = []
+    for _ in range(30):
+        s = world.step((0.3, 0.0))
+        flags.append(s.in_contact)
+    assert all(flags[3:]), flags
+
+
 def test_a_box_beside_the_plate_is_off_the_bumper():
     """The Jackal's 0.33 m plate ends 0.165 m from its centre, the box's face 0.24 m from the box's: at the face's end
     the plate still overlaps it; slid 0.42 m aside (the robot moved by the world's own placement helper), the box's

@@ -182,11 +182,15 @@ class RobotGeometry:
         """Half-angle of a round bumper's physical extent: it spans the chassis width [rad]."""
         return math.asin(min(0.5 * self.width / self.bumper_radius, 1.0))
 
+    def plate_overlaps(self, low: float, high: float) -> bool:
+        """Whether an object whose footprint spans ``[low, high]`` along R_y reaches into a flat plate's strip
+        ``|y| <= plate_width / 2`` (a box whose corner meets the plate's end from the side is beside it, not on it)."""
+        half = 0.5 * self.plate_width
+        return high >= -half and low <= half
+
     def on_bumper(self, point_in_robot) -> bool:
-        """Whether a contact lies on the usable bumper, given a point ``(x, y)`` in R: for a round bumper the
-        contact's point on the bumper, within the arc; for a flat one the object's nearest point, within the
-        plate's strip ``|y| <= plate_width / 2`` (a box whose corner meets the plate's end from the side is beside
-        it, not on it)."""
+        """Whether a contact point ``(x, y)`` in R lies on the usable bumper: within the arc of a round one, within
+        the plate's strip ``|y| <= plate_width / 2`` of a flat one."""
         x, y = float(point_in_robot[0]), float(point_in_robot[1])
         if self.bumper == "flat":
             return abs(y) <= 0.5 * self.plate_width

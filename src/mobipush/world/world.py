@@ -372,9 +372,16 @@ class World:
         gap = self._bumper_distance()
         bumper_point = point_in_frame(self._fromto[0:2], robot[0:2], th_r)
         angle = math.atan2(bumper_point[1], bumper_point[0])
-        robot_geometry = self.scenario.robot
-        on = bumper_point if robot_geometry.bumper == "round" else point_in_frame(self._fromto[3:5], robot[0:2], th_r)
-        in_contact = gap <= CONTACT_GAP and robot_geometry.on_bumper(on)
+        geometry = self.scenario.robot
+        if geometry.bumper == "round":
+            on_bumper = geometry.on_bumper(bumper_point)
+        else:  # parallel faces have no single nearest point: the footprint must reach into the plate's strip
+            lateral = point_in_frame(obj[0:2], robot[0:2], th_r)[1]
+            rel = obj[2] - th_r
+            half = (self.spec.radius if self.spec.kind == "cylinder"
+                    else abs(math.sin(rel)) * 0.5 * self.spec.width + abs(math.cos(rel)) * 0.5 * self.spec.length)
+            on_bumper = geometry.plate_overlaps(lateral - half, lateral + half)
+        in_contact = gap <= CONTACT_GAP and on_bumper
         touching = robot_hit = object_hit = False
         for i in range(d.ncon):
             con = d.contact[i]
