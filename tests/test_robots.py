@@ -172,3 +172,17 @@ def test_collection_and_models_record_the_robot(tmp_path):
     with pytest.raises(ControllerError, match="trained with robot 'jackal'"):
         _check_model_robot(Learned(), ControllerRequest(robot="husky-flat"))
     _check_model_robot(type("Old", (), {"metadata": {}})(), ControllerRequest())  # no record: the Husky's
+
+
+def test_a_suite_runs_another_robot_and_its_records_say_so(tmp_path):
+    import json
+
+    from mobipush.experiments.runner import run_suite
+    from mobipush.experiments.suites import SuiteConfig
+
+    suite = SuiteConfig(name="jackal-quick", robot="jackal", controllers=("adaptive",), goals=((3.0, 0.0),), seeds=1)
+    (record,) = run_suite(suite, tmp_path, workers=1)
+    assert record["robot"] == "jackal" and record["settings"]["adaptive"]["limits"]["omega_max"] == JACKAL.omega_max
+    assert json.loads((tmp_path / "suite.json").read_text())["robot"] == "jackal"
+    with pytest.raises(RobotSpecError, match="unknown robot"):
+        SuiteConfig(name="bad", robot="walle")

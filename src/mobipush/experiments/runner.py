@@ -46,7 +46,7 @@ RUNNER_THREADS = 1
 """torch threads per episode: every backend runs each episode on one thread (an MPPI episode's outcome depends on
 the thread count), and records it."""
 _PHYSICS_FIELDS = ("first_seed", "limits", "pose_noise", "model", "samples", "scene", "faults",
-                   "controller_options", "stop")
+                   "controller_options", "stop", "robot")
 """Suite fields that change an episode's outcome: a resumed run must agree on them."""
 
 
@@ -95,8 +95,9 @@ class ControllerCache:
     def request(self, controller: str, obj: str, seed: int = 0) -> ControllerRequest:
         suite = self.suite
         options = dict((suite.controller_options or {}).get(controller, {}))
-        return ControllerRequest(limits=suite.limits, obj=obj, seed=seed, model=suite.model, samples=suite.samples,
-                                 policy=suite.policy, scene=suite.scene, device=self.device, options=options)
+        return ControllerRequest(limits=suite.limits, obj=obj, robot=suite.robot, seed=seed, model=suite.model,
+                                 samples=suite.samples, policy=suite.policy, scene=suite.scene, device=self.device,
+                                 options=options)
 
     def controller(self, spec: EpisodeSpec) -> Controller:
         key = (spec.controller, spec.obj)
@@ -136,6 +137,7 @@ def _record(suite: SuiteConfig, spec: EpisodeSpec, result, keep_trajectory: bool
     context an adapting MPPI inferred) adds it as ``controller_report``."""
     faults = suite.fault_config()
     record = {"suite": suite.name, "scene": suite.scene, "object": spec.obj,
+              **({"robot": suite.robot} if suite.robot != "husky" else {}),
               "faults": faults.to_dict() if faults is not None else {}, **result.metrics(),
               "settings": cache.settings(spec.controller, spec.obj), "protocol": suite.protocol().to_dict(),
               "provenance": cache.provenance()}
@@ -224,7 +226,8 @@ def check_output(suite: SuiteConfig, out: str | Path) -> None:
             previous = json.loads(file.read_text())
         except json.JSONDecodeError as exc:
             raise InputError(f"{file} is not valid JSON: {exc}") from None
-        clash = {k: (previous.get(k), getattr(suite, k)) for k in _PHYSICS_FIELDS if previous.get(k) != getattr(suite, k)}
+        before = {"robot": "husky", **previous}  # suites from before robot specs ran the Husky
+        clash = {k: (before.get(k), getattr(suite, k)) for k in _PHYSICS_FIELDS if before.get(k) != getattr(suite, k)}
         if clash:
             raise InputError(f"{out} holds results of a suite with other settings {clash}; use another --out")
 

@@ -76,6 +76,8 @@ class SuiteConfig:
         stop: ``shared``: the harness stops every controller under the same arrival and stall rule
             (:class:`~mobipush.core.EpisodeProtocol`); ``own``: each stops itself (the MPPI at 0.09 m or a stall,
             the baselines never), as before the rule was shared.
+        robot: the robot spec (:mod:`mobipush.robots`): its world, its limit profiles, and the controllers built for
+            it (the MPPI's model must have been learned with it). One robot per suite.
     """
 
     name: str
@@ -93,6 +95,7 @@ class SuiteConfig:
     faults: dict | None = None
     controller_options: dict | None = None
     stop: str = "shared"
+    robot: str = "husky"
 
     def __post_init__(self) -> None:
         if self.stop not in STOP_RULES:
@@ -152,7 +155,7 @@ class SuiteConfig:
     def scenario(self, obj: str) -> Scenario:
         """The world of this suite for one object (the seed is set per episode)."""
         obstacles = load_scene(self.scene).obstacles if self.scene is not None else ()
-        return Scenario(obj=obj, limits=self.limits, obstacles=obstacles, faults=self.fault_config())
+        return Scenario(obj=obj, limits=self.limits, obstacles=obstacles, faults=self.fault_config(), robot=self.robot)
 
     def fault_config(self) -> FaultConfig | None:
         """The episodes' faults: the ``faults`` table, with the mocap noise of ``pose_noise = true`` (a table's
