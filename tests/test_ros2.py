@@ -180,6 +180,17 @@ def test_plans_name_the_nodes_of_figure_4_8():
         sim_lab_plan(profile="moon")
 
 
+def test_the_real_lab_pins_its_controller_to_a_core_of_its_own():
+    from mobipush.ros.launch_plan import launch_nodes
+
+    plan = lab_plan(controller_cpus="0", lab_cpus="1-3")
+    assert {n.name: n.cpus for n in plan.nodes} == {"state_estimator": "1-3", "push_controller": "0",
+                                                    "data_saver": "1-3"}
+    made = launch_nodes(plan, lambda **kwargs: kwargs)
+    assert [m.get("prefix") for m in made] == ["taskset -c 1-3", "taskset -c 0", "taskset -c 1-3"]
+    assert all("prefix" not in m for m in launch_nodes(lab_plan(), lambda **kwargs: kwargs))
+
+
 def test_ros_args_are_what_launch_ros_would_pass():
     spec = NodeSpec("push_controller", {"goal": "3,0", "samples": 256, "use_sim_time": True, "scene": ""},
                     (("cmd_vel", "/husky/cmd_vel"),))

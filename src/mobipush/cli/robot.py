@@ -104,6 +104,9 @@ def ros_lab(
     record: Annotated[Path | None, typer.Option(metavar="BAG", help="Record the whole session into this bag (ROS 2: "
                                                                     "a rosbag2 folder in MCAP storage).")] = None,
     domain_id: Annotated[int | None, typer.Option(help="ROS_DOMAIN_ID (ROS 2; default: yours, else 0).")] = None,
+    pin_cpus: Annotated[bool, typer.Option("--pin-cpus", help="The controller node on CPU 0 alone, the lab's nodes "
+                                                              "on the others (taskset), as on a robot's computer.")]
+    = False,
 ) -> None:
     """The simulated lab and the robot's stack, serving goals until Ctrl-C: send ``goal_pose`` (RViz's or
     Foxglove's "2D Goal Pose", frame world) or ``push_goal``, and watch ``push_status``."""
@@ -124,7 +127,7 @@ def ros_lab(
         load_scene(scene)
     with on_interrupt(f"the episodes saved in {out}; every ROS process was stopped"):
         run_ros_lab(ros=ros, scene=scene or "", seed=seed, controller=controller, obj=obj, samples=samples,
-                    profile=profile, out=out, record=record, domain_id=domain_id, say=typer.echo)
+                    profile=profile, out=out, record=record, domain_id=domain_id, pin_cpus=pin_cpus, say=typer.echo)
 
 
 @command("import-bag", "robot")

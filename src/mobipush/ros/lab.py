@@ -3,22 +3,37 @@ ROS client on the machine until Ctrl-C (then every process is stopped by its PID
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 from pathlib import Path
+
+from mobipush.errors import InputError
 
 STOP_GRACE = 3.0
 """Seconds the nodes get to stop cleanly after Ctrl-C before they are killed."""
 
 
+def cpu_pinning(pin: bool) -> dict[str, str]:
+    """The plans' ``controller_cpus`` and ``lab_cpus``: the first CPU this process may use for the controller
+    alone, the others for the rest; empty without ``pin``."""
+    if not pin:
+        return {}
+    cpus = sorted(os.sched_getaffinity(0))
+    if len(cpus) < 2:
+        raise InputError(f"pinning the controller needs two or more CPUs; this process may use {len(cpus)}")
+    return {"controller_cpus": str(cpus[0]), "lab_cpus": ",".join(map(str, cpus[1:]))}
+
+
 def run_ros_lab(ros: int = 2, scene: str = "", seed: int = 0, controller: str = "mppi", obj: str = "box",
                 samples: int = 256, profile: str = "sim", out: str | Path = "mobipush-ros-lab",
-                record: str | Path | None = None, domain_id: int | None = None,
+                record: str | Path | None = None, domain_id: int | None = None, pin_cpus: bool = False,
                 say: Callable[[str], None] = print) -> None:
-    """Run until Ctrl-C (KeyboardInterrupt, after every process has stopped) or until a node fails (RuntimeError)."""
+    """Run until Ctrl-C (KeyboardInterrupt, after every process has stopped) or until a node fails (RuntimeError).
+    ``pin_cpus``: the controller on the first CPU of this process alone, the other nodes on the rest."""
     out = Path(out).resolve()
     args = dict(goal="", seed=seed, controller=controller, samples=samples, obj=obj, scene=scene, out=str(out),
-                profile=profile, exit_when_saved="false")
+                profile=profile, exit_when_saved="false", **cpu_pinning(pin_cpus))
     if ros == 2:
         from mobipush.ros.launch_plan import sim_lab_plan
         from mobipush.ros.stack2 import Ros2Stack

@@ -23,15 +23,17 @@ SIM_LAB_ARGUMENTS = {
     "profile": "sim", "goal": "3,0", "seed": "0", "controller": "mppi", "samples": "256", "model": "default",
     "obj": "box", "scene": "", "out": "ros-data", "rate": "1.0", "timeout": "", "exit_when_saved": "false",
     "latency_log": "", "corridor_from": "", "record": "", "params": "", "threads": "", "frame_log": "",
+    "controller_cpus": "", "lab_cpus": "",
 }
 """``sim_lab.launch.py``'s arguments and their defaults (strings, as launch arguments are)."""
 
 LAB_ARGUMENTS = {
     "profile": "real", "robot_pose": "/mocap_node/robot/pose", "object_pose": "/mocap_node/object/pose",
     "cmd_vel": "cmd_vel", "controller": "", "model": "", "obj": "", "out": "~/mobipush-data", "record": "",
-    "params": "",
+    "params": "", "controller_cpus": "", "lab_cpus": "",
 }
-"""``lab.launch.py``'s arguments (the real robot: your mocap's topics and the base's command topic)."""
+"""``lab.launch.py``'s arguments (the real robot: your mocap's topics and the base's command topic; ``controller_cpus``
+and ``lab_cpus``: ``taskset`` CPU lists that give the controller a core of its own, e.g. ``0`` and ``1-3``)."""
 
 
 @dataclass(frozen=True)
@@ -132,16 +134,19 @@ def sim_lab_plan(profile="sim", goal="3,0", seed="0", controller="mppi", samples
 
 def lab_plan(profile="real", robot_pose="/mocap_node/robot/pose", object_pose="/mocap_node/object/pose",
              cmd_vel="cmd_vel", controller="", model="", obj="", out="~/mobipush-data", record="",
-             params="") -> LaunchPlan:
+             params="", controller_cpus="", lab_cpus="") -> LaunchPlan:
     """The real lab: the state estimator, the push controller and the data saver; your mocap driver and the
-    base's driver run elsewhere. Empty ``controller``, ``model``, ``obj``: the parameter files' values."""
+    base's driver run elsewhere. Empty ``controller``, ``model``, ``obj``: the parameter files' values; CPU lists
+    pin the controller and the other two nodes (``taskset``; a 10 Hz controller with a core of its own missed no
+    deadline in ``results/ros2/latency.json``)."""
     remaps = tuple((a, b) for a, b in (("/mocap_node/robot/pose", robot_pose), ("/mocap_node/object/pose", object_pose),
                                        ("cmd_vel", cmd_vel)) if a != b)
     own = {k: v for k, v in (("controller", controller), ("model", model), ("obj", obj)) if v}
     shape = {"obj": obj} if obj else {}
-    nodes = (NodeSpec("state_estimator", shape, remaps),
-             NodeSpec("push_controller", own, remaps),
-             NodeSpec("data_saver", {"out": str(Path(out).expanduser()), "record": record, **shape}, remaps))
+    nodes = (NodeSpec("state_estimator", shape, remaps, cpus=lab_cpus),
+             NodeSpec("push_controller", own, remaps, cpus=controller_cpus),
+             NodeSpec("data_saver", {"out": str(Path(out).expanduser()), "record": record, **shape}, remaps,
+                      cpus=lab_cpus))
     return LaunchPlan(nodes, _files(profile, params))
 
 
@@ -163,7 +168,8 @@ def ros_args(spec: NodeSpec, files: tuple[Path, ...]) -> list[str]:
 def launch_nodes(plan: LaunchPlan, node_type) -> list:
     """``launch_ros.actions.Node``s (``node_type``) of ``plan``, for the shipped ``*.launch.py`` files: the
     ``mobipush-ros2`` executable with the node's name, the parameter files then the overrides, and the remaps
-    (what :func:`ros_args` gives the launcher's processes)."""
+    (what :func:`ros_args` gives the launcher's processes); a node with CPUs is started under ``taskset``."""
     return [node_type(executable="mobipush-ros2", arguments=[spec.name], name=spec.name, output="screen",
-                      parameters=[*map(str, plan.parameter_files), spec.parameters], remappings=list(spec.remaps))
+                      parameters=[*map(str, plan.parameter_files), spec.parameters], remappings=list(spec.remaps),
+                      **({"prefix": f"taskset -c {spec.cpus}"} if spec.cpus else {}))
             for spec in plan.nodes]

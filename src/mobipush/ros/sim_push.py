@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import shutil
 import tempfile
 from dataclasses import dataclass, field
@@ -19,6 +18,7 @@ import numpy as np
 
 from mobipush.core.episode import EpisodeProtocol, EpisodeResult, checked_goal
 from mobipush.errors import InputError
+from mobipush.ros.lab import cpu_pinning
 from mobipush.ros.recorder import EpisodeRecorder, recorded_episode_result
 from mobipush.ros.stack import RosStack
 
@@ -127,10 +127,7 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
     timeout = timeout if timeout is not None else (90.0 if scene else 30.0)
     if corridor_from not in ("", "scan", "scene") or (corridor_from and not scene):
         raise InputError(f"corridor_from={corridor_from!r} must be '', 'scan' or 'scene', and needs a scene")
-    cpus = sorted(os.sched_getaffinity(0))
-    if pin_cpus and len(cpus) < 2:
-        raise InputError(f"pin_cpus needs two or more CPUs; this process may use {len(cpus)}")
-    pinning = {"controller_cpus": str(cpus[0]), "lab_cpus": ",".join(map(str, cpus[1:]))} if pin_cpus else {}
+    pinning = cpu_pinning(pin_cpus)
     if ros not in (1, 2):
         raise InputError(f"ros={ros} must be 1 or 2")
     out = Path(out).resolve()
