@@ -186,3 +186,38 @@ def test_a_suite_runs_another_robot_and_its_records_say_so(tmp_path):
     assert json.loads((tmp_path / "suite.json").read_text())["robot"] == "jackal"
     with pytest.raises(RobotSpecError, match="unknown robot"):
         SuiteConfig(name="bad", robot="walle")
+
+
+# ---------------------------------------------------------------- the robot on the robot side
+def test_the_ros_nodes_take_the_robot():
+    from mobipush.ros.estimator import EstimatorConfig, MocapStateEstimator
+    from mobipush.ros.launch_plan import lab_plan, sim_lab_plan
+
+    plan = sim_lab_plan(robot="jackal")
+    assert all(n.parameters.get("robot") == "jackal" for n in plan.nodes)
+    assert all("robot" not in n.parameters for n in sim_lab_plan().nodes)  # the Husky: the nodes' default
+    assert all(n.parameters.get("robot") == "husky-flat" for n in lab_plan(robot="husky-flat").nodes)
+    with pytest.raises(RobotSpecError):
+        sim_lab_plan(robot="walle")
+    est = MocapStateEstimator(EstimatorConfig(robot="jackal"))
+    for t in (0.0, 0.01, 0.02):
+        est.robot_pose(t, (0.0, 0.0, 0.0))
+        est.object_pose(t, (0.254 + 0.16 + 0.016, 0.0, 0.0))  # 16 mm ahead of the plate
+    state, _ = est.estimate(0.02)
+    assert state.in_contact and state.contact_gap == pytest.approx(0.016, abs=1e-3)
+    est = MocapStateEstimator(EstimatorConfig(robot="jackal"))
+    for t in (0.0, 0.01, 0.02):
+        est.robot_pose(t, (0.0, 0.0, 0.0))
+        est.object_pose(t, (0.43, 0.45, 0.0))  # the face spans y 0.21-0.69: beside the 0.33 m plate
+    assert not est.estimate(0.02)[0].in_contact
+
+
+def test_the_ros_recorder_and_bag_import_write_the_robot(tmp_path):
+    from mobipush.ros.bags import ImportConfig
+    from mobipush.ros.recorder import EpisodeRecorder, RecorderConfig
+
+    assert ImportConfig(robot="jackal").contact == ContactFilter.for_robot(JACKAL.geometry, THESIS_BOX)
+    assert ImportConfig().contact == ContactFilter()
+    manifest = EpisodeRecorder(tmp_path, RecorderConfig(robot="jackal", limits="real"))._manifest()
+    assert RobotGeometry.from_record(manifest["robot"]) == JACKAL.geometry
+    assert manifest["limits"]["omega_max"] == JACKAL.limits("real").omega_max == 0.48

@@ -13,6 +13,7 @@ from mobipush.cli.app import command
 from mobipush.cli.common import (
     MODEL_HELP,
     OBJECT_HELP,
+    ROBOT_HELP,
     check_episode_options,
     on_interrupt,
     parse_xy,
@@ -44,6 +45,7 @@ def ros_sim(
     corridor_from: Annotated[str, typer.Option(metavar="scan|map", help="With --scene: 'scan' maps the obstacles "
                                                                         "from the LiDAR in the corridor_planner node; "
                                                                         "'map' plans on the scene's map.")] = "map",
+    robot: Annotated[str, typer.Option("--robot", metavar="SPEC", help=ROBOT_HELP + " Over ROS 2.")] = "husky",
     pin_cpus: Annotated[bool, typer.Option("--pin-cpus", help="The controller node on CPU 0 alone, the lab's nodes "
                                                               "on the others (taskset).")] = False,
     ros: Annotated[int, typer.Option("--ros", metavar="1|2", help="2: ROS 2 Jazzy over DDS (a private domain); "
@@ -82,7 +84,8 @@ def ros_sim(
     with on_interrupt(f"the episodes saved so far in {out}; every ROS process was stopped"):
         run = run_ros_sim(xy, out, seed=seed, controller=controller, scene=scene, obj=obj, samples=samples,
                           profile=profile, model=model, rate=rate, timeout=timeout,
-                          corridor_from="scan" if corridor_from == "scan" else "", pin_cpus=pin_cpus, ros=ros)
+                          corridor_from="scan" if corridor_from == "scan" else "", pin_cpus=pin_cpus, ros=ros,
+                          robot=robot)
     summary = run.result.metrics() | {"episode": run.episode, "dataset": str(run.out)}
     summary["controller_latency"] = run.latency_summary()
     report(summary, as_json)
@@ -104,6 +107,7 @@ def ros_lab(
     record: Annotated[Path | None, typer.Option(metavar="BAG", help="Record the whole session into this bag (ROS 2: "
                                                                     "a rosbag2 folder in MCAP storage).")] = None,
     domain_id: Annotated[int | None, typer.Option(help="ROS_DOMAIN_ID (ROS 2; default: yours, else 0).")] = None,
+    robot: Annotated[str, typer.Option("--robot", metavar="SPEC", help=ROBOT_HELP + " Over ROS 2.")] = "husky",
     pin_cpus: Annotated[bool, typer.Option("--pin-cpus", help="The controller node on CPU 0 alone, the lab's nodes "
                                                               "on the others (taskset), as on a robot's computer.")]
     = False,
@@ -127,7 +131,8 @@ def ros_lab(
         load_scene(scene)
     with on_interrupt(f"the episodes saved in {out}; every ROS process was stopped"):
         run_ros_lab(ros=ros, scene=scene or "", seed=seed, controller=controller, obj=obj, samples=samples,
-                    profile=profile, out=out, record=record, domain_id=domain_id, pin_cpus=pin_cpus, say=typer.echo)
+                    profile=profile, out=out, record=record, domain_id=domain_id, pin_cpus=pin_cpus, robot=robot,
+                    say=typer.echo)
 
 
 @command("import-bag", "robot")
@@ -139,6 +144,7 @@ def import_bag(
     obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help="Object spec of the pushed object.")] = "box",
     limits: Annotated[str, typer.Option(metavar="real|sim", help="Limit profile the robot ran under (commands "
                                                                  "outside it are reported).")] = "real",
+    robot: Annotated[str, typer.Option("--robot", metavar="SPEC", help=ROBOT_HELP)] = "husky",
     robot_topic: Annotated[str, typer.Option(help="Robot pose topic: PoseStamped, PoseWithCovarianceStamped, "
                                                   "Odometry, TransformStamped or a custom pose message.")] = (
         "/mocap_node/robot/pose"),
@@ -171,7 +177,8 @@ def import_bag(
     from mobipush.ros.bags import BagTopics, ImportConfig, import_bags
 
     config = ImportConfig(topics=BagTopics(robot_topic, object_topic, cmd_topic, robot_frame, object_frame, world_frame),
-                          obj=obj, limits=limits, position_std=position_std, angle_std=angle_std, commands=commands,
+                          obj=obj, limits=limits, robot=robot, position_std=position_std, angle_std=angle_std,
+                          commands=commands,
                           up_axis=up_axis, clock=clock, distro=distro, typedefs=tuple(map(str, typedefs or ())),
                           allow_duplicate=allow_duplicate)
     manifest = import_bags(bags, out, config)

@@ -35,7 +35,7 @@ from mobipush.data.schema import OBJECT_COLUMNS, ROBOT_COLUMNS
 from mobipush.errors import InputError
 from mobipush.geometry import wrap_angle
 from mobipush.objects import parse_object_spec
-from mobipush.robot import RobotGeometry, limit_profile
+from mobipush.robots import HUSKY, parse_robot_spec
 from mobipush.ros.bag_clock import CLOCK_CHOICES, Timing, time_sources
 from mobipush.ros.bag_sources import (
     TF_TOPICS,
@@ -109,11 +109,12 @@ class ImportConfig:
     topics: BagTopics = field(default_factory=BagTopics)
     obj: str = "box"
     limits: str = "real"
+    robot: str = "husky"
     command_timeout: float = 0.5
     position_std: float = 0.002
     angle_std: float = 0.005
     max_pose_age: float = 0.25
-    contact: ContactFilter = field(default_factory=ContactFilter)
+    contact: ContactFilter | None = None
     commands: str = "topic"
     up_axis: str = "z"
     clock: str = "align"
@@ -124,7 +125,11 @@ class ImportConfig:
 
     def __post_init__(self) -> None:
         parse_object_spec(self.obj)
-        limit_profile(self.limits)
+        robot = parse_robot_spec(self.robot)
+        robot.limits(self.limits)
+        if self.contact is None:  # eq 3.16-3.17 for this robot's bumper and this object
+            object.__setattr__(self, "contact", ContactFilter.for_robot(robot.geometry, parse_object_spec(self.obj))
+                               if robot != HUSKY else ContactFilter())
         if not (math.isfinite(self.command_timeout) and self.command_timeout > 0):
             raise InputError(f"command_timeout={self.command_timeout} must be positive")
         for name, value, choices in (("commands", self.commands, COMMAND_SOURCES), ("up_axis", self.up_axis, ("z", "y")),
@@ -326,7 +331,8 @@ def bag_rows(streams: BagStreams, config: ImportConfig | None = None, dt: float 
     ticks, robot, obj, commands = ticks[keep], robot[keep], obj[keep], commands[keep]
     commands[-1] = 0.0  # the last row holds the final state
     spec = parse_object_spec(config.obj)
-    in_contact = np.array([bumper_contact(r, o, spec).in_contact for r, o in zip(robot, obj, strict=True)])
+    geometry = parse_robot_spec(config.robot).geometry
+    in_contact = np.array([bumper_contact(r, o, spec, geometry).in_contact for r, o in zip(robot, obj, strict=True)])
     n = len(keep)
     return {
         "step": keep, "time": ticks - ticks[0],
@@ -366,7 +372,7 @@ def episode_report(bag: Path, streams: BagStreams, rows: dict, config: ImportCon
     if span > WORKSPACE_WARNING_M:
         warnings.append(f"the poses span {span:.1f} m (more than {WORKSPACE_WARNING_M:g} m): a camera frame or "
                         "another unit than metres?")
-    limits = limit_profile(config.limits)
+    limits = parse_robot_spec(config.robot).limits(config.limits)
     source_commands = streams.commands[:, 1:3] if config.commands == "topic" else commands
     outside = ((source_commands[:, 0] > limits.v_max + 1e-6) | (source_commands[:, 0] < limits.v_min - 1e-6)
                | (np.abs(source_commands[:, 1]) > limits.omega_max + 1e-6))
@@ -454,8 +460,9 @@ def import_manifest(out: Path, config: ImportConfig, sources: list[dict]) -> dic
     settings = {"topics": asdict(config.topics), "command_timeout": config.command_timeout,
                 "position_std": config.position_std, "angle_std": config.angle_std, "commands": config.commands,
                 "up_axis": config.up_axis, "clock": config.clock}
-    return appended_manifest(out, asdict(parse_object_spec(config.obj)), asdict(RobotGeometry()),
-                             asdict(limit_profile(config.limits)), "bag",
+    robot = parse_robot_spec(config.robot)
+    return appended_manifest(out, asdict(parse_object_spec(config.obj)), asdict(robot.geometry),
+                             asdict(robot.limits(config.limits)), "bag",
                              "recorded" if config.commands == "topic" else "recorded, measured commands",
                              bags=sources, **{"import": settings})
 

@@ -21,6 +21,7 @@ from mobipush.data.pose_filter import PoseFilterConfig, PoseKalmanFilter
 from mobipush.data.preprocess import bumper_contact
 from mobipush.errors import InputError
 from mobipush.objects import parse_object_spec
+from mobipush.robots import parse_robot_spec
 from mobipush.ros.codec import EstimatorHealth
 
 LIVE_POSE_FILTER = PoseFilterConfig(position_std=0.002, angle_std=math.radians(0.5), accel_std=1.0, angular_accel_std=1.0)
@@ -38,6 +39,7 @@ class EstimatorConfig:
         outlier_sigma: a pose further than this many predicted standard deviations is an outlier.
         max_jump: ... and so is one that moved further than this since the last accepted pose [m].
         obj: the pushed object's spec: its footprint decides the contact flag (:func:`bumper_contact`).
+        robot: the robot's spec (:mod:`mobipush.robots`): its bumper decides it too.
         contact_gap: a bumper gap up to this counts as contact [m] (the simulator's 0.05 m).
     """
 
@@ -48,9 +50,11 @@ class EstimatorConfig:
     max_jump: float = 0.25
     obj: str = "box"
     contact_gap: float = 0.05
+    robot: str = "husky"
 
     def __post_init__(self) -> None:
         parse_object_spec(self.obj)
+        parse_robot_spec(self.robot)
         for name in ("stale_after", "restart_after", "outlier_sigma", "max_jump"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
@@ -104,6 +108,7 @@ class MocapStateEstimator:
     def __init__(self, config: EstimatorConfig | None = None):
         self.config = config or EstimatorConfig()
         self.spec = parse_object_spec(self.config.obj)
+        self.geometry = parse_robot_spec(self.config.robot).geometry
         self.robot = BodyTracker(self.config)
         self.object = BodyTracker(self.config)
 
@@ -129,7 +134,7 @@ class MocapStateEstimator:
         theta = float(r[2])
         robot = np.array([r[0], r[1], theta, math.cos(theta) * r[3] + math.sin(theta) * r[4], r[5]])
         obj = np.array(o, dtype=float)
-        contact = bumper_contact(robot, obj, self.spec, contact_gap=self.config.contact_gap)
+        contact = bumper_contact(robot, obj, self.spec, self.geometry, contact_gap=self.config.contact_gap)
         state = PushState.from_poses(robot, obj, time=min(self.robot.last_time, self.object.last_time))
         return replace(state, in_contact=contact.in_contact, contact_gap=contact.gap, contact_angle=contact.angle,
                        touching=contact.gap <= 1e-3, age=max(0.0, now - state.time)), health

@@ -28,9 +28,11 @@ def cpu_pinning(pin: bool) -> dict[str, str]:
 def run_ros_lab(ros: int = 2, scene: str = "", seed: int = 0, controller: str = "mppi", obj: str = "box",
                 samples: int = 256, profile: str = "sim", out: str | Path = "mobipush-ros-lab",
                 record: str | Path | None = None, domain_id: int | None = None, pin_cpus: bool = False,
-                say: Callable[[str], None] = print) -> None:
+                robot: str = "husky", say: Callable[[str], None] = print) -> None:
     """Run until Ctrl-C (KeyboardInterrupt, after every process has stopped) or until a node fails (RuntimeError).
     ``pin_cpus``: the controller on the first CPU of this process alone, the other nodes on the rest."""
+    if robot != "husky" and ros == 1:
+        raise InputError(f"robot {robot!r}: robot specs reach the nodes over ROS 2 (--ros 2); ROS 1 runs the Husky")
     out = Path(out).resolve()
     args = dict(goal="", seed=seed, controller=controller, samples=samples, obj=obj, scene=scene, out=str(out),
                 profile=profile, exit_when_saved="false", **cpu_pinning(pin_cpus))
@@ -39,7 +41,7 @@ def run_ros_lab(ros: int = 2, scene: str = "", seed: int = 0, controller: str = 
         from mobipush.ros.stack2 import Ros2Stack
 
         stack = Ros2Stack(domain_id)
-        plan = sim_lab_plan(record=str(Path(record).resolve()) if record else "", **args)
+        plan = sim_lab_plan(record=str(Path(record).resolve()) if record else "", robot=robot, **args)
         where = (f"ROS 2, ROS_DOMAIN_ID={stack.domain_id}, "
                  f"ROS_AUTOMATIC_DISCOVERY_RANGE={stack.env['ROS_AUTOMATIC_DISCOVERY_RANGE']}")
         goal_hint = ("goal_pose (geometry_msgs/PoseStamped, frame world; RViz/Foxglove '2D Goal Pose') or "

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mobipush.errors import InputError
+from mobipush.robots import parse_robot_spec
 
 PROFILES = ("sim", "real")
 
@@ -23,14 +24,14 @@ SIM_LAB_ARGUMENTS = {
     "profile": "sim", "goal": "3,0", "seed": "0", "controller": "mppi", "samples": "256", "model": "default",
     "obj": "box", "scene": "", "out": "ros-data", "rate": "1.0", "timeout": "", "exit_when_saved": "false",
     "latency_log": "", "corridor_from": "", "record": "", "params": "", "threads": "", "frame_log": "",
-    "controller_cpus": "", "lab_cpus": "",
+    "controller_cpus": "", "lab_cpus": "", "robot": "husky",
 }
 """``sim_lab.launch.py``'s arguments and their defaults (strings, as launch arguments are)."""
 
 LAB_ARGUMENTS = {
     "profile": "real", "robot_pose": "/mocap_node/robot/pose", "object_pose": "/mocap_node/object/pose",
     "cmd_vel": "cmd_vel", "controller": "", "model": "", "obj": "", "out": "~/mobipush-data", "record": "",
-    "params": "", "controller_cpus": "", "lab_cpus": "",
+    "params": "", "controller_cpus": "", "lab_cpus": "", "robot": "husky",
 }
 """``lab.launch.py``'s arguments (the real robot: your mocap's topics and the base's command topic; ``controller_cpus``
 and ``lab_cpus``: ``taskset`` CPU lists that give the controller a core of its own, e.g. ``0`` and ``1-3``)."""
@@ -97,11 +98,17 @@ def _files(profile: str, params: str) -> tuple[Path, ...]:
     return tuple(files)
 
 
+def _robot_parameter(robot: str) -> dict:
+    """The nodes' ``robot`` parameter (none for the Husky, the nodes' default)."""
+    return {} if robot == "husky" else {"robot": robot}
+
+
 def sim_lab_plan(profile="sim", goal="3,0", seed="0", controller="mppi", samples="256", model="default",
                  obj="box", scene="", out="ros-data", rate="1.0", timeout="", exit_when_saved="false",
                  latency_log="", corridor_from="", record="", params="", threads="", frame_log="",
-                 controller_cpus: str = "", lab_cpus: str = "") -> LaunchPlan:
+                 controller_cpus: str = "", lab_cpus: str = "", robot: str = "husky") -> LaunchPlan:
     """The simulated lab: ``sim_bridge`` in place of the robot and the mocap, and the nodes of the robot.
+    ``robot``: the robot spec every node is given (parameter ``robot``; :mod:`mobipush.robots`).
 
     Every argument may be a string (as launch arguments are). ``goal`` "X,Y" (or empty: ``mobipush ros-lab``,
     goals from clients; the world starts as for (3, 0)); ``timeout`` empty: 30 s, 90 s with a scene;
@@ -114,10 +121,11 @@ def sim_lab_plan(profile="sim", goal="3,0", seed="0", controller="mppi", samples
     timeout = float(timeout) if str(timeout) != "" else (90.0 if scene else 30.0)
     if corridor_from not in ("", "scan", "scene") or (corridor_from and not scene):
         raise InputError(f"corridor_from={corridor_from!r} must be '', 'scan' or 'scene', and needs a scene")
-    sim = {"use_sim_time": True}
+    parse_robot_spec(robot)
+    sim = {"use_sim_time": True, **_robot_parameter(robot)}
     nodes = [
         NodeSpec("sim_bridge", {"goal": goal or "3,0", "seed": seed, "obj": obj, "scene": scene, "rate": rate,
-                                "frame_log": frame_log}, cpus=lab_cpus),
+                                "frame_log": frame_log, **_robot_parameter(robot)}, cpus=lab_cpus),
         NodeSpec("state_estimator", {**sim, "obj": obj}, cpus=lab_cpus),
         NodeSpec("push_controller", {**sim, "goal": goal, "seed": seed, "controller": controller, "samples": samples,
                                      "model": model, "obj": obj, "scene": "" if corridor_from else scene,
@@ -134,15 +142,17 @@ def sim_lab_plan(profile="sim", goal="3,0", seed="0", controller="mppi", samples
 
 def lab_plan(profile="real", robot_pose="/mocap_node/robot/pose", object_pose="/mocap_node/object/pose",
              cmd_vel="cmd_vel", controller="", model="", obj="", out="~/mobipush-data", record="",
-             params="", controller_cpus="", lab_cpus="") -> LaunchPlan:
+             params="", controller_cpus="", lab_cpus="", robot="husky") -> LaunchPlan:
     """The real lab: the state estimator, the push controller and the data saver; your mocap driver and the
     base's driver run elsewhere. Empty ``controller``, ``model``, ``obj``: the parameter files' values; CPU lists
     pin the controller and the other two nodes (``taskset``; a 10 Hz controller with a core of its own missed no
     deadline in ``results/ros2/latency.json``)."""
     remaps = tuple((a, b) for a, b in (("/mocap_node/robot/pose", robot_pose), ("/mocap_node/object/pose", object_pose),
                                        ("cmd_vel", cmd_vel)) if a != b)
-    own = {k: v for k, v in (("controller", controller), ("model", model), ("obj", obj)) if v}
-    shape = {"obj": obj} if obj else {}
+    own = {**{k: v for k, v in (("controller", controller), ("model", model), ("obj", obj)) if v},
+           **_robot_parameter(robot)}
+    parse_robot_spec(robot)
+    shape = {**({"obj": obj} if obj else {}), **_robot_parameter(robot)}
     nodes = (NodeSpec("state_estimator", shape, remaps, cpus=lab_cpus),
              NodeSpec("push_controller", own, remaps, cpus=controller_cpus),
              NodeSpec("data_saver", {"out": str(Path(out).expanduser()), "record": record, **shape}, remaps,

@@ -33,7 +33,7 @@ from mobipush.data.dataset import (
 from mobipush.data.schema import SHARD_DIR
 from mobipush.errors import InputError
 from mobipush.objects import parse_object_spec
-from mobipush.robot import RobotGeometry, limit_profile
+from mobipush.robots import parse_robot_spec
 
 EPISODES_FILE = "episodes.json"
 """Per-episode metadata beside the manifest: goal, stop reason, seed, source."""
@@ -43,7 +43,7 @@ EPISODES_FILE = "episodes.json"
 class RecorderConfig:
     """Args:
         obj: the object spec being pushed (written to the manifest; training reads its geometry).
-        limits: the limit profile name the robot runs under.
+        limits: the limit profile name the robot runs under (that profile of ``robot``).
         source: where the data comes from (``sim-lab`` for the simulated lab, ``robot`` for the real one).
         rest_speed: after the push, recording stops once the estimated object speed is below this [m/s]
             (mocap velocities are noisy: 1 cm/s, not the simulator's 1 mm/s) ...
@@ -53,12 +53,13 @@ class RecorderConfig:
     obj: str = "box"
     limits: str = "sim"
     source: str = "sim-lab"
+    robot: str = "husky"
     rest_speed: float = 0.01
     rest_timeout: float = 3.0
 
     def __post_init__(self) -> None:
         parse_object_spec(self.obj)
-        limit_profile(self.limits)
+        parse_robot_spec(self.robot).limits(self.limits)
         if not (math.isfinite(self.rest_speed) and self.rest_speed > 0 and math.isfinite(self.rest_timeout)
                 and self.rest_timeout >= 0):
             raise InputError(f"recorder rest_speed={self.rest_speed} and rest_timeout={self.rest_timeout} "
@@ -172,8 +173,9 @@ class EpisodeRecorder:
         return meta
 
     def _manifest(self) -> dict:
-        return appended_manifest(self.directory, asdict(parse_object_spec(self.config.obj)), asdict(RobotGeometry()),
-                                 asdict(limit_profile(self.config.limits)), self.config.source, "ros",
+        robot = parse_robot_spec(self.config.robot)
+        return appended_manifest(self.directory, asdict(parse_object_spec(self.config.obj)), asdict(robot.geometry),
+                                 asdict(robot.limits(self.config.limits)), self.config.source, "ros",
                                  episode_meta_file=EPISODES_FILE)
 
 

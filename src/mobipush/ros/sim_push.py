@@ -18,6 +18,7 @@ import numpy as np
 
 from mobipush.core.episode import EpisodeProtocol, EpisodeResult, checked_goal
 from mobipush.errors import InputError
+from mobipush.robots import parse_robot_spec
 from mobipush.ros.lab import cpu_pinning
 from mobipush.ros.recorder import EpisodeRecorder, recorded_episode_result
 from mobipush.ros.stack import RosStack
@@ -100,7 +101,7 @@ def mocap_summary(mocap_to_cmd: np.ndarray, act: np.ndarray, gaps: np.ndarray) -
 def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", scene: str | None = None,
                 obj: str = "box", samples: int = 256, profile: str = "sim", model: str = "default",
                 rate: float = 1.0, timeout: float | None = None, log_dir: str | Path | None = None,
-                corridor_from: str = "", pin_cpus: bool = False, ros: int = 1) -> RosSimRun:
+                corridor_from: str = "", pin_cpus: bool = False, ros: int = 1, robot: str = "husky") -> RosSimRun:
     """Push once over ROS on the simulated lab and return the recorded episode.
 
     Args:
@@ -118,6 +119,7 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
         pin_cpus: the controller node on CPU 0 alone and the lab's nodes on the others (``taskset``), as a robot's
             computer would give its controller a core of its own (needs two or more CPUs).
         ros: 2 (ROS 2 Jazzy over DDS, on a private domain) or 1 (a private ``roscore``).
+        robot: the robot spec (ROS 2; ROS 1's launch files run the Husky).
     """
     goal = checked_goal(goal)
     if profile not in ("sim", "real"):
@@ -130,12 +132,16 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
     pinning = cpu_pinning(pin_cpus)
     if ros not in (1, 2):
         raise InputError(f"ros={ros} must be 1 or 2")
+    parse_robot_spec(robot)
+    if robot != "husky" and ros == 1:
+        raise InputError(f"robot {robot!r}: robot specs reach the nodes over ROS 2 (--ros 2); ROS 1 runs the Husky")
     out = Path(out).resolve()
     episode = EpisodeRecorder(out).next_episode_id()
     frames = Path(tempfile.mkdtemp(prefix="mobipush-frames-")) / "frames.json"
     args = dict(frame_log=str(frames), goal=f"{goal[0]},{goal[1]}", seed=int(seed), controller=controller,
                 scene=scene or "", obj=obj, samples=int(samples), profile=profile, model=model, out=str(out),
-                rate=rate, timeout=timeout, corridor_from=corridor_from, **pinning)
+                rate=rate, timeout=timeout, corridor_from=corridor_from, **pinning,
+                **({"robot": robot} if robot != "husky" else {}))
     finished = (_run_ros1 if ros == 1 else _run_ros2)(args, episode, timeout / rate + STARTUP_ALLOWANCE, log_dir)
     logs, latency_log, failed, node_cpu = finished
     if failed:

@@ -43,6 +43,7 @@ class DataSaverNode(NodeLogic):
         self.out = Path(param("out", "ros-data", str)).expanduser()
         self.recorder = EpisodeRecorder(self.out, RecorderConfig(obj=param("obj", "box", str),
                                                                  limits=param("limits", "sim", str),
+                                                                 robot=param("robot", "husky", str),
                                                                  source=param("source", "sim-lab", str)))
         self.meta = {"seed": param("seed", 0, int), "scene": param("scene", "", str) or None}
         self.exit_when_saved = param("exit_when_saved", False, bool)

@@ -57,7 +57,7 @@ def build_loop(param) -> tuple[PushControlLoop, str]:
     """The controller the parameters name, behind its watchdog (``param(name, default, kind)`` reads one)."""
     import torch
 
-    from mobipush.registry import ControllerRequest, default_registry
+    from mobipush.registry import ControllerRequest, default_registry, robot_limits
     from mobipush.robot import limit_profile
 
     threads = str(param("threads", "1", str))  # N, or auto: chosen per push from the measured step times (mppi)
@@ -79,14 +79,15 @@ def build_loop(param) -> tuple[PushControlLoop, str]:
         options["threads"] = "auto"
     elif threads == "auto":
         torch.set_num_threads(1)
-    request = ControllerRequest(limits=limits, obj=param("obj", "box", str), seed=param("seed", 0, int),
-                                device=param("device", "cpu", str), model=param("model", "default", str),
-                                samples=samples, scene=scene, options=options)
+    request = ControllerRequest(limits=limits, obj=param("obj", "box", str), robot=param("robot", "husky", str),
+                                seed=param("seed", 0, int), device=param("device", "cpu", str),
+                                model=param("model", "default", str), samples=samples, scene=scene, options=options)
     controller = default_registry().build(name, request)
     timeout = param("timeout", 90.0 if scene else 30.0, float)
     protocol = EpisodeProtocol(timeout=timeout, stop_when_done=param("stop_when_done", False, bool))
     warm_up(controller)
-    return PushControlLoop(controller, limit_profile(limits), protocol, param("stale_timeout", 0.25, float),
+    return PushControlLoop(controller, limit_profile(robot_limits(request)), protocol,
+                           param("stale_timeout", 0.25, float),
                            seed=param("seed", 0, int)), name
 
 
@@ -285,8 +286,11 @@ class PushControllerNode(NodeLogic):
             from mobipush.ros.markers import push_markers, sampled_object_paths
 
             samples = sampled_object_paths(self.loop.controller) if plan is not None else None
+            from mobipush.robots import parse_robot_spec
+
             self.marker_pub.publish(push_markers(self.port, now, state, goal,
                                                  parse_object_spec(self.port.param("obj", "box", str)),
+                                                 robot=parse_robot_spec(self.port.param("robot", "husky", str)).geometry,
                                                  plan=None if plan is None else plan[:, 2:4], samples=samples))
         if self.view is not None:
             corridor = getattr(getattr(self.loop.controller, "planner", None), "corridor", None)

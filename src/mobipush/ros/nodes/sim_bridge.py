@@ -41,7 +41,8 @@ def scenario_from_params(param) -> Scenario:
     if scene:
         spec = load_scene(scene)
         obstacles, limits = spec.obstacles, spec.limits
-    return Scenario(obj=param("obj", "box", str), obstacles=obstacles, limits=limits, pose_noise=pose_noise)
+    return Scenario(obj=param("obj", "box", str), obstacles=obstacles, limits=limits, pose_noise=pose_noise,
+                    robot=param("robot", "husky", str))
 
 
 class SimBridgeNode(NodeLogic):

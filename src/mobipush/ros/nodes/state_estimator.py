@@ -43,7 +43,8 @@ class StateEstimatorNode(NodeLogic):
                       angle_std=param("angle_std", LIVE_POSE_FILTER.angle_std, float))
         config = EstimatorConfig(pose_filter=flt, stale_after=param("stale_after", 0.25, float),
                                  outlier_sigma=param("outlier_sigma", 8.0, float),
-                                 max_jump=param("max_jump", 0.25, float), obj=param("obj", "box", str))
+                                 max_jump=param("max_jump", 0.25, float), obj=param("obj", "box", str),
+                                 robot=param("robot", "husky", str))
         mocap_type = param("mocap_type", "pose", str)
         if mocap_type not in POSE_TYPES:
             raise InputError(f"parameter mocap_type={mocap_type!r}: one of {', '.join(POSE_TYPES)}")
