@@ -221,3 +221,12 @@ def test_the_ros_recorder_and_bag_import_write_the_robot(tmp_path):
     manifest = EpisodeRecorder(tmp_path, RecorderConfig(robot="jackal", limits="real"))._manifest()
     assert RobotGeometry.from_record(manifest["robot"]) == JACKAL.geometry
     assert manifest["limits"]["omega_max"] == JACKAL.limits("real").omega_max == 0.48
+
+
+def test_the_corridor_footprint_follows_the_robot():
+    from mobipush.control.corridor_cost import ROBOT_FOOTPRINT
+
+    np.testing.assert_allclose(HUSKY.geometry.footprint_points(), ROBOT_FOOTPRINT, atol=6e-4)  # the tuned constant
+    jackal = JACKAL.geometry.footprint_points()  # plate front 0.254 m ahead; chassis 0.468 m long, 0.02 m behind
+    np.testing.assert_allclose(jackal, [(0, 0), (0.254, 0), (0.214, 0.215), (0.214, -0.215), (-0.254, 0.215),
+                                        (-0.254, -0.215)], atol=1e-9)

@@ -26,7 +26,7 @@ import numpy as np
 
 from mobipush.control.adapting import ContextAdaptingMPPI
 from mobipush.control.adaptive import AdaptiveConfig, AdaptivePushing
-from mobipush.control.corridor_cost import CorridorWeights
+from mobipush.control.corridor_cost import ROBOT_FOOTPRINT, CorridorWeights
 from mobipush.control.corridor_planner import FOLLOWER_LOOKAHEAD, CorridorFollower, CorridorPlanner
 from mobipush.control.mppi import MPPIConfig
 from mobipush.control.navigation import NAVIGATION_MPPI, NavigationController
@@ -236,8 +236,10 @@ def _planner(request: ControllerRequest, pushing: PushingConfig | None = None) -
     if request.scene is None:
         return None
     scene = load_scene(request.scene)
+    robot = parse_robot_spec(request.robot)
+    footprint = ROBOT_FOOTPRINT if robot == HUSKY else robot.geometry.footprint_points()
     return CorridorPlanner(scene_costmap(scene), pushing.weights if pushing else None, CorridorWeights(),
-                           device=request.device)
+                           device=request.device, footprint=footprint)
 
 
 def _build_mppi(request: ControllerRequest) -> PushingMPPI | ContextAdaptingMPPI:

@@ -182,6 +182,13 @@ class RobotGeometry:
         """Half-angle of a round bumper's physical extent: it spans the chassis width [rad]."""
         return math.asin(min(0.5 * self.width / self.bumper_radius, 1.0))
 
+    def footprint_points(self) -> tuple[tuple[float, float], ...]:
+        """Points of the footprint in R that the corridor's collision term checks [m]: the centre, the bumper's
+        front and the chassis' four corners."""
+        front, rear = 0.5 * self.chassis_length - self.chassis_offset, -0.5 * self.chassis_length - self.chassis_offset
+        half = 0.5 * self.width
+        return ((0.0, 0.0), (self.bumper_reach, 0.0), (front, half), (front, -half), (rear, half), (rear, -half))
+
     def plate_overlaps(self, low: float, high: float) -> bool:
         """Whether an object whose footprint spans ``[low, high]`` along R_y reaches into a flat plate's strip
         ``|y| <= plate_width / 2`` (a box whose corner meets the plate's end from the side is beside it, not on it)."""

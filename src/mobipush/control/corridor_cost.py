@@ -35,7 +35,9 @@ from mobipush.planning.costmap import INSCRIBED, Costmap
 FIELDS = ("normalized", "lethal", "cost_to_go", "cos_path", "sin_path", "inflation", "c11")
 ROBOT_FOOTPRINT = ((0.0, 0.0), (0.5, 0.0), (0.371, 0.335), (0.371, -0.335), (-0.619, 0.335), (-0.619, -0.335))
 """Points of the Husky's footprint in R [m]: its centre, the bumper's front and the chassis' corners (the 0.99 x 0.67 m
-chassis sits 0.124 m behind the robot centre, its front corners on the 0.5 m bumper circle)."""
+chassis sits 0.124 m behind the robot centre, its front corners on the 0.5 m bumper circle); other robots:
+:meth:`~mobipush.robot.RobotGeometry.footprint_points` (these are its Husky values to the millimetre, kept as
+they were tuned)."""
 
 
 @dataclass(frozen=True)
@@ -195,7 +197,8 @@ class CorridorCost(PushCost):
     """
 
     def __init__(self, goal, costmap: Costmap, corridor: Corridor, weights: PushCostWeights | None = None,
-                 corridor_weights: CorridorWeights | None = None, device: str | torch.device = "cpu"):
+                 corridor_weights: CorridorWeights | None = None, device: str | torch.device = "cpu",
+                 footprint: tuple[tuple[float, float], ...] = ROBOT_FOOTPRINT):
         super().__init__(goal, weights)
         self.corridor_weights = corridor_weights or CorridorWeights()
         self.costmap, self.corridor = costmap, corridor
@@ -203,7 +206,7 @@ class CorridorCost(PushCost):
         self.sampler = FieldSampler(fields, costmap.grid.origin, costmap.grid.resolution, device)
         self.lethal = FieldSampler(fields[1:2], costmap.grid.origin, costmap.grid.resolution, device)
         hx, hy = self.corridor_weights.object_half_size
-        self._robot_points = torch.tensor(ROBOT_FOOTPRINT, device=device)
+        self._robot_points = torch.tensor(footprint, device=device)
         self._object_points = torch.tensor(((0.0, 0.0), (hx, hy), (hx, -hy), (-hx, hy), (-hx, -hy)), device=device)
 
     def _hits(self, pose: torch.Tensor, points: torch.Tensor) -> torch.Tensor:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mobipush.control.corridor_cost import CorridorCost, CorridorWeights
+from mobipush.control.corridor_cost import ROBOT_FOOTPRINT, CorridorCost, CorridorWeights
 from mobipush.control.inputs import checked_goal
 from mobipush.control.push_cost import PushCostWeights
 from mobipush.errors import InputError
@@ -42,7 +42,8 @@ class CorridorPlanner:
     def __init__(self, costmap: Costmap, weights: PushCostWeights | None = None,
                  corridor_weights: CorridorWeights | None = None, replan_margin: float = 1.0,
                  reroute_every: int = 10, reroute_gain: float = 0.5, heading_weight: float = HEADING_WEIGHT,
-                 heading_probe: float = HEADING_PROBE, device: str = "cpu"):
+                 heading_probe: float = HEADING_PROBE, device: str = "cpu",
+                 footprint: tuple[tuple[float, float], ...] = ROBOT_FOOTPRINT):
         if reroute_every < 1 or not (np.isfinite(reroute_gain) and reroute_gain >= 0):
             raise InputError(f"reroute_every={reroute_every} must be >= 1 and reroute_gain={reroute_gain} >= 0")
         if not (np.isfinite(heading_weight) and heading_weight >= 0 and np.isfinite(heading_probe)
@@ -50,7 +51,7 @@ class CorridorPlanner:
             raise InputError(f"heading_weight={heading_weight} must be >= 0 and heading_probe={heading_probe} > 0")
         self.costmap = costmap
         self.weights, self.corridor_weights = weights, corridor_weights or CorridorWeights()
-        self.replan_margin, self.device = replan_margin, device
+        self.replan_margin, self.device, self.footprint = replan_margin, device, footprint
         self.reroute_every, self.reroute_gain = reroute_every, reroute_gain
         self.heading_weight, self.heading_probe = heading_weight, heading_probe
         self.voronoi: VoronoiGraph = voronoi_graph(costmap)
@@ -148,7 +149,8 @@ class CorridorPlanner:
         """The cost for pushing from ``object_xy`` to ``goal`` (with :meth:`corridor_for`'s corridor)."""
         corridor, planned = self.corridor_for(object_xy, goal, heading)
         if self.cost is None:
-            self.cost = CorridorCost(goal, self.costmap, corridor, self.weights, self.corridor_weights, self.device)
+            self.cost = CorridorCost(goal, self.costmap, corridor, self.weights, self.corridor_weights, self.device,
+                                     self.footprint)
         return self.cost, planned
 
 
