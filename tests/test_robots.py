@@ -230,3 +230,13 @@ def test_the_corridor_footprint_follows_the_robot():
     jackal = JACKAL.geometry.footprint_points()  # plate front 0.254 m ahead; chassis 0.468 m long, 0.02 m behind
     np.testing.assert_allclose(jackal, [(0, 0), (0.254, 0), (0.214, 0.215), (0.214, -0.215), (-0.254, 0.215),
                                         (-0.254, -0.215)], atol=1e-9)
+
+
+def test_the_mppi_cost_takes_the_bumper_of_the_robot():
+    from mobipush.registry import ControllerRequest, _pushing_configs
+
+    def half(robot):
+        return _pushing_configs(ControllerRequest(robot=robot))[1].weights.bumper_half_width
+
+    assert half("husky") == 0.335 and half("jackal") == pytest.approx(0.165) and half("husky-flat") == 0.285
+    assert half("robot:width=0.8,bumper=round:0.6") == pytest.approx(0.4)

@@ -193,6 +193,14 @@ def _check_model_robot(model, request: ControllerRequest) -> None:
                               f"{request.robot} --obj {request.obj} --out DIR, then --model DIR/model)")
 
 
+def flat_bumper_half_width(geometry: RobotGeometry) -> float:
+    """Eq 4.13's half width for a robot other than the thesis's: half the robot's width for a round bumper, which
+    spans it (the Husky's 0.335 m), half the plate's for a flat one, beyond which the object's centre is off the
+    plate. On tuning seeds 1000-1001 (six goals, the Jackal's round-1 learned model) the plate's half width kept
+    10 of 12 pushes against 9 of 12 with the robot's: a small sample; chosen for the geometry's sake."""
+    return 0.5 * (geometry.plate_width if geometry.bumper == "flat" else geometry.width)
+
+
 def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingConfig]:
     """The MPPI and pushing configs of a request; its ``options`` may hold PushingConfig fields, ``weights`` (a
     table of PushCostWeights fields over the tuned ones) and :data:`MPPI_MODEL_OPTIONS`."""
@@ -210,8 +218,8 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
     if not isinstance(weights, dict):
         raise ControllerError(f"mppi option weights={weights!r} must be a table of PushCostWeights fields")
     robot = parse_robot_spec(request.robot)
-    if robot != HUSKY and "bumper_half_width" not in weights:
-        weights = {**weights, "bumper_half_width": 0.5 * robot.geometry.width}  # eq 4.13's W_husky / 2
+    if robot != HUSKY and "bumper_half_width" not in weights:  # eq 4.13's W / 2: where the object leaves the bumper
+        weights = {**weights, "bumper_half_width": flat_bumper_half_width(robot.geometry)}
     try:
         options["weights"] = PushCostWeights(**weights)
     except TypeError as err:
