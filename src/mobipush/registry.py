@@ -193,7 +193,7 @@ def _check_model_robot(model, request: ControllerRequest) -> None:
                               f"{request.robot} --obj {request.obj} --out DIR, then --model DIR/model)")
 
 
-def flat_bumper_half_width(geometry: RobotGeometry) -> float:
+def off_bumper_half_width(geometry: RobotGeometry) -> float:
     """Eq 4.13's half width for a robot other than the thesis's: half the robot's width for a round bumper, which
     spans it (the Husky's 0.335 m), half the plate's for a flat one, beyond which the object's centre is off the
     plate. On tuning seeds 1000-1001 (six goals, the Jackal's round-1 learned model) the plate's half width kept
@@ -219,7 +219,7 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
         raise ControllerError(f"mppi option weights={weights!r} must be a table of PushCostWeights fields")
     robot = parse_robot_spec(request.robot)
     if robot != HUSKY and "bumper_half_width" not in weights:  # eq 4.13's W / 2: where the object leaves the bumper
-        weights = {**weights, "bumper_half_width": flat_bumper_half_width(robot.geometry)}
+        weights = {**weights, "bumper_half_width": off_bumper_half_width(robot.geometry)}
     try:
         options["weights"] = PushCostWeights(**weights)
     except TypeError as err:
