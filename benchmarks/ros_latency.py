@@ -2,7 +2,10 @@
 in-process step, in one run: unpinned (the OS schedules all nodes) and pinned (``--pin-cpus``: the controller
 alone on CPU 0, the bridge, estimator and saver on the other cores).
 
-Latency = state in to ``cmd_vel`` out inside the node; "act" = the controller's own share of it; a missed
+Latency = state in to ``cmd_vel`` out inside the node; "act" = the controller's own share of it ("act_cpu": the
+CPU time of the acting thread, less than "act" by the time other processes took its core); the share against the
+in-process step = the median mocap-to-command latency less the mean of the in-process step's medians timed before
+and after the ROS runs; a missed
 deadline = a latency over the 0.1 s control period or a state the controller never answered (a gap of more
 than 0.15 s between the states it answered).
 
@@ -92,6 +95,10 @@ def main() -> None:
         result[name] = over_ros(args.samples, pin, args.duration, args.ros)
         print(name, result[name], flush=True)
     result["in_process_step_after"] = in_process_step_ms(args.samples)
+    step = float(np.mean([result["in_process_step"]["median_ms"], result["in_process_step_after"]["median_ms"]]))
+    for name, _ in runs:  # the definition: median mocap-to-command latency less the in-process step's median
+        if "mocap_to_cmd_median_ms" in result[name]:
+            result[name]["share_vs_in_process_ms"] = result[name]["mocap_to_cmd_median_ms"] - step
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=2))

@@ -43,6 +43,8 @@ class RosSimRun:
         mocap_to_cmd: wall-clock time from the mocap frame each command's state rests on leaving ``sim_bridge`` to
             the command leaving the controller [s] (the estimator, the middleware twice and the step).
         logs: the folder of the ROS logs (removed after a successful run unless ``log_dir`` was given).
+        act_cpu_times: of each ``act``, the CPU time of the controller's thread [s]: less than ``act_times`` by
+            the time other processes or threads took the core from it.
         node_cpu: over ROS 2, the share of one core each node's process used over the middle half of the run
             (:class:`~mobipush.ros.processes.CpuMeter`); empty over ROS 1 (roslaunch owns the node processes).
     """
@@ -57,6 +59,7 @@ class RosSimRun:
     logs: Path
     mocap_to_cmd: np.ndarray = field(default_factory=lambda: np.zeros(0))
     node_cpu: dict[str, float] = field(default_factory=dict)
+    act_cpu_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def latency_summary(self) -> dict:
         lat = self.latencies
@@ -69,6 +72,8 @@ class RosSimRun:
                 "state_age_median_ms": float(np.median(self.state_ages) * 1e3) if self.state_ages.size else None,
                 "state_age_max_ms": float(self.state_ages.max() * 1e3) if self.state_ages.size else None,
                 "act_median_ms": float(np.median(self.act_times) * 1e3) if self.act_times.size else None,
+                **({"act_cpu_median_ms": float(np.median(self.act_cpu_times) * 1e3)}
+                   if self.act_cpu_times.size else {}),
                 **mocap_summary(self.mocap_to_cmd, self.act_times, gaps),
                 **({"node_cpu_share": dict(self.node_cpu)} if self.node_cpu else {})}
 
@@ -154,7 +159,7 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
         shutil.rmtree(logs, ignore_errors=True)
     return RosSimRun(result, episode, out, np.array(log.get("latencies_s", [])), np.array(log.get("state_times_s", [])),
                      np.array(log.get("state_ages_s", [])), np.array(log.get("act_s", [])), logs, mocap_to_cmd,
-                     node_cpu)
+                     node_cpu, np.array(log.get("act_cpu_s", []), dtype=float))
 
 
 def _run_ros1(args: dict, episode: int, limit: float, log_dir) -> tuple[Path, Path, str | None, dict]:

@@ -122,12 +122,14 @@ class LatencyLog:
         self.state_times: list[float] = []
         self.ages: list[float] = []  # ROS time from the measurements a state rests on to its command
         self.act_times: list[float] = []  # of the latency, the controller's own computation
+        self.act_cpu: list[float] = []  # of that, CPU time of the acting thread (less than act_times: preempted)
         self.sent_wall: list[float] = []  # wall-clock time each command went out
 
-    def add(self, latency: float, act: float, state_time: float, age: float) -> None:
+    def add(self, latency: float, act: float, state_time: float, age: float, act_cpu: float = float("nan")) -> None:
         self.sent_wall.append(time.time())
         self.latencies.append(latency)
         self.act_times.append(act)
+        self.act_cpu.append(act_cpu)
         self.state_times.append(state_time)
         self.ages.append(age)
 
@@ -136,6 +138,7 @@ class LatencyLog:
             with open(self.path, "w") as f:
                 json.dump({"controller": self.controller, "latencies_s": self.latencies,
                            "state_times_s": self.state_times, "state_ages_s": self.ages, "act_s": self.act_times,
+                           "act_cpu_s": self.act_cpu,
                            "sent_wall_s": self.sent_wall}, f)
 
 
@@ -260,15 +263,15 @@ class PushControllerNode(NodeLogic):
             except ValueError as err:
                 self.port.log("error", f"push_controller: {err}", throttle=5.0)
                 return
-            acting = time.perf_counter()
+            acting, acting_cpu = time.perf_counter(), time.thread_time()
             out = self.loop.on_state(state, now, health.stale)
-            acted = time.perf_counter()
+            acted, act_cpu = time.perf_counter(), time.thread_time() - acting_cpu
             if out.command is not None:
                 self.cmd_pub.publish(self.command_msg(out.command, now))
             latency = time.perf_counter() - received
             if out.status == "running":
                 self._last_act_ms = (acted - acting) * 1e3
-                self.latency.add(latency, acted - acting, state.time, self.port.now() - state.time)
+                self.latency.add(latency, acted - acting, state.time, self.port.now() - state.time, act_cpu)
             planner = getattr(self.loop.controller, "planned_path", None)
             plan = planner() if planner is not None and out.status == "running" else None
             self.report(out, now, latency)
