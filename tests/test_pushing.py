@@ -88,6 +88,22 @@ def test_penalties_hand_computed():
     assert cost.running_cost(batch, torch.zeros(4, 5, 2, dtype=torch.float64)).shape == (4, 5)
 
 
+def test_centring_term_hand_computed_and_absent_by_default():
+    """c_centre * (y / bumper_half_width)^2 on the object's lateral offset in R (a flat plate's term); with the
+    default 0 the term is not there at all, so a round bumper's cost is what it was, bit for bit."""
+    from dataclasses import replace
+
+    u = torch.zeros(2, dtype=torch.float64)
+    # robot at (1, 1) facing +y; object 0.6 m ahead and 0.05 m to the robot's right (y = -0.05 in R)
+    x = state([1.0, 1.0, math.pi / 2, 0, 0], [1.05, 1.6, 0.0, 0, 0, 0])
+    centred = PushCost((1.0, 3.0), replace(W, c_centre=5.0, bumper_half_width=0.2)).terms(x, u)
+    assert float(centred["centre"]) == pytest.approx(5.0 * (0.05 / 0.2) ** 2)
+    plain = PushCost((1.0, 3.0), replace(W, bumper_half_width=0.2))
+    assert "centre" not in plain.terms(x, u)
+    assert float(PushCost((1.0, 3.0), replace(W, c_centre=5.0, bumper_half_width=0.2)).running_cost(x, u)) == \
+        pytest.approx(float(plain.running_cost(x, u)) + 5.0 * 0.0625)
+
+
 def test_bad_cost_weights_and_goals_rejected():
     with pytest.raises(ValueError, match="c4_angle"):
         PushCostWeights(c4_angle=-1.0)

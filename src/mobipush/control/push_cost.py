@@ -44,6 +44,10 @@ class PushCostWeights:
         angle_fade_radius: [m], inside it the C4 term fades linearly to 0 at the goal (0: never; not in
             the thesis). Near the goal the box's heading no longer matters, and a full C4 there makes the
             controller turn a box that is 0.2 m from the goal in place for seconds instead of pushing it.
+        c_centre: per step, on ``(y / bumper_half_width)^2``, the object centre's lateral offset ``y`` in R
+            (not in the thesis; 0, the round bumper's, leaves the term out). Eq 4.13 penalises only an object
+            already off the bumper; a flat plate turns a box only while the box sits near its middle, so this
+            term keeps it there, where the step of C6 says nothing until it is too late.
     """
 
     c1_velocity: float = 0.0
@@ -59,6 +63,7 @@ class PushCostWeights:
     bumper_half_width: float = 0.335
     max_relative_angle: float = math.radians(35.0)
     angle_fade_radius: float = 1.0
+    c_centre: float = 0.0
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
@@ -126,6 +131,8 @@ class PushCost:
         relative = wrap_angle(robot[..., 2] - heading)
         zero = torch.zeros_like(dist)
         goal_terms = self._goal_terms(states, to_goal, dist, heading)
+        if w.c_centre > 0:  # only when asked for: a zero term would still cost time (and NaN stays NaN)
+            goal_terms["centre"] = w.c_centre * (obj_in_robot[..., 1] / max(w.bumper_half_width, 1e-6)) ** 2
         return {
             "distance": goal_terms.pop("distance"),
             "velocity": w.c1_velocity * actions[..., 0] ** 2 + w.c2_turn_rate * actions[..., 1] ** 2,
