@@ -4,8 +4,9 @@ alone on CPU 0, the bridge, estimator and saver on the other cores).
 
 Latency = state in to ``cmd_vel`` out inside the node; "act" = the controller's own share of it ("act_cpu": the
 CPU time of the acting thread, less than "act" by the time other processes took its core); the share against the
-in-process step = the median mocap-to-command latency less the mean of the in-process step's medians timed before
-and after the ROS runs; a missed
+in-process step = the median mocap-to-command latency less the mean of the in-process step's medians timed back to
+back before and after the ROS runs ("share_vs_in_process_10hz": less the in-process step timed at the 10 Hz
+control rate, as the node runs it); a missed
 deadline = a latency over the 0.1 s control period or a state the controller never answered (a gap of more
 than 0.15 s between the states it answered).
 
@@ -30,7 +31,10 @@ import numpy as np
 from mobipush.core.cpu import cpu_info
 
 
-def in_process_step_ms(samples: int, steps: int = 60) -> dict:
+def in_process_step_ms(samples: int, steps: int = 60, period: float = 0.0) -> dict:
+    """The controller's step in this process, on one thread: back to back, or with ``period`` > 0 one step every
+    ``period`` seconds, as a controller at its control rate runs (between steps the core idles, and the next
+    step starts with colder caches: on the AVX2 EPYC 2-3 ms slower at 10 Hz than back to back)."""
     import torch
 
     from mobipush.core.state import sample_initial_condition
@@ -50,6 +54,8 @@ def in_process_step_ms(samples: int, steps: int = 60) -> dict:
         command = controller.act(state, (40.0, 0.0))
         times.append(time.perf_counter() - start)
         state = world.step(command)
+        if period > 0:
+            time.sleep(max(0.0, start + period - time.perf_counter()))
     t = np.array(times[5:]) * 1e3
     return {"median_ms": float(np.median(t)), "p95_ms": float(np.percentile(t, 95))}
 
@@ -88,7 +94,8 @@ def main() -> None:
                            "nodes": "sim_bridge (125 Hz mocap), state_estimator, push_controller, data_saver" +
                                     (", roscore" if args.ros == 1 else " (DDS on localhost)")}}
     result["in_process_step"] = in_process_step_ms(args.samples)
-    print("in-process step", result["in_process_step"], flush=True)
+    result["in_process_step_10hz"] = in_process_step_ms(args.samples, period=0.1)
+    print("in-process step", result["in_process_step"], "at 10 Hz", result["in_process_step_10hz"], flush=True)
     runs = {"both": (("ros_unpinned", False), ("ros_pinned", True)), "no": (("ros_unpinned", False),),
             "yes": (("ros_pinned", True),)}[args.pinned]
     for name, pin in runs:
@@ -96,9 +103,11 @@ def main() -> None:
         print(name, result[name], flush=True)
     result["in_process_step_after"] = in_process_step_ms(args.samples)
     step = float(np.mean([result["in_process_step"]["median_ms"], result["in_process_step_after"]["median_ms"]]))
+    paced = result["in_process_step_10hz"]["median_ms"]
     for name, _ in runs:  # the issue's definition: median mocap-to-command latency less the in-process step's median
         if "mocap_to_cmd_median_ms" in result[name]:
             result[name]["share_vs_in_process_ms"] = result[name]["mocap_to_cmd_median_ms"] - step
+            result[name]["share_vs_in_process_10hz_ms"] = result[name]["mocap_to_cmd_median_ms"] - paced
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=2))
