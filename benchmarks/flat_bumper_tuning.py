@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from mobipush.core import EpisodeProtocol
 from mobipush.experiments import run_episode
@@ -44,6 +45,7 @@ def main() -> None:
     args = parser.parse_args()
     if any(seed >= 10000 for seed in args.seeds):
         parser.error("seeds from 10000 on are the evaluation block: tune on others")
+    torch.set_num_threads(1)  # as the suite runner: an MPPI episode's outcome depends on the thread count
     weights = dict(args.weight)
     controller = make_controller("mppi", robot=args.robot, model=args.model, options={"weights": weights})
     outcomes = [run_episode(controller, goal, seed, Scenario(obj="box", robot=args.robot), EpisodeProtocol(),

@@ -8,6 +8,7 @@ import pytest
 from _cli import run_cli
 
 from mobipush.data.preprocess import ContactFilter, bumper_contact
+from mobipush.errors import InputError
 from mobipush.objects import CYLINDER, THESIS_BOX
 from mobipush.robot import REAL_LIMITS, SIM_LIMITS, RobotGeometry
 from mobipush.robots import HUSKY, JACKAL, PRESETS, RobotSpecError, parse_robot_spec
@@ -140,9 +141,11 @@ def test_a_box_beside_the_plate_is_off_the_bumper():
 
 
 # ---------------------------------------------------------------- a robot through the commands
-def test_a_preset_robot_pushes_with_the_adaptive_controller_and_the_husky_model_is_refused(tmp_path):
+def test_a_preset_robot_pushes_with_its_own_model_and_the_husky_model_is_refused(tmp_path):
     """`push --robot jackal`: the adaptive controller needs no model and pushes the box within the Jackal's limits;
-    the MPPI's shipped model was learned with the Husky's round bumper, so it is refused with the way out."""
+    the MPPI's default model for the Jackal is the one learned with it (box-jackal-learned); the Husky's model,
+    learned with the round bumper, is refused with the way out, and so is the default for a robot nobody shipped
+    a model for."""
     import json
 
     proc = run_cli("push", "--goal", "3,0", "--robot", "jackal", "--controller", "adaptive", "--json",
@@ -150,9 +153,39 @@ def test_a_preset_robot_pushes_with_the_adaptive_controller_and_the_husky_model_
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout.strip().splitlines()[-1])
     assert result["path_length_object"] > 2.5 and result["accuracy"] < 0.4 and (tmp_path / "jackal.png").is_file()
-    refused = run_cli("push", "--goal", "3,0", "--robot", "jackal")
+    own = run_cli("push", "--goal", "3,0", "--robot", "jackal", "--json")
+    assert own.returncode == 0, own.stderr
+    pushed = json.loads(own.stdout.strip().splitlines()[-1])
+    assert pushed["model"] == "box-jackal-learned" and pushed["success"], pushed
+    refused = run_cli("push", "--goal", "3,0", "--robot", "jackal", "--model", "box-sim")
     assert refused.returncode == 2 and "trained with robot 'husky'" in refused.stderr
     assert "mobipush learn --robot jackal" in refused.stderr
+    custom = run_cli("push", "--goal", "3,0", "--robot", "robot:length=0.8,width=0.5,bumper=flat:0.4")
+    assert custom.returncode == 2 and "no shipped model of object 'box' for robot" in custom.stderr
+    assert "mobipush learn --robot robot:length=0.8" in custom.stderr
+
+
+def test_demo_and_new_object_take_the_robot_and_refuse_a_bad_one(tmp_path):
+    """`demo --robot` and `new-object --robot` check the spec before any work (exit 2, the field named); the
+    scripted demo is the Husky's."""
+    for command in (("demo", "--out", str(tmp_path / "d")), ("new-object", "--obj", "box", "--out", str(tmp_path / "n"))):
+        refused = run_cli(*command, "--robot", "robot:width=-1")
+        assert refused.returncode == 2 and "width" in refused.stderr, (command, refused.stderr)
+    scripted = run_cli("demo", "--scripted", "--robot", "jackal", "--out", str(tmp_path / "s"))
+    assert scripted.returncode == 2 and "--scripted pushes with the Husky" in scripted.stderr
+    assert not (tmp_path / "d").exists() and not (tmp_path / "n").exists()
+
+
+def test_default_models_resolve_per_robot():
+    """`default` takes the robot's own shipped model; the Husky's resolution is what it was."""
+    from mobipush.models.workflow import model_folder
+
+    assert model_folder("default", "box").name == "box-sim"
+    assert model_folder("default", "cylinder", "husky").name == "cylinder-learned"
+    assert model_folder("default", "box", "husky-flat").name == "box-husky-flat-learned"
+    assert model_folder("default", "box:mass=8", "jackal").name == "box-jackal-learned"  # the box's, for a spec
+    with pytest.raises(InputError, match="no shipped model of object 'cylinder' for robot 'jackal'"):
+        model_folder("navigation", "cylinder", "jackal")
 
 
 def test_collection_and_models_record_the_robot(tmp_path):
@@ -186,6 +219,42 @@ def test_a_suite_runs_another_robot_and_its_records_say_so(tmp_path):
     assert json.loads((tmp_path / "suite.json").read_text())["robot"] == "jackal"
     with pytest.raises(RobotSpecError, match="unknown robot"):
         SuiteConfig(name="bad", robot="walle")
+
+
+def test_a_suite_file_with_robots_runs_each_robot_in_its_folder_and_reports_them_side_by_side(tmp_path):
+    """`robots = [...]` in a suite file: `bench` runs the suite once per robot into OUT/<robot>/ and writes the
+    robots' table and trajectory figure in OUT; a bad robot, or robot and robots together, is refused by name."""
+    import json
+
+    from mobipush.experiments.robots import RobotGroup, load_suite_or_robots
+
+    file = tmp_path / "two.toml"
+    file.write_text('name = "two"\nrobots = ["husky", "jackal"]\ncontrollers = ["adaptive"]\ngoals = [[3.0, 0.0]]\n'
+                    "seeds = 1\n")
+    group = load_suite_or_robots(file)
+    assert isinstance(group, RobotGroup) and [m.robot for m in group.members] == ["husky", "jackal"]
+    assert [m.name for m in group.members] == ["husky", "jackal"]
+    out = tmp_path / "out"
+    proc = run_cli("bench", "--suite", str(file), "--out", str(out), "--workers", "1", "--json")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    pooled = {row["robot"]: row for row in summary["rows"] if row["goal"] is None}
+    assert set(pooled) == {"husky", "jackal"} and all(row["episodes"] == 1 for row in pooled.values())
+    jackal = json.loads(next((out / "jackal" / "episodes").glob("*.json")).read_text())
+    assert jackal["robot"] == "jackal" and json.loads((out / "husky" / "suite.json").read_text())["robot"] == "husky"
+    assert (out / "trajectories.png").is_file() and "| jackal | adaptive | all | 1 |" in (out / "summary.md").read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text('robots = ["husky", "walle"]\n')
+    refused = run_cli("bench", "--suite", str(bad))
+    assert refused.returncode == 2 and "unknown robot 'walle'" in refused.stderr
+    both = tmp_path / "both.toml"
+    both.write_text('robot = "jackal"\nrobots = ["husky"]\n')
+    with pytest.raises(InputError, match="robot or robots, not both"):
+        load_suite_or_robots(both)
+    with pytest.raises(InputError, match="name one robot twice"):
+        RobotGroup.of(group.members[0], ["jackal", "jackal"])
+    refused = run_cli("bench", "--suite", str(file), "--robot", "jackal")
+    assert refused.returncode == 2 and "--robot applies to a suite" in refused.stderr
 
 
 # ---------------------------------------------------------------- the robot on the robot side

@@ -96,10 +96,11 @@ def metrics_table(results) -> str:
 
 
 def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None, scene: str | None = None,
-             videos: tuple[str, ...] = (), device: str = "cpu"):
+             videos: tuple[str, ...] = (), device: str = "cpu", robot: str = "husky"):
     """Push to the six thesis goals (or, with ``scene``, to the scene's goals between its obstacles) from the
     seed's initial condition; write ``demo.png``, ``metrics.json`` and ``metrics.md`` to ``out``, and a film of the
-    pushes as ``demo.mp4`` / ``demo.gif`` for each of ``videos`` (``"mp4"``, ``"gif"``). Returns the episode results
+    pushes as ``demo.mp4`` / ``demo.gif`` for each of ``videos`` (``"mp4"``, ``"gif"``). ``robot``: the robot spec
+    pushing (:mod:`mobipush.robots`), with the MPPI on that robot's shipped model. Returns the episode results
     and the Markdown table."""
     out = Path(out)
     spec = load_scene(scene) if scene is not None else None
@@ -109,9 +110,9 @@ def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None
     costmap = scene_costmap(spec) if spec is not None else None
     out.mkdir(parents=True, exist_ok=True)
     limits = spec.limits if spec is not None else "sim"
-    scenario = Scenario(obj="box", limits=limits, obstacles=spec.obstacles if spec is not None else ())
+    scenario = Scenario(obj="box", limits=limits, obstacles=spec.obstacles if spec is not None else (), robot=robot)
     controller = default_registry().build("mppi", ControllerRequest(samples=samples, seed=seed, scene=scene,
-                                                                    limits=limits, device=device))
+                                                                    limits=limits, device=device, robot=robot))
     protocol = EpisodeProtocol(timeout=spec.timeout) if spec is not None else None
     results, clips, corridors = [], [], []
     for goal in goals:
@@ -129,9 +130,10 @@ def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None
     if videos:
         save_video(clips, scenario, [out / f"demo.{kind}" for kind in videos])
     where = "six goals" if spec is None else f"scene {spec.name}"
+    who = "" if robot == "husky" else f", robot {robot}"
     plot_episodes(results, scenario.object_spec, out / "demo.png",
-                  title=f"Learning-based MPPI, thesis box, {where} (seed {seed})",
-                  obstacles=scenario.obstacles, costmap=costmap, corridors=corridors)
+                  title=f"Learning-based MPPI, thesis box, {where}{who} (seed {seed})",
+                  obstacles=scenario.obstacles, costmap=costmap, corridors=corridors, robot=scenario.robot)
     table = metrics_table(results)
     atomic_write_bytes(out / "metrics.md", table.encode())
     atomic_write_bytes(out / "metrics.json", json.dumps([r.metrics() for r in results], indent=2).encode())

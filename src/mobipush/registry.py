@@ -229,7 +229,7 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
 
 def _mppi_model(request: ControllerRequest):
     """The request's dynamics model (with ``members``, its first members only)."""
-    model = load_model(request.model, request.device, obj=request.obj)
+    model = load_model(request.model, request.device, obj=request.obj, robot=request.robot)
     _check_model_robot(model, request)
     members = request.options.get("members")
     if members is None:
@@ -282,7 +282,7 @@ def _mppi_settings(request: ControllerRequest) -> dict:
     if pushing_settings["threads"] is None:  # the process's thread count, which the provenance records
         del pushing_settings["threads"]
     settings = {"mppi": engine, "pushing": pushing_settings, "model": request.model,
-                "model_sha256": _model_digest(request.model, request.obj)}
+                "model_sha256": _model_digest(request.model, request.obj, request.robot)}
     for option in MPPI_MODEL_OPTIONS:
         if option in request.options:
             settings[option] = request.options[option]
@@ -291,11 +291,11 @@ def _mppi_settings(request: ControllerRequest) -> dict:
     return settings
 
 
-def _model_digest(model: str, obj: str | None = None) -> str | None:
+def _model_digest(model: str, obj: str | None = None, robot: str = "husky") -> str | None:
     """SHA-256 of a dynamics checkpoint's files (a spec as :func:`~mobipush.models.workflow.model_folder` reads
     it, recipes per object); None for no such folder."""
     try:
-        folder = model_folder(model, obj)
+        folder = model_folder(model, obj, robot)
     except InputError:
         return None
     return folder_digest(folder) if folder.is_dir() else None

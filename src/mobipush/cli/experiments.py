@@ -9,7 +9,16 @@ from typing import Annotated
 import typer
 
 from mobipush.cli.app import command
-from mobipush.cli.common import check_device, check_positive, emit_json, on_interrupt, parse_xy, progress_bar, report
+from mobipush.cli.common import (
+    ROBOT_HELP,
+    check_device,
+    check_positive,
+    emit_json,
+    on_interrupt,
+    parse_xy,
+    progress_bar,
+    report,
+)
 from mobipush.errors import BadInput
 
 
@@ -25,7 +34,10 @@ def bench(
     seeds: Annotated[int | None, typer.Option(help="Seeds per goal, object and controller (default: the "
                                                    "suite's).")] = None,
     goals: Annotated[str | None, typer.Option(metavar='"X,Y X,Y"', help="Goals [m] (default: the suite's).")] = None,
-    out: Annotated[Path | None, typer.Option(metavar="DIR", help="Output folder (default: results/SUITE).")] = None,
+    out: Annotated[Path | None, typer.Option(metavar="DIR", help="Output folder (default: results/SUITE, or "
+                                                                 "results/SUITE-ROBOT with --robot).")] = None,
+    robot: Annotated[str | None, typer.Option("--robot", metavar="SPEC", help=ROBOT_HELP + " Default: the "
+                                                                               "suite's.")] = None,
     workers: Annotated[int | None, typer.Option(help="Worker processes (default: all cores).")] = None,
     batch: Annotated[int, typer.Option(help="Run up to this many MPPI episodes in lockstep, planned with one "
                                             "rollout (1: one by one).")] = 1,
@@ -48,7 +60,6 @@ def bench(
         BUILTIN_GROUPS,
         BUILTIN_STUDIES,
         BUILTIN_SWEEPS,
-        load_suite,
         report_group,
         report_study,
         report_suite,
@@ -58,12 +69,16 @@ def bench(
         run_suite,
         run_sweep,
     )
+    from mobipush.experiments.robots import RobotGroup, load_suite_or_robots, report_robot_group, robot_folder
     from mobipush.experiments.runner import BACKENDS
 
     swept, studied = suite in BUILTIN_SWEEPS, suite in BUILTIN_STUDIES
-    grouped = suite in BUILTIN_GROUPS or swept or studied
     chosen = (BUILTIN_SWEEPS[suite] if swept else BUILTIN_STUDIES[suite] if studied else BUILTIN_GROUPS[suite]
-              if grouped else load_suite(suite))
+              if suite in BUILTIN_GROUPS else load_suite_or_robots(suite))
+    robots = isinstance(chosen, RobotGroup)
+    grouped = suite in BUILTIN_GROUPS or swept or studied or robots
+    if robot is not None:
+        chosen = with_robot(chosen, robot, suite)
     config = chosen.with_overrides(
         seeds=seeds, goals=[parse_xy(g) for g in goals.split()] if goals else None,
         controllers=[c.strip() for c in controllers.split(",") if c.strip()] if controllers else None)
@@ -80,12 +95,13 @@ def bench(
         if importlib.util.find_spec("ray") is None:
             raise BadInput("--backend ray needs Ray: pip install 'mobipush[ray]'")
     check_device(device)
-    out = out or Path("results") / config.name
+    out = out or Path("results") / (config.name if robot in (None, "husky") else f"{config.name}-{robot_folder(robot)}")
     from mobipush.experiments.runner import check_output
 
     for member, folder in ([(m, out / m.name) for m in config.members] if grouped else [(config, out)]):
         check_output(member, folder)  # another suite's results there are refused before the progress bar
     run, summarise = ((run_sweep, report_sweep) if swept else (run_study, report_study) if studied
+                      else (run_group, report_robot_group) if robots
                       else (run_group, report_group) if grouped else (run_suite, report_suite))
     with progress_bar(quiet=as_json) as bar:
         task = bar.add_task(f"suite {config.name}", total=None, info="")
@@ -99,6 +115,23 @@ def bench(
         return
     typer.echo((out / "summary.md").read_text())
     typer.echo(f"results in {out}")
+
+
+def with_robot(chosen, robot: str, suite: str):
+    """A suite (or each member of a suite group) with the robot of ``--robot``; refused where the experiment names
+    its robots itself or varies something else per member (sweeps, studies)."""
+    from dataclasses import replace
+
+    from mobipush.experiments import SuiteConfig, SuiteGroup
+    from mobipush.robots import parse_robot_spec
+
+    parse_robot_spec(robot)
+    if isinstance(chosen, SuiteConfig):
+        return replace(chosen, robot=robot)
+    if isinstance(chosen, SuiteGroup):
+        return replace(chosen, members=tuple(replace(m, robot=robot) for m in chosen.members))
+    raise BadInput(f"--robot applies to a suite or a suite group; {suite!r} names its robots or sweeps its members "
+                   "itself")
 
 
 @command("bench-mppi", "experiments")

@@ -307,6 +307,9 @@ def new_object_command(
     test_episodes: Annotated[int, typer.Option(help="Held-out navigation episodes (20-step error).")] = 60,
     epochs: Annotated[int, typer.Option(help="Maximum training epochs (early stopping).")] = 300,
     samples: Annotated[int | None, typer.Option(help="MPPI samples K (default: the controller's 256).")] = None,
+    robot: Annotated[str, typer.Option("--robot", metavar="SPEC", help=ROBOT_HELP + " The data, the model and "
+                                                                                    "the benchmark are that "
+                                                                                    "robot's.")] = "husky",
     workers: Annotated[int, typer.Option(help="Worker processes (0: all cores).")] = 0,
     as_json: Annotated[bool, typer.Option("--json", help="Print the result as one JSON object.")] = False,
 ) -> None:
@@ -318,7 +321,7 @@ def new_object_command(
     from mobipush.learning import LearnConfig, learn
 
     config = LearnConfig(obj=obj, rounds=rounds, start_episodes=episodes, eval_seeds=eval_seeds,
-                         test_episodes=test_episodes, epochs=epochs, samples=samples)
+                         test_episodes=test_episodes, epochs=epochs, samples=samples, robot=robot)
     if workers < 0:
         raise BadInput(f"--workers={workers} must be >= 0")
     started = time.monotonic()
@@ -330,13 +333,15 @@ def new_object_command(
         bar.update(task, completed=len(done))
     last = done[-1]
     model = out / "rounds" / str(last.round) / "model"
-    result = {"object": obj, "model": str(model), "episodes": last.episodes, "samples": last.samples,
+    robot_flag = "" if robot == "husky" else f" --robot '{robot}'"
+    result = {"object": obj, **({"robot": robot} if robot != "husky" else {}), "model": str(model),
+              "episodes": last.episodes, "samples": last.samples,
               "position_error_mm_at_20_steps": round(last.position_error_mm, 2), "success": last.success,
               "accuracy": last.accuracy, "collect_seconds": round(sum(r.collect_seconds for r in done), 1),
               "train_seconds": round(sum(r.train_seconds for r in done), 1),
               "evaluate_seconds": round(sum(r.evaluate_seconds for r in done), 1),
               "wall_seconds": round(time.monotonic() - started, 1),
-              "use_it": f"mobipush push --obj '{obj}' --model {model} --goal 3,0"}
+              "use_it": f"mobipush push --obj '{obj}'{robot_flag} --model {model} --goal 3,0"}
     report(result | {"rounds": [asdict(r) for r in done]} if as_json else result, as_json)
 
 

@@ -48,6 +48,8 @@ def demo(
     scene: Annotated[str | None, typer.Option(metavar="NAME|FILE",
                                               help="Push to this scene's goals between its obstacles instead.")] = None,
     device: Annotated[str, typer.Option(metavar="cpu|cuda", help="The controller's torch device.")] = "cpu",
+    robot: Annotated[str, typer.Option("--robot", metavar="SPEC", help=ROBOT_HELP + " The MPPI plans with that "
+                                                                                    "robot's shipped model.")] = "husky",
     video: Annotated[bool, typer.Option("--video", help="Also film the pushes into DIR/demo.mp4.")] = False,
     gif: Annotated[bool, typer.Option("--gif", help="Also film the pushes into DIR/demo.gif (half size).")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
@@ -55,7 +57,12 @@ def demo(
     """The main job: MPPI pushes the thesis box to the six goals of Figure 4.6."""
     check_episode_options(seed, samples)
     check_device(device)
+    from mobipush.robots import parse_robot_spec
+
+    parse_robot_spec(robot)  # a bad spec is refused before anything runs
     if scripted:
+        if robot != "husky":
+            raise BadInput("--scripted pushes with the Husky; --robot needs the MPPI demo")
         from mobipush.demo import run_scripted_demo
 
         report(run_scripted_demo(out, seed=seed), as_json)
@@ -73,7 +80,7 @@ def demo(
                    f"pushing time {r.time:.1f} s")
 
     results, table = run_demo(out, seed=seed, samples=samples, scene=scene, videos=videos,
-                              progress=None if as_json else say, device=device)
+                              progress=None if as_json else say, device=device, robot=robot)
     files = {"picture": str(out / "demo.png")} | {f"video_{kind}": str(out / f"demo.{kind}") for kind in videos}
     if as_json:
         emit_json({"episodes": [r.metrics() for r in results], "out": str(out)} | files)
@@ -184,7 +191,7 @@ def push(
     if "model" in registry.settings(controller, request):  # which checkpoint a recipe (default) resolved to
         from mobipush.models.workflow import model_folder
 
-        metrics["model"] = model_folder(model, obj).name
+        metrics["model"] = model_folder(model, obj, robot).name
     if faults.active:
         metrics["faults"] = faults.to_dict() if as_json else faults.label()
     report(metrics, as_json)

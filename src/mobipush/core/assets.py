@@ -13,24 +13,28 @@ DEFAULT_POLICY = "policies/sac-box-sim"
 MODEL_ASSETS = "models"
 """Shipped dynamics models live in ``models/<name>``: ``<preset>-sim`` is an object preset's model trained on
 navigation data alone (Table B.1's recipe), ``<preset>-learned`` one grown by ``mobipush learn`` (navigation
-data, then rounds of the MPPI's own pushes)."""
+data, then rounds of the MPPI's own pushes); both with the Husky. A model of another preset robot has the robot's
+name after the object's: ``box-jackal-learned``."""
 
 
 MODEL_RECIPES = ("default", "navigation")
 """Model specs that name a recipe rather than a model: resolved per object (:func:`object_model_names`)."""
 
 
-def object_model_names(preset: str, recipe: str = "default") -> tuple[str, ...]:
+def object_model_names(preset: str, recipe: str = "default", robot: str = "husky") -> tuple[str, ...]:
     """The shipped model names an object preset may have, in the order they are preferred.
 
     Args:
         preset: an object preset (``cylinder``).
         recipe: ``default`` (``cylinder-learned``, then ``cylinder-sim``) or ``navigation`` (``cylinder-sim``
             only: the model made from navigation data alone).
+        robot: the robot preset pushing it: another than the Husky puts its name after the object's
+            (``box-jackal-learned``).
     """
+    stem = preset if robot == "husky" else f"{preset}-{robot}"
     if recipe == "navigation":
-        return (f"{preset}-sim",)
-    return (f"{preset}-learned", f"{preset}-sim")
+        return (f"{stem}-sim",)
+    return (f"{stem}-learned", f"{stem}-sim")
 
 
 def shipped_models() -> list[str]:

@@ -121,6 +121,42 @@ def plot_suite_trajectories(records: Sequence[dict], path: str | Path, every: in
 
 
 @styled
+def plot_robot_trajectories(records_by_robot: dict[str, Sequence[dict]], path: str | Path, every: int = 25) -> Path:
+    """Each robot's pushes side by side: one panel per robot (rows) and controller (columns), the first seed's
+    episode to every goal in it, the robot drawn with its own footprint and bumper.
+
+    ``records_by_robot``: robot spec -> episode records (those with a ``trajectory`` are drawn).
+    """
+    from mobipush.robots import parse_robot_spec
+
+    robots = [robot for robot, records in records_by_robot.items() if any("trajectory" in r for r in records)]
+    if not robots:
+        raise ValueError("no episode records with trajectories to plot")
+    controllers = sorted({r["controller"] for robot in robots for r in records_by_robot[robot] if "trajectory" in r},
+                         key=_controller_order)
+    fig, axes = plt.subplots(len(robots), len(controllers), figsize=(5.0 * len(controllers), 3.4 * len(robots)),
+                             squeeze=False)
+    for i, robot in enumerate(robots):
+        geometry = parse_robot_spec(robot).geometry
+        for j, ctrl in enumerate(controllers):
+            ax = axes[i, j]
+            mine = [r for r in records_by_robot[robot] if "trajectory" in r and r["controller"] == ctrl]
+            for k, r in enumerate(mine):
+                traj = r["trajectory"]
+                plot_trajectory(ax, np.array(traj["robot"]), np.array(traj["object"]), parse_object_spec(r["object"]),
+                                goal=r["goal"], robot=geometry, every=every, color=COLOURS[k % len(COLOURS)])
+            done = sum(r["success"] for r in mine)
+            ax.set_title(f"{robot}, {ctrl}: {done} / {len(mine)} pushes of seed "
+                         f"{mine[0]['seed'] if mine else '-'} succeeded", fontsize=8)
+            ax.set_aspect("equal", adjustable="datalim")
+            ax.tick_params(labelsize=7)
+    fig.tight_layout()
+    fig.legend(handles=trajectory_key(), loc="upper center", ncol=3, bbox_to_anchor=(0.5, 0.0),
+               title="one colour per goal; marks")
+    return save_figure(fig, path)
+
+
+@styled
 def plot_suite_distributions(records: Sequence[dict], path: str | Path) -> Path:
     """Accuracy (successful episodes) and pushing time distributions per goal and controller, per object."""
     objects = sorted({r["object"] for r in records})

@@ -200,6 +200,40 @@ BUILTIN_SUITES: dict[str, SuiteConfig] = {
 the learned one); ``real-profile``: the real robot's limits of section 5.2.2 with motion-capture noise."""
 
 
+def read_suite_file(path: str | Path) -> dict:
+    """A suite TOML file's fields (``name`` defaults to the file's stem), unchecked.
+
+    Raises:
+        InputError: a missing or unreadable file, or invalid TOML.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"suite {str(path)!r} is neither a built-in suite ({', '.join(BUILTIN_SUITES)}) nor a file")
+    try:
+        data = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"suite file {path} is not valid TOML: {exc}") from None
+    data.setdefault("name", path.stem)
+    return data
+
+
+def suite_from_fields(data: dict, where: str | Path) -> SuiteConfig:
+    """A :class:`SuiteConfig` of a suite file's fields (``where`` names the file in errors).
+
+    Raises:
+        InputError: an unknown field or a bad value.
+    """
+    known = set(SuiteConfig.__dataclass_fields__)
+    unknown = sorted(set(data) - known)
+    if unknown:
+        hint = " (a suite with several robots runs with mobipush bench)" if "robots" in unknown else ""
+        raise InputError(f"suite file {where}: unknown field(s) {unknown}; known: {sorted(known)}{hint}")
+    try:
+        return SuiteConfig(**data)
+    except TypeError as exc:
+        raise InputError(f"suite file {where}: {exc}") from None
+
+
 def load_suite(name_or_path: str | Path) -> SuiteConfig:
     """A built-in suite by name, or a suite TOML file (see the module docstring).
 
@@ -208,20 +242,4 @@ def load_suite(name_or_path: str | Path) -> SuiteConfig:
     """
     if str(name_or_path) in BUILTIN_SUITES:
         return BUILTIN_SUITES[str(name_or_path)]
-    path = Path(name_or_path)
-    if not path.is_file():
-        raise InputError(f"suite {str(name_or_path)!r} is neither a built-in suite ({', '.join(BUILTIN_SUITES)}) "
-                         "nor a file")
-    try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"suite file {path} is not valid TOML: {exc}") from None
-    known = set(SuiteConfig.__dataclass_fields__)
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise InputError(f"suite file {path}: unknown field(s) {unknown}; known: {sorted(known)}")
-    data.setdefault("name", path.stem)
-    try:
-        return SuiteConfig(**data)
-    except TypeError as exc:
-        raise InputError(f"suite file {path}: {exc}") from None
+    return suite_from_fields(read_suite_file(name_or_path), name_or_path)

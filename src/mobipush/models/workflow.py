@@ -128,7 +128,7 @@ def train_contextual_model(data_dirs: list[str | Path], out: str | Path, ensembl
     return model, result, metrics
 
 
-def model_folder(spec: str | Path, obj: str | None = None) -> Path:
+def model_folder(spec: str | Path, obj: str | None = None, robot: str = "husky") -> Path:
     """The checkpoint folder of a model spec.
 
     Args:
@@ -137,15 +137,25 @@ def model_folder(spec: str | Path, obj: str | None = None) -> Path:
             else ``cylinder-sim``), else the box model; or ``navigation``: the preset's model trained on
             navigation data alone (``cylinder-sim``), else the box model.
         obj: the object spec being pushed (only ``default`` and ``navigation`` read it).
+        robot: the robot spec pushing it (only the recipes read it): for another robot than the Husky the
+            recipes take that robot's shipped models (``box-jackal-learned``) and have no fallback, since the
+            Husky's models do not fit another bumper.
 
     Raises:
-        InputError: ``spec`` is neither an existing folder nor a shipped model's name (it names them).
+        InputError: ``spec`` is neither an existing folder nor a shipped model's name (it names them), or a recipe
+            finds no shipped model for ``robot`` (it says how to grow one).
     """
     text = str(spec)
     if text in MODEL_RECIPES:
         preset = str(obj) if obj is not None and ":" not in str(obj) else None  # parametrised specs have none
         shipped = shipped_models()
-        own = [name for name in object_model_names(preset, text) if name in shipped] if preset else []
+        robot = str(robot)
+        names = object_model_names(preset or "box", text, robot) if ":" not in robot else ()
+        own = [name for name in names if name in shipped] if preset or robot != "husky" else []
+        if robot != "husky" and not own:
+            raise InputError(f"no shipped model of object {obj or 'box'!r} for robot {robot!r} (model {text!r}); "
+                             f"grow one: mobipush learn --robot {robot} --obj {obj or 'box'} --out DIR, then "
+                             f"--model DIR/model")
         return asset_path(f"{MODEL_ASSETS}/{own[0]}" if own else DEFAULT_MODEL)
     path = Path(text)
     if path.is_dir():
@@ -158,10 +168,10 @@ def model_folder(spec: str | Path, obj: str | None = None) -> Path:
     return path  # a missing folder: load() names what is missing
 
 
-def load_model(spec: str | Path, device: str = "cpu", obj: str | None = None):
+def load_model(spec: str | Path, device: str = "cpu", obj: str | None = None, robot: str = "husky"):
     """Load a model spec (:func:`model_folder`: a checkpoint folder, a shipped model's name, or ``default``:
-    ``obj``'s own shipped model, else the box model)."""
-    return load(model_folder(spec, obj), device)
+    ``obj``'s own shipped model for ``robot``, else, for the Husky, the box model)."""
+    return load(model_folder(spec, obj, robot), device)
 
 
 def evaluate_model(model, data_dir: str | Path, horizon: int = 20, split_seed: int | None = None) -> Evaluation:
