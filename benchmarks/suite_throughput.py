@@ -99,7 +99,8 @@ def main() -> None:
         best = max((r for r in rows if r.get("precision", "episode") == "episode" and r.get("backend", "local")
                     == "local"), key=lambda r: r["episodes_per_s"])
         seconds, records = timed(free, workers=args.workers, batch=best["batch"])
-        from mobipush.experiments.runner import episode_specs, load_records
+        from mobipush.experiments.execution import episode_specs
+        from mobipush.experiments.runner import load_records
 
         stored = load_records(ROOT / "results" / "free", episode_specs(free))
         full = {"batch": best["batch"], "seconds": round(seconds, 1), "episodes": len(records),

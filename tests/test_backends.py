@@ -6,7 +6,8 @@ import json
 import pytest
 import torch
 
-from mobipush.experiments.runner import batch_specs, episode_specs, run_suite
+from mobipush.experiments.execution import batch_specs, episode_specs
+from mobipush.experiments.runner import run_suite
 from mobipush.experiments.suites import SuiteConfig
 from tests._cli import run_cli
 

@@ -153,7 +153,7 @@ def test_the_registry_conditions_or_adapts_a_contextual_model(trained, tmp_path)
 
 def test_a_suite_record_keeps_the_context_the_push_inferred(trained, tmp_path):
     """An inferring MPPI's episode record carries its final estimate; a plain MPPI's record has no report."""
-    from mobipush.experiments.runner import ControllerCache, EpisodeSpec, run_one
+    from mobipush.experiments.execution import ControllerCache, EpisodeSpec, run_one
     from mobipush.experiments.suites import SuiteConfig
     from mobipush.models.checkpoint import save
 

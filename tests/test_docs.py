@@ -45,3 +45,22 @@ def test_the_readme_speed_table_is_the_committed_records():
     earlier = json.loads((root / "results" / "under-load" / "rows.json").read_text())
     assert table == load_benchmark("controller_speed").readme_table(record, earlier)
     assert record["machine"]["isa_family"] == "avx2" and not record["git_dirty"]
+
+
+def test_the_readme_robots_table_is_the_committed_records():
+    """The README's robots table is the pooled rows of ``results/robots/suite/summary.json`` (``mobipush bench
+    --suite results/robots/suite.toml``), every record of it from one clean commit."""
+    import json
+
+    from mobipush.experiments.provenance import common_provenance
+    from mobipush.experiments.robots import pooled_table
+
+    root = Path(__file__).resolve().parents[1]
+    readme = (root / "README.md").read_text()
+    table = readme.split("<!-- robots-table:start -->\n", 1)[1].split("<!-- robots-table:end -->", 1)[0].strip()
+    summary = json.loads((root / "results" / "robots" / "suite" / "summary.json").read_text())
+    assert summary["complete"] and table == pooled_table(summary).strip()
+    records = [json.loads(f.read_text()) for f in (root / "results" / "robots" / "suite").glob("*/episodes/*.json")]
+    assert len(records) == 3 * 6 * 30 * 2
+    provenance = common_provenance(records, "results/robots/suite")
+    assert provenance is not None and not provenance["git_dirty"]

@@ -110,7 +110,7 @@ def test_resume_skips_finished_episodes(tiny_run):
 def test_resume_refuses_episodes_of_other_controller_settings(tmp_path, monkeypatch):
     from dataclasses import replace
 
-    from mobipush.experiments import runner
+    from mobipush.experiments import execution
     from mobipush.registry import default_registry
 
     suite = SuiteConfig(name="t", goals=((3.0, 0.0),), seeds=2, controllers=("adaptive",), first_seed=1000)
@@ -125,7 +125,7 @@ def test_resume_refuses_episodes_of_other_controller_settings(tmp_path, monkeypa
                                                                           "k_gamma": 9.0}}), replace=True)
         return registry
 
-    monkeypatch.setattr(runner, "default_registry", changed_registry)
+    monkeypatch.setattr(execution, "default_registry", changed_registry)
     with pytest.raises(InputError, match=r"2 episode\(s\).*other controller settings.*adaptive.k_gamma"):
         run_suite(suite, tmp_path)
     # records from before settings were kept are accepted as they are
@@ -191,7 +191,7 @@ def test_a_suite_runs_sac_with_the_policy_it_names(tmp_path):
     import shutil
 
     from mobipush.core.assets import DEFAULT_POLICY, asset_path
-    from mobipush.experiments.runner import EpisodeSpec, run_one
+    from mobipush.experiments.execution import EpisodeSpec, run_one
 
     candidate = tmp_path / "candidate"
     shutil.copytree(asset_path(DEFAULT_POLICY), candidate)
@@ -231,3 +231,27 @@ def test_suite_files_and_bad_values(tmp_path):
         SuiteConfig(name="x", seeds=0)
     with pytest.raises(InputError, match="neither"):
         load_suite("no-such-suite")
+
+
+def test_every_experiment_is_one_kind_of_thing(tmp_path):
+    """Suites, suite groups, fault sweeps, ablation studies and robot groups load by one name table into one
+    Experiment: members and their folders, overrides, --robot where it applies, and a clear error for a name that
+    is neither built in nor a file."""
+    from mobipush.experiments.kinds import BUILTIN_EXPERIMENTS, Experiment, load_experiment
+
+    kinds = {name: load_experiment(name).kind.name for name in BUILTIN_EXPERIMENTS}
+    assert kinds["free"] == "suite" and kinds["obstacles"] == "suite group" and kinds["faults"] == "fault sweep"
+    assert kinds["ablations"] == "ablation study"
+    free = load_experiment("free")
+    assert free.folders(tmp_path) == [(free.config, tmp_path)] and free.members == (free.config,)
+    obstacles = load_experiment("obstacles")
+    assert [folder.name for _, folder in obstacles.folders(tmp_path)] == ["clutter-turn", "clutter-detour"]
+    fewer = free.with_overrides(seeds=2, controllers=["adaptive"])
+    assert fewer.config.seeds == 2 and fewer.config.controllers == ("adaptive",)
+    assert {m.robot for m in obstacles.with_robot("jackal").members} == {"jackal"}
+    with pytest.raises(InputError, match="--robot applies to a suite or a suite group"):
+        load_experiment("faults").with_robot("jackal")
+    with pytest.raises(InputError, match="neither a built-in one"):
+        load_experiment("no-such-experiment")
+    with pytest.raises(TypeError):
+        Experiment("free")

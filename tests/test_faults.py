@@ -296,7 +296,7 @@ def test_the_mppi_plans_from_the_state_predicted_over_its_age(controllers):
 
 
 def test_compensation_can_be_switched_off_per_suite():
-    from mobipush.experiments.runner import ControllerCache
+    from mobipush.experiments.execution import ControllerCache
     from mobipush.experiments.suites import SuiteConfig
     from mobipush.registry import ControllerError
 

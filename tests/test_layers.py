@@ -1,7 +1,9 @@
-"""The layering of the README's architecture section holds (import-linter contracts in pyproject.toml)."""
+"""The layering of the README's architecture section holds (import-linter contracts in pyproject.toml), and importing
+mobipush has no side effect on the session's plotting backend."""
 
 import shutil
 import subprocess
+import sys
 import tomllib
 from pathlib import Path
 
@@ -18,3 +20,22 @@ def test_import_linter_contracts_are_kept():
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
     contracts = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"]
     assert len(contracts) >= 5 and f"{len(contracts)} kept, 0 broken" in proc.stdout
+
+
+def test_importing_mobipush_switches_no_matplotlib_backend(tmp_path):
+    """A session that chose its backend keeps it after importing every plotting module of mobipush, and a figure
+    made there still writes its PNG (figures draw on their own Agg canvas, not through pyplot)."""
+    script = f"""
+import matplotlib
+matplotlib.use("pdf")
+import mobipush.demo, mobipush.experiments.plots, mobipush.models.plots, mobipush.data.plots
+import mobipush.learning.plots, mobipush.planning.plots, mobipush.envs.plots, mobipush.figures
+from mobipush.figures import new_figure, save_figure
+assert matplotlib.get_backend() == "pdf", matplotlib.get_backend()
+fig, ax = new_figure(figsize=(2, 2))
+ax.plot([0, 1], [0, 1])
+save_figure(fig, {str(tmp_path / "line.png")!r})
+"""
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert (tmp_path / "line.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -10,11 +10,8 @@ import json
 import time
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.image import imsave
 
 from mobipush.core.episode import THESIS_GOALS, EpisodeProtocol
 from mobipush.core.io import atomic_write_bytes
@@ -23,7 +20,7 @@ from mobipush.experiments import run_episode
 from mobipush.experiments.episode import FirstCorridor, all_observers
 from mobipush.experiments.plots import plot_episodes
 from mobipush.experiments.video import Clip, PlanLog, save_video
-from mobipush.figures import save_figure, styled
+from mobipush.figures import new_figure, save_figure, styled
 from mobipush.planning import scene_costmap
 from mobipush.registry import ControllerRequest, default_registry
 from mobipush.scenes import load_scene
@@ -57,7 +54,7 @@ def run_scripted_demo(out: Path, seconds: float = 6.0, seed: int = 0) -> dict:
     wall = time.perf_counter() - start
     with TopDownRenderer(world, width=800, height=500) as renderer:
         image = renderer.render()
-    plt.imsave(out / "render.png", image)
+    imsave(out / "render.png", image)
 
     _plot_scripted(out / "trajectory.png", robots, objects, world.spec, seconds)
 
@@ -77,7 +74,7 @@ def run_scripted_demo(out: Path, seconds: float = 6.0, seed: int = 0) -> dict:
 
 @styled
 def _plot_scripted(path: Path, robots: np.ndarray, objects: np.ndarray, spec, seconds: float) -> None:
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig, ax = new_figure(figsize=(8, 4))
     plot_trajectory(ax, robots, objects, spec, goal=DEMO_GOAL, label="object path")
     handles, _ = ax.get_legend_handles_labels()
     ax.legend(handles=handles + trajectory_key(), loc="upper left", bbox_to_anchor=(1.01, 1.0))

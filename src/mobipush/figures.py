@@ -1,7 +1,10 @@
 """The look every mobipush figure shares, and saving figures without leaving a half-written file behind.
 
-Plotting functions are decorated with :func:`styled` (they draw inside :data:`STYLE`), take their colours from
-:data:`COLOURS` / :func:`controller_colour`, and end with :func:`save_figure` (tight bounding box, atomic rename).
+Plotting functions are decorated with :func:`styled` (they draw inside :data:`STYLE`), make their figure with
+:func:`new_figure`, take their colours from :data:`COLOURS` / :func:`controller_colour`, and end with
+:func:`save_figure` (tight bounding box, atomic rename). No pyplot: a figure draws on matplotlib's Agg canvas
+whatever backend the session has chosen, opens no window and needs no closing, and importing mobipush switches
+no backend.
 """
 
 from __future__ import annotations
@@ -12,11 +15,9 @@ from pathlib import Path
 from typing import TypeVar
 
 import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 STYLE: dict = {
     "figure.dpi": 100,
@@ -53,10 +54,17 @@ def styled(draw: F) -> F:
 
     @functools.wraps(draw)
     def wrapper(*args, **kwargs):
-        with plt.rc_context(STYLE):
+        with matplotlib.rc_context(STYLE):
             return draw(*args, **kwargs)
 
     return wrapper  # type: ignore[return-value]
+
+
+def new_figure(nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] | None = None,
+               constrained_layout: bool = False, **subplots) -> tuple[Figure, Axes | object]:
+    """A figure and its axes: ``Figure.subplots(nrows, ncols, **subplots)`` (an ``Axes``, or an array of them)."""
+    fig = Figure(figsize=figsize, layout="constrained" if constrained_layout else None)
+    return fig, fig.subplots(nrows, ncols, **subplots)
 
 
 def controller_colour(name: str, index: int = 0) -> str:
@@ -70,13 +78,11 @@ def integer_steps(ax: Axes) -> None:
 
 
 def save_figure(fig, path: str | Path, dpi: int = 120) -> Path:
-    """Write ``fig`` to a temporary file next to ``path`` (tight bounding box), rename it into place and close
-    the figure."""
+    """Write ``fig`` to a temporary file next to ``path`` (tight bounding box) and rename it into place."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    with plt.rc_context(STYLE):
+    with matplotlib.rc_context(STYLE):
         fig.savefig(tmp, dpi=dpi)
-    plt.close(fig)
     tmp.replace(path)
     return path

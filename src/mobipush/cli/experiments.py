@@ -10,7 +10,6 @@ import typer
 
 from mobipush.cli.app import command
 from mobipush.cli.common import (
-    ROBOT_HELP,
     check_device,
     check_positive,
     emit_json,
@@ -36,8 +35,10 @@ def bench(
     goals: Annotated[str | None, typer.Option(metavar='"X,Y X,Y"', help="Goals [m] (default: the suite's).")] = None,
     out: Annotated[Path | None, typer.Option(metavar="DIR", help="Output folder (default: results/SUITE, or "
                                                                  "results/SUITE-ROBOT with --robot).")] = None,
-    robot: Annotated[str | None, typer.Option("--robot", metavar="SPEC", help=ROBOT_HELP + " Default: the "
-                                                                               "suite's.")] = None,
+    robot: Annotated[str | None, typer.Option("--robot", metavar="SPEC", help="The robot of every member suite: "
+                                                                                "husky, husky-flat, jackal or "
+                                                                                "robot:KEY=VALUE,... (default: the "
+                                                                                "suite's).")] = None,
     workers: Annotated[int | None, typer.Option(help="Worker processes (default: all cores).")] = None,
     batch: Annotated[int, typer.Option(help="Run up to this many MPPI episodes in lockstep, planned with one "
                                             "rollout (1: one by one).")] = 1,
@@ -56,30 +57,14 @@ def bench(
 ) -> None:
     """Run an experiment suite (resumable): episodes.csv, summary.md/json and figures."""
     from mobipush.control.batched import PRECISIONS
-    from mobipush.experiments import (
-        BUILTIN_GROUPS,
-        BUILTIN_STUDIES,
-        BUILTIN_SWEEPS,
-        report_group,
-        report_study,
-        report_suite,
-        report_sweep,
-        run_group,
-        run_study,
-        run_suite,
-        run_sweep,
-    )
-    from mobipush.experiments.robots import RobotGroup, load_suite_or_robots, report_robot_group, robot_folder
-    from mobipush.experiments.runner import BACKENDS
+    from mobipush.experiments.kinds import load_experiment
+    from mobipush.experiments.robots import robot_folder
+    from mobipush.experiments.runner import BACKENDS, check_output
 
-    swept, studied = suite in BUILTIN_SWEEPS, suite in BUILTIN_STUDIES
-    chosen = (BUILTIN_SWEEPS[suite] if swept else BUILTIN_STUDIES[suite] if studied else BUILTIN_GROUPS[suite]
-              if suite in BUILTIN_GROUPS else load_suite_or_robots(suite))
-    robots = isinstance(chosen, RobotGroup)
-    grouped = suite in BUILTIN_GROUPS or swept or studied or robots
+    experiment = load_experiment(suite)
     if robot is not None:
-        chosen = with_robot(chosen, robot, suite)
-    config = chosen.with_overrides(
+        experiment = experiment.with_robot(robot)
+    experiment = experiment.with_overrides(
         seeds=seeds, goals=[parse_xy(g) for g in goals.split()] if goals else None,
         controllers=[c.strip() for c in controllers.split(",") if c.strip()] if controllers else None)
     check_positive(workers=workers, batch=batch)
@@ -95,43 +80,22 @@ def bench(
         if importlib.util.find_spec("ray") is None:
             raise BadInput("--backend ray needs Ray: pip install 'mobipush[ray]'")
     check_device(device)
-    out = out or Path("results") / (config.name if robot in (None, "husky") else f"{config.name}-{robot_folder(robot)}")
-    from mobipush.experiments.runner import check_output
-
-    for member, folder in ([(m, out / m.name) for m in config.members] if grouped else [(config, out)]):
+    name = experiment.name if robot in (None, "husky") else f"{experiment.name}-{robot_folder(robot)}"
+    out = out or Path("results") / name
+    for member, folder in experiment.folders(out):
         check_output(member, folder)  # another suite's results there are refused before the progress bar
-    run, summarise = ((run_sweep, report_sweep) if swept else (run_study, report_study) if studied
-                      else (run_group, report_robot_group) if robots
-                      else (run_group, report_group) if grouped else (run_suite, report_suite))
     with progress_bar(quiet=as_json) as bar:
-        task = bar.add_task(f"suite {config.name}", total=None, info="")
+        task = bar.add_task(f"suite {experiment.name}", total=None, info="")
         with on_interrupt(f"finished episodes are kept in {out}; rerun to continue"):
-            run(config, out, workers=workers or os.cpu_count() or 1,
-                progress=lambda done, total, key: bar.update(task, completed=done, total=total, info=key),
-                batch=batch, precision=precision, backend=backend, address=address, device=device)
-    summary = summarise(config, out, figures=not no_figures)
+            experiment.run(out, workers=workers or os.cpu_count() or 1,
+                           progress=lambda done, total, key: bar.update(task, completed=done, total=total, info=key),
+                           batch=batch, precision=precision, backend=backend, address=address, device=device)
+    summary = experiment.report(out, figures=not no_figures)
     if as_json:
         emit_json(summary)
         return
     typer.echo((out / "summary.md").read_text())
     typer.echo(f"results in {out}")
-
-
-def with_robot(chosen, robot: str, suite: str):
-    """A suite (or each member of a suite group) with the robot of ``--robot``; refused where the experiment names
-    its robots itself or varies something else per member (sweeps, studies)."""
-    from dataclasses import replace
-
-    from mobipush.experiments import SuiteConfig, SuiteGroup
-    from mobipush.robots import parse_robot_spec
-
-    parse_robot_spec(robot)
-    if isinstance(chosen, SuiteConfig):
-        return replace(chosen, robot=robot)
-    if isinstance(chosen, SuiteGroup):
-        return replace(chosen, members=tuple(replace(m, robot=robot) for m in chosen.members))
-    raise BadInput(f"--robot applies to a suite or a suite group; {suite!r} names its robots or sweeps its members "
-                   "itself")
 
 
 @command("bench-mppi", "experiments")

@@ -4,16 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.patches import Circle
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from mobipush.data.preprocess import ContactFilter, contact_mask, spike_mask  # noqa: E402
-from mobipush.figures import COLOURS, ROBOT_COLOUR, save_figure, styled  # noqa: E402
-from mobipush.geometry import point_in_frame  # noqa: E402
-from mobipush.robot import RobotGeometry  # noqa: E402
+from mobipush.data.preprocess import ContactFilter, contact_mask, spike_mask
+from mobipush.figures import COLOURS, ROBOT_COLOUR, new_figure, save_figure, styled
+from mobipush.geometry import point_in_frame
+from mobipush.robot import RobotGeometry
 
 
 @styled
@@ -27,10 +24,10 @@ def plot_preprocessing(robot: np.ndarray, obj: np.ndarray, path: str | Path, tit
     touching = contact_mask(robot, obj, contact)
     kept = touching & spike_mask(robot, obj)
     relative = point_in_frame(obj[:, 0:2], robot[:, 0:2], robot[:, 2])
-    fig, axes = plt.subplots(3, 2, figsize=(12, 10))
+    fig, axes = new_figure(3, 2, figsize=(12, 10))
     radius = RobotGeometry().bumper_radius
     for ax, mask, label in ((axes[0, 0], np.ones(len(robot), bool), "before"), (axes[0, 1], touching, "after")):
-        ax.add_patch(plt.Circle((0.0, 0.0), radius, color="tab:red", fill=False, lw=2))
+        ax.add_patch(Circle((0.0, 0.0), radius, color="tab:red", fill=False, lw=2))
         ax.scatter(relative[mask, 0], relative[mask, 1], s=4, color=COLOURS[0], alpha=0.5)
         ax.set_aspect("equal")
         ax.set_xlabel("object x in R [m]")

@@ -5,13 +5,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from mobipush.figures import COLOURS, save_figure, styled  # noqa: E402
+from mobipush.figures import COLOURS, new_figure, save_figure, styled
 
 
 @styled
@@ -20,7 +16,7 @@ def plot_learning_curves(curves: Mapping[str, Mapping[str, np.ndarray]], path: s
     """Mean evaluation reward (+-1 std over the evaluation's episodes) and success rate against environment
     steps, for each run's log as :func:`~mobipush.envs.sac_training.read_learning_curve` gives it (keyed by a
     label); saved to ``path``."""
-    fig, (ax_r, ax_s) = plt.subplots(1, 2, figsize=(11, 4))
+    fig, (ax_r, ax_s) = new_figure(1, 2, figsize=(11, 4))
     for i, (label, log) in enumerate(curves.items()):
         colour = COLOURS[i % len(COLOURS)]
         steps = np.asarray(log["timesteps"], dtype=float)

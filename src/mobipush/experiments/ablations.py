@@ -20,10 +20,12 @@ import numpy as np
 
 from mobipush.core.io import atomic_write_bytes
 from mobipush.errors import InputError
+from mobipush.experiments.execution import episode_specs
 from mobipush.experiments.groups import run_group
+from mobipush.experiments.plots import plot_ablations
 from mobipush.experiments.provenance import common_provenance, describe_provenance
 from mobipush.experiments.report import markdown_report, paired_bootstrap_ci, paired_tests
-from mobipush.experiments.runner import episode_specs, load_records
+from mobipush.experiments.runner import load_records
 from mobipush.experiments.suites import SuiteConfig
 
 DEFAULT = "default"
@@ -301,7 +303,5 @@ def report_study(study: AblationStudy, out: str | Path, figures: bool = True) ->
                "default": default, "variants": [row.__dict__ for row in rows], "provenance": provenance}
     atomic_write_bytes(out / "summary.json", json.dumps(summary, indent=2, default=float).encode())
     if figures and rows:
-        from mobipush.experiments.plots import plot_ablations
-
         plot_ablations(rows, defaults, out / "ablations.png")
     return summary

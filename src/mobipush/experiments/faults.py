@@ -21,9 +21,11 @@ import numpy as np
 
 from mobipush.core.io import atomic_write_bytes
 from mobipush.errors import InputError
+from mobipush.experiments.execution import episode_specs
 from mobipush.experiments.groups import run_group
+from mobipush.experiments.plots import plot_degradation
 from mobipush.experiments.report import paired_bootstrap_ci
-from mobipush.experiments.runner import episode_specs, load_records
+from mobipush.experiments.runner import load_records
 from mobipush.experiments.suites import SuiteConfig
 from mobipush.faults import FaultConfig
 
@@ -82,6 +84,11 @@ class FaultSweep:
         names = [f.name for f in self.families]
         if len(set(names)) != len(names):
             raise InputError(f"fault sweep {self.name!r}: family names repeat: {names}")
+
+    @property
+    def severities(self) -> tuple[str, ...]:
+        """The severities each family is swept over (:data:`SEVERITIES`), mildest first."""
+        return SEVERITIES
 
     @property
     def members(self) -> tuple[SuiteConfig, ...]:
@@ -198,8 +205,6 @@ def report_sweep(sweep: FaultSweep, out: str | Path, figures: bool = True) -> di
                "suite": sweep.base.to_dict(), "rows": [row.__dict__ for row in rows]}
     atomic_write_bytes(out / "summary.json", json.dumps(summary, indent=2, default=float).encode())
     if figures:
-        from mobipush.experiments.plots import plot_degradation
-
         plot_degradation(rows, sweep, out / "degradation.png")
     return summary
 

@@ -5,23 +5,19 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.axes import Axes
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-
-from mobipush.experiments.episode import EpisodeResult  # noqa: E402
-from mobipush.figures import COLOURS, controller_colour, save_figure, styled  # noqa: E402
+from mobipush.experiments.episode import EpisodeResult
+from mobipush.figures import COLOURS, controller_colour, new_figure, save_figure, styled
+from mobipush.objects import ObjectSpec, parse_object_spec
+from mobipush.planning import Corridor, Costmap, scene_costmap
+from mobipush.robot import RobotGeometry
+from mobipush.scenes import load_scene
+from mobipush.world.plot import plot_trajectory, trajectory_key
 
 CORRIDOR_COLOUR = "tab:gray"
 GUIDE_COLOUR = "tab:purple"
-from mobipush.objects import ObjectSpec, parse_object_spec  # noqa: E402
-from mobipush.planning import Corridor, Costmap, scene_costmap  # noqa: E402
-from mobipush.robot import RobotGeometry  # noqa: E402
-from mobipush.scenes import load_scene  # noqa: E402
-from mobipush.world.plot import plot_trajectory, trajectory_key  # noqa: E402
 
 
 def draw_planning_background(ax: Axes, costmap: Costmap | None = None, corridor: Corridor | None = None) -> None:
@@ -61,7 +57,7 @@ def plot_episodes(results: Sequence[EpisodeResult], spec: ObjectSpec, path: str 
     """All episodes on one set of axes: outlines over time, centre paths and goals; with obstacles, the
     costmap and the corridor (or one corridor per episode, ``corridors``) under them; ``robot``: whose outline and
     bumper are drawn (default the Husky)."""
-    fig, ax = plt.subplots(figsize=(9, 6))
+    fig, ax = new_figure(figsize=(9, 6))
     draw_planning_background(ax, costmap, corridor)
     for extra in corridors:
         draw_planning_background(ax, None, extra)
@@ -96,7 +92,7 @@ def plot_suite_trajectories(records: Sequence[dict], path: str | Path, every: in
     controllers = sorted({r["controller"] for r in with_traj}, key=_controller_order)
     if not keys:
         raise ValueError("no episode records with trajectories to plot")
-    fig, axes = plt.subplots(len(keys), len(controllers), figsize=(4.2 * len(controllers), 2.6 * len(keys)),
+    fig, axes = new_figure(len(keys), len(controllers), figsize=(4.2 * len(controllers), 2.6 * len(keys)),
                              squeeze=False)
     by_key = {(r["object"], tuple(r["goal"]), r["controller"]): r for r in with_traj}
     for i, (obj, goal) in enumerate(keys):
@@ -134,7 +130,7 @@ def plot_robot_trajectories(records_by_robot: dict[str, Sequence[dict]], path: s
         raise ValueError("no episode records with trajectories to plot")
     controllers = sorted({r["controller"] for robot in robots for r in records_by_robot[robot] if "trajectory" in r},
                          key=_controller_order)
-    fig, axes = plt.subplots(len(robots), len(controllers), figsize=(5.0 * len(controllers), 3.4 * len(robots)),
+    fig, axes = new_figure(len(robots), len(controllers), figsize=(5.0 * len(controllers), 3.4 * len(robots)),
                              squeeze=False)
     for i, robot in enumerate(robots):
         geometry = parse_robot_spec(robot).geometry
@@ -162,7 +158,7 @@ def plot_suite_distributions(records: Sequence[dict], path: str | Path) -> Path:
     objects = sorted({r["object"] for r in records})
     goals = list(dict.fromkeys(tuple(r["goal"]) for r in records))
     controllers = sorted({r["controller"] for r in records}, key=_controller_order)
-    fig, axes = plt.subplots(len(objects), 2, figsize=(13, 3.6 * len(objects)), squeeze=False)
+    fig, axes = new_figure(len(objects), 2, figsize=(13, 3.6 * len(objects)), squeeze=False)
     width = 0.8 / max(len(controllers), 1)
     for i, obj in enumerate(objects):
         for j, metric in enumerate(("accuracy", "time")):
@@ -224,16 +220,16 @@ def scene_background(scene: str, start=(0.0, 0.0)) -> Background:
 @styled
 def plot_degradation(rows: Sequence, sweep, path: str | Path) -> Path:
     """Degradation curves of a fault sweep (:mod:`mobipush.experiments.faults`): per fault family, success and
-    mean accuracy (successful episodes) against severity, one line per controller, the clean run at severity 0."""
-    from mobipush.experiments.faults import SEVERITIES
-
+    mean accuracy (successful episodes) against severity, one line per controller, the clean run at severity 0.
+    ``sweep``: its ``families`` and ``severities``."""
+    severities = sweep.severities
     families = [f.name for f in sweep.families]
     controllers = sorted({r.controller for r in rows}, key=_controller_order)
     columns = 4
     blocks = -(-len(families) // columns)
-    fig, axes = plt.subplots(2 * blocks, columns, figsize=(3.3 * columns, 2.5 * 2 * blocks), squeeze=False)
+    fig, axes = new_figure(2 * blocks, columns, figsize=(3.3 * columns, 2.5 * 2 * blocks), squeeze=False)
     markers = ("o-", "s--", "^:", "d-.")
-    levels = ["clean", *SEVERITIES]
+    levels = ["clean", *severities]
     for n, family in enumerate(families):
         block, column = divmod(n, columns)
         top, bottom = axes[2 * block, column], axes[2 * block + 1, column]
@@ -254,7 +250,7 @@ def plot_degradation(rows: Sequence, sweep, path: str | Path) -> Path:
         for ax in (top, bottom):
             ax.grid(alpha=0.3)
         top.set_xticks(range(len(levels)), [])
-        ticks = [f"{s}\n{values.get(s, '')}".replace(", ", "\n") for s in SEVERITIES]
+        ticks = [f"{s}\n{values.get(s, '')}".replace(", ", "\n") for s in severities]
         bottom.set_xticks(range(len(levels)), ["clean", *ticks], fontsize=7)
     for n in range(len(families), blocks * columns):
         block, column = divmod(n, columns)
@@ -282,7 +278,7 @@ def plot_ablations(rows: Sequence, defaults: dict, path: str | Path) -> Path:
     """Each ablation's paired differences against the default (:class:`~mobipush.experiments.ablations.VariantRow`):
     success and accuracy, the mean with its 95% bootstrap CI; zero is the default. ``defaults``: the default's
     figures per object (rows are labelled with their object when there are several)."""
-    fig, axes = plt.subplots(1, 2, figsize=(12, 0.55 * len(rows) + 1.8), sharey=True)
+    fig, axes = new_figure(1, 2, figsize=(12, 0.55 * len(rows) + 1.8), sharey=True)
     several = len(defaults) > 1
     names = [f"{r.variant} ({short_object_name(r.object)})" if several else r.variant for r in rows]
     y = np.arange(len(rows))[::-1]

@@ -1,5 +1,5 @@
 """Ray as the distributed backend of the suite runner: a Ray actor per worker builds its controllers once (a
-:class:`~mobipush.experiments.runner.ControllerCache`) and runs chunks of episodes; their records stream back
+:class:`~mobipush.experiments.execution.ControllerCache`) and runs chunks of episodes; their records stream back
 into the same resumable episode files as with the local backend, in completion order.
 
 ``address=None`` starts a local Ray instance for the run (``workers`` CPUs) and stops it afterwards; an address
@@ -11,7 +11,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
+import torch
+
 from mobipush.core.ray_pool import ray_session, ray_stream
+from mobipush.experiments.execution import RUNNER_THREADS, ControllerCache, run_chunk
 from mobipush.experiments.suites import SuiteConfig
 
 
@@ -19,17 +22,11 @@ class SuiteWorker:
     """The Ray actor: one suite's controllers, built once, and the chunks it is given."""
 
     def __init__(self, suite: SuiteConfig, device: str = "cpu"):
-        import torch
-
-        from mobipush.experiments.runner import ControllerCache
-
-        torch.set_num_threads(1)  # one core per worker, as the local backend's processes
+        torch.set_num_threads(RUNNER_THREADS)  # one core per worker, as the local backend's processes
         self.suite = suite
         self.cache = ControllerCache(suite, device=device)
 
     def run(self, chunk: list, precision: str) -> list[dict]:
-        from mobipush.experiments.runner import run_chunk
-
         return run_chunk(self.suite, chunk, precision, self.cache)
 
 

@@ -18,9 +18,10 @@ import numpy as np
 
 from mobipush.core.io import atomic_write_bytes
 from mobipush.errors import InputError
+from mobipush.experiments.execution import episode_specs
 from mobipush.experiments.plots import plot_robot_trajectories
 from mobipush.experiments.report import summarise
-from mobipush.experiments.runner import episode_specs, load_records, report_suite
+from mobipush.experiments.runner import load_records, report_suite
 from mobipush.experiments.suites import BUILTIN_SUITES, SuiteConfig, load_suite, read_suite_file, suite_from_fields
 from mobipush.robots import parse_robot_spec
 
@@ -113,6 +114,12 @@ def robots_table(rows: list[dict]) -> str:
         lines.append(f"| {row['robot']} | {row['controller']} | {goal} | {row['episodes']} | {row['success']:.2f} "
                      f"| {fmt(row['accuracy'], 3)} | {fmt(row['time'], 1)} |")
     return "\n".join(lines) + "\n"
+
+
+def pooled_table(summary: dict) -> str:
+    """The pooled rows of a robots summary (``summary.json`` of :func:`report_robot_group`) as Markdown: the
+    README's robots table is this, made from the committed records."""
+    return robots_table([row for row in summary["rows"] if row["goal"] is None])
 
 
 def report_robot_group(group: RobotGroup, out: str | Path, figures: bool = True) -> dict:

@@ -16,202 +16,40 @@ Output folder layout:
 from __future__ import annotations
 
 import json
-import re
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
 import torch
 
 from mobipush.control.batched import PRECISIONS
 from mobipush.core.io import atomic_write_bytes, remove_temporary_files
 from mobipush.core.parallel import parallel_map
-from mobipush.core.protocols import Controller
 from mobipush.errors import InputError
-from mobipush.experiments.batched import BatchJob, batch_controllers, run_batch
-from mobipush.experiments.episode import run_episode
+from mobipush.experiments.execution import (
+    RUNNER_THREADS,
+    ControllerCache,
+    EpisodeSpec,
+    batch_specs,
+    episode_specs,
+    run_chunk,
+    worker_init,
+    worker_run,
+)
 from mobipush.experiments.plots import plot_suite_distributions, plot_suite_trajectories, scene_background
-from mobipush.experiments.provenance import common_provenance, current_provenance, provenance_clash, source_commit
+from mobipush.experiments.provenance import common_provenance, current_provenance, provenance_clash
+from mobipush.experiments.ray_backend import ray_map
 from mobipush.experiments.report import write_report
 from mobipush.experiments.suites import SuiteConfig
-from mobipush.registry import ControllerRegistry, ControllerRequest, default_registry
 
 BACKENDS = ("local", "ray")
 """Where a suite's episodes run (:func:`run_suite`)."""
 
 EPISODE_DIR = "episodes"
 SUITE_FILE = "suite.json"
-RUNNER_THREADS = 1
-"""torch threads per episode: every backend runs each episode on one thread (an MPPI episode's outcome depends on
-the thread count), and records it."""
 _PHYSICS_FIELDS = ("first_seed", "limits", "pose_noise", "model", "samples", "scene", "faults",
                    "controller_options", "stop", "robot")
 """Suite fields that change an episode's outcome: a resumed run must agree on them."""
-
-
-@dataclass(frozen=True)
-class EpisodeSpec:
-    """One episode of a suite."""
-
-    obj: str
-    goal: tuple[float, float]
-    controller: str
-    seed: int
-
-    @property
-    def key(self) -> str:
-        """A file-name-safe unique name, e.g. ``mppi__box__3.00_-1.50__10000``."""
-        obj = re.sub(r"[^A-Za-z0-9.=-]+", "-", self.obj)
-        return f"{self.controller}__{obj}__{self.goal[0]:.2f}_{self.goal[1]:.2f}__{self.seed}"
-
-
-def episode_specs(suite: SuiteConfig) -> list[EpisodeSpec]:
-    """The suite's episodes; the same seed list for every object, goal and controller."""
-    return [EpisodeSpec(obj, goal, controller, seed)
-            for obj in suite.objects for goal in suite.goals for controller in suite.controllers
-            for seed in suite.seed_list]
-
-
-class ControllerCache:
-    """The controllers of one worker: each (controller, object) of a suite is built once (its model loaded
-    once) and reset with the episode's seed before every episode, which makes it behave as freshly built."""
-
-    def __init__(self, suite: SuiteConfig, registry: ControllerRegistry | None = None, device: str = "cpu"):
-        self.suite, self.device = suite, device
-        self.registry = registry or default_registry()
-        self._controllers: dict[tuple[str, str], Controller] = {}
-        self._settings: dict[tuple[str, str], dict] = {}
-        self._batches: dict[tuple[str, str], list[Controller]] = {}
-        self._commit: tuple[str | None, bool | None] | None = None
-
-    def provenance(self) -> dict:
-        """This process's provenance now (:func:`~mobipush.experiments.provenance.current_provenance`; the git
-        lookup is done once)."""
-        if self._commit is None:
-            self._commit = source_commit()
-        return current_provenance(self._commit)
-
-    def request(self, controller: str, obj: str, seed: int = 0) -> ControllerRequest:
-        suite = self.suite
-        options = dict((suite.controller_options or {}).get(controller, {}))
-        return ControllerRequest(limits=suite.limits, obj=obj, robot=suite.robot, seed=seed, model=suite.model,
-                                 samples=suite.samples, policy=suite.policy, scene=suite.scene, device=self.device,
-                                 options=options)
-
-    def controller(self, spec: EpisodeSpec) -> Controller:
-        key = (spec.controller, spec.obj)
-        if key not in self._controllers:
-            self._controllers[key] = self.registry.build(spec.controller, self.request(*key, seed=spec.seed))
-        return self._controllers[key]
-
-    def batch(self, spec: EpisodeSpec, count: int) -> list[Controller]:
-        """``count`` controllers of the spec's (controller, object) for one batch: the cached one and its
-        siblings, built once and kept (they share its model)."""
-        key = (spec.controller, spec.obj)
-        controllers = self._batches.get(key, [])
-        if len(controllers) < count:
-            controllers = batch_controllers(self.controller(spec), count)
-            self._batches[key] = controllers
-        return controllers[:count]
-
-    def settings(self, controller: str, obj: str) -> dict:
-        key = (controller, obj)
-        if key not in self._settings:
-            self._settings[key] = self.registry.settings(controller, self.request(controller, obj))
-        return self._settings[key]
-
-
-def run_one(suite: SuiteConfig, spec: EpisodeSpec, keep_trajectory: bool, cache: ControllerCache | None = None) -> dict:
-    """Run one episode in this process and return its record (metrics, and the trajectory if asked)."""
-    cache = cache or ControllerCache(suite)
-    controller = cache.controller(spec)
-    result = run_episode(controller, spec.goal, spec.seed, suite.scenario(spec.obj), suite.protocol(),
-                         name=spec.controller)
-    return _record(suite, spec, result, keep_trajectory, cache, controller)
-
-
-def _record(suite: SuiteConfig, spec: EpisodeSpec, result, keep_trajectory: bool, cache: ControllerCache,
-            controller: Controller | None = None) -> dict:
-    """An episode's record; a controller with an ``episode_report()`` (what it learned during the push, e.g. the
-    context an adapting MPPI inferred) adds it as ``controller_report``."""
-    faults = suite.fault_config()
-    record = {"suite": suite.name, "scene": suite.scene, "object": spec.obj,
-              **({"robot": suite.robot} if suite.robot != "husky" else {}),
-              "faults": faults.to_dict() if faults is not None else {}, **result.metrics(),
-              "settings": cache.settings(spec.controller, spec.obj), "protocol": suite.protocol().to_dict(),
-              "provenance": cache.provenance()}
-    report = getattr(controller, "episode_report", None)
-    if callable(report):
-        record["controller_report"] = report()
-    if keep_trajectory:
-        record["trajectory"] = {"robot": np.round(result.robot, 5).tolist(),
-                                "object": np.round(result.object, 5).tolist()}
-    return record
-
-
-def batchable(suite: SuiteConfig, controller: str, cache: ControllerCache | None = None) -> bool:
-    """Whether a suite's controller can plan episodes together (it has ``sibling()``: the pushing MPPI)."""
-    cache = cache or ControllerCache(suite)
-    return hasattr(cache.controller(EpisodeSpec(suite.objects[0], suite.goals[0], controller, suite.first_seed)),
-                   "sibling")
-
-
-def batch_specs(suite: SuiteConfig, specs: list[EpisodeSpec], batch: int,
-                cache: ControllerCache | None = None) -> list[list[EpisodeSpec]]:
-    """The episodes in chunks to run in lockstep: up to ``batch`` of one (controller, object) for a batchable
-    controller, one by one otherwise; in spec order."""
-    cache = cache or ControllerCache(suite)
-    can = {c: batch > 1 and batchable(suite, c, cache) for c in suite.controllers}
-    chunks: list[list[EpisodeSpec]] = []
-    open_chunk: dict[tuple[str, str], list[EpisodeSpec]] = {}
-    for spec in specs:
-        if not can[spec.controller]:
-            chunks.append([spec])
-            continue
-        key = (spec.controller, spec.obj)
-        chunk = open_chunk.get(key)
-        if chunk is None or len(chunk) >= batch:
-            chunk = open_chunk[key] = []
-            chunks.append(chunk)
-        chunk.append(spec)
-    return chunks
-
-
-def run_chunk(suite: SuiteConfig, chunk: list[EpisodeSpec], precision: str = "episode",
-              cache: ControllerCache | None = None) -> list[dict]:
-    """Run a chunk of :func:`batch_specs` in this process (one episode alone, several in lockstep)."""
-    cache = cache or ControllerCache(suite)
-    if len(chunk) == 1:
-        spec = chunk[0]
-        return [run_one(suite, spec, spec.seed == suite.first_seed, cache)]
-    controllers = cache.batch(chunk[0], len(chunk))
-    jobs = [BatchJob(c, spec.goal, spec.seed, suite.scenario(spec.obj), suite.protocol(), spec.controller)
-            for c, spec in zip(controllers, chunk)]
-    results = run_batch(jobs, precision)
-    records = []
-    for spec, result, controller in zip(chunk, results, controllers, strict=True):
-        record = _record(suite, spec, result, spec.seed == suite.first_seed, cache, controller)
-        if precision != "episode":
-            record["runner"] = {"batch_precision": precision}
-        records.append(record)
-    return records
-
-
-class _Worker:
-    """What one suite worker process keeps between episodes: its :class:`ControllerCache`."""
-
-    cache: ControllerCache | None = None
-
-
-def _worker_init(suite: SuiteConfig, device: str = "cpu") -> None:
-    torch.set_num_threads(RUNNER_THREADS)  # one core per worker process
-    _Worker.cache = ControllerCache(suite, device=device)
-
-
-def _worker_run(task: tuple[SuiteConfig, list[EpisodeSpec], str]) -> list[dict]:
-    suite, chunk, precision = task
-    return run_chunk(suite, chunk, precision, _Worker.cache)
 
 
 def check_output(suite: SuiteConfig, out: str | Path) -> None:
@@ -385,8 +223,6 @@ def run_suite(suite: SuiteConfig, out: str | Path, workers: int = 1,
     try:
         chunks = batch_specs(suite, todo, batch, ControllerCache(suite, device=device)) if todo else []
         if backend == "ray":
-            from mobipush.experiments.ray_backend import ray_map
-
             ray_map(suite, chunks, precision, workers, save, address=address, device=device)
         elif workers <= 1:
             previous_threads = torch.get_num_threads()
@@ -398,8 +234,8 @@ def run_suite(suite: SuiteConfig, out: str | Path, workers: int = 1,
             finally:
                 torch.set_num_threads(previous_threads)
         else:
-            parallel_map(_worker_run, [(suite, chunk, precision) for chunk in chunks], workers,
-                         lambda task, records: save(task[1], records), initializer=_worker_init,
+            parallel_map(worker_run, [(suite, chunk, precision) for chunk in chunks], workers,
+                         lambda task, records: save(task[1], records), initializer=worker_init,
                          initargs=(suite, device))
     finally:  # also on Ctrl-C: every finished episode is on disk, no temporary file left
         remove_temporary_files(out / EPISODE_DIR)

@@ -5,13 +5,9 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from mobipush.figures import COLOURS, save_figure, styled  # noqa: E402
+from mobipush.figures import COLOURS, new_figure, save_figure, styled
 
 
 @styled
@@ -19,7 +15,7 @@ def plot_learning_rounds(runs: Mapping[str, Sequence], path: str | Path, title: 
     """Three panels against the samples collected so far, one line per run (keyed by a label, e.g. the
     object), each point a round (:class:`~mobipush.learning.RoundResult`): closed-loop success rate, mean
     accuracy of the successful pushes, and the 20-step position error on the held-out data."""
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    fig, axes = new_figure(1, 3, figsize=(13, 3.8))
     panels = (("success", "closed-loop success rate"), ("accuracy", "accuracy [m] (successful pushes)"),
               ("position_error_mm", "20-step position error [mm]"))
     for i, (label, rounds) in enumerate(runs.items()):

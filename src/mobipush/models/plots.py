@@ -5,14 +5,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from mobipush.figures import COLOURS, integer_steps, save_figure, styled  # noqa: E402
-from mobipush.models.evaluation import Evaluation  # noqa: E402
+from mobipush.figures import COLOURS, integer_steps, new_figure, save_figure, styled
+from mobipush.models.evaluation import Evaluation
 
 
 @styled
@@ -21,7 +17,7 @@ def plot_errors(results: Sequence[Evaluation], path: str | Path, title: str | No
     over the test windows as a line, +-1 standard deviation across windows as a shaded band."""
     from matplotlib.patches import Patch
 
-    fig, (ax_p, ax_a) = plt.subplots(1, 2, figsize=(11, 4))
+    fig, (ax_p, ax_a) = new_figure(1, 2, figsize=(11, 4))
     for i, r in enumerate(results):
         steps = np.arange(1, r.horizon + 1)
         colour = COLOURS[i % len(COLOURS)]

@@ -4,16 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.patches import Circle
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from mobipush.figures import save_figure, styled  # noqa: E402
-from mobipush.planning.corridor import Corridor  # noqa: E402
-from mobipush.planning.costmap import Costmap  # noqa: E402
-from mobipush.planning.voronoi import VoronoiGraph  # noqa: E402
+from mobipush.figures import new_figure, save_figure, styled
+from mobipush.planning.corridor import Corridor
+from mobipush.planning.costmap import Costmap
+from mobipush.planning.voronoi import VoronoiGraph
 
 
 def _frame(ax, costmap: Costmap, title: str, start, goal) -> None:
@@ -33,7 +30,7 @@ def plot_planning(path: str | Path, costmap: Costmap, voronoi: VoronoiGraph, cor
                   title: str = "") -> Path:
     """Write the five panels of Figure 4.2 to ``path`` (PNG)."""
     extent = costmap.grid.extent
-    fig, axes = plt.subplots(1, 5, figsize=(22, 3.9), constrained_layout=True)
+    fig, axes = new_figure(1, 5, figsize=(22, 3.9), constrained_layout=True)
     ax = axes[0]
     if unknown is not None:
         ax.imshow(np.where(unknown, 0.8, 1.0), origin="lower", extent=extent, cmap="gray", vmin=0, vmax=1)
@@ -57,7 +54,7 @@ def plot_planning(path: str | Path, costmap: Costmap, voronoi: VoronoiGraph, cor
     axes[3].imshow(np.where(costmap.occupied, 0.0, np.where(corridor.normalized <= 1.0, 0.75, 1.0)),
                    origin="lower", extent=extent, cmap="gray", vmin=0, vmax=1)
     for (cx, cy), r in zip(corridor.path[::6], corridor.radii[::6]):
-        axes[3].add_patch(plt.Circle((cx, cy), r, fill=False, lw=0.5, color="tab:blue", alpha=0.6))
+        axes[3].add_patch(Circle((cx, cy), r, fill=False, lw=0.5, color="tab:blue", alpha=0.6))
     axes[3].plot(corridor.path[:, 0], corridor.path[:, 1], "-", color="tab:blue", lw=1, label="A* path")
     axes[3].plot(corridor.guide[:, 0], corridor.guide[:, 1], "--", color="tab:purple", lw=1.5,
                  label="guide (targets, theta_path)")
