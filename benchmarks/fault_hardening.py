@@ -29,7 +29,7 @@ from scipy.stats import binomtest, wilcoxon
 from mobipush.core.io import atomic_write_bytes
 from mobipush.experiments import BUILTIN_SWEEPS, run_suite
 from mobipush.experiments.execution import episode_specs
-from mobipush.experiments.faults import SEVERITIES, condition_name
+from mobipush.experiments.fault_sweeps import SEVERITIES, condition_name
 from mobipush.experiments.report import paired_bootstrap_ci
 from mobipush.experiments.runner import load_records
 

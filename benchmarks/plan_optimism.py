@@ -69,7 +69,7 @@ def run_push(item: tuple) -> dict:
     from mobipush.control.push_cost import PushCostWeights
     from mobipush.control.pushing import PushingConfig, PushingMPPI, default_mppi_config
     from mobipush.experiments import run_episode
-    from mobipush.models.workflow import load_model
+    from mobipush.models.resolve import load_model
 
     samples, weights, mppi, goal, seed, ahead = item
     torch.set_num_threads(1)

@@ -64,7 +64,7 @@ def run_case(overrides: dict[str, dict], goal: tuple[float, float], seed: int, s
     from mobipush.control.pushing import PushingConfig, PushingMPPI, default_mppi_config
     from mobipush.experiments import run_episode
     from mobipush.experiments.suites import load_suite
-    from mobipush.models.workflow import load_model
+    from mobipush.models.resolve import load_model
     from mobipush.objects import parse_object_spec
     from mobipush.planning import scene_costmap
     from mobipush.scenes import load_scene

@@ -117,7 +117,7 @@ def test_the_objects_context_study_pushes_unseen_objects_with_the_committed_fami
 
 def test_the_objects_models_study_compares_learned_navigation_and_box_models():
     from mobipush.core.assets import asset_path
-    from mobipush.models.workflow import model_folder
+    from mobipush.models.resolve import model_folder
 
     study = BUILTIN_STUDIES["objects-models"]
     assert [m.name for m in study.members] == [DEFAULT, "navigation-model", "box-model"]

@@ -117,7 +117,7 @@ def test_the_estimator_learns_from_world_frame_transitions_and_refuses_bad_input
 
 
 def test_the_registry_conditions_or_adapts_a_contextual_model(trained, tmp_path):
-    from mobipush.control.adapting import ContextAdaptingMPPI
+    from mobipush.control.context_mppi import ContextAdaptingMPPI
     from mobipush.control.pushing import PushingMPPI
     from mobipush.experiments import run_episode
     from mobipush.models.checkpoint import save

@@ -16,7 +16,7 @@ from mobipush.core import (
     Plant,
     PushState,
     StopRule,
-    run_episode,
+    run_plant_episode,
 )
 from mobipush.errors import InputError
 from mobipush.robot import SIM_LIMITS
@@ -26,6 +26,20 @@ def test_core_control_models_and_registry_import_no_simulator():
     code = ("import sys, mobipush.core, mobipush.control, mobipush.models, mobipush.registry\n"
             "import json; print(json.dumps(sorted(m for m in ('mujoco', 'gymnasium', 'stable_baselines3') "
             "if m in sys.modules)))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.strip().splitlines()[-1]) == []
+
+
+def test_the_robot_side_loads_no_training_code_and_no_dataset_format():
+    """The push controller node with its MPPI built loads neither the trainer, the dataset format (pyarrow), the
+    learning loop nor the simulator: a robot's computer needs none of them."""
+    code = ("import sys, mobipush.ros.nodes.push_controller\n"
+            "from mobipush.registry import ControllerRequest, default_registry\n"
+            "default_registry().build('mppi', ControllerRequest(samples=8))\n"
+            "heavy = ('pyarrow', 'mujoco', 'gymnasium', 'stable_baselines3', 'optuna', 'mobipush.models.training', "
+            "'mobipush.models.workflow', 'mobipush.data.dataset', 'mobipush.learning', 'mobipush.collection')\n"
+            "import json; print(json.dumps(sorted(m for m in heavy if m in sys.modules)))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout.strip().splitlines()[-1]) == []
@@ -120,7 +134,7 @@ def test_contracts_are_met_by_world_and_every_registered_controller():
 def test_reached_at_the_first_period_inside_the_radius():
     plant = PointPlant()
     plant.reset(goal=(1.0, 0.0))
-    result = run_episode(plant, Scripted((0.5, 0.0)), (1.0, 0.0), EpisodeProtocol(rest_timeout=0.0, **OWN_STOP))
+    result = run_plant_episode(plant, Scripted((0.5, 0.0)), (1.0, 0.0), EpisodeProtocol(rest_timeout=0.0, **OWN_STOP))
     # the object starts 0.34 m short and moves 0.05 m per period: inside 0.05 m after 6 periods (0.04 m)
     assert result.stop_reason == "reached" and result.steps == 6 and result.success
     assert result.accuracy == pytest.approx(0.04) and result.time == pytest.approx(0.6)
@@ -130,7 +144,8 @@ def test_reached_at_the_first_period_inside_the_radius():
 def test_the_shared_stop_ends_every_controllers_push_on_arrival_or_a_stall():
     plant = PointPlant()
     plant.reset(goal=(1.0, 0.0))
-    arrived = run_episode(plant, Scripted((0.5, 0.0)), (1.0, 0.0), EpisodeProtocol(rest_timeout=0.0, arrival_radius=0.12))
+    arrived = run_plant_episode(plant, Scripted((0.5, 0.0)), (1.0, 0.0),
+                                EpisodeProtocol(rest_timeout=0.0, arrival_radius=0.12))
     # 0.34 m short, 0.05 m per period: 0.09 m after 5 periods, inside 0.12 m; the 0.05 m 'reached' comes later
     assert arrived.stop_reason == "arrived" and arrived.steps == 5 and arrived.success
     # 0.44 m short; 0.05 m per period for three periods (0.29 m), then 1.5 mm per period: more than the settle
@@ -138,10 +153,11 @@ def test_the_shared_stop_ends_every_controllers_push_on_arrival_or_a_stall():
     # fast periods at t = 1.8 s (from 0.3 s): 15 x 1.5 mm = 0.0225 m < 0.03 m closer, stalled
     creep = PointPlant(creep=lambda t: 0.05 if t < 0.35 else 0.0015)
     creep.reset(goal=(1.1, 0.0))
-    stalled = run_episode(creep, Scripted((0.2, 0.0)), (1.1, 0.0), EpisodeProtocol(rest_timeout=0.0))
+    stalled = run_plant_episode(creep, Scripted((0.2, 0.0)), (1.1, 0.0), EpisodeProtocol(rest_timeout=0.0))
     assert stalled.stop_reason == "stalled" and stalled.steps == 18 and stalled.success
     creep.reset(goal=(1.1, 0.0))
-    own = run_episode(creep, Scripted((0.2, 0.0)), (1.1, 0.0), EpisodeProtocol(timeout=3.0, rest_timeout=0.0, **OWN_STOP))
+    own = run_plant_episode(creep, Scripted((0.2, 0.0)), (1.1, 0.0),
+                            EpisodeProtocol(timeout=3.0, rest_timeout=0.0, **OWN_STOP))
     assert own.stop_reason == "timeout" and own.steps == 30  # each controller's own stop: this one never stops
     with pytest.raises(InputError, match="stall_window"):
         EpisodeProtocol(stall_window=0.0)
@@ -150,7 +166,7 @@ def test_the_shared_stop_ends_every_controllers_push_on_arrival_or_a_stall():
 def test_contact_lost_after_the_allowed_time_only():
     plant = PointPlant(contact_band=(-0.05, 0.05))
     plant.reset(goal=(5.0, 0.0))
-    result = run_episode(plant, Scripted((0.3, 0.5)), (5.0, 0.0), EpisodeProtocol(rest_timeout=0.0))
+    result = run_plant_episode(plant, Scripted((0.3, 0.5)), (5.0, 0.0), EpisodeProtocol(rest_timeout=0.0))
     # y grows 0.05 per period: off the band from period 2 on; lost once off for more than 0.5 s, at period 7
     assert result.stop_reason == "contact_lost" and result.steps == 7 and not result.success
 
@@ -158,7 +174,7 @@ def test_contact_lost_after_the_allowed_time_only():
 def test_settled_once_no_progress_for_the_settle_time():
     plant = PointPlant(creep=lambda t: 0.05 if t < 0.35 else 0.00005)
     plant.reset(goal=(1.5, 0.0))
-    result = run_episode(plant, Scripted((0.2, 0.0)), (1.5, 0.0), EpisodeProtocol(rest_timeout=0.0))
+    result = run_plant_episode(plant, Scripted((0.2, 0.0)), (1.5, 0.0), EpisodeProtocol(rest_timeout=0.0))
     # three periods of progress, then 0.5 mm/s, under the 1 mm tolerance per settle time: settled 1.0 s later
     assert result.stop_reason == "settled" and result.steps == 3 + 10
 
@@ -166,14 +182,14 @@ def test_settled_once_no_progress_for_the_settle_time():
 def test_collision_and_timeout_and_the_controllers_own_stop():
     plant = PointPlant(wall_x=0.8)
     plant.reset(goal=(3.0, 0.0))
-    assert run_episode(plant, Scripted((0.5, 0.0)), (3.0, 0.0), EpisodeProtocol(rest_timeout=0.0)).stop_reason == \
+    assert run_plant_episode(plant, Scripted((0.5, 0.0)), (3.0, 0.0), EpisodeProtocol(rest_timeout=0.0)).stop_reason == \
         "collision"
     plant = PointPlant()
     plant.reset(goal=(30.0, 0.0))
-    timeout = run_episode(plant, Scripted((0.1, 0.0)), (30.0, 0.0), EpisodeProtocol(timeout=2.0, rest_timeout=0.0))
+    timeout = run_plant_episode(plant, Scripted((0.1, 0.0)), (30.0, 0.0), EpisodeProtocol(timeout=2.0, rest_timeout=0.0))
     assert timeout.stop_reason == "timeout" and timeout.steps == 20
     plant.reset(goal=(30.0, 0.0))
-    own = run_episode(plant, Scripted((0.1, 0.0), done_after=4), (30.0, 0.0),
+    own = run_plant_episode(plant, Scripted((0.1, 0.0), done_after=4), (30.0, 0.0),
                       EpisodeProtocol(stop_when_done=True, rest_timeout=0.0))
     assert own.stop_reason == "done" and own.steps == 4
 
@@ -182,7 +198,7 @@ def test_rest_phase_stops_the_robot_and_observer_sees_every_push_period():
     plant = PointPlant()
     plant.reset(goal=(1.0, 0.0))
     seen = []
-    result = run_episode(plant, Scripted((0.5, 0.0)), (1.0, 0.0), EpisodeProtocol(**OWN_STOP),
+    result = run_plant_episode(plant, Scripted((0.5, 0.0)), (1.0, 0.0), EpisodeProtocol(**OWN_STOP),
                          observer=lambda s, u, s2: seen.append((s.time, tuple(u), s2.time)))
     assert len(seen) == 6 and seen[0] == (0.0, (0.5, 0.0), 0.1)
     assert np.all(result.commands[6:] == 0.0) and len(result.commands) > 6  # stopped, then at rest
@@ -207,4 +223,4 @@ def test_bad_protocol_and_goal_rejected():
     plant = PointPlant()
     plant.reset(goal=(1.0, 0.0))
     with pytest.raises(InputError, match="goal"):
-        run_episode(plant, Scripted((0.5, 0.0)), (float("nan"), 0.0))
+        run_plant_episode(plant, Scripted((0.5, 0.0)), (float("nan"), 0.0))

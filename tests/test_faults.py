@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from _cli import run_cli
 
-from mobipush.core import EpisodeProtocol, PushState, run_episode
+from mobipush.core import EpisodeProtocol, PushState, run_plant_episode
 from mobipush.faults import DelayedPlant, FaultConfig, FaultError, SensorChannel, dropout_start_probability, fault_layers
 from mobipush.robot import SIM_LIMITS
 from mobipush.world import FrictionVariability, Scenario, World
@@ -242,7 +242,7 @@ def test_the_controller_sees_the_faulty_state_and_the_record_keeps_the_true_one(
     plant, sensor = fault_layers(world, world.scenario.faults, 2)
     controller = Recorder()
     truth = []
-    result = run_episode(plant, controller, (3.0, 0.0), EpisodeProtocol(timeout=3.0, settle_radius=None,
+    result = run_plant_episode(plant, controller, (3.0, 0.0), EpisodeProtocol(timeout=3.0, settle_radius=None,
                                                                          rest_timeout=0.0),
                          observer=lambda s, c, n: truth.append(n), sensor=sensor)
     assert np.array_equal(result.object[1:], np.array([s.object for s in truth]))
@@ -328,7 +328,7 @@ def test_suite_faults_are_validated_recorded_and_merged_with_mocap_noise(tmp_pat
 
 def test_a_small_fault_sweep_runs_reports_and_pairs_with_the_clean_run(tmp_path):
     from mobipush.experiments import BUILTIN_SWEEPS, report_sweep, run_sweep
-    from mobipush.experiments.faults import FAULT_FAMILIES
+    from mobipush.experiments.fault_sweeps import FAULT_FAMILIES
 
     sweep = replace(BUILTIN_SWEEPS["faults"].with_overrides(seeds=2, goals=[(1.5, 0.0)], controllers=["adaptive"]),
                     families=tuple(f for f in FAULT_FAMILIES if f.key == "latency"))

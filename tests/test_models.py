@@ -261,7 +261,7 @@ def test_the_shipped_learned_models_are_the_committed_learning_runs_last_rounds(
     from pathlib import Path
 
     from mobipush.core.io import folder_digest
-    from mobipush.models.workflow import load_model
+    from mobipush.models.resolve import load_model
 
     root = Path(__file__).resolve().parents[1] / "results" / "learning"
     for preset in ("cylinder", "extra-box"):
@@ -279,7 +279,7 @@ def test_model_specs_resolve_to_folders_by_object():
     unknown name lists the shipped ones and the recipes."""
     from mobipush.core.assets import DEFAULT_MODEL, asset_path, shipped_models
     from mobipush.errors import InputError
-    from mobipush.models.workflow import model_folder
+    from mobipush.models.resolve import model_folder
 
     box = asset_path(DEFAULT_MODEL)
     shipped = shipped_models()

@@ -178,7 +178,7 @@ def test_demo_and_new_object_take_the_robot_and_refuse_a_bad_one(tmp_path):
 
 def test_default_models_resolve_per_robot():
     """`default` takes the robot's own shipped model; the Husky's resolution is what it was."""
-    from mobipush.models.workflow import model_folder
+    from mobipush.models.resolve import model_folder
 
     assert model_folder("default", "box").name == "box-sim"
     assert model_folder("default", "cylinder", "husky").name == "cylinder-learned"

@@ -172,7 +172,7 @@ def test_the_mppi_reports_failure_after_max_invalid_steps_and_the_episode_stops(
     import torch
 
     from mobipush.control.pushing import PushingConfig, PushingMPPI
-    from mobipush.core.episode import FAILED_STOP, EpisodeProtocol, run_episode
+    from mobipush.core.episode import FAILED_STOP, EpisodeProtocol, run_plant_episode
     from mobipush.experiments.batched import BatchJob, batch_controllers, run_batch
     from mobipush.models import GaussianEnsemble
     from mobipush.robot import SIM_LIMITS
@@ -189,7 +189,7 @@ def test_the_mppi_reports_failure_after_max_invalid_steps_and_the_episode_stops(
     world.reset(goal=(3.0, 0.0))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        result = run_episode(world, controller, (3.0, 0.0), EpisodeProtocol())
+        result = run_plant_episode(world, controller, (3.0, 0.0), EpisodeProtocol())
     assert result.stop_reason == FAILED_STOP and len(controller.answers) == 3
     assert all(np.array_equal(a, np.zeros(2)) for a in controller.answers)
     assert "3 steps in a row" in controller.inner.diagnostics.failed

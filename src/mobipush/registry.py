@@ -24,8 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mobipush.control.adapting import ContextAdaptingMPPI
 from mobipush.control.adaptive import AdaptiveConfig, AdaptivePushing
+from mobipush.control.context_mppi import ContextAdaptingMPPI
 from mobipush.control.corridor_cost import ROBOT_FOOTPRINT, CorridorWeights
 from mobipush.control.corridor_planner import FOLLOWER_LOOKAHEAD, CorridorFollower, CorridorPlanner
 from mobipush.control.mppi import MPPIConfig
@@ -40,7 +40,7 @@ from mobipush.core.protocols import Controller
 from mobipush.errors import InputError
 from mobipush.models.context import ContextEstimator, candidate_contexts, condition, is_contextual, object_context
 from mobipush.models.ensemble import GaussianEnsemble, sub_ensemble
-from mobipush.models.workflow import load_model, model_folder
+from mobipush.models.resolve import load_model, model_folder
 from mobipush.objects import parse_object_spec
 from mobipush.planning.corridor import scene_costmap
 from mobipush.robot import LimitProfile, RobotGeometry
@@ -65,7 +65,7 @@ class ControllerRequest:
         seed: seed of the controller's own randomness (MPPI sampling); ``reset(seed)`` reseeds it.
         device: torch device.
         model: dynamics model (mppi): a checkpoint folder, a shipped model's name, or a recipe
-            (:func:`~mobipush.models.workflow.model_folder`: ``default``, the object's learned model, else its
+            (:func:`~mobipush.models.resolve.model_folder`: ``default``, the object's learned model, else its
             navigation-data model, else the box model; ``navigation``, the latter two).
         samples: MPPI samples K (None: the tuned default).
         policy: SAC policy folder or ``default`` (the shipped one).
@@ -162,7 +162,7 @@ MPPI_MODEL_OPTIONS = ("members", "context", "prior_mass", "prior_friction")
 ensemble (:func:`~mobipush.models.ensemble.sub_ensemble`; the ensemble-size ablation); ``context``, for a
 contextual model (:mod:`mobipush.models.context`): ``known`` (the default: conditioned on the pushed object's
 spec) or ``infer`` (the shape from the spec, the mass and friction inferred during the push:
-:class:`~mobipush.control.adapting.ContextAdaptingMPPI`), starting from ``prior_mass`` [kg] and
+:class:`~mobipush.control.context_mppi.ContextAdaptingMPPI`), starting from ``prior_mass`` [kg] and
 ``prior_friction`` (default :data:`PRIOR_MASS`, :data:`PRIOR_FRICTION`: the thesis box's; the controller is
 not told the object's own)."""
 PRIOR_MASS, PRIOR_FRICTION = 4.0, 0.3
@@ -292,7 +292,7 @@ def _mppi_settings(request: ControllerRequest) -> dict:
 
 
 def _model_digest(model: str, obj: str | None = None, robot: str = "husky") -> str | None:
-    """SHA-256 of a dynamics checkpoint's files (a spec as :func:`~mobipush.models.workflow.model_folder` reads
+    """SHA-256 of a dynamics checkpoint's files (a spec as :func:`~mobipush.models.resolve.model_folder` reads
     it, recipes per object); None for no such folder."""
     try:
         folder = model_folder(model, obj, robot)

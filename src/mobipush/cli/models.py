@@ -117,7 +117,8 @@ def evaluate_model_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Open-loop accuracy, NLL, calibration and speed of a dynamics model on held-out episodes."""
-    from mobipush.models.workflow import evaluate_model, load_model
+    from mobipush.models.resolve import load_model
+    from mobipush.models.workflow import evaluate_model
 
     check_positive(horizon=horizon)
     check_folder_of("--plot", plot)

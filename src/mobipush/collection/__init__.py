@@ -8,10 +8,10 @@ from mobipush.collection.collect import (
     check_output_folder,
     collect,
     collection_policy,
-    run_episode,
+    episode_rows,
 )
 
 __all__ = [
     "THESIS_EPISODES", "CollectionConfig", "PolicyError", "check_output_folder", "collect", "collection_policy",
-    "run_episode",
+    "episode_rows",
 ]

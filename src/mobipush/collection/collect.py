@@ -24,8 +24,7 @@ import numpy as np
 import torch
 
 from mobipush import __version__
-from mobipush.core.episode import OWN_STOP, EpisodeProtocol
-from mobipush.core.episode import run_episode as run_loop
+from mobipush.core.episode import OWN_STOP, EpisodeProtocol, run_plant_episode
 from mobipush.core.io import remove_temporary_files
 from mobipush.core.parallel import parallel_map
 from mobipush.core.protocols import Controller
@@ -164,7 +163,7 @@ def collection_goal(config: CollectionConfig, start: dict, seed: int) -> np.ndar
     return np.asarray(start["object_position"]) + dist * np.array([math.cos(heading), math.sin(heading)])
 
 
-def run_episode(config: CollectionConfig, episode: int, controller: Controller | None = None) -> dict[str, list]:
+def episode_rows(config: CollectionConfig, episode: int, controller: Controller | None = None) -> dict[str, list]:
     """Collect one episode; returns its rows as column lists (the last row: the final state, zero command).
 
     Args:
@@ -189,14 +188,14 @@ def run_episode(config: CollectionConfig, episode: int, controller: Controller |
     def record(state: PushState, command: np.ndarray, _next: PushState) -> None:
         append_row(rows, state, command, last=False)
 
-    run_loop(world, controller, goal, collection_protocol(config.policy, config.max_steps), observer=record)
+    run_plant_episode(world, controller, goal, collection_protocol(config.policy, config.max_steps), observer=record)
     append_row(rows, world.state, np.zeros(2), last=True)
     return rows
 
 
 def collect_episode(config: CollectionConfig, out: str | Path, episode: int) -> tuple[int, int]:
     """Collect one episode into the dataset folder ``out`` (its shard, written atomically); ``(episode, rows)``."""
-    rows = run_episode(config, episode)
+    rows = episode_rows(config, episode)
     table = episode_table(episode, {k: np.asarray(v) for k, v in rows.items()})
     write_episode(Path(out), episode, table)
     return episode, table.num_rows

@@ -19,7 +19,7 @@ from mobipush.core.episode import (
     goal_reach,
     path_length,
     pushing_time,
-    run_episode,
+    run_plant_episode,
 )
 from mobipush.core.io import atomic_write_bytes
 from mobipush.core.parallel import parallel_map
@@ -30,5 +30,5 @@ __all__ = [
     "CLEAN_STOPS", "CONTROL_PERIOD", "OBSTACLE_PROTOCOL", "OWN_STOP", "THESIS_GOALS", "ContactLossTimer",
     "Controller", "Diagnostics", "EpisodeProtocol", "EpisodeResult", "InitialCondition", "Plant", "ProgressWatch",
     "PushState", "StopRule", "asset_path", "atomic_write_bytes", "check_goal_reach", "checked_goal", "goal_reach",
-    "parallel_map", "path_length", "pushing_time", "run_episode", "sample_initial_condition",
+    "parallel_map", "path_length", "pushing_time", "run_plant_episode", "sample_initial_condition",
 ]

@@ -293,7 +293,7 @@ def check_goal_reach(goal, v_max: float, timeout: float, start=(0.0, 0.0)) -> np
     return arr
 
 
-def run_episode(plant: Plant, controller: Controller, goal, protocol: EpisodeProtocol | None = None,
+def run_plant_episode(plant: Plant, controller: Controller, goal, protocol: EpisodeProtocol | None = None,
                 observer: StepObserver | None = None, seed: int = 0, name: str = "controller",
                 sensor: Sensor | None = None) -> EpisodeResult:
     """Run one episode on a plant that has just been reset, from its current state.
@@ -324,7 +324,7 @@ def run_episode(plant: Plant, controller: Controller, goal, protocol: EpisodePro
 
 
 class EpisodeLoop:
-    """One episode of :func:`run_episode`, period by period, for a caller that computes the commands itself
+    """One episode of :func:`run_plant_episode`, period by period, for a caller that computes the commands itself
     (:mod:`mobipush.experiments.batched` steps many episodes in lockstep and plans for them together).
 
     ``state`` is the true state after the last period and ``observed`` what the controller acts on next (the same

@@ -15,8 +15,8 @@ from mobipush.core.episode import (  # noqa: F401  (re-exported: the protocol's 
     checked_goal,
     path_length,
     pushing_time,
+    run_plant_episode,
 )
-from mobipush.core.episode import run_episode as run_loop
 from mobipush.core.protocols import Controller
 from mobipush.core.state import InitialCondition, sample_initial_condition
 from mobipush.errors import InputError
@@ -78,7 +78,7 @@ def run_episode(controller: Controller, goal, seed: int, scenario: Scenario | No
                     contact_offset=init.contact_offset, seed=int(seed))
     controller.reset(int(seed))
     plant, sensor = fault_layers(world, base.faults, int(seed))
-    return run_loop(plant, controller, goal, protocol or protocol_for(base), observer=observer, seed=int(seed),
+    return run_plant_episode(plant, controller, goal, protocol or protocol_for(base), observer=observer, seed=int(seed),
                     name=name, sensor=sensor)
 
 

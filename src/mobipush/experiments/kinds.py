@@ -13,7 +13,7 @@ from pathlib import Path
 
 from mobipush.errors import InputError
 from mobipush.experiments.ablations import BUILTIN_STUDIES, AblationStudy, report_study, run_study
-from mobipush.experiments.faults import BUILTIN_SWEEPS, FaultSweep, report_sweep, run_sweep
+from mobipush.experiments.fault_sweeps import BUILTIN_SWEEPS, FaultSweep, report_sweep, run_sweep
 from mobipush.experiments.groups import BUILTIN_GROUPS, SuiteGroup, report_group, run_group
 from mobipush.experiments.robots import RobotGroup, load_suite_or_robots, report_robot_group
 from mobipush.experiments.runner import report_suite, run_suite

@@ -219,7 +219,7 @@ def scene_background(scene: str, start=(0.0, 0.0)) -> Background:
 
 @styled
 def plot_degradation(rows: Sequence, sweep, path: str | Path) -> Path:
-    """Degradation curves of a fault sweep (:mod:`mobipush.experiments.faults`): per fault family, success and
+    """Degradation curves of a fault sweep (:mod:`mobipush.experiments.fault_sweeps`): per fault family, success and
     mean accuracy (successful episodes) against severity, one line per controller, the clean run at severity 0.
     ``sweep``: its ``families`` and ``severities``."""
     severities = sweep.severities

@@ -62,7 +62,7 @@ class SuiteConfig:
         pose_noise: add motion-capture noise (:data:`MOCAP_NOISE`) to the poses the controllers see; the
             records keep the true poses.
         model: the MPPI's dynamics model: a checkpoint folder, a shipped model's name, or a recipe resolved per
-            object (:func:`mobipush.models.workflow.model_folder`): ``default``, each object's learned model,
+            object (:func:`mobipush.models.resolve.model_folder`): ``default``, each object's learned model,
             else its navigation-data model, else the box model; ``navigation``, the latter two.
         samples: the MPPI's K (None: the tuned default).
         policy: the SAC policy: a ``mobipush train-sac`` folder, or ``default`` (the shipped one).

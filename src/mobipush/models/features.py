@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import torch
 
-from mobipush.data import ContactFilter, Dataset, contact_mask, spike_mask, transitions
+from mobipush.data.preprocess import ContactFilter, contact_mask, spike_mask, transitions
 from mobipush.geometry import object_delta_to_object_frame, wrap_angle
 from mobipush.models.interface import model_input
 from mobipush.robot import RobotGeometry
+
+if TYPE_CHECKING:  # the dataset format (pyarrow) is only this module's callers'
+    from mobipush.data.dataset import Dataset
 
 INPUT_NAMES = ("rel_x", "rel_y", "rel_theta", "rel_vx", "rel_vy", "rel_omega", "obj_vx", "obj_vy", "obj_omega",
                "cmd_vx", "cmd_vy", "cmd_omega")

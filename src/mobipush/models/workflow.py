@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from mobipush.core.assets import DEFAULT_MODEL, MODEL_ASSETS, MODEL_RECIPES, asset_path, object_model_names, shipped_models
 from mobipush.core.io import folder_digest
 from mobipush.data import Dataset, manifest_hash
 from mobipush.data.dataset import atomic_write_bytes
@@ -126,52 +125,6 @@ def train_contextual_model(data_dirs: list[str | Path], out: str | Path, ensembl
         "frames": "inputs eq 3.9 in the object frame, then the object context; targets the object-frame change",
     })
     return model, result, metrics
-
-
-def model_folder(spec: str | Path, obj: str | None = None, robot: str = "husky") -> Path:
-    """The checkpoint folder of a model spec.
-
-    Args:
-        spec: a checkpoint folder; the name of a shipped model (``box-sim``, ``cylinder-learned``, ...);
-            ``default``: the best shipped model of ``obj``'s preset (``cylinder`` -> ``cylinder-learned``,
-            else ``cylinder-sim``), else the box model; or ``navigation``: the preset's model trained on
-            navigation data alone (``cylinder-sim``), else the box model.
-        obj: the object spec being pushed (only ``default`` and ``navigation`` read it).
-        robot: the robot spec pushing it (only the recipes read it): for another robot than the Husky the
-            recipes take that robot's shipped models (``box-jackal-learned``) and have no fallback, since the
-            Husky's models do not fit another bumper.
-
-    Raises:
-        InputError: ``spec`` is neither an existing folder nor a shipped model's name (it names them), or a recipe
-            finds no shipped model for ``robot`` (it says how to grow one).
-    """
-    text = str(spec)
-    if text in MODEL_RECIPES:
-        preset = str(obj) if obj is not None and ":" not in str(obj) else None  # parametrised specs have none
-        shipped = shipped_models()
-        robot = str(robot)
-        names = object_model_names(preset or "box", text, robot) if ":" not in robot else ()
-        own = [name for name in names if name in shipped] if preset or robot != "husky" else []
-        if robot != "husky" and not own:
-            raise InputError(f"no shipped model of object {obj or 'box'!r} for robot {robot!r} (model {text!r}); "
-                             f"grow one: mobipush learn --robot {robot} --obj {obj or 'box'} --out DIR, then "
-                             f"--model DIR/model")
-        return asset_path(f"{MODEL_ASSETS}/{own[0]}" if own else DEFAULT_MODEL)
-    path = Path(text)
-    if path.is_dir():
-        return path
-    if text in shipped_models():
-        return asset_path(f"{MODEL_ASSETS}/{text}")
-    if "/" not in text and "\\" not in text:
-        raise InputError(f"model {text!r} is neither a checkpoint folder nor a shipped model "
-                         f"({', '.join([*MODEL_RECIPES, *shipped_models()])})")
-    return path  # a missing folder: load() names what is missing
-
-
-def load_model(spec: str | Path, device: str = "cpu", obj: str | None = None, robot: str = "husky"):
-    """Load a model spec (:func:`model_folder`: a checkpoint folder, a shipped model's name, or ``default``:
-    ``obj``'s own shipped model for ``robot``, else, for the Husky, the box model)."""
-    return load(model_folder(spec, obj, robot), device)
 
 
 def evaluate_model(model, data_dir: str | Path, horizon: int = 20, split_seed: int | None = None) -> Evaluation:
@@ -367,10 +320,5 @@ def optuna_search(data_dir: str | Path, out: str | Path, trials: int = 20, train
     return summary
 
 
-def default_model(device: str = "cpu"):
-    """The shipped model: a 3-member probabilistic ensemble trained on the shipped dataset (package data)."""
-    return load(asset_path(DEFAULT_MODEL), device)
-
-
-__all__ = ["SEARCH_SPACE", "compare_models", "comparison_table", "default_model",
-           "evaluate_model", "load_model", "optuna_search", "sequential_search", "split_data", "train_model"]
+__all__ = ["SEARCH_SPACE", "compare_models", "comparison_table", "evaluate_model", "optuna_search",
+           "sequential_search", "split_data", "train_model"]
