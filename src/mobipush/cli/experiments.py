@@ -1,4 +1,5 @@
-"""Experiment commands: ``bench`` (suites, Tables 5.2-5.5) and ``bench-mppi`` (the controller's speed)."""
+"""Experiment commands: ``bench`` (suites, Tables 5.2-5.5), ``compare`` (two result folders, paired) and
+``bench-mppi`` (the controller's speed)."""
 
 from __future__ import annotations
 
@@ -96,6 +97,29 @@ def bench(
         return
     typer.echo((out / "summary.md").read_text())
     typer.echo(f"results in {out}")
+
+
+@command("compare", "experiments")
+def compare_command(
+    first: Annotated[Path, typer.Argument(metavar="FIRST", help="A suite's result folder (with episodes/).")],
+    second: Annotated[Path, typer.Argument(metavar="SECOND", help="Another, compared against FIRST.")],
+    controller: Annotated[str, typer.Option(metavar="NAME", help="Whose episodes to pair.")] = "mppi",
+    obj: Annotated[str | None, typer.Option("--obj", metavar="SPEC", help="Only this object's episodes (default: "
+                                                                         "all).")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the comparison as one JSON object.")] = False,
+) -> None:
+    """Pair two result folders' episodes on (object, goal, seed): success rates, and SECOND minus FIRST in accuracy
+    where both succeeded (paired bootstrap CI, Wilcoxon p)."""
+    from mobipush.experiments.compare import compare_folders
+
+    result = compare_folders(first, second, controller, obj)
+    if as_json:
+        emit_json(result)
+        return
+    low, high = result["accuracy_ci"]
+    typer.echo(f"{result['episodes']} paired episodes: success {result['success'][0]:.3f} -> {result['success'][1]:.3f}; "
+               f"accuracy where both succeeded ({result['pairs']} pairs): {result['accuracy_difference']:+.4f} m "
+               f"[{low:+.4f}, {high:+.4f}], Wilcoxon p = {result['accuracy_p']:.2g}; commits {result['commits']}")
 
 
 @command("bench-mppi", "experiments")
