@@ -100,7 +100,16 @@ def test_ros_lab_serves_a_plain_rclpy_client_until_ctrl_c(tmp_path):
         family = [lab.pid, *descendants(lab.pid)]
         started = time.monotonic()
         lab.send_signal(signal.SIGINT)
-        code = lab.wait(30)
+        try:
+            code = lab.wait(30)
+        except subprocess.TimeoutExpired:  # where did it hang: its threads' stacks (`kill -USR1`), then stop it all
+            lab.send_signal(signal.SIGUSR1)
+            time.sleep(2.0)
+            for pid in [*descendants(lab.pid), lab.pid]:
+                if alive(pid):
+                    os.kill(pid, signal.SIGKILL)
+            lab.wait(10)
+            pytest.fail(f"ros-lab did not stop within 30 s of Ctrl-C; its stacks and stderr: {lab.stderr.read()[-6000:]}")
         stopped_in = time.monotonic() - started
     finally:
         if lab.poll() is None:

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import faulthandler
+import signal
 import sys
 
 import typer
@@ -23,8 +25,11 @@ def click_command():
 
 def main() -> None:
     """Entry point with the project's exit codes: 2 for bad input, 1 for internal failures, 130 after Ctrl-C or
-    SIGTERM (both stop the worker processes and keep what finished)."""
+    SIGTERM (both stop the worker processes and keep what finished). ``kill -USR1 PID`` prints every thread's
+    stack to stderr and lets the command go on (to see where a long command is)."""
     interrupt_on_sigterm()  # `kill PID` ends a command as Ctrl-C does
+    if hasattr(signal, "SIGUSR1"):
+        faulthandler.register(signal.SIGUSR1, all_threads=True, chain=False)
     try:
         app()  # standalone mode: usage errors already exit with 2
     except InputError as err:

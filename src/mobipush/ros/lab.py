@@ -4,8 +4,10 @@ ROS client on the machine until Ctrl-C (then every process is stopped by its PID
 from __future__ import annotations
 
 import os
-import time
+import signal
+import threading
 from collections.abc import Callable
+from contextlib import contextmanager
 from pathlib import Path
 
 from mobipush.errors import InputError
@@ -23,6 +25,20 @@ def cpu_pinning(pin: bool) -> dict[str, str]:
     if len(cpus) < 2:
         raise InputError(f"pinning the controller needs two or more CPUs; this process may use {len(cpus)}")
     return {"controller_cpus": str(cpus[0]), "lab_cpus": ",".join(map(str, cpus[1:]))}
+
+
+@contextmanager
+def stop_requests():
+    """An event set by Ctrl-C (SIGINT) or SIGTERM while the block runs, instead of an exception raised wherever the
+    main thread happens to be (an interrupt inside ``Popen.poll`` can leave its lock held, and every later wait on
+    that process then hangs); the previous handlers come back afterwards."""
+    stop = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield stop
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def run_ros_lab(ros: int = 2, scene: str = "", seed: int = 0, controller: str = "mppi", obj: str = "box",
@@ -55,18 +71,19 @@ def run_ros_lab(ros: int = 2, scene: str = "", seed: int = 0, controller: str = 
         where = f"ROS 1, ROS_MASTER_URI={stack.uri}"
         goal_hint = "goal_pose (geometry_msgs/PoseStamped) or push_goal (geometry_msgs/PointStamped)"
     try:
-        if plan is not None:
-            procs = stack.launch(plan)
-        else:
-            launch_args = {k: v for k, v in args.items() if k != "goal"}
-            procs = {"roslaunch": stack.launch("sim_lab.launch", serve_goals="true", **launch_args)}
-        say(f"ros-lab: {where}; logs in {stack.log_dir}; episodes into {out}")
-        say(f"ros-lab: send a goal on {goal_hint}; watch push_status. Ctrl-C stops.")
-        while True:
-            for name, proc in procs.items():
-                if proc.poll() is not None:
-                    raise RuntimeError(f"node {name} exited with {proc.returncode}; see {stack.log_dir}/{name}.log")
-            time.sleep(0.2)
+        with stop_requests() as stop:
+            if plan is not None:
+                procs = stack.launch(plan)
+            else:
+                launch_args = {k: v for k, v in args.items() if k != "goal"}
+                procs = {"roslaunch": stack.launch("sim_lab.launch", serve_goals="true", **launch_args)}
+            say(f"ros-lab: {where}; logs in {stack.log_dir}; episodes into {out}")
+            say(f"ros-lab: send a goal on {goal_hint}; watch push_status. Ctrl-C stops.")
+            while not stop.wait(0.2):
+                for name, proc in procs.items():
+                    if proc.poll() is not None:
+                        raise RuntimeError(f"node {name} exited with {proc.returncode}; see "
+                                           f"{stack.log_dir}/{name}.log")
     finally:
         if ros == 2:
             stack.stop(grace=STOP_GRACE)
@@ -74,3 +91,4 @@ def run_ros_lab(ros: int = 2, scene: str = "", seed: int = 0, controller: str = 
             for proc in reversed(stack.processes):
                 stack.terminate(proc, grace=STOP_GRACE)
             stack.processes.clear()
+    raise KeyboardInterrupt  # every process has stopped: the command ends as after Ctrl-C

@@ -2,11 +2,23 @@
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
+
+PR_SET_PDEATHSIG = 1
+"""prctl(2): the signal a process gets when the thread that started it dies (Linux)."""
+
+
+def die_with_parent() -> None:
+    """In a child before ``exec`` (``preexec_fn``): SIGTERM it when its starter dies, so a launcher that is killed
+    outright (SIGKILL, a test's timeout) leaves no node running. Linux only; elsewhere nothing."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
 def cpu_seconds(pid: int) -> float | None:
@@ -61,9 +73,11 @@ class ProcessGroup:
         self.cpu = CpuMeter()
 
     def spawn(self, argv: list[str], name: str) -> subprocess.Popen:
-        """Start ``argv`` in a session of its own (so it can be stopped as a group)."""
+        """Start ``argv`` in a session of its own (so it can be stopped as a group), ended with this process
+        (:func:`die_with_parent`)."""
         log = open(self.log_dir / f"{name}.log", "ab")
-        proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                                preexec_fn=die_with_parent)
         log.close()
         self.processes.append(proc)
         return proc
