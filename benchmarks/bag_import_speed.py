@@ -10,12 +10,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import subprocess
 import sys
 import tempfile
 import time
 from dataclasses import asdict
 from pathlib import Path
+
+from mobipush.core.source import commit_record
 
 
 def write_bag(path: Path, minutes: float, rate: float = 120.0) -> int:
@@ -74,8 +75,7 @@ def main() -> None:
     manifest = import_bags([bag], work / "ds", config)
     total_s = time.perf_counter() - started
     result = {"command": " ".join([Path(sys.executable).name, *sys.argv]),
-              "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                                       text=True).stdout.strip(),
+              **commit_record(),
               "cpu": {**asdict(cpu_info()), "family": cpu_info().family},
               "settings": {"minutes": args.minutes, "pose_rate_hz": 120, "command_rate_hz": 10, "storage": "mcap"},
               "messages": messages, "rows": len(rows["step"]), "episodes": manifest["episodes"],

@@ -18,6 +18,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from mobipush.core.source import commit_record
+
 ROOT = Path(__file__).resolve().parents[1]
 
 COLUMNS = ("K", "threads", "loop", "act [ms]", "engine step [ms]", "plain forwards [ms]", "act / step",
@@ -74,9 +76,8 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
     # the commit measured: taken before the runs (a change made while they run is not what they timed)
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
-    dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                                text=True, cwd=ROOT).stdout.strip())
+    taken = commit_record(short=False)
+    commit, dirty = taken["commit"], taken["git_dirty"]
     rows = []
     for samples in args.samples:
         for threads in args.threads:

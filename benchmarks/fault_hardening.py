@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -27,6 +26,7 @@ import numpy as np
 from scipy.stats import binomtest, wilcoxon
 
 from mobipush.core.io import atomic_write_bytes
+from mobipush.core.source import commit_record
 from mobipush.experiments import BUILTIN_SWEEPS, run_suite
 from mobipush.experiments.execution import episode_specs
 from mobipush.experiments.fault_sweeps import SEVERITIES, condition_name
@@ -98,8 +98,8 @@ def main() -> None:
                     row[f"{variant}_vs_before"] = paired(results["before"], results[variant])
                     row[f"{variant}_vs_after"] = paired(results["after"], results[variant])
             rows.append(row)
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
-    report = {"command": " ".join(["python", "benchmarks/fault_hardening.py", *sys.argv[1:]]), "commit": commit,
+    report = {"command": " ".join(["python", "benchmarks/fault_hardening.py", *sys.argv[1:]]),
+              **commit_record(short=False),
               "suite": sweep.base.to_dict(), "rows": rows}
     atomic_write_bytes(out / "hardening.json", json.dumps(report, indent=2).encode())
     atomic_write_bytes(out / "summary.md", markdown(report).encode())

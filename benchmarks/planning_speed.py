@@ -15,10 +15,11 @@ import argparse
 import json
 import os
 import platform
-import subprocess
 import time
 
 import numpy as np
+
+from mobipush.core.source import commit_record
 
 
 def _median_ms(fn, repeats: int) -> tuple[float, object]:
@@ -74,7 +75,7 @@ def main() -> None:
 
     result = {"command": "python benchmarks/planning_speed.py " + " ".join(
         f"--{k} {v}" for k, v in vars(args).items() if v is not None),
-        "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip(),
+        **commit_record(),
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, one thread", "maps": {}}
     result["maps"]["10x6 m, 8 random rectangles"] = time_pipeline(
         (-0.5, 9.5, -3.0, 3.0), random_rectangles(args.seed), (0.0, 0.0), (9.0, 0.0), args.repeats)

@@ -15,12 +15,13 @@ import argparse
 import json
 import os
 import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+
+from mobipush.core.source import commit_record
 
 
 def in_process(goal, seed: int, samples: int) -> dict:
@@ -101,8 +102,7 @@ def main() -> None:
               f"({time.time() - started:.0f} s)", flush=True)
     records = [done[k] for k in todo]
     summary = {"command": " ".join([Path(sys.executable).name, *sys.argv]),
-               "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                                        text=True).stdout.strip(),
+               **commit_record(),
                "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
                "settings": {"samples": args.samples, "rate": args.rate, "profile": args.profile, "goals": goals,
                             "ros": args.ros,

@@ -27,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mobipush.core.source import commit_record
+
 GOALS = ((3.0, 0.0), (2.0, 1.0), (4.0, 2.0), (5.5, 2.0), (3.0, -1.0), (3.0, -1.5))
 THESIS_TABLE_5_5 = {  # success, accuracy [m], time [s] of the real robot (thesis Table 5.5, 11 runs per goal)
     (3.0, 0.0): (1.0, 0.25, 14.4), (2.0, 1.0): (1.0, 0.31, 15.4), (4.0, 2.0): (0.82, 0.36, 21.6),
@@ -134,8 +136,7 @@ def main() -> None:
     records = stage_push(args.out, args.seeds, args.first_seed, args.ros)
     markdown, per_goal = table(records)
     summary = {"command": " ".join([Path(sys.executable).name, *sys.argv]),
-               "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                                        text=True).stdout.strip(),
+               **commit_record(),
                "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
                "label": "simulated lab (MuJoCo behind ROS), not a real robot",
                "settings": {"collect_episodes": args.collect, "collect_seeds": [args.collect_seed,

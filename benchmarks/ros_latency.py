@@ -19,7 +19,6 @@ import argparse
 import json
 import os
 import platform
-import subprocess
 import sys
 import tempfile
 import time
@@ -29,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from mobipush.core.cpu import cpu_info
+from mobipush.core.source import commit_record
 
 
 def in_process_step_ms(samples: int, steps: int = 60, period: float = 0.0) -> dict:
@@ -85,8 +85,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("results/ros/latency.json"))
     args = parser.parse_args()
     result = {"command": " ".join([Path(sys.executable).name, *sys.argv]),
-              "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                                       text=True).stdout.strip(),
+              **commit_record(),
               "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch 1 thread",
               "cpu": {**asdict(cpu_info()), "family": cpu_info().family},
               "settings": {"samples": args.samples, "duration_s": args.duration, "goal": [40.0, 0.0], "seed": 10000,

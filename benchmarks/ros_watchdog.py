@@ -14,13 +14,14 @@ import argparse
 import json
 import os
 import signal
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+
+from mobipush.core.source import commit_record
 
 PROBE = Path(__file__).resolve().parents[1] / "tests" / "ros_probe.py"
 
@@ -62,8 +63,7 @@ def main() -> None:
     zero = np.array([r["zero_delay"] for r in runs])
     stop = np.array([r["stop_delay"] for r in runs])
     summary = {"command": " ".join([Path(sys.executable).name, *sys.argv]),
-               "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                                        text=True).stdout.strip(),
+               **commit_record(),
                "settings": {"rate": args.rate, "stale_timeout_s": 0.25, "watchdog_hz": 50, "command_timeout_s": 0.5},
                "watchdog_zero_delay_ms": {"median": float(np.median(zero) * 1e3), "max": float(zero.max() * 1e3)},
                "nonzero_commands_while_stale": int(sum(r["nonzero_while_stale"] for r in runs)),

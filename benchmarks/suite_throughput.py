@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -24,6 +23,7 @@ import numpy as np
 from scipy.stats import wilcoxon
 
 from mobipush.core.io import atomic_write_bytes
+from mobipush.core.source import commit_record
 from mobipush.experiments import load_suite, run_suite
 from mobipush.experiments.suites import SuiteConfig
 
@@ -107,8 +107,7 @@ def main() -> None:
                 "vs_results_free": compare(stored, records)}
         print(f"free suite, {len(records)} episodes, E={best['batch']}: {seconds / 60:.1f} min; identical to "
               f"results/free: {full['vs_results_free']['identical']}/{len(records)}", flush=True)
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout
-    report = {"command": "python " + " ".join(sys.argv), "commit": commit.strip(), "cpu_count": os.cpu_count(),
+    report = {"command": "python " + " ".join(sys.argv), **commit_record(), "cpu_count": os.cpu_count(),
               "workers": args.workers, "mppi_episodes": episodes, "configurations": rows, "free_suite": full}
     args.out.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(args.out / "throughput.json", json.dumps(report, indent=2).encode())

@@ -21,3 +21,10 @@ def source_commit(path: str | Path | None = None) -> tuple[str | None, bool | No
     except (OSError, subprocess.TimeoutExpired):
         return None, None
     return head.stdout.strip(), bool(status.stdout.strip())
+
+
+def commit_record(short: bool = True) -> dict[str, str | bool | None]:
+    """What a benchmark's record says of the code that made it: ``commit`` (the short or full hash) and ``git_dirty``
+    (:func:`source_commit`: whether the package's tracked files differ from it)."""
+    sha, dirty = source_commit()
+    return {"commit": sha[:8] if short and sha else sha, "git_dirty": dirty}
