@@ -24,6 +24,12 @@ RUNNER_THREADS = 1
 the thread count), and records it."""
 
 
+def file_safe(text: str) -> str:
+    """``text`` with every run of characters other than letters, digits, ``.``, ``=`` and ``-`` made one ``-``
+    (object and robot specs as parts of file and folder names)."""
+    return re.sub(r"[^A-Za-z0-9.=-]+", "-", text)
+
+
 @dataclass(frozen=True)
 class EpisodeSpec:
     """One episode of a suite."""
@@ -36,7 +42,7 @@ class EpisodeSpec:
     @property
     def key(self) -> str:
         """A file-name-safe unique name, e.g. ``mppi__box__3.00_-1.50__10000``."""
-        obj = re.sub(r"[^A-Za-z0-9.=-]+", "-", self.obj)
+        obj = file_safe(self.obj)
         return f"{self.controller}__{obj}__{self.goal[0]:.2f}_{self.goal[1]:.2f}__{self.seed}"
 
 

@@ -10,7 +10,6 @@ Output folder layout: ``<out>/<robot>/`` per robot (:mod:`mobipush.experiments.r
 from __future__ import annotations
 
 import json
-import re
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -18,7 +17,7 @@ import numpy as np
 
 from mobipush.core.io import atomic_write_bytes
 from mobipush.errors import InputError
-from mobipush.experiments.execution import episode_specs
+from mobipush.experiments.execution import episode_specs, file_safe
 from mobipush.experiments.plots import plot_robot_trajectories
 from mobipush.experiments.report import summarise
 from mobipush.experiments.runner import load_records, report_suite
@@ -28,7 +27,7 @@ from mobipush.robots import parse_robot_spec
 
 def robot_folder(robot: str) -> str:
     """A file-name-safe folder name for a robot spec (``jackal``; ``robot-length=0.8-...`` for a custom one)."""
-    return re.sub(r"[^A-Za-z0-9.=-]+", "-", robot).strip("-")
+    return file_safe(robot).strip("-")
 
 
 @dataclass(frozen=True)
