@@ -152,7 +152,7 @@ def test_the_registry_conditions_or_adapts_a_contextual_model(trained, tmp_path)
 
 
 def test_a_suite_record_keeps_the_context_the_push_inferred(trained, tmp_path):
-    """An inferring MPPI's episode record carries its final estimate; a plain MPPI's record has no report."""
+    """An inferring MPPI's episode record carries its final estimate; a plain MPPI's only its plans' cost shares."""
     from mobipush.experiments.execution import ControllerCache, EpisodeSpec, run_one
     from mobipush.experiments.suites import SuiteConfig
     from mobipush.models.checkpoint import save
@@ -167,7 +167,8 @@ def test_a_suite_record_keeps_the_context_the_push_inferred(trained, tmp_path):
     assert report["context"]["mass"] in candidate_contexts("box:mass=6")[:, 3]
     assert json.loads(json.dumps(record))["controller_report"] == report  # JSON as written
     plain = SuiteConfig(name="tiny", objects=("box",), controllers=("mppi",), goals=((1.5, 0.0),), seeds=1, samples=16)
-    assert "controller_report" not in run_one(plain, EpisodeSpec("box", (1.5, 0.0), "mppi", plain.first_seed), False)
+    plain_report = run_one(plain, EpisodeSpec("box", (1.5, 0.0), "mppi", plain.first_seed), False)["controller_report"]
+    assert set(plain_report) == {"cost_shares"} and set(report["cost_shares"]) == set(plain_report["cost_shares"])
 
 
 def test_a_tiny_family_trains_one_contextual_model(tmp_path):

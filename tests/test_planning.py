@@ -262,7 +262,7 @@ def test_a_laser_scan_marks_returns_clears_beams_and_leaves_the_rest_unknown():
 # ----------------------------------------------------------------------------- corridor cost terms (eq 4.16-4.18)
 import torch  # noqa: E402
 
-from mobipush.control.corridor_cost import CorridorCost, CorridorWeights, FieldSampler  # noqa: E402
+from mobipush.control.corridor_cost import CorridorWeights, FieldSampler, corridor_cost  # noqa: E402
 
 
 def test_field_sampler_is_bilinear_between_cell_centres():
@@ -291,9 +291,10 @@ def test_corridor_cost_terms_by_hand():
     weights = CorridorWeights(path_distance=7.0, path_terminal=9.0, c9_robot_corridor=1.0, c10_object_corridor=2.0,
                               c11_path_angle=3.0, collision=100.0, lookahead=0.5, collision_margin=0.05,
                               costmap_factor=0.0, max_radius=0.0)
-    cost = CorridorCost(goal, costmap, build_corridor(costmap, path), corridor_weights=weights)
+    corridor = build_corridor(costmap, path)
+    cost = corridor_cost(goal, costmap, corridor, corridor_weights=weights)
     on_path = path[len(path) // 2]  # over the block, in the gap
-    heading = cost.corridor.theta_path(on_path, 0.5)
+    heading = corridor.theta_path(on_path, 0.5)
     states = torch.stack([
         _state((0.6, 0.8), 0.0, on_path, heading),  # object on the path, facing along it; robot clear of the block
         _state((1.5, 0.6), 0.0, on_path, heading + math.pi / 2),  # robot inside the block, object turned 90 deg

@@ -27,7 +27,7 @@ def test_cost_terms_hand_computed():
     terms = {k: float(v) for k, v in cost.terms(x, u).items()}
     d = math.hypot(3.0 - 0.66, -0.1)
     assert terms["distance"] == pytest.approx(1.5 * d)
-    assert terms["velocity"] == pytest.approx(0.5 * 0.09 + 0.25 * 0.04)
+    assert terms["speed"] == pytest.approx(0.5 * 0.09) and terms["turn_rate"] == pytest.approx(0.25 * 0.04)
     assert terms["variance"] == pytest.approx(100.0 * 2e-4)
     assert terms["angle"] == pytest.approx(2.0 * abs(0.2 - math.atan2(-0.1, 3.0 - 0.66)))
     assert terms["overshoot"] == 0.0 and terms["off_bumper"] == 0.0 and terms["relative_angle"] == 0.0

@@ -15,10 +15,9 @@ point names a :class:`ControllerEntry` (or a zero-argument callable returning on
 from __future__ import annotations
 
 import hashlib
-import inspect
 import json
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields, replace
 from importlib.metadata import entry_points
 from pathlib import Path
 
@@ -28,6 +27,7 @@ from mobipush.control.adaptive import AdaptiveConfig, AdaptivePushing
 from mobipush.control.context_mppi import ContextAdaptingMPPI
 from mobipush.control.corridor_cost import ROBOT_FOOTPRINT, CorridorWeights
 from mobipush.control.corridor_planner import FOLLOWER_LOOKAHEAD, CorridorFollower, CorridorPlanner
+from mobipush.control.critics import critic_overrides
 from mobipush.control.mppi import MPPIConfig
 from mobipush.control.navigation import NAVIGATION_MPPI, NavigationController
 from mobipush.control.push_cost import PushCostWeights
@@ -36,7 +36,7 @@ from mobipush.control.random_walk import SmoothRandomController
 from mobipush.control.sac import POLICY_FILE, SACPushing
 from mobipush.core.assets import DEFAULT_POLICY, asset_path
 from mobipush.core.io import folder_digest
-from mobipush.core.protocols import Controller
+from mobipush.core.protocols import Controller, ReportsSettings
 from mobipush.errors import InputError
 from mobipush.models.context import ContextEstimator, candidate_contexts, condition, is_contextual, object_context
 from mobipush.models.ensemble import GaussianEnsemble, sub_ensemble
@@ -93,15 +93,17 @@ class ControllerEntry:
     Args:
         name: what ``--controller`` and suites call it.
         build: ``build(request) -> Controller``.
-        settings: ``settings(request) -> dict``: the JSON-able settings that decide how it behaves (per-episode
-            seeds and the device left out).
+        settings: ``settings(request) -> dict``: what only the request knows about how it behaves (which model
+            file, its digest), merged over the built controller's own ``settings()`` (a
+            :class:`~mobipush.core.protocols.ReportsSettings`); JSON-able, per-episode seeds and the device left
+            out. None: the controller's own alone.
         description: one line for help texts.
         pushes: it pushes the object to the goal (``push``, suites); False for collection-only policies.
     """
 
     name: str
     build: Callable[[ControllerRequest], Controller]
-    settings: Callable[[ControllerRequest], dict] = lambda request: {}
+    settings: Callable[[ControllerRequest], dict] | None = None
     description: str = ""
     pushes: bool = True
 
@@ -141,9 +143,16 @@ class ControllerRegistry:
         """A fresh controller ``name`` for ``request``."""
         return self.entry(name).build(request or ControllerRequest())
 
-    def settings(self, name: str, request: ControllerRequest | None = None) -> dict:
-        """The recorded settings of ``name`` for ``request``, as plain JSON."""
-        return json.loads(json.dumps(self.entry(name).settings(request or ControllerRequest())))
+    def settings(self, name: str, request: ControllerRequest | None = None, controller: Controller | None = None
+                 ) -> dict:
+        """The recorded settings of ``name`` for ``request``, as plain JSON: the controller's own (``controller``,
+        else one built for the request) with the entry's request facts merged in."""
+        request = request or ControllerRequest()
+        entry = self.entry(name)
+        controller = controller if controller is not None else entry.build(request)
+        own = controller.settings() if isinstance(controller, ReportsSettings) else {}
+        facts = entry.settings(request) if entry.settings is not None else {}
+        return json.loads(json.dumps(merged(own, facts)))
 
     def load_entry_points(self, group: str = ENTRY_POINT_GROUP) -> None:
         """Register every controller that installed packages declare in the entry-point ``group``."""
@@ -207,7 +216,7 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
     overrides = {"seed": request.seed, "device": request.device}
     if request.samples is not None:
         overrides["samples"] = request.samples
-    known = ({f.name for f in fields(PushingConfig)} - {"limits"}) | set(MPPI_MODEL_OPTIONS)
+    known = ({f.name for f in fields(PushingConfig)} - {"limits"}) | set(MPPI_MODEL_OPTIONS) | {"critics"}
     unknown = sorted(set(request.options) - known)
     if unknown:
         raise ControllerError(f"mppi options {unknown} unknown; known: {', '.join(sorted(known))}")
@@ -217,6 +226,11 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
     weights = options.pop("weights", {})
     if not isinstance(weights, dict):
         raise ControllerError(f"mppi option weights={weights!r} must be a table of PushCostWeights fields")
+    named, _, disabled = _critic_options(request)
+    options.pop("critics", None)
+    weights = {**weights, **named}
+    if disabled:
+        weights["disabled"] = tuple(dict.fromkeys([*weights.get("disabled", ()), *disabled]))
     robot = parse_robot_spec(request.robot)
     if robot != HUSKY and "bumper_half_width" not in weights:  # eq 4.13's W / 2: where the object leaves the bumper
         weights = {**weights, "bumper_half_width": off_bumper_half_width(robot.geometry)}
@@ -225,6 +239,24 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
     except TypeError as err:
         raise ControllerError(f"mppi option weights: {err}") from None
     return MPPIConfig(**overrides), PushingConfig(limits=robot_limits(request), **options)
+
+
+def _critic_options(request: ControllerRequest) -> tuple[dict, dict, tuple[str, ...]]:
+    """The ``critics`` option (a table of critics by name: ``{"variance": {"weight": 0}}``, ``{"overshoot":
+    {"enabled": false}}``) as :func:`~mobipush.control.critics.critic_overrides` reads it."""
+    critics = request.options.get("critics", {})
+    if not isinstance(critics, dict):
+        raise ControllerError(f"mppi option critics={critics!r} must be a table of critics by name")
+    try:
+        return critic_overrides(critics, between_obstacles=request.scene is not None)
+    except InputError as err:
+        raise ControllerError(f"mppi option critics: {err}") from None
+
+
+def _corridor_weights(request: ControllerRequest) -> CorridorWeights:
+    """The corridor's weights with the ``critics`` option's corridor weights over the tuned ones."""
+    _, corridor, _ = _critic_options(request)
+    return CorridorWeights(**corridor)
 
 
 def _mppi_model(request: ControllerRequest):
@@ -246,7 +278,7 @@ def _planner(request: ControllerRequest, pushing: PushingConfig | None = None) -
     scene = load_scene(request.scene)
     robot = parse_robot_spec(request.robot)
     footprint = ROBOT_FOOTPRINT if robot == HUSKY else robot.geometry.footprint_points()
-    return CorridorPlanner(scene_costmap(scene), pushing.weights if pushing else None, CorridorWeights(),
+    return CorridorPlanner(scene_costmap(scene), pushing.weights if pushing else None, _corridor_weights(request),
                            device=request.device, footprint=footprint)
 
 
@@ -275,20 +307,26 @@ def _build_mppi(request: ControllerRequest) -> PushingMPPI | ContextAdaptingMPPI
     return ContextAdaptingMPPI(controller, model, estimator, prior)
 
 
-def _mppi_settings(request: ControllerRequest) -> dict:
-    mppi, pushing = _pushing_configs(request)
-    engine = {k: v for k, v in asdict(mppi).items() if k not in ("seed", "device")}
-    pushing_settings = asdict(pushing)
-    if pushing_settings["threads"] is None:  # the process's thread count, which the provenance records
-        del pushing_settings["threads"]
-    settings = {"mppi": engine, "pushing": pushing_settings, "model": request.model,
-                "model_sha256": _model_digest(request.model, request.obj, request.robot)}
+def merged(base: dict, extra: dict) -> dict:
+    """``base`` with ``extra`` over it, tables merged key by key."""
+    out = dict(base)
+    for key, value in extra.items():
+        out[key] = merged(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+def _scene_fact(request: ControllerRequest) -> dict:
+    return {"corridor": {"scene": request.scene}} if request.scene is not None else {}
+
+
+def _mppi_facts(request: ControllerRequest) -> dict:
+    """The MPPI's settings that the request alone knows: the model (and its files' digest), its model options,
+    the scene."""
+    facts = {"model": request.model, "model_sha256": _model_digest(request.model, request.obj, request.robot)}
     for option in MPPI_MODEL_OPTIONS:
         if option in request.options:
-            settings[option] = request.options[option]
-    if request.scene is not None:
-        settings["corridor"] = {"scene": request.scene, **asdict(CorridorWeights()), **_planner_settings()}
-    return settings
+            facts[option] = request.options[option]
+    return facts | _scene_fact(request)
 
 
 def _model_digest(model: str, obj: str | None = None, robot: str = "husky") -> str | None:
@@ -299,12 +337,6 @@ def _model_digest(model: str, obj: str | None = None, robot: str = "husky") -> s
     except InputError:
         return None
     return folder_digest(folder) if folder.is_dir() else None
-
-
-def _planner_settings() -> dict:
-    """The corridor planner's replanning settings (its defaults), recorded with the controller's."""
-    defaults = inspect.signature(CorridorPlanner).parameters
-    return {name: defaults[name].default for name in ("replan_margin", "reroute_every", "reroute_gain")}
 
 
 CORRIDOR_PUSH_SPEED = 0.4
@@ -320,13 +352,6 @@ def _build_adaptive(request: ControllerRequest):
     controller = AdaptivePushing(_adaptive_config(request))
     planner = _planner(request)
     return controller if planner is None else CorridorFollower(controller, planner, FOLLOWER_LOOKAHEAD)
-
-
-def _adaptive_settings(request: ControllerRequest) -> dict:
-    settings = {"adaptive": asdict(_adaptive_config(request))}
-    if request.scene is not None:
-        settings["corridor"] = {"scene": request.scene, "lookahead": FOLLOWER_LOOKAHEAD, **_planner_settings()}
-    return settings
 
 
 def _adaptive_config(request: ControllerRequest) -> AdaptiveConfig:
@@ -346,27 +371,21 @@ def _build_sac(request: ControllerRequest) -> SACPushing:
     return SACPushing(policy_dir(request.policy), limits=robot_limits(request), device=request.device)
 
 
-def _limits_record(request: ControllerRequest):
-    limits = robot_limits(request)
-    return limits if isinstance(limits, str) else asdict(limits)
-
-
-def _sac_settings(request: ControllerRequest) -> dict:
+def _sac_facts(request: ControllerRequest) -> dict:
+    """The policy the request names and its file's digest."""
     file = policy_dir(request.policy) / POLICY_FILE
     digest = hashlib.sha256(file.read_bytes()).hexdigest() if file.is_file() else None
-    return {"sac": {"policy": request.policy, "sha256": digest, "limits": _limits_record(request)}}
+    return {"sac": {"policy": request.policy, "sha256": digest}}
 
 
 BUILTIN_CONTROLLERS = (
-    ControllerEntry("mppi", _build_mppi, _mppi_settings, "learning-based MPPI with the ensemble (section 4.1)"),
-    ControllerEntry("adaptive", _build_adaptive, _adaptive_settings, "adaptive pushing of Krivic et al. (4.2.1)"),
-    ControllerEntry("sac", _build_sac, _sac_settings, "the SAC policy (section 4.2.2)"),
+    ControllerEntry("mppi", _build_mppi, _mppi_facts, "learning-based MPPI with the ensemble (section 4.1)"),
+    ControllerEntry("adaptive", _build_adaptive, _scene_fact, "adaptive pushing of Krivic et al. (4.2.1)"),
+    ControllerEntry("sac", _build_sac, _sac_facts, "the SAC policy (section 4.2.2)"),
     ControllerEntry("navigation", lambda r: NavigationController(robot_limits(r), NAVIGATION_MPPI),
-                    lambda r: {"navigation": asdict(NAVIGATION_MPPI) | {"limits": _limits_record(r)}},
-                    "MPPI drives the robot to the goal (data collection, section 3.3.1)", pushes=False),
+                    description="MPPI drives the robot to the goal (data collection, section 3.3.1)", pushes=False),
     ControllerEntry("random", lambda r: SmoothRandomController(robot_limits(r), seed=r.seed),
-                    lambda r: {"random": {"limits": _limits_record(r)}}, "smooth random commands (data collection)",
-                    pushes=False),
+                    description="smooth random commands (data collection)", pushes=False),
 )
 
 

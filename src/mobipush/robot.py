@@ -39,8 +39,9 @@ class LimitProfile:
     angular_accel_max: float
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.v_min) and math.isfinite(self.v_max) and self.v_min <= self.v_max):
-            raise ValueError(f"LimitProfile {self.name!r}: need v_min <= v_max, got {self.v_min}, {self.v_max}")
+        if not (math.isfinite(self.v_min) and math.isfinite(self.v_max) and self.v_min <= 0.0 <= self.v_max):
+            raise ValueError(f"LimitProfile {self.name!r}: need v_min <= 0 <= v_max (zero, the safety stop, must be a "
+                             f"command inside the limits), got {self.v_min}, {self.v_max}")
         for field in ("omega_max", "accel_max", "angular_accel_max"):
             value = getattr(self, field)
             if not (math.isfinite(value) and value > 0):

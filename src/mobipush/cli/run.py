@@ -201,13 +201,13 @@ def _live_observer(view, controller, goal, corridor, real_time: bool):
     """An episode observer that shows each state (with the controller's plan) and, live, keeps to real time."""
     import time
 
+    from mobipush.core.protocols import PlansAhead
     from mobipush.experiments.episode import planner_corridor
 
     start = time.monotonic()
 
     def observe(_state, _command, next_state) -> None:
-        planned = getattr(controller, "planned_path", None)
-        plan = planned() if planned is not None else None
+        plan = controller.planned_path() if isinstance(controller, PlansAhead) else None
         current = planner_corridor(controller) or corridor  # the corridor as replanned
         guide = current.guide if current is not None else None
         view.show(next_state, goal, plan=plan[:, 2:4] if plan is not None else None, guide=guide)

@@ -46,8 +46,7 @@ import numpy as np
 from scipy.optimize import brentq
 from scipy.special import i0e, i1e
 
-from mobipush.control.inputs import SafetyGate, checked_goal
-from mobipush.core.protocols import Diagnostics
+from mobipush.control.shell import ControllerShell
 from mobipush.errors import InputError
 from mobipush.geometry import wrap_angle
 from mobipush.robot import LimitProfile, limit_profile
@@ -243,7 +242,7 @@ HAND_TUNED: dict = {  # AdaptiveConfig before the joint search (its trial 0): Kr
 }
 
 
-class AdaptivePushing:
+class AdaptivePushing(ControllerShell):
     """The adaptive pushing controller (``reset()``, ``act(state, goal)``), learning ``(mu, kappa)`` online.
 
     The learnt model persists across :meth:`reset` (Krivic et al. adapt over many pushes); ``reset(seed)``
@@ -252,25 +251,19 @@ class AdaptivePushing:
 
     def __init__(self, config: AdaptiveConfig | None = None):
         self.config = config or AdaptiveConfig()
-        self.limits = self.config.limit_profile
+        super().__init__(self.config.limits)
         self._angles: deque[float] = deque(maxlen=self.config.memory)
         self.mu, self.kappa = von_mises_map(np.zeros(0), self.config.prior)
-        self.diagnostics = Diagnostics()
-        self._gate = SafetyGate("AdaptivePushing")
         self.reset()
 
-    @property
-    def last_warning(self) -> str | None:
-        """Why the last command was a safety stop, or None (``diagnostics.warning``)."""
-        return self.diagnostics.warning
+    def settings(self) -> dict:
+        return {"adaptive": asdict(self.config)}
 
-    def reset(self, seed: int | None = None) -> None:
+    def restart(self, seed: int | None = None) -> None:
         """Start a new push: forget the previous object position and the direction errors. With ``seed``
         (the controller has no randomness of its own) also forget the learnt angles, as a fresh controller."""
         self._previous: tuple[np.ndarray, float] | None = None  # object xy, alpha at that time
         self._gammas: deque[float] = deque(maxlen=self.config.gamma_window)
-        self.diagnostics.clear()
-        self._gate.reset()
         if seed is not None:
             self.forget()
 
@@ -318,22 +311,15 @@ class AdaptivePushing:
         feedback = float(np.clip(feedback, -cfg.max_feedback, cfg.max_feedback))
         return v_ref - feedback * psi_push * speed * left  # eq 4.27
 
-    def act(self, state, goal) -> np.ndarray:
-        """The command ``[v, omega]`` for ``state`` (a PushState) and goal ``(x, y)``, inside the limits.
+    def unusable_state(self) -> None:
+        self._previous = None  # the next usable state starts the direction errors afresh
 
-        A NaN, malformed or stale state gives a zero command and a warning (:class:`SafetyGate`).
-        """
-        goal = checked_goal(goal)
-        arrays = self._gate.check(state, self.diagnostics)
-        if arrays is None:
-            self._previous = None  # the next usable state starts the direction errors afresh
-            return np.zeros(2)
-        robot, obj = arrays
+    def decide(self, state, robot: np.ndarray, obj: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """Eq 4.19-4.29 for a usable state: learn from the last step, then the planar velocity as a command."""
         gamma = self._learn(goal, obj[0:2])
         self._gammas.append(gamma)
         v_u = self.planar_velocity(robot, obj, goal, gamma)
         v, omega = unicycle_command(v_u, float(robot[2]), self.config.k_omega)  # eq 4.28-4.29
         alpha = push_angle(push_direction(robot, obj, self.config.push_direction), obj[0:2], goal)
         self._previous = (obj[0:2].copy(), alpha)
-        self.diagnostics.warning = None
-        return self.limits.clip_command(np.array([v, omega]))
+        return np.array([v, omega])

@@ -140,8 +140,9 @@ def bench_mppi(samples: int, horizon: int, members: int = 3, device: str = "cpu"
         model: the model to plan with (default: the shipped one, ``mobipush.models.default_model``).
         random_model: plan with a freshly initialised ``members x 4 x 128`` ensemble instead.
         matmul_dtype: the rollout's matmul precision (:class:`~mobipush.control.push_dynamics.PushRollout`).
-        corridor_cost: a :class:`~mobipush.control.corridor_cost.CorridorCost`: also time the step with the
-            corridor terms of eq 4.16-4.18.
+        corridor_cost: a :class:`~mobipush.control.push_cost.PushCost` between obstacles
+            (:func:`~mobipush.control.corridor_cost.corridor_cost`): also time the step with the corridor terms of
+            eq 4.16-4.18.
         with_pytorch_mppi, with_matmul_rates: also time pytorch-mppi and the CPU's matmul rate.
         fused_loop: False times the rollout's plain loop instead of its hand-fused one (the same values; what the
             controller ran before the fusion).

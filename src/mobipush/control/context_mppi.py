@@ -47,6 +47,26 @@ class ContextAdaptingMPPI:
     def last_warning(self) -> str | None:
         return self.controller.last_warning
 
+    @property
+    def limits(self):
+        return self.controller.limits
+
+    @property
+    def corridor(self):
+        return self.controller.corridor
+
+    def planned_path(self) -> np.ndarray | None:
+        return self.controller.planned_path()
+
+    def sampled_object_paths(self, count: int) -> np.ndarray | None:
+        return self.controller.sampled_object_paths(count)
+
+    def plan_summary(self) -> dict[str, float]:
+        return self.controller.plan_summary()
+
+    def settings(self) -> dict:
+        return self.controller.settings()
+
     def reset(self, seed: int | None = None) -> None:
         """A new push: back to the prior, with no transitions."""
         self.controller.reset(seed)
@@ -58,10 +78,10 @@ class ContextAdaptingMPPI:
 
     def episode_report(self) -> dict:
         """What this push inferred: the final ``context`` by feature name (:data:`CONTEXT_FEATURES`), the
-        ``prior`` it started from, and each change as ``[time s, mass kg, friction]``."""
+        ``prior`` it started from, and each change as ``[time s, mass kg, friction]``; and the MPPI's ``cost_shares``."""
         names = list(CONTEXT_FEATURES)
         mass, friction = names.index("mass"), names.index("friction")
-        return {"context": dict(zip(names, map(float, self.context))),
+        return {**self.controller.episode_report(), "context": dict(zip(names, map(float, self.context))),
                 "prior": dict(zip(names, map(float, self.prior))),
                 "updates": [[round(t, 3), float(c[mass]), float(c[friction])] for t, c in self.history[1:]]}
 

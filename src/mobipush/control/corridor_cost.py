@@ -17,7 +17,8 @@ point set, on the rollout's device: no Python loop over samples or steps.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import ClassVar
 
 import numpy as np
 import torch
@@ -25,8 +26,8 @@ from scipy import ndimage
 from scipy.spatial import cKDTree
 from skimage.graph import MCP_Geometric
 
-from mobipush.control.push_cost import PushCost, PushCostWeights
-from mobipush.control.push_dynamics import OBJECT, ROBOT
+from mobipush.control.critics import Critic, RolloutView, angle_fade, replaced
+from mobipush.control.push_cost import PushCost, PushCostWeights, free_critics, switched
 from mobipush.errors import InputError
 from mobipush.geometry import wrap_angle
 from mobipush.planning.corridor import Corridor
@@ -184,30 +185,42 @@ class FieldSampler:
         return out[0, :, :, 0].reshape(-1, *lead).to(xy.dtype)
 
 
-class CorridorCost(PushCost):
-    """The pushing cost with the corridor terms (module docstring), for one goal and corridor.
+class CorridorFields:
+    """The corridor's fields (:func:`corridor_fields`) on the rollout's device, and the lookups its critics share
+    (one ``grid_sample`` per point set and :class:`~mobipush.control.critics.RolloutView`).
 
     Args:
-        goal: ``(x, y)`` of the object goal in W.
+        goal: ``(x, y)`` of the object goal in W (the fields are made for it).
         costmap: the inflated costmap the corridor was planned on.
         corridor: the pushing corridor.
-        weights: eq 4.8-4.15's weights (C4 is replaced by C11, see the module docstring).
-        corridor_weights: C9-C11 and the collision weight.
+        weights: C9-C11 and the collision weight.
         device: where the fields live (the rollout's device).
+        footprint: points of the robot's footprint in R [m] that must keep off obstacles.
     """
 
-    def __init__(self, goal, costmap: Costmap, corridor: Corridor, weights: PushCostWeights | None = None,
-                 corridor_weights: CorridorWeights | None = None, device: str | torch.device = "cpu",
+    def __init__(self, goal, costmap: Costmap, corridor: Corridor, weights: CorridorWeights,
+                 device: str | torch.device = "cpu",
                  footprint: tuple[tuple[float, float], ...] = ROBOT_FOOTPRINT):
-        super().__init__(goal, weights)
-        self.corridor_weights = corridor_weights or CorridorWeights()
-        self.costmap, self.corridor = costmap, corridor
-        fields = corridor_fields(costmap, corridor, self.goal, self.corridor_weights)
+        self.costmap, self.corridor, self.weights = costmap, corridor, weights
+        fields = corridor_fields(costmap, corridor, np.asarray(goal, dtype=float), weights)
         self.sampler = FieldSampler(fields, costmap.grid.origin, costmap.grid.resolution, device)
         self.lethal = FieldSampler(fields[1:2], costmap.grid.origin, costmap.grid.resolution, device)
-        hx, hy = self.corridor_weights.object_half_size
+        hx, hy = weights.object_half_size
         self._robot_points = torch.tensor(footprint, device=device)
         self._object_points = torch.tensor(((0.0, 0.0), (hx, hy), (hx, -hy), (-hx, hy), (-hx, -hy)), device=device)
+
+    def at_object(self, view: RolloutView) -> torch.Tensor:
+        """The fields ``(7, ...)`` at the object centres."""
+        return view.memo("corridor_at_object", lambda: self.sampler(view.obj[..., 0:2]))
+
+    def at_robot(self, view: RolloutView) -> torch.Tensor:
+        """The fields ``(7, ...)`` at the robot centres."""
+        return view.memo("corridor_at_robot", lambda: self.sampler(view.robot[..., 0:2]))
+
+    def collides(self, view: RolloutView) -> torch.Tensor:
+        """Whether the robot's footprint or the object's corners touch a lethal cell: ``(...)`` bool."""
+        return view.memo("corridor_collides", lambda: self._hits(view.robot[..., 0:3], self._robot_points)
+                         | self._hits(view.obj[..., 0:3], self._object_points))
 
     def _hits(self, pose: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
         """Whether any of ``points (P, 2)`` (in the frame of ``pose (..., 3)``) lies on a lethal cell: ``(...)``."""
@@ -216,33 +229,114 @@ class CorridorCost(PushCost):
         xy = torch.stack([pose[..., 0:1] + c * px - s * py, pose[..., 1:2] + s * px + c * py], dim=-1)  # (..., P, 2)
         return self.lethal(xy)[0].amax(dim=-1) > 0.5
 
-    def set_goal(self, goal) -> None:
-        goal = np.asarray(goal, dtype=float)
-        if hasattr(self, "sampler") and not np.array_equal(goal, self.goal):
-            raise InputError("a CorridorCost is built for one goal; plan a new corridor for another")
-        super().set_goal(goal)
 
-    def _goal_terms(self, states: torch.Tensor, to_goal: torch.Tensor, dist: torch.Tensor,
-                    heading: torch.Tensor) -> dict[str, torch.Tensor]:
-        """The distance along the corridor in place of eq 4.8's straight line, C11 in place of C4, then C9, C10,
-        the collision term (and the inflation term when weighted): one field lookup per point set."""
-        cw = self.corridor_weights
-        robot, obj = states[..., ROBOT], states[..., OBJECT]
-        m_obj, _, to_go, cos_p, sin_p, near_obj, c11 = self.sampler(obj[..., 0:2])
-        robot_fields = self.sampler(robot[..., 0:2])
-        hit = self._hits(robot[..., 0:3], self._robot_points) | self._hits(obj[..., 0:3], self._object_points)
+@dataclass(frozen=True)
+class PathDistance(Critic):
+    """In place of the straight goal distance: the distance to the goal along the corridor, per step."""
+
+    name: ClassVar[str] = "distance"
+    fields: CorridorFields | None = None
+
+    def __call__(self, view: RolloutView) -> torch.Tensor:
+        return self.weight * self.fields.at_object(view)[2]
+
+
+@dataclass(frozen=True)
+class PathAngle(Critic):
+    """C11 |theta_o - theta_path| (eq 4.18) in place of C4, faded as C4 is; its weight scales the C11 field
+    (``c11_path_angle`` near obstacles, ``c11_open_space`` in the open), 1 as tuned."""
+
+    name: ClassVar[str] = "angle"
+    fields: CorridorFields | None = None
+    fade_radius: float = 1.0
+
+    def __call__(self, view: RolloutView) -> torch.Tensor:
+        _, _, _, cos_p, sin_p, _, c11 = self.fields.at_object(view)
         theta_path = torch.atan2(sin_p, cos_p)
-        terms = {
-            "distance": cw.path_distance * to_go,
-            "angle": c11 * wrap_angle(heading - theta_path).abs() * self._angle_fade(dist),
-            "robot_corridor": cw.c9_robot_corridor * robot_fields[0],
-            "object_corridor": cw.c10_object_corridor * m_obj,
-            "collision": cw.collision * hit.to(states.dtype),
-        }
-        if cw.inflation > 0:
-            terms["inflation"] = cw.inflation * (near_obj + robot_fields[5])
-        return terms
+        return self.weight * c11 * wrap_angle(view.heading - theta_path).abs() * angle_fade(view.distance,
+                                                                                            self.fade_radius)
 
-    def terminal_cost(self, final_states: torch.Tensor) -> torch.Tensor:
-        """Eq 4.15 with the distance along free space (weighted by ``path_terminal``)."""
-        return self.corridor_weights.path_terminal * self.sampler(final_states[..., OBJECT][..., 0:2])[2]
+
+@dataclass(frozen=True)
+class RobotCorridor(Critic):
+    """C9 M(robot) (eq 4.16)."""
+
+    name: ClassVar[str] = "robot_corridor"
+    fields: CorridorFields | None = None
+
+    def __call__(self, view: RolloutView) -> torch.Tensor:
+        return self.weight * self.fields.at_robot(view)[0]
+
+
+@dataclass(frozen=True)
+class ObjectCorridor(Critic):
+    """C10 M(object) (eq 4.17)."""
+
+    name: ClassVar[str] = "object_corridor"
+    fields: CorridorFields | None = None
+
+    def __call__(self, view: RolloutView) -> torch.Tensor:
+        return self.weight * self.fields.at_object(view)[0]
+
+
+@dataclass(frozen=True)
+class Collision(Critic):
+    """Per step with the robot's footprint or the object within the collision margin of an obstacle (ours)."""
+
+    name: ClassVar[str] = "collision"
+    fields: CorridorFields | None = None
+
+    def __call__(self, view: RolloutView) -> torch.Tensor:
+        return self.weight * self.fields.collides(view).to(view.states.dtype)
+
+
+@dataclass(frozen=True)
+class Inflation(Critic):
+    """Per step on the costmap's inflation cost (over 252) at the object's and the robot's centres (ours)."""
+
+    name: ClassVar[str] = "inflation"
+    fields: CorridorFields | None = None
+
+    def __call__(self, view: RolloutView) -> torch.Tensor:
+        return self.weight * (self.fields.at_object(view)[5] + self.fields.at_robot(view)[5])
+
+
+@dataclass(frozen=True)
+class PathTerminal(Critic):
+    """Eq 4.15 with the distance along the corridor, in place of the straight one."""
+
+    name: ClassVar[str] = "terminal"
+    fields: CorridorFields | None = None
+
+    def __call__(self, view: RolloutView) -> torch.Tensor:
+        return self.weight * self.fields.at_object(view)[2]
+
+
+def corridor_critics(fields: CorridorFields, weights: PushCostWeights | None = None
+                     ) -> tuple[tuple[Critic, ...], tuple[Critic, ...]]:
+    """The running and terminal critics between obstacles: eq 4.8-4.15's (:func:`free_critics`) with the distance
+    along the corridor and C11 swapped in for the straight distance and C4, then C9, C10, the collision term and
+    the inflation term added (those named in ``weights.disabled`` off)."""
+    weights = weights or PushCostWeights()
+    cw = fields.weights
+    running, terminal = free_critics(replace(weights, disabled=()))
+    running = replaced(running, (
+        PathDistance(cw.path_distance, fields=fields),
+        PathAngle(1.0, fields=fields, fade_radius=weights.angle_fade_radius),
+        RobotCorridor(cw.c9_robot_corridor, fields=fields),
+        ObjectCorridor(cw.c10_object_corridor, fields=fields),
+        Collision(cw.collision, fields=fields),
+        Inflation(cw.inflation, fields=fields),
+    ))
+    terminal = replaced(terminal, (PathTerminal(cw.path_terminal, fields=fields),))
+    return switched(running, weights.disabled), switched(terminal, weights.disabled)
+
+
+def corridor_cost(goal, costmap: Costmap, corridor: Corridor, weights: PushCostWeights | None = None,
+                  corridor_weights: CorridorWeights | None = None, device: str | torch.device = "cpu",
+                  footprint: tuple[tuple[float, float], ...] = ROBOT_FOOTPRINT) -> PushCost:
+    """The pushing cost between obstacles (module docstring) for one goal and corridor: a
+    :class:`~mobipush.control.push_cost.PushCost` of :func:`corridor_critics`, its goal fixed (another goal needs
+    another corridor)."""
+    fields = CorridorFields(goal, costmap, corridor, corridor_weights or CorridorWeights(), device, footprint)
+    return PushCost(goal, weights, critics=corridor_critics(fields, weights), fixed_goal=True)

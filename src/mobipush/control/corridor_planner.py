@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from mobipush.control.corridor_cost import ROBOT_FOOTPRINT, CorridorCost, CorridorWeights
+from mobipush.control.corridor_cost import ROBOT_FOOTPRINT, CorridorWeights, corridor_cost
 from mobipush.control.inputs import checked_goal
-from mobipush.control.push_cost import PushCostWeights
+from mobipush.control.push_cost import PushCost, PushCostWeights
+from mobipush.control.shell import ControllerShell
 from mobipush.errors import InputError
 from mobipush.planning.corridor import Corridor, build_corridor
 from mobipush.planning.costmap import Costmap
@@ -56,7 +57,7 @@ class CorridorPlanner:
         self.heading_weight, self.heading_probe = heading_weight, heading_probe
         self.voronoi: VoronoiGraph = voronoi_graph(costmap)
         self.corridor: Corridor | None = None
-        self.cost: CorridorCost | None = None
+        self.cost: PushCost | None = None
         self._goal = np.full(2, np.nan)
         self._calls = 0
         self.replans = 0
@@ -68,7 +69,12 @@ class CorridorPlanner:
         batch)."""
         return CorridorPlanner(self.costmap, self.weights, self.corridor_weights, self.replan_margin,
                                self.reroute_every, self.reroute_gain, self.heading_weight, self.heading_probe,
-                               self.device)
+                               self.device, self.footprint)
+
+    def settings(self) -> dict:
+        """Its replanning settings, for the records of the controller that uses it."""
+        return {"replan_margin": self.replan_margin, "reroute_every": self.reroute_every,
+                "reroute_gain": self.reroute_gain}
 
     def clear(self) -> None:
         """Forget the corridor (a new episode)."""
@@ -145,12 +151,12 @@ class CorridorPlanner:
             self._calls = 0
         return self.corridor, path is not None
 
-    def cost_for(self, object_xy, goal, heading: float | None = None) -> tuple[CorridorCost, bool]:
+    def cost_for(self, object_xy, goal, heading: float | None = None) -> tuple[PushCost, bool]:
         """The cost for pushing from ``object_xy`` to ``goal`` (with :meth:`corridor_for`'s corridor)."""
         corridor, planned = self.corridor_for(object_xy, goal, heading)
         if self.cost is None:
-            self.cost = CorridorCost(goal, self.costmap, corridor, self.weights, self.corridor_weights, self.device,
-                                     self.footprint)
+            self.cost = corridor_cost(goal, self.costmap, corridor, self.weights, self.corridor_weights, self.device,
+                                      self.footprint)
         return self.cost, planned
 
 
@@ -171,9 +177,9 @@ class CorridorFollower:
         lookahead: [m].
     """
 
-    def __init__(self, controller, planner: CorridorPlanner, lookahead: float = FOLLOWER_LOOKAHEAD):
+    def __init__(self, controller: ControllerShell, planner: CorridorPlanner, lookahead: float = FOLLOWER_LOOKAHEAD):
         self.controller, self.planner, self.lookahead = controller, planner, lookahead
-        self.limits = getattr(controller, "limits", None)
+        self.limits = controller.limits
 
     @property
     def diagnostics(self):
@@ -182,6 +188,15 @@ class CorridorFollower:
     @property
     def last_warning(self):
         return self.controller.diagnostics.warning
+
+    @property
+    def corridor(self):
+        """The corridor it follows now (None before the first call)."""
+        return self.planner.corridor
+
+    def settings(self) -> dict:
+        """The steered controller's settings and the corridor's (lookahead, replanning)."""
+        return {**self.controller.settings(), "corridor": {"lookahead": self.lookahead, **self.planner.settings()}}
 
     def reset(self, seed: int | None = None) -> None:
         self.controller.reset(seed)

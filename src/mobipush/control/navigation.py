@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 import torch
 
-from mobipush.control.inputs import SafetyGate, checked_goal
 from mobipush.control.mppi import MPPI, MPPIConfig
-from mobipush.core.protocols import Diagnostics
+from mobipush.control.shell import ControllerShell, limits_record
 from mobipush.core.state import CONTROL_PERIOD, PushState
 from mobipush.geometry import wrap_angle
-from mobipush.robot import SIM_LIMITS, LimitProfile, limit_profile, unicycle_trajectory
+from mobipush.robot import SIM_LIMITS, LimitProfile, unicycle_trajectory
 
 NAVIGATION_MPPI = MPPIConfig(samples=150, horizon=20, temperature=0.5, noise_sigma=(0.2, 0.5), smoothing_window=0)
 """The engine settings of robot navigation (data collection, section 3.3.1): 150 samples, no smoothing."""
@@ -88,7 +87,7 @@ class RobotNavigation:
                     limits.command_low, limits.command_high, config)
 
 
-class NavigationController:
+class NavigationController(ControllerShell):
     """Drive the *robot* (not the object) to the goal with MPPI: the thesis's collection policy (section
     3.3.1), which pushes the object along until it slides off the bumper. A :class:`~mobipush.core.Controller`.
 
@@ -102,25 +101,19 @@ class NavigationController:
 
     def __init__(self, limits: str | LimitProfile = "sim", config: MPPIConfig = NAVIGATION_MPPI,
                  tolerance: float = 0.1):
-        self.limits = limit_profile(limits)
+        super().__init__(limits)
         self.tolerance = tolerance
         self.costs = RobotNavigation((0.0, 0.0))
         self.engine = self.costs.controller(config, self.limits)
-        self.diagnostics = Diagnostics()
-        self._gate = SafetyGate("NavigationController")
 
-    def reset(self, seed: int | None = None) -> None:
+    def settings(self) -> dict:
+        return {"navigation": asdict(self.engine.config) | {"limits": limits_record(self.limits_spec)}}
+
+    def restart(self, seed: int | None = None) -> None:
         self.engine.reset(seed)
-        self.diagnostics.clear()
-        self._gate.reset()
 
-    def act(self, state: PushState, goal) -> np.ndarray:
-        goal = checked_goal(goal)
-        arrays = self._gate.check(state, self.diagnostics)
-        if arrays is None:
-            return np.zeros(2)
-        robot = arrays[0]
+    def decide(self, state: PushState, robot: np.ndarray, obj: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """MPPI's command towards the goal for the robot; ``done`` once it is within ``tolerance``."""
         self.costs.goal = goal
-        self.diagnostics.warning = None
         self.diagnostics.done = float(np.hypot(*(robot[0:2] - goal))) < self.tolerance
-        return self.limits.clip_command(self.engine.command(robot))
+        return self.engine.command(robot)

@@ -8,14 +8,28 @@ step-wise MPPI libraries alike.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
 
-from mobipush.control.push_dynamics import OBJECT, PREVIOUS_XY, ROBOT, VARIANCE
+from mobipush.control.critics import (
+    CRITIC_NAMES,
+    HEADINGS,
+    Centring,
+    Critic,
+    GoalAngle,
+    GoalDistance,
+    OffBumper,
+    Overshoot,
+    PredictedVariance,
+    RelativeAngle,
+    RolloutView,
+    Speed,
+    TerminalDistance,
+    TurnRate,
+)
 from mobipush.errors import InputError
-from mobipush.geometry import point_in_frame, wrap_angle
 
 
 @dataclass(frozen=True)
@@ -48,6 +62,8 @@ class PushCostWeights:
             (not in the thesis; 0, the round bumper's, leaves the term out). Eq 4.13 penalises only an object
             already off the bumper; a flat plate turns a box only while the box sits near its middle, so this
             term keeps it there, where the step of C6 says nothing until it is too late.
+        disabled: names of critics switched off (:data:`~mobipush.control.critics.CRITIC_NAMES`; e.g.
+            ``("variance",)``: C3 off), here and between obstacles.
     """
 
     c1_velocity: float = 0.0
@@ -64,37 +80,65 @@ class PushCostWeights:
     max_relative_angle: float = math.radians(35.0)
     angle_fade_radius: float = 1.0
     c_centre: float = 0.0
+    disabled: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
-            if not (math.isfinite(value) and value >= 0):
+            if name != "disabled" and not (math.isfinite(value) and value >= 0):
                 raise InputError(f"push cost weight {name}={value} must be finite and >= 0")
+        object.__setattr__(self, "disabled", tuple(self.disabled))
+        unknown = sorted(set(self.disabled) - set(CRITIC_NAMES))
+        if unknown:
+            raise InputError(f"push cost disabled={list(self.disabled)}: no critic named {', '.join(unknown)} "
+                             f"(known: {', '.join(CRITIC_NAMES)})")
 
 
-HEADINGS = ("face", "line")
-"""What the angle terms (C4, C7; C11 between obstacles) take as the object's heading (:class:`PushCost`)."""
+def free_critics(weights: PushCostWeights) -> tuple[tuple[Critic, ...], tuple[Critic, ...]]:
+    """The running and terminal critics of eq 4.8-4.15 with ``weights`` (those named in ``weights.disabled`` off)."""
+    w = weights
+    running = (
+        GoalDistance(w.c_distance), Speed(w.c1_velocity), TurnRate(w.c2_turn_rate), PredictedVariance(w.c3_variance),
+        GoalAngle(w.c4_angle, fade_radius=w.angle_fade_radius), Overshoot(w.c5_overshoot, radius=w.overshoot_radius),
+        OffBumper(w.c6_off_bumper, half_width=w.bumper_half_width),
+        RelativeAngle(w.c7_relative_angle, max_angle=w.max_relative_angle),
+        Centring(w.c_centre, half_width=w.bumper_half_width),
+    )
+    return switched(running, w.disabled), switched((TerminalDistance(w.c8_terminal),), w.disabled)
+
+
+def switched(critics: tuple[Critic, ...], disabled: tuple[str, ...]) -> tuple[Critic, ...]:
+    """``critics`` with those named in ``disabled`` switched off."""
+    return tuple(replace(c, enabled=False) if c.name in disabled else c for c in critics)
 
 
 class PushCost:
-    """Running cost ``q`` (eq 4.8) and terminal cost ``phi`` (eq 4.15) for a goal.
+    """Running cost ``q`` (eq 4.8) and terminal cost ``phi`` (eq 4.15) for a goal: the sums of named critics.
 
     Args:
         goal: ``(x, y)`` of the object goal in W.
-        weights: :class:`PushCostWeights`.
-        heading: the object heading of the angle terms: ``face``, the object's own angle (a box pushed on
+        weights: :class:`PushCostWeights`; the critics of eq 4.8-4.15 are built from it (:func:`free_critics`).
+        heading: the object heading of the angle critics: ``face``, the object's own angle (a box pushed on
             its face, the thesis's eq 4.11 and 4.14), or ``line``, the direction from the robot to the object
             centre (a cylinder: its own angle is how far it has rolled, which says nothing about where a push
             sends it).
+        critics: ``(running, terminal)`` in place of :func:`free_critics`'s (e.g. with the corridor's swapped in).
+        fixed_goal: the critics hold fields made for ``goal`` (the corridor's): :meth:`set_goal` refuses another.
     """
 
-    def __init__(self, goal, weights: PushCostWeights | None = None, heading: str = "face"):
+    def __init__(self, goal, weights: PushCostWeights | None = None, heading: str = "face",
+                 critics: tuple[tuple[Critic, ...], tuple[Critic, ...]] | None = None, fixed_goal: bool = False):
         if heading not in HEADINGS:
             raise InputError(f"push cost heading={heading!r}: choose one of {', '.join(HEADINGS)}")
         self.heading = heading
         self.weights = weights or PushCostWeights()
+        self.critics, self.terminal_critics = critics if critics is not None else free_critics(self.weights)
+        self._running = tuple(c for c in self.critics if c.active)
+        self._terminal = tuple(c for c in self.terminal_critics if c.active)
         self.goal = np.full(2, np.nan)
         self._goal_t: torch.Tensor | None = None
+        self._fixed_goal = False
         self.set_goal(goal)
+        self._fixed_goal = fixed_goal
 
     def set_goal(self, goal) -> None:
         """Change the goal ``(x, y)`` (the controller calls this each step)."""
@@ -102,6 +146,8 @@ class PushCost:
         if goal.shape != (2,) or not np.all(np.isfinite(goal)):
             raise InputError(f"push goal must be two finite numbers, got {np.asarray(goal).tolist()}")
         if not np.array_equal(goal, self.goal):
+            if self._fixed_goal:
+                raise InputError("this cost is made for one goal (a corridor's); plan a new corridor for another")
             self.goal = goal
             self._goal_t = None
 
@@ -110,61 +156,41 @@ class PushCost:
             self._goal_t = torch.as_tensor(self.goal, dtype=like.dtype, device=like.device)
         return self._goal_t
 
+    def view(self, states: torch.Tensor, actions: torch.Tensor | None = None) -> RolloutView:
+        """The :class:`RolloutView` the critics score."""
+        return RolloutView(states, actions, self._goal(states), self.heading)
+
     def object_heading(self, states: torch.Tensor) -> torch.Tensor:
         """The object heading of the angle terms, shaped like ``states[..., 0]`` (see ``heading``)."""
-        obj = states[..., OBJECT]
-        if self.heading == "face":
-            return obj[..., 2]
-        line = obj[..., 0:2] - states[..., ROBOT][..., 0:2]
-        return torch.atan2(line[..., 1], line[..., 0])
+        return self.view(states).heading
 
     def terms(self, states: torch.Tensor, actions: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Each term of eq 4.8 separately, shaped like ``states[..., 0]`` (for tests and plots)."""
-        w = self.weights
-        robot, obj = states[..., ROBOT], states[..., OBJECT]
-        goal = self._goal(states)
-        to_goal = goal - obj[..., 0:2]
-        dist = torch.linalg.vector_norm(to_goal, dim=-1)
-        prev_dist = torch.linalg.vector_norm(goal - states[..., PREVIOUS_XY], dim=-1)
-        obj_in_robot = point_in_frame(obj[..., 0:2], robot[..., 0:2], robot[..., 2])
-        heading = self.object_heading(states)
-        relative = wrap_angle(robot[..., 2] - heading)
-        zero = torch.zeros_like(dist)
-        goal_terms = self._goal_terms(states, to_goal, dist, heading)
-        if w.c_centre > 0:  # only when asked for: a zero term would still cost time (and NaN stays NaN)
-            goal_terms["centre"] = w.c_centre * (obj_in_robot[..., 1] / max(w.bumper_half_width, 1e-6)) ** 2
-        return {
-            "distance": goal_terms.pop("distance"),
-            "velocity": w.c1_velocity * actions[..., 0] ** 2 + w.c2_turn_rate * actions[..., 1] ** 2,
-            "variance": w.c3_variance * states[..., VARIANCE],
-            "angle": goal_terms.pop("angle"),
-            "overshoot": torch.where((dist > prev_dist) & (dist < w.overshoot_radius), zero + w.c5_overshoot, zero),
-            "off_bumper": torch.where(obj_in_robot[..., 1].abs() > w.bumper_half_width, zero + w.c6_off_bumper, zero),
-            "relative_angle": torch.where(relative.abs() > w.max_relative_angle, zero + w.c7_relative_angle, zero),
-            **goal_terms,
-        }
+        """Each active running critic's weighted cost, by name, shaped like ``states[..., 0]``."""
+        view = self.view(states, actions)
+        return {critic.name: critic(view) for critic in self._running}
 
-    def _goal_terms(self, states: torch.Tensor, to_goal: torch.Tensor, dist: torch.Tensor,
-                    heading: torch.Tensor) -> dict[str, torch.Tensor]:
-        """The terms that depend on where the goal is and how to get there: ``distance`` (eq 4.8's straight
-        line) and ``angle`` (C4, eq 4.11). A cost between obstacles replaces them and adds its own (they come
-        after eq 4.12-4.14's terms); ``heading`` is :meth:`object_heading`'s."""
-        w = self.weights
-        angle_to_goal = torch.atan2(to_goal[..., 1], to_goal[..., 0])
-        angle = w.c4_angle * wrap_angle(heading - angle_to_goal).abs() * self._angle_fade(dist)
-        return {"distance": w.c_distance * dist, "angle": angle}
-
-    def _angle_fade(self, dist: torch.Tensor) -> torch.Tensor | float:
-        """Weight of the angle term: 1 far from the goal, falling linearly to 0 at it inside
-        ``angle_fade_radius`` (the direction to a goal the object is on is meaningless)."""
-        radius = self.weights.angle_fade_radius
-        return (dist / radius).clamp(max=1.0) if radius > 0 else 1.0
+    def terminal_terms(self, final_states: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Each active terminal critic's weighted cost, by name, shaped like ``final_states[..., 0]``."""
+        view = self.view(final_states)
+        return {critic.name: critic(view) for critic in self._terminal}
 
     def running_cost(self, states: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """Eq 4.8 per step: ``(..., 14)``, ``(..., 2)`` -> ``(...)``."""
+        if not self._running:
+            return torch.zeros_like(states[..., 0])
         return sum(self.terms(states, actions).values())
 
     def terminal_cost(self, final_states: torch.Tensor) -> torch.Tensor:
         """Eq 4.15: ``(..., 14)`` -> ``(...)``."""
-        dist = torch.linalg.vector_norm(self._goal(final_states) - final_states[..., OBJECT][..., 0:2], dim=-1)
-        return self.weights.c8_terminal * dist
+        if not self._terminal:
+            return torch.zeros_like(final_states[..., 0])
+        return sum(self.terminal_terms(final_states).values())
+
+    def breakdown(self, states: torch.Tensor, actions: torch.Tensor) -> dict[str, float]:
+        """Each active critic's cost of one plan ``states (T, 14)``, ``actions (T, 2)``: running critics summed over
+        the horizon, terminal critics at its end (a name in both adds up)."""
+        with torch.inference_mode():
+            out = {name: float(cost.sum()) for name, cost in self.terms(states, actions).items()}
+            for name, cost in self.terminal_terms(states[-1]).items():
+                out[name] = out.get(name, 0.0) + float(cost)
+        return out

@@ -12,20 +12,20 @@ import math
 import time
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 import torch
 
 from mobipush.control.corridor_planner import CorridorPlanner
 from mobipush.control.delay import ActuationDelayEstimator
-from mobipush.control.inputs import SafetyGate, checked_goal, state_age
+from mobipush.control.inputs import state_age
 from mobipush.control.mppi import MPPI, MPPIConfig
 from mobipush.control.push_cost import HEADINGS, PushCost, PushCostWeights
 from mobipush.control.push_dynamics import PROPAGATIONS, PushRollout, rollout_state
+from mobipush.control.shell import ControllerShell
 from mobipush.control.threads import AUTO, EpisodeThreadPolicy, use_threads
 from mobipush.core.episode import ProgressWatch
-from mobipush.core.protocols import Diagnostics
 from mobipush.core.state import CONTROL_PERIOD
 from mobipush.errors import InputError
 from mobipush.robot import LimitProfile, limit_profile
@@ -123,7 +123,7 @@ class PushingConfig:
         return limit_profile(self.limits)
 
 
-class PushingMPPI:
+class PushingMPPI(ControllerShell):
     """Learning-based MPPI pushing; a :class:`~mobipush.core.Controller`.
 
     Args:
@@ -145,7 +145,7 @@ class PushingMPPI:
         self.planner = planner
         self.config = config or default_mppi_config()
         self.pushing = pushing or PushingConfig()
-        self.limits = self.pushing.limit_profile
+        super().__init__(self.pushing.limits, self.pushing.stale_timeout)
         self.cost = PushCost((0.0, 0.0), self.pushing.weights, self.pushing.heading)
         self.rollout = PushRollout(model, matmul_dtype=self.pushing.matmul_dtype, propagation=self.pushing.propagation)
         self.engine = MPPI(self.rollout, self.cost.running_cost, self.cost.terminal_cost,
@@ -154,14 +154,14 @@ class PushingMPPI:
         self._clock = clock
         self._last_time: float | None = None
         self._last_change = clock()
-        self.diagnostics = Diagnostics()
         self._goal = np.full(2, np.nan)
         self._progress = ProgressWatch(self.pushing.stall_radius, self.pushing.stall_window,
                                         self.pushing.stall_progress)
-        self._gate = SafetyGate("PushingMPPI", self.pushing.stale_timeout)
         self._sent: deque[np.ndarray] = deque(maxlen=MAX_COMPENSATED_PERIODS)
         self.delay = ActuationDelayEstimator(self.limits)
         self._now = 0.0
+        self._planning_cost = self.cost
+        self._share_sums, self._shared_steps, self._invalid_steps = {}, 0, 0
         self.thread_policy = EpisodeThreadPolicy(budget=CONTROL_PERIOD) if self.pushing.threads == AUTO else None
 
     def set_model(self, model) -> None:
@@ -182,22 +182,30 @@ class PushingMPPI:
         planner = self.planner.sibling() if self.planner is not None else None
         return PushingMPPI(self.model, self.config, self.pushing, self._clock, planner)
 
-    @property
-    def last_warning(self) -> str | None:
-        """Why the last command was a safety stop, or None (``diagnostics.warning``)."""
-        return self.diagnostics.warning
+    def settings(self) -> dict:
+        """The engine's and the pushing settings (and the corridor planner's), as the records keep them."""
+        engine = {k: v for k, v in asdict(self.config).items() if k not in ("seed", "device")}
+        pushing = asdict(self.pushing)
+        if pushing["threads"] is None:  # the process's thread count, which the provenance records
+            del pushing["threads"]
+        if not pushing["weights"]["disabled"]:  # records before critics could be switched off have none
+            del pushing["weights"]["disabled"]
+        settings = {"mppi": engine, "pushing": pushing}
+        if self.planner is not None:
+            settings["corridor"] = {**asdict(self.planner.corridor_weights), **self.planner.settings()}
+        return settings
 
-    def reset(self, seed: int | None = None) -> None:
+    def restart(self, seed: int | None = None) -> None:
         """Start a new episode: forget the warm start and the state history; reseed the sampler with ``seed``
         (the episode then depends on the seed alone)."""
         self.engine.reset(seed)
         self._last_time = None
         self._last_change = self._clock()
-        self.diagnostics.clear()
         self._progress.clear()
-        self._gate.reset()
         self._sent.clear()
         self._invalid_steps = 0
+        self._share_sums: dict[str, float] = {}
+        self._shared_steps = 0
         self.delay.clear()
         if self.planner is not None:
             self.planner.clear()
@@ -206,9 +214,13 @@ class PushingMPPI:
         elif self.pushing.threads is not None:
             use_threads(self.pushing.threads)
 
+    def unusable_state(self) -> None:
+        self.engine.reset()
+        self._sending(np.zeros(2))
+
     def _stop(self, kind: str, reason: str) -> np.ndarray:
         self.engine.reset()
-        return self._sending(self._gate.stop(kind, reason, self.diagnostics))
+        return self._sending(self.safety_stop(kind, reason))
 
     def _sending(self, command: np.ndarray) -> np.ndarray:
         """Remember a command as sent (for :meth:`predicted_start` and the delay estimate) and return it."""
@@ -217,13 +229,10 @@ class PushingMPPI:
             self.delay.sent(self._now, command)
         return command
 
-    def act(self, state, goal) -> np.ndarray:
-        """The command ``[v, omega]`` for ``state`` (a PushState) and goal ``(x, y)``, inside the limits.
-
-        A NaN state or a stale one (older than ``stale_timeout``, or its ``time`` has not advanced for that long)
-        gives a zero command and a warning instead of an exception.
-        """
-        command, start = self.prepare(state, goal)
+    def decide(self, state, robot: np.ndarray, obj: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """Plan from the state (compensated for its age) and return the plan's first command; zero once arrived or
+        stalled, and a safety stop for a state whose ``time`` has not advanced for ``stale_timeout``."""
+        command, start = self._plan_start(state, robot, obj, goal)
         if command is not None:
             return command
         if self.thread_policy is None:
@@ -237,12 +246,14 @@ class PushingMPPI:
         """The first half of :meth:`act`: ``(command, None)`` when no plan is needed (a safety stop, arrival,
         a stall), else ``(None, start)`` with the rollout start ``(14,)`` to plan from, the cost set to the goal
         (or the corridor). :meth:`finish` turns the plan's first command into the answer."""
-        goal = checked_goal(goal)
-        arrays = self._gate.check(state, self.diagnostics)
-        if arrays is None:
-            self.engine.reset()
-            return self._sending(np.zeros(2)), None
-        robot, obj = arrays
+        admitted = self.admit(state, goal)
+        if admitted is None:
+            return np.zeros(2), None
+        return self._plan_start(state, *admitted)
+
+    def _plan_start(self, state, robot: np.ndarray, obj: np.ndarray, goal: np.ndarray
+                    ) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """:meth:`prepare` after the safety gate."""
         now = self._clock()
         if self._last_time is not None and state.time <= self._last_time:
             if now - self._last_change > self.pushing.stale_timeout:
@@ -262,10 +273,11 @@ class PushingMPPI:
         if self.planner is not None:
             cost, _ = self.planner.cost_for(obj[0:2], goal, obj[2])
             self.engine.running_cost, self.engine.terminal_cost = cost.running_cost, cost.terminal_cost
+            self._planning_cost = cost
         else:
             self.cost.set_goal(goal)
+            self._planning_cost = self.cost
         distance = float(np.hypot(*(goal - obj[0:2])))
-        self.diagnostics.warning = None
         if distance < self.pushing.arrival_radius or self._progress.stalled(float(state.time), distance):
             self.engine.reset()
             self.diagnostics.done = True
@@ -279,13 +291,36 @@ class PushingMPPI:
         no safe command for a robot whose model or state has gone bad)."""
         step = self.engine.last
         if step is not None and not step.valid:
-            self._invalid_steps = getattr(self, "_invalid_steps", 0) + 1
+            self._invalid_steps += 1
             if self._invalid_steps >= self.pushing.max_invalid_steps:
                 self.diagnostics.failed = (f"no sampled plan had a finite cost in {self._invalid_steps} steps in a "
                                            "row (the model or the state has gone bad)")
             return self._stop("no_plan", "every sampled plan had a NaN or inf cost")
         self._invalid_steps = 0
+        if step is not None:
+            self._note_cost_terms(step)
         return self._sending(self.limits.clip_command(command))
+
+    def _note_cost_terms(self, step) -> None:
+        """Each critic's cost of the chosen plan (the highest-weighted sample) in ``diagnostics.cost_terms``, and its
+        share of the plan's cost towards :meth:`episode_report`; ``control`` is MPPI's own control cost."""
+        best = int(torch.argmax(step.weights))
+        terms = self._planning_cost.breakdown(step.states[best], step.actions[best])
+        total = float(step.costs[best])
+        if self.config.control_cost:
+            terms["control"] = total - sum(terms.values())
+        self.diagnostics.cost_terms = terms
+        if total > 0:
+            for name, value in terms.items():
+                self._share_sums[name] = self._share_sums.get(name, 0.0) + value / total
+            self._shared_steps += 1
+
+    def episode_report(self) -> dict:
+        """What the push's plans were made of: ``cost_shares``, each cost term's mean share of the chosen plan's
+        cost over the steps that planned (names as :mod:`mobipush.control.critics`'s; the corridor's between
+        obstacles)."""
+        steps = max(self._shared_steps, 1)
+        return {"cost_shares": {name: round(total / steps, 6) for name, total in self._share_sums.items()}}
 
     def predicted_start(self, robot: np.ndarray, obj: np.ndarray, age: float) -> np.ndarray:
         """The rollout start ``(14,)`` to plan from: the state's robot ``(5,)`` and object ``(6,)``, rolled forward
@@ -318,3 +353,28 @@ class PushingMPPI:
         best = int(torch.argmax(step.weights))
         states = step.states[best]
         return states[:, [0, 1, 5, 6]].detach().cpu().numpy().astype(float)
+
+    def sampled_object_paths(self, count: int) -> np.ndarray | None:
+        """``(S, T, 2)`` the object's path along the ``count`` lowest-cost samples of the last plan; None before it."""
+        step = self.engine.last
+        if step is None:
+            return None
+        order = np.argsort(step.costs.detach().cpu().numpy())[:count]
+        return step.states[order][:, :, 5:7].detach().cpu().numpy().astype(float)
+
+    def plan_summary(self) -> dict[str, float]:
+        """The last plan's ``best_cost``, ``mean_cost``, ``effective_samples`` (1 / sum w^2) and its chosen plan's
+        cost terms as ``cost.NAME``; {} before the first plan."""
+        step = self.engine.last
+        if step is None:
+            return {}
+        weights = step.weights
+        summary = {"best_cost": float(step.costs.min()), "mean_cost": float(step.costs.mean()),
+                   "effective_samples": float(1.0 / (weights * weights).sum())}
+        terms = self.diagnostics.cost_terms or {}
+        return summary | {f"cost.{name}": value for name, value in terms.items()}
+
+    @property
+    def corridor(self):
+        """The corridor the planner pushes along now (None in free space, or before the first plan)."""
+        return self.planner.corridor if self.planner is not None else None

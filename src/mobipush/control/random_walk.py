@@ -6,14 +6,13 @@ import math
 
 import numpy as np
 
-from mobipush.control.inputs import SafetyGate
-from mobipush.core.protocols import Diagnostics
+from mobipush.control.shell import ControllerShell, limits_record
 from mobipush.core.state import CONTROL_PERIOD, PushState
 from mobipush.errors import InputError
-from mobipush.robot import LimitProfile, limit_profile
+from mobipush.robot import LimitProfile
 
 
-class SmoothRandomController:
+class SmoothRandomController(ControllerShell):
     """An OU process per command dimension, mapped into the limits; a :class:`~mobipush.core.Controller`
     that ignores the goal.
 
@@ -28,29 +27,26 @@ class SmoothRandomController:
                  seed: int = 0):
         if not (correlation_time > 0 and 0 <= forward_bias <= 1):
             raise InputError("random policy: correlation_time must be > 0 and forward_bias in [0, 1]")
-        self.limits = limit_profile(limits)
+        super().__init__(limits, needs_goal=False)
+        self.correlation_time = correlation_time
         self.decay = math.exp(-CONTROL_PERIOD / correlation_time)
         self.forward_bias = forward_bias
-        self.diagnostics = Diagnostics()
-        self._gate = SafetyGate("SmoothRandomController")
         self.reset(seed)
 
-    def reset(self, seed: int | None = None) -> None:
+    def settings(self) -> dict:
+        return {"random": {"limits": limits_record(self.limits_spec)}}
+
+    def restart(self, seed: int | None = None) -> None:
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         self._z = self._rng.normal(size=2)
-        self.diagnostics.clear()
-        self._gate.reset()
 
-    def act(self, state: PushState, goal) -> np.ndarray:
-        """The next random command; zero (and ``diagnostics.warning``) for a NaN, inf or malformed state, as the
-        Controller contract asks (the noise does not advance then, so collected data stay as they were)."""
-        if self._gate.check(state, self.diagnostics) is None:
-            return np.zeros(2)
-        self.diagnostics.warning = None
+    def decide(self, state: PushState, robot: np.ndarray, obj: np.ndarray, goal) -> np.ndarray:
+        """The next random command (an unusable state gets zero and does not advance the noise, so collected data
+        stay as they were)."""
         self._z = self.decay * self._z + math.sqrt(1 - self.decay**2) * self._rng.normal(size=2)
         lim = self.limits
         v_mid = lim.v_min + self.forward_bias * (lim.v_max - lim.v_min)
         v = v_mid + 0.5 * (lim.v_max - lim.v_min) * self._z[0]
         omega = 0.7 * lim.omega_max * self._z[1]
-        return lim.clip_command([v, omega])
+        return np.array([v, omega])

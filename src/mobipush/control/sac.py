@@ -14,12 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from mobipush.control.inputs import SafetyGate, checked_goal
-from mobipush.core.protocols import Diagnostics
+from mobipush.control.shell import ControllerShell, limits_record
 from mobipush.core.state import CONTROL_PERIOD
 from mobipush.errors import InputError
 from mobipush.observation import acceleration_command, push_observation, velocity_command
-from mobipush.robot import LimitProfile, limit_profile
+from mobipush.robot import LimitProfile
 
 POLICY_FILE = "policy.zip"
 POLICY_INFO_FILE = "policy.json"
@@ -54,7 +53,7 @@ def policy_info(path: str | Path) -> dict:
         raise InputError(f"{file} is not valid JSON: {exc}") from None
 
 
-class SACPushing:
+class SACPushing(ControllerShell):
     """A trained SAC pushing policy behind the controller interface (``reset()``, ``act(state, goal)``).
 
     Args:
@@ -73,38 +72,26 @@ class SACPushing:
         shape = getattr(self.policy.observation_space, "shape", None)
         if shape != (16,):
             raise InputError(f"SAC policy observes shape {shape}, expected (16,) (Table 4.1)")
-        self.limits = limit_profile(limits)
+        super().__init__(limits)
         self.action_type = action_type
         self.deterministic = deterministic
         self._command = np.zeros(2)
         self._start_distance: float | None = None
-        self.diagnostics = Diagnostics()
-        self._gate = SafetyGate("SACPushing")
 
-    @property
-    def last_warning(self) -> str | None:
-        """Why the last command was a safety stop, or None (``diagnostics.warning``)."""
-        return self.diagnostics.warning
+    def settings(self) -> dict:
+        return {"sac": {"limits": limits_record(self.limits_spec)}}
 
-    def reset(self, seed: int | None = None) -> None:
+    def restart(self, seed: int | None = None) -> None:
         """Start a new episode: zero previous command, forget the start distance (with ``deterministic``
         actions the policy has no randomness, so ``seed`` changes nothing)."""
         self._command = np.zeros(2)
         self._start_distance = None
-        self.diagnostics.clear()
-        self._gate.reset()
 
-    def act(self, state, goal) -> np.ndarray:
-        """The command ``[v, omega]`` for ``state`` and goal ``(x, y)``, inside the limits.
+    def unusable_state(self) -> None:
+        self._command = np.zeros(2)  # the robot is commanded zero: the observation's previous command follows
 
-        A NaN, malformed or stale state gives a zero command and a warning (:class:`SafetyGate`).
-        """
-        goal = checked_goal(goal)
-        arrays = self._gate.check(state, self.diagnostics)
-        if arrays is None:
-            self._command = np.zeros(2)
-            return self._command.copy()
-        robot, obj = arrays
+    def decide(self, state, robot: np.ndarray, obj: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """The policy's action on the Table 4.1 observation, turned into a velocity command as the env does."""
         if self._start_distance is None:
             self._start_distance = float(math.hypot(*(goal - obj[0:2])))
         obs = push_observation(robot, obj, goal, self._command, self._start_distance)
@@ -113,5 +100,4 @@ class SACPushing:
             self._command = velocity_command(action, self.limits)
         else:
             self._command = acceleration_command(self._command, action, self.limits, CONTROL_PERIOD)
-        self.diagnostics.warning = None
         return self._command.copy()

@@ -27,15 +27,18 @@ class Diagnostics:
         info: free-form numbers for logs and plots (costs, timings).
         failed: why the controller cannot go on (it keeps commanding zero); the episode stops with the stop
             reason ``controller_failed``. None while it can.
+        cost_terms: a planning controller's chosen plan, each named cost term's share of it (its critics, e.g.
+            ``distance``, ``variance``; they sum to its total cost); None when it did not plan.
     """
 
     warning: str | None = None
     done: bool = False
     info: dict | None = None
     failed: str | None = None
+    cost_terms: dict[str, float] | None = None
 
     def clear(self) -> None:
-        self.warning, self.done, self.info, self.failed = None, False, None, None
+        self.warning, self.done, self.info, self.failed, self.cost_terms = None, False, None, None, None
 
 
 @runtime_checkable
@@ -84,4 +87,74 @@ class Plant(Protocol):
 
     def step(self, command) -> PushState:
         """Apply ``(v, omega)`` for one control period and return the new state."""
+        ...
+
+
+# ----------------------------------------------------------------------------- capabilities
+# What some controllers can do beyond Controller. Harnesses, the ROS nodes and the experiments ask with isinstance
+# (``isinstance(controller, PlansAhead)``) instead of probing attributes; a wrapper (a corridor follower, the
+# context-inferring MPPI) answers for what it wraps.
+
+
+@runtime_checkable
+class PlansAhead(Protocol):
+    """A controller that plans over a horizon (the MPPI): what it planned at its last :meth:`Controller.act`."""
+
+    def planned_path(self) -> np.ndarray | None:
+        """``(T, 4)`` robot x, y and object x, y in W along the chosen plan; None before the first plan."""
+        ...
+
+    def sampled_object_paths(self, count: int) -> np.ndarray | None:
+        """``(S, T, 2)`` the object's path along the ``count`` lowest-cost sampled plans; None before the first."""
+        ...
+
+    def plan_summary(self) -> dict[str, float]:
+        """Numbers about the last plan for logs and diagnostics (``best_cost``, ``mean_cost``,
+        ``effective_samples``, and ``cost.NAME`` for each cost term of the chosen plan); {} before the first."""
+        ...
+
+
+@runtime_checkable
+class UsesCorridor(Protocol):
+    """A controller that pushes along a corridor between obstacles."""
+
+    @property
+    def corridor(self):
+        """The :class:`~mobipush.planning.corridor.Corridor` it pushes along now; None before the first plan."""
+        ...
+
+
+@runtime_checkable
+class BatchesEpisodes(Protocol):
+    """A controller whose episodes can be planned together (:class:`mobipush.control.batched.BatchedPlanner`)."""
+
+    def sibling(self) -> BatchesEpisodes:
+        """A controller with the same model and settings and a state of its own (another episode)."""
+        ...
+
+    def prepare(self, state: PushState, goal) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """``(command, None)`` when no plan is needed, else ``(None, start)``: the rollout start to plan from."""
+        ...
+
+    def finish(self, command: np.ndarray) -> np.ndarray:
+        """The answer for the batch's plan's first command."""
+        ...
+
+
+@runtime_checkable
+class ReportsEpisode(Protocol):
+    """A controller that reports what it estimated or did during an episode (the context an adapting MPPI
+    inferred, the cost terms its plans were made of): a record's ``controller_report``."""
+
+    def episode_report(self) -> dict:
+        """JSON-able facts about the episode so far."""
+        ...
+
+
+@runtime_checkable
+class ReportsSettings(Protocol):
+    """A controller that reports the settings that decide how it behaves, for the records."""
+
+    def settings(self) -> dict:
+        """JSON-able settings (per-episode seeds and the device left out)."""
         ...

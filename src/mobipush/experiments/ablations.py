@@ -39,8 +39,9 @@ FIVE_MEMBERS = f"{ABLATION_MODELS}/five-member"
 @dataclass(frozen=True)
 class Ablation:
     """One variant: its name (a folder name), what it tests, and the suite fields it changes (``samples``,
-    ``model``, ``controller_options``; the MPPI's options are PushingConfig fields, ``weights`` and
-    ``members``, see :func:`mobipush.registry.make_controller`)."""
+    ``model``, ``controller_options``; the MPPI's options are PushingConfig fields, ``weights``, ``critics`` (cost
+    terms by name, :func:`mobipush.control.critics.critic_overrides`) and ``members``, see
+    :func:`mobipush.registry.make_controller`)."""
 
     name: str
     question: str
@@ -49,7 +50,7 @@ class Ablation:
 
 ABLATIONS: tuple[Ablation, ...] = (
     Ablation("no-variance-cost", "uncertainty in the cost: C3 = 0",
-             {"controller_options": {"mppi": {"weights": {"c3_variance": 0.0}}}}),
+             {"controller_options": {"mppi": {"critics": {"variance": {"weight": 0.0}}}}}),
     Ablation("trajectory-sampling", "propagation: each sample follows one member (PETS) instead of the mean",
              {"controller_options": {"mppi": {"propagation": "members"}}}),
     Ablation("moment-matching", "propagation: each step draws from the Gaussian matched to the ensemble's mixture "
@@ -79,7 +80,7 @@ SAMPLE_ABLATIONS: tuple[Ablation, ...] = (
     Ablation("k150", "K = 150 samples (the thesis's)", {"samples": 150}),
     Ablation("k1024", "K = 1024 samples", {"samples": 1024}),
     Ablation("k1024-no-overshoot", "K = 1024 with the near-goal overshoot cost C5 off (retuned for large K)",
-             {"samples": 1024, "controller_options": {"mppi": {"weights": {"c5_overshoot": 0.0}}}}),
+             {"samples": 1024, "controller_options": {"mppi": {"critics": {"overshoot": {"weight": 0.0}}}}}),
 )
 """The variants of the built-in ``ablations-samples`` study: the number of MPPI samples."""
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 from mobipush.control.batched import BatchedPlanner
 from mobipush.control.pushing import PushingMPPI
 from mobipush.core.episode import FAILED_STOP, EpisodeLoop, EpisodeProtocol, EpisodeResult, checked_goal
-from mobipush.core.protocols import Controller
+from mobipush.core.protocols import BatchesEpisodes, Controller
 from mobipush.experiments.episode import collision_free_start, protocol_for
 from mobipush.faults import fault_layers
 from mobipush.world import Scenario, World
@@ -39,10 +39,9 @@ class BatchJob:
 def batch_controllers(controller: Controller, count: int) -> list[Controller]:
     """``count`` controllers that behave as ``controller`` and share its model: the first is ``controller``
     itself, the others its siblings (a controller without ``sibling()`` cannot be batched and is refused)."""
-    sibling = getattr(controller, "sibling", None)
-    if count > 1 and sibling is None:
+    if count > 1 and not isinstance(controller, BatchesEpisodes):
         raise TypeError(f"{type(controller).__name__} has no sibling(); run its episodes one by one")
-    return [controller] + [sibling() for _ in range(count - 1)]
+    return [controller] + [controller.sibling() for _ in range(count - 1)]
 
 
 def run_batch(jobs: Sequence[BatchJob], precision: str = "episode") -> list[EpisodeResult]:
@@ -84,10 +83,10 @@ def run_batch(jobs: Sequence[BatchJob], precision: str = "episode") -> list[Epis
             if i not in planned:
                 commands[i] = jobs[i].controller.act(loops[i].observed, loops[i].goal)
         for i in active:
-            diagnostics = getattr(jobs[i].controller, "diagnostics", None)
-            if getattr(diagnostics, "failed", None):
+            diagnostics = jobs[i].controller.diagnostics
+            if diagnostics.failed:
                 loops[i].end(FAILED_STOP)
-            elif loops[i].protocol.stop_when_done and getattr(diagnostics, "done", False):
+            elif loops[i].protocol.stop_when_done and diagnostics.done:
                 loops[i].end("done")
             else:
                 loops[i].advance(commands[i])

@@ -17,7 +17,7 @@ from mobipush.core.episode import (  # noqa: F401  (re-exported: the protocol's 
     pushing_time,
     run_plant_episode,
 )
-from mobipush.core.protocols import Controller
+from mobipush.core.protocols import Controller, UsesCorridor
 from mobipush.core.state import InitialCondition, sample_initial_condition
 from mobipush.errors import InputError
 from mobipush.faults import fault_layers
@@ -102,9 +102,9 @@ class FirstCorridor:
 
 
 def planner_corridor(controller: Controller):
-    """The corridor the controller's corridor planner (``controller.planner``) holds now, or None (free space,
-    or before the first plan)."""
-    return getattr(getattr(controller, "planner", None), "corridor", None)
+    """The corridor a :class:`~mobipush.core.protocols.UsesCorridor` controller pushes along now, or None (free
+    space, or before the first plan)."""
+    return controller.corridor if isinstance(controller, UsesCorridor) else None
 
 
 def all_observers(*observers: StepObserver | None) -> StepObserver | None:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from mobipush.core.protocols import Controller
+from mobipush.core.protocols import BatchesEpisodes, Controller, ReportsEpisode
 from mobipush.experiments.batched import BatchJob, batch_controllers, run_batch
 from mobipush.experiments.episode import run_episode
 from mobipush.experiments.provenance import current_provenance, source_commit
@@ -98,7 +98,8 @@ class ControllerCache:
     def settings(self, controller: str, obj: str) -> dict:
         key = (controller, obj)
         if key not in self._settings:
-            self._settings[key] = self.registry.settings(controller, self.request(controller, obj))
+            built = self.controller(EpisodeSpec(obj, (0.0, 0.0), controller, self.suite.first_seed))
+            self._settings[key] = self.registry.settings(controller, self.request(controller, obj), built)
         return self._settings[key]
 
 
@@ -121,9 +122,8 @@ def _record(suite: SuiteConfig, spec: EpisodeSpec, result, keep_trajectory: bool
               "faults": faults.to_dict() if faults is not None else {}, **result.metrics(),
               "settings": cache.settings(spec.controller, spec.obj), "protocol": suite.protocol().to_dict(),
               "provenance": cache.provenance()}
-    report = getattr(controller, "episode_report", None)
-    if callable(report):
-        record["controller_report"] = report()
+    if isinstance(controller, ReportsEpisode):
+        record["controller_report"] = controller.episode_report()
     if keep_trajectory:
         record["trajectory"] = {"robot": np.round(result.robot, 5).tolist(),
                                 "object": np.round(result.object, 5).tolist()}
@@ -131,10 +131,11 @@ def _record(suite: SuiteConfig, spec: EpisodeSpec, result, keep_trajectory: bool
 
 
 def batchable(suite: SuiteConfig, controller: str, cache: ControllerCache | None = None) -> bool:
-    """Whether a suite's controller can plan episodes together (it has ``sibling()``: the pushing MPPI)."""
+    """Whether a suite's controller can plan episodes together (a :class:`~mobipush.core.protocols.BatchesEpisodes`:
+    the pushing MPPI)."""
     cache = cache or ControllerCache(suite)
-    return hasattr(cache.controller(EpisodeSpec(suite.objects[0], suite.goals[0], controller, suite.first_seed)),
-                   "sibling")
+    return isinstance(cache.controller(EpisodeSpec(suite.objects[0], suite.goals[0], controller, suite.first_seed)),
+                      BatchesEpisodes)
 
 
 def batch_specs(suite: SuiteConfig, specs: list[EpisodeSpec], batch: int,

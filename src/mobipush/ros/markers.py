@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from mobipush.core.protocols import PlansAhead
 from mobipush.core.state import PushState
 from mobipush.objects import ObjectSpec
 from mobipush.robot import RobotGeometry
@@ -84,8 +85,4 @@ def push_markers(port: RosPort, stamp: float, state: PushState, goal, obj: Objec
 def sampled_object_paths(controller, count: int = MAX_ROLLOUTS) -> np.ndarray | None:
     """``(S, T, 2)`` the object's path along the ``count`` lowest-cost samples of an MPPI controller's last plan,
     or None for controllers without samples."""
-    step = getattr(getattr(controller, "engine", None), "last", None)
-    if step is None:
-        return None
-    order = np.argsort(step.costs.detach().cpu().numpy())[:count]
-    return step.states[order][:, :, 5:7].detach().cpu().numpy().astype(float)
+    return controller.sampled_object_paths(count) if isinstance(controller, PlansAhead) else None

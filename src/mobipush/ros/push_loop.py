@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from mobipush.core.episode import FAILED_STOP, EpisodeProtocol, StopRule, checked_goal
-from mobipush.core.protocols import Controller
+from mobipush.core.protocols import Controller, PlansAhead
 from mobipush.core.state import CONTROL_PERIOD, PushState
 from mobipush.errors import InputError
 
@@ -40,13 +40,10 @@ class LoopOutput:
 
 
 def plan_costs(controller) -> dict:
-    """The last plan's costs of an MPPI controller (``best_cost``, ``mean_cost``, ``effective_samples``), else {}."""
-    step = getattr(getattr(controller, "engine", None), "last", None)
-    if step is None:
-        return {}
-    weights = step.weights
-    return {"best_cost": float(step.costs.min()), "mean_cost": float(step.costs.mean()),
-            "effective_samples": float(1.0 / (weights * weights).sum())}
+    """The last plan's costs of a planning controller (``best_cost``, ``mean_cost``, ``effective_samples``, and
+    ``cost.NAME`` for each cost term of the chosen plan: :meth:`~mobipush.core.protocols.PlansAhead.plan_summary`),
+    else {}."""
+    return controller.plan_summary() if isinstance(controller, PlansAhead) else {}
 
 
 class PushControlLoop:
@@ -116,7 +113,7 @@ class PushControlLoop:
         diagnostics = self.controller.diagnostics
         if diagnostics.warning:
             self._warn(diagnostics.warning)
-        failed = getattr(diagnostics, "failed", None)
+        failed = diagnostics.failed
         if failed:
             self._warn(failed)
             return self._finish(FAILED_STOP)

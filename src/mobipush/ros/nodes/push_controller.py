@@ -354,6 +354,8 @@ class PushControllerNode(NodeLogic):
                   "state_age_s": "" if state is None else f"{now - state.time:.3f}",
                   "step_ms": "" if self._last_act_ms is None else f"{self._last_act_ms:.1f}",
                   "warnings": json.dumps(self.loop.warnings, sort_keys=True)}
+        terms = self.loop.controller.diagnostics.cost_terms or {}  # the chosen plan's cost, term by term
+        values.update({f"cost.{name}": f"{value:.6g}" for name, value in terms.items()})
         kv = self.port.msg("diagnostic_msgs/KeyValue")
         entry.values = [kv(key=k, value=str(v)) for k, v in values.items()]
         array.status = [entry]
