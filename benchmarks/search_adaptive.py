@@ -22,11 +22,10 @@ shipped before the search (``mobipush.control.adaptive.HAND_TUNED``); the shippe
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import math
-import sys
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -95,15 +94,6 @@ def distance_to_row(figures: dict[tuple[float, float], dict]) -> float:
     return total
 
 
-def _tune_pushing():
-    """benchmarks/tune_pushing.py as an importable module (its run_case is sent to spawned workers, which import
-    it by name: spawn hands them this sys.path)."""
-    folder = str(Path(__file__).resolve().parent)
-    if folder not in sys.path:
-        sys.path.insert(0, folder)
-    return importlib.import_module("tune_pushing")
-
-
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, required=True)
@@ -116,23 +106,22 @@ def main(argv: list[str] | None = None) -> dict:
 
     from mobipush.core.io import atomic_write_bytes
     from mobipush.experiments.studies import open_study, run_until
+    from mobipush.experiments.tuning import run_tuning, tuning_suite
 
-    run_cases = _tune_pushing().run_cases
     goals = list(THESIS_KRIVIC) if args.goals == "all" else [tuple(map(float, g.split(","))) for g in
                                                             args.goals.split(";")]
     first, last = map(int, args.seeds.split("-"))
-    cases = [(g, s) for g in goals for s in range(first, last)]
     args.out.mkdir(parents=True, exist_ok=True)
     study = open_study(args.out / "study.db", "adaptive", "minimize", seed=args.seed)
     if not study.trials:
         study.enqueue_trial(DEFAULTS)
 
     def objective(trial) -> float:
-        settings = suggest(trial)
-        overrides = {section: {} for section in ("weights", "pushing", "mppi", "corridor", "planner", "follower")}
-        overrides["adaptive"] = adaptive_options(settings)
+        options = adaptive_options(suggest(trial))
+        overrides = {"adaptive": {**options, "prior": asdict(options["prior"])}}  # as a suite's options table
         started = time.monotonic()
-        records = run_cases(overrides, cases, args.workers, controller="adaptive")
+        suite = tuning_suite("adaptive", overrides, range(first, last), goals)
+        records = [asdict(case) for case in run_tuning(suite, args.workers)]
         figures = goal_figures(records)
         trial.set_user_attr("figures", {str(list(g)): f for g, f in figures.items()})
         trial.set_user_attr("seconds", round(time.monotonic() - started, 1))

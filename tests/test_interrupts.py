@@ -166,17 +166,16 @@ def test_sigterm_to_the_parent_alone_stops_its_workers_and_keeps_records(tmp_pat
     assert no_temporary_files(out) and list((out / "episodes").glob("*.json"))
 
 
-def test_sigterm_to_a_tuning_script_stops_its_workers():
-    """benchmarks/tune_pushing.py (and search_adaptive.py, which runs its cases) run episodes in worker
+def test_sigterm_to_tune_controller_stops_its_workers():
+    """mobipush tune-controller (and benchmarks/search_adaptive.py, which runs its cases) run episodes in worker
     processes: SIGTERM to the parent alone must stop them, not leave them to finish every queued case."""
-    script = Path(__file__).resolve().parents[1] / "benchmarks" / "tune_pushing.py"
-    proc = subprocess.Popen([sys.executable, str(script), "--controller", "adaptive", "--goals", "3,0",
-                             "--seeds", "3000-3040", "--workers", "2", "--log", os.devnull],
+    proc = subprocess.Popen([sys.executable, "-m", "mobipush.cli", "tune-controller", "--controller", "adaptive",
+                             "--goals", "3,0", "--seeds", "3000-3040", "--workers", "2", "--log", os.devnull],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     wait_for(lambda: len(_children(proc.pid)) >= 2, proc)
     time.sleep(3.0)  # the workers have started episodes
     workers = _children(proc.pid)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 1 and "interrupted" in err and "Traceback" not in err, err
+    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
     assert_gone_soon(workers)

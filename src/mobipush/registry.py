@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mobipush.control.adaptive import AdaptiveConfig, AdaptivePushing
+from mobipush.control.adaptive import AdaptiveConfig, AdaptivePushing, VonMisesPrior
 from mobipush.control.context_mppi import ContextAdaptingMPPI
 from mobipush.control.corridor_cost import ROBOT_FOOTPRINT, CorridorWeights
 from mobipush.control.corridor_planner import FOLLOWER_LOOKAHEAD, CorridorFollower, CorridorPlanner
@@ -166,6 +166,12 @@ class ControllerRegistry:
 
 
 # ----------------------------------------------------------------------------- the built-in controllers
+TABLE_OPTIONS = ("critics", "mppi", "corridor", "planner")
+"""Option tables of the MPPI beyond PushingConfig's fields and ``weights``: ``critics`` (cost terms by name,
+:func:`~mobipush.control.critics.critic_overrides`), ``mppi`` (MPPIConfig fields over the tuned ones), and
+with a scene ``corridor`` (CorridorWeights fields) and ``planner`` (CorridorPlanner's replanning and route
+arguments). The adaptive controller takes AdaptiveConfig fields, ``lookahead`` (its corridor follower's) and
+``planner``."""
 MPPI_MODEL_OPTIONS = ("members", "context", "prior_mass", "prior_friction")
 """mppi options that change the model rather than the controller: ``members``, the first M members of the
 ensemble (:func:`~mobipush.models.ensemble.sub_ensemble`; the ensemble-size ablation); ``context``, for a
@@ -213,10 +219,10 @@ def off_bumper_half_width(geometry: RobotGeometry) -> float:
 def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingConfig]:
     """The MPPI and pushing configs of a request; its ``options`` may hold PushingConfig fields, ``weights`` (a
     table of PushCostWeights fields over the tuned ones) and :data:`MPPI_MODEL_OPTIONS`."""
-    overrides = {"seed": request.seed, "device": request.device}
+    overrides = {**_table_option(request, "mppi"), "seed": request.seed, "device": request.device}
     if request.samples is not None:
         overrides["samples"] = request.samples
-    known = ({f.name for f in fields(PushingConfig)} - {"limits"}) | set(MPPI_MODEL_OPTIONS) | {"critics"}
+    known = ({f.name for f in fields(PushingConfig)} - {"limits"}) | set(MPPI_MODEL_OPTIONS) | set(TABLE_OPTIONS)
     unknown = sorted(set(request.options) - known)
     if unknown:
         raise ControllerError(f"mppi options {unknown} unknown; known: {', '.join(sorted(known))}")
@@ -227,7 +233,8 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
     if not isinstance(weights, dict):
         raise ControllerError(f"mppi option weights={weights!r} must be a table of PushCostWeights fields")
     named, _, disabled = _critic_options(request)
-    options.pop("critics", None)
+    for table in TABLE_OPTIONS:
+        options.pop(table, None)
     weights = {**weights, **named}
     if disabled:
         weights["disabled"] = tuple(dict.fromkeys([*weights.get("disabled", ()), *disabled]))
@@ -236,9 +243,17 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
         weights = {**weights, "bumper_half_width": off_bumper_half_width(robot.geometry)}
     try:
         options["weights"] = PushCostWeights(**weights)
+        return MPPIConfig(**overrides), PushingConfig(limits=robot_limits(request), **options)
     except TypeError as err:
-        raise ControllerError(f"mppi option weights: {err}") from None
-    return MPPIConfig(**overrides), PushingConfig(limits=robot_limits(request), **options)
+        raise ControllerError(f"mppi options: {err}") from None
+
+
+def _table_option(request: ControllerRequest, name: str) -> dict:
+    """The option table ``name`` of the request ({} when it has none)."""
+    table = request.options.get(name, {})
+    if not isinstance(table, dict):
+        raise ControllerError(f"controller option {name}={table!r} must be a table")
+    return table
 
 
 def _critic_options(request: ControllerRequest) -> tuple[dict, dict, tuple[str, ...]]:
@@ -256,7 +271,10 @@ def _critic_options(request: ControllerRequest) -> tuple[dict, dict, tuple[str, 
 def _corridor_weights(request: ControllerRequest) -> CorridorWeights:
     """The corridor's weights with the ``critics`` option's corridor weights over the tuned ones."""
     _, corridor, _ = _critic_options(request)
-    return CorridorWeights(**corridor)
+    try:
+        return CorridorWeights(**{**_table_option(request, "corridor"), **corridor})
+    except TypeError as err:
+        raise ControllerError(f"mppi option corridor: {err}") from None
 
 
 def _mppi_model(request: ControllerRequest):
@@ -272,14 +290,19 @@ def _mppi_model(request: ControllerRequest):
 
 
 def _planner(request: ControllerRequest, pushing: PushingConfig | None = None) -> CorridorPlanner | None:
-    """The corridor planner of the request's scene, on its known obstacles (None in free space)."""
+    """The corridor planner of the request's scene, on its known obstacles (None in free space); the ``planner``
+    option's arguments over its defaults."""
     if request.scene is None:
         return None
     scene = load_scene(request.scene)
     robot = parse_robot_spec(request.robot)
     footprint = ROBOT_FOOTPRINT if robot == HUSKY else robot.geometry.footprint_points()
-    return CorridorPlanner(scene_costmap(scene), pushing.weights if pushing else None, _corridor_weights(request),
-                           device=request.device, footprint=footprint)
+    weights = _corridor_weights(request) if pushing is not None else CorridorWeights()
+    try:
+        return CorridorPlanner(scene_costmap(scene), pushing.weights if pushing else None, weights,
+                               device=request.device, footprint=footprint, **_table_option(request, "planner"))
+    except TypeError as err:
+        raise ControllerError(f"option planner: {err}") from None
 
 
 def _build_mppi(request: ControllerRequest) -> PushingMPPI | ContextAdaptingMPPI:
@@ -351,13 +374,22 @@ corridor (22 / 32)."""
 def _build_adaptive(request: ControllerRequest):
     controller = AdaptivePushing(_adaptive_config(request))
     planner = _planner(request)
-    return controller if planner is None else CorridorFollower(controller, planner, FOLLOWER_LOOKAHEAD)
+    lookahead = request.options.get("lookahead", FOLLOWER_LOOKAHEAD)
+    return controller if planner is None else CorridorFollower(controller, planner, lookahead)
 
 
 def _adaptive_config(request: ControllerRequest) -> AdaptiveConfig:
     direction = "line" if parse_object_spec(request.obj).kind == "cylinder" else "face"
-    speed = {} if request.scene is None else {"push_speed": CORRIDOR_PUSH_SPEED}
-    return AdaptiveConfig(limits=robot_limits(request), push_direction=direction, **speed)
+    defaults = {"push_direction": direction} | ({} if request.scene is None else {"push_speed": CORRIDOR_PUSH_SPEED})
+    options = {k: v for k, v in request.options.items() if k not in ("lookahead", "planner")}
+    known = {f.name for f in fields(AdaptiveConfig)} - {"limits"}
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise ControllerError(f"adaptive options {unknown} unknown; known: {', '.join(sorted(known))}, lookahead, "
+                              "planner")
+    if isinstance(options.get("prior"), dict):
+        options["prior"] = VonMisesPrior(**options["prior"])
+    return AdaptiveConfig(limits=robot_limits(request), **(defaults | options))
 
 
 def policy_dir(policy: str) -> Path:

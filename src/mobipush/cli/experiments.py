@@ -1,8 +1,9 @@
-"""Experiment commands: ``bench`` (suites, Tables 5.2-5.5), ``compare`` (two result folders, paired) and
-``bench-mppi`` (the controller's speed)."""
+"""Experiment commands: ``bench`` (suites, Tables 5.2-5.5), ``compare`` (two result folders, paired),
+``tune-controller`` (settings on tuning seeds) and ``bench-mppi`` (the controller's speed)."""
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 from typing import Annotated
@@ -11,6 +12,8 @@ import typer
 
 from mobipush.cli.app import command
 from mobipush.cli.common import (
+    OBJECT_HELP,
+    ROBOT_HELP,
     check_device,
     check_positive,
     emit_json,
@@ -120,6 +123,65 @@ def compare_command(
     typer.echo(f"{result['episodes']} paired episodes: success {result['success'][0]:.3f} -> {result['success'][1]:.3f}; "
                f"accuracy where both succeeded ({result['pairs']} pairs): {result['accuracy_difference']:+.4f} m "
                f"[{low:+.4f}, {high:+.4f}], Wilcoxon p = {result['accuracy_p']:.2g}; commits {result['commits']}")
+
+
+@command("tune-controller", "experiments")
+def tune_controller_command(
+    settings: Annotated[list[str] | None, typer.Option("--set", metavar="SECTION.NAME=VALUE",
+                                                       help="Override one setting (repeatable); SECTION: weights, "
+                                                            "critics (critics.angle.weight=10), pushing, mppi, "
+                                                            "corridor, planner (mppi); adaptive, follower, planner "
+                                                            "(adaptive). VALUE is JSON.")] = None,
+    controller: Annotated[str, typer.Option(metavar="mppi|adaptive", help="The controller tuned.")] = "mppi",
+    seeds: Annotated[str, typer.Option(metavar="A-B", help="Tuning seeds, the half-open range A-B (never the "
+                                                            "suites' 10000 on).")] = "3000-3012",
+    goals: Annotated[str | None, typer.Option(metavar='"X,Y X,Y"', help="Goals [m] (default: the six thesis goals, "
+                                                                      "or the scene's).")] = None,
+    scene: Annotated[str | None, typer.Option(metavar="NAME|FILE", help="Push between this scene's obstacles, with "
+                                                                        "its protocol.")] = None,
+    obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help=OBJECT_HELP)] = "box",
+    robot: Annotated[str, typer.Option("--robot", metavar="SPEC", help=ROBOT_HELP)] = "husky",
+    limits: Annotated[str | None, typer.Option(metavar="sim|real", help="Limit profile (default: the scene's, "
+                                                                        "else sim).")] = None,
+    workers: Annotated[int, typer.Option(help="Worker processes.")] = 2,
+    log: Annotated[Path | None, typer.Option(metavar="FILE", help="Append the run's summary as one JSON line.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the summary as one JSON object.")] = False,
+) -> None:
+    """Try controller settings on tuning seeds: per goal success, accuracy, time and creep (the seconds pushed
+    after the object first came within 3 cm of where it ended), the overrides passed as a suite's controller
+    options would be."""
+    import time
+
+    from mobipush.experiments.tuning import parse_overrides, run_tuning, summarize, tuning_suite
+
+    first, dash, last = seeds.partition("-")
+    if not (dash and first.strip().isdigit() and last.strip().isdigit()):
+        raise BadInput(f"--seeds {seeds!r}: give a half-open range A-B, e.g. 3000-3012")
+    if workers < 1:
+        raise BadInput(f"--workers {workers} must be >= 1")
+    goal_list = [parse_xy(g) for g in goals.split()] if goals else None
+    suite = tuning_suite(controller, parse_overrides(settings or []), range(int(first), int(last)), goal_list, scene,
+                         obj, robot, limits)
+    start = time.perf_counter()
+    with on_interrupt("nothing was logged"), progress_bar(quiet=as_json) as bar:
+        task = bar.add_task("tuning", total=suite.seeds * len(suite.goals), info="")
+
+        def seen(case) -> None:
+            bar.update(task, advance=1, info=f"seed {case.seed} {case.goal}: {case.stop_reason}")
+
+        results = run_tuning(suite, workers, seen)
+    summary = {"controller": controller, "obj": obj, "robot": robot, "set": settings or [], "scene": scene,
+               "seeds": seeds, "wall_s": round(time.perf_counter() - start), **summarize(results)}
+    if log is not None:
+        with open(log, "a") as file:
+            file.write(json.dumps(summary) + "\n")
+    if as_json:
+        emit_json(summary)
+        return
+    typer.echo(f"{'goal':>12} {'success':>8} {'accuracy':>9} {'time':>6} {'creep':>6}")
+    for goal in [*dict.fromkeys(str(r.goal) for r in results), "all"]:
+        row = summary[goal]
+        typer.echo(f"{goal:>12} {row['success']:8.2f} {row['accuracy']:9.3f} {row['time']:6.2f} {row['creep']:6.2f}")
 
 
 @command("bench-mppi", "experiments")
