@@ -20,8 +20,6 @@ import json
 import os
 import platform
 import sys
-import tempfile
-import time
 from dataclasses import asdict
 from pathlib import Path
 
@@ -29,51 +27,18 @@ import numpy as np
 
 from mobipush.core.cpu import cpu_info
 from mobipush.core.source import commit_record
+from mobipush.speed import ros_latency, step_speed
 
 
 def in_process_step_ms(samples: int, steps: int = 60, period: float = 0.0) -> dict:
-    """The controller's step in this process, on one thread: back to back, or with ``period`` > 0 one step every
-    ``period`` seconds, as a controller at its control rate runs (between steps the core idles, and the next
-    step starts with colder caches: on the AVX2 EPYC 2-3 ms slower at 10 Hz than back to back)."""
-    import torch
-
-    from mobipush.core.state import sample_initial_condition
-    from mobipush.registry import make_controller
-    from mobipush.world import World
-
-    torch.set_num_threads(1)
-    world = World()
-    init = sample_initial_condition(10000, world.spec.face_length)
-    state = world.reset(goal=(40.0, 0.0), robot_angle=init.robot_angle, object_angle=init.object_angle,
-                        contact_offset=init.contact_offset)
-    controller = make_controller("mppi", samples=samples)
-    controller.reset(10000)
-    times = []
-    for _ in range(steps):
-        start = time.perf_counter()
-        command = controller.act(state, (40.0, 0.0))
-        times.append(time.perf_counter() - start)
-        state = world.step(command)
-        if period > 0:
-            time.sleep(max(0.0, start + period - time.perf_counter()))
-    t = np.array(times[5:]) * 1e3
-    return {"median_ms": float(np.median(t)), "p95_ms": float(np.percentile(t, 95))}
+    """The controller's step in this process on one thread (:func:`mobipush.speed.step_speed`): back to back, or one
+    step every ``period`` seconds (on the AVX2 EPYC 2-3 ms slower at 10 Hz than back to back)."""
+    return step_speed(samples, steps, period)
 
 
 def over_ros(samples: int, pin: bool, duration: float, ros: int = 1) -> dict:
-    from mobipush.ros.sim_push import run_ros_sim
-
-    out = Path(tempfile.mkdtemp(prefix="mobipush-latency-"))
-    run = run_ros_sim((40.0, 0.0), out, seed=10000, samples=samples, timeout=duration, pin_cpus=pin, ros=ros)
-    summary = run.latency_summary()
-    summary["act_p95_ms"] = float(np.percentile(run.act_times, 95) * 1e3)
-    if "missed_deadlines" not in summary:  # without the bridge's frame log: in-node latencies and skipped states
-        summary["missed_deadlines"] = summary["over_100ms"] + summary["skipped_states"]
-    if run.mocap_to_cmd.size:
-        lat = run.mocap_to_cmd * 1e3
-        summary["mocap_to_cmd_percentiles_ms"] = {str(q): float(np.percentile(lat, q)) for q in (5, 25, 50, 75, 95, 99)}
-    summary["pushed_s"] = run.result.time
-    return summary
+    """The node's latency over a push (:func:`mobipush.speed.ros_latency`)."""
+    return ros_latency(samples, duration, ros, pin)
 
 
 def main() -> None:

@@ -222,3 +222,15 @@ def test_the_ros2_port_logs_every_level_and_throttles_per_call_site():
     for line in ("first an error", "then info from the same method", "throttled warning 0", "throttled error 0", "done"):
         assert line in log
     assert "throttled warning 1" not in log and "throttled error 4" not in log
+
+
+def test_bench_speed_times_the_node_over_ros2():
+    """mobipush bench speed's ROS part: the node's latency beside the in-process step, in one record."""
+    from mobipush.speed import bench_speed
+
+    record = bench_speed(["ros"], samples=32, ros_duration=8.0, ros=2)
+    over = record["ros"]
+    assert "skipped" not in over, over
+    assert over["mocap_to_cmd_median_ms"] > 0 and over["commands"] > 20
+    assert over["share_vs_in_process_10hz_ms"] == pytest.approx(
+        over["mocap_to_cmd_median_ms"] - record["step"]["at_10hz"]["median_ms"])

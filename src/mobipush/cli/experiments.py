@@ -27,6 +27,15 @@ from mobipush.errors import BadInput
 
 @command("bench", "experiments")
 def bench(
+    what: Annotated[str | None, typer.Argument(metavar="[speed]", help="speed: time the parts instead (world, "
+                                                                       "planning, the controller's step, its "
+                                                                       "latency over ROS 2) into --out FILE.json.",
+                                               show_default=False)] = None,
+    parts: Annotated[str, typer.Option(metavar="A,B", help="With speed: the parts timed (world, planning, step, "
+                                                           "ros).")] = "world,planning,step,ros",
+    samples: Annotated[int, typer.Option(help="With speed: the MPPI's K for the step and over ROS.")] = 256,
+    quick: Annotated[bool, typer.Option("--quick", help="With speed: 10 s of world, 3 repeats of planning, a "
+                                                        "15 s push over ROS (a check, not a figure).")] = False,
     suite: Annotated[str, typer.Option(metavar="NAME|FILE", help="Built-in suite (free, objects, real-profile, "
                                                                  "clutter-turn, clutter-detour), suite group "
                                                                  "(obstacles: Table 5.3), fault sweep (faults), "
@@ -59,7 +68,13 @@ def bench(
                                                                   "figures.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as one JSON object.")] = False,
 ) -> None:
-    """Run an experiment suite (resumable): episodes.csv, summary.md/json and figures."""
+    """Run an experiment suite (resumable): episodes.csv, summary.md/json and figures; or, as ``bench speed``,
+    time the world, the planning, the controller's step and its latency over ROS 2 in one record."""
+    if what is not None:
+        if what != "speed":
+            raise BadInput(f"bench {what!r}: the only argument is 'speed' (suites are chosen with --suite)")
+        _bench_speed([p.strip() for p in parts.split(",") if p.strip()], samples, quick, out, as_json)
+        return
     from mobipush.control.batched import PRECISIONS
     from mobipush.experiments.kinds import load_experiment
     from mobipush.experiments.robots import robot_folder
@@ -100,6 +115,34 @@ def bench(
         return
     typer.echo((out / "summary.md").read_text())
     typer.echo(f"results in {out}")
+
+
+def _bench_speed(parts: list[str], samples: int, quick: bool, out: Path | None, as_json: bool) -> None:
+    """``bench speed``: :func:`mobipush.speed.bench_speed` into ``out`` (JSON), printed."""
+    import sys
+
+    from mobipush.core.io import atomic_write_bytes
+    from mobipush.speed import bench_speed
+
+    if out is not None and out.suffix != ".json":
+        raise BadInput(f"--out {out}: bench speed writes one JSON file (FILE.json)")
+    durations = {"world_seconds": 10.0, "planning_repeats": 3, "ros_duration": 15.0} if quick else {}
+    with progress_bar(quiet=as_json) as bar:
+        task = bar.add_task("bench speed", total=None, info="")
+        with on_interrupt("nothing was written"):
+            record = bench_speed(parts, samples, progress=lambda part: bar.update(task, info=part), **durations)
+    record = {"command": " ".join(["mobipush", *sys.argv[1:]]), **record}
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(out, (json.dumps(record, indent=2) + "\n").encode())
+    if as_json:
+        emit_json(record)
+        return
+    for part in ("world", "planning", "step", "ros"):
+        if part in record:
+            typer.echo(f"{part}: {json.dumps(record[part])}")
+    if out is not None:
+        typer.echo(f"written to {out}")
 
 
 @command("compare", "experiments")
