@@ -27,12 +27,12 @@ from mobipush.errors import BadInput
 
 @command("bench", "experiments")
 def bench(
-    what: Annotated[str | None, typer.Argument(metavar="[speed]", help="speed: time the parts instead (world, "
+    what: Annotated[str | None, typer.Argument(metavar="speed", help="speed: time the parts instead (world, "
                                                                        "planning, the controller's step, its "
                                                                        "latency over ROS 2) into --out FILE.json.",
                                                show_default=False)] = None,
-    parts: Annotated[str, typer.Option(metavar="A,B", help="With speed: the parts timed (world, planning, step, "
-                                                           "ros).")] = "world,planning,step,ros",
+    parts: Annotated[str | None, typer.Option(metavar="A,B", help="With speed: the parts timed, of world, "
+                                                                  "planning, step, ros (default: all).")] = None,
     samples: Annotated[int, typer.Option(help="With speed: the MPPI's K for the step and over ROS.")] = 256,
     quick: Annotated[bool, typer.Option("--quick", help="With speed: 10 s of world, 3 repeats of planning, a "
                                                         "15 s push over ROS (a check, not a figure).")] = False,
@@ -73,7 +73,10 @@ def bench(
     if what is not None:
         if what != "speed":
             raise BadInput(f"bench {what!r}: the only argument is 'speed' (suites are chosen with --suite)")
-        _bench_speed([p.strip() for p in parts.split(",") if p.strip()], samples, quick, out, as_json)
+        from mobipush.speed import PARTS
+
+        chosen = [p.strip() for p in parts.split(",") if p.strip()] if parts else list(PARTS)
+        _bench_speed(chosen, samples, quick, out, as_json)
         return
     from mobipush.control.batched import PRECISIONS
     from mobipush.experiments.kinds import load_experiment
