@@ -66,15 +66,16 @@ def run_push(item: tuple) -> dict:
 
     import torch
 
+    from mobipush.control.mppi import MPPIConfig
     from mobipush.control.push_cost import PushCostWeights
-    from mobipush.control.pushing import PushingConfig, PushingMPPI, default_mppi_config
+    from mobipush.control.pushing import PushingConfig, PushingMPPI
     from mobipush.experiments import run_episode
     from mobipush.models.resolve import load_model
 
     samples, weights, mppi, goal, seed, ahead = item
     torch.set_num_threads(1)
     warnings.simplefilter("ignore", RuntimeWarning)
-    controller = PushingMPPI(load_model("default", obj="box"), default_mppi_config(seed=seed, samples=samples, **mppi),
+    controller = PushingMPPI(load_model("default", obj="box"), MPPIConfig(seed=seed, samples=samples, **mppi),
                              PushingConfig(weights=PushCostWeights(**weights)))
     now, predicted = [], []
 

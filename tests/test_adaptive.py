@@ -21,9 +21,9 @@ from mobipush.control.adaptive import (
     von_mises_density,
     von_mises_map,
 )
+from mobipush.core.state import PushState
 from mobipush.errors import InputError
 from mobipush.experiments import run_episode
-from mobipush.world import PushState
 
 
 def push_state(robot, obj, t=0.0):

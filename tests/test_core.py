@@ -45,12 +45,17 @@ def test_the_robot_side_loads_no_training_code_and_no_dataset_format():
     assert json.loads(proc.stdout.strip().splitlines()[-1]) == []
 
 
-def test_old_names_of_the_state_keep_working():
+def test_the_state_has_one_home_and_no_old_names():
+    """PushState lives in the core (``mobipush.PushState`` is it); the world, which returns it, no longer re-exports
+    it or the initial conditions, and the old ``mobipush.world.objects`` module is gone."""
+    import importlib.util
+
     import mobipush
     import mobipush.world
 
-    assert mobipush.PushState is mobipush.world.PushState is PushState
-    assert mobipush.world.InitialCondition is mobipush.core.InitialCondition
+    assert mobipush.PushState is mobipush.core.PushState is PushState
+    assert not hasattr(mobipush.world, "PushState") and not hasattr(mobipush.world, "InitialCondition")
+    assert importlib.util.find_spec("mobipush.world.objects") is None
 
 
 class PointPlant:

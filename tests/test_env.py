@@ -6,8 +6,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import mobipush  # noqa: F401  (registers the env)
+from mobipush.core.state import InitialCondition
 from mobipush.envs import ENV_ID, PushEnv, PushEnvConfig
-from mobipush.world import InitialCondition
 
 
 def test_env_passes_gymnasium_and_sb3_checkers_without_warnings():

@@ -422,3 +422,29 @@ def test_resuming_accepts_records_from_before_a_setting_existed_only_at_its_defa
     (tmp_path / "suite.json").unlink()  # only the settings check stands between the two runs now
     with pytest.raises(ValueError, match="estimate_delay"):
         run_suite(other, tmp_path)
+
+
+def test_pose_noise_is_one_model_in_radians_for_the_world_and_the_fault_channel():
+    """The world's mocap noise and the sensing fault's share PoseNoise: three draws per pose (x, y, then theta,
+    wrapped), the fault's degrees converted once."""
+    import math
+
+    from mobipush.errors import InputError
+    from mobipush.faults.noise import PoseNoise
+    from mobipush.world import PoseNoise as WorldPoseNoise
+
+    assert WorldPoseNoise is PoseNoise
+    noise = PoseNoise.from_degrees(0.01, 2.0)
+    assert noise.angle_std == math.radians(2.0)
+    robot, obj = np.array([0.0, 0.0, math.pi - 1e-3, 0.3, 0.0]), np.array([0.6, 0.0, 0.0, 0, 0, 0])
+    noisy_robot, noisy_obj = robot.copy(), obj.copy()
+    noise.apply(np.random.default_rng(7), noisy_robot, noisy_obj)
+    draws = np.random.default_rng(7)
+    for before, after in ((robot, noisy_robot), (obj, noisy_obj)):
+        dx, dy = draws.normal(0.0, 0.01, 2)
+        dtheta = draws.normal(0.0, math.radians(2.0))
+        assert after[0:2] == pytest.approx(before[0:2] + [dx, dy])
+        assert after[2] == pytest.approx(math.remainder(before[2] + dtheta, 2 * math.pi))
+        assert np.array_equal(after[3:], before[3:])  # velocities untouched
+    with pytest.raises(InputError, match="angle_std"):
+        PoseNoise(0.01, -1.0)

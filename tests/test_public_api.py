@@ -19,7 +19,7 @@ def test_design_section_3_surface():
     thesis = mobipush.control.MPPIConfig.thesis()
     assert (thesis.samples, thesis.temperature, thesis.noise_sigma, thesis.smoothing_window) == (150, 2.0, (0.1, 2.0), 0)
     assert mobipush.control.PushingMPPI.thesis(model).config == thesis
-    assert mobipush.PushState is mobipush.world.PushState is mobipush.core.PushState
+    assert mobipush.PushState is mobipush.core.PushState
 
 
 def test_baselines_and_experiments_are_public():

@@ -5,11 +5,12 @@ import numpy as np
 import pytest
 import torch
 
+from mobipush.control.mppi import MPPIConfig
 from mobipush.control.push_cost import PushCost, PushCostWeights
-from mobipush.control.pushing import PushingConfig, PushingMPPI, default_mppi_config
+from mobipush.control.pushing import PushingConfig, PushingMPPI
+from mobipush.core.state import PushState
 from mobipush.experiments import path_length, pushing_time, run_episode
 from mobipush.models import default_model
-from mobipush.world import PushState
 
 W = PushCostWeights(c1_velocity=0.5, c2_turn_rate=0.25, c3_variance=100.0, c4_angle=2.0, c5_overshoot=7.0,
                     c6_off_bumper=11.0, c7_relative_angle=13.0, c8_terminal=3.0, c_distance=1.5)
@@ -119,7 +120,7 @@ def _state(robot, obj, time=0.0):
 
 @pytest.fixture(scope="module")
 def controller():
-    return PushingMPPI(default_model(), default_mppi_config(samples=256))
+    return PushingMPPI(default_model(), MPPIConfig(samples=256))
 
 
 def test_commands_stay_inside_limits(controller):
@@ -129,13 +130,13 @@ def test_commands_stay_inside_limits(controller):
         robot = [-0.66 + rng.normal(0, 0.1), rng.normal(0, 0.1), rng.normal(0, 0.3), rng.uniform(0, 0.5), 0.0]
         cmd = controller.act(_state(robot, [0, 0, rng.normal(0, 0.3), 0, 0, 0], time=0.1 * k), goal=(3.0, 1.0))
         assert 0.0 <= cmd[0] <= 0.5 and -0.5 <= cmd[1] <= 0.5
-    real = PushingMPPI(default_model(), default_mppi_config(samples=64), PushingConfig(limits="real"))
+    real = PushingMPPI(default_model(), MPPIConfig(samples=64), PushingConfig(limits="real"))
     cmd = real.act(_state([-0.66, 0, 0, 0, 0], [0] * 6), goal=(3.0, 0.0))
     assert 0.0 <= cmd[0] <= 0.3 and abs(cmd[1]) <= 0.3
 
 
 def test_arrival_radius_stops_pushing():
-    ctrl = PushingMPPI(default_model(), default_mppi_config(samples=32), PushingConfig(arrival_radius=0.08))
+    ctrl = PushingMPPI(default_model(), MPPIConfig(samples=32), PushingConfig(arrival_radius=0.08))
     near = ctrl.act(_state([2.34, 0.05, 0, 0.2, 0], [3.0 - 0.07, 0.0, 0, 0.2, 0, 0]), goal=(3.0, 0.0))
     assert np.all(near == 0.0)
     far = ctrl.act(_state([1.34, 0.0, 0, 0.2, 0], [2.0, 0.0, 0, 0.2, 0, 0], time=0.1), goal=(3.0, 0.0))
@@ -146,7 +147,7 @@ def test_arrival_radius_stops_pushing():
 
 def test_stall_rule_stops_a_push_that_no_longer_gains():
     pushing = PushingConfig(arrival_radius=0.0, stall_radius=0.4, stall_window=2.0, stall_progress=0.02)
-    ctrl = PushingMPPI(default_model(), default_mppi_config(samples=32), pushing)
+    ctrl = PushingMPPI(default_model(), MPPIConfig(samples=32), pushing)
     goal = (3.0, 0.2)  # the box 0.2 m beside the goal, creeping 5 mm a second: 1 cm per window
     commands = [ctrl.act(_state([2.34, 0.0, 0, 0.1, 0], [3.0 - 0.005 * 0.1 * k, 0.0, 0, 0, 0, 0], time=0.1 * k), goal)
                 for k in range(25)]
@@ -167,7 +168,7 @@ def test_stall_rule_stops_a_push_that_no_longer_gains():
 
 def test_nan_and_stale_states_give_zero_command_and_warning():
     clock = [0.0]
-    ctrl = PushingMPPI(default_model(), default_mppi_config(samples=32), clock=lambda: clock[0])
+    ctrl = PushingMPPI(default_model(), MPPIConfig(samples=32), clock=lambda: clock[0])
     with pytest.warns(RuntimeWarning, match="NaN"):
         cmd = ctrl.act(_state([np.nan, 0, 0, 0, 0], [0] * 6), goal=(3.0, 0.0))
     assert np.all(cmd == 0)
@@ -199,7 +200,7 @@ class Straight:
 
 
 def test_episode_protocol_reached_and_metrics():
-    from mobipush.world import InitialCondition
+    from mobipush.core.state import InitialCondition
 
     result = run_episode(Straight(), (1.0, 0.0), 0, initial_condition=InitialCondition(0.0, 0.0, 0.0))
     assert result.stop_reason == "arrived" and result.success and result.success_at_0_1  # the shared stop, 0.09 m
@@ -221,6 +222,6 @@ def test_episode_protocol_contact_lost():
 
 @pytest.mark.parametrize("goal", [(3.0, 0.0), (2.0, 1.0)])
 def test_controller_reaches_thesis_goals(goal):
-    ctrl = PushingMPPI(default_model(), default_mppi_config(samples=256))
+    ctrl = PushingMPPI(default_model(), MPPIConfig(samples=256))
     result = run_episode(ctrl, goal, 1, name="mppi")
     assert result.success and result.accuracy < 0.2, result.metrics()

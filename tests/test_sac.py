@@ -9,13 +9,13 @@ import pytest
 
 from mobipush.control.sac import SACPushing, load_sac
 from mobipush.core.assets import DEFAULT_POLICY, asset_path
+from mobipush.core.state import PushState
 from mobipush.envs import PushEnv
 from mobipush.envs.sac_training import SACTrainConfig, parse_hyperparameters, read_learning_curve, train_sac
 from mobipush.errors import InputError
 from mobipush.experiments import run_episode
 from mobipush.observation import acceleration_command, push_observation
 from mobipush.robot import limit_profile
-from mobipush.world import PushState
 
 
 def test_acceleration_action_by_hand():

@@ -6,8 +6,7 @@ import json
 import pytest
 
 from mobipush.errors import InputError
-from mobipush.experiments.tuning import (case_result, controller_options, parse_overrides, run_tuning, summarize,
-                                         tuning_suite)
+from mobipush.experiments.tuning import case_result, controller_options, parse_overrides, run_tuning, summarize, tuning_suite
 
 
 def test_overrides_are_parsed_by_section():

@@ -3,19 +3,18 @@ import math
 import numpy as np
 import pytest
 
+from mobipush.core.state import sample_initial_condition
 from mobipush.errors import InputError
+from mobipush.objects import ObjectSpecError, parse_object_spec
 from mobipush.scenes import SceneError
 from mobipush.world import (
     FrictionVariability,
-    ObjectSpecError,
     Obstacle,
     PoseNoise,
     Scenario,
     ScenarioError,
     World,
     WorldInputError,
-    parse_object_spec,
-    sample_initial_condition,
 )
 
 STILL = FrictionVariability.none()

@@ -37,12 +37,6 @@ DEFAULT_SAMPLES = MPPIConfig.samples
 """K of the default controller (README, "Tuning the controller": more samples did not help here)."""
 
 
-def default_mppi_config(**overrides) -> MPPIConfig:
-    """The tuned MPPI settings of the pushing controller: ``MPPIConfig(**overrides)`` (its defaults are
-    the tuned values; kept for callers of earlier versions)."""
-    return MPPIConfig(**overrides)
-
-
 @dataclass(frozen=True)
 class PushingConfig:
     """Settings of :class:`PushingMPPI` beyond the MPPI engine's.
@@ -143,7 +137,7 @@ class PushingMPPI(ControllerShell):
                  clock: Callable[[], float] = time.monotonic, planner: CorridorPlanner | None = None):
         self.model = model
         self.planner = planner
-        self.config = config or default_mppi_config()
+        self.config = config or MPPIConfig()
         self.pushing = pushing or PushingConfig()
         super().__init__(self.pushing.limits, self.pushing.stale_timeout)
         self.cost = PushCost((0.0, 0.0), self.pushing.weights, self.pushing.heading)

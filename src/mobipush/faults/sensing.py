@@ -16,6 +16,7 @@ import numpy as np
 
 from mobipush.core.state import PushState
 from mobipush.faults.config import FaultConfig
+from mobipush.faults.noise import PoseNoise
 from mobipush.geometry import wrap_angle
 
 _SENSOR_STREAM = 0x5E750
@@ -122,11 +123,8 @@ class SensorChannel:
     def _noisy(self, state: PushState) -> PushState:
         if self.faults.pose_noise is None:
             return state
-        position_std, angle_std_deg = self.faults.pose_noise
         robot, obj = state.robot.copy(), state.object.copy()
-        for pose in (robot, obj):
-            pose[0:2] += self._rng.normal(0.0, position_std, 2)
-            pose[2] = wrap_angle(pose[2] + self._rng.normal(0.0, math.radians(angle_std_deg)))
+        PoseNoise.from_degrees(*self.faults.pose_noise).apply(self._rng, robot, obj)
         return replace(state, robot=robot, object=obj)
 
 

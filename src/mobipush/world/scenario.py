@@ -11,6 +11,7 @@ import numpy as np
 from mobipush.core.state import CONTROL_PERIOD
 from mobipush.errors import InputError
 from mobipush.faults.config import FaultConfig
+from mobipush.faults.noise import PoseNoise
 from mobipush.objects import ObjectSpec, parse_object_spec
 from mobipush.robot import LimitProfile, RobotGeometry, limit_profile
 from mobipush.robots import RobotSpec, parse_robot_spec
@@ -90,23 +91,6 @@ class FrictionProcess:
             noise_std = self._var.drift_std * math.sqrt(1.0 - decay**2)
             self._drift = decay * self._drift + self._rng.normal(0.0, noise_std)
         return self.value
-
-
-@dataclass(frozen=True)
-class PoseNoise:
-    """Gaussian noise on the returned poses, modelling a motion-capture system.
-
-    Args:
-        position_std: [m] per axis.
-        angle_std: [rad].
-    """
-
-    position_std: float = 0.002
-    angle_std: float = math.radians(0.5)
-
-    def __post_init__(self) -> None:
-        _require(math.isfinite(self.position_std) and self.position_std >= 0, "pose noise position_std must be >= 0")
-        _require(math.isfinite(self.angle_std) and self.angle_std >= 0, "pose noise angle_std must be >= 0")
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mobipush.core.state import CONTROL_PERIOD, InitialCondition, PushState, sample_initial_condition  # noqa: F401
+from mobipush.core.state import CONTROL_PERIOD, PushState
 from mobipush.errors import InputError
 from mobipush.geometry import point_in_frame, wrap_angle
 from mobipush.world.scenario import FrictionProcess, Scenario
@@ -402,12 +402,8 @@ class World:
         )
 
     def _add_pose_noise(self, robot: np.ndarray, obj: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        noise = self.scenario.pose_noise
-        if noise is None:
-            return robot, obj
-        for state in (robot, obj):
-            state[0:2] += self._noise_rng.normal(0.0, noise.position_std, 2)
-            state[2] = wrap_angle(state[2] + self._noise_rng.normal(0.0, noise.angle_std))
+        if self.scenario.pose_noise is not None:
+            self.scenario.pose_noise.apply(self._noise_rng, robot, obj)
         return robot, obj
 
 
