@@ -96,7 +96,7 @@ def test_the_objects_context_study_pushes_unseen_objects_with_the_committed_fami
     from mobipush.experiments.ablations import FAMILY_MODEL, UNSEEN_OBJECTS
     from mobipush.models import load_model
     from mobipush.models.context import CONTEXT_FEATURES, is_contextual
-    from mobipush.objects import parse_object_spec
+    from mobipush.spec.objects import parse_object_spec
 
     root = Path(__file__).resolve().parents[1]
     study = BUILTIN_STUDIES["objects-context"]

@@ -19,7 +19,7 @@ from mobipush.core import (
     run_plant_episode,
 )
 from mobipush.errors import InputError
-from mobipush.robot import SIM_LIMITS
+from mobipush.spec.robot import SIM_LIMITS
 
 
 def test_core_control_models_and_registry_import_no_simulator():

@@ -229,7 +229,7 @@ def test_bumper_contact_from_poses_matches_the_simulator():
     """The contact flag a lab computes from mocap poses agrees with MuJoCo's along pushes that lose contact."""
     from mobipush.core.state import sample_initial_condition
     from mobipush.data.preprocess import bumper_contact
-    from mobipush.objects import parse_object_spec
+    from mobipush.spec.objects import parse_object_spec
     from mobipush.world import FrictionVariability, Scenario, World
 
     for obj in ("box", "cylinder"):

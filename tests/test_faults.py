@@ -12,7 +12,7 @@ from _cli import run_cli
 
 from mobipush.core import EpisodeProtocol, PushState, run_plant_episode
 from mobipush.faults import DelayedPlant, FaultConfig, FaultError, SensorChannel, dropout_start_probability, fault_layers
-from mobipush.robot import SIM_LIMITS
+from mobipush.spec.robot import SIM_LIMITS
 from mobipush.world import FrictionVariability, Scenario, World
 
 DT = 0.1

@@ -27,7 +27,7 @@ from mobipush.models.analytical import mean_support_distance
 from mobipush.models.evaluation import evaluate, rollout_windows
 from mobipush.models.features import load_transitions, object_targets
 from mobipush.models.training import TrainConfig, fit
-from mobipush.objects import CYLINDER, THESIS_BOX
+from mobipush.spec.objects import CYLINDER, THESIS_BOX
 
 DATA = asset_path("datasets/box-sim")
 

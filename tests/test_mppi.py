@@ -151,7 +151,7 @@ def test_robot_navigation_reaches_goal_pose_in_simulated_world():
 def test_push_rollout_fast_path_matches_reference_step():
     from mobipush.control.push_dynamics import PushRollout, rollout_state, unicycle_trajectory
     from mobipush.models import GaussianEnsemble
-    from mobipush.robot import unicycle_velocity_step
+    from mobipush.spec.robot import unicycle_velocity_step
 
     torch.manual_seed(0)
     model = GaussianEnsemble().double().eval()
@@ -222,7 +222,7 @@ def test_trajectory_sampling_follows_one_member_per_sample_and_sub_ensembles_kee
     from mobipush.models import default_model
     from mobipush.models.analytical import QuasiStaticPushModel
     from mobipush.models.ensemble import sub_ensemble
-    from mobipush.objects import parse_object_spec
+    from mobipush.spec.objects import parse_object_spec
 
     model = default_model()
     first = sub_ensemble(model, 1)
@@ -258,7 +258,7 @@ def test_moment_matching_draws_the_mixture_gaussian_reproducibly():
     from mobipush.models import default_model, ensemble_moments
     from mobipush.models.analytical import QuasiStaticPushModel
     from mobipush.models.interface import model_input
-    from mobipush.objects import parse_object_spec
+    from mobipush.spec.objects import parse_object_spec
 
     model = default_model()
     x0 = torch.tensor(rollout_state(np.array([-0.66, 0.05, 0.1, 0.3, 0.1]), np.zeros(6)), dtype=torch.float32)

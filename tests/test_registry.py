@@ -78,7 +78,7 @@ def test_settings_follow_the_request():
 def test_mppi_ablation_options_reach_the_controller_and_its_record(tmp_path):
     from mobipush.models.analytical import QuasiStaticPushModel
     from mobipush.models.checkpoint import save
-    from mobipush.objects import parse_object_spec
+    from mobipush.spec.objects import parse_object_spec
 
     registry = default_registry(plugins=False)
     request = ControllerRequest(options={"weights": {"c3_variance": 0.0}, "members": 1, "propagation": "members"})

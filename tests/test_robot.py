@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from mobipush.robot import (
+from mobipush.spec.robot import (
     REAL_LIMITS,
     SIM_LIMITS,
     LimitProfile,

@@ -9,9 +9,9 @@ from _cli import run_cli
 
 from mobipush.data.preprocess import ContactFilter, bumper_contact
 from mobipush.errors import InputError
-from mobipush.objects import CYLINDER, THESIS_BOX
-from mobipush.robot import REAL_LIMITS, SIM_LIMITS, RobotGeometry
-from mobipush.robots import HUSKY, JACKAL, PRESETS, RobotSpecError, parse_robot_spec
+from mobipush.spec.objects import CYLINDER, THESIS_BOX
+from mobipush.spec.robot import REAL_LIMITS, SIM_LIMITS, RobotGeometry
+from mobipush.spec.robots import HUSKY, JACKAL, PRESETS, RobotSpecError, parse_robot_spec
 from mobipush.world import Scenario, World
 
 PLATE = RobotGeometry(length=0.5, width=0.4, bumper="flat", plate_width=0.3, name="plate")

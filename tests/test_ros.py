@@ -11,12 +11,12 @@ from mobipush.core import PushState
 from mobipush.core.episode import EpisodeProtocol
 from mobipush.data import Dataset
 from mobipush.errors import InputError
-from mobipush.robot import SIM_LIMITS
 from mobipush.ros.codec import PUSH_STATE_LABEL, EstimatorHealth, decode_push_state, encode_push_state
 from mobipush.ros.estimator import EstimatorConfig, MocapStateEstimator
 from mobipush.ros.push_loop import PushControlLoop
 from mobipush.ros.recorder import EpisodeRecorder, RecorderConfig, read_episode_meta, recorded_episode_result
 from mobipush.ros.sim_lab import SimLabConfig, SimulatedLab
+from mobipush.spec.robot import SIM_LIMITS
 from mobipush.world import PoseNoise, Scenario, World
 
 RATE = 125.0
@@ -422,7 +422,7 @@ def test_corridor_service_plans_replans_and_round_trips_costmaps():
         costmap_from_map,
         costmap_from_occupancy,
     )
-    from mobipush.scenes import load_scene
+    from mobipush.spec.scenes import load_scene
 
     scene = load_scene("clutter-turn")
     costmap = scene_costmap(scene)
@@ -470,7 +470,7 @@ def test_push_records_the_live_scene_to_mcap(tmp_path):
 
 def test_live_view_serves_foxglove_on_a_free_port():
     from mobipush.live import LiveView
-    from mobipush.objects import parse_object_spec
+    from mobipush.spec.objects import parse_object_spec
 
     view = LiveView(parse_object_spec("cylinder"), port=0)
     try:

@@ -18,7 +18,6 @@ from mobipush.core import PushState
 from mobipush.core.episode import EpisodeProtocol
 from mobipush.core.protocols import Diagnostics
 from mobipush.errors import InputError
-from mobipush.robot import SIM_LIMITS
 from mobipush.ros.codec import EstimatorHealth
 from mobipush.ros.launch_plan import (
     LAB_ARGUMENTS,
@@ -30,6 +29,7 @@ from mobipush.ros.launch_plan import (
     sim_lab_plan,
 )
 from mobipush.ros.push_loop import PushControlLoop, push_status
+from mobipush.spec.robot import SIM_LIMITS
 
 HAVE_ROS2 = importlib.util.find_spec("rclpy") is not None and importlib.util.find_spec("geometry_msgs") is not None
 needs_ros2 = pytest.mark.skipif(not HAVE_ROS2, reason="the ros2 extra is not installed")
@@ -102,9 +102,9 @@ def test_commands_plain_and_stamped():
 
 @needs_ros2
 def test_push_state_message_round_trip_and_markers():
-    from mobipush.objects import parse_object_spec
     from mobipush.ros.markers import push_markers
     from mobipush.ros.messages import push_state_msg, push_state_of
+    from mobipush.spec.objects import parse_object_spec
 
     port = FakePort()
     s = PushState.from_poses([1.0, 2.0, 0.3, 0.4, -0.1], [3.0, 4.0, -0.5, 0.1, 0.2, 0.05], time=7.25)

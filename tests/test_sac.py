@@ -15,7 +15,7 @@ from mobipush.envs.sac_training import SACTrainConfig, parse_hyperparameters, re
 from mobipush.errors import InputError
 from mobipush.experiments import run_episode
 from mobipush.observation import acceleration_command, push_observation
-from mobipush.robot import limit_profile
+from mobipush.spec.robot import limit_profile
 
 
 def test_acceleration_action_by_hand():

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from mobipush.core import PushState
 from mobipush.errors import InputError
 from mobipush.registry import default_registry
-from mobipush.robot import SIM_LIMITS
+from mobipush.spec.robot import SIM_LIMITS
 
 ODD = st.sampled_from([math.nan, math.inf, -math.inf, 1e12, -1e12, 1e-300])
 NUMBER = st.one_of(st.floats(-20, 20, allow_nan=False), ODD)
@@ -175,8 +175,8 @@ def test_the_mppi_reports_failure_after_max_invalid_steps_and_the_episode_stops(
     from mobipush.core.episode import FAILED_STOP, EpisodeProtocol, run_plant_episode
     from mobipush.experiments.batched import BatchJob, batch_controllers, run_batch
     from mobipush.models import GaussianEnsemble
-    from mobipush.robot import SIM_LIMITS
     from mobipush.ros.push_loop import PushControlLoop, push_status
+    from mobipush.spec.robot import SIM_LIMITS
     from mobipush.world import World
 
     model = GaussianEnsemble().eval()

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mobipush.errors import InputError
-from mobipush.scenes import OBSTACLE_TIMEOUT, SHIPPED_SCENES, Obstacle, SceneError, load_scene, walls
+from mobipush.spec.scenes import OBSTACLE_TIMEOUT, SHIPPED_SCENES, Obstacle, SceneError, load_scene, walls
 
 
 def test_shipped_scenes_load_with_their_goals_and_limits():

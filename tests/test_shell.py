@@ -57,7 +57,7 @@ def test_the_shell_clips_gates_and_keeps_the_diagnostics_for_the_decision():
 
 
 def test_zero_is_inside_every_limit_profile():
-    from mobipush.robot import LimitProfile
+    from mobipush.spec.robot import LimitProfile
 
     with pytest.raises(ValueError, match="v_min <= 0 <= v_max"):
         LimitProfile("creep", v_min=0.1, v_max=0.5, omega_max=0.5, accel_max=1.0, angular_accel_max=1.0)

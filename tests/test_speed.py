@@ -16,7 +16,7 @@ def test_the_world_runs_faster_than_real_time_and_reports_what_it_timed():
 
 
 def test_planning_stages_add_up():
-    from mobipush.scenes import load_scene
+    from mobipush.spec.scenes import load_scene
 
     scene = load_scene("clutter-detour")
     row = planning_speed(scene.bounds, scene.obstacles, (0.0, 0.0), scene.goals[0], repeats=1)

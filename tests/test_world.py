@@ -5,8 +5,8 @@ import pytest
 
 from mobipush.core.state import sample_initial_condition
 from mobipush.errors import InputError
-from mobipush.objects import ObjectSpecError, parse_object_spec
-from mobipush.scenes import SceneError
+from mobipush.spec.objects import ObjectSpecError, parse_object_spec
+from mobipush.spec.scenes import SceneError
 from mobipush.world import (
     FrictionVariability,
     Obstacle,
@@ -187,7 +187,7 @@ def test_bad_world_input_rejected():
         world.reset(contact_offset=0.5)
     with pytest.raises(WorldInputError, match="goal"):
         world.reset(goal=(1.0, float("inf")))
-    with pytest.raises(SceneError, match="obstacle size"):  # obstacles live in mobipush.scenes, without MuJoCo
+    with pytest.raises(SceneError, match="obstacle size"):  # obstacles live in mobipush.spec.scenes, without MuJoCo
         Obstacle(center=(0, 0), size=(-1, 1))
 
 

@@ -16,7 +16,7 @@ from mobipush.core.state import PushState  # noqa: E402
 __version__ = "0.1.0"
 
 _SUBPACKAGES = ("collection", "control", "data", "envs", "experiments", "geometry", "models", "planning", "registry",
-                "robot", "scenes", "world")
+                "spec", "world")
 _SIMULATOR = {"World": "mobipush.world", "Scenario": "mobipush.world"}
 
 

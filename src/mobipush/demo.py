@@ -23,7 +23,7 @@ from mobipush.experiments.video import Clip, PlanLog, save_video
 from mobipush.figures import new_figure, save_figure, styled
 from mobipush.planning import scene_costmap
 from mobipush.registry import ControllerRequest, default_registry
-from mobipush.scenes import load_scene
+from mobipush.spec.scenes import load_scene
 from mobipush.world import Scenario, World
 from mobipush.world.plot import plot_trajectory, trajectory_key
 from mobipush.world.render import TopDownRenderer
@@ -97,7 +97,7 @@ def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None
     """Push to the six thesis goals (or, with ``scene``, to the scene's goals between its obstacles) from the
     seed's initial condition; write ``demo.png``, ``metrics.json`` and ``metrics.md`` to ``out``, and a film of the
     pushes as ``demo.mp4`` / ``demo.gif`` for each of ``videos`` (``"mp4"``, ``"gif"``). ``robot``: the robot spec
-    pushing (:mod:`mobipush.robots`), with the MPPI on that robot's shipped model. Returns the episode results
+    pushing (:mod:`mobipush.spec.robots`), with the MPPI on that robot's shipped model. Returns the episode results
     and the Markdown table."""
     out = Path(out)
     spec = load_scene(scene) if scene is not None else None

@@ -16,8 +16,8 @@ import math
 import numpy as np
 
 from mobipush.core.state import PushState
-from mobipush.objects import ObjectSpec
-from mobipush.robot import RobotGeometry
+from mobipush.spec.objects import ObjectSpec
+from mobipush.spec.robot import RobotGeometry
 
 SCENE_TOPIC = "/mobipush/scene"
 FRAME = "world"

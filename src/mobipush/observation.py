@@ -17,7 +17,7 @@ from mobipush.geometry import (
     rotate_inverse,
     wrap_angle,
 )
-from mobipush.robot import LimitProfile
+from mobipush.spec.robot import LimitProfile
 
 OBSERVATION_SIZE = 16
 OBSERVATION_BOUND = 100.0

@@ -41,11 +41,11 @@ from mobipush.errors import InputError
 from mobipush.models.context import ContextEstimator, candidate_contexts, condition, is_contextual, object_context
 from mobipush.models.ensemble import GaussianEnsemble, sub_ensemble
 from mobipush.models.resolve import load_model, model_folder
-from mobipush.objects import parse_object_spec
 from mobipush.planning.corridor import scene_costmap
-from mobipush.robot import LimitProfile, RobotGeometry
-from mobipush.robots import HUSKY, parse_robot_spec
-from mobipush.scenes import load_scene
+from mobipush.spec.objects import parse_object_spec
+from mobipush.spec.robot import LimitProfile, RobotGeometry
+from mobipush.spec.robots import HUSKY, parse_robot_spec
+from mobipush.spec.scenes import load_scene
 
 ENTRY_POINT_GROUP = "mobipush.controllers"
 
@@ -61,7 +61,7 @@ class ControllerRequest:
     Args:
         limits: limit profile name (``sim`` or ``real``): that profile of the robot.
         obj: the object spec being pushed.
-        robot: the robot spec (:mod:`mobipush.robots`; ``husky``, the default, has the shipped profiles).
+        robot: the robot spec (:mod:`mobipush.spec.robots`; ``husky``, the default, has the shipped profiles).
         seed: seed of the controller's own randomness (MPPI sampling); ``reset(seed)`` reseeds it.
         device: torch device.
         model: dynamics model (mppi): a checkpoint folder, a shipped model's name, or a recipe

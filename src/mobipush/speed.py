@@ -83,7 +83,7 @@ def planning_speed(bounds, obstacles, start, goal, repeats: int = 20) -> dict:
 
 def random_rectangles(seed: int, count: int = 8) -> tuple:
     """``count`` rectangles on a 10 x 6 m map from ``seed``, clear of the start (0, 0) and the goal (9.5, 0)."""
-    from mobipush.scenes import Obstacle
+    from mobipush.spec.scenes import Obstacle
 
     rng = np.random.default_rng(seed)
     out = []
@@ -97,7 +97,7 @@ def random_rectangles(seed: int, count: int = 8) -> tuple:
 
 def planning_maps(repeats: int = 20, seed: int = 0) -> dict:
     """:func:`planning_speed` on a random 10 x 6 m map with eight rectangles and on every shipped scene."""
-    from mobipush.scenes import SHIPPED_SCENES, load_scene
+    from mobipush.spec.scenes import SHIPPED_SCENES, load_scene
 
     maps = {"10x6 m, 8 random rectangles": planning_speed((-0.5, 9.5, -3.0, 3.0), random_rectangles(seed),
                                                          (0.0, 0.0), (9.0, 0.0), repeats)}

@@ -273,7 +273,7 @@ def bench_mppi_command(
         from mobipush.control.bench import BENCH_GOAL
         from mobipush.control.corridor_planner import CorridorPlanner
         from mobipush.planning import scene_costmap
-        from mobipush.scenes import load_scene
+        from mobipush.spec.scenes import load_scene
 
         scene_spec = load_scene(scene)
         goal = scene_spec.goals[0] if scene_spec.goals else BENCH_GOAL

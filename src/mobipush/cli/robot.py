@@ -54,7 +54,7 @@ def ros_sim(
 ) -> None:
     """Push once over ROS on the simulated lab (the nodes of Figure 4.8, sim_bridge for the robot)."""
     from mobipush.core import OBSTACLE_PROTOCOL, EpisodeProtocol, check_goal_reach
-    from mobipush.robot import limit_profile
+    from mobipush.spec.robot import limit_profile
 
     xy = parse_xy(goal)
     check_episode_options(seed, samples)
@@ -73,10 +73,10 @@ def ros_sim(
     pushing_registry(controller)
     if scene is not None:
         from mobipush.planning import plan_corridor, scene_costmap
-        from mobipush.scenes import load_scene
+        from mobipush.spec.scenes import load_scene
 
         plan_corridor(scene_costmap(load_scene(scene)), (0.0, 0.0), xy)  # an unreachable goal is refused here
-    from mobipush.objects import parse_object_spec
+    from mobipush.spec.objects import parse_object_spec
 
     parse_object_spec(obj)
     from mobipush.ros.sim_push import run_ros_sim
@@ -122,11 +122,11 @@ def ros_lab(
         raise BadInput(f"--profile {profile!r}: choose sim or real")
     check_episode_options(seed, samples)
     pushing_registry(controller)
-    from mobipush.objects import parse_object_spec
+    from mobipush.spec.objects import parse_object_spec
 
     parse_object_spec(obj)
     if scene is not None:
-        from mobipush.scenes import load_scene
+        from mobipush.spec.scenes import load_scene
 
         load_scene(scene)
     with on_interrupt(f"the episodes saved in {out}; every ROS process was stopped"):

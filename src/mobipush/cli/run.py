@@ -57,7 +57,7 @@ def demo(
     """The main job: MPPI pushes the thesis box to the six goals of Figure 4.6."""
     check_episode_options(seed, samples)
     check_device(device)
-    from mobipush.robots import parse_robot_spec
+    from mobipush.spec.robots import parse_robot_spec
 
     parse_robot_spec(robot)  # a bad spec is refused before anything runs
     if scripted:
@@ -70,7 +70,7 @@ def demo(
     from mobipush.demo import run_demo
 
     if scene is not None:
-        from mobipush.scenes import load_scene
+        from mobipush.spec.scenes import load_scene
 
         load_scene(scene)  # a bad scene is refused before anything runs
     videos = tuple(kind for kind, wanted in (("mp4", video), ("gif", gif)) if wanted)
@@ -139,7 +139,7 @@ def push(
     obstacles = ()
     if scene is not None:
         from mobipush.planning import plan_corridor, scene_costmap
-        from mobipush.scenes import load_scene
+        from mobipush.spec.scenes import load_scene
 
         scene_spec = load_scene(scene)
         obstacles, protocol = scene_spec.obstacles, EpisodeProtocol(timeout=scene_spec.timeout)
@@ -242,7 +242,7 @@ def plan(
     from mobipush.control.corridor_cost import CorridorWeights
     from mobipush.planning import Costmap, build_corridor, plan_route, scene_grid, voronoi_graph
     from mobipush.planning.plots import plot_planning
-    from mobipush.scenes import load_scene
+    from mobipush.spec.scenes import load_scene
 
     scene_spec = load_scene(scene)
     if goal is not None:
@@ -298,7 +298,7 @@ def world_info(
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Print the simulated object's and robot's parameters and the world's time steps (checks the specs)."""
-    from mobipush.robots import parse_robot_spec
+    from mobipush.spec.robots import parse_robot_spec
     from mobipush.world import Scenario, World
 
     robot_spec = parse_robot_spec(robot)

@@ -92,7 +92,7 @@ class CollectionConfig:
         episodes: number of episodes (422 in the thesis).
         seed: fixes every episode.
         obj: object spec.
-        robot: robot spec (:mod:`mobipush.robots`).
+        robot: robot spec (:mod:`mobipush.spec.robots`).
         policy: ``navigation``, ``random`` or ``controller:NAME``.
         limits: ``sim`` or ``real``.
         workspace: half extents ``(ws_x, ws_y)`` of Table 3.1's object positions [m].

@@ -1,6 +1,6 @@
 """Data from many objects, for one model of them all (:mod:`mobipush.models.context`).
 
-A *family* folder holds one ordinary dataset per random object (:func:`mobipush.objects.random_object_spec`)
+A *family* folder holds one ordinary dataset per random object (:func:`mobipush.spec.objects.random_object_spec`)
 and ``family.json`` listing them::
 
     DIR/family.json             {"objects": [spec, ...], "episodes": M, "seed": S, "policy": ...}
@@ -25,7 +25,7 @@ from mobipush.collection.collect import CollectionConfig, collect
 from mobipush.core.io import atomic_write_bytes
 from mobipush.data.family import FAMILY_FILE, family_datasets  # noqa: F401  (re-exported)
 from mobipush.errors import InputError
-from mobipush.objects import random_object_spec
+from mobipush.spec.objects import random_object_spec
 
 
 @dataclass(frozen=True)

@@ -49,7 +49,7 @@ from scipy.special import i0e, i1e
 from mobipush.control.shell import ControllerShell
 from mobipush.errors import InputError
 from mobipush.geometry import wrap_angle
-from mobipush.robot import LimitProfile, limit_profile
+from mobipush.spec.robot import LimitProfile, limit_profile
 
 MAX_KAPPA = 500.0
 """Upper bound of the concentration estimate (a near-degenerate sample would otherwise give infinity)."""

@@ -34,7 +34,7 @@ from mobipush.control.pushing import PushingConfig, PushingMPPI
 from mobipush.core.cpu import cpu_info
 from mobipush.core.state import CONTROL_PERIOD, PushState
 from mobipush.models.ensemble import EnsembleConfig, GaussianEnsemble
-from mobipush.robot import SIM_LIMITS
+from mobipush.spec.robot import SIM_LIMITS
 
 BENCH_GOAL = (3.0, 1.0)
 BENCH_ROBOT = np.array([-0.66, 0.02, 0.05, 0.40, 0.05])

@@ -37,7 +37,7 @@ FIELDS = ("normalized", "lethal", "cost_to_go", "cos_path", "sin_path", "inflati
 ROBOT_FOOTPRINT = ((0.0, 0.0), (0.5, 0.0), (0.371, 0.335), (0.371, -0.335), (-0.619, 0.335), (-0.619, -0.335))
 """Points of the Husky's footprint in R [m]: its centre, the bumper's front and the chassis' corners (the 0.99 x 0.67 m
 chassis sits 0.124 m behind the robot centre, its front corners on the 0.5 m bumper circle); other robots:
-:meth:`~mobipush.robot.RobotGeometry.footprint_points` (these are its Husky values to the millimetre, kept as
+:meth:`~mobipush.spec.robot.RobotGeometry.footprint_points` (these are its Husky values to the millimetre, kept as
 they were tuned)."""
 
 

@@ -14,7 +14,7 @@ from collections import deque
 import numpy as np
 
 from mobipush.core.state import CONTROL_PERIOD
-from mobipush.robot import LimitProfile
+from mobipush.spec.robot import LimitProfile
 
 
 class ActuationDelayEstimator:

@@ -11,7 +11,7 @@ from mobipush.control.mppi import MPPI, MPPIConfig
 from mobipush.control.shell import ControllerShell, limits_record
 from mobipush.core.state import CONTROL_PERIOD, PushState
 from mobipush.geometry import wrap_angle
-from mobipush.robot import SIM_LIMITS, LimitProfile, unicycle_trajectory
+from mobipush.spec.robot import SIM_LIMITS, LimitProfile, unicycle_trajectory
 
 NAVIGATION_MPPI = MPPIConfig(samples=150, horizon=20, temperature=0.5, noise_sigma=(0.2, 0.5), smoothing_window=0)
 """The engine settings of robot navigation (data collection, section 3.3.1): 150 samples, no smoothing."""

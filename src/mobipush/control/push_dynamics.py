@@ -30,7 +30,7 @@ from mobipush.errors import InputError
 from mobipush.geometry import apply_object_delta
 from mobipush.models.ensemble import ensemble_moments
 from mobipush.models.interface import FusedEnsemble, LayerStack, StepDynamics, model_device, model_input
-from mobipush.robot import unicycle_trajectory, unicycle_velocity_step
+from mobipush.spec.robot import unicycle_trajectory, unicycle_velocity_step
 
 STATE_DIM = 14
 ROBOT = slice(0, 5)

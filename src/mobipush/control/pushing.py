@@ -28,7 +28,7 @@ from mobipush.control.threads import AUTO, EpisodeThreadPolicy, use_threads
 from mobipush.core.episode import ProgressWatch
 from mobipush.core.state import CONTROL_PERIOD
 from mobipush.errors import InputError
-from mobipush.robot import LimitProfile, limit_profile
+from mobipush.spec.robot import LimitProfile, limit_profile
 
 MAX_COMPENSATED_PERIODS = 20
 """Longest age a plan compensates (:attr:`PushingConfig.compensate_age`), in control periods (2 s)."""

@@ -9,7 +9,7 @@ import numpy as np
 from mobipush.control.shell import ControllerShell, limits_record
 from mobipush.core.state import CONTROL_PERIOD, PushState
 from mobipush.errors import InputError
-from mobipush.robot import LimitProfile
+from mobipush.spec.robot import LimitProfile
 
 
 class SmoothRandomController(ControllerShell):

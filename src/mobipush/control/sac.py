@@ -18,7 +18,7 @@ from mobipush.control.shell import ControllerShell, limits_record
 from mobipush.core.state import CONTROL_PERIOD
 from mobipush.errors import InputError
 from mobipush.observation import acceleration_command, push_observation, velocity_command
-from mobipush.robot import LimitProfile
+from mobipush.spec.robot import LimitProfile
 
 POLICY_FILE = "policy.zip"
 POLICY_INFO_FILE = "policy.json"

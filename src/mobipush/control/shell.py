@@ -17,7 +17,7 @@ import numpy as np
 from mobipush.control.inputs import STALE_AGE, SafetyGate, checked_goal
 from mobipush.core.protocols import Diagnostics
 from mobipush.core.state import PushState
-from mobipush.robot import LimitProfile, limit_profile
+from mobipush.spec.robot import LimitProfile, limit_profile
 
 
 def limits_record(limits: str | LimitProfile) -> str | dict:

@@ -67,7 +67,7 @@ class Plant(Protocol):
 
     Attributes:
         control_dt: the period one :meth:`step` covers [s].
-        limits: the :class:`~mobipush.robot.LimitProfile` commands are clipped to.
+        limits: the :class:`~mobipush.spec.robot.LimitProfile` commands are clipped to.
     """
 
     control_dt: float

@@ -10,7 +10,7 @@ from matplotlib.patches import Circle
 from mobipush.data.preprocess import ContactFilter, contact_mask, spike_mask
 from mobipush.figures import COLOURS, ROBOT_COLOUR, new_figure, save_figure, styled
 from mobipush.geometry import point_in_frame
-from mobipush.robot import RobotGeometry
+from mobipush.spec.robot import RobotGeometry
 
 
 @styled

@@ -17,8 +17,8 @@ import numpy as np
 from mobipush.data.pose_filter import PoseFilter, PoseFilterConfig, PoseKalmanFilter
 from mobipush.errors import InputError
 from mobipush.geometry import point_in_frame, point_to_world
-from mobipush.objects import ObjectSpec
-from mobipush.robot import RobotGeometry
+from mobipush.spec.objects import ObjectSpec
+from mobipush.spec.robot import RobotGeometry
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ from mobipush.experiments.groups import BUILTIN_GROUPS, SuiteGroup, report_group
 from mobipush.experiments.robots import RobotGroup, load_suite_or_robots, report_robot_group
 from mobipush.experiments.runner import report_suite, run_suite
 from mobipush.experiments.suites import BUILTIN_SUITES, SuiteConfig
-from mobipush.robots import parse_robot_spec
+from mobipush.spec.robots import parse_robot_spec
 
 Config = SuiteConfig | SuiteGroup | FaultSweep | AblationStudy | RobotGroup
 """What an experiment is made of."""

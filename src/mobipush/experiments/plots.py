@@ -10,10 +10,10 @@ from matplotlib.axes import Axes
 
 from mobipush.experiments.episode import EpisodeResult
 from mobipush.figures import COLOURS, controller_colour, new_figure, save_figure, styled
-from mobipush.objects import ObjectSpec, parse_object_spec
 from mobipush.planning import Corridor, Costmap, scene_costmap
-from mobipush.robot import RobotGeometry
-from mobipush.scenes import load_scene
+from mobipush.spec.objects import ObjectSpec, parse_object_spec
+from mobipush.spec.robot import RobotGeometry
+from mobipush.spec.scenes import load_scene
 from mobipush.world.plot import plot_trajectory, trajectory_key
 
 CORRIDOR_COLOUR = "tab:gray"
@@ -123,7 +123,7 @@ def plot_robot_trajectories(records_by_robot: dict[str, Sequence[dict]], path: s
 
     ``records_by_robot``: robot spec -> episode records (those with a ``trajectory`` are drawn).
     """
-    from mobipush.robots import parse_robot_spec
+    from mobipush.spec.robots import parse_robot_spec
 
     robots = [robot for robot, records in records_by_robot.items() if any("trajectory" in r for r in records)]
     if not robots:

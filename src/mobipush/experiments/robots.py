@@ -22,7 +22,7 @@ from mobipush.experiments.plots import plot_robot_trajectories
 from mobipush.experiments.report import summarise
 from mobipush.experiments.runner import load_records, report_suite
 from mobipush.experiments.suites import BUILTIN_SUITES, SuiteConfig, load_suite, read_suite_file, suite_from_fields
-from mobipush.robots import parse_robot_spec
+from mobipush.spec.robots import parse_robot_spec
 
 
 def robot_folder(robot: str) -> str:

@@ -32,9 +32,9 @@ from mobipush.control.sac import POLICY_FILE
 from mobipush.core.episode import OWN_STOP, THESIS_GOALS, EpisodeProtocol, check_goal_reach
 from mobipush.errors import InputError
 from mobipush.faults import FaultConfig
-from mobipush.objects import parse_object_spec
 from mobipush.registry import default_registry, policy_dir
-from mobipush.scenes import load_scene
+from mobipush.spec.objects import parse_object_spec
+from mobipush.spec.scenes import load_scene
 from mobipush.world import PoseNoise, Scenario
 
 EVALUATION_FIRST_SEED = 10_000
@@ -66,7 +66,7 @@ class SuiteConfig:
             else its navigation-data model, else the box model; ``navigation``, the latter two.
         samples: the MPPI's K (None: the tuned default).
         policy: the SAC policy: a ``mobipush train-sac`` folder, or ``default`` (the shipped one).
-        scene: a shipped scene or a scene TOML file (:mod:`mobipush.scenes`): its obstacles, its timeout, and
+        scene: a shipped scene or a scene TOML file (:mod:`mobipush.spec.scenes`): its obstacles, its timeout, and
             its goals and limits unless the suite gives its own. None: free space.
         faults: design.md section 8's faults as a mapping (a TOML ``[faults]`` table), e.g.
             ``{"latency": 0.1}``; kept normalised (:meth:`mobipush.faults.FaultConfig.to_dict`).
@@ -76,7 +76,7 @@ class SuiteConfig:
         stop: ``shared``: the harness stops every controller under the same arrival and stall rule
             (:class:`~mobipush.core.EpisodeProtocol`); ``own``: each stops itself (the MPPI at 0.09 m or a stall,
             the baselines never), as before the rule was shared.
-        robot: the robot spec (:mod:`mobipush.robots`): its world, its limit profiles, and the controllers built for
+        robot: the robot spec (:mod:`mobipush.spec.robots`): its world, its limit profiles, and the controllers built for
             it (the MPPI's model must have been learned with it). One robot per suite.
     """
 

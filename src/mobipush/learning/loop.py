@@ -78,7 +78,7 @@ class LearnConfig:
         samples: MPPI samples K (None: the tuned default) in collection and evaluation.
         seed: seeds collection (round r collects with ``seed + r``), training and nothing else.
         limits: limit profile.
-        robot: robot spec (:mod:`mobipush.robots`): collection, model and evaluation are for that robot.
+        robot: robot spec (:mod:`mobipush.spec.robots`): collection, model and evaluation are for that robot.
     """
 
     obj: str = "box"

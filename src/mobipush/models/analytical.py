@@ -24,8 +24,8 @@ from dataclasses import asdict
 import numpy as np
 import torch
 
-from mobipush.objects import ObjectSpec
-from mobipush.robot import CONTROL_PERIOD, RobotGeometry
+from mobipush.spec.objects import ObjectSpec
+from mobipush.spec.robot import CONTROL_PERIOD, RobotGeometry
 
 
 def mean_support_distance(spec: ObjectSpec, grid: int = 200) -> float:

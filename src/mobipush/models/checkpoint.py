@@ -23,8 +23,8 @@ from mobipush.errors import InputError
 from mobipush.models.analytical import QuasiStaticPushModel
 from mobipush.models.comparison import LSTMConfig, LSTMDynamics, MDNConfig, MixtureDensityNetwork
 from mobipush.models.ensemble import EnsembleConfig, GaussianEnsemble
-from mobipush.objects import ObjectSpec
-from mobipush.robot import RobotGeometry
+from mobipush.spec.objects import ObjectSpec
+from mobipush.spec.robot import RobotGeometry
 
 FORMAT = "mobipush-model"
 FORMAT_VERSION = 1

@@ -26,7 +26,7 @@ from mobipush.errors import InputError
 from mobipush.models.ensemble import EnsembleConfig, GaussianEnsemble, ensemble_moments
 from mobipush.models.features import Transitions, model_inputs, object_targets
 from mobipush.models.interface import MODEL_INPUT_SIZE
-from mobipush.objects import ObjectSpec, parse_object_spec
+from mobipush.spec.objects import ObjectSpec, parse_object_spec
 
 CONTEXT_FEATURES = ("cylinder", "half_depth", "half_face", "mass", "friction")
 CONTEXT_SIZE = len(CONTEXT_FEATURES)

@@ -10,7 +10,7 @@ import torch
 from mobipush.data.preprocess import ContactFilter, contact_mask, spike_mask, transitions
 from mobipush.geometry import object_delta_to_object_frame, wrap_angle
 from mobipush.models.interface import model_input
-from mobipush.robot import RobotGeometry
+from mobipush.spec.robot import RobotGeometry
 
 if TYPE_CHECKING:  # the dataset format (pyarrow) is only this module's callers'
     from mobipush.data.dataset import Dataset

@@ -9,7 +9,7 @@ from mobipush.models.analytical import QuasiStaticPushModel
 from mobipush.models.comparison import LSTMConfig, LSTMDynamics, MDNConfig, MixtureDensityNetwork
 from mobipush.models.ensemble import EnsembleConfig, GaussianEnsemble
 from mobipush.models.training import TrainConfig
-from mobipush.objects import ObjectSpec
+from mobipush.spec.objects import ObjectSpec
 
 ARCHITECTURES = {
     "pe-ensemble": "ensemble of probabilistic MLPs (3 by default; the thesis model)",

@@ -176,7 +176,7 @@ def build_corridor(costmap: Costmap, path: np.ndarray, min_radius: float = 0.05,
 
 
 def scene_costmap(scene, resolution: float = 0.05) -> Costmap:
-    """The inflated costmap of a :class:`~mobipush.scenes.Scene`'s obstacle rectangles on :func:`scene_grid`."""
+    """The inflated costmap of a :class:`~mobipush.spec.scenes.Scene`'s obstacle rectangles on :func:`scene_grid`."""
     return Costmap.from_rectangles(scene_grid(scene.bounds, resolution), scene.obstacles)
 
 

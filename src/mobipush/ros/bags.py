@@ -34,8 +34,6 @@ from mobipush.data.preprocess import ContactFilter, bumper_contact, contact_mask
 from mobipush.data.schema import OBJECT_COLUMNS, ROBOT_COLUMNS
 from mobipush.errors import InputError
 from mobipush.geometry import wrap_angle
-from mobipush.objects import parse_object_spec
-from mobipush.robots import HUSKY, parse_robot_spec
 from mobipush.ros.bag_clock import CLOCK_CHOICES, Timing, time_sources
 from mobipush.ros.bag_sources import (
     TF_TOPICS,
@@ -48,6 +46,8 @@ from mobipush.ros.bag_sources import (
     check_pose_topic,
     planar,
 )
+from mobipush.spec.objects import parse_object_spec
+from mobipush.spec.robots import HUSKY, parse_robot_spec
 
 __all__ = ["BagError", "BagTopics", "ImportConfig", "BagStreams", "read_bag", "bag_rows", "import_bags",
            "convert_to_mcap", "Rosbag2Writer", "bag_digest"]

@@ -20,9 +20,9 @@ from mobipush.core.state import PushState
 from mobipush.data.pose_filter import PoseFilterConfig, PoseKalmanFilter
 from mobipush.data.preprocess import bumper_contact
 from mobipush.errors import InputError
-from mobipush.objects import parse_object_spec
-from mobipush.robots import parse_robot_spec
 from mobipush.ros.codec import EstimatorHealth
+from mobipush.spec.objects import parse_object_spec
+from mobipush.spec.robots import parse_robot_spec
 
 LIVE_POSE_FILTER = PoseFilterConfig(position_std=0.002, angle_std=math.radians(0.5), accel_std=1.0, angular_accel_std=1.0)
 """The live filter's noise: the simulated lab's mocap noise (2 mm, 0.5 deg) and, for poses at ~120 Hz rather than
@@ -39,7 +39,7 @@ class EstimatorConfig:
         outlier_sigma: a pose further than this many predicted standard deviations is an outlier.
         max_jump: ... and so is one that moved further than this since the last accepted pose [m].
         obj: the pushed object's spec: its footprint decides the contact flag (:func:`bumper_contact`).
-        robot: the robot's spec (:mod:`mobipush.robots`): its bumper decides it too.
+        robot: the robot's spec (:mod:`mobipush.spec.robots`): its bumper decides it too.
         contact_gap: a bumper gap up to this counts as contact [m] (the simulator's 0.05 m).
     """
 

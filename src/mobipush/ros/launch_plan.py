@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mobipush.errors import InputError
-from mobipush.robots import parse_robot_spec
+from mobipush.spec.robots import parse_robot_spec
 
 PROFILES = ("sim", "real")
 
@@ -108,7 +108,7 @@ def sim_lab_plan(profile="sim", goal="3,0", seed="0", controller="mppi", samples
                  latency_log="", corridor_from="", record="", params="", threads="", frame_log="",
                  controller_cpus: str = "", lab_cpus: str = "", robot: str = "husky") -> LaunchPlan:
     """The simulated lab: ``sim_bridge`` in place of the robot and the mocap, and the nodes of the robot.
-    ``robot``: the robot spec every node is given (parameter ``robot``; :mod:`mobipush.robots`).
+    ``robot``: the robot spec every node is given (parameter ``robot``; :mod:`mobipush.spec.robots`).
 
     Every argument may be a string (as launch arguments are). ``goal`` "X,Y" (or empty: ``mobipush ros-lab``,
     goals from clients; the world starts as for (3, 0)); ``timeout`` empty: 30 s, 90 s with a scene;

@@ -9,10 +9,10 @@ import numpy as np
 
 from mobipush.core.protocols import PlansAhead
 from mobipush.core.state import PushState
-from mobipush.objects import ObjectSpec
-from mobipush.robot import RobotGeometry
 from mobipush.ros.messages import header, set_yaw
 from mobipush.ros.port import RosPort
+from mobipush.spec.objects import ObjectSpec
+from mobipush.spec.robot import RobotGeometry
 
 NAMESPACE = "mobipush"
 MAX_ROLLOUTS = 20

@@ -51,7 +51,7 @@ class PushControlLoop:
 
     Args:
         controller: any :class:`~mobipush.core.Controller`.
-        limits: the :class:`~mobipush.robot.LimitProfile` every command is clipped to.
+        limits: the :class:`~mobipush.spec.robot.LimitProfile` every command is clipped to.
         protocol: the episode protocol; its stop rule ends the push (the robot then gets zero).
         stale_timeout: a state older than this gets zero [s].
         seed: the controller is reset with it at every new goal (reproducible episodes).

@@ -32,8 +32,8 @@ from mobipush.data.dataset import (
 )
 from mobipush.data.schema import SHARD_DIR
 from mobipush.errors import InputError
-from mobipush.objects import parse_object_spec
-from mobipush.robots import parse_robot_spec
+from mobipush.spec.objects import parse_object_spec
+from mobipush.spec.robots import parse_robot_spec
 
 EPISODES_FILE = "episodes.json"
 """Per-episode metadata beside the manifest: goal, stop reason, seed, source."""

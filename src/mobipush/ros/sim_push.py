@@ -18,10 +18,10 @@ import numpy as np
 
 from mobipush.core.episode import EpisodeProtocol, EpisodeResult, checked_goal
 from mobipush.errors import InputError
-from mobipush.robots import parse_robot_spec
 from mobipush.ros.lab import cpu_pinning
 from mobipush.ros.recorder import EpisodeRecorder, recorded_episode_result
 from mobipush.ros.stack import RosStack
+from mobipush.spec.robots import parse_robot_spec
 
 STARTUP_ALLOWANCE = 60.0
 """Seconds allowed beyond the episode itself for nodes to start (model loading) and stop [s]."""

@@ -1,6 +1,6 @@
 """The simulated world: MuJoCo scene, objects, friction variability, obstacles, pictures.
 
-The state it returns is :class:`mobipush.core.PushState`; the objects it builds are :mod:`mobipush.objects`'s specs.
+The state it returns is :class:`mobipush.core.PushState`; the objects it builds are :mod:`mobipush.spec.objects`'s specs.
 """
 
 from mobipush.world.scenario import FrictionVariability, Obstacle, PoseNoise, Scenario, ScenarioError

@@ -12,10 +12,10 @@ from mobipush.core.state import CONTROL_PERIOD
 from mobipush.errors import InputError
 from mobipush.faults.config import FaultConfig
 from mobipush.faults.noise import PoseNoise
-from mobipush.objects import ObjectSpec, parse_object_spec
-from mobipush.robot import LimitProfile, RobotGeometry, limit_profile
-from mobipush.robots import RobotSpec, parse_robot_spec
-from mobipush.scenes import Obstacle  # noqa: F401  (re-exported: defined without the simulator)
+from mobipush.spec.objects import ObjectSpec, parse_object_spec
+from mobipush.spec.robot import LimitProfile, RobotGeometry, limit_profile
+from mobipush.spec.robots import RobotSpec, parse_robot_spec
+from mobipush.spec.scenes import Obstacle  # noqa: F401  (re-exported: defined without the simulator)
 
 
 class ScenarioError(InputError):
@@ -98,15 +98,15 @@ class Scenario:
     """Everything that defines a simulated pushing world.
 
     Args:
-        obj: object spec string or :class:`ObjectSpec` (see :mod:`mobipush.objects`).
+        obj: object spec string or :class:`ObjectSpec` (see :mod:`mobipush.spec.objects`).
         seed: fixes friction draws and pose noise; episodes are reproducible from it.
         friction: friction variability; ``FrictionVariability.none()`` for a deterministic floor.
         obstacles: static rectangular obstacles.
         limits: ``"sim"``, ``"real"`` (that profile of the robot) or a :class:`LimitProfile`.
         pose_noise: noise on returned poses, or ``None`` (default) for exact poses.
         bumper_friction: friction between bumper and object.
-        robot: a robot spec (``husky``, ``jackal``, ``robot:...``; see :mod:`mobipush.robots`), a
-            :class:`~mobipush.robots.RobotSpec` or a :class:`RobotGeometry` (the Husky's limit profiles); kept as its
+        robot: a robot spec (``husky``, ``jackal``, ``robot:...``; see :mod:`mobipush.spec.robots`), a
+            :class:`~mobipush.spec.robots.RobotSpec` or a :class:`RobotGeometry` (the Husky's limit profiles); kept as its
             geometry.
         timestep: MuJoCo physics step [s]; must divide the 0.1 s control period.
         faults: faults of a real lab (:mod:`mobipush.faults`). The world applies the physical ones (mass,

@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mobipush.objects import ObjectSpec
-from mobipush.robot import PLATE_DEPTH, RobotGeometry
+from mobipush.spec.objects import ObjectSpec
+from mobipush.spec.robot import PLATE_DEPTH, RobotGeometry
 from mobipush.world.scenario import Scenario
 
 ROBOT_BODY = "robot"

@@ -113,12 +113,12 @@ class World:
     # ------------------------------------------------------------------ properties
     @property
     def spec(self):
-        """The object's :class:`~mobipush.objects.ObjectSpec` as simulated (with the mass and friction faults)."""
+        """The object's :class:`~mobipush.spec.objects.ObjectSpec` as simulated (with the mass and friction faults)."""
         return self.scenario.physical_spec
 
     @property
     def limits(self):
-        """The :class:`~mobipush.robot.LimitProfile` commands are clipped to."""
+        """The :class:`~mobipush.spec.robot.LimitProfile` commands are clipped to."""
         return self.scenario.limit_profile
 
     @property

@@ -51,7 +51,7 @@ class CorridorPlannerNode(NodeLogic):
     def configure(self) -> None:
         from mobipush.planning import scene_costmap
         from mobipush.planning.corridor import scene_grid
-        from mobipush.scenes import load_scene
+        from mobipush.spec.scenes import load_scene
 
         port, param = self.port, self.port.param
         self.source = param("source", "map", str)

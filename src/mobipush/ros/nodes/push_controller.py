@@ -58,7 +58,7 @@ def build_loop(param) -> tuple[PushControlLoop, str]:
     import torch
 
     from mobipush.registry import ControllerRequest, default_registry, robot_limits
-    from mobipush.robot import limit_profile
+    from mobipush.spec.robot import limit_profile
 
     threads = str(param("threads", "1", str))  # N, or auto: chosen per push from the measured step times (mppi)
     name = param("controller", "mppi", str)
@@ -182,7 +182,7 @@ class PushControllerNode(NodeLogic):
         live_port, live_mcap = port.param("live_port", 0, int), port.param("live_mcap", "", str)
         if live_port or live_mcap:
             from mobipush.live import LiveView
-            from mobipush.objects import parse_object_spec
+            from mobipush.spec.objects import parse_object_spec
 
             self.view = LiveView(parse_object_spec(port.param("obj", "box", str)), port=live_port or None,
                                  mcap=live_mcap or None)
@@ -285,11 +285,11 @@ class PushControllerNode(NodeLogic):
         if goal is None:
             return
         if self.marker_pub.subscribers():
-            from mobipush.objects import parse_object_spec
             from mobipush.ros.markers import push_markers, sampled_object_paths
+            from mobipush.spec.objects import parse_object_spec
 
             samples = sampled_object_paths(self.loop.controller) if plan is not None else None
-            from mobipush.robots import parse_robot_spec
+            from mobipush.spec.robots import parse_robot_spec
 
             self.marker_pub.publish(push_markers(self.port, now, state, goal,
                                                  parse_object_spec(self.port.param("obj", "box", str)),

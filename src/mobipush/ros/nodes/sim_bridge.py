@@ -31,7 +31,7 @@ from mobipush.world import LidarConfig, PoseNoise, Scenario
 
 
 def scenario_from_params(param) -> Scenario:
-    from mobipush.scenes import load_scene
+    from mobipush.spec.scenes import load_scene
 
     scene = param("scene", "", str)
     noise = param("pose_noise", [0.002, math.radians(0.5)])

@@ -108,7 +108,7 @@ class RobotGeometry:
         plate_width: a flat bumper's width [m].
         name: the robot's name (its spec).
 
-    Robot specs (presets, ``robot:KEY=VALUE``) are in :mod:`mobipush.robots`.
+    Robot specs (presets, ``robot:KEY=VALUE``) are in :mod:`mobipush.spec.robots`.
     """
 
     length: float = 0.99
@@ -275,7 +275,7 @@ def unicycle_trajectory(robot0: torch.Tensor, commands: torch.Tensor, dt: float)
 
     With a constant command over a step, theta advances by ``omega dt`` exactly and RK4's middle stages
     coincide, so ``dx = v dt / 6 (cos th + 4 cos(th + omega dt / 2) + cos(th + omega dt))`` (same for y
-    with sine). Equal to repeated :func:`mobipush.robot.unicycle_velocity_step`.
+    with sine). Equal to repeated :func:`mobipush.spec.robot.unicycle_velocity_step`.
     """
     v, w = commands[..., 0], commands[..., 1]
     if robot0.dim() == 2:  # a start per sequence: (K, 1) columns broadcast over the steps

@@ -26,7 +26,7 @@ import math
 from dataclasses import dataclass, replace
 
 from mobipush.errors import InputError
-from mobipush.robot import LIMIT_PROFILES, LimitProfile, RobotGeometry
+from mobipush.spec.robot import LIMIT_PROFILES, LimitProfile, RobotGeometry
 
 REAL_SPEED_FRACTION = 0.6
 """The real profile's speeds against the simulated ones (0.3 / 0.5, thesis section 5.2.2)."""
