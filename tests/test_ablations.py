@@ -129,7 +129,7 @@ def test_the_objects_models_study_compares_learned_navigation_and_box_models():
 
 
 def test_short_object_names_label_the_study_figure():
-    from mobipush.experiments.plots import short_object_name
+    from mobipush.viz.experiments import short_object_name
 
     assert short_object_name("box:mass=8,friction=0.5") == "box m8 f0.5"
     assert short_object_name("cylinder:radius=0.15,height=0.40") == "cylinder r0.15 h0.40"

@@ -28,9 +28,9 @@ def test_importing_mobipush_switches_no_matplotlib_backend(tmp_path):
     script = f"""
 import matplotlib
 matplotlib.use("pdf")
-import mobipush.demo, mobipush.experiments.plots, mobipush.models.plots, mobipush.data.plots
-import mobipush.learning.plots, mobipush.planning.plots, mobipush.envs.plots, mobipush.figures
-from mobipush.figures import new_figure, save_figure
+import mobipush.demo, mobipush.viz.experiments, mobipush.viz.models, mobipush.viz.data
+import mobipush.viz.learning, mobipush.viz.planning, mobipush.viz.sac, mobipush.viz.style
+from mobipush.viz.style import new_figure, save_figure
 assert matplotlib.get_backend() == "pdf", matplotlib.get_backend()
 fig, ax = new_figure(figsize=(2, 2))
 ax.plot([0, 1], [0, 1])

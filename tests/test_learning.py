@@ -8,7 +8,7 @@ from mobipush.data import Dataset
 from mobipush.errors import InputError
 from mobipush.learning import LearnConfig, learn
 from mobipush.learning.loop import finished_rounds
-from mobipush.learning.plots import plot_learning_rounds
+from mobipush.viz.learning import plot_learning_rounds
 
 TINY = LearnConfig(obj="box", rounds=2, start_episodes=10, episodes_per_round=3, test_episodes=2,
                    eval_goals=((2.0, 0.0),), eval_seeds=1, members=2, layers=2, width=16, epochs=3, warm_epochs=2,

@@ -469,8 +469,8 @@ def test_push_records_the_live_scene_to_mcap(tmp_path):
 
 
 def test_live_view_serves_foxglove_on_a_free_port():
-    from mobipush.live import LiveView
     from mobipush.spec.objects import parse_object_spec
+    from mobipush.viz.live import LiveView
 
     view = LiveView(parse_object_spec("cylinder"), port=0)
     try:

@@ -117,7 +117,7 @@ def test_hyperparameters_reach_sb3_and_bad_ones_are_named(tmp_path):
 
 
 def test_learning_curve_figure_and_a_corrupt_log(trained, tmp_path):
-    from mobipush.envs.plots import plot_learning_curves
+    from mobipush.viz.sac import plot_learning_curves
 
     _, out, _ = trained
     figure = plot_learning_curves({"tiny": read_learning_curve(out)}, tmp_path / "curve.png")

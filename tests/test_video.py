@@ -8,8 +8,8 @@ from mobipush.errors import InputError
 from mobipush.experiments import run_episode
 from mobipush.experiments.video import Clip, PlanLog, save_video
 from mobipush.registry import ControllerRequest, default_registry
+from mobipush.viz.video import EpisodeFilm, Shot, VideoConfig, write_video
 from mobipush.world import Scenario
-from mobipush.world.video import EpisodeFilm, Shot, VideoConfig, write_video
 from tests._cli import run_cli
 
 

@@ -18,14 +18,14 @@ from mobipush.core.io import atomic_write_bytes
 from mobipush.errors import InputError
 from mobipush.experiments import run_episode
 from mobipush.experiments.episode import FirstCorridor, all_observers
-from mobipush.experiments.plots import plot_episodes
 from mobipush.experiments.video import Clip, PlanLog, save_video
-from mobipush.figures import new_figure, save_figure, styled
 from mobipush.planning import scene_costmap
 from mobipush.registry import ControllerRequest, default_registry
 from mobipush.spec.scenes import load_scene
+from mobipush.viz.experiments import plot_episodes
+from mobipush.viz.style import new_figure, save_figure, styled
+from mobipush.viz.world import plot_trajectory, trajectory_key
 from mobipush.world import Scenario, World
-from mobipush.world.plot import plot_trajectory, trajectory_key
 from mobipush.world.render import TopDownRenderer
 
 DEMO_GOAL = (3.0, 0.0)

@@ -89,7 +89,7 @@ def inspect_data(
     keep = contact_mask(arrays["robot"], arrays["object"]) & spike_mask(arrays["robot"], arrays["object"])
     split = dataset.split()
     if plot is not None:
-        from mobipush.data.plots import plot_preprocessing
+        from mobipush.viz.data import plot_preprocessing
 
         shown = dataset.arrays([episode]) if episode is not None else arrays
         plot_preprocessing(shown["robot"], shown["object"], plot,

@@ -126,7 +126,7 @@ def evaluate_model_command(
     loaded = load_model(model)
     result = evaluate_model(loaded, data, horizon)
     if plot is not None:
-        from mobipush.models.plots import plot_errors
+        from mobipush.viz.models import plot_errors
 
         plot_errors([result], plot, title=f"{horizon}-step open-loop error on the test episodes")
     if as_json:
@@ -155,9 +155,9 @@ def compare_models_command(
     """Appendix A: train and evaluate every architecture; writes comparison.md and comparison.png."""
     from mobipush.core.io import atomic_write_bytes
     from mobipush.models import zoo
-    from mobipush.models.plots import plot_errors
     from mobipush.models.training import TrainConfig
     from mobipush.models.workflow import compare_models, comparison_table
+    from mobipush.viz.models import plot_errors
 
     names = [a.strip() for a in archs.split(",") if a.strip()]
     unknown = [a for a in names if a not in zoo.ARCHITECTURES]
@@ -248,7 +248,7 @@ def learn_command(
     from dataclasses import asdict
 
     from mobipush.learning import LearnConfig, learn
-    from mobipush.learning.plots import plot_learning_rounds
+    from mobipush.viz.learning import plot_learning_rounds
 
     config = LearnConfig(obj=obj, robot=robot, rounds=rounds, start_episodes=start_episodes,
                          episodes_per_round=episodes_per_round, test_episodes=test_episodes, eval_seeds=eval_seeds,
@@ -283,7 +283,7 @@ def learn_curve_command(
     import json
 
     from mobipush.learning import finished_rounds
-    from mobipush.learning.plots import plot_learning_rounds
+    from mobipush.viz.learning import plot_learning_rounds
 
     curves = {}
     for run in runs:
@@ -390,8 +390,8 @@ def sac_curve_command(
     """Plot the learning curve of one or more SAC runs (evaluation reward and success against steps)."""
     import numpy as np
 
-    from mobipush.envs.plots import plot_learning_curves
     from mobipush.envs.sac_training import read_learning_curve
+    from mobipush.viz.sac import plot_learning_curves
 
     curves = {run.name: read_learning_curve(run) for run in runs}
     plot_learning_curves(curves, out)

@@ -31,7 +31,7 @@ GOAL_HELP = ("Goal X,Y of the object in the world frame, in metres; at most 0.8 
 def _check_video_path(video: Path | None) -> None:
     if video is None:
         return
-    from mobipush.world.video import VIDEO_SUFFIXES
+    from mobipush.viz.video import VIDEO_SUFFIXES
 
     if video.suffix.lower() not in VIDEO_SUFFIXES:
         raise BadInput(f"--video {video}: the name must end in {' or '.join(VIDEO_SUFFIXES)}")
@@ -157,7 +157,7 @@ def push(
     observers = []
     view = plans = None
     if live or mcap is not None:
-        from mobipush.live import LiveView
+        from mobipush.viz.live import LiveView
 
         view = LiveView(scenario.object_spec, scenario.robot, port=live_port if live else None,
                         mcap=str(mcap) if mcap else None)
@@ -178,7 +178,7 @@ def push(
             view.close()
     corridor = first.corridor
     if plot is not None:
-        from mobipush.experiments.plots import plot_episodes
+        from mobipush.viz.experiments import plot_episodes
 
         plot_episodes([result], scenario.object_spec, plot, title=f"{controller}, seed {seed}"
                       + (f", scene {scene}" if scene else ""), obstacles=obstacles, corridor=corridor, costmap=costmap,
@@ -241,8 +241,8 @@ def plan(
 
     from mobipush.control.corridor_cost import CorridorWeights
     from mobipush.planning import Costmap, build_corridor, plan_route, scene_grid, voronoi_graph
-    from mobipush.planning.plots import plot_planning
     from mobipush.spec.scenes import load_scene
+    from mobipush.viz.planning import plot_planning
 
     scene_spec = load_scene(scene)
     if goal is not None:

@@ -22,11 +22,11 @@ from mobipush.core.io import atomic_write_bytes
 from mobipush.errors import InputError
 from mobipush.experiments.execution import episode_specs
 from mobipush.experiments.groups import run_group
-from mobipush.experiments.plots import plot_ablations
 from mobipush.experiments.provenance import common_provenance, describe_provenance
 from mobipush.experiments.report import markdown_report, paired_bootstrap_ci, paired_tests
 from mobipush.experiments.runner import load_records
 from mobipush.experiments.suites import SuiteConfig
+from mobipush.viz.experiments import plot_ablations
 
 DEFAULT = "default"
 APPENDIX_A_MODELS = "results/model-comparison/models"

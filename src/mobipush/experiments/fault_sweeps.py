@@ -23,11 +23,11 @@ from mobipush.core.io import atomic_write_bytes
 from mobipush.errors import InputError
 from mobipush.experiments.execution import episode_specs
 from mobipush.experiments.groups import run_group
-from mobipush.experiments.plots import plot_degradation
 from mobipush.experiments.report import paired_bootstrap_ci
 from mobipush.experiments.runner import load_records
 from mobipush.experiments.suites import SuiteConfig
 from mobipush.faults import FaultConfig
+from mobipush.viz.experiments import plot_degradation
 
 SEVERITIES = ("mild", "moderate", "severe")
 

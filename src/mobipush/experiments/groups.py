@@ -16,10 +16,10 @@ from typing import Protocol
 from mobipush.core.io import atomic_write_bytes
 from mobipush.errors import InputError
 from mobipush.experiments.execution import episode_specs
-from mobipush.experiments.plots import plot_suite_distributions, plot_suite_trajectories, scene_background
 from mobipush.experiments.report import summarise, write_report
 from mobipush.experiments.runner import load_records, report_suite, run_suite
 from mobipush.experiments.suites import BUILTIN_SUITES, SuiteConfig
+from mobipush.viz.experiments import plot_suite_distributions, plot_suite_trajectories, scene_background
 
 
 @dataclass(frozen=True)

@@ -18,11 +18,11 @@ import numpy as np
 from mobipush.core.io import atomic_write_bytes
 from mobipush.errors import InputError
 from mobipush.experiments.execution import episode_specs, file_safe
-from mobipush.experiments.plots import plot_robot_trajectories
 from mobipush.experiments.report import summarise
 from mobipush.experiments.runner import load_records, report_suite
 from mobipush.experiments.suites import BUILTIN_SUITES, SuiteConfig, load_suite, read_suite_file, suite_from_fields
 from mobipush.spec.robots import parse_robot_spec
+from mobipush.viz.experiments import plot_robot_trajectories
 
 
 def robot_folder(robot: str) -> str:

@@ -36,11 +36,11 @@ from mobipush.experiments.execution import (
     worker_init,
     worker_run,
 )
-from mobipush.experiments.plots import plot_suite_distributions, plot_suite_trajectories, scene_background
 from mobipush.experiments.provenance import common_provenance, current_provenance, provenance_clash
 from mobipush.experiments.ray_backend import ray_map
 from mobipush.experiments.report import write_report
 from mobipush.experiments.suites import SuiteConfig
+from mobipush.viz.experiments import plot_suite_distributions, plot_suite_trajectories, scene_background
 
 BACKENDS = ("local", "ray")
 """Where a suite's episodes run (:func:`run_suite`)."""

@@ -1,5 +1,5 @@
 """Filming episodes: keep the controller's plans during a push, then render and encode the record
-(:mod:`mobipush.world.video`)."""
+(:mod:`mobipush.viz.video`)."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ import numpy as np
 from mobipush.core.episode import EpisodeResult
 from mobipush.core.protocols import Controller
 from mobipush.core.state import CONTROL_PERIOD, PushState
+from mobipush.viz.video import EpisodeFilm, VideoConfig, VideoWriter, episode_shots, framing
 from mobipush.world import Scenario
-from mobipush.world.video import EpisodeFilm, VideoConfig, VideoWriter, episode_shots, framing
 
 
 @dataclass

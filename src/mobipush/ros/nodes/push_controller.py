@@ -181,8 +181,8 @@ class PushControllerNode(NodeLogic):
         port.timer(1.0, self.on_heartbeat)
         live_port, live_mcap = port.param("live_port", 0, int), port.param("live_mcap", "", str)
         if live_port or live_mcap:
-            from mobipush.live import LiveView
             from mobipush.spec.objects import parse_object_spec
+            from mobipush.viz.live import LiveView
 
             self.view = LiveView(parse_object_spec(port.param("obj", "box", str)), port=live_port or None,
                                  mcap=live_mcap or None)

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mobipush.figures import COLOURS, integer_steps, new_figure, save_figure, styled
 from mobipush.models.evaluation import Evaluation
+from mobipush.viz.style import COLOURS, integer_steps, new_figure, save_figure, styled
 
 
 @styled

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mobipush.figures import COLOURS, new_figure, save_figure, styled
+from mobipush.viz.style import COLOURS, new_figure, save_figure, styled
 
 
 @styled

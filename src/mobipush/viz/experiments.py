@@ -8,13 +8,13 @@ from pathlib import Path
 import numpy as np
 from matplotlib.axes import Axes
 
-from mobipush.experiments.episode import EpisodeResult
-from mobipush.figures import COLOURS, controller_colour, new_figure, save_figure, styled
+from mobipush.core.episode import EpisodeResult
 from mobipush.planning import Corridor, Costmap, scene_costmap
 from mobipush.spec.objects import ObjectSpec, parse_object_spec
 from mobipush.spec.robot import RobotGeometry
 from mobipush.spec.scenes import load_scene
-from mobipush.world.plot import plot_trajectory, trajectory_key
+from mobipush.viz.style import COLOURS, controller_colour, new_figure, save_figure, styled
+from mobipush.viz.world import plot_trajectory, trajectory_key
 
 CORRIDOR_COLOUR = "tab:gray"
 GUIDE_COLOUR = "tab:purple"

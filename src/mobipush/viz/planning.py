@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 from matplotlib.patches import Circle
 
-from mobipush.figures import new_figure, save_figure, styled
 from mobipush.planning.corridor import Corridor
 from mobipush.planning.costmap import Costmap
 from mobipush.planning.voronoi import VoronoiGraph
+from mobipush.viz.style import new_figure, save_figure, styled
 
 
 def _frame(ax, costmap: Costmap, title: str, start, goal) -> None:

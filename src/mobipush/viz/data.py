@@ -8,9 +8,9 @@ import numpy as np
 from matplotlib.patches import Circle
 
 from mobipush.data.preprocess import ContactFilter, contact_mask, spike_mask
-from mobipush.figures import COLOURS, ROBOT_COLOUR, new_figure, save_figure, styled
 from mobipush.geometry import point_in_frame
 from mobipush.spec.robot import RobotGeometry
+from mobipush.viz.style import COLOURS, ROBOT_COLOUR, new_figure, save_figure, styled
 
 
 @styled

@@ -11,10 +11,10 @@ from matplotlib.axes import Axes
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Polygon, Wedge
 
-from mobipush.figures import BUMPER_COLOUR, GOAL_COLOUR, OBSTACLE_COLOUR, ROBOT_COLOUR
 from mobipush.spec.objects import ObjectSpec
 from mobipush.spec.robot import PLATE_DEPTH, RobotGeometry
 from mobipush.spec.scenes import Obstacle
+from mobipush.viz.style import BUMPER_COLOUR, GOAL_COLOUR, OBSTACLE_COLOUR, ROBOT_COLOUR
 
 
 def _transform(points: np.ndarray, x: float, y: float, theta: float) -> np.ndarray:
