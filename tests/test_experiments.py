@@ -118,11 +118,12 @@ def test_resume_refuses_episodes_of_other_controller_settings(tmp_path, monkeypa
     assert first[0]["settings"]["adaptive"]["push_direction"] == "face"
     assert len(run_suite(suite, tmp_path)) == 2  # same settings: resumes without running anything
 
-    def changed_registry():  # the adaptive controller with another gain
+    def changed_registry():  # the adaptive controller built with another gain: its own settings say so
+        from mobipush.control.adaptive import AdaptiveConfig, AdaptivePushing
+
         registry = default_registry()
         entry = registry.entry("adaptive")
-        registry.register(replace(entry, settings=lambda r: {"adaptive": {**entry.settings(r)["adaptive"],
-                                                                          "k_gamma": 9.0}}), replace=True)
+        registry.register(replace(entry, build=lambda r: AdaptivePushing(AdaptiveConfig(k_gamma=9.0))), replace=True)
         return registry
 
     monkeypatch.setattr(execution, "default_registry", changed_registry)
