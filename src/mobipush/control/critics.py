@@ -109,6 +109,10 @@ class RolloutView:
     def zero(self) -> torch.Tensor:
         return torch.zeros_like(self.distance)
 
+    def penalty(self, where: torch.Tensor, weight: float) -> torch.Tensor:
+        """``weight`` where ``where`` holds, else 0 (the step penalties C5-C7)."""
+        return torch.where(where, self.zero + weight, self.zero)
+
 
 def angle_fade(distance: torch.Tensor, radius: float) -> torch.Tensor | float:
     """Weight of an angle critic: 1 far from the goal, falling linearly to 0 at it inside ``radius`` [m] (0: never;
@@ -200,8 +204,7 @@ class Overshoot(Critic):
     radius: float = 1.0
 
     def __call__(self, view: RolloutView) -> torch.Tensor:
-        away = (view.distance > view.previous_distance) & (view.distance < self.radius)
-        return torch.where(away, view.zero + self.weight, view.zero)
+        return view.penalty((view.distance > view.previous_distance) & (view.distance < self.radius), self.weight)
 
 
 @dataclass(frozen=True)
@@ -212,8 +215,7 @@ class OffBumper(Critic):
     half_width: float = 0.335
 
     def __call__(self, view: RolloutView) -> torch.Tensor:
-        off = view.object_in_robot[..., 1].abs() > self.half_width
-        return torch.where(off, view.zero + self.weight, view.zero)
+        return view.penalty(view.object_in_robot[..., 1].abs() > self.half_width, self.weight)
 
 
 @dataclass(frozen=True)
@@ -224,8 +226,7 @@ class RelativeAngle(Critic):
     max_angle: float = 0.6108652381980153
 
     def __call__(self, view: RolloutView) -> torch.Tensor:
-        relative = wrap_angle(view.robot[..., 2] - view.heading)
-        return torch.where(relative.abs() > self.max_angle, view.zero + self.weight, view.zero)
+        return view.penalty(wrap_angle(view.robot[..., 2] - view.heading).abs() > self.max_angle, self.weight)
 
 
 @dataclass(frozen=True)
