@@ -23,7 +23,7 @@ import numpy as np
 
 from mobipush.collection.collect import CollectionConfig, collect
 from mobipush.core.io import atomic_write_bytes
-from mobipush.data.family import FAMILY_FILE, family_datasets  # noqa: F401  (re-exported)
+from mobipush.data.family import FAMILY_FILE
 from mobipush.errors import InputError
 from mobipush.spec.objects import random_object_spec
 

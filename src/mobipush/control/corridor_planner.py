@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 
 from mobipush.control.corridor_cost import ROBOT_FOOTPRINT, CorridorWeights, corridor_cost
-from mobipush.control.inputs import checked_goal
 from mobipush.control.push_cost import PushCost, PushCostWeights
 from mobipush.control.shell import ControllerShell
+from mobipush.core.episode import checked_goal
 from mobipush.errors import InputError
 from mobipush.planning.corridor import Corridor, build_corridor
 from mobipush.planning.costmap import Costmap

@@ -7,7 +7,6 @@ import warnings
 
 import numpy as np
 
-from mobipush.core.episode import checked_goal  # noqa: F401  (one goal check for harness and controllers)
 from mobipush.core.protocols import Diagnostics
 
 BAD_STATE = "state is NaN, inf or malformed"

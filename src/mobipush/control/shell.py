@@ -14,7 +14,8 @@ from dataclasses import asdict
 
 import numpy as np
 
-from mobipush.control.inputs import STALE_AGE, SafetyGate, checked_goal
+from mobipush.control.inputs import STALE_AGE, SafetyGate
+from mobipush.core.episode import checked_goal
 from mobipush.core.protocols import Diagnostics
 from mobipush.core.state import PushState
 from mobipush.spec.robot import LimitProfile, limit_profile

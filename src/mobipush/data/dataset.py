@@ -12,7 +12,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from mobipush import __version__
-from mobipush.core.io import atomic_write_bytes  # noqa: F401  (re-exported)
+from mobipush.core.io import atomic_write_bytes
 from mobipush.core.state import CONTROL_PERIOD
 from mobipush.data.schema import (
     COMMAND_COLUMNS,

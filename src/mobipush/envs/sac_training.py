@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from mobipush.control.sac import POLICY_FILE, POLICY_INFO_FILE
-from mobipush.data.dataset import atomic_write_bytes
+from mobipush.core.io import atomic_write_bytes
 from mobipush.envs.push_env import THESIS_GOALS, PushEnv, PushEnvConfig
 from mobipush.errors import InputError
 from mobipush.world import Scenario

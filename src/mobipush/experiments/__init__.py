@@ -1,7 +1,8 @@
 """Experiments: the episode protocol, suites, the parallel resumable runner, reports and figures."""
 
+from mobipush.core.episode import EpisodeProtocol, EpisodeResult, path_length, pushing_time
 from mobipush.experiments.ablations import BUILTIN_STUDIES, AblationStudy, report_study, run_study
-from mobipush.experiments.episode import EpisodeProtocol, EpisodeResult, path_length, pushing_time, run_episode
+from mobipush.experiments.episode import run_episode
 from mobipush.experiments.execution import EpisodeSpec, episode_specs
 from mobipush.experiments.fault_sweeps import BUILTIN_SWEEPS, FaultSweep, report_sweep, run_sweep
 from mobipush.experiments.groups import BUILTIN_GROUPS, SuiteGroup, report_group, run_group

@@ -7,14 +7,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from mobipush.core.episode import (  # noqa: F401  (re-exported: the protocol's names as before)
+from mobipush.core.episode import (
     OBSTACLE_PROTOCOL,
     EpisodeProtocol,
     EpisodeResult,
     StepObserver,
     checked_goal,
-    path_length,
-    pushing_time,
     run_plant_episode,
 )
 from mobipush.core.protocols import Controller, UsesCorridor

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import wilcoxon
 
-from mobipush.data.dataset import atomic_write_bytes
+from mobipush.core.io import atomic_write_bytes
 from mobipush.experiments.provenance import common_provenance, describe_provenance
 
 CSV_FIELDS = ("suite", "scene", "object", "goal_x", "goal_y", "controller", "seed", "success", "success_at_0_2",

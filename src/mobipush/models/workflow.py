@@ -9,9 +9,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from mobipush.core.io import folder_digest
+from mobipush.core.io import atomic_write_bytes, folder_digest
 from mobipush.data import Dataset, manifest_hash
-from mobipush.data.dataset import atomic_write_bytes
 from mobipush.data.family import family_datasets
 from mobipush.errors import InputError
 from mobipush.models import zoo
