@@ -27,8 +27,9 @@ class Diagnostics:
         info: free-form numbers for logs and plots (costs, timings).
         failed: why the controller cannot go on (it keeps commanding zero); the episode stops with the stop
             reason ``controller_failed``. None while it can.
-        cost_terms: a planning controller's chosen plan, each named cost term's share of it (its critics, e.g.
-            ``distance``, ``variance``; they sum to its total cost); None when it did not plan.
+        cost_terms: a planning controller's chosen plan: each named cost term's part of its cost (its critics,
+            e.g. ``distance``, ``variance``; they sum to the plan's total, so each over the sum is the term's
+            share); None when it did not plan.
     """
 
     warning: str | None = None
