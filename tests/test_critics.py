@@ -164,3 +164,15 @@ def test_an_invalid_plan_reports_no_cost_terms():
         command = controller.act(state, (3.0, 0.0))
     assert np.array_equal(command, np.zeros(2)) and controller.diagnostics.cost_terms is None
     assert controller.episode_report() == {"cost_shares": {}}
+
+
+def test_the_sample_breakdown_reads_the_scored_terms_as_a_fresh_breakdown_computes_them():
+    states, actions = rollouts(k=32)
+    cost = PushCost((3.0, 0.5))
+    assert cost.sample_breakdown(0) == {}  # nothing scored yet
+    total = cost.running_cost(states, actions).sum(dim=1) + cost.terminal_cost(states[:, -1])
+    for index in (0, 7, 31):
+        kept = cost.sample_breakdown(index)
+        fresh = cost.breakdown(states[index], actions[index])
+        assert kept.keys() == fresh.keys() and all(kept[k] == pytest.approx(fresh[k], rel=1e-5) for k in kept)
+        assert sum(kept.values()) == pytest.approx(float(total[index]), rel=1e-5)

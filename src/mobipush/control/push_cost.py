@@ -134,6 +134,8 @@ class PushCost:
         self.critics, self.terminal_critics = critics if critics is not None else free_critics(self.weights)
         self._running = tuple(c for c in self.critics if c.active)
         self._terminal = tuple(c for c in self.terminal_critics if c.active)
+        self._last_running: dict[str, torch.Tensor] = {}
+        self._last_terminal: dict[str, torch.Tensor] = {}
         self.goal = np.full(2, np.nan)
         self._goal_t: torch.Tensor | None = None
         self._fixed_goal = False
@@ -175,22 +177,44 @@ class PushCost:
         return {critic.name: critic(view) for critic in self._terminal}
 
     def running_cost(self, states: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """Eq 4.8 per step: ``(..., 14)``, ``(..., 2)`` -> ``(...)``."""
+        """Eq 4.8 per step: ``(..., 14)``, ``(..., 2)`` -> ``(...)``. The terms are kept for :meth:`sample_breakdown`."""
         if not self._running:
             return torch.zeros_like(states[..., 0])
-        return sum(self.terms(states, actions).values())
+        self._last_running = self.terms(states, actions)
+        return sum(self._last_running.values())
 
     def terminal_cost(self, final_states: torch.Tensor) -> torch.Tensor:
-        """Eq 4.15: ``(..., 14)`` -> ``(...)``."""
+        """Eq 4.15: ``(..., 14)`` -> ``(...)``. The terms are kept for :meth:`sample_breakdown`."""
         if not self._terminal:
             return torch.zeros_like(final_states[..., 0])
-        return sum(self.terminal_terms(final_states).values())
+        self._last_terminal = self.terminal_terms(final_states)
+        return sum(self._last_terminal.values())
+
+    def sample_breakdown(self, index: int) -> dict[str, float]:
+        """Each active critic's cost of sample ``index`` of the last batch :meth:`running_cost` and
+        :meth:`terminal_cost` scored (``(K, T)`` rollouts; running critics summed over the horizon), read from the
+        terms that scoring computed: a few operations, not the critics again."""
+        running, terminal = self._last_running, self._last_terminal
+        with torch.inference_mode():
+            parts = []
+            if running:
+                parts.append(torch.stack(list(running.values()))[:, index].sum(dim=-1))
+            if terminal:
+                parts.append(torch.stack(list(terminal.values()))[:, index])
+            values = torch.cat(parts).tolist() if parts else []
+        out = dict(zip(running, values[:len(running)], strict=True))
+        for name, value in zip(terminal, values[len(running):], strict=True):
+            out[name] = out.get(name, 0.0) + value
+        return out
 
     def breakdown(self, states: torch.Tensor, actions: torch.Tensor) -> dict[str, float]:
         """Each active critic's cost of one plan ``states (T, 14)``, ``actions (T, 2)``: running critics summed over
         the horizon, terminal critics at its end (a name in both adds up)."""
         with torch.inference_mode():
-            out = {name: float(cost.sum()) for name, cost in self.terms(states, actions).items()}
-            for name, cost in self.terminal_terms(states[-1]).items():
-                out[name] = out.get(name, 0.0) + float(cost)
+            running, terminal = self.terms(states, actions), self.terminal_terms(states[-1])
+            sums = torch.stack([cost.sum() for cost in running.values()] + [cost.reshape(()) for cost in terminal.values()])
+            values = sums.tolist()  # one copy off the device for all terms
+        out = dict(zip(running, values[:len(running)], strict=True))
+        for name, value in zip(terminal, values[len(running):], strict=True):
+            out[name] = out.get(name, 0.0) + value
         return out

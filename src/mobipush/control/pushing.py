@@ -299,7 +299,7 @@ class PushingMPPI(ControllerShell):
         """Each critic's cost of the chosen plan (the highest-weighted sample) in ``diagnostics.cost_terms``, and its
         share of the plan's cost towards :meth:`episode_report`; ``control`` is MPPI's own control cost."""
         best = int(torch.argmax(step.weights))
-        terms = self._planning_cost.breakdown(step.states[best], step.actions[best])
+        terms = self._planning_cost.sample_breakdown(best)
         total = float(step.costs[best])
         if self.config.control_cost:
             terms["control"] = total - sum(terms.values())
