@@ -243,9 +243,12 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
         weights = {**weights, "bumper_half_width": off_bumper_half_width(robot.geometry)}
     try:
         options["weights"] = PushCostWeights(**weights)
+    except TypeError as err:
+        raise ControllerError(f"mppi option weights: {err}") from None
+    try:
         return MPPIConfig(**overrides), PushingConfig(limits=robot_limits(request), **options)
     except TypeError as err:
-        raise ControllerError(f"mppi options: {err}") from None
+        raise ControllerError(f"mppi option mppi: {err}") from None
 
 
 def _table_option(request: ControllerRequest, name: str) -> dict:
