@@ -315,6 +315,9 @@ def test_lab_pipeline_pushes_the_box_in_process(tmp_path):
             if "best_cost" in out.info:
                 costs.append(out.info["best_cost"])
                 assert out.info["effective_samples"] >= 1.0
+                terms = {k: v for k, v in out.info.items() if k.startswith("cost.")}  # the chosen plan, by critic
+                assert {"cost.distance", "cost.variance", "cost.terminal"} <= set(terms)
+                assert sum(terms.values()) >= out.info["best_cost"] - 1e-3 * abs(out.info["best_cost"])
             if out.status == "finished":
                 rec.finish(out.reason)
     result = recorded_episode_result(tmp_path / "ds", 0)
