@@ -188,7 +188,7 @@ def push(
 
         save_video([Clip(result, plans.plans, corridor.guide if corridor is not None else None)], scenario, video)
     metrics = result.metrics()
-    if "model" in registry.settings(controller, request):  # which checkpoint a recipe (default) resolved to
+    if "model" in registry.settings(controller, request, ctrl):  # which checkpoint a recipe (default) resolved to
         from mobipush.models.resolve import model_folder
 
         metrics["model"] = model_folder(model, obj, robot).name
