@@ -202,19 +202,21 @@ class PushCost:
             if terminal:
                 parts.append(torch.stack(list(terminal.values()))[:, index])
             values = torch.cat(parts).tolist() if parts else []
-        out = dict(zip(running, values[:len(running)], strict=True))
-        for name, value in zip(terminal, values[len(running):], strict=True):
-            out[name] = out.get(name, 0.0) + value
-        return out
+        return _by_name(list(running), list(terminal), values)
 
     def breakdown(self, states: torch.Tensor, actions: torch.Tensor) -> dict[str, float]:
         """Each active critic's cost of one plan ``states (T, 14)``, ``actions (T, 2)``: running critics summed over
         the horizon, terminal critics at its end (a name in both adds up)."""
         with torch.inference_mode():
             running, terminal = self.terms(states, actions), self.terminal_terms(states[-1])
-            sums = torch.stack([cost.sum() for cost in running.values()] + [cost.reshape(()) for cost in terminal.values()])
-            values = sums.tolist()  # one copy off the device for all terms
-        out = dict(zip(running, values[:len(running)], strict=True))
-        for name, value in zip(terminal, values[len(running):], strict=True):
-            out[name] = out.get(name, 0.0) + value
-        return out
+            sums = [cost.sum() for cost in running.values()] + [cost.reshape(()) for cost in terminal.values()]
+            values = torch.stack(sums).tolist() if sums else []  # one copy off the device for all terms
+        return _by_name(list(running), list(terminal), values)
+
+
+def _by_name(running: list[str], terminal: list[str], values: list[float]) -> dict[str, float]:
+    """``values`` (the running critics', then the terminal critics') by critic name; a name in both adds up."""
+    out = dict(zip(running, values[:len(running)], strict=True))
+    for name, value in zip(terminal, values[len(running):], strict=True):
+        out[name] = out.get(name, 0.0) + value
+    return out
