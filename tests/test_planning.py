@@ -60,7 +60,7 @@ def test_inflation_matches_costmap_2d_by_hand():
     assert costs[5, 7] == 228  # 252 exp(-2 (0.2 - 0.15)) = 228.0
     assert costs[7, 7] == 193  # d = 0.283: 252 exp(-0.2657) = 193.2
     assert costs[5, 9] == 152  # d = 0.4: 252 exp(-0.5) = 152.8
-    assert costs[5, 10] == 0  # d = 0.5 > 0.45
+    assert costs[5, 10] == 125  # d = 0.5: beyond 0.45 m but within ceil(4.5) = 5 cells (costmap_2d): 125.1
     assert costs[0, 0] == 0
 
 

@@ -1,9 +1,17 @@
 """Costmaps as ROS costmap_2d builds them: obstacles, the robot's inscribed radius, exponential inflation.
 
 Costs (uint8): 254 lethal (inside an obstacle), 253 inscribed (within the robot's inscribed radius of one,
-so the robot's centre there means a collision), ``252 * exp(-k (d - r_inscribed))`` out to the inflation
-radius (truncated to an integer, as costmap_2d does), 0 beyond, 255 unknown. ``d`` is the distance between
-cell centres [m]. :func:`to_occupancy_grid` gives the ``nav_msgs/OccupancyGrid`` form (int8 0-100, -1).
+so the robot's centre there means a collision), ``252 * exp(-k (d - r_inscribed))`` (truncated to an integer)
+out to ``ceil(inflation_radius / resolution)`` cells, 0 beyond, 255 unknown. ``d`` is the distance between cell
+centres [m]. These are costmap_2d's rules (ROS 1 navigation's ``costmap_2d/src/inflation_layer.cpp`` and nav2's
+``nav2_costmap_2d/plugins/inflation_layer.cpp``): the inflation reaches whole cells, so a cell a little beyond the
+radius but within its last cell is still inflated (at 0.52 m and 0.05 m cells, out to 0.55 m), and unknown cells
+stay unknown unless the cost reaching them is inscribed or lethal (``inflate_unknown: false``, the default). One
+difference: the distance to the nearest obstacle is the exact Euclidean distance transform, where costmap_2d
+propagates each obstacle's cells outwards and can give a cell a slightly farther source; a cost here is never
+below costmap_2d's (the bound its ``testInflationOrderCorrectness`` checks). ``tests/test_costmap_conformance.py``
+ports the upstream inflation tests' hand cases. :func:`to_occupancy_grid` gives the ``nav_msgs/OccupancyGrid``
+form (int8 0-100, -1).
 """
 
 from __future__ import annotations
@@ -42,11 +50,14 @@ class InflationConfig:
         inscribed_radius: the robot's inscribed radius [m] (Husky: half its 0.67 m width).
         inflation_radius: costs fall to 0 beyond this distance from an obstacle [m].
         cost_scaling_factor: ``k`` of ``252 exp(-k (d - r_inscribed))`` [1/m].
+        inflate_unknown: whether an inflated cost below the inscribed value overwrites an unknown cell
+            (costmap_2d's ``inflate_unknown``, false by default: such cells stay unknown).
     """
 
     inscribed_radius: float = 0.335
     inflation_radius: float = 1.0
     cost_scaling_factor: float = 3.0
+    inflate_unknown: bool = False
 
     def __post_init__(self) -> None:
         for name in ("inscribed_radius", "inflation_radius", "cost_scaling_factor"):
@@ -56,6 +67,12 @@ class InflationConfig:
         if self.inflation_radius < self.inscribed_radius:
             raise InputError(f"inflation_radius={self.inflation_radius} is below inscribed_radius="
                              f"{self.inscribed_radius}")
+        if not isinstance(self.inflate_unknown, bool):
+            raise InputError(f"inflation inflate_unknown={self.inflate_unknown!r} must be true or false")
+
+    def cells(self, resolution: float) -> int:
+        """How many cells out the inflation reaches: costmap_2d's ``ceil(inflation_radius / resolution)``."""
+        return max(0, math.ceil(self.inflation_radius / resolution))
 
 
 def rasterize_rectangles(grid: GridSpec, obstacles: Iterable[RectangleLike]) -> np.ndarray:
@@ -125,22 +142,23 @@ def inflate(occupied: np.ndarray, resolution: float, config: InflationConfig | N
         occupied: lethal cells.
         resolution: cell size [m].
         config: the inflation settings.
-        unknown: cells never observed (cost 255 unless an inflated cost reaches them).
+        unknown: cells never observed: they stay 255 unless the cost reaching them is inscribed or more (or,
+            with ``config.inflate_unknown``, any cost above 0).
     """
     config = config or InflationConfig()
     occupied = np.asarray(occupied, dtype=bool)
-    if not occupied.any():
-        costs = np.zeros(occupied.shape, dtype=np.uint8)
-    else:
-        d = ndimage.distance_transform_edt(~occupied) * resolution
-        costs = np.zeros(occupied.shape, dtype=np.uint8)
-        ring = (d > config.inscribed_radius) & (d <= config.inflation_radius)
+    costs = np.zeros(occupied.shape, dtype=np.uint8)
+    if occupied.any():
+        cells = ndimage.distance_transform_edt(~occupied)  # to the nearest lethal cell's centre [cells]
+        d = cells * resolution
+        ring = (d > config.inscribed_radius) & (cells <= config.cells(resolution))
         costs[ring] = ((INSCRIBED - 1) * np.exp(-config.cost_scaling_factor * (d[ring] - config.inscribed_radius))
                        ).astype(np.uint8)
         costs[(d <= config.inscribed_radius) & ~occupied] = INSCRIBED
         costs[occupied] = LETHAL
     if unknown is not None:
-        costs[np.asarray(unknown, dtype=bool) & (costs == FREE)] = UNKNOWN
+        reached = costs > FREE if config.inflate_unknown else costs >= INSCRIBED
+        costs[np.asarray(unknown, dtype=bool) & ~reached] = UNKNOWN
     return costs
 
 
