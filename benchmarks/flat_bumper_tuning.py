@@ -1,5 +1,5 @@
 """Tuning-seed check of the pushing cost for a robot with a flat plate: the MPPI with a model learned for ROBOT on
-the six thesis goals, tuning seeds 1000-1001 by default (never the evaluation block from 10000), with cost
+the six thesis goals, tuning seeds 1000-1001 by default (never the development or evaluation blocks, mobipush.core.seeds), with cost
 weights over the registry's for that robot.
 
     python benchmarks/flat_bumper_tuning.py ROBOT MODEL_DIR [--weight bumper_half_width=0.165] [--weight c_centre=5]
@@ -19,6 +19,8 @@ import numpy as np
 import torch
 
 from mobipush.core import EpisodeProtocol
+from mobipush.core.seeds import refuse_for_tuning
+from mobipush.errors import InputError
 from mobipush.experiments import run_episode
 from mobipush.experiments.provenance import current_provenance
 from mobipush.registry import make_controller
@@ -43,8 +45,10 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=list(TUNING_SEEDS))
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
-    if any(seed >= 10000 for seed in args.seeds):
-        parser.error("seeds from 10000 on are the evaluation block: tune on others")
+    try:
+        refuse_for_tuning(args.seeds, "flat_bumper_tuning")
+    except InputError as exc:
+        parser.error(str(exc))
     torch.set_num_threads(1)  # as the suite runner: an MPPI episode's outcome depends on the thread count
     weights = dict(args.weight)
     controller = make_controller("mppi", robot=args.robot, model=args.model, options={"weights": weights})

@@ -10,7 +10,7 @@ larger K, the more the choice favours samples whose progress the model overstate
     python benchmarks/plan_optimism.py --samples 1024 --weight c5_overshoot=0 --seeds 3000-3003
     python benchmarks/plan_optimism.py --samples 1024 --mppi temperature=1.0 --mppi noise_sigma=[0.1,0.2]
 
-Tuning seeds by default (3000 on), away from the suites' 10000 on. Prints a table per K and band and, with
+Tuning seeds by default (3000 on), never the development or evaluation blocks (mobipush.core.seeds). Prints a table per K and band and, with
 ``--out``, writes the same as JSON (with the command and commit).
 """
 
@@ -24,6 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from mobipush.core.episode import THESIS_GOALS
+from mobipush.core.seeds import refuse_for_tuning
+from mobipush.errors import InputError
 from mobipush.core.parallel import parallel_map
 
 BANDS = ((0.2, 0.4), (0.09, 0.2), (0.0, 0.09))
@@ -152,6 +154,10 @@ def main(argv: list[str] | None = None) -> dict:
     if not 1 <= args.ahead <= 20:
         raise SystemExit(f"--ahead {args.ahead} must be within the horizon, 1..20")
     first, last = (int(s) for s in args.seeds.split("-"))
+    try:
+        refuse_for_tuning(range(first, last), "plan_optimism")
+    except InputError as exc:
+        parser.error(str(exc))
     items = [(k, weights, mppi, goal, seed, args.ahead) for k in args.samples for goal in THESIS_GOALS
              for seed in range(first, last)]
     pushes: list[dict] = []

@@ -256,3 +256,38 @@ def test_every_experiment_is_one_kind_of_thing(tmp_path):
         load_experiment("no-such-experiment")
     with pytest.raises(TypeError):
         Experiment("free")
+
+
+# ----------------------------------------------------------------------------- seed blocks
+def test_seed_blocks_are_declared_once_and_name_every_seed():
+    from mobipush.core.seeds import DEVELOPMENT_SEEDS, EVALUATION_SEEDS, block_of, first_seed, refuse_for_tuning
+
+    assert (block_of(3000), block_of(10029), block_of(100000), block_of(100999), block_of(101000)) == (
+        "tuning", "development", "evaluation", "evaluation", "tuning")
+    assert first_seed("development") == DEVELOPMENT_SEEDS.start == 10000
+    assert first_seed("evaluation") == EVALUATION_SEEDS.start == 100000
+    assert not set(DEVELOPMENT_SEEDS) & set(EVALUATION_SEEDS)
+    refuse_for_tuning(range(3000, 3013))
+    with pytest.raises(InputError, match="my script: seed 100003 is in the evaluation block"):
+        refuse_for_tuning([2999, 100003], "my script")
+    with pytest.raises(InputError, match="seed block 'held'"):
+        first_seed("held")
+
+
+def test_bench_block_moves_every_member_to_the_block_and_evaluation_needs_a_clean_tree(tmp_path, monkeypatch):
+    from typer.testing import CliRunner
+
+    import mobipush.core.source as source
+    from mobipush.cli import app
+    from mobipush.experiments.kinds import load_experiment
+
+    group = load_experiment("obstacles").with_overrides(first_seed=100000)
+    assert [m.first_seed for m in group.config.members] == [100000, 100000]
+    assert load_experiment("free").with_overrides(seeds=2).config.seed_list == [10000, 10001]
+    monkeypatch.setattr(source, "source_commit", lambda path=None: ("0" * 40, True))
+    refused = CliRunner().invoke(app, ["bench", "--suite", "free", "--block", "evaluation", "--seeds", "1",
+                                       "--out", str(tmp_path / "x")])
+    assert refused.exit_code != 0 and "clean git checkout" in str(refused.exception or refused.output)
+    assert not (tmp_path / "x").exists()
+    unknown = CliRunner().invoke(app, ["bench", "--suite", "free", "--block", "later", "--out", str(tmp_path / "y")])
+    assert unknown.exit_code != 0 and "seed block 'later'" in str(unknown.exception or unknown.output)

@@ -34,9 +34,12 @@ def test_overrides_become_the_registrys_options_for_their_controller():
         controller_options("sac", {})
 
 
-def test_evaluation_seeds_are_refused():
-    with pytest.raises(InputError, match="10000-10002 are evaluation seeds"):
+def test_development_and_evaluation_seeds_are_refused():
+    with pytest.raises(InputError, match="seed 10000 is in the development block"):
         tuning_suite("mppi", {}, range(9998, 10003))
+    with pytest.raises(InputError, match="seed 100000 is in the evaluation block .100000-100999."):
+        tuning_suite("mppi", {}, range(100000, 100002))
+    assert tuning_suite("mppi", {}, range(11000, 11002)).first_seed == 11000  # between the blocks: tuning seeds
     with pytest.raises(InputError, match="range A-B"):
         tuning_suite("mppi", {}, range(3000, 3000))
 
@@ -81,5 +84,6 @@ def test_the_command_prints_the_table_and_logs_a_json_line(tmp_path):
     assert "(1.5, 0.0)" in result.output and "all" in result.output
     line = json.loads(log.read_text())
     assert line["set"] == ["adaptive.push_speed=0.3"] and line["(1.5, 0.0)"]["success"] == 1.0
-    refused = CliRunner().invoke(app, ["tune-controller", "--seeds", "10000-10002"])
-    assert refused.exit_code != 0
+    for held_out in ("10000-10002", "100005-100006"):
+        refused = CliRunner().invoke(app, ["tune-controller", "--seeds", held_out])
+        assert refused.exit_code != 0 and "block" in str(refused.exception or refused.output)

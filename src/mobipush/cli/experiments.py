@@ -46,8 +46,17 @@ def bench(
     seeds: Annotated[int | None, typer.Option(help="Seeds per goal, object and controller (default: the "
                                                    "suite's).")] = None,
     goals: Annotated[str | None, typer.Option(metavar='"X,Y X,Y"', help="Goals [m] (default: the suite's).")] = None,
-    out: Annotated[Path | None, typer.Option(metavar="DIR", help="Output folder (default: results/SUITE, or "
-                                                                 "results/SUITE-ROBOT with --robot).")] = None,
+    block: Annotated[str | None, typer.Option(metavar="development|evaluation", help="Seed block: development "
+                                                                                     "(10000 on, the tables so "
+                                                                                     "far) or evaluation (100000 "
+                                                                                     "on, held out: the final "
+                                                                                     "tables, from a clean tree "
+                                                                                     "only). Default: the "
+                                                                                     "suite's.")] = None,
+    out: Annotated[Path | None, typer.Option(metavar="DIR", help="Output folder (default: results/SUITE, "
+                                                                 "results/SUITE-ROBOT with --robot, "
+                                                                 "results/evaluation/... with --block "
+                                                                 "evaluation).")] = None,
     robot: Annotated[str | None, typer.Option("--robot", metavar="SPEC", help="The robot of every member suite: "
                                                                                 "husky, husky-flat, jackal or "
                                                                                 "robot:KEY=VALUE,... (default: the "
@@ -88,7 +97,8 @@ def bench(
         experiment = experiment.with_robot(robot)
     experiment = experiment.with_overrides(
         seeds=seeds, goals=[parse_xy(g) for g in goals.split()] if goals else None,
-        controllers=[c.strip() for c in controllers.split(",") if c.strip()] if controllers else None)
+        controllers=[c.strip() for c in controllers.split(",") if c.strip()] if controllers else None,
+        first_seed=_block_first_seed(block))
     check_positive(workers=workers, batch=batch)
     if precision not in PRECISIONS:
         raise BadInput(f"--precision {precision!r}: choose one of {', '.join(PRECISIONS)}")
@@ -103,7 +113,7 @@ def bench(
             raise BadInput("--backend ray needs Ray: pip install 'mobipush[ray]'")
     check_device(device)
     name = experiment.name if robot in (None, "husky") else f"{experiment.name}-{robot_folder(robot)}"
-    out = out or Path("results") / name
+    out = out or Path("results") / ("evaluation" if block == "evaluation" else "") / name
     for member, folder in experiment.folders(out):
         check_output(member, folder)  # another suite's results there are refused before the progress bar
     with progress_bar(quiet=as_json) as bar:
@@ -118,6 +128,23 @@ def bench(
         return
     typer.echo((out / "summary.md").read_text())
     typer.echo(f"results in {out}")
+
+
+def _block_first_seed(block: str | None) -> int | None:
+    """``--block``'s first seed (None: the suite's own). The evaluation block runs only from a clean tree: its
+    records are the final tables, and their provenance must name a commit that holds the code."""
+    if block is None:
+        return None
+    from mobipush.core.seeds import first_seed
+    from mobipush.core.source import source_commit
+
+    start = first_seed(block)
+    if block == "evaluation":
+        sha, dirty = source_commit()
+        if sha is None or dirty:
+            raise BadInput("--block evaluation: the held-out seeds run from a clean git checkout only (commit "
+                           "first): their records are the final tables" + ("" if sha else "; no checkout found"))
+    return start
 
 
 def _bench_speed(parts: list[str], samples: int, quick: bool, out: Path | None, as_json: bool) -> None:
@@ -180,7 +207,8 @@ def tune_controller_command(
                                                             "(adaptive). VALUE is JSON.")] = None,
     controller: Annotated[str, typer.Option(metavar="mppi|adaptive", help="The controller tuned.")] = "mppi",
     seeds: Annotated[str, typer.Option(metavar="A-B", help="Tuning seeds, the half-open range A-B (never the "
-                                                            "suites' 10000 on).")] = "3000-3012",
+                                                            "development or evaluation blocks, 10000 "
+                                                            "on).")] = "3000-3012",
     goals: Annotated[str | None, typer.Option(metavar='"X,Y X,Y"', help="Goals [m] (default: the six thesis goals, "
                                                                       "or the scene's).")] = None,
     scene: Annotated[str | None, typer.Option(metavar="NAME|FILE", help="Push between this scene's obstacles, with "

@@ -135,10 +135,11 @@ class AblationStudy:
         return (replace(self.base, name=DEFAULT),
                 *(replace(self.base, name=a.name, **a.changes) for a in self.ablations))
 
-    def with_overrides(self, seeds: int | None = None, goals=None, controllers=None) -> AblationStudy:
+    def with_overrides(self, seeds: int | None = None, goals=None, controllers=None,
+                       first_seed: int | None = None) -> AblationStudy:
         if controllers is not None and tuple(controllers) != ("mppi",):
             raise InputError(f"the ablation study {self.name!r} runs the MPPI only; --controllers does not apply")
-        return replace(self, base=self.base.with_overrides(seeds=seeds, goals=goals))
+        return replace(self, base=self.base.with_overrides(seeds=seeds, goals=goals, first_seed=first_seed))
 
 
 BUILTIN_STUDIES: dict[str, AblationStudy] = {

@@ -100,8 +100,10 @@ class FaultSweep:
                                    faults=family.condition(severity).to_dict()))
         return tuple(out)
 
-    def with_overrides(self, seeds: int | None = None, goals=None, controllers=None) -> FaultSweep:
-        return replace(self, base=self.base.with_overrides(seeds=seeds, goals=goals, controllers=controllers))
+    def with_overrides(self, seeds: int | None = None, goals=None, controllers=None,
+                       first_seed: int | None = None) -> FaultSweep:
+        return replace(self, base=self.base.with_overrides(seeds=seeds, goals=goals, controllers=controllers,
+                                                                 first_seed=first_seed))
 
 
 def condition_name(family: FaultFamily, severity: str) -> str:

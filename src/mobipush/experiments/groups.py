@@ -67,11 +67,13 @@ class SuiteGroup:
                                      f"{member.name!r}; the group's tables are keyed by goal")
                 seen[goal] = member.name
 
-    def with_overrides(self, seeds: int | None = None, goals=None, controllers=None) -> SuiteGroup:
-        """Every member with the CLI's ``--seeds`` and ``--controllers`` (``--goals`` belongs to one scene)."""
+    def with_overrides(self, seeds: int | None = None, goals=None, controllers=None,
+                       first_seed: int | None = None) -> SuiteGroup:
+        """Every member with the CLI's ``--seeds``, ``--controllers`` and ``--block`` (``--goals`` belongs to one
+        scene)."""
         if goals is not None:
             raise InputError(f"--goals does not apply to the suite group {self.name!r}: its scenes fix the goals")
-        return replace(self, members=tuple(m.with_overrides(seeds=seeds, controllers=controllers)
+        return replace(self, members=tuple(m.with_overrides(seeds=seeds, controllers=controllers, first_seed=first_seed)
                                            for m in self.members))
 
 

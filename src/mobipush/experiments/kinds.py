@@ -73,9 +73,12 @@ class Experiment:
         out = Path(out)
         return [(m, out / m.name) for m in self.members] if self.kind.nested else [(self.config, out)]
 
-    def with_overrides(self, seeds: int | None = None, goals=None, controllers=None) -> Experiment:
-        """The command line's ``--seeds``, ``--goals`` and ``--controllers`` (a kind refuses what does not apply)."""
-        return Experiment(self.config.with_overrides(seeds=seeds, goals=goals, controllers=controllers))
+    def with_overrides(self, seeds: int | None = None, goals=None, controllers=None,
+                       first_seed: int | None = None) -> Experiment:
+        """The command line's ``--seeds``, ``--goals``, ``--controllers`` and ``--block`` (its first seed; a kind
+        refuses what does not apply)."""
+        return Experiment(self.config.with_overrides(seeds=seeds, goals=goals, controllers=controllers,
+                                                      first_seed=first_seed))
 
     def with_robot(self, robot: str) -> Experiment:
         """Every member with ``robot`` (``--robot``); refused where the experiment names its robots itself or varies

@@ -59,9 +59,11 @@ class RobotGroup:
             parse_robot_spec(robot)
         return cls(suite.name, tuple(replace(suite, robot=r, name=robot_folder(r)) for r in robots))
 
-    def with_overrides(self, seeds: int | None = None, goals=None, controllers=None) -> RobotGroup:
+    def with_overrides(self, seeds: int | None = None, goals=None, controllers=None,
+                       first_seed: int | None = None) -> RobotGroup:
         """Every robot's suite with the CLI's ``--seeds``, ``--goals`` and ``--controllers``."""
-        return replace(self, members=tuple(m.with_overrides(seeds=seeds, goals=goals, controllers=controllers)
+        return replace(self, members=tuple(m.with_overrides(seeds=seeds, goals=goals, controllers=controllers,
+                                                             first_seed=first_seed)
                                            for m in self.members))
 
 

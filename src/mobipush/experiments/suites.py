@@ -29,6 +29,7 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from mobipush.control.sac import POLICY_FILE
+from mobipush.core.seeds import DEVELOPMENT_SEEDS
 from mobipush.core.episode import OWN_STOP, THESIS_GOALS, EpisodeProtocol, check_goal_reach
 from mobipush.errors import InputError
 from mobipush.faults import FaultConfig
@@ -37,10 +38,8 @@ from mobipush.spec.objects import parse_object_spec
 from mobipush.spec.scenes import load_scene
 from mobipush.world import PoseNoise, Scenario
 
-EVALUATION_FIRST_SEED = 10_000
 STOP_RULES = ("shared", "own")
 """A suite's ``stop``: the harness's shared arrival and stall stop, or each controller's own."""
-"""Evaluation seeds start here: no controller was tuned on them (tuning used seeds below 2000)."""
 MOCAP_NOISE = PoseNoise(position_std=0.001, angle_std=math.radians(0.3))
 """Pose noise of a motion-capture system in the ``real-profile`` suite (sub-millimetre to millimetre)."""
 MOCAP_NOISE_FAULT = FaultConfig(pose_noise=(MOCAP_NOISE.position_std, math.degrees(MOCAP_NOISE.angle_std)))
@@ -55,7 +54,9 @@ class SuiteConfig:
         name: suite name (the default output folder is ``results/<name>``).
         goals: goal points ``(x, y)`` in W [m].
         seeds: number of seeds per goal, object and controller.
-        first_seed: the first seed; the suite uses ``first_seed .. first_seed + seeds - 1``.
+        first_seed: the first seed; the suite uses ``first_seed .. first_seed + seeds - 1`` (default: the
+            development block's 10000; ``mobipush bench --block evaluation`` moves it to the held-out block,
+            :mod:`mobipush.core.seeds`).
         objects: object specs (``box``, ``extra-box``, ``cylinder`` or a parametrised spec).
         controllers: controller names (``mppi``, ``adaptive``, ``sac``).
         limits: limit profile of the robot and the controllers: ``sim`` or ``real``.
@@ -83,7 +84,7 @@ class SuiteConfig:
     name: str
     goals: tuple[tuple[float, float], ...] | None = None
     seeds: int = 30
-    first_seed: int = EVALUATION_FIRST_SEED
+    first_seed: int = DEVELOPMENT_SEEDS.start
     objects: tuple[str, ...] = ("box",)
     controllers: tuple[str, ...] = ("mppi", "adaptive", "sac")
     limits: str | None = None
@@ -171,9 +172,13 @@ class SuiteConfig:
         timeout = {"timeout": load_scene(self.scene).timeout} if self.scene is not None else {}
         return EpisodeProtocol(**timeout, **(OWN_STOP if self.stop == "own" else {}))
 
-    def with_overrides(self, seeds: int | None = None, goals=None, controllers=None) -> SuiteConfig:
-        """The suite with the CLI's ``--seeds``, ``--goals`` and ``--controllers`` applied."""
+    def with_overrides(self, seeds: int | None = None, goals=None, controllers=None,
+                       first_seed: int | None = None) -> SuiteConfig:
+        """The suite with the CLI's ``--seeds``, ``--goals``, ``--controllers`` and ``--block`` (``first_seed``)
+        applied."""
         changes: dict = {}
+        if first_seed is not None:
+            changes["first_seed"] = first_seed
         if seeds is not None:
             changes["seeds"] = seeds
         if goals is not None:

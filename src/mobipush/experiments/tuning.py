@@ -6,8 +6,8 @@ pushing time and "creep" (the seconds of pushing after the object first came wit
 The overrides become the registry's controller options (:data:`SECTIONS`), so a tuned setting is exactly what
 a suite's ``controller_options`` would run, and the records carry it in their settings.
 
-Seeds of the evaluation block (:data:`EVALUATION_SEEDS`, the suites' 10000 on) are refused: tuning on them
-would make the held-out tables tuned.
+Seeds of the development and evaluation blocks (:mod:`mobipush.core.seeds`: 10000-10999 and 100000-100999) are
+refused: tuning on them would make the tables tuned.
 """
 
 from __future__ import annotations
@@ -19,13 +19,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mobipush.core.seeds import refuse_for_tuning
 from mobipush.core.state import CONTROL_PERIOD
 from mobipush.errors import InputError
 from mobipush.experiments.execution import EpisodeSpec, episode_specs, worker_init
 from mobipush.experiments.suites import SuiteConfig
-
-EVALUATION_SEEDS = range(10000, 11000)
-"""The held-out block every suite draws its seeds from (10000-10029, 10000-10099 for free-100)."""
 
 SECTIONS: dict[str, str] = {
     "weights": "PushCostWeights fields (mppi)",
@@ -98,12 +96,9 @@ def tuning_suite(controller: str, overrides: dict[str, dict], seeds: range, goal
     free space's six thesis goals, the controller with ``overrides``.
 
     Raises:
-        InputError: evaluation seeds, no seeds, or a bad override or suite field.
+        InputError: development or evaluation seeds, no seeds, or a bad override or suite field.
     """
-    held_out = [s for s in seeds if s in EVALUATION_SEEDS]
-    if held_out:
-        raise InputError(f"seeds {held_out[0]}-{held_out[-1]} are evaluation seeds (the suites' "
-                         f"{EVALUATION_SEEDS.start}-{EVALUATION_SEEDS.stop - 1}); tune on others, e.g. 3000-3012")
+    refuse_for_tuning(seeds, "tune-controller")
     if len(seeds) == 0 or seeds.step != 1:
         raise InputError("tune-controller: give the seeds as a range A-B with B > A")
     return SuiteConfig(name="tune", goals=tuple(goals) if goals else None, seeds=len(seeds), first_seed=seeds.start,
