@@ -8,12 +8,34 @@ from mobipush.spec.scenes import OBSTACLE_TIMEOUT, SHIPPED_SCENES, Obstacle, Sce
 
 
 def test_shipped_scenes_load_with_their_goals_and_limits():
-    turn, detour, gap, lab = (load_scene(name) for name in SHIPPED_SCENES)
+    turn, detour, gap, lab, thesis_detour, thesis_lab = (load_scene(name) for name in SHIPPED_SCENES)
     assert turn.goals == ((7.5, 3.5),) and turn.limits == "sim" and len(turn.obstacles) == 2
     assert gap.goals == turn.goals and len(gap.obstacles) == 2 and not gap.walled
     assert detour.goals == ((5.5, 0.0),) and detour.walled and len(detour.obstacles) == 1 + 4
     assert lab.goals == ((5.5, 0.0), (5.5, 2.0)) and lab.limits == "real"
-    assert all(s.timeout == OBSTACLE_TIMEOUT for s in (turn, detour, gap, lab))
+    assert all(s.timeout == OBSTACLE_TIMEOUT for s in (turn, detour, gap, lab, thesis_detour, thesis_lab))
+
+
+def test_the_thesis_scenes_are_the_labs_size_and_the_detour_blocks_the_straight_way():
+    """thesis-lab and thesis-detour are walled 9.0 x 4.0 m rooms (section 4.3); the thesis's goals; the detour's
+    block leaves only the 1.4 m gap above it, so the planned way round climbs past y = 1.4 m."""
+    import numpy as np
+
+    from mobipush.planning import scene_costmap
+    from mobipush.planning.voronoi import plan_path
+
+    lab, detour = load_scene("thesis-lab"), load_scene("thesis-detour")
+    for scene in (lab, detour):
+        x0, x1, y0, y1 = scene.bounds
+        assert (x1 - x0, y1 - y0) == pytest.approx((9.0, 4.0)) and scene.walled
+    assert lab.goals == ((5.5, 0.0), (5.5, 2.0)) and lab.limits == "real" and len(lab.obstacles) == 1 + 4
+    assert detour.goals == ((5.5, 0.0),) and detour.limits == "sim" and len(detour.obstacles) == 1 + 4
+    block = detour.obstacles[0]
+    assert block.center[1] - block.size[1] / 2 == pytest.approx(detour.bounds[2])  # it stands on the lower wall
+    assert detour.bounds[3] - (block.center[1] + block.size[1] / 2) == pytest.approx(1.4)
+    path = plan_path(scene_costmap(detour), (0.0, 0.0), (5.5, 0.0))
+    assert path[:, 1].max() > 1.4 + 0.335  # above the block by the inscribed radius at least
+    assert float(np.sum(np.hypot(*np.diff(path, axis=0).T))) > 7.85  # the planned way is longer than the push
 
 
 def test_walls_enclose_the_bounds():

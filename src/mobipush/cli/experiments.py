@@ -37,7 +37,8 @@ def bench(
     quick: Annotated[bool, typer.Option("--quick", help="With speed: 10 s of world, 3 repeats of planning, a "
                                                         "15 s push over ROS (a check, not a figure).")] = False,
     suite: Annotated[str, typer.Option(metavar="NAME|FILE", help="Built-in suite (free, objects, real-profile, "
-                                                                 "clutter-turn, clutter-detour), suite group "
+                                                                 "clutter-turn, clutter-detour, clutter-gap, "
+                                                                 "thesis-detour, thesis-lab), suite group "
                                                                  "(obstacles: Table 5.3), fault sweep (faults), "
                                                                  "ablation study (ablations) or a suite TOML "
                                                                  "file.")] = "free",

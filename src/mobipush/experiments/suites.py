@@ -200,9 +200,17 @@ BUILTIN_SUITES: dict[str, SuiteConfig] = {
     "clutter-detour": SuiteConfig(name="clutter-detour", scene="clutter-detour", controllers=("mppi", "adaptive")),
     "objects": SuiteConfig(name="objects", objects=("cylinder", "extra-box")),
     "real-profile": SuiteConfig(name="real-profile", limits="real", pose_noise=True),
+    "thesis-detour": SuiteConfig(name="thesis-detour", scene="thesis-detour", controllers=("mppi", "adaptive")),
+    "thesis-lab": SuiteConfig(name="thesis-lab", scene="thesis-lab", controllers=("mppi", "adaptive"),
+                              pose_noise=True),
+    "clutter-gap": SuiteConfig(name="clutter-gap", scene="clutter-gap", controllers=("mppi", "adaptive")),
 }
 """``free``: Table 5.2; ``objects``: Tables B.2-B.3 (other objects, the MPPI with each object's default model,
-the learned one); ``real-profile``: the real robot's limits of section 5.2.2 with motion-capture noise."""
+the learned one); ``real-profile``: the real robot's limits of section 5.2.2 with motion-capture noise;
+``thesis-detour``: Table 5.3's hard scene as the thesis describes it (cramped, a detour as long as its);
+``thesis-lab``: Table 5.6's analogue (the 9.0 x 4.0 m lab with its obstacle, the real limits, motion-capture
+noise); ``clutter-gap``: our harder two-box layout. ``clutter-turn`` and ``clutter-detour`` are our easier
+scenes (``obstacles``, the development tables)."""
 
 
 def read_suite_file(path: str | Path) -> dict:

@@ -28,7 +28,7 @@ import numpy as np
 from mobipush.core.assets import asset_path
 from mobipush.errors import InputError
 
-SHIPPED_SCENES = ("clutter-turn", "clutter-detour", "clutter-gap", "lab")
+SHIPPED_SCENES = ("clutter-turn", "clutter-detour", "clutter-gap", "lab", "thesis-detour", "thesis-lab")
 DEFAULT_BOUNDS = (-2.0, 8.0, -4.0, 4.0)
 OBSTACLE_TIMEOUT = 90.0
 """The episode timeout in obstacle scenes [s] (design.md section 2)."""
