@@ -176,6 +176,37 @@ def _bench_speed(parts: list[str], samples: int, quick: bool, out: Path | None, 
         typer.echo(f"written to {out}")
 
 
+@command("tables", "experiments")
+def tables_command(
+    check: Annotated[bool, typer.Option("--check", help="Only check: exit 1 naming every marked table that differs "
+                                                        "from its records.")] = False,
+    root: Annotated[Path, typer.Option(metavar="DIR", help="The checkout whose README.md, docs/ and results/ are "
+                                                           "used.")] = Path("."),
+) -> None:
+    """Rewrite the result tables marked ``<!-- table:NAME -->`` in the README and docs/ from the committed records
+    under results/ (``mobipush.experiments.tables``), or check that they match."""
+    from mobipush.core.io import atomic_write_bytes
+    from mobipush.experiments.tables import documents, render, stale_tables
+
+    files = [f for f in documents(root) if f.is_file()]
+    if not files:
+        raise BadInput(f"--root {root}: no README.md or docs/ there")
+    if check:
+        stale = stale_tables(files, root / "results")
+        for line in stale:
+            typer.echo(f"stale: {line}")
+        if stale:
+            raise typer.Exit(1)
+        typer.echo(f"every marked table in {len(files)} files matches its records")
+        return
+    for file in files:
+        text = file.read_text()
+        new = render(text, root / "results")
+        if new != text:
+            atomic_write_bytes(file, new.encode())
+            typer.echo(f"rewrote {file}")
+
+
 @command("compare", "experiments")
 def compare_command(
     first: Annotated[Path, typer.Argument(metavar="FIRST", help="A suite's result folder (with episodes/).")],

@@ -1,0 +1,176 @@
+"""Result tables generated from the committed records, so no figure in the README or a tutorial is typed by hand.
+
+A document marks a generated table with two comments::
+
+    <!-- table:evaluation -->
+    | ... the table, rewritten by ``mobipush tables`` ... |
+    <!-- /table:evaluation -->
+
+:data:`TABLES` names each table and its rows; every row is one controller in one result folder (optionally one
+object), and every cell is computed from that folder's episode records (``episodes/*.json``) by the conventions of
+:mod:`mobipush.experiments.report`: success over all episodes; accuracy, time and path lengths means over the
+successful ones; the baseline's paired accuracy difference from the MPPI (bootstrap 95 % CI over the seeds both
+succeeded on). ``mobipush tables`` rewrites the marked tables of the README and the docs; ``mobipush tables
+--check`` (and ``tests/test_tables.py``) fails when one differs from its records.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mobipush.errors import InputError
+from mobipush.experiments.groups import THESIS_TABLE_5_3, ThesisRow
+from mobipush.experiments.report import REFERENCE, paired_bootstrap_ci
+from mobipush.experiments.runner import load_records
+
+THESIS_TABLE_5_6: dict[tuple[float, float], ThesisRow] = {
+    (5.5, 0.0): ThesisRow(0.55, 0.35, 16.1, 5.79, 5.89),
+    (5.5, 2.0): ThesisRow(0.45, 0.67, 19.7, 6.24, 6.43),
+}
+"""Table 5.6 of the thesis: the real robot in the lab with its obstacle (11 runs per goal, the MPPI)."""
+
+
+@dataclass(frozen=True)
+class Row:
+    """One row of a generated table.
+
+    Args:
+        label: what the first column says (the suite and its conditions).
+        folder: the result folder under ``results/`` whose ``episodes/`` it summarises.
+        controller: whose episodes.
+        obj: only this object's episodes (None: all).
+        goal: only this goal's episodes (None: all).
+        thesis: the thesis's figures for the same row, written beside ours (None: no thesis row).
+        thesis_runs: how many runs the thesis's figures are over.
+    """
+
+    label: str
+    folder: str
+    controller: str
+    obj: str | None = None
+    goal: tuple[float, float] | None = None
+    thesis: ThesisRow | None = None
+    thesis_runs: int = 30
+
+
+def _free(folder: str, label: str) -> tuple[Row, ...]:
+    return tuple(Row(label, folder, c) for c in ("mppi", "adaptive", "sac"))
+
+
+def _scene(folder: str, label: str, thesis: dict) -> tuple[Row, ...]:
+    return tuple(Row(label, folder, c, thesis=thesis.get(c)) for c in ("mppi", "adaptive"))
+
+
+TABLES: dict[str, tuple[Row, ...]] = {
+    "evaluation": (
+        *_free("evaluation/free", "free space, six goals (Table 5.2)"),
+    ),
+    "development": (
+        *_free("free", "free space, six goals (Table 5.2)"),
+        *_scene("obstacles/clutter-turn", "clutter-turn, (7.5, 3.5) (our easier scene)",
+                {c: THESIS_TABLE_5_3[((7.5, 3.5), c)] for c in ("mppi", "adaptive")}),
+        *_scene("obstacles/clutter-detour", "clutter-detour, (5.5, 0) (our easier scene)",
+                {c: THESIS_TABLE_5_3[((5.5, 0.0), c)] for c in ("mppi", "adaptive")}),
+        *(Row(f"{obj}, six goals (Appendix B)", "objects", c, obj=obj) for obj in ("cylinder", "extra-box")
+          for c in ("mppi", "adaptive", "sac")),
+        *_free("real-profile", "real limits + mocap noise, six goals"),
+    ),
+}
+"""The generated tables: ``evaluation`` (the held-out seeds, 100000 on) and ``development`` (10000 on)."""
+
+HEADER = ("| suite | seeds | controller | episodes | success | accuracy [m] | time [s] | object path [m] | "
+          "robot path [m] | collisions | accuracy vs MPPI [m] (paired, 95 % CI) |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|")
+MARK = re.compile(r"(<!-- table:(?P<name>[a-z0-9-]+) -->\n)(?P<body>.*?)(<!-- /table:(?P=name) -->)", re.S)
+
+
+def _mean(records: list[dict], field: str) -> float:
+    return float(np.mean([r[field] for r in records])) if records else float("nan")
+
+
+def _fmt(value: float, digits: int) -> str:
+    return "-" if not np.isfinite(value) else f"{value:.{digits}f}"
+
+
+def _seeds(records: list[dict]) -> str:
+    seeds = sorted({r["seed"] for r in records})
+    return f"{seeds[0]}-{seeds[-1]}" if seeds else "-"
+
+
+def _paired(records: list[dict], controller: str) -> str:
+    """The baseline's accuracy minus the MPPI's on the (object, goal, seed) both succeeded on: mean [low, high]."""
+    if controller == REFERENCE:
+        return ""
+    key = lambda r: (r["object"], tuple(r["goal"]), r["seed"])  # noqa: E731
+    reference = {key(r): r for r in records if r["controller"] == REFERENCE and r["success"]}
+    d = np.array([r["accuracy"] - reference[key(r)]["accuracy"] for r in records
+                  if r["controller"] == controller and r["success"] and key(r) in reference])
+    if len(d) < 2:
+        return "-"
+    low, high = paired_bootstrap_ci(d)
+    return f"{d.mean():+.3f} [{low:+.3f}, {high:+.3f}] ({len(d)} pairs)"
+
+
+def row_cells(row: Row, records: list[dict]) -> str:
+    """One markdown row for ``row`` from its folder's ``records`` (all controllers, for the paired column)."""
+    if row.obj is not None:
+        records = [r for r in records if r["object"] == row.obj]
+    if row.goal is not None:
+        records = [r for r in records if tuple(r["goal"]) == tuple(row.goal)]
+    mine = [r for r in records if r["controller"] == row.controller]
+    if not mine:
+        raise InputError(f"table row {row.label!r}: no {row.controller} episodes in results/{row.folder}")
+    won = [r for r in mine if r["success"]]
+    collisions = sum(r["stop_reason"] == "collision" for r in mine)
+    cells = [row.label, _seeds(mine), row.controller, str(len(mine)), f"{len(won) / len(mine):.2f}",
+             _fmt(_mean(won, "accuracy"), 3), _fmt(_mean(won, "time"), 1), _fmt(_mean(won, "path_length_object"), 2),
+             _fmt(_mean(won, "path_length_robot"), 2), str(collisions), _paired(records, row.controller)]
+    line = "| " + " | ".join(cells) + " |"
+    if row.thesis is not None:
+        t = row.thesis
+        line += (f"\n| (thesis) | | {row.controller} | {row.thesis_runs} | {t.success:.2f} | {t.accuracy:.2f} | {t.time:.1f} | "
+                 f"{t.path_object:.2f} | {t.path_robot:.2f} | | |")
+    return line
+
+
+def table_markdown(name: str, results: Path) -> str:
+    """The markdown of table ``name`` (:data:`TABLES`) from the records under ``results``.
+
+    Raises:
+        InputError: an unknown table, or a row whose folder has no records of its controller.
+    """
+    if name not in TABLES:
+        raise InputError(f"table {name!r}: choose one of {', '.join(TABLES)}")
+    cache: dict[str, list[dict]] = {}
+    lines = [HEADER]
+    for row in TABLES[name]:
+        if row.folder not in cache:
+            cache[row.folder] = load_records(results / row.folder)
+        lines.append(row_cells(row, cache[row.folder]))
+    return "\n".join(lines) + "\n"
+
+
+def render(text: str, results: Path) -> str:
+    """``text`` with every marked table rewritten from the records under ``results``."""
+    return MARK.sub(lambda m: m.group(1) + table_markdown(m.group("name"), results) + m.group(4), text)
+
+
+def stale_tables(files: Iterable[Path], results: Path) -> list[str]:
+    """``FILE: table NAME`` for every marked table in ``files`` that differs from its records."""
+    stale = []
+    for file in files:
+        text = file.read_text()
+        for m in MARK.finditer(text):
+            if m.group("body") != table_markdown(m.group("name"), results):
+                stale.append(f"{file}: table {m.group('name')}")
+    return stale
+
+
+def documents(root: Path) -> list[Path]:
+    """The files whose marked tables are generated: the README and every page under ``docs/``."""
+    return [root / "README.md", *sorted((root / "docs").glob("**/*.md"))]

@@ -1,0 +1,64 @@
+"""Generated result tables: their cells by hand from a few records, and every marked table in the README and the
+docs equal to what its committed records give."""
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from mobipush.errors import InputError
+from mobipush.experiments import tables
+from mobipush.experiments.tables import Row, documents, render, row_cells, stale_tables
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def record(controller: str, seed: int, success: bool, accuracy: float, time: float, stop: str = "arrived") -> dict:
+    return {"object": "box", "goal": [3.0, 0.0], "controller": controller, "seed": seed, "success": success,
+            "accuracy": accuracy, "time": time, "path_length_object": 3.0 + accuracy, "path_length_robot": 3.2,
+            "stop_reason": stop}
+
+
+RECORDS = [record("mppi", 1, True, 0.10, 10.0), record("mppi", 2, True, 0.20, 12.0),
+           record("mppi", 3, False, 1.0, 30.0, "collision"),
+           record("sac", 1, True, 0.05, 8.0), record("sac", 2, True, 0.15, 9.0), record("sac", 3, True, 0.09, 9.5)]
+
+
+def test_a_rows_cells_by_hand():
+    mppi = row_cells(Row("free", "x", "mppi"), RECORDS)
+    # success 2 of 3; accuracy (0.10 + 0.20) / 2; time 11.0; object path 3.15; one collision; no paired column
+    assert mppi == "| free | 1-3 | mppi | 3 | 0.67 | 0.150 | 11.0 | 3.15 | 3.20 | 1 |  |"
+    sac = row_cells(Row("free", "x", "sac"), RECORDS)
+    # paired on seeds 1 and 2 (the MPPI failed seed 3): (0.05 - 0.10 + 0.15 - 0.20) / 2 = -0.05
+    assert sac.startswith("| free | 1-3 | sac | 3 | 1.00 | 0.097 | 8.8 | 3.10 | 3.20 | 0 | -0.050 [")
+    assert sac.endswith("(2 pairs) |")
+    with pytest.raises(InputError, match="no adaptive episodes in results/x"):
+        row_cells(Row("free", "x", "adaptive"), RECORDS)
+
+
+def test_render_rewrites_only_the_marked_block(tmp_path, monkeypatch):
+    folder = tmp_path / "results" / "toy" / "episodes"
+    folder.mkdir(parents=True)
+    for i, r in enumerate(RECORDS):
+        (folder / f"{i}.json").write_text(json.dumps(r))
+    monkeypatch.setitem(tables.TABLES, "toy", (Row("toy", "toy", "mppi"), Row("toy", "toy", "sac")))
+    text = "before\n<!-- table:toy -->\nstale\n<!-- /table:toy -->\nafter\n"
+    out = render(text, tmp_path / "results")
+    assert out.startswith("before\n<!-- table:toy -->\n| suite |") and out.endswith("<!-- /table:toy -->\nafter\n")
+    assert "| toy | 1-3 | mppi | 3 | 0.67 |" in out and "stale" not in out
+    (tmp_path / "README.md").write_text(text)
+    assert stale_tables([tmp_path / "README.md"], tmp_path / "results") == [f"{tmp_path / 'README.md'}: table toy"]
+    from mobipush.cli import app
+
+    result = CliRunner().invoke(app, ["tables", "--check", "--root", str(tmp_path)])
+    assert result.exit_code == 1 and "stale:" in result.output
+    assert CliRunner().invoke(app, ["tables", "--root", str(tmp_path)]).exit_code == 0
+    assert (tmp_path / "README.md").read_text() == out
+    assert CliRunner().invoke(app, ["tables", "--check", "--root", str(tmp_path)]).exit_code == 0
+
+
+def test_every_marked_table_in_the_readme_and_docs_is_its_records():
+    files = documents(ROOT)
+    assert "<!-- table:evaluation -->" in (ROOT / "README.md").read_text()
+    assert stale_tables(files, ROOT / "results") == [], "run `mobipush tables` and commit"
