@@ -11,6 +11,7 @@ from mobipush.core.io import folder_digest
 from mobipush.errors import InputError
 from mobipush.experiments import SuiteConfig, run_suite
 from mobipush.experiments.provenance import (
+    INFO_FIELDS,
     LATER_FIELDS,
     PROVENANCE_FIELDS,
     common_provenance,
@@ -47,7 +48,8 @@ def test_every_record_carries_its_provenance(run):
     out, records = run
     for record in records:
         provenance = record["provenance"]
-        assert set(provenance) == set(PROVENANCE_FIELDS) | set(LATER_FIELDS)
+        assert set(provenance) == set(PROVENANCE_FIELDS) | set(LATER_FIELDS) | set(INFO_FIELDS)
+        assert provenance["cpu_model"] and provenance["cpu_family"] in ("amx", "avx512", "avx2", "baseline")
         assert provenance["torch_threads"] == 1 and provenance["torch"] == torch.__version__
     head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True)
     if head.returncode == 0:  # a checkout (CI clones one): the record names its commit
@@ -147,3 +149,81 @@ def test_committed_records_carry_their_provenance_unless_awaiting_a_rerun():
     assert not rerun, f"rerun with provenance: take {sorted(rerun)} off AWAITING_RERUN"
     for folder in ("free", "obstacles"):  # the tables of the README's Results section
         assert any(f.relative_to(results).parts[0] == folder for f in files)
+
+
+INPUT_FILES = ("suite.json", "config.json")
+"""Files under results/ that are inputs, not records: a suite's definition, a model's architecture."""
+AWAITING_PROVENANCE: dict[str, str] = {
+    "results/ablations/models/": "the ablation models' training metrics, from before provenance (retraining: ~1 h)",
+    "results/adaptive-search/": "the 80-trial search of the adaptive controller (~2 h), from before provenance",
+    "results/bags/": "bag import speed: commit without the dirty flag (benchmarks/bag_import_speed.py writes both now)",
+    "results/demo/": "the demo's metrics: the demo writes no provenance yet",
+    "results/faults/": "the sweep's and the hardening's summaries: group summaries keep no provenance yet",
+    "results/learning/": "mobipush learn's files (curve, learn, rounds): from before provenance (45 min a run)",
+    "results/model-comparison/": "Appendix A's model metrics, from before provenance",
+    "results/objects-context/models/": "the family model's metrics, from before provenance",
+    "results/obstacles/": "bench-mppi and planning speed: commit without the dirty flag",
+    "results/robots/": "the robots group's summary and the learning runs: no provenance yet",
+    "results/ros/": "ROS 1 records: commits without the dirty flag, pushes without provenance, before the shared stop",
+    "results/ros2/": "ROS 2 records: pushes without provenance, before the shared stop",
+    "results/sac/": "SAC policy and search records, from before provenance (hours of training)",
+    "results/speed/large-k/": "K = 4096 and 16384 timings made from a dirty tree (a timing: rerun on a quiet machine)",
+    "results/throughput/": "throughput: commit without the dirty flag",
+    "results/under-load/": "the earlier CPU's rows, from before provenance",
+}
+"""Record files without a full provenance, by folder, each to be rerun and taken off. Everything else under results/
+must name its commit and a clean tree."""
+
+
+def _keys(value, depth: int = 0) -> dict:
+    """The keys of a record and of its nested dicts (three levels), with their values."""
+    found: dict = {}
+    if isinstance(value, dict) and depth < 3:
+        for key, inner in value.items():
+            found.setdefault(key, inner)
+            for k, v in _keys(inner, depth + 1).items():
+                found.setdefault(k, v)
+    return found
+
+
+def record_provenance_problem(record) -> str | None:
+    """Why a record lacks a full provenance (None: it names a commit and a clean tree)."""
+    keys = _keys(record)
+    if not (keys.get("git_commit") or keys.get("commit")):
+        return "no commit"
+    if keys.get("git_dirty") is not False:
+        return "no clean-tree flag" if "git_dirty" not in keys else "made from a dirty tree"
+    return None
+
+
+def test_every_record_file_under_results_has_a_clean_provenance():
+    """Every JSON and JSON-lines record under results/ (episodes, summaries, benchmarks), but the inputs and the
+    folders listed as awaiting a rerun, names the commit it was made at and that the tree was clean."""
+    results = REPO / "results"
+    problems, awaiting_seen = [], set()
+    for file in sorted(results.glob("**/*")):
+        if file.suffix not in (".json", ".jsonl") or file.name in INPUT_FILES:
+            continue
+        text = file.read_text()
+        records = [json.loads(line) for line in text.splitlines() if line.strip()] if file.suffix == ".jsonl" \
+            else [json.loads(text)]
+        problem = next((p for p in map(record_provenance_problem, records) if p), None)
+        if problem is None:
+            continue
+        where = str(file.relative_to(REPO))
+        prefix = next((p for p in AWAITING_PROVENANCE if where.startswith(p)), None)
+        if prefix is None:
+            problems.append(f"{where}: {problem}")
+        else:
+            awaiting_seen.add(prefix)
+    assert not problems, f"{len(problems)} record files lack a clean provenance, e.g. {problems[:5]}"
+    done = set(AWAITING_PROVENANCE) - awaiting_seen
+    assert not done, f"every record in {sorted(done)} has its provenance now: take it off AWAITING_PROVENANCE"
+
+
+def test_the_provenance_check_by_hand():
+    assert record_provenance_problem({"provenance": {"git_commit": "abc", "git_dirty": False}}) is None
+    assert record_provenance_problem({"commit": "abc", "git_dirty": False}) is None
+    assert record_provenance_problem({"commit": "abc"}) == "no clean-tree flag"
+    assert record_provenance_problem({"commit": "abc", "git_dirty": True}) == "made from a dirty tree"
+    assert record_provenance_problem({"accuracy": 0.1}) == "no commit"

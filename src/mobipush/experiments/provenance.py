@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 import mobipush
-from mobipush.core.cpu import isa_family
+from mobipush.core.cpu import cpu_info, isa_family
 from mobipush.core.source import source_commit
 from mobipush.errors import InputError
 
@@ -24,6 +24,8 @@ PROVENANCE_FIELDS = ("mobipush", "git_commit", "git_dirty", "python", "torch", "
 LATER_FIELDS = ("cpu_family",)
 """Fields recorded since a later version (:func:`mobipush.core.cpu.isa_family`: records of two instruction-set
 families differ in their last digits); they must agree where both records have them."""
+INFO_FIELDS = ("cpu_model",)
+"""Fields that say more of the machine but never keep two records apart (two CPUs of one family compute alike)."""
 
 
 def current_provenance(commit: tuple[str | None, bool | None] | None = None) -> dict:
@@ -33,7 +35,7 @@ def current_provenance(commit: tuple[str | None, bool | None] | None = None) -> 
     return {"mobipush": mobipush.__version__, "git_commit": sha, "git_dirty": dirty,
             "python": platform.python_version(), "torch": torch.__version__,
             "torch_threads": torch.get_num_threads(), "numpy": np.__version__, "mujoco": mujoco.__version__,
-            "cpu_family": isa_family()}
+            "cpu_family": isa_family(), "cpu_model": cpu_info().model}
 
 
 def provenance_clash(a: dict, b: dict) -> list[str]:
@@ -73,6 +75,8 @@ def describe_provenance(provenance: dict | None) -> str:
     where = "no git checkout" if commit is None else f"commit `{commit[:12]}`" + (
         " with local changes" if provenance.get("git_dirty") else "")
     cpu = f", a CPU of the {provenance['cpu_family']} family" if provenance.get("cpu_family") else ""
+    if provenance.get("cpu_model"):
+        cpu += f" ({provenance['cpu_model']})"
     return (f"{where}; mobipush {provenance.get('mobipush')}, Python {provenance.get('python')}, torch "
             f"{provenance.get('torch')} on {provenance.get('torch_threads')} thread(s), NumPy "
             f"{provenance.get('numpy')}, MuJoCo {provenance.get('mujoco')}{cpu}.")
