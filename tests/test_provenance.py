@@ -154,14 +154,12 @@ def test_committed_records_carry_their_provenance_unless_awaiting_a_rerun():
 INPUT_FILES = ("suite.json", "config.json")
 """Files under results/ that are inputs, not records: a suite's definition, a model's architecture."""
 AWAITING_PROVENANCE: dict[str, str] = {
-    "results/ablations/models/": "the ablation models' training metrics, from before provenance (retraining: ~1 h)",
     "results/adaptive-search/": "the 80-trial search of the adaptive controller (~2 h), from before provenance",
     "results/bags/": "bag import speed: commit without the dirty flag (benchmarks/bag_import_speed.py writes both now)",
     "results/demo/": "the demo's metrics: the demo writes no provenance yet",
     "results/faults/": "the sweep's and the hardening's summaries: group summaries keep no provenance yet",
     "results/learning/": "mobipush learn's files (curve, learn, rounds): from before provenance (45 min a run)",
     "results/model-comparison/": "Appendix A's model metrics, from before provenance",
-    "results/objects-context/models/": "the family model's metrics, from before provenance",
     "results/obstacles/": "bench-mppi and planning speed: commit without the dirty flag",
     "results/robots/": "the robots group's summary and the learning runs: no provenance yet",
     "results/ros/": "ROS 1 records: commits without the dirty flag, pushes without provenance, before the shared stop",
