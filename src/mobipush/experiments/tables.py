@@ -16,6 +16,7 @@ succeeded on). ``mobipush tables`` rewrites the marked tables of the README and 
 
 from __future__ import annotations
 
+import json
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -33,6 +34,67 @@ THESIS_TABLE_5_6: dict[tuple[float, float], ThesisRow] = {
     (5.5, 2.0): ThesisRow(0.45, 0.67, 19.7, 6.24, 6.43),
 }
 """Table 5.6 of the thesis: the real robot in the lab with its obstacle (11 runs per goal, the MPPI)."""
+
+
+THESIS_TABLE_5_2: dict[tuple[tuple[float, float], str], tuple[float, float, float]] = {
+    ((3.0, 0.0), "mppi"): (1.0, 0.11, 8.9), ((3.0, 0.0), "adaptive"): (1.0, 0.11, 8.3),
+    ((3.0, 0.0), "sac"): (1.0, 0.26, 7.4),
+    ((2.0, 1.0), "mppi"): (1.0, 0.17, 9.6), ((2.0, 1.0), "adaptive"): (0.90, 0.22, 9.7),
+    ((2.0, 1.0), "sac"): (0.77, 0.18, 7.6),
+    ((4.0, 2.0), "mppi"): (1.0, 0.12, 13.8), ((4.0, 2.0), "adaptive"): (0.97, 0.08, 16.4),
+    ((4.0, 2.0), "sac"): (1.0, 0.34, 13.1),
+    ((5.5, 2.0), "mppi"): (1.0, 0.11, 16.0), ((5.5, 2.0), "adaptive"): (1.0, 0.11, 20.1),
+    ((5.5, 2.0), "sac"): (1.0, 0.22, 15.2),
+    ((3.0, -1.0), "mppi"): (1.0, 0.11, 10.6), ((3.0, -1.0), "adaptive"): (1.0, 0.31, 11.8),
+    ((3.0, -1.0), "sac"): (1.0, 0.32, 9.5),
+    ((3.0, -1.5), "mppi"): (1.0, 0.12, 12.0), ((3.0, -1.5), "adaptive"): (1.0, 0.13, 14.1),
+    ((3.0, -1.5), "sac"): (1.0, 0.16, 11.0),
+}
+"""Table 5.2 of the thesis per goal and controller (``adaptive``: Krivic et al.): success, accuracy [m], time [s]."""
+THESIS_TABLE_5_2_SUCCESS = {"mppi": 1.00, "adaptive": 0.98, "sac": 0.96}
+"""Table 5.2's success over all six goals."""
+
+
+@dataclass(frozen=True)
+class GoalTable:
+    """Table 5.2's layout: one row per goal, one column per controller, ``success / accuracy / time (thesis)``.
+
+    Args:
+        folder: the result folder under ``results/``.
+        controllers: the columns, with their headings.
+    """
+
+    folder: str
+    controllers: tuple[tuple[str, str], ...] = (("mppi", "MPPI"), ("adaptive", "Krivic et al. (adaptive)"),
+                                                 ("sac", "SAC"))
+
+    def markdown(self, results: Path) -> str:
+        records = load_records(results / self.folder)
+        if not records:
+            raise InputError(f"table of results/{self.folder}: no episode records there")
+        goals = list(dict.fromkeys(tuple(r["goal"]) for r in records))
+        suite_file = results / self.folder / "suite.json"
+        if suite_file.is_file():  # the suite's own order of its goals
+            order = [tuple(g) for g in json.loads(suite_file.read_text()).get("goals", [])]
+            goals.sort(key=lambda g: order.index(g) if g in order else len(order))
+        lines = ["| goal | " + " | ".join(h for _, h in self.controllers) + " |",
+                 "|---|" + "---|" * len(self.controllers)]
+        for goal in [*goals, None]:
+            cells = []
+            for name, _ in self.controllers:
+                mine = [r for r in records if r["controller"] == name and (goal is None or tuple(r["goal"]) == goal)]
+                won = [r for r in mine if r["success"]]
+                ours = f"{len(won) / len(mine):.2f} / {_fmt(_mean(won, 'accuracy'), 3)}"
+                if goal is None:
+                    thesis = THESIS_TABLE_5_2_SUCCESS.get(name)
+                    cells.append(ours + (f" ({thesis:.2f})" if thesis is not None else ""))
+                    continue
+                ours += f" / {_fmt(_mean(won, 'time'), 1)}"
+                thesis = THESIS_TABLE_5_2.get((goal, name))
+                cells.append(ours + (f" ({thesis[0]:.2f} / {thesis[1]:.2f} / {thesis[2]:.1f})" if thesis else ""))
+            label = "all" if goal is None else f"({goal[0]:g}, {goal[1]:g})"
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        return "\n".join(lines) + "\n"
 
 
 @dataclass(frozen=True)
@@ -66,7 +128,7 @@ def _scene(folder: str, label: str, thesis: dict) -> tuple[Row, ...]:
     return tuple(Row(label, folder, c, thesis=thesis.get(c)) for c in ("mppi", "adaptive"))
 
 
-TABLES: dict[str, tuple[Row, ...]] = {
+TABLES: dict[str, tuple[Row, ...] | GoalTable] = {
     "evaluation": (
         *_free("evaluation/free", "free space, six goals (Table 5.2)"),
     ),
@@ -80,8 +142,11 @@ TABLES: dict[str, tuple[Row, ...]] = {
           for c in ("mppi", "adaptive", "sac")),
         *_free("real-profile", "real limits + mocap noise, six goals"),
     ),
+    "free-per-goal": GoalTable("free"),
+    "free-per-goal-evaluation": GoalTable("evaluation/free"),
 }
-"""The generated tables: ``evaluation`` (the held-out seeds, 100000 on) and ``development`` (10000 on)."""
+"""The generated tables: ``evaluation`` (the held-out seeds, 100000 on) and ``development`` (10000 on), one row per
+controller and suite; ``free-per-goal`` and ``free-per-goal-evaluation``, Table 5.2's layout."""
 
 HEADER = ("| suite | seeds | controller | episodes | success | accuracy [m] | time [s] | object path [m] | "
           "robot path [m] | collisions | accuracy vs MPPI [m] (paired, 95 % CI) |\n"
@@ -146,9 +211,12 @@ def table_markdown(name: str, results: Path) -> str:
     """
     if name not in TABLES:
         raise InputError(f"table {name!r}: choose one of {', '.join(TABLES)}")
+    table = TABLES[name]
+    if isinstance(table, GoalTable):
+        return table.markdown(results)
     cache: dict[str, list[dict]] = {}
     lines = [HEADER]
-    for row in TABLES[name]:
+    for row in table:
         if row.folder not in cache:
             cache[row.folder] = load_records(results / row.folder)
         lines.append(row_cells(row, cache[row.folder]))
