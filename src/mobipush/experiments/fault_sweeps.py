@@ -23,6 +23,7 @@ from mobipush.core.io import atomic_write_bytes
 from mobipush.errors import InputError
 from mobipush.experiments.execution import episode_specs
 from mobipush.experiments.groups import run_group
+from mobipush.experiments.provenance import common_provenance
 from mobipush.experiments.report import paired_bootstrap_ci
 from mobipush.experiments.runner import load_records
 from mobipush.experiments.suites import SuiteConfig
@@ -203,8 +204,10 @@ def report_sweep(sweep: FaultSweep, out: str | Path, figures: bool = True) -> di
         writer.writerow({k: (round(v, 4) if isinstance(v, float) else v) for k, v in row.__dict__.items()})
     atomic_write_bytes(out / "degradation.csv", buffer.getvalue().encode())
     atomic_write_bytes(out / "summary.md", degradation_markdown(sweep, rows, done, total).encode())
+    records = [r for m in sweep.members for r in load_records(out / m.name, episode_specs(m))]
     summary = {"sweep": sweep.name, "episodes": done, "complete": done == total,
-               "suite": sweep.base.to_dict(), "rows": [row.__dict__ for row in rows]}
+               "suite": sweep.base.to_dict(), "rows": [row.__dict__ for row in rows],
+               "provenance": common_provenance(records, str(out))}
     atomic_write_bytes(out / "summary.json", json.dumps(summary, indent=2, default=float).encode())
     if figures:
         plot_degradation(rows, sweep, out / "degradation.png")

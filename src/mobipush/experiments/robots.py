@@ -18,6 +18,7 @@ import numpy as np
 from mobipush.core.io import atomic_write_bytes
 from mobipush.errors import InputError
 from mobipush.experiments.execution import episode_specs, file_safe
+from mobipush.experiments.provenance import common_provenance
 from mobipush.experiments.report import summarise
 from mobipush.experiments.runner import load_records, report_suite
 from mobipush.experiments.suites import BUILTIN_SUITES, SuiteConfig, load_suite, read_suite_file, suite_from_fields
@@ -136,7 +137,9 @@ def report_robot_group(group: RobotGroup, out: str | Path, figures: bool = True)
     text = (f"# Robots `{group.name}`\n\nEach robot with its own limits and, for the MPPI, its own model; success over "
             "all episodes, accuracy and time over the successful ones. Per robot: its folder.\n\n" + robots_table(rows))
     atomic_write_bytes(out / "summary.md", text.encode())
-    summary = {"name": group.name, "robots": [m.robot for m in group.members], "rows": rows, "complete": complete}
+    every = [r for records in records_by_robot.values() for r in records]
+    summary = {"name": group.name, "robots": [m.robot for m in group.members], "rows": rows, "complete": complete,
+               "provenance": common_provenance(every, str(out))}
     atomic_write_bytes(out / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
     if figures and any("trajectory" in r for records in records_by_robot.values() for r in records):
         plot_robot_trajectories(records_by_robot, out / "trajectories.png")
