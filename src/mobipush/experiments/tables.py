@@ -98,6 +98,41 @@ class GoalTable:
 
 
 @dataclass(frozen=True)
+class BlockChange:
+    """The same suite on the development and on the evaluation seeds, per controller: success and accuracy on
+    each, and the change in mean accuracy with a bootstrap 95 % CI. The two blocks share no seed, so the CI
+    resamples each block's successful episodes on its own (unpaired)."""
+
+    label: str
+    development: str
+    evaluation: str
+    controllers: tuple[str, ...] = ("mppi", "adaptive", "sac")
+
+    def markdown(self, results: Path) -> str:
+        dev, ev = load_records(results / self.development), load_records(results / self.evaluation)
+        if not dev or not ev:
+            raise InputError(f"table {self.label!r}: results/{self.development} and results/{self.evaluation} "
+                             "must both hold episode records")
+        lines = ["| suite | controller | success (development / evaluation) | accuracy [m] (development / "
+                 "evaluation) | change [m] (95 % CI) |", "|---|---|---|---|---|"]
+        rng = np.random.default_rng(0)
+        for name in self.controllers:
+            a = [r for r in dev if r["controller"] == name]
+            b = [r for r in ev if r["controller"] == name]
+            if not a or not b:
+                continue
+            acc_a = np.array([r["accuracy"] for r in a if r["success"]])
+            acc_b = np.array([r["accuracy"] for r in b if r["success"]])
+            draws = (acc_b[rng.integers(0, len(acc_b), (10_000, len(acc_b)))].mean(axis=1)
+                     - acc_a[rng.integers(0, len(acc_a), (10_000, len(acc_a)))].mean(axis=1))
+            low, high = np.percentile(draws, [2.5, 97.5])
+            lines.append(f"| {self.label} | {name} | {len(acc_a) / len(a):.2f} / {len(acc_b) / len(b):.2f} | "
+                         f"{acc_a.mean():.3f} / {acc_b.mean():.3f} | {acc_b.mean() - acc_a.mean():+.3f} "
+                         f"[{low:+.3f}, {high:+.3f}] |")
+        return "\n".join(lines) + "\n"
+
+
+@dataclass(frozen=True)
 class Row:
     """One row of a generated table.
 
@@ -128,7 +163,7 @@ def _scene(folder: str, label: str, thesis: dict) -> tuple[Row, ...]:
     return tuple(Row(label, folder, c, thesis=thesis.get(c)) for c in ("mppi", "adaptive"))
 
 
-TABLES: dict[str, tuple[Row, ...] | GoalTable] = {
+TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange] = {
     "evaluation": (
         *_free("evaluation/free", "free space, six goals (Table 5.2)"),
     ),
@@ -144,6 +179,7 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable] = {
     ),
     "free-per-goal": GoalTable("free"),
     "free-per-goal-evaluation": GoalTable("evaluation/free"),
+    "block-change-free": BlockChange("free space, six goals", "free", "evaluation/free"),
 }
 """The generated tables: ``evaluation`` (the held-out seeds, 100000 on) and ``development`` (10000 on), one row per
 controller and suite; ``free-per-goal`` and ``free-per-goal-evaluation``, Table 5.2's layout."""
@@ -212,7 +248,7 @@ def table_markdown(name: str, results: Path) -> str:
     if name not in TABLES:
         raise InputError(f"table {name!r}: choose one of {', '.join(TABLES)}")
     table = TABLES[name]
-    if isinstance(table, GoalTable):
+    if isinstance(table, GoalTable | BlockChange):
         return table.markdown(results)
     cache: dict[str, list[dict]] = {}
     lines = [HEADER]
@@ -240,5 +276,7 @@ def stale_tables(files: Iterable[Path], results: Path) -> list[str]:
 
 
 def documents(root: Path) -> list[Path]:
-    """The files whose marked tables are generated: the README and every page under ``docs/``."""
-    return [root / "README.md", *sorted((root / "docs").glob("**/*.md"))]
+    """The files whose marked tables are generated: the README, every page under ``docs/`` and the READMEs of the
+    result folders."""
+    return [root / "README.md", *sorted((root / "docs").glob("**/*.md")),
+            *sorted((root / "results").glob("**/README.md"))]
