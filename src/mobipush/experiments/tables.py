@@ -177,6 +177,12 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange] = {
           for c in ("mppi", "adaptive", "sac")),
         *_free("real-profile", "real limits + mocap noise, six goals"),
     ),
+    "obstacles-development": (
+        *_scene("obstacles/clutter-turn", "clutter-turn, (7.5, 3.5)",
+                {c: THESIS_TABLE_5_3[((7.5, 3.5), c)] for c in ("mppi", "adaptive")}),
+        *_scene("obstacles/clutter-detour", "clutter-detour, (5.5, 0)",
+                {c: THESIS_TABLE_5_3[((5.5, 0.0), c)] for c in ("mppi", "adaptive")}),
+    ),
     "free-per-goal": GoalTable("free"),
     "free-per-goal-evaluation": GoalTable("evaluation/free"),
     "block-change-free": BlockChange("free space, six goals", "free", "evaluation/free"),
