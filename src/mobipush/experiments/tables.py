@@ -166,6 +166,7 @@ def _scene(folder: str, label: str, thesis: dict) -> tuple[Row, ...]:
 TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange] = {
     "evaluation": (
         *_free("evaluation/free", "free space, six goals (Table 5.2)"),
+        *_free("evaluation/real-profile", "real limits + mocap noise, six goals"),
     ),
     "development": (
         *_free("free", "free space, six goals (Table 5.2)"),
@@ -186,6 +187,7 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange] = {
     "free-per-goal": GoalTable("free"),
     "free-per-goal-evaluation": GoalTable("evaluation/free"),
     "block-change-free": BlockChange("free space, six goals", "free", "evaluation/free"),
+    "block-change-real-profile": BlockChange("real limits + mocap noise", "real-profile", "evaluation/real-profile"),
 }
 """The generated tables: ``evaluation`` (the held-out seeds, 100000 on) and ``development`` (10000 on), one row per
 controller and suite; ``free-per-goal`` and ``free-per-goal-evaluation``, Table 5.2's layout."""
