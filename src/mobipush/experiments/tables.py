@@ -167,6 +167,12 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange] = {
     "evaluation": (
         *_free("evaluation/free", "free space, six goals (Table 5.2)"),
         *_free("evaluation/real-profile", "real limits + mocap noise, six goals"),
+        *_scene("evaluation/thesis-detour", "thesis-detour, (5.5, 0) (Table 5.3's hard scene)",
+                {c: THESIS_TABLE_5_3[((5.5, 0.0), c)] for c in ("mppi", "adaptive")}),
+    ),
+    "obstacles-evaluation": (
+        *_scene("evaluation/thesis-detour", "thesis-detour, (5.5, 0)",
+                {c: THESIS_TABLE_5_3[((5.5, 0.0), c)] for c in ("mppi", "adaptive")}),
     ),
     "development": (
         *_free("free", "free space, six goals (Table 5.2)"),
