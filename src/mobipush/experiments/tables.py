@@ -190,6 +190,20 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange] = {
         *_scene("obstacles/clutter-detour", "clutter-detour, (5.5, 0)",
                 {c: THESIS_TABLE_5_3[((5.5, 0.0), c)] for c in ("mppi", "adaptive")}),
     ),
+    "more-development": (
+        *_free("free-100", "free space, six goals, 100 seeds per goal"),
+        Row("over ROS 2 Jazzy, simulated lab, real limits (Table 5.5 analogue)", "ros2/lab-workflow/pushes.jsonl",
+            "mppi"),
+        Row("over ROS 1, simulated lab, real limits", "ros/lab-workflow/pushes.jsonl", "mppi"),
+    ),
+    "ablations": (
+        *(Row(f"ablation: {variant}", f"ablations/{variant}", "mppi") for variant in (
+            "default", "no-variance-cost", "trajectory-sampling", "moment-matching", "one-member", "five-member",
+            "five-member-first-3", "five-member-first-1", "model-det-mlp", "model-det-ensemble", "model-pnn",
+            "model-lstm", "model-mdn")),
+        *(Row(f"samples: {variant}", f"ablations-samples/{variant}", "mppi") for variant in (
+            "k64", "k150", "default", "k1024", "k1024-no-overshoot")),
+    ),
     "free-per-goal": GoalTable("free"),
     "free-per-goal-evaluation": GoalTable("evaluation/free"),
     "block-change-free": BlockChange("free space, six goals", "free", "evaluation/free"),
@@ -202,6 +216,17 @@ HEADER = ("| suite | seeds | controller | episodes | success | accuracy [m] | ti
           "robot path [m] | collisions | accuracy vs MPPI [m] (paired, 95 % CI) |\n"
           "|---|---|---|---|---|---|---|---|---|---|---|")
 MARK = re.compile(r"(<!-- table:(?P<name>[a-z0-9-]+) -->\n)(?P<body>.*?)(<!-- /table:(?P=name) -->)", re.S)
+
+
+def folder_records(results: Path, folder: str) -> list[dict]:
+    """The episode records of ``results/folder``: its ``episodes/*.json``, or the lines of a ``.jsonl`` file (the ROS
+    benchmarks' pushes), each given the box as its object where it names none."""
+    path = results / folder
+    if path.suffix == ".jsonl":
+        if not path.is_file():
+            raise InputError(f"results/{folder}: no such record file")
+        return [{"object": "box", **json.loads(line)} for line in path.read_text().splitlines() if line.strip()]
+    return load_records(path)
 
 
 def _mean(records: list[dict], field: str) -> float:
@@ -268,7 +293,7 @@ def table_markdown(name: str, results: Path) -> str:
     lines = [HEADER]
     for row in table:
         if row.folder not in cache:
-            cache[row.folder] = load_records(results / row.folder)
+            cache[row.folder] = folder_records(results, row.folder)
         lines.append(row_cells(row, cache[row.folder]))
     return "\n".join(lines) + "\n"
 
