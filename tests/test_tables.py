@@ -62,3 +62,28 @@ def test_every_marked_table_in_the_readme_and_docs_is_its_records():
     files = documents(ROOT)
     assert "<!-- table:evaluation -->" in (ROOT / "README.md").read_text()
     assert stale_tables(files, ROOT / "results") == [], "run `mobipush tables` and commit"
+
+
+def _toy_folder(root: Path, name: str, records: list[dict]) -> None:
+    folder = root / name / "episodes"
+    folder.mkdir(parents=True)
+    for i, r in enumerate(records):
+        (folder / f"{i}.json").write_text(json.dumps(r))
+
+
+def test_goal_matrix_and_block_tables_by_hand(tmp_path):
+    from mobipush.experiments.tables import BlockChange, GoalTable, MatrixTable
+
+    _toy_folder(tmp_path, "dev", RECORDS)
+    _toy_folder(tmp_path, "eval", [{**r, "accuracy": r["accuracy"] + 0.01, "seed": r["seed"] + 100} for r in RECORDS])
+    goal = GoalTable("dev", (("mppi", "MPPI"), ("sac", "SAC"))).markdown(tmp_path)
+    # (3, 0) is Table 5.2's first goal: MPPI there 1.0 / 0.11 / 8.9, SAC 1.0 / 0.26 / 7.4
+    assert "| (3, 0) | 0.67 / 0.150 / 11.0 (1.00 / 0.11 / 8.9) | 1.00 / 0.097 / 8.8 (1.00 / 0.26 / 7.4) |" in goal
+    assert goal.rstrip().endswith("| all | 0.67 / 0.150 (1.00) | 1.00 / 0.097 (0.96) |")
+    matrix = MatrixTable((("box", "the box"),), (("MPPI", "dev", "mppi"), ("SAC", "eval", "sac")),
+                         ("thesis", {"box": 0.5})).markdown(tmp_path)
+    assert "| the box | 0.67 / 0.150 m | 1.00 / 0.107 m | 0.50 |" in matrix
+    change = BlockChange("toy", "dev", "eval", ("mppi",)).markdown(tmp_path)
+    assert "| toy | mppi | 0.67 / 0.67 | 0.150 / 0.160 | +0.010 [" in change
+    with pytest.raises(InputError, match="no sac episodes of cylinder"):
+        MatrixTable((("cylinder", "c"),), (("SAC", "dev", "sac"),)).markdown(tmp_path)

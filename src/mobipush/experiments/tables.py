@@ -98,6 +98,39 @@ class GoalTable:
 
 
 @dataclass(frozen=True)
+class MatrixTable:
+    """One row per object, one column per (folder, controller): ``success / accuracy m`` in each cell, and the
+    thesis's success in a last column where given.
+
+    Args:
+        objects: ``(object spec, row label)`` pairs.
+        columns: ``(heading, folder, controller)`` triples.
+        thesis: the thesis's success per object spec, with its heading (None: no such column).
+    """
+
+    objects: tuple[tuple[str, str], ...]
+    columns: tuple[tuple[str, str, str], ...]
+    thesis: tuple[str, dict[str, float]] | None = None
+
+    def markdown(self, results: Path) -> str:
+        cache = {folder: folder_records(results, folder) for _, folder, _ in self.columns}
+        headings = [h for h, _, _ in self.columns] + ([self.thesis[0]] if self.thesis else [])
+        lines = ["| object | " + " | ".join(headings) + " |", "|---|" + "---|" * len(headings)]
+        for obj, label in self.objects:
+            cells = []
+            for heading, folder, controller in self.columns:
+                mine = [r for r in cache[folder] if r["object"] == obj and r["controller"] == controller]
+                if not mine:
+                    raise InputError(f"table column {heading!r}: no {controller} episodes of {obj} in results/{folder}")
+                won = [r for r in mine if r["success"]]
+                cells.append(f"{len(won) / len(mine):.2f} / {_fmt(_mean(won, 'accuracy'), 3)} m")
+            if self.thesis:
+                cells.append(f"{self.thesis[1][obj]:.2f}")
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        return "\n".join(lines) + "\n"
+
+
+@dataclass(frozen=True)
 class BlockChange:
     """The same suite on the development and on the evaluation seeds, per controller: success and accuracy on
     each, and the change in mean accuracy with a bootstrap 95 % CI. The two blocks share no seed, so the CI
@@ -163,7 +196,10 @@ def _scene(folder: str, label: str, thesis: dict) -> tuple[Row, ...]:
     return tuple(Row(label, folder, c, thesis=thesis.get(c)) for c in ("mppi", "adaptive"))
 
 
-TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange] = {
+OBJECTS = (("cylinder", "cylinder (r 0.2 m, 3 kg, mu 0.3)"), ("extra-box", "extra box (0.52 x 0.36 m, 2.5 kg, mu 0.4)"))
+THESIS_APPENDIX_B = ("thesis (real robot)", {"cylinder": 0.44, "extra-box": 0.87})
+
+TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | MatrixTable] = {
     "evaluation": (
         *_free("evaluation/free", "free space, six goals (Table 5.2)"),
         *_free("evaluation/real-profile", "real limits + mocap noise, six goals"),
@@ -204,6 +240,13 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange] = {
         *(Row(f"samples: {variant}", f"ablations-samples/{variant}", "mppi") for variant in (
             "k64", "k150", "default", "k1024", "k1024-no-overshoot")),
     ),
+    "objects-models": MatrixTable(OBJECTS, (
+        ("MPPI, learned model (default)", "objects", "mppi"),
+        ("MPPI, navigation model", "objects-models/navigation-model", "mppi"),
+        ("MPPI, box model", "objects-models/box-model", "mppi"),
+        ("adaptive", "objects", "adaptive"), ("SAC (box policy)", "objects", "sac")), THESIS_APPENDIX_B),
+    "objects": MatrixTable(OBJECTS, (("MPPI", "objects", "mppi"), ("adaptive", "objects", "adaptive"),
+                                     ("SAC", "objects", "sac")), THESIS_APPENDIX_B),
     "free-per-goal": GoalTable("free"),
     "free-per-goal-evaluation": GoalTable("evaluation/free"),
     "block-change-free": BlockChange("free space, six goals", "free", "evaluation/free"),
@@ -287,7 +330,7 @@ def table_markdown(name: str, results: Path) -> str:
     if name not in TABLES:
         raise InputError(f"table {name!r}: choose one of {', '.join(TABLES)}")
     table = TABLES[name]
-    if isinstance(table, GoalTable | BlockChange):
+    if isinstance(table, GoalTable | BlockChange | MatrixTable):
         return table.markdown(results)
     cache: dict[str, list[dict]] = {}
     lines = [HEADER]
