@@ -188,6 +188,13 @@ class Row:
     thesis_runs: int = 30
 
 
+def _lab(folder: str) -> tuple[Row, ...]:
+    """The thesis-lab suite per goal, the MPPI beside Table 5.6 (11 real runs per goal; the thesis ran no baseline)."""
+    return tuple(Row(f"thesis-lab, ({g[0]:g}, {g[1]:g}) (Table 5.6 analogue)", folder, c, goal=g,
+                     thesis=THESIS_TABLE_5_6[g] if c == "mppi" else None, thesis_runs=11)
+                 for g in ((5.5, 0.0), (5.5, 2.0)) for c in ("mppi", "adaptive"))
+
+
 def _free(folder: str, label: str) -> tuple[Row, ...]:
     return tuple(Row(label, folder, c) for c in ("mppi", "adaptive", "sac"))
 
@@ -205,10 +212,12 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | MatrixTable] = {
         *_free("evaluation/real-profile", "real limits + mocap noise, six goals"),
         *_scene("evaluation/thesis-detour", "thesis-detour, (5.5, 0) (Table 5.3's hard scene)",
                 {c: THESIS_TABLE_5_3[((5.5, 0.0), c)] for c in ("mppi", "adaptive")}),
+        *_lab("evaluation/thesis-lab"),
     ),
     "obstacles-evaluation": (
         *_scene("evaluation/thesis-detour", "thesis-detour, (5.5, 0)",
                 {c: THESIS_TABLE_5_3[((5.5, 0.0), c)] for c in ("mppi", "adaptive")}),
+        *_lab("evaluation/thesis-lab"),
     ),
     "development": (
         *_free("free", "free space, six goals (Table 5.2)"),
