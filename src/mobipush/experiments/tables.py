@@ -213,6 +213,7 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | MatrixTable] = {
         *_scene("evaluation/thesis-detour", "thesis-detour, (5.5, 0) (Table 5.3's hard scene)",
                 {c: THESIS_TABLE_5_3[((5.5, 0.0), c)] for c in ("mppi", "adaptive")}),
         *_lab("evaluation/thesis-lab"),
+        *_scene("evaluation/clutter-gap", "clutter-gap, (7.5, 3.5) (our harder two-box scene)", {}),
     ),
     "obstacles-evaluation": (
         *_scene("evaluation/thesis-detour", "thesis-detour, (5.5, 0)",
