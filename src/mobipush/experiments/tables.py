@@ -140,9 +140,12 @@ class BlockChange:
     development: str
     evaluation: str
     controllers: tuple[str, ...] = ("mppi", "adaptive", "sac")
+    obj: str | None = None
 
     def markdown(self, results: Path) -> str:
         dev, ev = load_records(results / self.development), load_records(results / self.evaluation)
+        if self.obj is not None:
+            dev, ev = ([r for r in rs if r["object"] == self.obj] for rs in (dev, ev))
         if not dev or not ev:
             raise InputError(f"table {self.label!r}: results/{self.development} and results/{self.evaluation} "
                              "must both hold episode records")
@@ -214,6 +217,10 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | MatrixTable] = {
                 {c: THESIS_TABLE_5_3[((5.5, 0.0), c)] for c in ("mppi", "adaptive")}),
         *_lab("evaluation/thesis-lab"),
         *_scene("evaluation/clutter-gap", "clutter-gap, (7.5, 3.5) (our harder two-box scene)", {}),
+        *_scene("evaluation/obstacles/clutter-turn", "clutter-turn, (7.5, 3.5) (our easier scene)",
+                {c: THESIS_TABLE_5_3[((7.5, 3.5), c)] for c in ("mppi", "adaptive")}),
+        *_scene("evaluation/obstacles/clutter-detour", "clutter-detour, (5.5, 0) (our easier scene)",
+                {c: THESIS_TABLE_5_3[((5.5, 0.0), c)] for c in ("mppi", "adaptive")}),
     ),
     "obstacles-evaluation": (
         *_scene("evaluation/thesis-detour", "thesis-detour, (5.5, 0)",
@@ -261,6 +268,10 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | MatrixTable] = {
     "free-per-goal-evaluation": GoalTable("evaluation/free"),
     "block-change-free": BlockChange("free space, six goals", "free", "evaluation/free"),
     "block-change-real-profile": BlockChange("real limits + mocap noise", "real-profile", "evaluation/real-profile"),
+    "block-change-obstacles": BlockChange("clutter-turn", "obstacles/clutter-turn", "evaluation/obstacles/clutter-turn",
+                                          ("mppi", "adaptive")),
+    "block-change-obstacles-detour": BlockChange("clutter-detour", "obstacles/clutter-detour",
+                                                 "evaluation/obstacles/clutter-detour", ("mppi", "adaptive")),
 }
 """The generated tables: ``evaluation`` (the held-out seeds, 100000 on) and ``development`` (10000 on), one row per
 controller and suite; ``free-per-goal`` and ``free-per-goal-evaluation``, Table 5.2's layout."""
