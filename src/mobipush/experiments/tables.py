@@ -221,6 +221,8 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | MatrixTable] = {
                 {c: THESIS_TABLE_5_3[((7.5, 3.5), c)] for c in ("mppi", "adaptive")}),
         *_scene("evaluation/obstacles/clutter-detour", "clutter-detour, (5.5, 0) (our easier scene)",
                 {c: THESIS_TABLE_5_3[((5.5, 0.0), c)] for c in ("mppi", "adaptive")}),
+        *(Row(f"{obj}, six goals (Appendix B)", "evaluation/objects", c, obj=obj) for obj in ("cylinder", "extra-box")
+          for c in ("mppi", "adaptive", "sac")),
     ),
     "obstacles-evaluation": (
         *_scene("evaluation/thesis-detour", "thesis-detour, (5.5, 0)",
@@ -272,6 +274,8 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | MatrixTable] = {
                                           ("mppi", "adaptive")),
     "block-change-obstacles-detour": BlockChange("clutter-detour", "obstacles/clutter-detour",
                                                  "evaluation/obstacles/clutter-detour", ("mppi", "adaptive")),
+    "block-change-cylinder": BlockChange("cylinder", "objects", "evaluation/objects", obj="cylinder"),
+    "block-change-extra-box": BlockChange("extra box", "objects", "evaluation/objects", obj="extra-box"),
 }
 """The generated tables: ``evaluation`` (the held-out seeds, 100000 on) and ``development`` (10000 on), one row per
 controller and suite; ``free-per-goal`` and ``free-per-goal-evaluation``, Table 5.2's layout."""
