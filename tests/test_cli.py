@@ -42,6 +42,19 @@ def test_push_names_the_objects_own_model():
     assert proc.returncode == 0 and "model" not in json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+def test_push_ends_at_the_arrival_radius_asked_for():
+    """``--arrival-radius 0.3``: the push ends "arrived" as soon as the object is within 0.3 m (before the default
+    0.09 m), for a baseline too: the stop is the harness's."""
+    results = {}
+    for radius in ("0.3", "0.09"):
+        proc = run_cli("push", "--controller", "adaptive", "--goal", "1.5,0", "--arrival-radius", radius, "--json")
+        assert proc.returncode == 0, proc.stderr
+        results[radius] = json.loads(proc.stdout.strip().splitlines()[-1])
+    wide = results["0.3"]
+    assert wide["stop_reason"] == "arrived" and wide["time"] < results["0.09"]["time"]
+    assert 0.15 < wide["accuracy"] < 0.4  # the push stopped near 0.3 m; the box slides on a little
+
+
 def test_push_cli_json_and_plot(tmp_path):
     proc = run_cli("push", "--controller", "mppi", "--goal", "3,0", "--seed", "2", "--samples", "128", "--json",
                    "--plot", str(tmp_path / "push.png"))
@@ -101,6 +114,9 @@ def test_bench_cli_json(tmp_path):
     (("push", "--goal", "8,0", "--limits", "real"), "beyond the 7.2 m"),
     (("push", "--goal", "50,0", "--scene", "clutter-turn"), "off the map"),
     (("push", "--goal", "3,0", "--video", "push.avi"), ".mp4 or .gif"),
+    (("push", "--goal", "3,0", "--arrival-radius", "0"), "--arrival-radius=0.0"),
+    (("bench", "--suite", "faults", "--arrival-radius", "0.03", "--seeds", "1"), "--arrival-radius applies"),
+    (("bench", "--arrival-radius", "5", "--seeds", "1"), "arrival_radius=5.0"),
     (("push", "--goal", "3,0", "--video", "/no/such/dir/push.mp4"), "does not exist"),
     (("bench", "--goals", "100,0", "--seeds", "1"), "beyond the 12 m"),
     (("ros-sim", "--goal", "100,0"), "beyond the 12 m"),

@@ -291,3 +291,37 @@ def test_bench_block_moves_every_member_to_the_block_and_evaluation_needs_a_clea
     assert not (tmp_path / "x").exists()
     unknown = CliRunner().invoke(app, ["bench", "--suite", "free", "--block", "later", "--out", str(tmp_path / "y")])
     assert unknown.exit_code != 0 and "seed block 'later'" in str(unknown.exception or unknown.output)
+
+
+# ----------------------------------------------------------------------------- arrival radius
+def test_arrival_radius_is_a_suite_setting_that_reaches_the_protocol_and_the_mppi(tmp_path):
+    from mobipush.core import EpisodeProtocol
+    from mobipush.experiments.execution import ControllerCache
+    from mobipush.experiments.kinds import load_experiment
+    from mobipush.experiments.runner import check_output
+
+    free = load_suite("free")
+    assert free.protocol() == EpisodeProtocol()  # 0.09 m, reach 0.05 m: as before the setting
+    assert "arrival_radius" not in free.to_dict()  # so earlier suite files and records read the same
+    precise = replace(free, arrival_radius=0.03)
+    protocol = precise.protocol()
+    assert (protocol.arrival_radius, protocol.reach_radius) == (0.03, 0.03)  # the reach stop must not end it at 0.05
+    assert replace(free, arrival_radius=0.2).protocol().reach_radius == 0.05
+    assert replace(free, arrival_radius=0.03, stop="own").protocol().arrival_radius is None
+    assert precise.to_dict()["arrival_radius"] == 0.03
+    controller = ControllerCache(precise).controller(next(s for s in episode_specs(precise) if s.controller == "mppi"))
+    assert controller.pushing.arrival_radius == 0.03
+    assert ControllerCache(free).request("mppi", "box").arrival_radius is None
+    group = load_experiment("obstacles").with_arrival_radius(0.05)
+    assert {m.arrival_radius for m in group.members} == {0.05}
+    with pytest.raises(InputError, match="--arrival-radius applies to a suite or a suite group"):
+        load_experiment("faults").with_arrival_radius(0.03)
+    for bad in (0.0, -0.1, float("nan"), 2.0):
+        with pytest.raises(InputError, match="arrival_radius"):
+            replace(free, arrival_radius=bad)
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "suite.json").write_text(json.dumps(free.to_dict()))  # a folder from before the setting
+    check_output(free, old)
+    with pytest.raises(InputError, match="arrival_radius"):
+        check_output(precise, old)

@@ -92,6 +92,37 @@ def test_bounds_always_respected(low, width, sigma, x0, seed):
         assert acts.min() >= low - 1e-6 and acts.max() <= high + 1e-6
 
 
+@settings(max_examples=25, deadline=None)
+@given(low=st.floats(-2, 0), width=st.floats(0.05, 2), rate=st.floats(0.01, 0.5), sigma=st.floats(0.0, 5.0),
+       previous=st.floats(-2, 2), seed=st.integers(0, 1000))
+def test_rate_limited_samples_and_plans_stay_within_the_bounds_and_the_rate(low, width, rate, sigma, previous, seed):
+    high = low + width
+    cfg = MPPIConfig(samples=16, horizon=6, noise_sigma=(sigma, sigma), seed=seed, iterations=2, smoothing_window=5)
+    ctrl = MPPI(lambda x, u: x + u, quadratic_to(100.0), None, [low, low], [high, high], cfg,
+                u_init=[high, low], rate_limit=[rate, 2 * rate])
+    for _ in range(3):
+        ctrl.previous = torch.clamp(torch.tensor([previous, -previous]), ctrl.u_min, ctrl.u_max)
+        start = ctrl.previous.numpy().copy()
+        step = ctrl.step(np.array([0.0, 0.0]))
+        for sequence in (step.actions.numpy(), step.solution[None]):
+            assert sequence.min() >= low - 1e-6 and sequence.max() <= high + 1e-6
+            steps = np.diff(np.concatenate([np.broadcast_to(start, (len(sequence), 1, 2)), sequence], axis=1), axis=1)
+            assert np.all(np.abs(steps) <= np.array([rate, 2 * rate]) + 1e-6)
+
+
+def test_rate_limit_projection_hand_computed():
+    ctrl = MPPI(integrator, quadratic_to(0.0), None, [-1.0], [1.0], MPPIConfig(samples=1, horizon=4, noise_sigma=(1,)),
+                rate_limit=[0.1])
+    ctrl.previous = torch.tensor([0.2])
+    projected = ctrl.limit_rate(torch.tensor([[[1.0], [1.0], [0.0], [0.35]]]))
+    np.testing.assert_allclose(projected.numpy().ravel(), [0.3, 0.4, 0.3, 0.35], atol=1e-7)
+    ctrl.reset()
+    assert float(ctrl.previous) == 0.0  # a reset starts from rest
+    with pytest.raises(MPPIConfigError, match="rate_limit"):
+        MPPI(integrator, quadratic_to(0.0), None, [-1.0], [1.0], MPPIConfig(samples=1, horizon=2, noise_sigma=(1,)),
+              rate_limit=[0.0])
+
+
 def test_determinism_under_seed():
     def run(seed):
         ctrl = MPPI(integrator, quadratic_to(3.0), None, [-1.0], [1.0],

@@ -145,6 +145,58 @@ def test_arrival_radius_stops_pushing():
         PushingConfig(arrival_radius=-0.1)
 
 
+def test_predicted_rest_stops_before_the_box_is_in_and_brakes_within_the_limits():
+    """With ``predicted_rest`` the MPPI stops once the box is predicted to come to rest inside the radius if the
+    robot braked now; the braking ramp is the profile's acceleration bound per period, by hand."""
+    ctrl = PushingMPPI(default_model(), MPPIConfig(samples=32), PushingConfig(limits="real", predicted_rest=True))
+    ctrl._sent.append(np.array([0.3, -0.25]))  # the last command sent; the real profile brakes 0.05 m/s, 0.1 rad/s
+    braking = ctrl.braking_commands()
+    np.testing.assert_allclose(braking[:, 0], [0.25, 0.2, 0.15, 0.1, 0.05, 0.0, 0, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(braking[:, 1], [-0.15, -0.05, 0, 0, 0, 0, 0, 0, 0], atol=1e-12)
+    moving = (_state([2.1, 0.0, 0, 0.3, 0], [2.76, 0.0, 0, 0.3, 0, 0]), (2.86, 0.0))  # 0.10 m short, at 0.3 m/s
+    start = np.concatenate([moving[0].robot, moving[0].object, [0.0], moving[0].object[0:2]])
+    ctrl._sent[-1] = np.array([0.3, 0.0])
+    rest = ctrl.rest_distance(start, np.asarray(moving[1]))
+    assert rest < 0.06  # the box rides on while the robot brakes from 0.3 m/s (9 cm at 0.5 m/s^2)
+    assert np.all(ctrl.act(*moving) == 0.0) and ctrl.diagnostics.done
+    plain = PushingMPPI(default_model(), MPPIConfig(samples=32), PushingConfig(limits="real"))
+    plain._sent.append(np.array([0.3, 0.0]))
+    assert plain.act(*moving)[0] > 0.0  # without it, 0.10 m out is still pushing
+    assert "predicted_rest" not in plain.settings()["pushing"] and ctrl.settings()["pushing"]["predicted_rest"]
+
+
+def test_feasible_sampling_starts_every_sample_from_the_last_command_sent():
+    ctrl = PushingMPPI(default_model(), MPPIConfig(samples=64), PushingConfig(limits="real", feasible_sampling=True))
+    np.testing.assert_allclose(ctrl.engine.rate_limit.numpy(), [0.05, 0.1], atol=1e-7)
+    goal = (3.0, 0.0)
+    first = ctrl.act(_state([-0.66, 0, 0, 0, 0], [0] * 6), goal)
+    assert first[0] <= 0.05 + 1e-6 and abs(first[1]) <= 0.1 + 1e-6  # from rest, one period's acceleration
+    second = ctrl.act(_state([-0.65, 0, 0, 0.05, 0], [0.01, 0, 0, 0.05, 0, 0], time=0.1), goal)
+    assert np.all(np.abs(second - first) <= np.array([0.05, 0.1]) + 1e-6)
+    actions = ctrl.engine.last.actions.numpy()
+    assert np.all(np.abs(actions[:, 0] - first) <= np.array([0.05, 0.1]) + 1e-6)
+
+
+def test_the_engine_is_carried_to_a_slower_profile_with_the_same_reach():
+    from mobipush.control.pushing import scaled_to_limits
+    from mobipush.errors import InputError
+    from mobipush.registry import ControllerRequest, default_registry
+    from mobipush.spec.robot import REAL_LIMITS, SIM_LIMITS
+
+    tuned = MPPIConfig()
+    assert scaled_to_limits(tuned, SIM_LIMITS, SIM_LIMITS) is tuned  # the simulated profile: bit for bit as tuned
+    real = scaled_to_limits(tuned, REAL_LIMITS, SIM_LIMITS)
+    assert real.horizon == 33 and real.noise_sigma == (0.12, 0.24)  # 20 x 0.5 / 0.3 = 33.3; 0.6 x (0.2, 0.4)
+    assert scaled_to_limits(tuned, REAL_LIMITS, SIM_LIMITS, keep={"horizon"}).horizon == 20
+    registry = default_registry()
+    assert registry.build("mppi", ControllerRequest(limits="real")).config.horizon == 33
+    assert registry.build("mppi", ControllerRequest(limits="sim")).config == MPPIConfig()
+    kept = registry.build("mppi", ControllerRequest(limits="real", options={"mppi": {"scale_to_limits": False}}))
+    assert (kept.config.horizon, kept.config.noise_sigma) == (20, (0.2, 0.4))
+    with pytest.raises(InputError, match="scale_to_limits"):
+        registry.build("mppi", ControllerRequest(limits="real", options={"mppi": {"scale_to_limits": "yes"}}))
+
+
 def test_stall_rule_stops_a_push_that_no_longer_gains():
     pushing = PushingConfig(arrival_radius=0.0, stall_radius=0.4, stall_window=2.0, stall_progress=0.02)
     ctrl = PushingMPPI(default_model(), MPPIConfig(samples=32), pushing)
@@ -189,6 +241,11 @@ def test_episode_metrics_on_hand_made_path():
     commands = np.array([[0, 0], [0.1, 0], [0, 0], [0.2, 0.1], [0, 0], [0, 0]], dtype=float)
     assert pushing_time(commands, 0.1) == pytest.approx(0.3)
     assert pushing_time(np.zeros((4, 2)), 0.1) == 0.0
+    from mobipush.core.episode import heading_change
+
+    path = np.array([[0, 0, math.radians(170)], [1, 0, 0.0], [2, 0, math.radians(-160)]])
+    assert heading_change(path) == pytest.approx(30.0)  # 170 deg to -160 deg is 30 deg across the wrap, not 330
+    assert heading_change(path[:2]) == pytest.approx(170.0) and heading_change(np.zeros((0, 6))) == 0.0
 
 
 class Straight:
@@ -208,7 +265,8 @@ def test_episode_protocol_reached_and_metrics():
     assert result.path_length_object == pytest.approx(1.0, abs=0.1)
     metrics = result.metrics()
     assert set(metrics) >= {"success", "accuracy", "time", "path_length_object", "path_length_robot", "seed",
-                            "stop_reason"}
+                            "stop_reason", "yaw_error"}
+    assert metrics["yaw_error"] < 5.0  # a straight centred push barely turns the box
 
 
 def test_episode_protocol_contact_lost():

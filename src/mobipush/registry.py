@@ -31,7 +31,7 @@ from mobipush.control.critics import critic_overrides
 from mobipush.control.mppi import MPPIConfig
 from mobipush.control.navigation import NAVIGATION_MPPI, NavigationController
 from mobipush.control.push_cost import PushCostWeights
-from mobipush.control.pushing import PushingConfig, PushingMPPI
+from mobipush.control.pushing import PushingConfig, PushingMPPI, scaled_to_limits
 from mobipush.control.random_walk import SmoothRandomController
 from mobipush.control.sac import POLICY_FILE, SACPushing
 from mobipush.core.assets import DEFAULT_POLICY, asset_path
@@ -72,6 +72,8 @@ class ControllerRequest:
         scene: a shipped scene or scene file: the controller then plans around its obstacles (mppi: the
             corridor cost of eq 4.16-4.18; adaptive: an intermediate target along the corridor).
         options: controller-specific extras (for third-party controllers).
+        arrival_radius: the episode's arrival radius [m] where it differs from the protocol's default 0.09 (mppi:
+            where it stops pushing, unless ``options`` set its own); None: the default.
     """
 
     limits: str = "sim"
@@ -84,6 +86,7 @@ class ControllerRequest:
     policy: str = "default"
     scene: str | None = None
     options: dict = field(default_factory=dict)
+    arrival_radius: float | None = None
 
 
 @dataclass(frozen=True)
@@ -168,7 +171,8 @@ class ControllerRegistry:
 # ----------------------------------------------------------------------------- the built-in controllers
 TABLE_OPTIONS = ("critics", "mppi", "corridor", "planner")
 """Option tables of the MPPI beyond PushingConfig's fields and ``weights``: ``critics`` (cost terms by name,
-:func:`~mobipush.control.critics.critic_overrides`), ``mppi`` (MPPIConfig fields over the tuned ones), and
+:func:`~mobipush.control.critics.critic_overrides`), ``mppi`` (MPPIConfig fields over the tuned ones, and ``scale_to_limits``: false keeps them on a slower profile,
+:func:`~mobipush.control.pushing.scaled_to_limits`), and
 with a scene ``corridor`` (CorridorWeights fields) and ``planner`` (CorridorPlanner's replanning and route
 arguments). The adaptive controller takes AdaptiveConfig fields, ``lookahead`` (its corridor follower's) and
 ``planner``."""
@@ -220,6 +224,9 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
     """The MPPI and pushing configs of a request; its ``options`` may hold PushingConfig fields, ``weights`` (a
     table of PushCostWeights fields over the tuned ones) and :data:`MPPI_MODEL_OPTIONS`."""
     overrides = {**_table_option(request, "mppi"), "seed": request.seed, "device": request.device}
+    scale = overrides.pop("scale_to_limits", True)
+    if not isinstance(scale, bool):
+        raise ControllerError(f"mppi option mppi.scale_to_limits={scale!r} must be true or false")
     if request.samples is not None:
         overrides["samples"] = request.samples
     known = ({f.name for f in fields(PushingConfig)} - {"limits"}) | set(MPPI_MODEL_OPTIONS) | set(TABLE_OPTIONS)
@@ -227,6 +234,8 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
     if unknown:
         raise ControllerError(f"mppi options {unknown} unknown; known: {', '.join(sorted(known))}")
     options = {k: v for k, v in request.options.items() if k not in MPPI_MODEL_OPTIONS}
+    if request.arrival_radius is not None:
+        options.setdefault("arrival_radius", request.arrival_radius)
     if "heading" not in options and parse_object_spec(request.obj).kind == "cylinder":
         options["heading"] = "line"  # a cylinder's own angle is how far it rolled
     weights = options.pop("weights", {})
@@ -246,9 +255,12 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
     except TypeError as err:
         raise ControllerError(f"mppi option weights: {err}") from None
     try:
-        return MPPIConfig(**overrides), PushingConfig(limits=robot_limits(request), **options)
+        engine, pushing = MPPIConfig(**overrides), PushingConfig(limits=robot_limits(request), **options)
     except TypeError as err:
         raise ControllerError(f"mppi option mppi: {err}") from None
+    if scale:  # the tuned engine carried to a slower profile (the real one): same reach, fewer saturated samples
+        engine = scaled_to_limits(engine, pushing.limit_profile, robot.limits("sim"), keep=set(overrides))
+    return engine, pushing
 
 
 def _table_option(request: ControllerRequest, name: str) -> dict:

@@ -62,6 +62,9 @@ def bench(
                                                                                 "husky, husky-flat, jackal or "
                                                                                 "robot:KEY=VALUE,... (default: the "
                                                                                 "suite's).")] = None,
+    arrival_radius: Annotated[float | None, typer.Option(metavar="M", help="The shared stop's arrival radius of "
+                                                                           "every member suite [m] (default: the "
+                                                                           "suite's, 0.09).")] = None,
     workers: Annotated[int | None, typer.Option(help="Worker processes (default: all cores).")] = None,
     batch: Annotated[int, typer.Option(help="Run up to this many MPPI episodes in lockstep, planned with one "
                                             "rollout (1: one by one).")] = 1,
@@ -96,6 +99,8 @@ def bench(
     experiment = load_experiment(suite)
     if robot is not None:
         experiment = experiment.with_robot(robot)
+    if arrival_radius is not None:
+        experiment = experiment.with_arrival_radius(arrival_radius)
     experiment = experiment.with_overrides(
         seeds=seeds, goals=[parse_xy(g) for g in goals.split()] if goals else None,
         controllers=[c.strip() for c in controllers.split(",") if c.strip()] if controllers else None,
@@ -114,6 +119,8 @@ def bench(
             raise BadInput("--backend ray needs Ray: pip install 'mobipush[ray]'")
     check_device(device)
     name = experiment.name if robot in (None, "husky") else f"{experiment.name}-{robot_folder(robot)}"
+    if arrival_radius is not None:
+        name = f"{name}-arrival-{arrival_radius:g}"
     out = out or Path("results") / ("evaluation" if block == "evaluation" else "") / name
     for member, folder in experiment.folders(out):
         check_output(member, folder)  # another suite's results there are refused before the progress bar
@@ -249,6 +256,7 @@ def tune_controller_command(
     robot: Annotated[str, typer.Option("--robot", metavar="SPEC", help=ROBOT_HELP)] = "husky",
     limits: Annotated[str | None, typer.Option(metavar="sim|real", help="Limit profile (default: the scene's, "
                                                                         "else sim).")] = None,
+    arrival_radius: Annotated[float, typer.Option(metavar="M", help="The shared stop's arrival radius [m].")] = 0.09,
     workers: Annotated[int, typer.Option(help="Worker processes.")] = 2,
     log: Annotated[Path | None, typer.Option(metavar="FILE", help="Append the run's summary as one JSON line.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as one JSON object.")] = False,
@@ -267,7 +275,7 @@ def tune_controller_command(
         raise BadInput(f"--workers {workers} must be >= 1")
     goal_list = [parse_xy(g) for g in goals.split()] if goals else None
     suite = tuning_suite(controller, parse_overrides(settings or []), range(int(first), int(last)), goal_list, scene,
-                         obj, robot, limits)
+                         obj, robot, limits, arrival_radius)
     start = time.perf_counter()
     with on_interrupt("nothing was logged"), progress_bar(quiet=as_json) as bar:
         task = bar.add_task("tuning", total=suite.seeds * len(suite.goals), info="")
@@ -276,8 +284,9 @@ def tune_controller_command(
             bar.update(task, advance=1, info=f"seed {case.seed} {case.goal}: {case.stop_reason}")
 
         results = run_tuning(suite, workers, seen)
+    radius = {"arrival_radius": arrival_radius} if arrival_radius != 0.09 else {}  # logs before the option had none
     summary = {"controller": controller, "obj": obj, "robot": robot, "set": settings or [], "scene": scene,
-               "seeds": seeds, "wall_s": round(time.perf_counter() - start), **summarize(results)}
+               "seeds": seeds, **radius, "wall_s": round(time.perf_counter() - start), **summarize(results)}
     if log is not None:
         with open(log, "a") as file:
             file.write(json.dumps(summary) + "\n")

@@ -117,10 +117,13 @@ def push(
                                                     "e.g. latency=0.1 or dropout=0.1,0.3: pose_noise (m, deg), "
                                                     "dropout (rate, max burst s), latency (s), friction_patch, "
                                                     "mass, friction (factors), shove (N s).")] = None,
+    arrival_radius: Annotated[float, typer.Option(metavar="M", help="The push ends once the object is this close "
+                                                                    "to the goal [m], in [0.005, 1.0] (the MPPI "
+                                                                    "stops pushing there).")] = 0.09,
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
 ) -> None:
     """Run one pushing episode under the protocol of design.md section 2."""
-    from mobipush.core import EpisodeProtocol, check_goal_reach
+    from mobipush.core import DEFAULT_ARRIVAL_RADIUS, EpisodeProtocol, arrival_stop, check_goal_reach
     from mobipush.experiments import run_episode
     from mobipush.experiments.episode import FirstCorridor, all_observers
     from mobipush.faults import FaultConfig
@@ -135,24 +138,29 @@ def push(
     check_folder_of("--plot", plot)
     _check_video_path(video)
     check_device(device)
-    protocol = costmap = corridor = None
+    if not (math.isfinite(arrival_radius) and 0.005 <= arrival_radius <= 1.0):
+        raise BadInput(f"--arrival-radius={arrival_radius} must be in [0.005, 1.0] m")
+    stop = arrival_stop(arrival_radius)
+    costmap = corridor = None
+    protocol = EpisodeProtocol(**stop)
     obstacles = ()
     if scene is not None:
         from mobipush.planning import plan_corridor, scene_costmap
         from mobipush.spec.scenes import load_scene
 
         scene_spec = load_scene(scene)
-        obstacles, protocol = scene_spec.obstacles, EpisodeProtocol(timeout=scene_spec.timeout)
+        obstacles, protocol = scene_spec.obstacles, EpisodeProtocol(timeout=scene_spec.timeout, **stop)
         costmap = scene_costmap(scene_spec)
         corridor = plan_corridor(costmap, (0.0, 0.0), xy)  # refuses a goal off the map, in an obstacle, unreachable
     faults = FaultConfig.parse(fault or [])
     scenario = Scenario(obj=obj, limits=limits, obstacles=obstacles, faults=faults if faults.active else None,
                         robot=robot)
     _ = scenario.physical_spec  # a mass or friction factor that leaves the object's range is refused here
-    check_goal_reach(xy, scenario.limit_profile.v_max, (protocol or EpisodeProtocol()).timeout)
+    check_goal_reach(xy, scenario.limit_profile.v_max, protocol.timeout)
     registry = pushing_registry(controller)
     request = ControllerRequest(limits=limits, obj=obj, robot=robot, seed=seed, model=model, samples=samples,
-                                policy=policy, scene=scene, device=device)
+                                policy=policy, scene=scene, device=device,
+                                arrival_radius=arrival_radius if arrival_radius != DEFAULT_ARRIVAL_RADIUS else None)
     ctrl = registry.build(controller, request)
     observers = []
     view = plans = None

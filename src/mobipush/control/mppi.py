@@ -3,7 +3,9 @@
 One batched engine shared by every MPPI user in the project. Per control step it
 
 1. samples perturbations ``eps ~ N(0, diag(sigma^2))`` of shape ``(K, T, nu)``,
-2. clamps ``U + eps`` to the command bounds and keeps the *clamped* noise ``eps = clamp(U + eps) - U``,
+2. clamps ``U + eps`` to the command bounds (and, with a ``rate_limit``, each command to within that step of the
+   one before it, from the last command applied: the robot's acceleration bounds) and keeps the *projected* noise
+   ``eps = project(U + eps) - U``,
 3. rolls out all K trajectories at once (no Python loop over samples),
 4. scores them with a running cost ``(K, T)`` and a terminal cost ``(K,)`` (eq 4.5),
 5. weights them by ``w_k ~ exp(-(C_k - min C) / lambda)`` and updates ``U <- U + sum_k w_k eps_k``
@@ -178,6 +180,11 @@ class MPPI:
         u_min, u_max: command bounds, ``(nu,)`` each.
         config: :class:`MPPIConfig`.
         u_init: command that fills the end of the sequence after a shift (default: zeros clipped to bounds).
+        rate_limit: the largest change of each command dimension from one step to the next, ``(nu,)`` (the
+            acceleration bounds times the step), or None for none. Samples and the optimised sequence are then
+            projected step by step onto it, starting from :attr:`previous` (the command applied last; zero after a
+            reset), so every sequence the rollout sees is one the robot can follow. The constraint set is convex,
+            so the weighted update of projected samples stays on it.
     """
 
     def __init__(
@@ -189,6 +196,7 @@ class MPPI:
         u_max: Sequence[float],
         config: MPPIConfig | None = None,
         u_init: Sequence[float] | None = None,
+        rate_limit: Sequence[float] | None = None,
     ):
         self.config = cfg = config if config is not None else MPPIConfig()
         self.device = torch.device(cfg.device)
@@ -207,6 +215,13 @@ class MPPI:
         self.sigma = as_t(sigma)
         self._inv_var = torch.where(self.sigma > 0, 1.0 / self.sigma.clamp(min=1e-12) ** 2, torch.zeros_like(self.sigma))
         self.u_init = torch.clamp(as_t(u_init if u_init is not None else np.zeros(nu)), self.u_min, self.u_max)
+        self.rate_limit: torch.Tensor | None = None
+        if rate_limit is not None:
+            self.rate_limit = as_t(rate_limit).reshape(-1)
+            if self.rate_limit.numel() != nu or not bool((self.rate_limit > 0).all()):
+                raise MPPIConfigError(f"MPPI rate_limit={list(rate_limit)} must hold {nu} positive numbers")
+        self.previous = torch.clamp(torch.zeros(nu, dtype=self.dtype, device=self.device), self.u_min, self.u_max)
+        """``(nu,)`` the command applied last: where a ``rate_limit`` projection starts (set it before each step)."""
         self.dynamics = dynamics
         self.running_cost = running_cost
         self.terminal_cost = terminal_cost
@@ -226,6 +241,7 @@ class MPPI:
         """Forget the warm start (and reseed the sampler if ``seed`` is given)."""
         self.U = self.u_init.expand(self.config.horizon, self.nu).clone()
         self.last = None
+        self.previous = torch.clamp(torch.zeros_like(self.u_init), self.u_min, self.u_max)
         if seed is not None:
             self._generator.manual_seed(seed)
 
@@ -269,7 +285,21 @@ class MPPI:
         torch.randn(self._noise.shape, generator=self._generator, out=self._noise, dtype=self.dtype,
                     device=self.device)
         actions = torch.clamp(self.U + self._noise * self.sigma, self.u_min, self.u_max)
+        if self.rate_limit is not None:
+            self.limit_rate(actions)
         return actions, actions - self.U
+
+    def limit_rate(self, sequences: torch.Tensor) -> torch.Tensor:
+        """Project command sequences ``(..., T, nu)`` (within the bounds) in place so that each command is within
+        ``rate_limit`` of the one before, the first of :attr:`previous`; returns them. Clamping a command that lies
+        in the bounds towards a previous one that does keeps it in the bounds."""
+        step = self.rate_limit
+        before = self.previous.expand_as(sequences[..., 0, :])
+        for t in range(sequences.shape[-2]):
+            current = sequences[..., t, :]
+            current.clamp_(before - step, before + step)
+            before = current
+        return sequences
 
     def update(self, states: torch.Tensor, actions: torch.Tensor, noise: torch.Tensor
                ) -> tuple[torch.Tensor, torch.Tensor, bool]:
@@ -282,6 +312,8 @@ class MPPI:
             if self._smoother is not None:
                 self.U = self._smoother @ self.U
             self.U = torch.clamp(self.U, self.u_min, self.u_max)
+            if self.rate_limit is not None:
+                self.limit_rate(self.U)
         return costs, weights, valid
 
     def conclude(self, states: torch.Tensor, actions: torch.Tensor, costs: torch.Tensor, weights: torch.Tensor,

@@ -11,8 +11,8 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from collections.abc import Callable, Collection
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 import torch
@@ -33,8 +33,31 @@ from mobipush.spec.robot import LimitProfile, limit_profile
 MAX_COMPENSATED_PERIODS = 20
 """Longest age a plan compensates (:attr:`PushingConfig.compensate_age`), in control periods (2 s)."""
 
+REST_SETTLE_PERIODS = 3
+"""Control periods the :attr:`PushingConfig.predicted_rest` rollout runs on after the robot has stopped."""
+
 DEFAULT_SAMPLES = MPPIConfig.samples
 """K of the default controller (README, "Tuning the controller": more samples did not help here)."""
+
+
+def scaled_to_limits(config: MPPIConfig, limits: LimitProfile, tuned: LimitProfile,
+                     keep: Collection[str] = ()) -> MPPIConfig:
+    """Engine settings tuned for the profile ``tuned`` (a robot's simulated one), carried to ``limits``.
+
+    On a slower profile the plan keeps its reach: the horizon T grows by ``tuned.v_max / limits.v_max`` (rounded;
+    20 steps at 0.5 m/s become 33 at the real Husky's 0.3 m/s, 2.0 m ahead either way), and each command's noise
+    sigma shrinks with its range (``limits.v_max / tuned.v_max``, ``limits.omega_max / tuned.omega_max``), so as
+    few samples saturate at the bounds as where it was tuned. On tuning seeds 3000-3011 under the real limits this
+    took the MPPI from 0.986 success and 0.140 m to 1.00 and 0.094 m (README, "Tuning the controller"). Fields in
+    ``keep`` (set explicitly) stay; the profile ``tuned`` itself gives ``config`` unchanged.
+    """
+    changes: dict = {}
+    if "horizon" not in keep and limits.v_max != tuned.v_max:
+        changes["horizon"] = max(1, int(round(config.horizon * tuned.v_max / limits.v_max)))
+    ratios = (limits.v_max / tuned.v_max, limits.omega_max / tuned.omega_max)
+    if "noise_sigma" not in keep and ratios != (1.0, 1.0) and len(config.noise_sigma) == 2:
+        changes["noise_sigma"] = tuple(round(s * r, 6) for s, r in zip(config.noise_sigma, ratios, strict=True))
+    return replace(config, **changes) if changes else config
 
 
 @dataclass(frozen=True)
@@ -71,6 +94,16 @@ class PushingConfig:
             from the step times measured in earlier ones (:class:`~mobipush.control.threads.EpisodeThreadPolicy`:
             one thread when other processes load the cores, two when they are free, the 10 Hz period as the
             budget); for a live robot, not for experiments, whose records must share one thread count.
+        feasible_sampling: sample only command sequences the base can follow: each command within the profile's
+            acceleration bounds times the control period of the one before, starting from the last command sent
+            (the simulated and a real base ramp so). Off: samples jump anywhere within the velocity bounds, and
+            the rollout predicts changes of speed the base cannot make in one period (under the real profile's
+            0.5 m/s^2 and 1.0 rad/s^2, 0.05 m/s and 0.1 rad/s a period).
+        predicted_rest: stop pushing (``arrival_radius``) once the object is predicted to come to rest within the
+            radius if the robot stopped now: the model rolled forward under the command ramping from the last one
+            sent down to zero within the profile's acceleration bounds (the base pushes on while it brakes: about
+            v^2 / 2a, 9 cm from 0.3 m/s at 0.5 m/s^2), plus :data:`REST_SETTLE_PERIODS` for the object to settle.
+            Off: stop once the object itself is within the radius, and let it slide past.
         max_invalid_steps: after this many steps in a row without one sampled plan of finite cost (each gives
             zero and a warning), the controller reports failure (``diagnostics.failed``) and the episode stops
             with the stop reason ``controller_failed``.
@@ -92,6 +125,8 @@ class PushingConfig:
     heading: str = "face"
     threads: int | str | None = None
     max_invalid_steps: int = 5
+    feasible_sampling: bool = False
+    predicted_rest: bool = False
 
     def __post_init__(self) -> None:
         if not (isinstance(self.max_invalid_steps, int) and self.max_invalid_steps >= 1):
@@ -144,7 +179,9 @@ class PushingMPPI(ControllerShell):
         self.rollout = PushRollout(model, matmul_dtype=self.pushing.matmul_dtype, propagation=self.pushing.propagation)
         self.engine = MPPI(self.rollout, self.cost.running_cost, self.cost.terminal_cost,
                            self.limits.command_low, self.limits.command_high, self.config,
-                           u_init=self.pushing.nominal_command)
+                           u_init=self.pushing.nominal_command,
+                           rate_limit=(self.limits.accel_bounds * CONTROL_PERIOD
+                                       if self.pushing.feasible_sampling else None))
         self._clock = clock
         self._last_time: float | None = None
         self._last_change = clock()
@@ -184,6 +221,9 @@ class PushingMPPI(ControllerShell):
             del pushing["threads"]
         if not pushing["weights"]["disabled"]:  # records before critics could be switched off have none
             del pushing["weights"]["disabled"]
+        for name in ("feasible_sampling", "predicted_rest"):  # nor those from before these settings
+            if not pushing[name]:
+                del pushing[name]
         settings = {"mppi": engine, "pushing": pushing}
         if self.planner is not None:
             settings["corridor"] = {**asdict(self.planner.corridor_weights), **self.planner.settings()}
@@ -272,11 +312,17 @@ class PushingMPPI(ControllerShell):
             self.cost.set_goal(goal)
             self._planning_cost = self.cost
         distance = float(np.hypot(*(goal - obj[0:2])))
-        if distance < self.pushing.arrival_radius or self._progress.stalled(float(state.time), distance):
+        arriving = distance < self.pushing.arrival_radius
+        if self.pushing.predicted_rest and not arriving:
+            arriving = self.rest_distance(start, goal) < self.pushing.arrival_radius
+        if arriving or self._progress.stalled(float(state.time), distance):
             self.engine.reset()
             self.diagnostics.done = True
             return self._sending(np.zeros(2)), None
         self.diagnostics.done = False
+        if self.engine.rate_limit is not None:
+            last = self._sent[-1] if self._sent else np.zeros(2)
+            self.engine.previous = torch.as_tensor(last, dtype=self.engine.dtype, device=self.engine.device)
         return None, start
 
     def finish(self, command: np.ndarray) -> np.ndarray:
@@ -337,6 +383,24 @@ class PushingMPPI(ControllerShell):
         if not np.all(np.isfinite(end)):
             return start
         return rollout_state(end[0:5], end[5:11])
+
+    def braking_commands(self) -> np.ndarray:
+        """``(N, 2)`` the commands of a stop now: from the last command sent down to zero within the profile's
+        acceleration bounds, a control period each, then :data:`REST_SETTLE_PERIODS` of zero."""
+        last = self._sent[-1] if self._sent else np.zeros(2)
+        step = self.limits.accel_bounds * CONTROL_PERIOD
+        periods = int(np.ceil(np.max(np.abs(last) / step) - 1e-9))
+        ramp = [np.sign(last) * np.maximum(np.abs(last) - step * (k + 1), 0.0) for k in range(periods)]
+        return np.array(ramp + [np.zeros(2)] * REST_SETTLE_PERIODS)
+
+    def rest_distance(self, start: np.ndarray, goal: np.ndarray) -> float:
+        """How far from ``goal (2,)`` the model predicts the object comes to rest from the rollout start ``(14,)``
+        if the robot stopped now (:meth:`braking_commands`); inf when the prediction is not finite."""
+        x0 = self.engine.checked_state(start)
+        actions = torch.as_tensor(self.braking_commands(), dtype=x0.dtype, device=x0.device).unsqueeze(0)
+        with torch.inference_mode():
+            rest = self.rollout.rollout(x0, actions)[0, -1, 5:7].cpu().numpy().astype(float)
+        return float(np.hypot(*(goal - rest))) if np.all(np.isfinite(rest)) else math.inf
 
     def planned_path(self) -> np.ndarray | None:
         """The plan of the last :meth:`act`: ``(T, 4)`` robot ``x, y`` and object ``x, y`` in W along the

@@ -6,6 +6,7 @@ Nothing under ``mobipush.core`` imports MuJoCo, Gymnasium or torch: a ROS node o
 from mobipush.core.assets import asset_path
 from mobipush.core.episode import (
     CLEAN_STOPS,
+    DEFAULT_ARRIVAL_RADIUS,
     OBSTACLE_PROTOCOL,
     OWN_STOP,
     THESIS_GOALS,
@@ -14,6 +15,7 @@ from mobipush.core.episode import (
     EpisodeResult,
     ProgressWatch,
     StopRule,
+    arrival_stop,
     check_goal_reach,
     checked_goal,
     goal_reach,
@@ -27,8 +29,9 @@ from mobipush.core.protocols import Controller, Diagnostics, Plant
 from mobipush.core.state import CONTROL_PERIOD, InitialCondition, PushState, sample_initial_condition
 
 __all__ = [
-    "CLEAN_STOPS", "CONTROL_PERIOD", "OBSTACLE_PROTOCOL", "OWN_STOP", "THESIS_GOALS", "ContactLossTimer",
+    "CLEAN_STOPS", "CONTROL_PERIOD", "DEFAULT_ARRIVAL_RADIUS", "OBSTACLE_PROTOCOL", "OWN_STOP", "THESIS_GOALS",
+    "ContactLossTimer",
     "Controller", "Diagnostics", "EpisodeProtocol", "EpisodeResult", "InitialCondition", "Plant", "ProgressWatch",
     "PushState", "StopRule", "asset_path", "atomic_write_bytes", "check_goal_reach", "checked_goal", "goal_reach",
-    "parallel_map", "path_length", "pushing_time", "run_plant_episode", "sample_initial_condition",
+    "arrival_stop", "parallel_map", "path_length", "pushing_time", "run_plant_episode", "sample_initial_condition",
 ]

@@ -65,7 +65,7 @@ class EpisodeProtocol:
     rest_timeout: float = 5.0
     stop_on_collision: bool = True
     stop_when_done: bool = False
-    arrival_radius: float | None = 0.09
+    arrival_radius: float | None = 0.09  # DEFAULT_ARRIVAL_RADIUS
     stall_radius: float | None = 0.4
     stall_window: float = 1.5
     stall_progress: float = 0.03
@@ -97,8 +97,19 @@ class EpisodeProtocol:
 OBSTACLE_PROTOCOL = EpisodeProtocol(timeout=90.0)
 """The protocol in scenes with obstacles: a 90 s timeout."""
 
+DEFAULT_ARRIVAL_RADIUS = 0.09
+"""The shared stop's arrival radius [m] (README, "Tuning the controller")."""
+
 OWN_STOP = {"arrival_radius": None, "stall_radius": None}
 """Protocol changes that leave each controller to stop itself (design.md section 2 alone)."""
+
+def arrival_stop(radius: float) -> dict:
+    """The protocol fields of a shared stop at ``radius`` [m]: ``arrival_radius``, and below the protocol's reach
+    radius (0.05 m) that one too, so the push ends at the radius asked for and not before."""
+    if radius == DEFAULT_ARRIVAL_RADIUS:
+        return {}
+    return {"arrival_radius": radius, "reach_radius": min(EpisodeProtocol.reach_radius, radius)}
+
 
 FAILED_STOP = "controller_failed"
 """The stop reason when the controller reports it cannot go on (``diagnostics.failed``)."""
@@ -219,6 +230,9 @@ class EpisodeResult:
     success_at_0_2: bool
     success_at_0_1: bool
     steps: int
+    yaw_error: float = 0.0
+    """How far the object's final heading is off [deg, absolute]: a point goal asks for none, so this is the heading
+    change over the push (:func:`heading_change`)."""
     robot: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 5)))
     object: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 6)))
     commands: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 2)))
@@ -403,5 +417,12 @@ def episode_result(name: str, goal, seed: int, reason: str, robot: np.ndarray, o
         time=pushing_time(commands, dt), path_length_object=path_length(obj),
         path_length_robot=path_length(robot), stop_reason=reason,
         success_at_0_2=bool(clean and accuracy < 0.2), success_at_0_1=bool(clean and accuracy < 0.1),
-        steps=len(commands), robot=robot, object=obj, commands=commands,
+        steps=len(commands), yaw_error=heading_change(obj), robot=robot, object=obj, commands=commands,
     )
+
+
+def heading_change(obj: np.ndarray) -> float:
+    """``|theta_end - theta_start|`` of an object path ``(N, >=3)``, wrapped to [0, 180] degrees (0 for no path)."""
+    if len(obj) == 0:
+        return 0.0
+    return round(abs(math.degrees(math.remainder(float(obj[-1, 2] - obj[0, 2]), math.tau))), 6)

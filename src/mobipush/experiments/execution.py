@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from mobipush.core.episode import DEFAULT_ARRIVAL_RADIUS
 from mobipush.core.protocols import BatchesEpisodes, Controller, ReportsEpisode
 from mobipush.experiments.batched import BatchJob, batch_controllers, run_batch
 from mobipush.experiments.episode import run_episode
@@ -75,9 +76,10 @@ class ControllerCache:
     def request(self, controller: str, obj: str, seed: int = 0) -> ControllerRequest:
         suite = self.suite
         options = dict((suite.controller_options or {}).get(controller, {}))
+        arrival = suite.arrival_radius if suite.arrival_radius != DEFAULT_ARRIVAL_RADIUS else None
         return ControllerRequest(limits=suite.limits, obj=obj, robot=suite.robot, seed=seed, model=suite.model,
                                  samples=suite.samples, policy=suite.policy, scene=suite.scene, device=self.device,
-                                 options=options)
+                                 options=options, arrival_radius=arrival)
 
     def controller(self, spec: EpisodeSpec) -> Controller:
         key = (spec.controller, spec.obj)

@@ -91,6 +91,17 @@ class Experiment:
         raise InputError(f"--robot applies to a suite or a suite group; {self.name!r} is a {self.kind.name}, which "
                          "names its robots or varies its members itself")
 
+    def with_arrival_radius(self, radius: float) -> Experiment:
+        """Every member with the shared stop's ``arrival_radius`` (``--arrival-radius``); refused where the experiment
+        varies its members itself (sweeps, studies)."""
+        if isinstance(self.config, SuiteConfig):
+            return Experiment(replace(self.config, arrival_radius=radius))
+        if isinstance(self.config, SuiteGroup):
+            return Experiment(replace(self.config, members=tuple(replace(m, arrival_radius=radius)
+                                                                 for m in self.config.members)))
+        raise InputError(f"--arrival-radius applies to a suite or a suite group; {self.name!r} is a "
+                         f"{self.kind.name}, which varies its members itself")
+
     def run(self, out: str | Path, workers: int = 1, progress: Callable[[int, int, str], None] | None = None,
             **options) -> list[dict]:
         """Run what ``out`` does not hold yet (resumably); ``options``: the runner's batch, precision, backend,

@@ -23,6 +23,7 @@ from pathlib import Path
 import torch
 
 from mobipush.control.batched import PRECISIONS
+from mobipush.core.episode import DEFAULT_ARRIVAL_RADIUS
 from mobipush.core.io import atomic_write_bytes, remove_temporary_files
 from mobipush.core.parallel import parallel_map
 from mobipush.errors import InputError
@@ -48,7 +49,7 @@ BACKENDS = ("local", "ray")
 EPISODE_DIR = "episodes"
 SUITE_FILE = "suite.json"
 _PHYSICS_FIELDS = ("first_seed", "limits", "pose_noise", "model", "samples", "scene", "faults",
-                   "controller_options", "stop", "robot")
+                   "controller_options", "stop", "robot", "arrival_radius")
 """Suite fields that change an episode's outcome: a resumed run must agree on them."""
 
 
@@ -64,7 +65,8 @@ def check_output(suite: SuiteConfig, out: str | Path) -> None:
             previous = json.loads(file.read_text())
         except json.JSONDecodeError as exc:
             raise InputError(f"{file} is not valid JSON: {exc}") from None
-        before = {"robot": "husky", **previous}  # suites from before robot specs ran the Husky
+        # suites from before robot specs ran the Husky, those from before the setting arrived at 0.09 m
+        before = {"robot": "husky", "arrival_radius": DEFAULT_ARRIVAL_RADIUS, **previous}
         clash = {k: (before.get(k), getattr(suite, k)) for k in _PHYSICS_FIELDS if before.get(k) != getattr(suite, k)}
         if clash:
             raise InputError(f"{out} holds results of a suite with other settings {clash}; use another --out")

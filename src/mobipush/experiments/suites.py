@@ -29,8 +29,15 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from mobipush.control.sac import POLICY_FILE
+from mobipush.core.episode import (
+    DEFAULT_ARRIVAL_RADIUS,
+    OWN_STOP,
+    THESIS_GOALS,
+    EpisodeProtocol,
+    arrival_stop,
+    check_goal_reach,
+)
 from mobipush.core.seeds import DEVELOPMENT_SEEDS
-from mobipush.core.episode import OWN_STOP, THESIS_GOALS, EpisodeProtocol, check_goal_reach
 from mobipush.errors import InputError
 from mobipush.faults import FaultConfig
 from mobipush.registry import default_registry, policy_dir
@@ -79,6 +86,9 @@ class SuiteConfig:
             the baselines never), as before the rule was shared.
         robot: the robot spec (:mod:`mobipush.spec.robots`): its world, its limit profiles, and the controllers built for
             it (the MPPI's model must have been learned with it). One robot per suite.
+        arrival_radius: the shared stop's arrival radius [m] (0.09 as before; below the protocol's 0.05 m reach
+            radius that one shrinks with it): the push ends once the object is this close to the goal, and the MPPI
+            stops pushing there under either stop rule. The precise-placement suites use 0.03.
     """
 
     name: str
@@ -97,8 +107,13 @@ class SuiteConfig:
     controller_options: dict | None = None
     stop: str = "shared"
     robot: str = "husky"
+    arrival_radius: float = DEFAULT_ARRIVAL_RADIUS
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.arrival_radius, int | float) and not isinstance(self.arrival_radius, bool)
+                and math.isfinite(self.arrival_radius) and 0.005 <= self.arrival_radius <= 1.0):
+            raise InputError(f"suite arrival_radius={self.arrival_radius!r} must be in [0.005, 1.0] m")
+        object.__setattr__(self, "arrival_radius", float(self.arrival_radius))
         if self.stop not in STOP_RULES:
             raise InputError(f"suite stop={self.stop!r}: choose one of {', '.join(STOP_RULES)}")
         if not self.name or any(c in self.name for c in "/\\"):
@@ -170,7 +185,9 @@ class SuiteConfig:
         """The episode protocol: design.md section 2 and the shared stop (unless ``stop = "own"``), with the scene's
         timeout in a scene."""
         timeout = {"timeout": load_scene(self.scene).timeout} if self.scene is not None else {}
-        return EpisodeProtocol(**timeout, **(OWN_STOP if self.stop == "own" else {}))
+        if self.stop == "own":
+            return EpisodeProtocol(**timeout, **OWN_STOP)
+        return EpisodeProtocol(**timeout, **arrival_stop(self.arrival_radius))
 
     def with_overrides(self, seeds: int | None = None, goals=None, controllers=None,
                        first_seed: int | None = None) -> SuiteConfig:
@@ -191,6 +208,8 @@ class SuiteConfig:
         d = asdict(self)
         d["goals"] = [list(g) for g in self.goals]
         d["objects"], d["controllers"] = list(self.objects), list(self.controllers)
+        if d["arrival_radius"] == DEFAULT_ARRIVAL_RADIUS:  # suite files from before the setting have none
+            del d["arrival_radius"]
         return d
 
 

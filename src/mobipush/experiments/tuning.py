@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mobipush.core.episode import DEFAULT_ARRIVAL_RADIUS
 from mobipush.core.seeds import refuse_for_tuning
 from mobipush.core.state import CONTROL_PERIOD
 from mobipush.errors import InputError
@@ -91,7 +92,8 @@ def controller_options(controller: str, overrides: dict[str, dict]) -> dict:
 
 
 def tuning_suite(controller: str, overrides: dict[str, dict], seeds: range, goals=None, scene: str | None = None,
-                 obj: str = "box", robot: str = "husky", limits: str | None = None) -> SuiteConfig:
+                 obj: str = "box", robot: str = "husky", limits: str | None = None,
+                 arrival_radius: float = DEFAULT_ARRIVAL_RADIUS) -> SuiteConfig:
     """The suite of a tuning run: the scene's protocol, goals and limits (:class:`SuiteConfig` with ``scene``) or
     free space's six thesis goals, the controller with ``overrides``.
 
@@ -103,6 +105,7 @@ def tuning_suite(controller: str, overrides: dict[str, dict], seeds: range, goal
         raise InputError("tune-controller: give the seeds as a range A-B with B > A")
     return SuiteConfig(name="tune", goals=tuple(goals) if goals else None, seeds=len(seeds), first_seed=seeds.start,
                        objects=(obj,), controllers=(controller,), limits=limits, scene=scene, robot=robot,
+                       arrival_radius=arrival_radius,
                        controller_options={controller: controller_options(controller, overrides)})
 
 
