@@ -87,3 +87,20 @@ def test_goal_matrix_and_block_tables_by_hand(tmp_path):
     assert "| toy | mppi | 0.67 / 0.67 | 0.150 / 0.160 | +0.010 [" in change
     with pytest.raises(InputError, match="no sac episodes of cylinder"):
         MatrixTable((("cylinder", "c"),), (("SAC", "dev", "sac"),)).markdown(tmp_path)
+
+
+def test_release_change_pairs_the_same_seeds_by_hand(tmp_path):
+    from mobipush.experiments.tables import ReleaseChange
+
+    _toy_folder(tmp_path, "before", RECORDS)
+    after = [record("mppi", 1, True, 0.06, 9.0), record("mppi", 2, True, 0.10, 9.0), record("mppi", 3, True, 0.30, 20.0),
+             record("sac", 1, True, 0.05, 8.0)]
+    before = [*RECORDS[:2], record("mppi", 3, False, 2.0, 30.0, "timeout")]
+    _toy_folder(tmp_path, "timed-out", before)
+    _toy_folder(tmp_path, "after", after)
+    table = ReleaseChange("toy", "timed-out", "after").markdown(tmp_path)
+    # seeds 1 and 2 succeeded both times: (0.06 - 0.10 + 0.10 - 0.20) / 2 = -0.07; seed 3 timed out before only
+    assert "| toy | (3, 0) | mppi | 0.67 / 1.00 | 1 / 0 | 0.150 / 0.153 | -0.070 [" in table
+    assert "(2 pairs) |" in table and "| toy | all | mppi |" in table and "| sac |" not in table
+    with pytest.raises(InputError, match="must both hold episode records"):
+        ReleaseChange("toy", "before", "nowhere").markdown(tmp_path)

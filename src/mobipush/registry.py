@@ -171,8 +171,8 @@ class ControllerRegistry:
 # ----------------------------------------------------------------------------- the built-in controllers
 TABLE_OPTIONS = ("critics", "mppi", "corridor", "planner")
 """Option tables of the MPPI beyond PushingConfig's fields and ``weights``: ``critics`` (cost terms by name,
-:func:`~mobipush.control.critics.critic_overrides`), ``mppi`` (MPPIConfig fields over the tuned ones, and ``scale_to_limits``: false keeps them on a slower profile,
-:func:`~mobipush.control.pushing.scaled_to_limits`), and
+:func:`~mobipush.control.critics.critic_overrides`), ``mppi`` (MPPIConfig fields over the tuned ones, and
+``scale_to_limits``: false keeps them on a slower profile, :func:`~mobipush.control.pushing.scaled_to_limits`), and
 with a scene ``corridor`` (CorridorWeights fields) and ``planner`` (CorridorPlanner's replanning and route
 arguments). The adaptive controller takes AdaptiveConfig fields, ``lookahead`` (its corridor follower's) and
 ``planner``."""

@@ -45,11 +45,12 @@ def scaled_to_limits(config: MPPIConfig, limits: LimitProfile, tuned: LimitProfi
     """Engine settings tuned for the profile ``tuned`` (a robot's simulated one), carried to ``limits``.
 
     On a slower profile the plan keeps its reach: the horizon T grows by ``tuned.v_max / limits.v_max`` (rounded;
-    20 steps at 0.5 m/s become 33 at the real Husky's 0.3 m/s, 2.0 m ahead either way), and each command's noise
-    sigma shrinks with its range (``limits.v_max / tuned.v_max``, ``limits.omega_max / tuned.omega_max``), so as
-    few samples saturate at the bounds as where it was tuned. On tuning seeds 3000-3011 under the real limits this
-    took the MPPI from 0.986 success and 0.140 m to 1.00 and 0.094 m (README, "Tuning the controller"). Fields in
-    ``keep`` (set explicitly) stay; the profile ``tuned`` itself gives ``config`` unchanged.
+    20 steps at 0.5 m/s become 33 at the real Husky's 0.3 m/s, 1.0 m ahead at full speed either way), and each
+    command's noise sigma shrinks with its range (``limits.v_max / tuned.v_max``, ``limits.omega_max /
+    tuned.omega_max``), so as few samples saturate at the bounds as where it was tuned. On tuning seeds 3000-3011
+    under the real limits this took the MPPI from 0.986 success and 0.140 m to 1.00 and 0.095 m, and in the
+    thesis's lab from 0.375 success to 1.00 (docs/tutorials/tune-controller.md, "Under the real robot's limits").
+    Fields in ``keep`` (set explicitly) stay; the profile ``tuned`` itself gives ``config`` unchanged.
     """
     changes: dict = {}
     if "horizon" not in keep and limits.v_max != tuned.v_max:

@@ -16,6 +16,7 @@ succeeded on). ``mobipush tables`` rewrites the marked tables of the README and 
 
 from __future__ import annotations
 
+import math
 import json
 import re
 from collections.abc import Iterable
@@ -169,6 +170,57 @@ class BlockChange:
 
 
 @dataclass(frozen=True)
+class ReleaseChange:
+    """One suite's records before and after a change, on the same seeds: per goal and controller, success, timeouts
+    and mean accuracy (over the successes) before / after, and the paired change in accuracy over the seeds both
+    succeeded on, with its bootstrap 95 % CI (negative: closer after)."""
+
+    label: str
+    before: str
+    after: str
+    controllers: tuple[str, ...] = ("mppi",)
+
+    def markdown(self, results: Path) -> str:
+        before, after = load_records(results / self.before), load_records(results / self.after)
+        if not before or not after:
+            raise InputError(f"table {self.label!r}: results/{self.before} and results/{self.after} must both hold "
+                             "episode records")
+        key = lambda r: (r["object"], tuple(r["goal"]), r["seed"])  # noqa: E731
+        lines = ["| suite | goal | controller | success (before / after) | timeouts (before / after) | accuracy [m] "
+                 "(before / after) | paired change [m] (95 % CI) |", "|---|---|---|---|---|---|---|"]
+        goals = _suite_goals(results / self.after) or list(dict.fromkeys(tuple(r["goal"]) for r in after))
+        for name in self.controllers:
+            for goal in [*goals, None]:
+                a = [r for r in before if r["controller"] == name and (goal is None or tuple(r["goal"]) == goal)]
+                b = [r for r in after if r["controller"] == name and (goal is None or tuple(r["goal"]) == goal)]
+                if not a or not b:
+                    continue
+                won_a = {key(r): r["accuracy"] for r in a if r["success"]}
+                won_b = {key(r): r["accuracy"] for r in b if r["success"]}
+                d = np.array([won_b[k] - won_a[k] for k in won_b if k in won_a])
+                low, high = paired_bootstrap_ci(d) if len(d) >= 2 else (math.nan, math.nan)
+                change = f"{d.mean():+.3f} [{low:+.3f}, {high:+.3f}] ({len(d)} pairs)" if len(d) >= 2 else "-"
+                timeouts = [sum(r["stop_reason"] == "timeout" for r in rs) for rs in (a, b)]
+                where = "all" if goal is None else f"({goal[0]:g}, {goal[1]:g})"
+                lines.append(f"| {self.label} | {where} | {name} | {len(won_a) / len(a):.2f} / {len(won_b) / len(b):.2f}"
+                             f" | {timeouts[0]} / {timeouts[1]} | {_fmt(_mean_of(won_a), 3)} / "
+                             f"{_fmt(_mean_of(won_b), 3)} | {change} |")
+        return "\n".join(lines) + "\n"
+
+
+def _suite_goals(folder: Path) -> list[tuple[float, ...]]:
+    """The goals of the suite run into ``folder``, in its order (its ``suite.json``; [] without one)."""
+    file = folder / "suite.json"
+    if not file.is_file():
+        return []
+    return [tuple(float(v) for v in g) for g in json.loads(file.read_text()).get("goals", [])]
+
+
+def _mean_of(values: dict) -> float:
+    return float(np.mean(list(values.values()))) if values else math.nan
+
+
+@dataclass(frozen=True)
 class Row:
     """One row of a generated table.
 
@@ -209,7 +261,7 @@ def _scene(folder: str, label: str, thesis: dict) -> tuple[Row, ...]:
 OBJECTS = (("cylinder", "cylinder (r 0.2 m, 3 kg, mu 0.3)"), ("extra-box", "extra box (0.52 x 0.36 m, 2.5 kg, mu 0.4)"))
 THESIS_APPENDIX_B = ("thesis (real robot)", {"cylinder": 0.44, "extra-box": 0.87})
 
-TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | MatrixTable] = {
+TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | MatrixTable] = {
     "evaluation": (
         *_free("evaluation/free", "free space, six goals (Table 5.2)"),
         *_free("evaluation/real-profile", "real limits + mocap noise, six goals"),
@@ -269,7 +321,12 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | MatrixTable] = {
     "free-per-goal": GoalTable("free"),
     "free-per-goal-evaluation": GoalTable("evaluation/free"),
     "block-change-free": BlockChange("free space, six goals", "free", "evaluation/free"),
-    "block-change-real-profile": BlockChange("real limits + mocap noise", "real-profile", "evaluation/real-profile"),
+    "block-change-real-profile": BlockChange("real limits + mocap noise", "real-profile",
+                                             "evaluation/release-1/real-profile"),
+    "release-change-real-profile": ReleaseChange("real limits + mocap noise", "evaluation/release-1/real-profile",
+                                                 "evaluation/real-profile", ("mppi", "adaptive", "sac")),
+    "release-change-thesis-lab": ReleaseChange("thesis-lab", "evaluation/release-1/thesis-lab", "evaluation/thesis-lab",
+                                               ("mppi", "adaptive")),
     "block-change-obstacles": BlockChange("clutter-turn", "obstacles/clutter-turn", "evaluation/obstacles/clutter-turn",
                                           ("mppi", "adaptive")),
     "block-change-obstacles-detour": BlockChange("clutter-detour", "obstacles/clutter-detour",
@@ -278,7 +335,9 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | MatrixTable] = {
     "block-change-extra-box": BlockChange("extra box", "objects", "evaluation/objects", obj="extra-box"),
 }
 """The generated tables: ``evaluation`` (the held-out seeds, 100000 on) and ``development`` (10000 on), one row per
-controller and suite; ``free-per-goal`` and ``free-per-goal-evaluation``, Table 5.2's layout."""
+controller and suite; ``free-per-goal`` and ``free-per-goal-evaluation``, Table 5.2's layout; ``block-change-*``
+the development against the evaluation block; ``release-change-*`` one suite's held-out records before
+(``evaluation/release-1``) and after the MPPI was carried to the real limits."""
 
 HEADER = ("| suite | seeds | controller | episodes | success | accuracy [m] | time [s] | object path [m] | "
           "robot path [m] | collisions | accuracy vs MPPI [m] (paired, 95 % CI) |\n"
@@ -341,8 +400,8 @@ def row_cells(row: Row, records: list[dict]) -> str:
     line = "| " + " | ".join(cells) + " |"
     if row.thesis is not None:
         t = row.thesis
-        line += (f"\n| (thesis) | | {row.controller} | {row.thesis_runs} | {t.success:.2f} | {t.accuracy:.2f} | {t.time:.1f} | "
-                 f"{t.path_object:.2f} | {t.path_robot:.2f} | | |")
+        line += (f"\n| (thesis) | | {row.controller} | {row.thesis_runs} | {t.success:.2f} | {t.accuracy:.2f} | "
+                 f"{t.time:.1f} | {t.path_object:.2f} | {t.path_robot:.2f} | | |")
     return line
 
 
@@ -355,7 +414,7 @@ def table_markdown(name: str, results: Path) -> str:
     if name not in TABLES:
         raise InputError(f"table {name!r}: choose one of {', '.join(TABLES)}")
     table = TABLES[name]
-    if isinstance(table, GoalTable | BlockChange | MatrixTable):
+    if isinstance(table, GoalTable | BlockChange | ReleaseChange | MatrixTable):
         return table.markdown(results)
     cache: dict[str, list[dict]] = {}
     lines = [HEADER]
