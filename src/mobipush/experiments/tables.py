@@ -264,6 +264,7 @@ THESIS_APPENDIX_B = ("thesis (real robot)", {"cylinder": 0.44, "extra-box": 0.87
 TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | MatrixTable] = {
     "evaluation": (
         *_free("evaluation/free", "free space, six goals (Table 5.2)"),
+        *_free("evaluation/free-arrival-0.03", "free space, six goals, arrival radius 0.03 m"),
         *_free("evaluation/real-profile", "real limits + mocap noise, six goals"),
         *_scene("evaluation/thesis-detour", "thesis-detour, (5.5, 0) (Table 5.3's hard scene)",
                 {c: THESIS_TABLE_5_3[((5.5, 0.0), c)] for c in ("mppi", "adaptive")}),
