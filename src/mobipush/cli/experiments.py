@@ -22,6 +22,7 @@ from mobipush.cli.common import (
     progress_bar,
     report,
 )
+from mobipush.core.episode import DEFAULT_ARRIVAL_RADIUS
 from mobipush.errors import BadInput
 
 
@@ -256,7 +257,8 @@ def tune_controller_command(
     robot: Annotated[str, typer.Option("--robot", metavar="SPEC", help=ROBOT_HELP)] = "husky",
     limits: Annotated[str | None, typer.Option(metavar="sim|real", help="Limit profile (default: the scene's, "
                                                                         "else sim).")] = None,
-    arrival_radius: Annotated[float, typer.Option(metavar="M", help="The shared stop's arrival radius [m].")] = 0.09,
+    arrival_radius: Annotated[float, typer.Option(metavar="M", help="The shared stop's arrival radius "
+                                                                    "[m].")] = DEFAULT_ARRIVAL_RADIUS,
     workers: Annotated[int, typer.Option(help="Worker processes.")] = 2,
     log: Annotated[Path | None, typer.Option(metavar="FILE", help="Append the run's summary as one JSON line.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as one JSON object.")] = False,
@@ -284,7 +286,8 @@ def tune_controller_command(
             bar.update(task, advance=1, info=f"seed {case.seed} {case.goal}: {case.stop_reason}")
 
         results = run_tuning(suite, workers, seen)
-    radius = {"arrival_radius": arrival_radius} if arrival_radius != 0.09 else {}  # logs before the option had none
+    # logs from before the option have none, so the default is left out
+    radius = {"arrival_radius": arrival_radius} if arrival_radius != DEFAULT_ARRIVAL_RADIUS else {}
     summary = {"controller": controller, "obj": obj, "robot": robot, "set": settings or [], "scene": scene,
                "seeds": seeds, **radius, "wall_s": round(time.perf_counter() - start), **summarize(results)}
     if log is not None:
