@@ -1,5 +1,6 @@
 """Tuning-seed check of the pushing cost for a robot with a flat plate: the MPPI with a model learned for ROBOT on
-the six thesis goals, tuning seeds 1000-1001 by default (never the development or evaluation blocks, mobipush.core.seeds), with cost
+the six thesis goals, tuning seeds 1000-1001 by default (never the development or evaluation blocks,
+mobipush.core.seeds), with cost
 weights over the registry's for that robot.
 
     python benchmarks/flat_bumper_tuning.py ROBOT MODEL_DIR [--weight bumper_half_width=0.165] [--weight c_centre=5]

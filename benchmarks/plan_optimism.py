@@ -10,7 +10,8 @@ larger K, the more the choice favours samples whose progress the model overstate
     python benchmarks/plan_optimism.py --samples 1024 --weight c5_overshoot=0 --seeds 3000-3003
     python benchmarks/plan_optimism.py --samples 1024 --mppi temperature=1.0 --mppi noise_sigma=[0.1,0.2]
 
-Tuning seeds by default (3000 on), never the development or evaluation blocks (mobipush.core.seeds). Prints a table per K and band and, with
+Tuning seeds by default (3000 on), never the development or evaluation blocks (mobipush.core.seeds). Prints a table
+per K and band and, with
 ``--out``, writes the same as JSON (with the command and commit).
 """
 
@@ -24,9 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from mobipush.core.episode import THESIS_GOALS
+from mobipush.core.parallel import parallel_map
 from mobipush.core.seeds import refuse_for_tuning
 from mobipush.errors import InputError
-from mobipush.core.parallel import parallel_map
 
 BANDS = ((0.2, 0.4), (0.09, 0.2), (0.0, 0.09))
 """Distance bands [m] of the object from the goal at planning time (0.09 m: the shared arrival radius)."""
@@ -137,7 +138,6 @@ def main(argv: list[str] | None = None) -> dict:
     weights, mppi = parse_overrides(args.weight, "--weight"), parse_overrides(args.mppi, "--mppi")
     from mobipush.control.mppi import MPPIConfig
     from mobipush.control.push_cost import PushCostWeights
-    from mobipush.errors import InputError
 
     try:  # a bad name or value is an error before any push runs
         PushCostWeights(**weights)

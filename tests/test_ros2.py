@@ -180,6 +180,29 @@ def test_plans_name_the_nodes_of_figure_4_8():
         sim_lab_plan(profile="moon")
 
 
+def test_the_arrival_radius_reaches_the_controller_nodes_protocol():
+    """``arrival_radius`` (ros-lab / ros-sim ``--arrival-radius``) is the push_controller's parameter and its
+    protocol's shared stop: below the 0.05 m reach radius that one shrinks too. Bad values are refused by name."""
+    from mobipush.ros.nodes.push_controller import build_loop
+
+    plan = sim_lab_plan(arrival_radius="0.03")
+    assert plan.nodes[2].name == "push_controller" and plan.nodes[2].parameters["arrival_radius"] == 0.03
+    assert "arrival_radius" not in sim_lab_plan().nodes[2].parameters  # the default: the parameter's own 0.09
+    for bad in ("fast", "0", "2"):
+        with pytest.raises(InputError, match="arrival_radius"):
+            sim_lab_plan(arrival_radius=bad)
+
+    def params(values):
+        return lambda name, default, kind: kind(values.get(name, default))
+
+    loop, name = build_loop(params({"controller": "adaptive", "arrival_radius": 0.03}))
+    assert name == "adaptive" and loop.protocol.arrival_radius == 0.03 and loop.protocol.reach_radius == 0.03
+    default, _ = build_loop(params({"controller": "adaptive"}))
+    assert default.protocol.arrival_radius == 0.09 and default.protocol.reach_radius == 0.05
+    with pytest.raises(InputError, match="parameter arrival_radius"):
+        build_loop(params({"controller": "adaptive", "arrival_radius": float("nan")}))
+
+
 def test_the_real_lab_pins_its_controller_to_a_core_of_its_own():
     from mobipush.ros.launch_plan import launch_nodes
 

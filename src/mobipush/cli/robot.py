@@ -21,6 +21,7 @@ from mobipush.cli.common import (
     report,
 )
 from mobipush.cli.run import GOAL_HELP
+from mobipush.core.episode import DEFAULT_ARRIVAL_RADIUS, checked_arrival_radius
 from mobipush.errors import BadInput
 
 
@@ -50,6 +51,9 @@ def ros_sim(
                                                               "on the others (taskset).")] = False,
     ros: Annotated[int, typer.Option("--ros", metavar="1|2", help="2: ROS 2 Jazzy over DDS (a private domain); "
                                                                   "1: ROS 1 (a private roscore, legacy).")] = 1,
+    arrival_radius: Annotated[float, typer.Option(metavar="M", help="Each push ends once the object is this close "
+                                                                    "to its goal [m], in [0.005, 1.0]. Over ROS 2.")
+    ] = DEFAULT_ARRIVAL_RADIUS,
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
 ) -> None:
     """Push once over ROS on the simulated lab (the nodes of Figure 4.8, sim_bridge for the robot)."""
@@ -68,6 +72,7 @@ def ros_sim(
         raise BadInput(f"--corridor-from {corridor_from!r}: choose scan or map")
     if ros not in (1, 2):
         raise BadInput(f"--ros {ros}: choose 1 or 2")
+    checked_arrival_radius(arrival_radius, "--arrival-radius")
     default_timeout = (OBSTACLE_PROTOCOL if scene is not None else EpisodeProtocol()).timeout
     check_goal_reach(xy, limit_profile(profile).v_max, timeout or default_timeout)
     pushing_registry(controller)
@@ -85,7 +90,7 @@ def ros_sim(
         run = run_ros_sim(xy, out, seed=seed, controller=controller, scene=scene, obj=obj, samples=samples,
                           profile=profile, model=model, rate=rate, timeout=timeout,
                           corridor_from="scan" if corridor_from == "scan" else "", pin_cpus=pin_cpus, ros=ros,
-                          robot=robot)
+                          robot=robot, arrival_radius=arrival_radius)
     summary = run.result.metrics() | {"episode": run.episode, "dataset": str(run.out)}
     summary["controller_latency"] = run.latency_summary()
     report(summary, as_json)
@@ -111,6 +116,9 @@ def ros_lab(
     pin_cpus: Annotated[bool, typer.Option("--pin-cpus", help="The controller node on CPU 0 alone, the lab's nodes "
                                                               "on the others (taskset), as on a robot's computer.")]
     = False,
+    arrival_radius: Annotated[float, typer.Option(metavar="M", help="Each push ends once the object is this close "
+                                                                    "to its goal [m], in [0.005, 1.0]. Over ROS 2.")
+    ] = DEFAULT_ARRIVAL_RADIUS,
 ) -> None:
     """The simulated lab and the robot's stack, serving goals until Ctrl-C: send ``goal_pose`` (RViz's or
     Foxglove's "2D Goal Pose", frame world) or ``push_goal``, and watch ``push_status``."""
@@ -120,6 +128,7 @@ def ros_lab(
         raise BadInput(f"--ros {ros}: choose 1 or 2")
     if profile not in ("sim", "real"):
         raise BadInput(f"--profile {profile!r}: choose sim or real")
+    checked_arrival_radius(arrival_radius, "--arrival-radius")
     check_episode_options(seed, samples)
     pushing_registry(controller)
     from mobipush.spec.objects import parse_object_spec
@@ -132,7 +141,7 @@ def ros_lab(
     with on_interrupt(f"the episodes saved in {out}; every ROS process was stopped"):
         run_ros_lab(ros=ros, scene=scene or "", seed=seed, controller=controller, obj=obj, samples=samples,
                     profile=profile, out=out, record=record, domain_id=domain_id, pin_cpus=pin_cpus, robot=robot,
-                    say=typer.echo)
+                    arrival_radius=arrival_radius, say=typer.echo)
 
 
 @command("import-bag", "robot")

@@ -123,7 +123,13 @@ def push(
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
 ) -> None:
     """Run one pushing episode under the protocol of design.md section 2."""
-    from mobipush.core import DEFAULT_ARRIVAL_RADIUS, EpisodeProtocol, arrival_stop, check_goal_reach
+    from mobipush.core import (
+        DEFAULT_ARRIVAL_RADIUS,
+        EpisodeProtocol,
+        arrival_stop,
+        check_goal_reach,
+        checked_arrival_radius,
+    )
     from mobipush.experiments import run_episode
     from mobipush.experiments.episode import FirstCorridor, all_observers
     from mobipush.faults import FaultConfig
@@ -138,8 +144,7 @@ def push(
     check_folder_of("--plot", plot)
     _check_video_path(video)
     check_device(device)
-    if not (math.isfinite(arrival_radius) and 0.005 <= arrival_radius <= 1.0):
-        raise BadInput(f"--arrival-radius={arrival_radius} must be in [0.005, 1.0] m")
+    checked_arrival_radius(arrival_radius, "--arrival-radius")
     stop = arrival_stop(arrival_radius)
     costmap = corridor = None
     protocol = EpisodeProtocol(**stop)

@@ -17,6 +17,7 @@ from mobipush.core.episode import (
     StopRule,
     arrival_stop,
     check_goal_reach,
+    checked_arrival_radius,
     checked_goal,
     goal_reach,
     path_length,
@@ -33,5 +34,6 @@ __all__ = [
     "ContactLossTimer",
     "Controller", "Diagnostics", "EpisodeProtocol", "EpisodeResult", "InitialCondition", "Plant", "ProgressWatch",
     "PushState", "StopRule", "asset_path", "atomic_write_bytes", "check_goal_reach", "checked_goal", "goal_reach",
-    "arrival_stop", "parallel_map", "path_length", "pushing_time", "run_plant_episode", "sample_initial_condition",
+    "arrival_stop", "checked_arrival_radius", "parallel_map", "path_length", "pushing_time", "run_plant_episode",
+    "sample_initial_condition",
 ]

@@ -103,6 +103,20 @@ DEFAULT_ARRIVAL_RADIUS = 0.09
 OWN_STOP = {"arrival_radius": None, "stall_radius": None}
 """Protocol changes that leave each controller to stop itself (design.md section 2 alone)."""
 
+ARRIVAL_RADIUS_RANGE = (0.005, 1.0)
+"""The arrival radii [m] a push may be given (below 5 mm the mocap's noise decides; above 1 m it is no placement)."""
+
+
+def checked_arrival_radius(radius, name: str = "arrival_radius") -> float:
+    """``radius`` as a float [m], or an InputError that names ``name`` when it is not a number in
+    :data:`ARRIVAL_RADIUS_RANGE`."""
+    low, high = ARRIVAL_RADIUS_RANGE
+    if isinstance(radius, bool) or not isinstance(radius, int | float) or not (
+            math.isfinite(radius) and low <= radius <= high):
+        raise InputError(f"{name}={radius!r} must be in [{low:g}, {high:g}] m")
+    return float(radius)
+
+
 def arrival_stop(radius: float) -> dict:
     """The protocol fields of a shared stop at ``radius`` [m]: ``arrival_radius``, and below the protocol's reach
     radius (0.05 m) that one too, so the push ends at the radius asked for and not before."""

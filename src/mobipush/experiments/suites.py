@@ -36,6 +36,7 @@ from mobipush.core.episode import (
     EpisodeProtocol,
     arrival_stop,
     check_goal_reach,
+    checked_arrival_radius,
 )
 from mobipush.core.seeds import DEVELOPMENT_SEEDS
 from mobipush.errors import InputError
@@ -110,10 +111,7 @@ class SuiteConfig:
     arrival_radius: float = DEFAULT_ARRIVAL_RADIUS
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.arrival_radius, int | float) and not isinstance(self.arrival_radius, bool)
-                and math.isfinite(self.arrival_radius) and 0.005 <= self.arrival_radius <= 1.0):
-            raise InputError(f"suite arrival_radius={self.arrival_radius!r} must be in [0.005, 1.0] m")
-        object.__setattr__(self, "arrival_radius", float(self.arrival_radius))
+        object.__setattr__(self, "arrival_radius", checked_arrival_radius(self.arrival_radius, "suite arrival_radius"))
         if self.stop not in STOP_RULES:
             raise InputError(f"suite stop={self.stop!r}: choose one of {', '.join(STOP_RULES)}")
         if not self.name or any(c in self.name for c in "/\\"):

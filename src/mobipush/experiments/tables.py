@@ -16,8 +16,8 @@ succeeded on). ``mobipush tables`` rewrites the marked tables of the README and 
 
 from __future__ import annotations
 
-import math
 import json
+import math
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass

@@ -10,6 +10,7 @@ from collections.abc import Callable
 from contextlib import contextmanager
 from pathlib import Path
 
+from mobipush.core.episode import DEFAULT_ARRIVAL_RADIUS, checked_arrival_radius
 from mobipush.errors import InputError
 
 STOP_GRACE = 3.0
@@ -44,11 +45,17 @@ def stop_requests():
 def run_ros_lab(ros: int = 2, scene: str = "", seed: int = 0, controller: str = "mppi", obj: str = "box",
                 samples: int = 256, profile: str = "sim", out: str | Path = "mobipush-ros-lab",
                 record: str | Path | None = None, domain_id: int | None = None, pin_cpus: bool = False,
-                robot: str = "husky", say: Callable[[str], None] = print) -> None:
+                robot: str = "husky", arrival_radius: float = DEFAULT_ARRIVAL_RADIUS,
+                say: Callable[[str], None] = print) -> None:
     """Run until Ctrl-C (KeyboardInterrupt, after every process has stopped) or until a node fails (RuntimeError).
-    ``pin_cpus``: the controller on the first CPU of this process alone, the other nodes on the rest."""
+    ``pin_cpus``: the controller on the first CPU of this process alone, the other nodes on the rest;
+    ``arrival_radius`` [m]: each push ends once the object is that close to its goal (ROS 2)."""
     if robot != "husky" and ros == 1:
         raise InputError(f"robot {robot!r}: robot specs reach the nodes over ROS 2 (--ros 2); ROS 1 runs the Husky")
+    arrival_radius = checked_arrival_radius(arrival_radius)
+    if arrival_radius != DEFAULT_ARRIVAL_RADIUS and ros == 1:
+        raise InputError(f"arrival_radius={arrival_radius:g}: an arrival radius reaches the nodes over ROS 2 "
+                         f"(--ros 2); ROS 1 runs the default {DEFAULT_ARRIVAL_RADIUS:g} m")
     out = Path(out).resolve()
     args = dict(goal="", seed=seed, controller=controller, samples=samples, obj=obj, scene=scene, out=str(out),
                 profile=profile, exit_when_saved="false", **cpu_pinning(pin_cpus))
@@ -57,7 +64,8 @@ def run_ros_lab(ros: int = 2, scene: str = "", seed: int = 0, controller: str = 
         from mobipush.ros.stack2 import Ros2Stack
 
         stack = Ros2Stack(domain_id)
-        plan = sim_lab_plan(record=str(Path(record).resolve()) if record else "", robot=robot, **args)
+        plan = sim_lab_plan(record=str(Path(record).resolve()) if record else "", robot=robot,
+                            arrival_radius="" if arrival_radius == DEFAULT_ARRIVAL_RADIUS else arrival_radius, **args)
         where = (f"ROS 2, ROS_DOMAIN_ID={stack.domain_id}, "
                  f"ROS_AUTOMATIC_DISCOVERY_RANGE={stack.env['ROS_AUTOMATIC_DISCOVERY_RANGE']}")
         goal_hint = ("goal_pose (geometry_msgs/PoseStamped, frame world; RViz/Foxglove '2D Goal Pose') or "

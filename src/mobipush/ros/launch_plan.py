@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mobipush.core.episode import checked_arrival_radius
 from mobipush.errors import InputError
 from mobipush.spec.robots import parse_robot_spec
 
@@ -24,7 +25,7 @@ SIM_LAB_ARGUMENTS = {
     "profile": "sim", "goal": "3,0", "seed": "0", "controller": "mppi", "samples": "256", "model": "default",
     "obj": "box", "scene": "", "out": "ros-data", "rate": "1.0", "timeout": "", "exit_when_saved": "false",
     "latency_log": "", "corridor_from": "", "record": "", "params": "", "threads": "", "frame_log": "",
-    "controller_cpus": "", "lab_cpus": "", "robot": "husky",
+    "controller_cpus": "", "lab_cpus": "", "robot": "husky", "arrival_radius": "",
 }
 """``sim_lab.launch.py``'s arguments and their defaults (strings, as launch arguments are)."""
 
@@ -88,6 +89,13 @@ def _flag(value) -> bool:
     raise InputError(f"{value!r} is not true or false")
 
 
+def _number(value, name: str) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}={value!r} is not a number") from None
+
+
 def _files(profile: str, params: str) -> tuple[Path, ...]:
     files = [profile_file(profile)]
     if params:
@@ -106,14 +114,16 @@ def _robot_parameter(robot: str) -> dict:
 def sim_lab_plan(profile="sim", goal="3,0", seed="0", controller="mppi", samples="256", model="default",
                  obj="box", scene="", out="ros-data", rate="1.0", timeout="", exit_when_saved="false",
                  latency_log="", corridor_from="", record="", params="", threads="", frame_log="",
-                 controller_cpus: str = "", lab_cpus: str = "", robot: str = "husky") -> LaunchPlan:
+                 controller_cpus: str = "", lab_cpus: str = "", robot: str = "husky",
+                 arrival_radius: str | float = "") -> LaunchPlan:
     """The simulated lab: ``sim_bridge`` in place of the robot and the mocap, and the nodes of the robot.
     ``robot``: the robot spec every node is given (parameter ``robot``; :mod:`mobipush.spec.robots`).
 
     Every argument may be a string (as launch arguments are). ``goal`` "X,Y" (or empty: ``mobipush ros-lab``,
     goals from clients; the world starts as for (3, 0)); ``timeout`` empty: 30 s, 90 s with a scene;
     ``exit_when_saved``: the run ends once the data saver has saved one episode; ``corridor_from`` ``scan`` or
-    ``scene`` runs the corridor_planner node and the controller plans on its costmap.
+    ``scene`` runs the corridor_planner node and the controller plans on its costmap; ``arrival_radius`` [m]
+    (empty: the shared stop's 0.09 m) ends each push once the object is that close to its goal.
     """
     seed, samples, rate = int(seed), int(samples), float(rate)
     if not (math.isfinite(rate) and 0.05 <= rate <= 20):
@@ -122,6 +132,8 @@ def sim_lab_plan(profile="sim", goal="3,0", seed="0", controller="mppi", samples
     if corridor_from not in ("", "scan", "scene") or (corridor_from and not scene):
         raise InputError(f"corridor_from={corridor_from!r} must be '', 'scan' or 'scene', and needs a scene")
     parse_robot_spec(robot)
+    if str(arrival_radius) != "":
+        arrival_radius = checked_arrival_radius(_number(arrival_radius, "arrival_radius"))
     sim = {"use_sim_time": True, **_robot_parameter(robot)}
     nodes = [
         NodeSpec("sim_bridge", {"goal": goal or "3,0", "seed": seed, "obj": obj, "scene": scene, "rate": rate,
@@ -130,6 +142,7 @@ def sim_lab_plan(profile="sim", goal="3,0", seed="0", controller="mppi", samples
         NodeSpec("push_controller", {**sim, "goal": goal, "seed": seed, "controller": controller, "samples": samples,
                                      "model": model, "obj": obj, "scene": "" if corridor_from else scene,
                                      "timeout": timeout, "latency_log": latency_log,
+                                     **({"arrival_radius": arrival_radius} if str(arrival_radius) else {}),
                                      **({"threads": str(threads)} if str(threads) else {}),
                                      **({"costmap_topic": "costmap"} if corridor_from else {})}, cpus=controller_cpus),
     ]

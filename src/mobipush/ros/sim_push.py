@@ -16,7 +16,14 @@ from pathlib import Path
 
 import numpy as np
 
-from mobipush.core.episode import EpisodeProtocol, EpisodeResult, checked_goal
+from mobipush.core.episode import (
+    DEFAULT_ARRIVAL_RADIUS,
+    EpisodeProtocol,
+    EpisodeResult,
+    arrival_stop,
+    checked_arrival_radius,
+    checked_goal,
+)
 from mobipush.errors import InputError
 from mobipush.ros.lab import cpu_pinning
 from mobipush.ros.recorder import EpisodeRecorder, recorded_episode_result
@@ -106,7 +113,8 @@ def mocap_summary(mocap_to_cmd: np.ndarray, act: np.ndarray, gaps: np.ndarray) -
 def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", scene: str | None = None,
                 obj: str = "box", samples: int = 256, profile: str = "sim", model: str = "default",
                 rate: float = 1.0, timeout: float | None = None, log_dir: str | Path | None = None,
-                corridor_from: str = "", pin_cpus: bool = False, ros: int = 1, robot: str = "husky") -> RosSimRun:
+                corridor_from: str = "", pin_cpus: bool = False, ros: int = 1, robot: str = "husky",
+                arrival_radius: float = DEFAULT_ARRIVAL_RADIUS) -> RosSimRun:
     """Push once over ROS on the simulated lab and return the recorded episode.
 
     Args:
@@ -125,8 +133,10 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
             computer would give its controller a core of its own (needs two or more CPUs).
         ros: 2 (ROS 2 Jazzy over DDS, on a private domain) or 1 (a private ``roscore``).
         robot: the robot spec (ROS 2; ROS 1's launch files run the Husky).
+        arrival_radius: the shared stop's arrival radius [m] (ROS 2; ROS 1 runs the default 0.09 m).
     """
     goal = checked_goal(goal)
+    arrival_radius = checked_arrival_radius(arrival_radius)
     if profile not in ("sim", "real"):
         raise InputError(f"profile {profile!r} must be sim or real")
     if not (math.isfinite(rate) and 0.05 <= rate <= 20):
@@ -140,18 +150,23 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
     parse_robot_spec(robot)
     if robot != "husky" and ros == 1:
         raise InputError(f"robot {robot!r}: robot specs reach the nodes over ROS 2 (--ros 2); ROS 1 runs the Husky")
+    if arrival_radius != DEFAULT_ARRIVAL_RADIUS and ros == 1:
+        raise InputError(f"arrival_radius={arrival_radius:g}: an arrival radius reaches the nodes over ROS 2 "
+                         f"(--ros 2); ROS 1 runs the default {DEFAULT_ARRIVAL_RADIUS:g} m")
     out = Path(out).resolve()
     episode = EpisodeRecorder(out).next_episode_id()
     frames = Path(tempfile.mkdtemp(prefix="mobipush-frames-")) / "frames.json"
     args = dict(frame_log=str(frames), goal=f"{goal[0]},{goal[1]}", seed=int(seed), controller=controller,
                 scene=scene or "", obj=obj, samples=int(samples), profile=profile, model=model, out=str(out),
                 rate=rate, timeout=timeout, corridor_from=corridor_from, **pinning,
-                **({"robot": robot} if robot != "husky" else {}))
+                **({"robot": robot} if robot != "husky" else {}),
+                **({"arrival_radius": arrival_radius} if arrival_radius != DEFAULT_ARRIVAL_RADIUS else {}))
     finished = (_run_ros1 if ros == 1 else _run_ros2)(args, episode, timeout / rate + STARTUP_ALLOWANCE, log_dir)
     logs, latency_log, failed, node_cpu = finished
     if failed:
         raise RuntimeError(f"the simulated lab did not finish the episode ({failed}); see the logs in {logs}")
-    result = recorded_episode_result(out, episode, EpisodeProtocol(timeout=timeout), name=controller)
+    result = recorded_episode_result(out, episode, EpisodeProtocol(timeout=timeout, **arrival_stop(arrival_radius)),
+                                    name=controller)
     log = json.loads(latency_log.read_text()) if latency_log.is_file() else {}
     mocap_to_cmd = frame_latencies(frames, log)
     shutil.rmtree(frames.parent, ignore_errors=True)

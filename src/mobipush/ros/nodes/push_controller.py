@@ -32,7 +32,7 @@ import time
 
 import numpy as np
 
-from mobipush.core.episode import EpisodeProtocol
+from mobipush.core.episode import DEFAULT_ARRIVAL_RADIUS, EpisodeProtocol, arrival_stop, checked_arrival_radius
 from mobipush.core.state import PushState
 from mobipush.errors import InputError
 from mobipush.ros.messages import (
@@ -79,12 +79,16 @@ def build_loop(param) -> tuple[PushControlLoop, str]:
         options["threads"] = "auto"
     elif threads == "auto":
         torch.set_num_threads(1)
+    arrival_radius = checked_arrival_radius(param("arrival_radius", DEFAULT_ARRIVAL_RADIUS, float),
+                                            "parameter arrival_radius")
     request = ControllerRequest(limits=limits, obj=param("obj", "box", str), robot=param("robot", "husky", str),
                                 seed=param("seed", 0, int), device=param("device", "cpu", str),
-                                model=param("model", "default", str), samples=samples, scene=scene, options=options)
+                                model=param("model", "default", str), samples=samples, scene=scene, options=options,
+                                arrival_radius=None if arrival_radius == DEFAULT_ARRIVAL_RADIUS else arrival_radius)
     controller = default_registry().build(name, request)
     timeout = param("timeout", 90.0 if scene else 30.0, float)
-    protocol = EpisodeProtocol(timeout=timeout, stop_when_done=param("stop_when_done", False, bool))
+    protocol = EpisodeProtocol(timeout=timeout, stop_when_done=param("stop_when_done", False, bool),
+                               **arrival_stop(arrival_radius))
     warm_up(controller)
     return PushControlLoop(controller, limit_profile(robot_limits(request)), protocol,
                            param("stale_timeout", 0.25, float),
