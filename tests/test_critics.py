@@ -33,7 +33,7 @@ def test_the_free_cost_lists_the_thesis_terms_by_name_in_order():
     running, terminal = free_critics(PushCostWeights())
     assert [c.name for c in running] == ["distance", "speed", "turn_rate", "variance", "angle", "overshoot",
                                          "off_bumper", "relative_angle", "centre"]
-    assert [c.name for c in terminal] == ["terminal"]
+    assert [c.name for c in terminal] == ["terminal", "heading"]  # the final heading counts for pose goals only
     assert {c.name: c.weight for c in running}["variance"] == 1e3  # C3, from the weights
     assert set(CRITIC_NAMES) >= {c.name for c in running + terminal}
 

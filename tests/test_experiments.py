@@ -174,7 +174,7 @@ def test_report_from_a_tiny_run(tiny_run):
     md = (out / "summary.md").read_text()
     assert "| (3, 0) | adaptive |" in md and "Accuracy [m]" in md
     lines = (out / "episodes.csv").read_text().splitlines()
-    assert lines[0].startswith("suite,scene,object,goal_x,goal_y,controller,seed,success") and len(lines) == 3
+    assert lines[0].startswith("suite,scene,object,goal_x,goal_y,goal_yaw,controller,seed,success") and len(lines) == 3
     json.loads((out / "summary.json").read_text())  # strict JSON
     assert (out / "trajectories.png").stat().st_size > 10000 and (out / "distributions.png").stat().st_size > 10000
 

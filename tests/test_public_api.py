@@ -28,5 +28,5 @@ def test_baselines_and_experiments_are_public():
     assert mobipush.control.AdaptivePushing.__name__ == "AdaptivePushing"
     assert mobipush.control.SACPushing.__name__ == "SACPushing"
     assert set(mobipush.experiments.BUILTIN_SUITES) == {"free", "objects", "real-profile", "clutter-turn", "clutter-detour",
-                                                        "clutter-gap", "thesis-detour", "thesis-lab"}
+                                                        "clutter-gap", "thesis-detour", "thesis-lab", "poses"}
     assert callable(mobipush.experiments.run_suite)

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.image import imsave
 
-from mobipush.core.episode import THESIS_GOALS, EpisodeProtocol
+from mobipush.core.episode import THESIS_GOALS, EpisodeProtocol, goal_label, pose_goal
 from mobipush.core.io import atomic_write_bytes
 from mobipush.errors import InputError
 from mobipush.experiments import run_episode
@@ -87,21 +87,25 @@ def metrics_table(results) -> str:
     lines = ["| goal | stop | success | accuracy [m] | time [s] | path O [m] | path R [m] |",
              "|---|---|---|---|---|---|---|"]
     for r in results:
-        lines.append(f"| ({r.goal[0]:g}, {r.goal[1]:g}) | {r.stop_reason} | {int(r.success)} | {r.accuracy:.3f} | "
+        lines.append(f"| {goal_label(r.goal)} | {r.stop_reason} | {int(r.success)} | {r.accuracy:.3f} | "
                      f"{r.time:.1f} | {r.path_length_object:.2f} | {r.path_length_robot:.2f} |")
     return "\n".join(lines) + "\n"
 
 
 def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None, scene: str | None = None,
-             videos: tuple[str, ...] = (), device: str = "cpu", robot: str = "husky"):
+             videos: tuple[str, ...] = (), device: str = "cpu", robot: str = "husky",
+             goals: tuple[tuple[float, ...], ...] | None = None):
     """Push to the six thesis goals (or, with ``scene``, to the scene's goals between its obstacles) from the
     seed's initial condition; write ``demo.png``, ``metrics.json`` and ``metrics.md`` to ``out``, and a film of the
     pushes as ``demo.mp4`` / ``demo.gif`` for each of ``videos`` (``"mp4"``, ``"gif"``). ``robot``: the robot spec
-    pushing (:mod:`mobipush.spec.robots`), with the MPPI on that robot's shipped model. Returns the episode results
-    and the Markdown table."""
+    pushing (:mod:`mobipush.spec.robots`), with the MPPI on that robot's shipped model; ``goals``: these goals
+    instead, ``(x, y)`` or pose goals ``(x, y, yaw [deg])`` (free space). Returns the episode results and the
+    Markdown table."""
     out = Path(out)
     spec = load_scene(scene) if scene is not None else None
-    goals = THESIS_GOALS if spec is None else spec.goals
+    if goals is not None and spec is not None and any(len(g) == 3 for g in goals):
+        raise InputError("demo goals with a heading are planned in free space only (no scene)")
+    goals = goals or (THESIS_GOALS if spec is None else spec.goals)
     if not goals:
         raise InputError(f"scene {spec.name!r} has no goals for the demo")
     costmap = scene_costmap(spec) if spec is not None else None
@@ -115,7 +119,7 @@ def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None
     for goal in goals:
         plans = PlanLog(controller) if videos else None
         first = FirstCorridor(controller)
-        result = run_episode(controller, goal, seed, scenario, protocol, name="mppi",
+        result = run_episode(controller, pose_goal(goal), seed, scenario, protocol, name="mppi",
                              observer=all_observers(plans, first))
         results.append(result)
         if first.corridor is not None:
@@ -126,7 +130,8 @@ def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None
             progress(result)
     if videos:
         save_video(clips, scenario, [out / f"demo.{kind}" for kind in videos])
-    where = "six goals" if spec is None else f"scene {spec.name}"
+    where = "six goals" if spec is None and len(goals) == 6 else (
+        f"{len(goals)} goals" if spec is None else f"scene {spec.name}")
     who = "" if robot == "husky" else f", robot {robot}"
     plot_episodes(results, scenario.object_spec, out / "demo.png",
                   title=f"Learning-based MPPI, thesis box, {where}{who} (seed {seed})",

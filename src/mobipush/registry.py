@@ -102,6 +102,9 @@ class ControllerEntry:
             out. None: the controller's own alone.
         description: one line for help texts.
         pushes: it pushes the object to the goal (``push``, suites); False for collection-only policies.
+        takes_heading: it plans for a pose goal's heading (``x, y, yaw``); suites with pose goals refuse the
+            others (their tables mark them not applicable), as :func:`~mobipush.core.episode.check_heading_support`
+            refuses the built controller.
     """
 
     name: str
@@ -109,6 +112,7 @@ class ControllerEntry:
     settings: Callable[[ControllerRequest], dict] | None = None
     description: str = ""
     pushes: bool = True
+    takes_heading: bool = False
 
 
 class ControllerRegistry:
@@ -426,7 +430,8 @@ def _sac_facts(request: ControllerRequest) -> dict:
 
 
 BUILTIN_CONTROLLERS = (
-    ControllerEntry("mppi", _build_mppi, _mppi_facts, "learning-based MPPI with the ensemble (section 4.1)"),
+    ControllerEntry("mppi", _build_mppi, _mppi_facts, "learning-based MPPI with the ensemble (section 4.1)",
+                    takes_heading=True),
     ControllerEntry("adaptive", _build_adaptive, _scene_fact, "adaptive pushing of Krivic et al. (4.2.1)"),
     ControllerEntry("sac", _build_sac, _sac_facts, "the SAC policy (section 4.2.2)"),
     ControllerEntry("navigation", lambda r: NavigationController(robot_limits(r), NAVIGATION_MPPI),

@@ -72,6 +72,22 @@ def parse_xy(text: str, what: str = "goal") -> tuple[float, float]:
     return x, y
 
 
+def parse_goal(text: str, what: str = "goal") -> tuple[float, ...]:
+    """``"X,Y"`` or ``"X,Y,YAW_DEG"`` (a pose goal, the heading in degrees) as finite floats; BadInput naming
+    ``what`` otherwise."""
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) not in (2, 3):
+        raise BadInput(f"{what} {text!r} must look like X,Y or X,Y,YAW_DEG")
+    if not all(math.isfinite(v) for v in values):
+        raise BadInput(f"{what} {text!r} must be finite")
+    if len(values) == 3 and abs(values[2]) > 360:
+        raise BadInput(f"{what} {text!r}: the heading {values[2]:g} must be in [-360, 360] degrees")
+    return values
+
+
 def check_positive(**values: int | float | None) -> None:
     """BadInput naming the first option (``name=value``, underscores for dashes) that is not positive."""
     for name, value in values.items():

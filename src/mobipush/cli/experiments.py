@@ -18,7 +18,7 @@ from mobipush.cli.common import (
     check_positive,
     emit_json,
     on_interrupt,
-    parse_xy,
+    parse_goal,
     progress_bar,
     report,
 )
@@ -47,7 +47,8 @@ def bench(
                                                                             "(default: the suite's).")] = None,
     seeds: Annotated[int | None, typer.Option(help="Seeds per goal, object and controller (default: the "
                                                    "suite's).")] = None,
-    goals: Annotated[str | None, typer.Option(metavar='"X,Y X,Y"', help="Goals [m] (default: the suite's).")] = None,
+    goals: Annotated[str | None, typer.Option(metavar='"X,Y X,Y"', help="Goals [m] (default: the suite's); "
+                                                                         "X,Y,YAW_DEG for a pose goal.")] = None,
     block: Annotated[str | None, typer.Option(metavar="development|evaluation", help="Seed block: development "
                                                                                      "(10000 on, the tables so "
                                                                                      "far) or evaluation (100000 "
@@ -103,7 +104,7 @@ def bench(
     if arrival_radius is not None:
         experiment = experiment.with_arrival_radius(arrival_radius)
     experiment = experiment.with_overrides(
-        seeds=seeds, goals=[parse_xy(g) for g in goals.split()] if goals else None,
+        seeds=seeds, goals=[parse_goal(g) for g in goals.split()] if goals else None,
         controllers=[c.strip() for c in controllers.split(",") if c.strip()] if controllers else None,
         first_seed=_block_first_seed(block))
     check_positive(workers=workers, batch=batch)
@@ -275,7 +276,7 @@ def tune_controller_command(
         raise BadInput(f"--seeds {seeds!r}: give a half-open range A-B, e.g. 3000-3012")
     if workers < 1:
         raise BadInput(f"--workers {workers} must be >= 1")
-    goal_list = [parse_xy(g) for g in goals.split()] if goals else None
+    goal_list = [parse_goal(g) for g in goals.split()] if goals else None
     suite = tuning_suite(controller, parse_overrides(settings or []), range(int(first), int(last)), goal_list, scene,
                          obj, robot, limits, arrival_radius)
     start = time.perf_counter()
@@ -296,10 +297,12 @@ def tune_controller_command(
     if as_json:
         emit_json(summary)
         return
-    typer.echo(f"{'goal':>12} {'success':>8} {'accuracy':>9} {'time':>6} {'creep':>6}")
+    yaw = "yaw_error" in summary["all"]
+    typer.echo(f"{'goal':>12} {'success':>8} {'accuracy':>9} {'time':>6} {'creep':>6}" + ("  yaw[deg]" if yaw else ""))
     for goal in [*dict.fromkeys(str(r.goal) for r in results), "all"]:
         row = summary[goal]
-        typer.echo(f"{goal:>12} {row['success']:8.2f} {row['accuracy']:9.3f} {row['time']:6.2f} {row['creep']:6.2f}")
+        typer.echo(f"{goal:>12} {row['success']:8.2f} {row['accuracy']:9.3f} {row['time']:6.2f} {row['creep']:6.2f}"
+                   + (f" {row['yaw_error']:9.1f}" if yaw else ""))
 
 
 @command("bench-mppi", "experiments")

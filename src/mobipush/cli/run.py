@@ -17,6 +17,7 @@ from mobipush.cli.common import (
     check_episode_options,
     check_folder_of,
     emit_json,
+    parse_goal,
     parse_xy,
     pushing_registry,
     report,
@@ -26,6 +27,8 @@ from mobipush.errors import BadInput
 
 GOAL_HELP = ("Goal X,Y of the object in the world frame, in metres; at most 0.8 x v_max x timeout from the start "
              "(12 m with the sim limits).")
+POSE_GOAL_HELP = (GOAL_HELP + " X,Y,YAW_DEG asks for the object's heading too (free space, the MPPI): success then "
+                  "needs it within 10 degrees.")
 
 
 def _check_video_path(video: Path | None) -> None:
@@ -52,6 +55,8 @@ def demo(
                                                                                     "robot's shipped model.")] = "husky",
     video: Annotated[bool, typer.Option("--video", help="Also film the pushes into DIR/demo.mp4.")] = False,
     gif: Annotated[bool, typer.Option("--gif", help="Also film the pushes into DIR/demo.gif (half size).")] = False,
+    goal: Annotated[list[str] | None, typer.Option(metavar="X,Y[,YAW]", help="Push to this goal instead "
+                                                   "(repeatable); X,Y,YAW_DEG asks for the heading too.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
 ) -> None:
     """The main job: MPPI pushes the thesis box to the six goals of Figure 4.6."""
@@ -67,6 +72,7 @@ def demo(
 
         report(run_scripted_demo(out, seed=seed), as_json)
         return
+    from mobipush.core.episode import goal_label
     from mobipush.demo import run_demo
 
     if scene is not None:
@@ -76,11 +82,13 @@ def demo(
     videos = tuple(kind for kind, wanted in (("mp4", video), ("gif", gif)) if wanted)
 
     def say(r) -> None:
-        typer.echo(f"goal ({r.goal[0]:g}, {r.goal[1]:g}) m: {r.stop_reason}, accuracy {r.accuracy:.3f} m, "
+        heading = f", yaw error {r.yaw_error:.1f} deg" if len(r.goal) == 3 else ""
+        typer.echo(f"goal {goal_label(r.goal)}: {r.stop_reason}, accuracy {r.accuracy:.3f} m{heading}, "
                    f"pushing time {r.time:.1f} s")
 
+    goals = tuple(parse_goal(g) for g in goal) if goal else None
     results, table = run_demo(out, seed=seed, samples=samples, scene=scene, videos=videos,
-                              progress=None if as_json else say, device=device, robot=robot)
+                              progress=None if as_json else say, device=device, robot=robot, goals=goals)
     files = {"picture": str(out / "demo.png")} | {f"video_{kind}": str(out / f"demo.{kind}") for kind in videos}
     if as_json:
         emit_json({"episodes": [r.metrics() for r in results], "out": str(out)} | files)
@@ -92,7 +100,7 @@ def demo(
 
 @command("push", "run")
 def push(
-    goal: Annotated[str, typer.Option(metavar="X,Y", help=GOAL_HELP)],
+    goal: Annotated[str, typer.Option(metavar="X,Y[,YAW]", help=POSE_GOAL_HELP)],
     controller: Annotated[str, typer.Option(metavar="NAME", help="mppi, adaptive (Krivic et al.), sac or a "
                                                                  "registered one.")] = "mppi",
     seed: Annotated[int, typer.Option(help="Seed of the Table 4.2 initial condition and the world.")] = 0,
@@ -130,14 +138,18 @@ def push(
         check_goal_reach,
         checked_arrival_radius,
     )
+    from mobipush.core.episode import pose_goal
     from mobipush.experiments import run_episode
     from mobipush.experiments.episode import FirstCorridor, all_observers
     from mobipush.faults import FaultConfig
     from mobipush.registry import ControllerRequest
     from mobipush.world import Scenario
 
-    xy = parse_xy(goal)
+    asked = parse_goal(goal)
+    xy = asked[0:2]
     check_episode_options(seed, samples)
+    if len(asked) == 3 and scene is not None:
+        raise BadInput(f"--goal {goal}: a goal heading is planned in free space only; give X,Y with --scene")
     if not 1 <= live_port <= 65535:
         raise BadInput(f"--live-port={live_port} must be in 1..65535")
     check_folder_of("--mcap", mcap)
@@ -185,7 +197,8 @@ def push(
     first = FirstCorridor(ctrl, corridor)
     observers.append(first)
     try:
-        result = run_episode(ctrl, xy, seed, scenario, protocol, name=controller, observer=all_observers(*observers))
+        result = run_episode(ctrl, pose_goal(asked), seed, scenario, protocol, name=controller,
+                             observer=all_observers(*observers))
     finally:
         if view is not None:
             view.close()

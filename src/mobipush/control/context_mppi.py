@@ -28,6 +28,8 @@ class ContextAdaptingMPPI:
         every: re-estimate after this many new transitions.
     """
 
+    takes_heading = True  # the goal goes to the MPPI as it is
+
     def __init__(self, controller: PushingMPPI, model, estimator: ContextEstimator, prior: np.ndarray, every: int = 5):
         self.controller = controller
         self.contextual = model

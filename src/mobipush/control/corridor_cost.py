@@ -328,7 +328,8 @@ def corridor_critics(fields: CorridorFields, weights: PushCostWeights | None = N
         Collision(cw.collision, fields=fields),
         Inflation(cw.inflation, fields=fields),
     ))
-    terminal = replaced(terminal, (PathTerminal(cw.path_terminal, fields=fields),))
+    terminal = tuple(c for c in replaced(terminal, (PathTerminal(cw.path_terminal, fields=fields),))
+                     if c.name != "heading")  # corridors take point goals
     return switched(running, weights.disabled), switched(terminal, weights.disabled)
 
 

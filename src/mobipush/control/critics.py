@@ -20,6 +20,7 @@ from typing import ClassVar
 
 import torch
 
+from mobipush.control.pose_goal import PoseGuide
 from mobipush.control.push_dynamics import OBJECT, PREVIOUS_XY, ROBOT, VARIANCE
 from mobipush.geometry import point_in_frame, wrap_angle
 
@@ -29,7 +30,7 @@ HEADINGS = ("face", "line")
 WEIGHT_FIELDS: dict[str, str] = {
     "distance": "c_distance", "speed": "c1_velocity", "turn_rate": "c2_turn_rate", "variance": "c3_variance",
     "angle": "c4_angle", "overshoot": "c5_overshoot", "off_bumper": "c6_off_bumper",
-    "relative_angle": "c7_relative_angle", "centre": "c_centre", "terminal": "c8_terminal",
+    "relative_angle": "c7_relative_angle", "centre": "c_centre", "terminal": "c8_terminal", "heading": "c_heading",
 }
 """Each free-space critic's name and the :class:`~mobipush.control.push_cost.PushCostWeights` field that holds its
 weight."""
@@ -53,12 +54,15 @@ class RolloutView:
     Args:
         states: rollout states (:mod:`mobipush.control.push_dynamics`'s layout), any leading dimensions.
         actions: the commands ``(v, omega)`` that led to them, same leading dimensions (None for terminal states).
-        goal: the object goal ``(2,)`` on the states' device and dtype.
+        goal: the object goal's position ``(2,)`` on the states' device and dtype.
         heading: ``face`` (the object's own angle, a box) or ``line`` (the robot-to-object direction, a cylinder).
+        guide: a pose goal's :class:`~mobipush.control.pose_goal.PoseGuide` (None for a point goal).
     """
 
-    def __init__(self, states: torch.Tensor, actions: torch.Tensor | None, goal: torch.Tensor, heading: str = "face"):
+    def __init__(self, states: torch.Tensor, actions: torch.Tensor | None, goal: torch.Tensor, heading: str = "face",
+                 guide: PoseGuide | None = None):
         self.states, self.actions, self.goal, self.heading_mode = states, actions, goal, heading
+        self.guide = guide
         self._memo: dict[str, torch.Tensor] = {}
 
     def memo(self, key: str, compute: Callable[[], torch.Tensor]) -> torch.Tensor:
@@ -186,14 +190,34 @@ class PredictedVariance(Critic):
 
 @dataclass(frozen=True)
 class GoalAngle(Critic):
-    """C4 |theta_o - angle to goal| (eq 4.11), faded out inside ``fade_radius`` [m] of the goal (ours)."""
+    """C4 |theta_o - angle to goal| (eq 4.11), faded out inside ``fade_radius`` [m] of the goal (ours).
+
+    For a pose goal the angle is the guide's field ``psi_ref`` (:mod:`mobipush.control.pose_goal`) in place of the
+    angle to the goal, and it does not fade: at the goal it is the goal's heading."""
 
     name: ClassVar[str] = "angle"
     fade_radius: float = 1.0
 
     def __call__(self, view: RolloutView) -> torch.Tensor:
+        if view.guide is not None:
+            return self.weight * wrap_angle(view.heading - view.guide.heading(view.obj[..., 0:2])).abs()
         angle_to_goal = torch.atan2(view.to_goal[..., 1], view.to_goal[..., 0])
         return self.weight * wrap_angle(view.heading - angle_to_goal).abs() * angle_fade(view.distance, self.fade_radius)
+
+
+@dataclass(frozen=True)
+class GoalHeading(Critic):
+    """A pose goal's final heading (ours; terminal): ``C_h |wrap(theta_o - psi)| (1 - d / radius)`` within ``radius``
+    [m] of the goal, 0 beyond it and for a point goal (which asks for no heading)."""
+
+    name: ClassVar[str] = "heading"
+    radius: float = 1.0
+
+    def __call__(self, view: RolloutView) -> torch.Tensor:
+        if view.guide is None:
+            return view.zero
+        closeness = (1.0 - view.distance / self.radius).clamp(min=0.0)
+        return self.weight * view.guide.yaw_error(view.heading) * closeness
 
 
 @dataclass(frozen=True)

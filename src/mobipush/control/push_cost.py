@@ -20,6 +20,7 @@ from mobipush.control.critics import (
     Critic,
     GoalAngle,
     GoalDistance,
+    GoalHeading,
     OffBumper,
     Overshoot,
     PredictedVariance,
@@ -29,6 +30,7 @@ from mobipush.control.critics import (
     TerminalDistance,
     TurnRate,
 )
+from mobipush.control.pose_goal import PoseGuide
 from mobipush.errors import InputError
 
 
@@ -64,6 +66,12 @@ class PushCostWeights:
             term keeps it there, where the step of C6 says nothing until it is too late.
         disabled: names of critics switched off (:data:`~mobipush.control.critics.CRITIC_NAMES`; e.g.
             ``("variance",)``: C3 off), here and between obstacles.
+        c_heading: a pose goal's final-heading weight C_h [1/rad] (terminal, within ``heading_radius`` of the goal;
+            :class:`~mobipush.control.critics.GoalHeading`). Point goals leave it out.
+        heading_radius: [m], where C_h starts to count, growing linearly to its full weight at the goal.
+        guide_gain: [1/m], how sharply C4's field turns an object off a pose goal's guide curve back to it.
+        guide_stretch: the guide curve's end tangents as a fraction of the start-goal distance
+            (:mod:`mobipush.control.pose_goal`).
     """
 
     c1_velocity: float = 0.0
@@ -81,11 +89,18 @@ class PushCostWeights:
     angle_fade_radius: float = 1.0
     c_centre: float = 0.0
     disabled: tuple[str, ...] = ()
+    c_heading: float = 20.0
+    heading_radius: float = 1.0
+    guide_gain: float = 1.0
+    guide_stretch: float = 1.0
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
             if name != "disabled" and not (math.isfinite(value) and value >= 0):
                 raise InputError(f"push cost weight {name}={value} must be finite and >= 0")
+        for name in ("heading_radius", "guide_gain", "guide_stretch"):
+            if getattr(self, name) <= 0:
+                raise InputError(f"push cost weight {name}={getattr(self, name)} must be positive")
         object.__setattr__(self, "disabled", tuple(self.disabled))
         unknown = sorted(set(self.disabled) - set(CRITIC_NAMES))
         if unknown:
@@ -103,7 +118,8 @@ def free_critics(weights: PushCostWeights) -> tuple[tuple[Critic, ...], tuple[Cr
         RelativeAngle(w.c7_relative_angle, max_angle=w.max_relative_angle),
         Centring(w.c_centre, half_width=w.bumper_half_width),
     )
-    return switched(running, w.disabled), switched((TerminalDistance(w.c8_terminal),), w.disabled)
+    terminal = (TerminalDistance(w.c8_terminal), GoalHeading(w.c_heading, radius=w.heading_radius))
+    return switched(running, w.disabled), switched(terminal, w.disabled)
 
 
 def switched(critics: tuple[Critic, ...], disabled: tuple[str, ...]) -> tuple[Critic, ...]:
@@ -133,34 +149,52 @@ class PushCost:
         self.weights = weights or PushCostWeights()
         self.critics, self.terminal_critics = critics if critics is not None else free_critics(self.weights)
         self._running = tuple(c for c in self.critics if c.active)
-        self._terminal = tuple(c for c in self.terminal_critics if c.active)
         self._last_running: dict[str, torch.Tensor] = {}
         self._last_terminal: dict[str, torch.Tensor] = {}
         self.goal = np.full(2, np.nan)
+        self.guide: PoseGuide | None = None
         self._goal_t: torch.Tensor | None = None
         self._fixed_goal = False
         self.set_goal(goal)
         self._fixed_goal = fixed_goal
 
-    def set_goal(self, goal) -> None:
-        """Change the goal ``(x, y)`` (the controller calls this each step)."""
+    def set_goal(self, goal, start=None) -> None:
+        """Change the goal (the controller calls this each step): a point ``(x, y)``, or a pose ``(x, y, yaw
+        [rad])``, whose guide curve starts at the object pose ``start (x, y, theta)`` when the goal is new (None:
+        a straight approach along the goal's heading)."""
         goal = np.asarray(goal, dtype=float)
-        if goal.shape != (2,) or not np.all(np.isfinite(goal)):
-            raise InputError(f"push goal must be two finite numbers, got {np.asarray(goal).tolist()}")
-        if not np.array_equal(goal, self.goal):
+        if goal.shape not in ((2,), (3,)) or not np.all(np.isfinite(goal)):
+            raise InputError(f"push goal must be two (or three: x, y, yaw) finite numbers, got "
+                             f"{np.asarray(goal).tolist()}")
+        if goal.shape != self.goal.shape or not np.array_equal(goal, self.goal):
             if self._fixed_goal:
                 raise InputError("this cost is made for one goal (a corridor's); plan a new corridor for another")
             self.goal = goal
             self._goal_t = None
+            self.guide = None
+            if len(goal) == 3:
+                w = self.weights
+                if start is None:
+                    start = (goal[0] - math.cos(goal[2]), goal[1] - math.sin(goal[2]), goal[2])
+                self.guide = PoseGuide.between(start, goal, gain=w.guide_gain, stretch=w.guide_stretch)
+        # the final-heading critic counts for a pose goal only
+        self._terminal = tuple(c for c in self.terminal_critics
+                               if c.active and (self.guide is not None or not isinstance(c, GoalHeading)))
+
+    def forget_goal(self) -> None:
+        """Forget the goal (a new episode): the next :meth:`set_goal` builds a pose goal's guide afresh, even for the
+        same goal. A cost made for one goal keeps it."""
+        if not self._fixed_goal:
+            self.goal, self.guide, self._goal_t = np.full(2, np.nan), None, None
 
     def _goal(self, like: torch.Tensor) -> torch.Tensor:
         if self._goal_t is None or self._goal_t.dtype != like.dtype or self._goal_t.device != like.device:
-            self._goal_t = torch.as_tensor(self.goal, dtype=like.dtype, device=like.device)
+            self._goal_t = torch.as_tensor(self.goal[0:2], dtype=like.dtype, device=like.device)
         return self._goal_t
 
     def view(self, states: torch.Tensor, actions: torch.Tensor | None = None) -> RolloutView:
         """The :class:`RolloutView` the critics score."""
-        return RolloutView(states, actions, self._goal(states), self.heading)
+        return RolloutView(states, actions, self._goal(states), self.heading, self.guide)
 
     def object_heading(self, states: torch.Tensor) -> torch.Tensor:
         """The object heading of the angle terms, shaped like ``states[..., 0]`` (see ``heading``)."""

@@ -154,7 +154,8 @@ class PushingConfig:
 
 
 class PushingMPPI(ControllerShell):
-    """Learning-based MPPI pushing; a :class:`~mobipush.core.Controller`.
+    """Learning-based MPPI pushing; a :class:`~mobipush.core.Controller`. It takes point goals ``(x, y)`` and, in
+    free space, pose goals ``(x, y, yaw)`` (:mod:`mobipush.control.pose_goal`).
 
     Args:
         model: any :class:`~mobipush.models.interface.StepDynamics`: the probabilistic ensemble
@@ -168,6 +169,8 @@ class PushingMPPI(ControllerShell):
             obstacles: the cost then has the corridor terms of eq 4.16-4.18, replanned when the object leaves
             the corridor. None: free space (eq 4.8-4.15).
     """
+
+    takes_heading = True
 
     def __init__(self, model, config: MPPIConfig | None = None, pushing: PushingConfig | None = None,
                  clock: Callable[[], float] = time.monotonic, planner: CorridorPlanner | None = None):
@@ -242,6 +245,8 @@ class PushingMPPI(ControllerShell):
         self._share_sums: dict[str, float] = {}
         self._shared_steps = 0
         self.delay.clear()
+        self.cost.forget_goal()  # a pose goal's guide starts where the next episode's object does
+        self._goal = np.full(2, np.nan)
         if self.planner is not None:
             self.planner.clear()
         if self.thread_policy is not None:
@@ -302,20 +307,23 @@ class PushingMPPI(ControllerShell):
             self.delay.measured(self._now - age, float(robot[3]), float(robot[4]))
         start = self.predicted_start(robot, obj, age)
         obj = start[5:11]
-        if not np.array_equal(goal, self._goal):
+        if goal.shape != self._goal.shape or not np.array_equal(goal, self._goal):
             self._progress.clear()
             self._goal = goal.copy()
         if self.planner is not None:
+            if len(goal) == 3:
+                raise InputError("a goal heading is planned in free space only: between obstacles the corridor MPPI "
+                                 "takes a point goal X,Y")
             cost, _ = self.planner.cost_for(obj[0:2], goal, obj[2])
             self.engine.running_cost, self.engine.terminal_cost = cost.running_cost, cost.terminal_cost
             self._planning_cost = cost
         else:
-            self.cost.set_goal(goal)
+            self.cost.set_goal(goal, start=obj[0:3])
             self._planning_cost = self.cost
-        distance = float(np.hypot(*(goal - obj[0:2])))
+        distance = float(np.hypot(*(goal[0:2] - obj[0:2])))
         arriving = distance < self.pushing.arrival_radius
         if self.pushing.predicted_rest and not arriving:
-            arriving = self.rest_distance(start, goal) < self.pushing.arrival_radius
+            arriving = self.rest_distance(start, goal[0:2]) < self.pushing.arrival_radius
         if arriving or self._progress.stalled(float(state.time), distance):
             self.engine.reset()
             self.diagnostics.done = True

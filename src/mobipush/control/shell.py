@@ -11,6 +11,7 @@ for the records with :meth:`~ControllerShell.settings`.
 from __future__ import annotations
 
 from dataclasses import asdict
+from typing import ClassVar
 
 import numpy as np
 
@@ -34,6 +35,10 @@ class ControllerShell:
         stale_timeout: a state older than this (its ``age``) is stale [s].
         needs_goal: ``act`` checks the goal (False for a controller that ignores it: random collection commands).
     """
+
+    takes_heading: ClassVar[bool] = False
+    """Whether :meth:`decide` plans for a pose goal's heading (``(x, y, yaw)``); one that does not is refused pose
+    goals (:func:`mobipush.core.episode.check_heading_support`), never scored on the position alone."""
 
     def __init__(self, limits: str | LimitProfile = "sim", stale_timeout: float = STALE_AGE, needs_goal: bool = True):
         self.limits_spec = limits
@@ -63,13 +68,14 @@ class ControllerShell:
         return self.limits.clip_command(self.decide(state, *admitted))
 
     def admit(self, state: PushState, goal) -> tuple[np.ndarray, np.ndarray, np.ndarray | None] | None:
-        """The checks before a decision: ``(robot (5,), object (6,), goal (2,))`` of a usable state (the last
-        warning cleared), or None after the safety gate recorded why it is not (and :meth:`unusable_state`).
+        """The checks before a decision: ``(robot (5,), object (6,), goal (2,) or (3,))`` of a usable state (the
+        last warning cleared), or None after the safety gate recorded why it is not (and :meth:`unusable_state`).
 
         Raises:
-            InputError: the goal is not two finite numbers (a caller's bug, not a sensor glitch).
+            InputError: the goal is not two finite numbers, or three for a controller that takes headings (a
+                caller's bug, not a sensor glitch).
         """
-        goal = checked_goal(goal) if self.needs_goal else goal
+        goal = checked_goal(goal, heading=self.takes_heading) if self.needs_goal else goal
         arrays = self._gate.check(state, self.diagnostics)
         if arrays is None:
             self.unusable_state()

@@ -52,6 +52,8 @@ class EpisodeProtocol:
         stall_radius: ... or ("stalled") once, within this distance [m], the object has come less than
             ``stall_progress`` [m] closer over the last ``stall_window`` [s]: it is then being nudged past the
             goal, millimetres a second. None turns either rule off.
+        yaw_tolerance: a goal with a heading (a pose goal) succeeds only with the object's final heading within
+            this many degrees of it, besides the distance thresholds; a point goal asks for no heading.
     """
 
     reach_radius: float | None = 0.05
@@ -69,11 +71,12 @@ class EpisodeProtocol:
     stall_radius: float | None = 0.4
     stall_window: float = 1.5
     stall_progress: float = 0.03
+    yaw_tolerance: float = 10.0
 
     def __post_init__(self) -> None:
         for name in ("reach_radius", "settle_radius", "settle_time", "settle_tolerance", "timeout",
                      "success_radius", "rest_speed", "arrival_radius", "stall_radius", "stall_window",
-                     "stall_progress"):
+                     "stall_progress", "yaw_tolerance"):
             value = getattr(self, name)
             if value is None and name in ("reach_radius", "settle_radius", "arrival_radius", "stall_radius"):
                 continue
@@ -187,7 +190,7 @@ class StopRule:
 
     def __init__(self, protocol: EpisodeProtocol, goal, dt: float):
         self.protocol, self.dt = protocol, dt
-        self.goal = np.asarray(goal, dtype=float)
+        self.goal = np.asarray(goal, dtype=float)[0:2]  # a pose goal's heading is scored at the end, not a stop
         limit = protocol.contact_loss_time
         self._contact = ContactLossTimer(limit, dt) if limit is not None else None
         self._best = math.inf
@@ -233,7 +236,8 @@ class EpisodeResult:
     """Metrics of one episode (section 4.3) and its record."""
 
     controller: str
-    goal: tuple[float, float]
+    goal: tuple[float, ...]
+    """``(x, y)``, or ``(x, y, yaw [deg])`` for a pose goal."""
     seed: int
     success: bool
     accuracy: float
@@ -245,8 +249,8 @@ class EpisodeResult:
     success_at_0_1: bool
     steps: int
     yaw_error: float = 0.0
-    """How far the object's final heading is off [deg, absolute]: a point goal asks for none, so this is the heading
-    change over the push (:func:`heading_change`)."""
+    """How far the object's final heading is off [deg, absolute]: off the goal's yaw for a pose goal; a point goal
+    asks for none, so this is the heading change over the push (:func:`heading_change`)."""
     robot: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 5)))
     object: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 6)))
     commands: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 2)))
@@ -286,12 +290,36 @@ class Sensor(Protocol):
     def observe(self, state: PushState) -> PushState: ...
 
 
-def checked_goal(goal) -> np.ndarray:
-    """The goal as a float array ``(2,)``; InputError when it is not two finite numbers."""
+def checked_goal(goal, heading: bool = False) -> np.ndarray:
+    """The goal as a float array ``(2,)``, or with ``heading`` also ``(3,)``: a pose goal ``(x, y, yaw)`` [m, m,
+    rad]; InputError when it is not two (or three) finite numbers."""
     arr = np.asarray(goal, dtype=float)
-    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
-        raise InputError(f"goal must be two finite numbers, got {np.asarray(goal).tolist()}")
+    shapes = ((2,), (3,)) if heading else ((2,),)
+    if arr.shape not in shapes or not np.all(np.isfinite(arr)):
+        what = "two or three (x, y, yaw)" if heading else "two"
+        raise InputError(f"goal must be {what} finite numbers, got {np.asarray(goal).tolist()}")
     return arr
+
+
+def takes_heading(controller) -> bool:
+    """Whether ``controller`` plans for a goal's heading (its ``takes_heading``; a controller without one does not)."""
+    return bool(getattr(controller, "takes_heading", False))
+
+
+def check_heading_support(controller, goal, name: str = "controller") -> None:
+    """InputError when ``goal`` has a heading and ``controller`` cannot take one: a pose goal is never scored on the
+    position alone for a controller that ignores its heading."""
+    if len(goal) == 3 and not takes_heading(controller):
+        raise InputError(f"{name} does not take a goal heading: a pose goal (x, y, yaw) is not applicable to it "
+                         f"(give a point goal X,Y, or a controller that takes headings: mppi)")
+
+
+def yaw_error(obj: np.ndarray, goal) -> float:
+    """The final heading error [deg, absolute, in [0, 180]] of an object path ``(N, >=3)``: off the goal's yaw for a
+    pose goal ``(x, y, yaw [rad])``, the heading change over the push for a point goal (:func:`heading_change`)."""
+    if len(goal) == 3 and len(obj):
+        return round(abs(math.degrees(math.remainder(float(obj[-1, 2] - goal[2]), math.tau))), 6)
+    return heading_change(obj)
 
 
 GOAL_REACH_FRACTION = 0.8
@@ -309,10 +337,11 @@ def goal_reach(v_max: float, timeout: float) -> float:
 
 
 def check_goal_reach(goal, v_max: float, timeout: float, start=(0.0, 0.0)) -> np.ndarray:
-    """The goal as an array ``(2,)``; InputError when it is not two finite numbers or lies beyond
-    :func:`goal_reach` of ``start`` (the object's start, the origin of W by the episode protocol)."""
-    arr = checked_goal(goal)
-    distance = float(np.hypot(*(arr - np.asarray(start, dtype=float))))
+    """The goal as an array ``(2,)`` (or ``(3,)``, a pose goal); InputError when it is not two (or three) finite
+    numbers or lies beyond :func:`goal_reach` of ``start`` (the object's start, the origin of W by the episode
+    protocol)."""
+    arr = checked_goal(goal, heading=True)
+    distance = float(np.hypot(*(arr[0:2] - np.asarray(start, dtype=float))))
     reach = goal_reach(v_max, timeout)
     if distance > reach:
         raise InputError(f"goal ({arr[0]:g}, {arr[1]:g}) is {distance:.3g} m from the object's start, beyond the "
@@ -339,6 +368,7 @@ def run_plant_episode(plant: Plant, controller: Controller, goal, protocol: Epis
             and the record keep the true states.
     """
     loop = EpisodeLoop(plant, goal, protocol, observer, seed, name, sensor)
+    check_heading_support(controller, loop.goal, name)
     while loop.pushing:
         command = controller.act(loop.observed, loop.goal)
         if getattr(getattr(controller, "diagnostics", None), "failed", None):  # (a third-party one may lack it)
@@ -364,7 +394,7 @@ class EpisodeLoop:
                  observer: StepObserver | None = None, seed: int = 0, name: str = "controller",
                  sensor: Sensor | None = None):
         self.plant, self.observer, self.seed, self.name = plant, observer, seed, name
-        self.goal = checked_goal(goal)
+        self.goal = checked_goal(goal, heading=True)
         self.protocol = protocol or EpisodeProtocol()
         self.dt = plant.control_dt
         self._limits = plant.limits
@@ -421,18 +451,45 @@ def episode_result(name: str, goal, seed: int, reason: str, robot: np.ndarray, o
                    protocol: EpisodeProtocol, dt: float) -> EpisodeResult:
     """The section 4.3 metrics of a recorded episode: states ``robot (N, 5)``, ``object (N, 6)`` (the last
     row the resting state), ``commands (M, 2)``, and why the push ended (``reason``). The in-process loop
-    and a recording read back from a dataset (the ROS data saver's) score an episode alike."""
-    goal = checked_goal(goal)
-    accuracy = float(np.hypot(*(obj[-1, 0:2] - goal)))
-    clean = reason in CLEAN_STOPS
+    and a recording read back from a dataset (the ROS data saver's) score an episode alike.
+
+    A pose goal ``(x, y, yaw [rad])`` succeeds (at every threshold) only with ``yaw_error`` within the protocol's
+    ``yaw_tolerance``; its record's ``goal`` is ``(x, y, yaw [deg])``."""
+    goal = checked_goal(goal, heading=True)
+    accuracy = float(np.hypot(*(obj[-1, 0:2] - goal[0:2])))
+    heading_error = yaw_error(obj, goal)
+    clean = reason in CLEAN_STOPS and (len(goal) == 2 or heading_error <= protocol.yaw_tolerance)
     return EpisodeResult(
-        controller=name, goal=(float(goal[0]), float(goal[1])), seed=int(seed),
+        controller=name, goal=record_goal(goal), seed=int(seed),
         success=bool(clean and accuracy < protocol.success_radius), accuracy=accuracy,
         time=pushing_time(commands, dt), path_length_object=path_length(obj),
         path_length_robot=path_length(robot), stop_reason=reason,
         success_at_0_2=bool(clean and accuracy < 0.2), success_at_0_1=bool(clean and accuracy < 0.1),
-        steps=len(commands), yaw_error=heading_change(obj), robot=robot, object=obj, commands=commands,
+        steps=len(commands), yaw_error=heading_error, robot=robot, object=obj, commands=commands,
     )
+
+
+def record_goal(goal) -> tuple[float, ...]:
+    """A goal as records keep it: ``(x, y)``, or ``(x, y, yaw [deg])`` for a pose goal ``(x, y, yaw [rad])``."""
+    if len(goal) == 3:
+        return float(goal[0]), float(goal[1]), round(math.degrees(float(goal[2])), 9)
+    return float(goal[0]), float(goal[1])
+
+
+def goal_label(goal) -> str:
+    """A record's goal for tables and plots: ``(3, 0)``, or ``(3, 0, 30 deg)`` for a pose goal."""
+    if len(goal) == 3:
+        return f"({goal[0]:g}, {goal[1]:g}, {goal[2]:g} deg)"
+    return f"({goal[0]:g}, {goal[1]:g})"
+
+
+def pose_goal(goal) -> np.ndarray:
+    """A goal as records and suites write it (``(x, y)`` or ``(x, y, yaw [deg])``) as controllers take it: ``(2,)``
+    or ``(3,)`` with the yaw in radians."""
+    arr = checked_goal(goal, heading=True).copy()
+    if len(arr) == 3:
+        arr[2] = math.radians(arr[2])
+    return arr
 
 
 def heading_change(obj: np.ndarray) -> float:

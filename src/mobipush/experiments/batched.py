@@ -17,7 +17,14 @@ from dataclasses import dataclass, replace
 
 from mobipush.control.batched import BatchedPlanner
 from mobipush.control.pushing import PushingMPPI
-from mobipush.core.episode import FAILED_STOP, EpisodeLoop, EpisodeProtocol, EpisodeResult, checked_goal
+from mobipush.core.episode import (
+    FAILED_STOP,
+    EpisodeLoop,
+    EpisodeProtocol,
+    EpisodeResult,
+    check_heading_support,
+    checked_goal,
+)
 from mobipush.core.protocols import BatchesEpisodes, Controller
 from mobipush.experiments.episode import collision_free_start, protocol_for
 from mobipush.faults import fault_layers
@@ -54,7 +61,8 @@ def run_batch(jobs: Sequence[BatchJob], precision: str = "episode") -> list[Epis
         raise ValueError("every job of a batch needs its own controller object (batch_controllers)")
     loops = []
     for job in jobs:
-        goal = checked_goal(job.goal)
+        goal = checked_goal(job.goal, heading=True)
+        check_heading_support(job.controller, goal, job.name)
         base = job.scenario or Scenario()
         world = World(replace(base, seed=int(job.seed)))
         collision_free_start(world, goal, int(job.seed))

@@ -12,6 +12,7 @@ from mobipush.core.episode import (
     EpisodeProtocol,
     EpisodeResult,
     StepObserver,
+    check_heading_support,
     checked_goal,
     run_plant_episode,
 )
@@ -38,7 +39,7 @@ def collision_free_start(world: World, goal, seed: int) -> InitialCondition:
     rng = np.random.default_rng(int(seed))
     for _ in range(MAX_START_DRAWS):
         init = sample_initial_condition(rng, world.spec.face_length)
-        state = world.reset(goal=tuple(goal), robot_angle=init.robot_angle, object_angle=init.object_angle,
+        state = world.reset(goal=tuple(goal[0:2]), robot_angle=init.robot_angle, object_angle=init.object_angle,
                             contact_offset=init.contact_offset, seed=int(seed))
         if not (state.robot_collision or state.object_collision):
             return init
@@ -57,7 +58,7 @@ def run_episode(controller: Controller, goal, seed: int, scenario: Scenario | No
 
     Args:
         controller: any :class:`~mobipush.core.Controller`.
-        goal: ``(x, y)`` [m].
+        goal: ``(x, y)`` [m], or a pose goal ``(x, y, yaw)`` [m, m, rad] for a controller that takes headings.
         seed: fixes the initial condition, the world's friction and noise, and the controller's sampling.
         scenario: the world (its seed is replaced by ``seed``), with its faults (:mod:`mobipush.faults`).
         protocol: stop rule (default: design.md section 2; 90 s timeout when there are obstacles).
@@ -65,14 +66,15 @@ def run_episode(controller: Controller, goal, seed: int, scenario: Scenario | No
             :func:`collision_free_start`).
         observer: sees every ``(state, command, next_state)`` of the push (a live view, a recorder).
     """
-    goal = checked_goal(goal)
+    goal = checked_goal(goal, heading=True)
+    check_heading_support(controller, goal, name)
     base = scenario or Scenario()
     world = World(replace(base, seed=int(seed)))
     if initial_condition is None:
         collision_free_start(world, goal, int(seed))
     else:
         init = initial_condition
-        world.reset(goal=tuple(goal), robot_angle=init.robot_angle, object_angle=init.object_angle,
+        world.reset(goal=tuple(goal[0:2]), robot_angle=init.robot_angle, object_angle=init.object_angle,
                     contact_offset=init.contact_offset, seed=int(seed))
     controller.reset(int(seed))
     plant, sensor = fault_layers(world, base.faults, int(seed))

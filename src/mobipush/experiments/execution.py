@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from mobipush.core.episode import DEFAULT_ARRIVAL_RADIUS
+from mobipush.core.episode import DEFAULT_ARRIVAL_RADIUS, pose_goal
 from mobipush.core.protocols import BatchesEpisodes, Controller, ReportsEpisode
 from mobipush.experiments.batched import BatchJob, batch_controllers, run_batch
 from mobipush.experiments.episode import run_episode
@@ -109,7 +109,7 @@ def run_one(suite: SuiteConfig, spec: EpisodeSpec, keep_trajectory: bool, cache:
     """Run one episode in this process and return its record (metrics, and the trajectory if asked)."""
     cache = cache or ControllerCache(suite)
     controller = cache.controller(spec)
-    result = run_episode(controller, spec.goal, spec.seed, suite.scenario(spec.obj), suite.protocol(),
+    result = run_episode(controller, pose_goal(spec.goal), spec.seed, suite.scenario(spec.obj), suite.protocol(),
                          name=spec.controller)
     return _record(suite, spec, result, keep_trajectory, cache, controller)
 
@@ -169,7 +169,7 @@ def run_chunk(suite: SuiteConfig, chunk: list[EpisodeSpec], precision: str = "ep
         spec = chunk[0]
         return [run_one(suite, spec, spec.seed == suite.first_seed, cache)]
     controllers = cache.batch(chunk[0], len(chunk))
-    jobs = [BatchJob(c, spec.goal, spec.seed, suite.scenario(spec.obj), suite.protocol(), spec.controller)
+    jobs = [BatchJob(c, pose_goal(spec.goal), spec.seed, suite.scenario(spec.obj), suite.protocol(), spec.controller)
             for c, spec in zip(controllers, chunk)]
     results = run_batch(jobs, precision)
     records = []

@@ -24,11 +24,13 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import wilcoxon
 
+from mobipush.core.episode import goal_label
 from mobipush.core.io import atomic_write_bytes
 from mobipush.experiments.provenance import common_provenance, describe_provenance
 
-CSV_FIELDS = ("suite", "scene", "object", "goal_x", "goal_y", "controller", "seed", "success", "success_at_0_2",
-              "success_at_0_1", "accuracy", "time", "path_length_object", "path_length_robot", "stop_reason")
+CSV_FIELDS = ("suite", "scene", "object", "goal_x", "goal_y", "goal_yaw", "controller", "seed", "success",
+              "success_at_0_2", "success_at_0_1", "accuracy", "yaw_error", "time", "path_length_object",
+              "path_length_robot", "stop_reason")
 METRICS = ("accuracy", "time", "path_length_object", "path_length_robot")
 REFERENCE = "mppi"
 BOOTSTRAP_RESAMPLES = 10_000
@@ -37,7 +39,8 @@ BOOTSTRAP_RESAMPLES = 10_000
 def flat_row(record: dict) -> dict:
     """One CSV row (:data:`CSV_FIELDS`) from an episode record."""
     row = {k: record[k] for k in CSV_FIELDS if k in record}
-    row["goal_x"], row["goal_y"] = record["goal"]
+    row["goal_x"], row["goal_y"] = record["goal"][0:2]
+    row["goal_yaw"] = record["goal"][2] if len(record["goal"]) == 3 else ""
     return row
 
 
@@ -202,7 +205,7 @@ def markdown_report(suite_name: str, records: Sequence[dict], reference: str = R
         rows = sorted((s for s in summary if s.object == obj),
                       key=lambda s: (goal_order[s.goal], order.get(s.controller, 99), s.controller))
         for s in rows:
-            lines.append(f"| ({s.goal[0]:g}, {s.goal[1]:g}) | {s.controller} | {s.success:.2f} | {s.success_at_0_2:.2f} "
+            lines.append(f"| {goal_label(s.goal)} | {s.controller} | {s.success:.2f} | {s.success_at_0_2:.2f} "
                          f"| {s.success_at_0_1:.2f} | {_pm(s.mean['accuracy'], s.std['accuracy'], 3)} "
                          f"| {_pm(s.mean['time'], s.std['time'], 1)} "
                          f"| {_pm(s.mean['path_length_object'], s.std['path_length_object'], 2)} "
@@ -232,7 +235,7 @@ def markdown_report(suite_name: str, records: Sequence[dict], reference: str = R
                   "| Object | Goal | Baseline | Pairs | Mean diff | 95% CI | p (Holm) | Significant |",
                   "|---|---|---|---|---|---|---|---|"]
         for t in tests:
-            goal = "all" if t.goal is None else f"({t.goal[0]:g}, {t.goal[1]:g})"
+            goal = "all" if t.goal is None else goal_label(t.goal)
             p = "-" if not np.isfinite(t.p_holm) else f"{t.p_holm:.2g}"
             lines.append(f"| {t.object} | {goal} | {t.baseline} | {t.pairs} | {t.mean_difference:+.3f} | "
                          f"[{t.ci_low:+.3f}, {t.ci_high:+.3f}] | {p} | {'yes' if t.significant else 'no'} |")

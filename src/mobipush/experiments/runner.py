@@ -101,6 +101,20 @@ def _check_provenance(out: Path, finished: list[EpisodeSpec]) -> None:
                          f"delete them to rerun them, or use another --out")
 
 
+def check_pose_goals(suite: SuiteConfig) -> None:
+    """InputError when ``suite`` has pose goals and a controller that does not take a heading (its registry entry's
+    ``takes_heading``): it would be scored on a pose it never aimed for; its tables say not applicable instead."""
+    if not any(len(goal) == 3 for goal in suite.goals):
+        return
+    from mobipush.registry import default_registry
+
+    registry = default_registry()
+    unfit = [name for name in suite.controllers if not registry.entry(name).takes_heading]
+    if unfit:
+        raise InputError(f"suite {suite.name!r} has goals with a heading, which {', '.join(unfit)} does not take "
+                         f"(not applicable: run it on the point goals, or leave it out with --controllers)")
+
+
 def _check_controller_settings(suite: SuiteConfig, out: Path, finished: list[EpisodeSpec]) -> None:
     """Refuse to resume from episodes that were run with other controller settings than the current ones.
 
@@ -198,6 +212,7 @@ def run_suite(suite: SuiteConfig, out: str | Path, workers: int = 1,
     out = Path(out)
     (out / EPISODE_DIR).mkdir(parents=True, exist_ok=True)
     _check_suite_file(suite, out)
+    check_pose_goals(suite)
     specs = episode_specs(suite)
     todo = [s for s in specs if not (out / EPISODE_DIR / f"{s.key}.json").is_file()]
     pending = set(todo)

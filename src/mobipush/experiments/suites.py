@@ -122,8 +122,12 @@ class SuiteConfig:
         if self.limits is None:
             object.__setattr__(self, "limits", scene.limits if scene is not None else "sim")
         goals = tuple(tuple(float(v) for v in g) for g in self.goals)
-        if not goals or any(len(g) != 2 or not all(math.isfinite(v) for v in g) for g in goals):
-            raise InputError(f"suite goals {list(self.goals)} must be a non-empty list of finite [x, y] pairs")
+        if not goals or any(len(g) not in (2, 3) or not all(math.isfinite(v) for v in g) for g in goals):
+            raise InputError(f"suite goals {list(self.goals)} must be a non-empty list of finite [x, y] or "
+                             f"[x, y, yaw_deg] goals")
+        if any(len(g) == 3 for g in goals) and self.scene is not None:
+            raise InputError(f"suite goals {list(self.goals)}: goals with a heading are planned in free space only "
+                             f"(scene {self.scene!r})")
         object.__setattr__(self, "goals", goals)
         if not (isinstance(self.seeds, int) and self.seeds > 0):
             raise InputError(f"suite seeds={self.seeds!r} must be a positive integer")
@@ -211,6 +215,12 @@ class SuiteConfig:
         return d
 
 
+POSE_YAWS: tuple[float, ...] = (-60.0, -30.0, 30.0, 60.0)
+"""The goal headings of the ``poses`` suite [deg]."""
+
+POSE_GOALS: tuple[tuple[float, float, float], ...] = tuple((x, y, yaw) for x, y in THESIS_GOALS for yaw in POSE_YAWS)
+"""The ``poses`` suite's goals ``(x, y, yaw [deg])``: every thesis goal at every :data:`POSE_YAWS` heading."""
+
 BUILTIN_SUITES: dict[str, SuiteConfig] = {
     "free": SuiteConfig(name="free"),
     "clutter-turn": SuiteConfig(name="clutter-turn", scene="clutter-turn", controllers=("mppi", "adaptive")),
@@ -221,13 +231,16 @@ BUILTIN_SUITES: dict[str, SuiteConfig] = {
     "thesis-lab": SuiteConfig(name="thesis-lab", scene="thesis-lab", controllers=("mppi", "adaptive"),
                               pose_noise=True),
     "clutter-gap": SuiteConfig(name="clutter-gap", scene="clutter-gap", controllers=("mppi", "adaptive")),
+    "poses": SuiteConfig(name="poses", goals=POSE_GOALS, controllers=("mppi",)),
 }
 """``free``: Table 5.2; ``objects``: Tables B.2-B.3 (other objects, the MPPI with each object's default model,
 the learned one); ``real-profile``: the real robot's limits of section 5.2.2 with motion-capture noise;
 ``thesis-detour``: Table 5.3's hard scene as the thesis describes it (cramped, a detour as long as its);
 ``thesis-lab``: Table 5.6's analogue (the 9.0 x 4.0 m lab with its obstacle, the real limits, motion-capture
 noise); ``clutter-gap``: our harder two-box layout. ``clutter-turn`` and ``clutter-detour`` are our easier
-scenes (``obstacles``, the development tables)."""
+scenes (``obstacles``, the development tables). ``poses``: the six thesis goals, each with the yaws of
+:data:`POSE_YAWS` (success needs the heading within the protocol's 10 degrees); the MPPI only: the adaptive
+controller and SAC push to points, so pose goals are not applicable to them (their tables say so)."""
 
 
 def read_suite_file(path: str | Path) -> dict:

@@ -113,13 +113,14 @@ def tuning_suite(controller: str, overrides: dict[str, dict], seeds: range, goal
 class CaseResult:
     """One tuning episode: its goal and seed, and what the table shows."""
 
-    goal: tuple[float, float]
+    goal: tuple[float, ...]
     seed: int
     success: bool
     accuracy: float
     time: float
     creep: float
     stop_reason: str
+    yaw_error: float = 0.0
 
 
 def case_result(record: dict) -> CaseResult:
@@ -130,7 +131,8 @@ def case_result(record: dict) -> CaseResult:
     near = int(np.nonzero(distance < record["accuracy"] + CREEP_BAND)[0][0])  # the state index, 0 the start
     creep = max(0.0, record["time"] - CONTROL_PERIOD * (near + 1))  # pushing time after the step that got there
     return CaseResult(goal, int(record["seed"]), bool(record["success"]), float(record["accuracy"]),
-                      float(record["time"]), round(creep, 3), str(record["stop_reason"]))
+                      float(record["time"]), round(creep, 3), str(record["stop_reason"]),
+                      float(record.get("yaw_error", 0.0)))
 
 
 def run_tuning(suite: SuiteConfig, workers: int = 2, on_case: Callable[[CaseResult], None] | None = None
@@ -162,12 +164,19 @@ def _tuning_worker_run(task: tuple[SuiteConfig, list[EpisodeSpec], str]) -> list
 
 
 def summarize(results: list[CaseResult]) -> dict:
-    """Per goal (``"(x, y)"``) and over all: success rate, mean accuracy, time and creep (over every episode)."""
+    """Per goal (``"(x, y)"``) and over all: success rate, mean accuracy, time and creep (over every episode), and
+    with pose goals the mean yaw error [deg]."""
+    keys = summary_keys(results)
     out: dict = {}
     for goal in dict.fromkeys(r.goal for r in results):
         rows = [r for r in results if r.goal == goal]
-        out[str(goal)] = {k: round(float(np.mean([getattr(r, k) for r in rows])), 3)
-                          for k in ("success", "accuracy", "time", "creep")}
+        out[str(goal)] = {k: round(float(np.mean([getattr(r, k) for r in rows])), 3) for k in keys}
     out["all"] = {k: round(float(np.mean([getattr(r, k) for r in results])), 3) if results else math.nan
-                  for k in ("success", "accuracy", "time", "creep")}
+                  for k in keys}
     return out
+
+
+def summary_keys(results: list[CaseResult]) -> tuple[str, ...]:
+    """The figures :func:`summarize` gives: the yaw error too where a goal has a heading."""
+    base = ("success", "accuracy", "time", "creep")
+    return (*base, "yaw_error") if any(len(r.goal) == 3 for r in results) else base

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.axes import Axes
 
-from mobipush.core.episode import EpisodeResult
+from mobipush.core.episode import EpisodeResult, goal_label
 from mobipush.planning import Corridor, Costmap, scene_costmap
 from mobipush.spec.objects import ObjectSpec, parse_object_spec
 from mobipush.spec.robot import RobotGeometry
@@ -62,7 +62,7 @@ def plot_episodes(results: Sequence[EpisodeResult], spec: ObjectSpec, path: str 
     for extra in corridors:
         draw_planning_background(ax, None, extra)
     for i, r in enumerate(results):
-        label = f"goal ({r.goal[0]:g}, {r.goal[1]:g}): {r.stop_reason}, {r.accuracy:.2f} m, {r.time:.1f} s"
+        label = f"goal {goal_label(r.goal)}: {r.stop_reason}, {r.accuracy:.2f} m, {r.time:.1f} s"
         plot_trajectory(ax, r.robot, r.object, spec, goal=r.goal, every=every, color=COLOURS[i % len(COLOURS)],
                         label=label, obstacles=obstacles if i == 0 else (), robot=robot)
     episodes = ax.legend(title="object path per episode", loc="upper left", bbox_to_anchor=(1.01, 1.0))

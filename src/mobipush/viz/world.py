@@ -70,7 +70,7 @@ def plot_trajectory(
         robot_states: ``(T, 5)`` robot states.
         object_states: ``(T, 6)`` object states.
         spec: the object's spec (for its outline).
-        goal: ``(2,)`` goal in W.
+        goal: ``(2,)`` goal in W, or a record's pose goal ``(x, y, yaw [deg])`` (drawn with an arrow).
         robot: robot geometry (default Husky).
         every: outline spacing in steps.
     """
@@ -90,8 +90,12 @@ def plot_trajectory(
     ax.plot(robot_states[:, 0], robot_states[:, 1], color=ROBOT_COLOUR, lw=1.0, ls="--")
     ax.plot(object_states[:, 0], object_states[:, 1], color=color, lw=1.5, label=label)
     if goal is not None:
-        ax.add_patch(Circle(goal, goal_tolerance, color=GOAL_COLOUR, alpha=0.6))
+        ax.add_patch(Circle(goal[0:2], goal_tolerance, color=GOAL_COLOUR, alpha=0.6))
         ax.plot(goal[0], goal[1], "x", color=GOAL_COLOUR, ms=8)
+        if len(goal) == 3:  # a pose goal (records: yaw in degrees): an arrow along the heading asked for
+            yaw = np.radians(goal[2])
+            ax.annotate("", xy=(goal[0] + 0.4 * np.cos(yaw), goal[1] + 0.4 * np.sin(yaw)), xytext=(goal[0], goal[1]),
+                        arrowprops={"arrowstyle": "->", "color": GOAL_COLOUR, "lw": 1.5})
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
