@@ -159,6 +159,36 @@ def test_push_status_states_follow_the_loop():
     assert push_status(loop, "still")["state"] in ("stalled", "failed")
 
 
+class _StillTurning(_Still):
+    takes_heading = True
+
+
+def _turned(t, x, yaw):
+    return PushState.from_poses([x - 0.66, 0, 0, 0, 0], [x, 0, yaw, 0, 0, 0], time=t)
+
+
+def test_push_status_of_a_pose_goal_needs_the_heading_too():
+    """A pose goal (goal_pose with goal_heading): ``goal`` [x, y, yaw (rad)] and ``yaw_error`` [deg]; within the reach
+    radius but 28.6 deg off, the push ends ``stalled``, turned as asked ``arrived``. A controller that takes no
+    heading is refused the pose goal."""
+    loop = PushControlLoop(_StillTurning(), SIM_LIMITS, EpisodeProtocol(timeout=30.0))
+    loop.set_goal((3.0, 0.0, 0.5))
+    loop.on_state(_turned(0.0, 0.0, 0.0), 0.0)
+    status = push_status(loop, "turning")
+    assert status["goal"] == [3.0, 0.0, 0.5] and status["yaw_error"] == pytest.approx(28.65, abs=0.01)
+    loop.on_state(_turned(0.6, 2.99, 0.0), 0.6)
+    assert loop.status == "finished" and push_status(loop, "turning")["state"] == "stalled"
+    loop.set_goal((4.0, 0.0, 0.5))
+    loop.on_state(_turned(1.0, 3.0, 0.45), 1.0)
+    loop.on_state(_turned(1.1, 3.99, 0.45), 1.1)
+    status = push_status(loop, "turning")
+    assert status["state"] == "arrived" and status["yaw_error"] == pytest.approx(2.86, abs=0.01)
+    with pytest.raises(InputError, match="not applicable"):
+        PushControlLoop(_Still(), SIM_LIMITS).set_goal((3.0, 0.0, 0.5))
+    assert sim_lab_plan(goal_heading="true").nodes[2].parameters["goal_heading"] is True
+    assert "goal_heading" not in sim_lab_plan().nodes[2].parameters
+
+
 # ---------------------------------------------------------------- launch plan and launchers
 def test_plans_name_the_nodes_of_figure_4_8():
     sim = sim_lab_plan(scene="clutter-turn", corridor_from="scan", goal="7.5,3.5")

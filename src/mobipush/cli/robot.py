@@ -119,6 +119,9 @@ def ros_lab(
     arrival_radius: Annotated[float, typer.Option(metavar="M", help="Each push ends once the object is this close "
                                                                     "to its goal [m], in [0.005, 1.0]. Over ROS 2.")
     ] = DEFAULT_ARRIVAL_RADIUS,
+    goal_heading: Annotated[bool, typer.Option("--goal-heading", help="Take goal_pose's heading too: the object "
+                                                                      "must arrive turned to it (within 10 deg; the "
+                                                                      "MPPI). Over ROS 2.")] = False,
 ) -> None:
     """The simulated lab and the robot's stack, serving goals until Ctrl-C: send ``goal_pose`` (RViz's or
     Foxglove's "2D Goal Pose", frame world) or ``push_goal``, and watch ``push_status``."""
@@ -141,7 +144,7 @@ def ros_lab(
     with on_interrupt(f"the episodes saved in {out}; every ROS process was stopped"):
         run_ros_lab(ros=ros, scene=scene or "", seed=seed, controller=controller, obj=obj, samples=samples,
                     profile=profile, out=out, record=record, domain_id=domain_id, pin_cpus=pin_cpus, robot=robot,
-                    arrival_radius=arrival_radius, say=typer.echo)
+                    arrival_radius=arrival_radius, goal_heading=goal_heading, say=typer.echo)
 
 
 @command("import-bag", "robot")

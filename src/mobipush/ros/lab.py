@@ -45,14 +45,17 @@ def stop_requests():
 def run_ros_lab(ros: int = 2, scene: str = "", seed: int = 0, controller: str = "mppi", obj: str = "box",
                 samples: int = 256, profile: str = "sim", out: str | Path = "mobipush-ros-lab",
                 record: str | Path | None = None, domain_id: int | None = None, pin_cpus: bool = False,
-                robot: str = "husky", arrival_radius: float = DEFAULT_ARRIVAL_RADIUS,
+                robot: str = "husky", arrival_radius: float = DEFAULT_ARRIVAL_RADIUS, goal_heading: bool = False,
                 say: Callable[[str], None] = print) -> None:
     """Run until Ctrl-C (KeyboardInterrupt, after every process has stopped) or until a node fails (RuntimeError).
     ``pin_cpus``: the controller on the first CPU of this process alone, the other nodes on the rest;
-    ``arrival_radius`` [m]: each push ends once the object is that close to its goal (ROS 2)."""
+    ``arrival_radius`` [m]: each push ends once the object is that close to its goal (ROS 2); ``goal_heading``:
+    ``goal_pose``'s heading is a pose goal's (ROS 2, the MPPI)."""
     if robot != "husky" and ros == 1:
         raise InputError(f"robot {robot!r}: robot specs reach the nodes over ROS 2 (--ros 2); ROS 1 runs the Husky")
     arrival_radius = checked_arrival_radius(arrival_radius)
+    if goal_heading and ros == 1:
+        raise InputError("goal_heading: a goal heading reaches the nodes over ROS 2 (--ros 2)")
     if arrival_radius != DEFAULT_ARRIVAL_RADIUS and ros == 1:
         raise InputError(f"arrival_radius={arrival_radius:g}: an arrival radius reaches the nodes over ROS 2 "
                          f"(--ros 2); ROS 1 runs the default {DEFAULT_ARRIVAL_RADIUS:g} m")
@@ -65,7 +68,8 @@ def run_ros_lab(ros: int = 2, scene: str = "", seed: int = 0, controller: str = 
 
         stack = Ros2Stack(domain_id)
         plan = sim_lab_plan(record=str(Path(record).resolve()) if record else "", robot=robot,
-                            arrival_radius="" if arrival_radius == DEFAULT_ARRIVAL_RADIUS else arrival_radius, **args)
+                            arrival_radius="" if arrival_radius == DEFAULT_ARRIVAL_RADIUS else arrival_radius,
+                            goal_heading=str(goal_heading).lower(), **args)
         where = (f"ROS 2, ROS_DOMAIN_ID={stack.domain_id}, "
                  f"ROS_AUTOMATIC_DISCOVERY_RANGE={stack.env['ROS_AUTOMATIC_DISCOVERY_RANGE']}")
         goal_hint = ("goal_pose (geometry_msgs/PoseStamped, frame world; RViz/Foxglove '2D Goal Pose') or "

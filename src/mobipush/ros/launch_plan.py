@@ -25,7 +25,7 @@ SIM_LAB_ARGUMENTS = {
     "profile": "sim", "goal": "3,0", "seed": "0", "controller": "mppi", "samples": "256", "model": "default",
     "obj": "box", "scene": "", "out": "ros-data", "rate": "1.0", "timeout": "", "exit_when_saved": "false",
     "latency_log": "", "corridor_from": "", "record": "", "params": "", "threads": "", "frame_log": "",
-    "controller_cpus": "", "lab_cpus": "", "robot": "husky", "arrival_radius": "",
+    "controller_cpus": "", "lab_cpus": "", "robot": "husky", "arrival_radius": "", "goal_heading": "false",
 }
 """``sim_lab.launch.py``'s arguments and their defaults (strings, as launch arguments are)."""
 
@@ -115,7 +115,7 @@ def sim_lab_plan(profile="sim", goal="3,0", seed="0", controller="mppi", samples
                  obj="box", scene="", out="ros-data", rate="1.0", timeout="", exit_when_saved="false",
                  latency_log="", corridor_from="", record="", params="", threads="", frame_log="",
                  controller_cpus: str = "", lab_cpus: str = "", robot: str = "husky",
-                 arrival_radius: str | float = "") -> LaunchPlan:
+                 arrival_radius: str | float = "", goal_heading: str | bool = "false") -> LaunchPlan:
     """The simulated lab: ``sim_bridge`` in place of the robot and the mocap, and the nodes of the robot.
     ``robot``: the robot spec every node is given (parameter ``robot``; :mod:`mobipush.spec.robots`).
 
@@ -123,7 +123,8 @@ def sim_lab_plan(profile="sim", goal="3,0", seed="0", controller="mppi", samples
     goals from clients; the world starts as for (3, 0)); ``timeout`` empty: 30 s, 90 s with a scene;
     ``exit_when_saved``: the run ends once the data saver has saved one episode; ``corridor_from`` ``scan`` or
     ``scene`` runs the corridor_planner node and the controller plans on its costmap; ``arrival_radius`` [m]
-    (empty: the shared stop's 0.09 m) ends each push once the object is that close to its goal.
+    (empty: the shared stop's 0.09 m) ends each push once the object is that close to its goal;
+    ``goal_heading``: ``goal_pose``'s heading is a pose goal's (the MPPI), not ignored.
     """
     seed, samples, rate = int(seed), int(samples), float(rate)
     if not (math.isfinite(rate) and 0.05 <= rate <= 20):
@@ -143,6 +144,7 @@ def sim_lab_plan(profile="sim", goal="3,0", seed="0", controller="mppi", samples
                                      "model": model, "obj": obj, "scene": "" if corridor_from else scene,
                                      "timeout": timeout, "latency_log": latency_log,
                                      **({"arrival_radius": arrival_radius} if str(arrival_radius) else {}),
+                                     **({"goal_heading": True} if _flag(goal_heading) else {}),
                                      **({"threads": str(threads)} if str(threads) else {}),
                                      **({"costmap_topic": "costmap"} if corridor_from else {})}, cpus=controller_cpus),
     ]

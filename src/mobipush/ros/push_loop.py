@@ -14,7 +14,14 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from mobipush.core.episode import FAILED_STOP, EpisodeProtocol, StopRule, checked_goal
+from mobipush.core.episode import (
+    FAILED_STOP,
+    EpisodeProtocol,
+    StopRule,
+    check_heading_support,
+    checked_goal,
+    yaw_error,
+)
 from mobipush.core.protocols import Controller, PlansAhead
 from mobipush.core.state import CONTROL_PERIOD, PushState
 from mobipush.errors import InputError
@@ -76,9 +83,11 @@ class PushControlLoop:
 
     # ------------------------------------------------------------------ inputs
     def set_goal(self, goal) -> None:
-        """A new goal starts a new episode (the same goal again changes nothing)."""
-        goal = checked_goal(goal)
-        if self.goal is not None and np.allclose(goal, self.goal):
+        """A new goal starts a new episode (the same goal again changes nothing): ``(x, y)``, or a pose goal
+        ``(x, y, yaw [rad])`` for a controller that takes headings (InputError for one that does not)."""
+        goal = checked_goal(goal, heading=True)
+        check_heading_support(self.controller, goal)
+        if self.goal is not None and goal.shape == self.goal.shape and np.allclose(goal, self.goal):
             return
         self.goal = goal
         self.controller.reset(self.seed)
@@ -186,24 +195,33 @@ def push_status(loop: PushControlLoop, controller: str) -> dict:
     """The ``push_status`` JSON object of ``loop`` now: ``state`` (:data:`STATUS_STATES`), ``goal`` ([x, y] or
     None), ``distance`` (object to goal [m], None before a state), ``stop_reason`` and ``controller``.
 
-    ``arrived``: the protocol ended the push cleanly within its success radius; ``stalled``: it ended cleanly
-    farther away, or stopped making progress; ``failed``: timeout, contact lost, collision or a controller
-    error; ``stale``: a goal but no usable state (old, NaN, missing or flagged stale); ``idle``: no goal.
+    ``arrived``: the protocol ended the push cleanly within its success radius (and, for a pose goal ``[x, y, yaw
+    (rad)]``, with the heading within its ``yaw_tolerance``; ``yaw_error`` [deg] is then given too); ``stalled``: it
+    ended cleanly farther away or turned otherwise, or stopped making progress; ``failed``: timeout, contact lost,
+    collision or a controller error; ``stale``: a goal but no usable state (old, NaN, missing or flagged stale);
+    ``idle``: no goal.
     """
-    distance = None
-    if loop.goal is not None and loop.state is not None and np.all(np.isfinite(loop.state.object[0:2])):
-        distance = round(float(np.hypot(*(loop.state.object[0:2] - loop.goal))), 4)
+    distance = heading_error = None
+    pose = loop.goal is not None and len(loop.goal) == 3
+    if loop.goal is not None and loop.state is not None and np.all(np.isfinite(loop.state.object[0:3])):
+        distance = round(float(np.hypot(*(loop.state.object[0:2] - loop.goal[0:2]))), 4)
+        if pose:
+            heading_error = round(yaw_error(loop.state.object[None, :], loop.goal), 2)
     if loop.goal is None:
         state = "idle"
     elif loop.status == "running":
         state = "pushing"
     elif loop.status == "finished":
-        near = distance is not None and distance < loop.protocol.success_radius
+        near = distance is not None and distance < loop.protocol.success_radius and (
+            not pose or (heading_error is not None and heading_error <= loop.protocol.yaw_tolerance))
         state = ("arrived" if near else "stalled") if loop.reason in _ARRIVING_STOPS else (
             "stalled" if loop.reason == "stalled" else "failed")
     elif loop.status == "stopped" and loop.reason is not None and loop.reason.startswith("controller"):
         state = "failed"
     else:
         state = "stale"
-    return {"state": state, "goal": None if loop.goal is None else [float(v) for v in loop.goal],
-            "distance": distance, "stop_reason": loop.reason, "controller": controller}
+    status = {"state": state, "goal": None if loop.goal is None else [float(v) for v in loop.goal],
+              "distance": distance, "stop_reason": loop.reason, "controller": controller}
+    if pose:
+        status["yaw_error"] = heading_error
+    return status

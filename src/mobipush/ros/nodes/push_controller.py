@@ -1,9 +1,9 @@
 """``push_controller``: a registered controller behind the watchdog (:class:`~mobipush.ros.push_loop.PushControlLoop`).
 
-Subscribes ``push_state``, ``goal_pose`` (geometry_msgs/PoseStamped, frame ``world`` or empty; its heading is
-not used yet) and ``push_goal`` (geometry_msgs/PointStamped); a goal in another frame is refused with a log
-line. Acts on every new state and publishes ``cmd_vel`` (``geometry_msgs/Twist``, or ``TwistStamped`` with
-``cmd_vel_stamped``); a 50 Hz watchdog sends zero as soon as the state is older than ``stale_timeout``
+Subscribes ``push_state``, ``goal_pose`` (geometry_msgs/PoseStamped, frame ``world`` or empty; its heading is a
+pose goal's with ``goal_heading``, else ignored) and ``push_goal`` (geometry_msgs/PointStamped); a goal in another
+frame is refused with a log line. Acts on every new state and publishes ``cmd_vel`` (``geometry_msgs/Twist``, or
+``TwistStamped`` with ``cmd_vel_stamped``); a 50 Hz watchdog sends zero as soon as the state is older than ``stale_timeout``
 (0.25 s), NaN, missing or flagged stale, and once the episode protocol has ended the push. Publishes
 ``push_status`` (JSON, :func:`~mobipush.ros.push_loop.push_status`; on every change and at 1 Hz), the accepted
 goal on ``push_goal`` (latched), ``planned_path`` (nav_msgs/Path of the object along the plan),
@@ -18,10 +18,11 @@ nothing.
 Parameters: ``controller`` (mppi), ``goal`` "X,Y" (optional), ``seed``, ``obj``, ``limits``, ``samples``,
 ``model``, ``scene``, ``device``, ``threads`` (N or auto), ``stale_timeout``, ``command_delay`` (the base's
 measured actuation delay the MPPI plans ahead over, s; 0), ``estimate_delay`` (infer it while pushing; false),
-``timeout`` (the protocol's, s), ``stop_when_done`` (the controller's own stop rule too), ``latency_log`` (a
-file for the latencies), ``costmap_topic`` (plan the corridor MPPI's corridors on a corridor_planner's costmap
-instead of ``scene``'s), ``cmd_vel_stamped``, ``live_port`` (stream the push to Foxglove on this port; 0:
-off) and ``live_mcap`` (record that scene to a file).
+``timeout`` (the protocol's, s), ``arrival_radius`` (the shared stop's, m; 0.09), ``goal_heading`` (take
+``goal_pose``'s heading: the object must arrive turned to it, within 10 degrees; false), ``stop_when_done`` (the
+controller's own stop rule too), ``latency_log`` (a file for the latencies), ``costmap_topic`` (plan the corridor
+MPPI's corridors on a corridor_planner's costmap instead of ``scene``'s), ``cmd_vel_stamped``, ``live_port``
+(stream the push to Foxglove on this port; 0: off) and ``live_mcap`` (record that scene to a file).
 """
 
 from __future__ import annotations
@@ -32,7 +33,13 @@ import time
 
 import numpy as np
 
-from mobipush.core.episode import DEFAULT_ARRIVAL_RADIUS, EpisodeProtocol, arrival_stop, checked_arrival_radius
+from mobipush.core.episode import (
+    DEFAULT_ARRIVAL_RADIUS,
+    EpisodeProtocol,
+    arrival_stop,
+    checked_arrival_radius,
+    takes_heading,
+)
 from mobipush.core.state import PushState
 from mobipush.errors import InputError
 from mobipush.ros.messages import (
@@ -165,6 +172,9 @@ class PushControllerNode(NodeLogic):
         port = self.port
         self.loop, self.controller_name = build_loop(port.param)
         self.stamped = port.param("cmd_vel_stamped", False, bool)
+        self.goal_heading = port.param("goal_heading", False, bool)
+        if self.goal_heading and not takes_heading(self.loop.controller):
+            raise InputError(f"parameter goal_heading: {self.controller_name} does not take a goal heading")
         self.device = port.param("device", "cpu", str)
         self.latency = LatencyLog(port.param("latency_log", "", str), self.controller_name)
         self.cmd_pub = port.publisher(TOPICS["cmd_vel"], "geometry_msgs/TwistStamped" if self.stamped
@@ -234,15 +244,15 @@ class PushControllerNode(NodeLogic):
 
     def on_goal_pose(self, msg) -> None:
         try:
-            x, y, _yaw = goal_of_pose(msg)
-            self.set_goal((x, y))
+            x, y, yaw = goal_of_pose(msg)
+            self.set_goal((x, y, yaw) if self.goal_heading else (x, y))
         except InputError as err:
             self.port.log("warn", f"push_controller: goal refused: {err}")
 
     def on_push_goal(self, msg) -> None:
         try:
             goal = goal_of_point(msg)
-            if self.loop.goal is None or not np.allclose(goal, self.loop.goal):
+            if self.loop.goal is None or not np.allclose(goal, self.loop.goal[0:2]):  # not our own echo
                 self.set_goal(goal)
         except InputError as err:
             self.port.log("warn", f"push_controller: goal refused: {err}")
