@@ -10,7 +10,7 @@ import torch
 from _cli import run_cli
 
 from mobipush.control.critics import GoalAngle, GoalHeading, RolloutView
-from mobipush.control.pose_goal import PoseGuide
+from mobipush.control.pose_goal import PoseGuide, dubins_path
 from mobipush.control.push_cost import PushCost, PushCostWeights
 from mobipush.core.episode import EpisodeProtocol, episode_result, goal_label, pose_goal, yaw_error
 from mobipush.errors import InputError
@@ -58,13 +58,48 @@ def test_goal_units_labels_and_bad_goals():
         EpisodeProtocol(yaw_tolerance=0.0)
 
 
+def path_length(points: np.ndarray) -> float:
+    return float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
+
+
+def test_dubins_paths_against_hand_values():
+    """Straight ahead: the segment itself (3 m); a U-turn to (0, 2R) facing back: the left half circle, pi R; from
+    (1, 1) facing up to (5, 1) facing down with R = 2: the right half circle, 2 pi, over y = 3; every path ends on
+    the goal pose."""
+    points, tangents = dubins_path((0.0, 0.0, 0.0), (3.0, 0.0, 0.0), radius=1.0)
+    assert path_length(points) == pytest.approx(3.0) and np.allclose(tangents, 0.0)
+    points, tangents = dubins_path((0.0, 0.0, 0.0), (0.0, 2.0, math.pi), radius=1.0)
+    assert path_length(points) == pytest.approx(math.pi, rel=1e-3) and points[:, 1].max() == pytest.approx(2.0)
+    assert points[:, 0].max() == pytest.approx(1.0, abs=1e-3)  # the half circle's far side
+    points, _ = dubins_path((1.0, 1.0, math.pi / 2), (5.0, 1.0, -math.pi / 2), radius=2.0)
+    assert path_length(points) == pytest.approx(2 * math.pi, rel=1e-3) and points[:, 1].max() == pytest.approx(3.0)
+    for goal in ((2.0, 1.0, -0.5), (3.0, -1.5, 1.0), (0.5, 0.0, 3.0)):
+        points, tangents = dubins_path((0.0, 0.0, 0.0), goal, radius=0.8)
+        assert points[-1] == pytest.approx(goal[0:2], abs=1e-6)
+        assert math.remainder(tangents[-1] - goal[2], math.tau) == pytest.approx(0.0, abs=1e-6)
+        assert np.all(np.hypot(*np.diff(points, axis=0).T) < 0.051)  # sampled 5 cm apart at most
+
+
 def test_the_guide_runs_from_the_start_pose_to_the_goal_pose():
     guide = PoseGuide.between((0.0, 0.0, 0.0), (3.0, 0.0, math.radians(60.0)))
     assert guide.points[0] == pytest.approx([0.0, 0.0]) and guide.points[-1] == pytest.approx([3.0, 0.0])
     assert guide.tangents[0] == pytest.approx(0.0) and guide.tangents[-1] == pytest.approx(math.radians(60.0))
     assert guide.points[:, 1].min() < -0.1  # it swings out below the line to come in at 60 deg
+    assert guide.remaining[0] == pytest.approx(path_length(guide.points)) and guide.remaining[-1] == 0.0
     with pytest.raises(InputError, match="pose guide"):
         PoseGuide.between((0.0, 0.0), (3.0, 0.0, 0.0))
+
+
+def test_the_distance_to_go_runs_along_the_guide():
+    """On a U-turn guide the distance to go is the arc left, not the straight distance; past the goal it is the
+    plain distance; it is continuous along the curve."""
+    guide = PoseGuide.between((0.0, 0.0, 0.0), (0.0, 2.0, math.pi), radius=1.0)
+    xy = torch.tensor([[0.0, 0.0], [1.0, 1.0], [-0.5, 2.0]], dtype=torch.float64)
+    d = guide.distance_to_go(xy).tolist()
+    assert d == pytest.approx([math.pi, math.pi / 2, 0.5], abs=0.01)
+    along = torch.as_tensor(guide.points, dtype=torch.float64)
+    steps = np.diff(guide.distance_to_go(along).numpy())
+    assert np.all(steps < 0) and np.all(steps > -0.051)
 
 
 def test_the_heading_field_against_hand_values():
@@ -90,16 +125,16 @@ def rollout_state(obj_xy, obj_yaw: float) -> torch.Tensor:
 def test_the_final_heading_critic_against_hand_values():
     """C_h |wrap(theta - psi)| (1 - d / radius): 20 x 0.2 x (1 - 0.5 / 1.0) = 2.0 half a metre out; 0 beyond the
     radius; 0 for a point goal."""
-    guide = PoseGuide.between((0.0, 0.0, 0.3), (3.0, 0.0, 0.3))
+    guide = PoseGuide.between((0.0, 0.0, 0.0), (3.0, 0.0, 0.0))  # straight: the distance to go is plain
     goal = torch.tensor([3.0, 0.0], dtype=torch.float64)
     critic = GoalHeading(20.0, radius=1.0)
-    half = RolloutView(rollout_state([2.5, 0.0], 0.1), None, goal, "face", guide)
+    half = RolloutView(rollout_state([2.5, 0.0], 0.2), None, goal, "face", guide)
     assert float(critic(half)) == pytest.approx(20.0 * 0.2 * 0.5)
-    far = RolloutView(rollout_state([1.5, 0.0], 0.1), None, goal, "face", guide)
+    far = RolloutView(rollout_state([1.5, 0.0], 0.2), None, goal, "face", guide)
     assert float(critic(far)) == 0.0
-    assert float(critic(RolloutView(rollout_state([2.5, 0.0], 0.1), None, goal))) == 0.0
+    assert float(critic(RolloutView(rollout_state([2.5, 0.0], 0.2), None, goal))) == 0.0
     angle = GoalAngle(20.0, fade_radius=1.0)  # C4 for a pose goal: off the field, unfaded at the goal
-    at_goal = RolloutView(rollout_state([3.0, 0.0], 0.0), torch.zeros(1, 2, dtype=torch.float64), goal, "face",
+    at_goal = RolloutView(rollout_state([3.0, 0.0], 0.3), torch.zeros(1, 2, dtype=torch.float64), goal, "face",
                           guide)
     assert float(angle(at_goal)) == pytest.approx(20.0 * 0.3)
 

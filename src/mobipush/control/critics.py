@@ -88,12 +88,17 @@ class RolloutView:
 
     @cached_property
     def distance(self) -> torch.Tensor:
-        """The object-goal distance [m]."""
+        """The object-goal distance [m]: straight, or for a pose goal along its guide curve
+        (:meth:`~mobipush.control.pose_goal.PoseGuide.distance_to_go`)."""
+        if self.guide is not None:
+            return self.guide.distance_to_go(self.obj[..., 0:2])
         return torch.linalg.vector_norm(self.to_goal, dim=-1)
 
     @cached_property
     def previous_distance(self) -> torch.Tensor:
-        """The object-goal distance one step earlier [m]."""
+        """The object-goal distance one step earlier [m] (as :attr:`distance`)."""
+        if self.guide is not None:
+            return self.guide.distance_to_go(self.states[..., PREVIOUS_XY])
         return torch.linalg.vector_norm(self.goal - self.states[..., PREVIOUS_XY], dim=-1)
 
     @cached_property

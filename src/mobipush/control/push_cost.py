@@ -70,8 +70,8 @@ class PushCostWeights:
             :class:`~mobipush.control.critics.GoalHeading`). Point goals leave it out.
         heading_radius: [m], where C_h starts to count, growing linearly to its full weight at the goal.
         guide_gain: [1/m], how sharply C4's field turns an object off a pose goal's guide curve back to it.
-        guide_stretch: the guide curve's end tangents as a fraction of the start-goal distance
-            (:mod:`mobipush.control.pose_goal`).
+        guide_radius: [m], the turning radius of a pose goal's guide curve, a Dubins path
+            (:mod:`mobipush.control.pose_goal`): about the tightest turn the robot pushes the object along.
     """
 
     c1_velocity: float = 0.0
@@ -92,13 +92,13 @@ class PushCostWeights:
     c_heading: float = 20.0
     heading_radius: float = 1.0
     guide_gain: float = 1.0
-    guide_stretch: float = 1.0
+    guide_radius: float = 1.0
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
             if name != "disabled" and not (math.isfinite(value) and value >= 0):
                 raise InputError(f"push cost weight {name}={value} must be finite and >= 0")
-        for name in ("heading_radius", "guide_gain", "guide_stretch"):
+        for name in ("heading_radius", "guide_gain", "guide_radius"):
             if getattr(self, name) <= 0:
                 raise InputError(f"push cost weight {name}={getattr(self, name)} must be positive")
         object.__setattr__(self, "disabled", tuple(self.disabled))
@@ -176,7 +176,7 @@ class PushCost:
                 w = self.weights
                 if start is None:
                     start = (goal[0] - math.cos(goal[2]), goal[1] - math.sin(goal[2]), goal[2])
-                self.guide = PoseGuide.between(start, goal, gain=w.guide_gain, stretch=w.guide_stretch)
+                self.guide = PoseGuide.between(start, goal, gain=w.guide_gain, radius=w.guide_radius)
         # the final-heading critic counts for a pose goal only
         self._terminal = tuple(c for c in self.terminal_critics
                                if c.active and (self.guide is not None or not isinstance(c, GoalHeading)))

@@ -190,6 +190,23 @@ def _pm(mean: float, std: float, digits: int) -> str:
     return "-" if not np.isfinite(mean) else f"{mean:.{digits}f} ± {std:.{digits}f}"
 
 
+def pose_lines(records: Sequence[dict]) -> list[str]:
+    """The report's pose-goal section (empty without pose goals): per goal and controller the success (the heading
+    within the protocol's tolerance) and the mean position and yaw errors over every episode."""
+    poses = [r for r in records if len(r["goal"]) == 3]
+    if not poses:
+        return []
+    lines = ["## Pose goals", "", "Success needs the heading within the protocol's tolerance as well; position and "
+             "yaw errors are means over every episode.", "",
+             "| Object | Goal | Controller | Episodes | Success | Position error [m] | Yaw error [deg] |",
+             "|---|---|---|---|---|---|---|"]
+    for (obj, goal, controller), rs in _groups(poses).items():
+        lines.append(f"| {obj} | {goal_label(goal)} | {controller} | {len(rs)} | "
+                     f"{np.mean([r['success'] for r in rs]):.2f} | {np.mean([r['accuracy'] for r in rs]):.3f} | "
+                     f"{np.mean([r['yaw_error'] for r in rs]):.1f} |")
+    return [*lines, ""]
+
+
 def markdown_report(suite_name: str, records: Sequence[dict], reference: str = REFERENCE) -> str:
     """The suite's Markdown report: Table 5.2 style table, relative differences, paired tests."""
     summary = summarise(records)
@@ -215,6 +232,7 @@ def markdown_report(suite_name: str, records: Sequence[dict], reference: str = R
             f"{c} success {100 * v['success']:.1f} %, " + (f"mean accuracy {v['accuracy']:.3f} m" if math.isfinite(
                 v["accuracy"]) else "no successful episode") for c, v in sorted(
                 totals.items(), key=lambda kv: order.get(kv[0], 99))), ""]
+    lines += pose_lines(records)
     objects = sorted({s.object for s in summary})
     rel = {obj: relative_differences([s for s in summary if s.object == obj], reference) for obj in objects}
     if any(rel.values()):

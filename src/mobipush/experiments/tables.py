@@ -98,6 +98,50 @@ class GoalTable:
         return "\n".join(lines) + "\n"
 
 
+NOT_APPLICABLE = "n/a: pushes to points (takes no heading)"
+"""What a pose table says for a controller that takes no goal heading (it is never scored on the position alone)."""
+
+
+@dataclass(frozen=True)
+class PoseTable:
+    """Pose goals (the ``poses`` suite): one row per goal heading and one for all, ``success / position error [m] /
+    yaw error [deg]`` (means over every episode), and for each controller that takes no heading
+    :data:`NOT_APPLICABLE`.
+
+    Args:
+        folder: the result folder under ``results/``.
+        controllers: the columns, with their headings.
+        applicable: the controllers that take headings (the others' columns say not applicable).
+    """
+
+    folder: str
+    controllers: tuple[tuple[str, str], ...] = (("mppi", "MPPI"), ("adaptive", "Krivic et al. (adaptive)"),
+                                                 ("sac", "SAC"))
+    applicable: tuple[str, ...] = ("mppi",)
+
+    def markdown(self, results: Path) -> str:
+        records = [r for r in load_records(results / self.folder) if len(r["goal"]) == 3]
+        if not records:
+            raise InputError(f"pose table of results/{self.folder}: no pose-goal episode records there")
+        yaws = sorted({r["goal"][2] for r in records})
+        lines = ["| goal heading | " + " | ".join(h for _, h in self.controllers) + " |",
+                 "|---|" + "---|" * len(self.controllers)]
+        for yaw in [*yaws, None]:
+            cells = []
+            for name, _ in self.controllers:
+                if name not in self.applicable:
+                    cells.append(NOT_APPLICABLE)
+                    continue
+                mine = [r for r in records if r["controller"] == name and (yaw is None or r["goal"][2] == yaw)]
+                if not mine:
+                    raise InputError(f"pose table of results/{self.folder}: no {name} episodes")
+                success = sum(r["success"] for r in mine) / len(mine)
+                cells.append(f"{success:.2f} / {_mean(mine, 'accuracy'):.3f} / {_mean(mine, 'yaw_error'):.1f}")
+            label = "all" if yaw is None else f"{yaw:+g} deg"
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        return "\n".join(lines) + "\n"
+
+
 @dataclass(frozen=True)
 class MatrixTable:
     """One row per object, one column per (folder, controller): ``success / accuracy m`` in each cell, and the
@@ -232,15 +276,18 @@ class Row:
         goal: only this goal's episodes (None: all).
         thesis: the thesis's figures for the same row, written beside ours (None: no thesis row).
         thesis_runs: how many runs the thesis's figures are over.
+        not_applicable: the row's controller cannot be run on its suite (pose goals for one that takes no
+            heading): the row says this instead of figures.
     """
 
     label: str
     folder: str
     controller: str
     obj: str | None = None
-    goal: tuple[float, float] | None = None
+    goal: tuple[float, ...] | None = None
     thesis: ThesisRow | None = None
     thesis_runs: int = 30
+    not_applicable: str | None = None
 
 
 def _lab(folder: str) -> tuple[Row, ...]:
@@ -254,6 +301,12 @@ def _free(folder: str, label: str) -> tuple[Row, ...]:
     return tuple(Row(label, folder, c) for c in ("mppi", "adaptive", "sac"))
 
 
+def _poses(folder: str, label: str) -> tuple[Row, ...]:
+    """The poses suite: the MPPI's figures (success needs the heading within 10 deg), the baselines not applicable."""
+    return (Row(label, folder, "mppi"),
+            *(Row(label, folder, c, not_applicable=NOT_APPLICABLE) for c in ("adaptive", "sac")))
+
+
 def _scene(folder: str, label: str, thesis: dict) -> tuple[Row, ...]:
     return tuple(Row(label, folder, c, thesis=thesis.get(c)) for c in ("mppi", "adaptive"))
 
@@ -261,7 +314,7 @@ def _scene(folder: str, label: str, thesis: dict) -> tuple[Row, ...]:
 OBJECTS = (("cylinder", "cylinder (r 0.2 m, 3 kg, mu 0.3)"), ("extra-box", "extra box (0.52 x 0.36 m, 2.5 kg, mu 0.4)"))
 THESIS_APPENDIX_B = ("thesis (real robot)", {"cylinder": 0.44, "extra-box": 0.87})
 
-TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | MatrixTable] = {
+TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | MatrixTable | PoseTable] = {
     "evaluation": (
         *_free("evaluation/free", "free space, six goals (Table 5.2)"),
         *_free("evaluation/free-arrival-0.03", "free space, six goals, arrival radius 0.03 m"),
@@ -386,6 +439,8 @@ def _paired(records: list[dict], controller: str) -> str:
 
 def row_cells(row: Row, records: list[dict]) -> str:
     """One markdown row for ``row`` from its folder's ``records`` (all controllers, for the paired column)."""
+    if row.not_applicable is not None:
+        return "| " + " | ".join([row.label, "-", row.controller, "-", row.not_applicable] + ["-"] * 6) + " |"
     if row.obj is not None:
         records = [r for r in records if r["object"] == row.obj]
     if row.goal is not None:
@@ -415,7 +470,7 @@ def table_markdown(name: str, results: Path) -> str:
     if name not in TABLES:
         raise InputError(f"table {name!r}: choose one of {', '.join(TABLES)}")
     table = TABLES[name]
-    if isinstance(table, GoalTable | BlockChange | ReleaseChange | MatrixTable):
+    if isinstance(table, GoalTable | BlockChange | ReleaseChange | MatrixTable | PoseTable):
         return table.markdown(results)
     cache: dict[str, list[dict]] = {}
     lines = [HEADER]
