@@ -10,7 +10,7 @@ import torch
 from _cli import run_cli
 
 from mobipush.control.critics import GoalAngle, GoalHeading, RolloutView
-from mobipush.control.pose_goal import PoseGuide, dubins_path
+from mobipush.control.pose_goal import PoseGuide, dubins_path, hermite_path
 from mobipush.control.push_cost import PushCost, PushCostWeights
 from mobipush.core.episode import EpisodeProtocol, episode_result, goal_label, pose_goal, yaw_error
 from mobipush.errors import InputError
@@ -73,6 +73,10 @@ def test_dubins_paths_against_hand_values():
     assert points[:, 0].max() == pytest.approx(1.0, abs=1e-3)  # the half circle's far side
     points, _ = dubins_path((1.0, 1.0, math.pi / 2), (5.0, 1.0, -math.pi / 2), radius=2.0)
     assert path_length(points) == pytest.approx(2 * math.pi, rel=1e-3) and points[:, 1].max() == pytest.approx(3.0)
+    points, tangents = hermite_path((0.0, 0.0, 0.0), (3.0, 0.0, 0.0), stretch=1.4)  # the Hermite curve: straight
+    assert path_length(points) == pytest.approx(3.0) and np.allclose(tangents, 0.0) and np.allclose(points[:, 1], 0)
+    points, tangents = hermite_path((0.0, 0.0, 0.0), (2.0, 1.0, 1.0))
+    assert points[-1] == pytest.approx([2.0, 1.0]) and tangents[-1] == pytest.approx(1.0)
     for goal in ((2.0, 1.0, -0.5), (3.0, -1.5, 1.0), (0.5, 0.0, 3.0)):
         points, tangents = dubins_path((0.0, 0.0, 0.0), goal, radius=0.8)
         assert points[-1] == pytest.approx(goal[0:2], abs=1e-6)
@@ -93,7 +97,7 @@ def test_the_guide_runs_from_the_start_pose_to_the_goal_pose():
 def test_the_distance_to_go_runs_along_the_guide():
     """On a U-turn guide the distance to go is the arc left, not the straight distance; past the goal it is the
     plain distance; it is continuous along the curve."""
-    guide = PoseGuide.between((0.0, 0.0, 0.0), (0.0, 2.0, math.pi), radius=1.0)
+    guide = PoseGuide.between((0.0, 0.0, 0.0), (0.0, 2.0, math.pi), curve="dubins", radius=1.0)
     xy = torch.tensor([[0.0, 0.0], [1.0, 1.0], [-0.5, 2.0]], dtype=torch.float64)
     d = guide.distance_to_go(xy).tolist()
     assert d == pytest.approx([math.pi, math.pi / 2, 0.5], abs=0.01)

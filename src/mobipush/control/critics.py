@@ -57,12 +57,14 @@ class RolloutView:
         goal: the object goal's position ``(2,)`` on the states' device and dtype.
         heading: ``face`` (the object's own angle, a box) or ``line`` (the robot-to-object direction, a cylinder).
         guide: a pose goal's :class:`~mobipush.control.pose_goal.PoseGuide` (None for a point goal).
+        guide_distance: with a guide, :attr:`distance` is the distance to go along it (else the straight one).
     """
 
     def __init__(self, states: torch.Tensor, actions: torch.Tensor | None, goal: torch.Tensor, heading: str = "face",
-                 guide: PoseGuide | None = None):
+                 guide: PoseGuide | None = None, guide_distance: bool = True):
         self.states, self.actions, self.goal, self.heading_mode = states, actions, goal, heading
         self.guide = guide
+        self._along = guide if guide_distance else None
         self._memo: dict[str, torch.Tensor] = {}
 
     def memo(self, key: str, compute: Callable[[], torch.Tensor]) -> torch.Tensor:
@@ -90,15 +92,15 @@ class RolloutView:
     def distance(self) -> torch.Tensor:
         """The object-goal distance [m]: straight, or for a pose goal along its guide curve
         (:meth:`~mobipush.control.pose_goal.PoseGuide.distance_to_go`)."""
-        if self.guide is not None:
-            return self.guide.distance_to_go(self.obj[..., 0:2])
+        if self._along is not None:
+            return self._along.distance_to_go(self.obj[..., 0:2])
         return torch.linalg.vector_norm(self.to_goal, dim=-1)
 
     @cached_property
     def previous_distance(self) -> torch.Tensor:
         """The object-goal distance one step earlier [m] (as :attr:`distance`)."""
-        if self.guide is not None:
-            return self.guide.distance_to_go(self.states[..., PREVIOUS_XY])
+        if self._along is not None:
+            return self._along.distance_to_go(self.states[..., PREVIOUS_XY])
         return torch.linalg.vector_norm(self.goal - self.states[..., PREVIOUS_XY], dim=-1)
 
     @cached_property

@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import torch
+from scipy.interpolate import CubicHermiteSpline
 
 from mobipush.errors import InputError
 from mobipush.geometry import wrap_angle
@@ -106,6 +107,24 @@ def _trace(start: np.ndarray, word: str, lengths: tuple[float, ...], radius: flo
     return np.array(points), np.array(headings)
 
 
+def hermite_path(start, goal, stretch: float = 1.0, spacing: float = GUIDE_SPACING) -> tuple[np.ndarray, np.ndarray]:
+    """The cubic Hermite curve from the pose ``start`` to ``goal`` whose end tangents are the two headings, each
+    ``stretch`` times the start-goal distance long (smooth, but its curvature is not bounded), sampled about
+    ``spacing`` apart: ``(N, 2)`` points and ``(N,)`` tangent directions."""
+    start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
+    length = float(np.hypot(*(goal[0:2] - start[0:2])))
+    slopes = stretch * length * np.array([[math.cos(start[2]), math.sin(start[2])],
+                                          [math.cos(goal[2]), math.sin(goal[2])]])
+    curve = CubicHermiteSpline([0.0, 1.0], np.stack([start[0:2], goal[0:2]]), slopes, axis=0)
+    s = np.linspace(0.0, 1.0, max(2, int(math.ceil(1.5 * length / spacing)) + 1))
+    velocity = curve.derivative()(s)
+    return curve(s), np.arctan2(velocity[:, 1], velocity[:, 0])
+
+
+GUIDE_CURVES = ("dubins", "hermite")
+"""The guide curves a pose goal may follow (:meth:`PoseGuide.between`)."""
+
+
 def dubins_path(start, goal, radius: float, spacing: float = GUIDE_SPACING) -> tuple[np.ndarray, np.ndarray]:
     """The shortest path of turning radius ``radius`` [m] from the pose ``start (x, y, theta)`` to ``goal (x, y,
     psi)`` [m, rad], sampled about ``spacing`` apart: ``(N, 2)`` points and ``(N,)`` tangent directions."""
@@ -150,19 +169,23 @@ class PoseGuide:
         return np.concatenate([np.cumsum(steps[::-1])[::-1], [0.0]])
 
     @classmethod
-    def between(cls, start, goal, gain: float = 1.0, radius: float = 1.0) -> PoseGuide:
+    def between(cls, start, goal, gain: float = 1.0, curve: str = "hermite", stretch: float = 1.4,
+                radius: float = 1.0) -> PoseGuide:
         """The guide from the object pose ``start (x, y, theta)`` to the goal pose ``goal (x, y, psi)`` [m, rad]: the
+        :func:`hermite_path` with tangents ``stretch`` times the distance long, or with ``curve="dubins"`` the
         :func:`dubins_path` of turning radius ``radius`` [m]."""
+        if curve not in GUIDE_CURVES:
+            raise InputError(f"pose guide curve={curve!r}: choose one of {', '.join(GUIDE_CURVES)}")
         start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
         if start.shape != (3,) or goal.shape != (3,) or not (np.all(np.isfinite(start)) and np.all(np.isfinite(goal))):
             raise InputError(f"a pose guide needs finite (x, y, yaw) start and goal, got {start.tolist()}, "
                              f"{goal.tolist()}")
-        if not (math.isfinite(gain) and gain > 0 and math.isfinite(radius) and radius > 0):
-            raise InputError(f"pose guide gain={gain}, radius={radius} must be positive")
+        if not all(math.isfinite(v) and v > 0 for v in (gain, stretch, radius)):
+            raise InputError(f"pose guide gain={gain}, stretch={stretch}, radius={radius} must be positive")
         if float(np.hypot(*(goal[0:2] - start[0:2]))) < 1e-6:  # on the goal already: a stub along psi
             points = goal[None, 0:2] + np.outer(np.linspace(-0.1, 0.0, 3), [math.cos(goal[2]), math.sin(goal[2])])
             return cls(points, np.full(3, float(goal[2])), float(goal[2]), gain)
-        points, tangents = dubins_path(start, goal, radius)
+        points, tangents = dubins_path(start, goal, radius) if curve == "dubins" else hermite_path(start, goal, stretch)
         return cls(points, tangents, float(goal[2]), gain)
 
     def _tensors(self, like: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:

@@ -30,8 +30,10 @@ from mobipush.control.critics import (
     TerminalDistance,
     TurnRate,
 )
-from mobipush.control.pose_goal import PoseGuide
+from mobipush.control.pose_goal import GUIDE_CURVES, PoseGuide
 from mobipush.errors import InputError
+
+_NOT_WEIGHTS = ("disabled", "guide_curve", "distance_along_guide")
 
 
 @dataclass(frozen=True)
@@ -70,8 +72,13 @@ class PushCostWeights:
             :class:`~mobipush.control.critics.GoalHeading`). Point goals leave it out.
         heading_radius: [m], where C_h starts to count, growing linearly to its full weight at the goal.
         guide_gain: [1/m], how sharply C4's field turns an object off a pose goal's guide curve back to it.
-        guide_radius: [m], the turning radius of a pose goal's guide curve, a Dubins path
-            (:mod:`mobipush.control.pose_goal`): about the tightest turn the robot pushes the object along.
+        guide_curve: a pose goal's guide curve (:mod:`mobipush.control.pose_goal`): ``hermite``, a cubic Hermite
+            curve between the two poses, or ``dubins``, the shortest path of bounded curvature (worse on tuning seeds:
+            docs, "Goals with a heading").
+        guide_stretch: the Hermite curve's end tangents as a fraction of the start-goal distance.
+        guide_radius: [m], the Dubins path's turning radius.
+        distance_along_guide: the distance critics take a pose goal's distance to go along its guide (False: the
+            straight distance).
     """
 
     c1_velocity: float = 0.0
@@ -92,13 +99,18 @@ class PushCostWeights:
     c_heading: float = 20.0
     heading_radius: float = 1.0
     guide_gain: float = 1.0
+    guide_curve: str = "hermite"
+    guide_stretch: float = 1.4
     guide_radius: float = 1.0
+    distance_along_guide: bool = True
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
-            if name != "disabled" and not (math.isfinite(value) and value >= 0):
+            if name not in _NOT_WEIGHTS and not (math.isfinite(value) and value >= 0):
                 raise InputError(f"push cost weight {name}={value} must be finite and >= 0")
-        for name in ("heading_radius", "guide_gain", "guide_radius"):
+        if self.guide_curve not in GUIDE_CURVES:
+            raise InputError(f"push cost guide_curve={self.guide_curve!r}: choose one of {', '.join(GUIDE_CURVES)}")
+        for name in ("heading_radius", "guide_gain", "guide_stretch", "guide_radius"):
             if getattr(self, name) <= 0:
                 raise InputError(f"push cost weight {name}={getattr(self, name)} must be positive")
         object.__setattr__(self, "disabled", tuple(self.disabled))
@@ -176,7 +188,8 @@ class PushCost:
                 w = self.weights
                 if start is None:
                     start = (goal[0] - math.cos(goal[2]), goal[1] - math.sin(goal[2]), goal[2])
-                self.guide = PoseGuide.between(start, goal, gain=w.guide_gain, radius=w.guide_radius)
+                self.guide = PoseGuide.between(start, goal, gain=w.guide_gain, curve=w.guide_curve,
+                                               stretch=w.guide_stretch, radius=w.guide_radius)
         # the final-heading critic counts for a pose goal only
         self._terminal = tuple(c for c in self.terminal_critics
                                if c.active and (self.guide is not None or not isinstance(c, GoalHeading)))
@@ -194,7 +207,8 @@ class PushCost:
 
     def view(self, states: torch.Tensor, actions: torch.Tensor | None = None) -> RolloutView:
         """The :class:`RolloutView` the critics score."""
-        return RolloutView(states, actions, self._goal(states), self.heading, self.guide)
+        return RolloutView(states, actions, self._goal(states), self.heading, self.guide,
+                           guide_distance=self.weights.distance_along_guide)
 
     def object_heading(self, states: torch.Tensor) -> torch.Tensor:
         """The object heading of the angle terms, shaped like ``states[..., 0]`` (see ``heading``)."""
