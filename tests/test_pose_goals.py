@@ -3,6 +3,7 @@ field, the final-heading critic, point goals untouched, baselines refused (not a
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -176,6 +177,15 @@ def test_controllers_that_take_no_heading_are_refused_pose_goals():
         SuiteConfig(name="x", scene="clutter-turn", goals=((7.5, 3.5, 0.0),))
     with pytest.raises(InputError, match=r"\[x, y, yaw_deg\]"):
         SuiteConfig(name="x", goals=((3.0, 0.0, 0.0, 1.0),))
+
+
+def test_pose_goals_at_one_spot_are_episodes_of_their_own():
+    """Four headings at (3, 0): four episode keys (the record files), and point goals keep their keys."""
+    from mobipush.experiments.execution import EpisodeSpec, episode_specs
+
+    keys = {s.key for s in episode_specs(replace(BUILTIN_SUITES["poses"], seeds=2))}
+    assert len(keys) == 24 * 2 and "mppi__box__3.00_0.00_yaw-60__10000" in keys
+    assert EpisodeSpec("box", (3.0, -1.5), "mppi", 10000).key == "mppi__box__3.00_-1.50__10000"
 
 
 def test_bench_refuses_baselines_on_pose_goals(tmp_path):

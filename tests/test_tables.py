@@ -104,3 +104,23 @@ def test_release_change_pairs_the_same_seeds_by_hand(tmp_path):
     assert "(2 pairs) |" in table and "| toy | all | mppi |" in table and "| sac |" not in table
     with pytest.raises(InputError, match="must both hold episode records"):
         ReleaseChange("toy", "before", "nowhere").markdown(tmp_path)
+
+
+def test_pose_table_and_not_applicable_rows_by_hand(tmp_path):
+    """Pose goals: success / position error / yaw error per goal heading, means over every episode; the baselines
+    say not applicable, never a figure from the position alone."""
+    folder = tmp_path / "poses" / "episodes"
+    folder.mkdir(parents=True)
+    poses = [(30.0, True, 0.08, 2.0), (30.0, False, 0.40, 35.0), (-60.0, True, 0.10, 6.0)]
+    for i, (yaw, success, accuracy, yaw_error) in enumerate(poses):
+        r = record("mppi", i, success, accuracy, 10.0) | {"goal": [3.0, 0.0, yaw], "yaw_error": yaw_error}
+        (folder / f"{i}.json").write_text(json.dumps(r))
+    text = tables.PoseTable("poses").markdown(tmp_path)
+    lines = text.splitlines()
+    assert lines[2] == f"| -60 deg | 1.00 / 0.100 / 6.0 | {tables.NOT_APPLICABLE} | {tables.NOT_APPLICABLE} |"
+    assert lines[3].startswith("| +30 deg | 0.50 / 0.240 / 18.5 |")
+    assert lines[4].startswith("| all | 0.67 / 0.193 / 14.3 |")
+    row = row_cells(Row("poses", "poses", "sac", not_applicable=tables.NOT_APPLICABLE), [])
+    assert row == f"| poses | - | sac | - | {tables.NOT_APPLICABLE} | - | - | - | - | - | - |"
+    with pytest.raises(InputError, match="no pose-goal"):
+        tables.PoseTable("poses").markdown(tmp_path / "nowhere")

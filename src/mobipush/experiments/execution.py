@@ -42,9 +42,11 @@ class EpisodeSpec:
 
     @property
     def key(self) -> str:
-        """A file-name-safe unique name, e.g. ``mppi__box__3.00_-1.50__10000``."""
+        """A file-name-safe unique name, e.g. ``mppi__box__3.00_-1.50__10000``, or for a pose goal with its heading
+        [deg], ``mppi__box__3.00_-1.50_yaw-30__10000``."""
         obj = file_safe(self.obj)
-        return f"{self.controller}__{obj}__{self.goal[0]:.2f}_{self.goal[1]:.2f}__{self.seed}"
+        heading = f"_yaw{self.goal[2]:g}" if len(self.goal) == 3 else ""
+        return f"{self.controller}__{obj}__{self.goal[0]:.2f}_{self.goal[1]:.2f}{heading}__{self.seed}"
 
 
 def episode_specs(suite: SuiteConfig) -> list[EpisodeSpec]:

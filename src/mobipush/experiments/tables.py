@@ -319,6 +319,7 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | Ma
         *_free("evaluation/free", "free space, six goals (Table 5.2)"),
         *_free("evaluation/free-arrival-0.03", "free space, six goals, arrival radius 0.03 m"),
         *_free("evaluation/real-profile", "real limits + mocap noise, six goals"),
+        *_poses("evaluation/poses", "poses: six goals x yaw -60, -30, 30, 60 deg (heading within 10 deg)"),
         *_scene("evaluation/thesis-detour", "thesis-detour, (5.5, 0) (Table 5.3's hard scene)",
                 {c: THESIS_TABLE_5_3[((5.5, 0.0), c)] for c in ("mppi", "adaptive")}),
         *_lab("evaluation/thesis-lab"),
@@ -330,6 +331,7 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | Ma
         *(Row(f"{obj}, six goals (Appendix B)", "evaluation/objects", c, obj=obj) for obj in ("cylinder", "extra-box")
           for c in ("mppi", "adaptive", "sac")),
     ),
+    "poses": PoseTable("evaluation/poses"),
     "obstacles-evaluation": (
         *_scene("evaluation/thesis-detour", "thesis-detour, (5.5, 0)",
                 {c: THESIS_TABLE_5_3[((5.5, 0.0), c)] for c in ("mppi", "adaptive")}),
