@@ -42,6 +42,22 @@ def stop_requests():
             signal.signal(sig, handler)
 
 
+def check_ros2_options(ros: int, robot: str = "husky", arrival_radius: float = DEFAULT_ARRIVAL_RADIUS,
+                       goal_heading: bool = False) -> float:
+    """The checked arrival radius; InputError for an option that only reaches the nodes over ROS 2 (a robot spec
+    other than the Husky, an arrival radius other than the default, goal headings) asked of ROS 1."""
+    arrival_radius = checked_arrival_radius(arrival_radius)
+    if ros == 1:
+        if robot != "husky":
+            raise InputError(f"robot {robot!r}: robot specs reach the nodes over ROS 2 (--ros 2); ROS 1 runs the Husky")
+        if arrival_radius != DEFAULT_ARRIVAL_RADIUS:
+            raise InputError(f"arrival_radius={arrival_radius:g}: an arrival radius reaches the nodes over ROS 2 "
+                             f"(--ros 2); ROS 1 runs the default {DEFAULT_ARRIVAL_RADIUS:g} m")
+        if goal_heading:
+            raise InputError("goal_heading: a goal heading reaches the nodes over ROS 2 (--ros 2)")
+    return arrival_radius
+
+
 def run_ros_lab(ros: int = 2, scene: str = "", seed: int = 0, controller: str = "mppi", obj: str = "box",
                 samples: int = 256, profile: str = "sim", out: str | Path = "mobipush-ros-lab",
                 record: str | Path | None = None, domain_id: int | None = None, pin_cpus: bool = False,
@@ -51,14 +67,7 @@ def run_ros_lab(ros: int = 2, scene: str = "", seed: int = 0, controller: str = 
     ``pin_cpus``: the controller on the first CPU of this process alone, the other nodes on the rest;
     ``arrival_radius`` [m]: each push ends once the object is that close to its goal (ROS 2); ``goal_heading``:
     ``goal_pose``'s heading is a pose goal's (ROS 2, the MPPI)."""
-    if robot != "husky" and ros == 1:
-        raise InputError(f"robot {robot!r}: robot specs reach the nodes over ROS 2 (--ros 2); ROS 1 runs the Husky")
-    arrival_radius = checked_arrival_radius(arrival_radius)
-    if goal_heading and ros == 1:
-        raise InputError("goal_heading: a goal heading reaches the nodes over ROS 2 (--ros 2)")
-    if arrival_radius != DEFAULT_ARRIVAL_RADIUS and ros == 1:
-        raise InputError(f"arrival_radius={arrival_radius:g}: an arrival radius reaches the nodes over ROS 2 "
-                         f"(--ros 2); ROS 1 runs the default {DEFAULT_ARRIVAL_RADIUS:g} m")
+    arrival_radius = check_ros2_options(ros, robot, arrival_radius, goal_heading)
     out = Path(out).resolve()
     args = dict(goal="", seed=seed, controller=controller, samples=samples, obj=obj, scene=scene, out=str(out),
                 profile=profile, exit_when_saved="false", **cpu_pinning(pin_cpus))

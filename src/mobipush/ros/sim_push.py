@@ -21,11 +21,10 @@ from mobipush.core.episode import (
     EpisodeProtocol,
     EpisodeResult,
     arrival_stop,
-    checked_arrival_radius,
     checked_goal,
 )
 from mobipush.errors import InputError
-from mobipush.ros.lab import cpu_pinning
+from mobipush.ros.lab import check_ros2_options, cpu_pinning
 from mobipush.ros.recorder import EpisodeRecorder, recorded_episode_result
 from mobipush.ros.stack import RosStack
 from mobipush.spec.robots import parse_robot_spec
@@ -136,7 +135,6 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
         arrival_radius: the shared stop's arrival radius [m] (ROS 2; ROS 1 runs the default 0.09 m).
     """
     goal = checked_goal(goal)
-    arrival_radius = checked_arrival_radius(arrival_radius)
     if profile not in ("sim", "real"):
         raise InputError(f"profile {profile!r} must be sim or real")
     if not (math.isfinite(rate) and 0.05 <= rate <= 20):
@@ -148,11 +146,7 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
     if ros not in (1, 2):
         raise InputError(f"ros={ros} must be 1 or 2")
     parse_robot_spec(robot)
-    if robot != "husky" and ros == 1:
-        raise InputError(f"robot {robot!r}: robot specs reach the nodes over ROS 2 (--ros 2); ROS 1 runs the Husky")
-    if arrival_radius != DEFAULT_ARRIVAL_RADIUS and ros == 1:
-        raise InputError(f"arrival_radius={arrival_radius:g}: an arrival radius reaches the nodes over ROS 2 "
-                         f"(--ros 2); ROS 1 runs the default {DEFAULT_ARRIVAL_RADIUS:g} m")
+    arrival_radius = check_ros2_options(ros, robot, arrival_radius)
     out = Path(out).resolve()
     episode = EpisodeRecorder(out).next_episode_id()
     frames = Path(tempfile.mkdtemp(prefix="mobipush-frames-")) / "frames.json"
