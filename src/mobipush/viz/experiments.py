@@ -104,7 +104,7 @@ def plot_suite_trajectories(records: Sequence[dict], path: str | Path, every: in
                 obstacles = background(ax, r) if background is not None else ()
                 plot_trajectory(ax, np.array(traj["robot"]), np.array(traj["object"]), parse_object_spec(obj),
                                 goal=goal, every=every, color=controller_colour(ctrl, j), obstacles=obstacles)
-                ax.set_title(f"{ctrl}, {obj}, goal ({goal[0]:g}, {goal[1]:g})\n"
+                ax.set_title(f"{ctrl}, {obj}, goal {goal_label(goal)}\n"
                              f"{r['stop_reason']}, {r['accuracy']:.2f} m, {r['time']:.1f} s", fontsize=8)
             # equal scales; on the data limits (no blank bands between rows) unless a scene fixed the limits
             ax.set_aspect("equal", adjustable="box" if background is not None else "datalim")

@@ -95,7 +95,7 @@ def plot_trajectory(
         if len(goal) == 3:  # a pose goal (records: yaw in degrees): an arrow along the heading asked for
             yaw = np.radians(goal[2])
             ax.annotate("", xy=(goal[0] + 0.4 * np.cos(yaw), goal[1] + 0.4 * np.sin(yaw)), xytext=(goal[0], goal[1]),
-                        arrowprops={"arrowstyle": "->", "color": GOAL_COLOUR, "lw": 1.5})
+                        arrowprops={"arrowstyle": "->", "color": GOAL_COLOUR, "lw": 1.5}, annotation_clip=False)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
