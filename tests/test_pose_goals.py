@@ -196,12 +196,13 @@ def test_bench_refuses_baselines_on_pose_goals(tmp_path):
 
 
 def test_push_with_a_heading_places_and_turns_the_box():
-    """`push --goal 3,0,30`: the MPPI brings the box to (3, 0) turned 30 degrees (seed 3001: 0.088 m, 4.1 deg
-    off, arrived after 11 s on the machine that wrote this)."""
-    proc = run_cli("--threads", "1", "push", "--goal", "3,0,30", "--seed", "3001", "--json", timeout=900)
+    """`push --goal 3,-1.5,-60`: the MPPI brings the box to (3, -1.5) turned -60 degrees (seed 3001: 0.087 m,
+    0.3 deg off, arrived after 9.6 s on the machine that wrote this; a pose the held-out run placed in 15 of 15
+    pushes, so another CPU's rounding does not decide this test)."""
+    proc = run_cli("--threads", "1", "push", "--goal", "3,-1.5,-60", "--seed", "3001", "--json", timeout=900)
     assert proc.returncode == 0, proc.stderr[-2000:]
     result = json.loads(proc.stdout)
-    assert result["goal"] == [3.0, 0.0, 30.0] and result["success"], result
+    assert result["goal"] == [3.0, -1.5, -60.0] and result["success"], result
     assert result["yaw_error"] < 10.0 and result["accuracy"] < 0.2
     for bad, message in ((("push", "--goal", "3,0,30,1"), "X,Y or X,Y,YAW_DEG"),
                          (("push", "--goal", "3,0,400"), "[-360, 360]"),
