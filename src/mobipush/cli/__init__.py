@@ -36,8 +36,16 @@ def main() -> None:
         typer.echo(f"error: {err}", err=True)
         sys.exit(2)
     except Interrupted as stop:
+        _stopping()
         typer.echo(f"interrupted: {stop}", err=True)
         sys.exit(INTERRUPT_EXIT)
     except KeyboardInterrupt:  # outside any command's own handling
+        _stopping()
         typer.echo("interrupted", err=True)
         sys.exit(INTERRUPT_EXIT)
+
+
+def _stopping() -> None:
+    """The command has stopped after Ctrl-C: a further SIGINT while the interpreter shuts down (its worker pools,
+    atexit hooks) must not turn exit 130 into death by signal."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
