@@ -190,9 +190,9 @@ class PushCost:
                     start = (goal[0] - math.cos(goal[2]), goal[1] - math.sin(goal[2]), goal[2])
                 self.guide = PoseGuide.between(start, goal, gain=w.guide_gain, curve=w.guide_curve,
                                                stretch=w.guide_stretch, radius=w.guide_radius)
-        # the final-heading critic counts for a pose goal only
-        self._terminal = tuple(c for c in self.terminal_critics
-                               if c.active and (self.guide is not None or not isinstance(c, GoalHeading)))
+            # the final-heading critic counts for a pose goal only
+            self._terminal = tuple(c for c in self.terminal_critics
+                                   if c.active and (self.guide is not None or not isinstance(c, GoalHeading)))
 
     def forget_goal(self) -> None:
         """Forget the goal (a new episode): the next :meth:`set_goal` builds a pose goal's guide afresh, even for the
