@@ -9,6 +9,13 @@ larger K, the more the choice favours samples whose progress the model overstate
     python benchmarks/plan_optimism.py --samples 256 1024 --seeds 3000-3003
     python benchmarks/plan_optimism.py --samples 1024 --weight c5_overshoot=0 --seeds 3000-3003
     python benchmarks/plan_optimism.py --samples 1024 --mppi temperature=1.0 --mppi noise_sigma=[0.1,0.2]
+    python benchmarks/plan_optimism.py --samples 256 1024 --pushing 'propagation="each-member"'
+    python benchmarks/plan_optimism.py --samples 1024 --emulate-bfloat16 normalised
+
+``--emulate-bfloat16 STACK`` rounds the model's matmul inputs, weights and outputs to bfloat16, the arithmetic of a CPU
+with native bfloat16 (AMX, AVX512-BF16: products exact in float32, float32 sums, each layer's output stored in
+bfloat16), where ``matmul_dtype="auto"`` picks bfloat16 for rollouts of 512 samples and more; here, at float32's
+speed, on CPUs that emulate bfloat16 20x slower.
 
 Tuning seeds by default (3000 on), never the development or evaluation blocks (mobipush.core.seeds). Prints a table
 per K and band and, with
@@ -29,6 +36,8 @@ from mobipush.core.parallel import parallel_map
 from mobipush.core.seeds import refuse_for_tuning
 from mobipush.errors import InputError
 
+BF16_STACKS = ("normalised", "folded")
+"""The bfloat16 stacks :func:`emulate_bfloat16` can round as (``--emulate-bfloat16``)."""
 BANDS = ((0.2, 0.4), (0.09, 0.2), (0.0, 0.09))
 """Distance bands [m] of the object from the goal at planning time (0.09 m: the shared arrival radius)."""
 
@@ -62,8 +71,44 @@ def optimism_by_band(now: np.ndarray, predicted: np.ndarray, realized: np.ndarra
     return rows
 
 
+def emulate_bfloat16(model, stack: str = "normalised") -> None:
+    """Make ``model``'s forward pass (:meth:`~mobipush.models.ensemble.GaussianEnsemble.forward_layers`, called with
+    its float32 layers) round as its native bfloat16 one does: the layer input, weights and biases rounded to
+    bfloat16, the product summed in float32, the result and its activation rounded to bfloat16 again, per member.
+    ``stack``: ``normalised``, the model's bfloat16 stack (the inputs normalised in float32 first); ``folded``, the
+    float32 stack with the normalisation folded into the first layer, cast to bfloat16 (what bfloat16 matmuls ran
+    before the stack kept the normalisation outside)."""
+    import torch
+
+    def rounded(t):
+        return t.to(torch.bfloat16).to(torch.float32)
+
+    if stack not in BF16_STACKS:
+        raise InputError(f"stack={stack!r}: choose one of {', '.join(BF16_STACKS)}")
+    native = model.folded_layers(torch.bfloat16) if stack == "normalised" else None
+
+    def forward_layers(h, layers, per_member, workspace=None):
+        if native is not None:  # the float32 layers handed in are folded; use the bfloat16 stack's own values
+            h, layers = (h - native.input_shift) * native.input_scale, native
+        last = len(layers.weights) - 1
+        outs = []
+        for m in range(model.members):
+            hm = rounded(h if h.dim() == 2 else h[m])
+            for i in range(last + 1):
+                hm = rounded(torch.addmm(rounded(layers.member_biases[i][m]), hm,
+                                         rounded(layers.member_weights[i][m])))
+                if i < last:
+                    hm = rounded(model.activation(hm))
+            outs.append(hm)
+        return torch.stack(outs)
+
+    model.forward_layers = forward_layers
+
+
 def run_push(item: tuple) -> dict:
-    """One push ``(samples, weights, mppi, goal, seed, ahead)`` (``mppi``: MPPIConfig overrides) with its plans
+    """One push ``(samples, weights, mppi, pushing, bfloat16, goal, seed, ahead)`` (``mppi``, ``pushing``:
+    MPPIConfig and PushingConfig overrides; ``bfloat16``: None or the stack of :func:`emulate_bfloat16`) with
+    its plans
     logged: the push's outcome, ``now``, ``predicted`` and ``realized`` as lists (see :func:`optimism_by_band`)."""
     import warnings
 
@@ -75,11 +120,15 @@ def run_push(item: tuple) -> dict:
     from mobipush.experiments import run_episode
     from mobipush.models.resolve import load_model
 
-    samples, weights, mppi, goal, seed, ahead = item
+    samples, weights, mppi, pushing, bfloat16, goal, seed, ahead = item
     torch.set_num_threads(1)
     warnings.simplefilter("ignore", RuntimeWarning)
-    controller = PushingMPPI(load_model("default", obj="box"), MPPIConfig(seed=seed, samples=samples, **mppi),
-                             PushingConfig(weights=PushCostWeights(**weights)))
+    model = load_model("default", obj="box")
+    if bfloat16:
+        emulate_bfloat16(model, bfloat16)
+        pushing = {**pushing, "matmul_dtype": "float32"}
+    controller = PushingMPPI(model, MPPIConfig(seed=seed, samples=samples, **mppi),
+                             PushingConfig(weights=PushCostWeights(**weights), **pushing))
     now, predicted = [], []
 
     def log_plan(state, command, next_state) -> None:
@@ -130,14 +179,21 @@ def main(argv: list[str] | None = None) -> dict:
                         help="a PushCostWeights override, e.g. c5_overshoot=0")
     parser.add_argument("--mppi", action="append", default=[], metavar="NAME=VALUE",
                         help="an MPPIConfig override, e.g. temperature=1.0 or noise_sigma=[0.1,0.2]")
+    parser.add_argument("--pushing", action="append", default=[], metavar="NAME=VALUE",
+                        help="a PushingConfig override, e.g. propagation=each-member or member_cost=mean")
+    parser.add_argument("--emulate-bfloat16", choices=BF16_STACKS, default=None,
+                        help="round the model's matmuls as a CPU with native bfloat16 does (see above), with the "
+                             "model's bfloat16 stack (normalised) or the folded one bfloat16 ran before")
     parser.add_argument("--seeds", default="3000-3003", help="half-open range A-B")
     parser.add_argument("--ahead", type=int, default=5, help="control steps between a plan and its check")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=None, help="JSON file to write")
     args = parser.parse_args(argv)
     weights, mppi = parse_overrides(args.weight, "--weight"), parse_overrides(args.mppi, "--mppi")
+    pushing = parse_overrides(args.pushing, "--pushing")
     from mobipush.control.mppi import MPPIConfig
     from mobipush.control.push_cost import PushCostWeights
+    from mobipush.control.pushing import PushingConfig
 
     try:  # a bad name or value is an error before any push runs
         PushCostWeights(**weights)
@@ -151,6 +207,12 @@ def main(argv: list[str] | None = None) -> dict:
         raise SystemExit(f"--mppi: {sorted(mppi)} holds a name that MPPIConfig lacks") from None
     except InputError as error:
         raise SystemExit(f"--mppi: {error}") from None
+    try:
+        PushingConfig(**pushing)
+    except TypeError:
+        raise SystemExit(f"--pushing: {sorted(pushing)} holds a name that PushingConfig lacks") from None
+    except InputError as error:
+        raise SystemExit(f"--pushing: {error}") from None
     if not 1 <= args.ahead <= 20:
         raise SystemExit(f"--ahead {args.ahead} must be within the horizon, 1..20")
     first, last = (int(s) for s in args.seeds.split("-"))
@@ -158,8 +220,8 @@ def main(argv: list[str] | None = None) -> dict:
         refuse_for_tuning(range(first, last), "plan_optimism")
     except InputError as exc:
         parser.error(str(exc))
-    items = [(k, weights, mppi, goal, seed, args.ahead) for k in args.samples for goal in THESIS_GOALS
-             for seed in range(first, last)]
+    items = [(k, weights, mppi, pushing, args.emulate_bfloat16, goal, seed, args.ahead)
+             for k in args.samples for goal in THESIS_GOALS for seed in range(first, last)]
     pushes: list[dict] = []
 
     def report(item, push):
@@ -185,8 +247,9 @@ def main(argv: list[str] | None = None) -> dict:
 
         commit, dirty = source_commit()
         record = {"command": "python benchmarks/plan_optimism.py " + " ".join(sys.argv[1:] if argv is None else argv),
-                  "git_commit": commit, "git_dirty": dirty, "weights": weights, "mppi": mppi, "ahead": args.ahead,
-                  "seeds": args.seeds, "by_samples": summary}
+                  "git_commit": commit, "git_dirty": dirty, "weights": weights, "mppi": mppi, "pushing": pushing,
+                  "emulate_bfloat16": args.emulate_bfloat16, "ahead": args.ahead, "seeds": args.seeds,
+                  "by_samples": summary}
         atomic_write_bytes(args.out, json.dumps(record, indent=2).encode())
     return summary
 

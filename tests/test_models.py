@@ -243,6 +243,43 @@ def test_folded_layers_drop_subnormal_weights_without_changing_the_rollout(monke
         assert torch.equal(fast.rollout(x, actions), flushed)
 
 
+def test_bfloat16_stacks_normalise_inputs_first_so_rollouts_stay_near_float32():
+    """Folding the input normalisation into the first layer is exact in float32, but in bfloat16 its bias cancels
+    large products: measured on 256 random 20-step pushes from the thesis start, the folded bfloat16 stack ends
+    72 mm (mean) from float32's rollout, the normalise-first stack 0.18 mm (the model's own 20-step error is about
+    5 mm). ``auto`` takes bfloat16 for large K on CPUs with native bfloat16, so this is the planner's model there."""
+    import warnings
+
+    import numpy as np
+    import torch
+
+    from mobipush.control.push_dynamics import PushRollout, rollout_state
+    from mobipush.models import default_model
+    from mobipush.models.interface import LayerStack
+
+    model = default_model()
+    stack = model.folded_layers(torch.bfloat16)
+    assert stack.dtype == torch.bfloat16 and stack.input_shift is not None
+    assert model.folded_layers(None).input_shift is None  # float32 folds
+    x0 = torch.tensor(rollout_state(np.array([-0.66, 0.05, 0.1, 0.3, 0.1]), np.zeros(6)), dtype=torch.float32)
+    actions = (torch.rand(256, 20, 2, generator=torch.Generator().manual_seed(0)) * torch.tensor([0.6, 1.0])
+               + torch.tensor([0.0, -0.5]))
+    with torch.inference_mode(), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # bfloat16 is slow where emulated, and says so
+        full = PushRollout(model, matmul_dtype="float32").rollout(x0, actions)
+        low = PushRollout(model, matmul_dtype="bfloat16")
+        normalised = low.rollout(x0, actions)
+        folded32 = model.folded_layers(None)
+        low._layers["bfloat16"] = LayerStack([w.to(torch.bfloat16) for w in folded32.weights],
+                                             [b.to(torch.bfloat16) for b in folded32.biases])
+        folded = low.rollout(x0, actions)
+
+    def off(states):
+        return float((states[:, -1, 5:7] - full[:, -1, 5:7]).norm(dim=-1).mean())
+
+    assert off(normalised) < 1e-3 and off(folded) > 0.02, (off(normalised), off(folded))
+
+
 def test_the_zoo_keeps_the_member_count_asked_for():
     """``train --members 5`` builds 5 members (the ensembles once forced 3); the single networks have one."""
     from mobipush.models import zoo

@@ -42,3 +42,36 @@ def test_bad_input_is_named_before_any_push():
         optimism.main(["--mppi", "temperature=-1"])
     with pytest.raises(SystemExit, match="--ahead 40"):
         optimism.main(["--ahead", "40"])
+    with pytest.raises(SystemExit, match="PushingConfig lacks"):
+        optimism.main(["--pushing", "spread=1"])
+    with pytest.raises(SystemExit, match="member_cost='best'"):
+        optimism.main(["--pushing", 'member_cost="best"'])
+
+
+def test_emulated_bfloat16_rounds_as_the_native_bfloat16_forward_pass():
+    """--emulate-bfloat16 against the CPU's own bfloat16 forward pass (emulated by oneDNN on AVX2, native on AMX),
+    for both stacks: bfloat16 values, equal in nine elements of ten and otherwise a few units in bfloat16's last
+    place apart (sums in another order, carried through the layers): measured, the mean difference is 1/1000 of
+    the difference from float32."""
+    import torch
+
+    from mobipush.models import default_model
+    from mobipush.models.interface import LayerStack
+
+    low, high = default_model().input_bounds()
+    z = low + (high - low) * torch.rand(256, 12, generator=torch.Generator().manual_seed(0))
+    for stack in optimism.BF16_STACKS:
+        model = default_model()
+        float32 = model.folded_layers(None)
+        native_stack = model.folded_layers(torch.bfloat16) if stack == "normalised" else LayerStack(
+            [w.to(torch.bfloat16) for w in float32.weights], [b.to(torch.bfloat16) for b in float32.biases])
+        with torch.no_grad():
+            full = model.forward_layers(z, float32, True)
+            native = model.forward_layers(native_stack.take(z), native_stack, True).float()
+            optimism.emulate_bfloat16(model, stack)
+            emulated = model.forward_layers(z, float32, True)
+        assert torch.equal(emulated, emulated.to(torch.bfloat16).float()), stack  # bfloat16 values
+        assert float((emulated == native).float().mean()) > 0.9, stack
+        assert float((emulated - native).abs().mean()) < 0.01 * float((full - native).abs().mean()), stack
+    with pytest.raises(optimism.InputError, match="stack='half'"):
+        optimism.emulate_bfloat16(default_model(), "half")

@@ -82,9 +82,11 @@ class BatchedPlanner:
             x0 = torch.cat([starts[i].expand(k, -1) for i in active])
             states = self._rollout.rollout(x0, actions, precision_batch=k if self.precision == "episode" else None,
                                            episode_samples=k)
+            scenarios = states.shape[0] // actions.shape[0]  # rows s (E K) + e K + k for each-member rollouts
+            by_scenario = states.reshape(scenarios, -1, *states.shape[1:])
             still = []
             for n, i in enumerate(active):
-                part = states[n * k:(n + 1) * k]
+                part = by_scenario[:, n * k:(n + 1) * k].reshape(-1, *states.shape[1:])
                 costs, weights, valid = engines[i].update(part, drawn[i][0], drawn[i][1])
                 last[i] = (part, drawn[i][0], costs, weights, valid)
                 if valid:

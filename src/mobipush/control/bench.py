@@ -230,7 +230,7 @@ def _phase_calls(controller: PushingMPPI, start: np.ndarray) -> dict[str, Callab
     if rollout.fused:
         plain, layers = rollout.weights_for_dtype("float32"), rollout.weights_for(k)
         workspace = layers.workspace(k) if rollout.per_member else None
-        zl = z.to(layers.dtype)
+        zl = layers.take(z)
 
         def forward():  # what any MPPI with this model pays
             with torch.inference_mode():

@@ -16,7 +16,10 @@ Dynamics come in one of two forms:
 
 * a batched step function ``f(x (K, nx), u (K, nu)) -> x_next (K, nx)``, or
 * a :class:`RolloutModel` whose ``rollout(x0 (nx,), u (K, T, nu))`` returns states ``(K, T, nx)``
-  itself (the pushing model does, to keep its ensemble on a fast path).
+  itself (the pushing model does, to keep its ensemble on a fast path), or ``(S K, T, nx)``: S scenarios of
+  every sample (rows ``s K + k``; the pushing model's ensemble members, each on its own), whose costs the engine
+  combines into one per sample by its ``scenario_cost``: ``worst`` (the highest: a sample must be good in every
+  scenario, so the best of many samples is not the one a single scenario overrates) or ``mean``.
 """
 
 from __future__ import annotations
@@ -35,6 +38,8 @@ from mobipush.errors import InputError
 StepFn = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
 RunningCost = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
 TerminalCost = Callable[[torch.Tensor], torch.Tensor]
+SCENARIO_COSTS = ("worst", "mean")
+"""How the engine combines a sample's costs over the scenarios of a rollout (:class:`MPPI`)."""
 
 
 class MPPIConfigError(InputError):
@@ -130,7 +135,7 @@ class MPPIStep(NamedTuple):
     Attributes:
         command: ``(nu,)`` the command returned.
         solution: ``(T, nu)`` the optimised sequence before the warm-start shift.
-        states: ``(K, T, nx)`` sampled trajectories of the last iteration.
+        states: ``(K, T, nx)`` sampled trajectories of the last iteration (``(S K, T, nx)`` for S scenarios).
         actions: ``(K, T, nu)`` their (clamped) command sequences.
         costs: ``(K,)`` their total costs (invalid ones replaced).
         weights: ``(K,)`` importance weights, summing to one.
@@ -185,6 +190,8 @@ class MPPI:
             projected step by step onto it, starting from :attr:`previous` (the command applied last; zero after a
             reset), so every sequence the rollout sees is one the robot can follow. The constraint set is convex,
             so the weighted update of projected samples stays on it.
+        scenario_cost: how a sample's costs over a rollout's scenarios become its cost, one of
+            :data:`SCENARIO_COSTS` (only rollouts of ``S K`` trajectories have scenarios).
     """
 
     def __init__(
@@ -197,7 +204,13 @@ class MPPI:
         config: MPPIConfig | None = None,
         u_init: Sequence[float] | None = None,
         rate_limit: Sequence[float] | None = None,
+        scenario_cost: str = "worst",
     ):
+        if scenario_cost not in SCENARIO_COSTS:
+            raise MPPIConfigError(f"MPPI scenario_cost={scenario_cost!r}: choose one of {', '.join(SCENARIO_COSTS)}")
+        self.scenario_cost = scenario_cost
+        self.scenario_costs: torch.Tensor | None = None
+        """``(S, K)`` the last scored batch's costs per scenario (None for rollouts without scenarios)."""
         self.config = cfg = config if config is not None else MPPIConfig()
         self.device = torch.device(cfg.device)
         self.dtype = cfg.torch_dtype
@@ -262,11 +275,21 @@ class MPPI:
         return torch.stack(states, dim=1)
 
     def total_cost(self, states: torch.Tensor, actions: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
-        """Eq 4.5 plus the optional control cost, ``(K,)``."""
-        running = self.running_cost(states, actions)
+        """Eq 4.5 plus the optional control cost, ``(K,)``; for states of S scenarios ``(S K, T, nx)`` each
+        scenario's eq 4.5, combined per sample by :attr:`scenario_cost` (kept in :attr:`scenario_costs`)."""
+        k = actions.shape[0]
+        scenarios = states.shape[0] // k
+        if scenarios * k != states.shape[0]:
+            raise InputError(f"MPPI rollout returned {states.shape[0]} trajectories for {k} samples")
+        rows = actions if scenarios == 1 else actions.repeat(scenarios, 1, 1)
+        running = self.running_cost(states, rows)
         cost = running.sum(dim=1) if running.dim() == 2 else running
         if self.terminal_cost is not None:
             cost = cost + self.terminal_cost(states[:, -1])
+        self.scenario_costs = None
+        if scenarios > 1:
+            self.scenario_costs = per_scenario = cost.reshape(scenarios, k)
+            cost = per_scenario.amax(dim=0) if self.scenario_cost == "worst" else per_scenario.mean(dim=0)
         if self.config.control_cost:
             u_sigma = (self.U * self._inv_var).unsqueeze(0)  # (1, T, nu)
             cost = cost + self.config.control_cost * self.config.temperature * (u_sigma * noise).sum(dim=(1, 2))

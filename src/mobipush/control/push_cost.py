@@ -238,17 +238,22 @@ class PushCost:
         self._last_terminal = self.terminal_terms(final_states)
         return sum(self._last_terminal.values())
 
-    def sample_breakdown(self, index: int) -> dict[str, float]:
-        """Each active critic's cost of sample ``index`` of the last batch :meth:`running_cost` and
-        :meth:`terminal_cost` scored (``(K, T)`` rollouts; running critics summed over the horizon), read from the
-        terms that scoring computed: a few operations, not the critics again."""
+    def sample_breakdown(self, index: int | list[int]) -> dict[str, float]:
+        """Each active critic's cost of row ``index`` of the last batch :meth:`running_cost` and
+        :meth:`terminal_cost` scored (``(K, T)`` rollouts; running critics summed over the horizon), or the mean
+        over a list of rows (a sample's scenarios), read from the terms that scoring computed: a few operations,
+        not the critics again."""
         running, terminal = self._last_running, self._last_terminal
+        if not isinstance(index, int) and len(index) == 1:
+            index = int(index[0])
         with torch.inference_mode():
             parts = []
             if running:
-                parts.append(torch.stack(list(running.values()))[:, index].sum(dim=-1))
+                summed = torch.stack(list(running.values()))[:, index].sum(dim=-1)
+                parts.append(summed if isinstance(index, int) else summed.mean(dim=-1))
             if terminal:
-                parts.append(torch.stack(list(terminal.values()))[:, index])
+                final = torch.stack(list(terminal.values()))[:, index]
+                parts.append(final if isinstance(index, int) else final.mean(dim=-1))
             values = torch.cat(parts).tolist() if parts else []
         return _by_name(list(running), list(terminal), values)
 

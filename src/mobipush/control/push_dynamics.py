@@ -37,8 +37,24 @@ ROBOT = slice(0, 5)
 OBJECT = slice(5, 11)
 VARIANCE = 11
 PREVIOUS_XY = slice(12, 14)
-PROPAGATIONS = ("mean", "members", "moments")
+PROPAGATIONS = ("mean", "members", "moments", "each-member")
 """How a rollout propagates the ensemble (:class:`PushRollout`)."""
+ANGLE_COLUMNS = (2, 7)
+"""Columns of the rollout state that are headings (the robot's, the object's): averaged on the circle."""
+
+
+def member_mean(states: torch.Tensor, scenarios: int) -> torch.Tensor:
+    """The mean over an ``each-member`` rollout's members: ``states (S K, T, 14)`` (rows ``s K + k``) ->
+    ``(K, T, 14)``, headings averaged as angles (the direction of the mean of their unit vectors); ``states``
+    itself when ``scenarios`` is 1."""
+    if scenarios == 1:
+        return states
+    per = states.reshape(scenarios, -1, *states.shape[1:])
+    mean = per.mean(dim=0)
+    for column in ANGLE_COLUMNS:
+        angle = per[..., column]
+        mean[..., column] = torch.atan2(torch.sin(angle).mean(dim=0), torch.cos(angle).mean(dim=0))
+    return mean
 MOMENT_NOISE_SEED = 0
 """Seed of the standard normal draws of ``moments`` propagation (fixed: common random numbers)."""
 MOMENT_NOISE_BLOCK = 256
@@ -72,8 +88,13 @@ class PushRollout:
             from the Gaussian with the mixture's mean and variance, eq 3.4-3.5, all six dimensions, aleatoric and
             epistemic). The draws are common random numbers: standard normal ``(K, T, 6)`` drawn once from
             :data:`MOMENT_NOISE_SEED`, the same at every MPPI iteration, so plans differ only by their commands
-            and a seeded episode stays reproducible. Every way, the state carries the ensemble's x-y variance
-            for the cost (eq 4.10).
+            and a seeded episode stays reproducible. Or ``each-member``: every sample is rolled out under each
+            of the M members on its own, each member from its own states (``M K`` trajectories, rows ``m K + k``:
+            sample ``k`` under member ``m``; :attr:`scenarios` is M), for a cost over the members (the MPPI's
+            ``scenario_cost``: the worst member's, which does not reward a sample that one member overrates).
+            Every way, the state carries the ensemble's x-y variance for the cost (eq 4.10); with ``each-member``
+            it is the mixture variance (eq 3.5) of the members' own predictions of the step, the same in a
+            sample's M rows.
         fused_loop: roll the ``mean`` propagation of an ensemble out with :meth:`_rollout_mean`, the hand-fused
             loop (kept buffers, several columns per kernel, fewer kernels and allocations); False runs the plain
             loop, which gives the same states bit for bit (tested) and serves the other propagations.
@@ -96,6 +117,8 @@ class PushRollout:
             raise InputError(f"propagation={propagation!r} needs an ensemble; a {type(model).__name__} has no members")
         self.model = model
         self.propagation = propagation
+        self.scenarios = model.members if propagation == "each-member" else 1
+        """Trajectories per sample a :meth:`rollout` returns (M for ``each-member``, else 1)."""
         self.fused_loop = fused_loop
         self.dt = dt
         self.device = model_device(model)
@@ -181,7 +204,7 @@ class PushRollout:
             xy_var = torch.zeros_like(mean[:, 0]) if var is None else var[:, 0] + var[:, 1]
             return mean, xy_var, hidden
         z = torch.maximum(torch.minimum(z, self._input_high), self._input_low)  # the model's input clip
-        h = z if layers.dtype == z.dtype else z.to(layers.dtype)
+        h = layers.take(z)
         raw = model.forward_layers(h, layers, self.per_member).to(z.dtype)
         mean_n, logvar_n = model.split_output(raw)
         out_std, out_mean = self._out_std, self._out_mean
@@ -195,6 +218,21 @@ class PushRollout:
             variance = (torch.exp(logvar_n) * out_std**2 + means**2).mean(dim=0) - delta**2
             delta = delta + variance.clamp(min=0.0).sqrt() * noise
         return delta, xy_var.clamp(min=0.0).sum(dim=-1), hidden
+
+    def _member_steps(self, z: torch.Tensor, layers: LayerStack) -> tuple[torch.Tensor, torch.Tensor]:
+        """``each-member``'s object step: inputs ``(M K, 12)``, rows ``m K + k`` through member ``m`` alone ->
+        each row's object-frame change ``(M K, 6)`` and the summed x-y mixture variance (eq 3.5) of the M
+        predictions for sample ``k``, ``(M K,)`` (repeated per member)."""
+        m = self.scenarios
+        z = torch.maximum(torch.minimum(z, self._input_high), self._input_low)  # the model's input clip
+        h = layers.take(z)
+        raw = self.model.forward_layers(h.reshape(m, -1, z.shape[-1]), layers, self.per_member).to(z.dtype)
+        mean_n, logvar_n = self.model.split_output(raw)
+        means = mean_n * self._out_std + self._out_mean  # (M, K, 6) in O, each member at its own state
+        xy_means = means[..., 0:2]
+        xy_var = ((torch.exp(logvar_n[..., 0:2]) * self._out_std_xy_squared + xy_means**2).mean(dim=0)
+                  - xy_means.mean(dim=0) ** 2)
+        return means.reshape(-1, 6), xy_var.clamp(min=0.0).sum(dim=-1).repeat(m)
 
     def _robot_part(self, x0: torch.Tensor, actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """What both rollout loops start from: the output ``(K, T, 14)`` with the robot's closed-form trajectory
@@ -210,7 +248,7 @@ class PushRollout:
     def rollout(self, x0: torch.Tensor, actions: torch.Tensor, precision_batch: int | None = None,
                 episode_samples: int | None = None) -> torch.Tensor:
         """``x0 (14,)`` (or one start per sequence, ``(K, 14)``), ``actions (K, T, 2)`` -> states ``(K, T, 14)``
-        after each command.
+        after each command (``(M K, T, 14)``, rows ``m K + k``, with ``each-member`` propagation).
 
         ``precision_batch``: pick the matmul dtype as for a rollout of this many samples (a batch of several
         episodes' samples computes each as its own rollout of K would); ``episode_samples``: the samples of one
@@ -223,7 +261,11 @@ class PushRollout:
         out, starts, robot_before = self._robot_part(x0, actions)
         obj = starts[:, OBJECT].expand(k, 6)
         members = noise = None
-        if self.propagation != "mean":
+        if self.propagation == "each-member":  # the robot's rows once per member, each member's object its own
+            m = self.scenarios
+            out, robot_before, actions = out.repeat(m, 1, 1), robot_before.repeat(m, 1, 1), actions.repeat(m, 1, 1)
+            obj = obj.repeat(m, 1)
+        elif self.propagation != "mean":
             per_episode = torch.arange(k, device=actions.device) % (episode_samples or k)
             if self.propagation == "members":  # sample i of each episode's K follows member i mod M
                 members = (per_episode % self.model.members, torch.arange(k, device=actions.device))
@@ -241,8 +283,11 @@ class PushRollout:
                 dx * c + dy * s, dy * c - dx * s, torch.atan2(sr, cr), r[:, 3] * cr, r[:, 3] * sr,
                 r[:, 4] - obj[:, 5], vx * c + vy * s, vy * c - vx * s, obj[:, 5], u[:, 0] * cr, u[:, 0] * sr, u[:, 1],
             ], dim=-1)
-            delta, xy_var, hidden = self._object_step(z, layers, hidden, members,
-                                                      None if noise is None else noise[:, t])
+            if self.scenarios > 1:
+                delta, xy_var = self._member_steps(z, layers)
+            else:
+                delta, xy_var, hidden = self._object_step(z, layers, hidden, members,
+                                                          None if noise is None else noise[:, t])
             wdx = delta[:, 0] * c - delta[:, 1] * s
             wdy = delta[:, 0] * s + delta[:, 1] * c
             wdvx = delta[:, 3] * c - delta[:, 4] * s
@@ -341,7 +386,7 @@ class PushRollout:
             torch.mul(u_v[t], b.sin_rel, out=zc[10])
             zc[11].copy_(u_omega[t])
             torch.clamp(b.z, low, high, out=b.z)  # the model's input clip
-            h = b.z if layers.dtype == b.z.dtype else b.z.to(layers.dtype)
+            h = layers.take(b.z)
             raw = self.model.forward_layers(h, layers, self.per_member, workspace).to(b.z.dtype)
             mean_n, logvar_n = self.model.split_output(raw)
             torch.mul(mean_n, out_std, out=b.means).add_(out_mean)  # (M, K, 6) in O

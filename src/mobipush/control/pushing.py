@@ -20,9 +20,9 @@ import torch
 from mobipush.control.corridor_planner import CorridorPlanner
 from mobipush.control.delay import ActuationDelayEstimator
 from mobipush.control.inputs import state_age
-from mobipush.control.mppi import MPPI, MPPIConfig
+from mobipush.control.mppi import MPPI, SCENARIO_COSTS, MPPIConfig
 from mobipush.control.push_cost import HEADINGS, PushCost, PushCostWeights
-from mobipush.control.push_dynamics import PROPAGATIONS, PushRollout, rollout_state
+from mobipush.control.push_dynamics import PROPAGATIONS, PushRollout, member_mean, rollout_state
 from mobipush.control.shell import ControllerShell
 from mobipush.control.threads import AUTO, EpisodeThreadPolicy, use_threads
 from mobipush.core.episode import ProgressWatch
@@ -87,7 +87,11 @@ class PushingConfig:
         estimate_delay: also infer the actuation delay while pushing, from how the measured speeds follow the
             commands sent (:class:`~mobipush.control.delay.ActuationDelayEstimator`), and plan over it too.
         propagation: how the rollout propagates the ensemble: ``mean`` (eq 4.2), ``members`` (trajectory
-            sampling) or ``moments`` (moment matching; :class:`~mobipush.control.push_dynamics.PushRollout`).
+            sampling), ``moments`` (moment matching) or ``each-member`` (every sample under each member on its
+            own, scored by ``member_cost``; :class:`~mobipush.control.push_dynamics.PushRollout`).
+        member_cost: with ``each-member`` propagation, a sample's cost from its members' costs: ``worst`` (the
+            highest: the choice among K samples cannot favour one that a single member overrates, the winner's
+            curse of many samples) or ``mean`` (the expected cost over the members).
         heading: the object heading of the cost's angle terms: ``face`` (a box) or ``line`` (robot to object
             centre; a cylinder), :class:`~mobipush.control.push_cost.PushCost`.
         threads: torch's thread count while this controller plans (process-wide): None leaves it as it is (the
@@ -123,6 +127,7 @@ class PushingConfig:
     command_delay: float = 0.0
     estimate_delay: bool = False
     propagation: str = "mean"
+    member_cost: str = "worst"
     heading: str = "face"
     threads: int | str | None = None
     max_invalid_steps: int = 5
@@ -139,6 +144,8 @@ class PushingConfig:
             raise InputError(f"heading={self.heading!r}: choose one of {', '.join(HEADINGS)}")
         if self.propagation not in PROPAGATIONS:
             raise InputError(f"propagation={self.propagation!r}: choose one of {', '.join(PROPAGATIONS)}")
+        if self.member_cost not in SCENARIO_COSTS:
+            raise InputError(f"member_cost={self.member_cost!r}: choose one of {', '.join(SCENARIO_COSTS)}")
         if not (math.isfinite(self.stale_timeout) and self.stale_timeout > 0):
             raise InputError(f"stale_timeout={self.stale_timeout} must be positive")
         for name in ("arrival_radius", "stall_radius", "stall_progress", "command_delay"):
@@ -185,7 +192,8 @@ class PushingMPPI(ControllerShell):
                            self.limits.command_low, self.limits.command_high, self.config,
                            u_init=self.pushing.nominal_command,
                            rate_limit=(self.limits.accel_bounds * CONTROL_PERIOD
-                                       if self.pushing.feasible_sampling else None))
+                                       if self.pushing.feasible_sampling else None),
+                           scenario_cost=self.pushing.member_cost)
         self._clock = clock
         self._last_time: float | None = None
         self._last_change = clock()
@@ -228,6 +236,8 @@ class PushingMPPI(ControllerShell):
         for name in ("feasible_sampling", "predicted_rest"):  # nor those from before these settings
             if not pushing[name]:
                 del pushing[name]
+        if pushing["propagation"] != "each-member":  # the member cost scores each-member rollouts only
+            del pushing["member_cost"]
         settings = {"mppi": engine, "pushing": pushing}
         if self.planner is not None:
             settings["corridor"] = {**asdict(self.planner.corridor_weights), **self.planner.settings()}
@@ -354,7 +364,7 @@ class PushingMPPI(ControllerShell):
         """Each critic's cost of the chosen plan (the highest-weighted sample) in ``diagnostics.cost_terms``, and its
         share of the plan's cost towards :meth:`episode_report`; ``control`` is MPPI's own control cost."""
         best = int(torch.argmax(step.weights))
-        terms = self._planning_cost.sample_breakdown(best)
+        terms = self._planning_cost.sample_breakdown(self._deciding_rows(best))
         total = float(step.costs[best])
         if self.config.control_cost:
             terms["control"] = total - sum(terms.values())
@@ -363,6 +373,21 @@ class PushingMPPI(ControllerShell):
             for name, value in terms.items():
                 self._share_sums[name] = self._share_sums.get(name, 0.0) + value / total
             self._shared_steps += 1
+
+    def _deciding_rows(self, sample: int) -> list[int]:
+        """The rollout rows whose cost is sample ``sample``'s: its own row; with scenarios (``each-member``) the
+        worst member's row for a ``worst`` member cost, every member's row for ``mean``."""
+        per_scenario = self.engine.scenario_costs
+        if per_scenario is None:
+            return [sample]
+        k = per_scenario.shape[1]
+        if self.engine.scenario_cost == "worst":
+            return [int(torch.argmax(per_scenario[:, sample])) * k + sample]
+        return [m * k + sample for m in range(per_scenario.shape[0])]
+
+    def _plan_states(self, step) -> torch.Tensor:
+        """The last plan's sampled trajectories ``(K, T, 14)``: with scenarios, each sample's mean over them."""
+        return member_mean(step.states, step.states.shape[0] // step.actions.shape[0])
 
     def episode_report(self) -> dict:
         """What the push's plans were made of: ``cost_shares``, each cost term's mean share of the chosen plan's
@@ -388,7 +413,8 @@ class PushingMPPI(ControllerShell):
         x0 = self.engine.checked_state(start)
         actions = torch.as_tensor(np.array(commands), dtype=x0.dtype, device=x0.device).unsqueeze(0)
         with torch.inference_mode():
-            end = self.rollout.rollout(x0, actions)[0, -1].cpu().numpy().astype(float)
+            end = member_mean(self.rollout.rollout(x0, actions), self.rollout.scenarios)[0, -1]
+            end = end.cpu().numpy().astype(float)
         if not np.all(np.isfinite(end)):
             return start
         return rollout_state(end[0:5], end[5:11])
@@ -408,7 +434,8 @@ class PushingMPPI(ControllerShell):
         x0 = self.engine.checked_state(start)
         actions = torch.as_tensor(self.braking_commands(), dtype=x0.dtype, device=x0.device).unsqueeze(0)
         with torch.inference_mode():
-            rest = self.rollout.rollout(x0, actions)[0, -1, 5:7].cpu().numpy().astype(float)
+            rest = member_mean(self.rollout.rollout(x0, actions), self.rollout.scenarios)[0, -1, 5:7]
+            rest = rest.cpu().numpy().astype(float)
         return float(np.hypot(*(goal - rest))) if np.all(np.isfinite(rest)) else math.inf
 
     def planned_path(self) -> np.ndarray | None:
@@ -418,7 +445,7 @@ class PushingMPPI(ControllerShell):
         if step is None:
             return None
         best = int(torch.argmax(step.weights))
-        states = step.states[best]
+        states = self._plan_states(step)[best]
         return states[:, [0, 1, 5, 6]].detach().cpu().numpy().astype(float)
 
     def sampled_object_paths(self, count: int) -> np.ndarray | None:
@@ -427,7 +454,7 @@ class PushingMPPI(ControllerShell):
         if step is None:
             return None
         order = np.argsort(step.costs.detach().cpu().numpy())[:count]
-        return step.states[order][:, :, 5:7].detach().cpu().numpy().astype(float)
+        return self._plan_states(step)[order][:, :, 5:7].detach().cpu().numpy().astype(float)
 
     def plan_summary(self) -> dict[str, float]:
         """The last plan's ``best_cost``, ``mean_cost``, ``effective_samples`` (1 / sum w^2) and its chosen plan's

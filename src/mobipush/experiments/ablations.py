@@ -84,6 +84,18 @@ SAMPLE_ABLATIONS: tuple[Ablation, ...] = (
 )
 """The variants of the built-in ``ablations-samples`` study: the number of MPPI samples."""
 
+WORST_MEMBER = {"propagation": "each-member", "member_cost": "worst"}
+"""The MPPI options of a sample scored by its worst ensemble member (each member rolled out on its own)."""
+MEMBER_ABLATIONS: tuple[Ablation, ...] = (
+    Ablation("k1024", "K = 1024 samples, scored by the ensemble mean's rollout", {"samples": 1024}),
+    Ablation("worst-member", "K = 256, each sample scored by its worst member's rollout (each member on its own)",
+             {"controller_options": {"mppi": WORST_MEMBER}}),
+    Ablation("k1024-worst-member", "K = 1024, each sample scored by its worst member's rollout",
+             {"samples": 1024, "controller_options": {"mppi": WORST_MEMBER}}),
+)
+"""The variants of the built-in ``ablations-members`` study (issue 37.4): does scoring a sample by its worst member
+undo the winner's curse of many samples, so that accuracy no longer falls from K = 256 to 1024?"""
+
 FAMILY_MODEL = "results/objects-context/models/family"
 """One contextual model of 40 random objects (``mobipush collect-family --objects 40 --episodes 30`` with seed 0,
 then ``mobipush train --context``; the object's shape, mass and friction are inputs)."""
@@ -146,6 +158,8 @@ BUILTIN_STUDIES: dict[str, AblationStudy] = {
     "ablations": AblationStudy("ablations", SuiteConfig(name="ablations", controllers=("mppi",))),
     "ablations-samples": AblationStudy("ablations-samples", SuiteConfig(name="ablations-samples",
                                                                         controllers=("mppi",)), SAMPLE_ABLATIONS),
+    "ablations-members": AblationStudy("ablations-members", SuiteConfig(name="ablations-members",
+                                                                        controllers=("mppi",)), MEMBER_ABLATIONS),
     "objects-models": AblationStudy(
         "objects-models", SuiteConfig(name="objects-models", objects=("cylinder", "extra-box"), controllers=("mppi",)),
         (Ablation("navigation-model", "each object's model from navigation data alone (Table B.1's recipe: "
@@ -161,7 +175,8 @@ BUILTIN_STUDIES: dict[str, AblationStudy] = {
         CONTEXT_ABLATIONS, default_question="the object's own model from navigation data, else the box model"),
 }
 """``ablations``: the free suite's six goals and 30 seeds, the MPPI with each of :data:`ABLATIONS`;
-``ablations-samples``: the same with each of :data:`SAMPLE_ABLATIONS`;
+``ablations-samples``: the same with each of :data:`SAMPLE_ABLATIONS`; ``ablations-members``: with each of
+:data:`MEMBER_ABLATIONS` (a sample scored by its worst member, at K = 256 and 1024);
 ``objects-models``: the cylinder and the extra box (Appendix B) pushed with their learned models, their
 navigation-only models and the box model, on the same seeds; ``objects-context``: the Appendix B objects, the
 heavy box and two unseen objects pushed with per-object models made from navigation data (as the family's

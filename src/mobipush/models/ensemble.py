@@ -131,8 +131,12 @@ class GaussianEnsemble(nn.Module):
 
     @torch.no_grad()
     def folded_layers(self, dtype: torch.dtype | None = None) -> LayerStack:
-        """Detached layers with the input normalisation folded into the first one, so they take inputs in
-        physical units, cast to ``dtype`` (default: the model's own).
+        """Detached layers that take inputs in physical units (:meth:`LayerStack.take`), cast to ``dtype``
+        (default: the model's own). In float32 and float64 the input normalisation is folded into the first
+        layer. In a low-precision dtype (bfloat16, float16) it is not: the folded bias cancels large products,
+        which bfloat16's 8 significant bits do not survive (over random inputs in the training clip the step's
+        x-y change was 2.3 mm off float32's, of 21 mm, against 0.04 mm with the inputs normalised first), so the
+        stack keeps the normalisation and applies it in float32 before its first layer.
 
         Subnormal weights (below float32's smallest normal number, 1.2e-38; training leaves a few hundred in a
         3 x 4 x 128 ensemble) are set to zero: their products are lost in any sum of normal numbers, so the
@@ -140,9 +144,13 @@ class GaussianEnsemble(nn.Module):
         about 2x slower than a fresh ensemble's."""
         w0, b0 = self.weights[0], self.biases[0]  # (M, in, h), (M, 1, h)
         inv_std = 1.0 / self.input_std
+        cast = (lambda t: t.to(dtype)) if dtype is not None else (lambda t: t)
+        if dtype is not None and torch.finfo(dtype).bits < 32:
+            return LayerStack([cast(flush_subnormals(w.detach())).contiguous() for w in self.weights],
+                              [cast(flush_subnormals(b.detach())).contiguous() for b in self.biases],
+                              input_shift=self.input_mean.detach(), input_scale=inv_std.detach())
         weights = [w0 * inv_std[None, :, None]] + [w.detach() for w in self.weights[1:]]
         biases = [b0 - ((self.input_mean * inv_std) @ w0).unsqueeze(1)] + [b.detach() for b in self.biases[1:]]
-        cast = (lambda t: t.to(dtype)) if dtype is not None else (lambda t: t)
         return LayerStack([cast(flush_subnormals(w)).contiguous() for w in weights],
                           [cast(flush_subnormals(b)).contiguous() for b in biases])
 
@@ -156,7 +164,7 @@ class GaussianEnsemble(nn.Module):
         """The one forward pass of the ensemble: ``h`` through ``layers`` -> raw output ``(M, N, 2 out)``.
 
         ``h (N, in)`` is shared by all members, ``h (M, N, in)`` gives each its own batch. With
-        ``per_member`` (shared input only) each member runs as its own ``addmm``: on the CPU about 1.25x
+        ``per_member`` each member runs as its own ``addmm``: on the CPU about 1.25x
         faster than one ``baddbmm`` (3 x 4 x 128 at N = 1024: 200 vs 160 GFLOP/s), because MKL's batched
         GEMM on small matrices is less tuned; on CUDA one ``baddbmm`` per layer is faster. With a
         ``workspace`` (``layers.workspace(N)``, per-member form) the same matmuls write into its buffers and the
@@ -174,10 +182,10 @@ class GaussianEnsemble(nn.Module):
                 torch.addmm(layers.member_biases[last][m], hm, layers.member_weights[last][m],
                             out=workspace.output[m])
             return workspace.output
-        if per_member and h.dim() == 2:
+        if per_member:
             outs = []
             for m in range(self.members):
-                hm = h
+                hm = h if h.dim() == 2 else h[m]
                 for i in range(last + 1):
                     hm = torch.addmm(layers.member_biases[i][m], hm, layers.member_weights[i][m])
                     if i < last:

@@ -54,10 +54,24 @@ class StepDynamics(Protocol):
 class LayerStack:
     """An ensemble's layers in one dtype: weights ``(M, in, out)`` and biases ``(M, 1, out)`` per layer, with
     per-member views (``member_weights[i][m]`` ``(in, out)``, ``member_biases[i][m]`` ``(out,)``) made on first
-    use and kept (the per-member forward pass needs them; training's batched one does not)."""
+    use and kept (the per-member forward pass needs them; training's batched one does not).
 
-    def __init__(self, weights: list[torch.Tensor], biases: list[torch.Tensor]):
+    ``input_shift``, ``input_scale`` ``(in,)`` (float32, optional): an input normalisation ``(x - shift) * scale``
+    that :meth:`take` applies before the first layer, for stacks whose first layer does not fold it in (the
+    low-precision ones, :meth:`FusedEnsemble.folded_layers`)."""
+
+    def __init__(self, weights: list[torch.Tensor], biases: list[torch.Tensor],
+                 input_shift: torch.Tensor | None = None, input_scale: torch.Tensor | None = None):
         self.weights, self.biases = weights, biases
+        self.input_shift, self.input_scale = input_shift, input_scale
+
+    def take(self, h: torch.Tensor) -> torch.Tensor:
+        """Physical inputs ``h (N, in)`` as the first layer takes them: normalised (where this stack keeps the
+        normalisation outside) in ``h``'s precision, then cast to the stack's dtype; ``h`` itself when neither
+        applies."""
+        if self.input_shift is not None:
+            h = (h - self.input_shift) * self.input_scale
+        return h if h.dtype == self.dtype else h.to(self.dtype)
 
     @cached_property
     def member_weights(self) -> list[list[torch.Tensor]]:
@@ -108,7 +122,8 @@ class FusedEnsemble(StepDynamics, Protocol):
     output_std: torch.Tensor
 
     def folded_layers(self, dtype: torch.dtype | None = None) -> LayerStack:
-        """The layers with the input normalisation folded into the first one (inputs in physical units)."""
+        """The layers for inputs in physical units (:meth:`LayerStack.take`): the input normalisation folded into
+        the first layer, or, in a low-precision ``dtype``, applied before it."""
         ...
 
     def input_bounds(self) -> tuple[torch.Tensor, torch.Tensor]:
