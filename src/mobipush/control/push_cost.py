@@ -31,6 +31,7 @@ from mobipush.control.critics import (
     TurnRate,
 )
 from mobipush.control.pose_goal import GUIDE_CURVES, PoseGuide
+from mobipush.control.release import ReleaseStop
 from mobipush.errors import InputError
 
 _NOT_WEIGHTS = ("disabled", "guide_curve", "distance_along_guide")
@@ -79,6 +80,9 @@ class PushCostWeights:
         guide_radius: [m], the Dubins path's turning radius.
         distance_along_guide: the distance critics take a pose goal's distance to go along its guide (False: the
             straight distance).
+        c_release: [1/m], the release cost of a point goal's push (:class:`~mobipush.control.release.ReleaseStop`:
+            a rollout's costs end where the object crosses the arrival radius, and the rest point of the slide after
+            it costs ``c_release`` per metre from the goal); 0 (the thesis's cost) leaves it out.
     """
 
     c1_velocity: float = 0.0
@@ -103,6 +107,7 @@ class PushCostWeights:
     guide_stretch: float = 1.4
     guide_radius: float = 1.0
     distance_along_guide: bool = True
+    c_release: float = 0.0
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
@@ -151,10 +156,14 @@ class PushCost:
             sends it).
         critics: ``(running, terminal)`` in place of :func:`free_critics`'s (e.g. with the corridor's swapped in).
         fixed_goal: the critics hold fields made for ``goal`` (the corridor's): :meth:`set_goal` refuses another.
+        release: the push's end for a point goal (:class:`~mobipush.control.release.ReleaseStop`), or None: every
+            step of a rollout counts. Whole rollouts ``(..., T, 14)`` only; :meth:`terminal_cost` then scores the
+            batch :meth:`running_cost` scored last (the engine calls them in that order).
     """
 
     def __init__(self, goal, weights: PushCostWeights | None = None, heading: str = "face",
-                 critics: tuple[tuple[Critic, ...], tuple[Critic, ...]] | None = None, fixed_goal: bool = False):
+                 critics: tuple[tuple[Critic, ...], tuple[Critic, ...]] | None = None, fixed_goal: bool = False,
+                 release: ReleaseStop | None = None):
         if heading not in HEADINGS:
             raise InputError(f"push cost heading={heading!r}: choose one of {', '.join(HEADINGS)}")
         self.heading = heading
@@ -163,6 +172,8 @@ class PushCost:
         self._running = tuple(c for c in self.critics if c.active)
         self._last_running: dict[str, torch.Tensor] = {}
         self._last_terminal: dict[str, torch.Tensor] = {}
+        self.release = release
+        self._arrives: torch.Tensor | None = None
         self.goal = np.full(2, np.nan)
         self.guide: PoseGuide | None = None
         self._goal_t: torch.Tensor | None = None
@@ -225,18 +236,31 @@ class PushCost:
         return {critic.name: critic(view) for critic in self._terminal}
 
     def running_cost(self, states: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """Eq 4.8 per step: ``(..., 14)``, ``(..., 2)`` -> ``(...)``. The terms are kept for :meth:`sample_breakdown`."""
-        if not self._running:
+        """Eq 4.8 per step: ``(..., 14)``, ``(..., 2)`` -> ``(...)``; with a :attr:`release`, whole rollouts'
+        costs up to their arrival and the release cost there. The terms are kept for :meth:`sample_breakdown`."""
+        self._arrives = None
+        releasing = self.release is not None and self.guide is None and states.dim() >= 3
+        if not self._running and not releasing:
             return torch.zeros_like(states[..., 0])
-        self._last_running = self.terms(states, actions)
-        return sum(self._last_running.values())
+        terms = self.terms(states, actions)
+        if releasing:
+            keep, release, self._arrives = self.release.score(states, self._goal(states))
+            terms = {name: cost * keep for name, cost in terms.items()} | {"release": release}
+        self._last_running = terms
+        return sum(terms.values())
 
     def terminal_cost(self, final_states: torch.Tensor) -> torch.Tensor:
-        """Eq 4.15: ``(..., 14)`` -> ``(...)``. The terms are kept for :meth:`sample_breakdown`."""
+        """Eq 4.15: ``(..., 14)`` -> ``(...)``; with a :attr:`release`, for the rollouts of the last
+        :meth:`running_cost` that never arrive. The terms are kept for :meth:`sample_breakdown`."""
         if not self._terminal:
             return torch.zeros_like(final_states[..., 0])
-        self._last_terminal = self.terminal_terms(final_states)
-        return sum(self._last_terminal.values())
+        terms = self.terminal_terms(final_states)
+        arrives = self._arrives
+        if arrives is not None and arrives.shape == final_states.shape[:-1]:
+            stays = (~arrives).to(final_states.dtype)
+            terms = {name: cost * stays for name, cost in terms.items()}
+        self._last_terminal = terms
+        return sum(terms.values())
 
     def sample_breakdown(self, index: int | list[int]) -> dict[str, float]:
         """Each active critic's cost of row ``index`` of the last batch :meth:`running_cost` and

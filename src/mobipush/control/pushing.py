@@ -23,6 +23,7 @@ from mobipush.control.inputs import state_age
 from mobipush.control.mppi import MPPI, SCENARIO_COSTS, MPPIConfig
 from mobipush.control.push_cost import HEADINGS, PushCost, PushCostWeights
 from mobipush.control.push_dynamics import PROPAGATIONS, PushRollout, member_mean, rollout_state
+from mobipush.control.release import ReleaseStop
 from mobipush.control.shell import ControllerShell
 from mobipush.control.threads import AUTO, EpisodeThreadPolicy, use_threads
 from mobipush.core.episode import ProgressWatch
@@ -186,7 +187,7 @@ class PushingMPPI(ControllerShell):
         self.config = config or MPPIConfig()
         self.pushing = pushing or PushingConfig()
         super().__init__(self.pushing.limits, self.pushing.stale_timeout)
-        self.cost = PushCost((0.0, 0.0), self.pushing.weights, self.pushing.heading)
+        self.cost = PushCost((0.0, 0.0), self.pushing.weights, self.pushing.heading, release=self._release())
         self.rollout = PushRollout(model, matmul_dtype=self.pushing.matmul_dtype, propagation=self.pushing.propagation)
         self.engine = MPPI(self.rollout, self.cost.running_cost, self.cost.terminal_cost,
                            self.limits.command_low, self.limits.command_high, self.config,
@@ -206,6 +207,14 @@ class PushingMPPI(ControllerShell):
         self._planning_cost = self.cost
         self._share_sums, self._shared_steps, self._invalid_steps = {}, 0, 0
         self.thread_policy = EpisodeThreadPolicy(budget=CONTROL_PERIOD) if self.pushing.threads == AUTO else None
+
+    def _release(self) -> ReleaseStop | None:
+        """The push's end for the cost (``weights.c_release`` > 0 and an arrival radius): arrival at this
+        controller's ``arrival_radius``, braking at the profile's ``accel_max``."""
+        weight, radius = self.pushing.weights.c_release, self.pushing.arrival_radius
+        if weight <= 0 or radius <= 0:
+            return None
+        return ReleaseStop(weight, radius, self.limits.accel_max)
 
     def set_model(self, model) -> None:
         """Plan with ``model`` from the next step on (online adaptation swaps in a model conditioned on what it
