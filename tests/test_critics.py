@@ -138,7 +138,8 @@ def test_the_chosen_plans_terms_add_up_to_its_cost_and_the_record_keeps_their_sh
     step = controller.engine.last
     best = int(torch.argmax(step.weights))
     assert set(terms) == {"distance", "turn_rate", "variance", "angle", "overshoot", "off_bumper",
-                          "relative_angle", "terminal"}  # the active ones (C1 = 0 and the centring term are off)
+                          "relative_angle", "terminal", "release"}  # the active ones (C1 = 0, no centring term)
+    assert terms["release"] == 0  # 3.2 m out, no plan arrives within the 2 s horizon: its terminal cost counts
     assert sum(terms.values()) == pytest.approx(float(step.costs[best]), rel=1e-4)
     assert terms["distance"] > 0 and terms["terminal"] == pytest.approx(20.0 * math.hypot(
         *(np.array([3.0, 1.0]) - step.states[best, -1, 5:7].numpy())), rel=1e-5)

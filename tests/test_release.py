@@ -70,7 +70,9 @@ def test_the_controller_releases_at_its_arrival_radius_and_its_profiles_decelera
     model = default_model()
     with pytest.raises(InputError, match="c_release=-1"):
         PushCostWeights(c_release=-1.0)
-    assert PushingMPPI(model, MPPIConfig(samples=16)).cost.release is None  # off by default: the thesis's cost
+    assert PushingMPPI(model, MPPIConfig(samples=16)).cost.release == ReleaseStop(50.0, 0.09, 1.0)  # the default
+    thesis_cost = PushingConfig(weights=PushCostWeights(c_release=0.0))
+    assert PushingMPPI(model, MPPIConfig(samples=16), thesis_cost).cost.release is None
     weights = PushCostWeights(c_release=150.0)
     real = PushingMPPI(model, MPPIConfig(samples=16), PushingConfig(weights=weights, limits="real",
                                                                      arrival_radius=0.03))

@@ -82,7 +82,8 @@ class PushCostWeights:
             straight distance).
         c_release: [1/m], the release cost of a point goal's push (:class:`~mobipush.control.release.ReleaseStop`:
             a rollout's costs end where the object crosses the arrival radius, and the rest point of the slide after
-            it costs ``c_release`` per metre from the goal); 0 (the thesis's cost) leaves it out.
+            it costs ``c_release`` per metre from the goal; not in the thesis). 50, tuned on tuning seeds
+            (docs/tutorials/tune-controller.md, "The push's end"); 0 leaves it out, the thesis's cost.
     """
 
     c1_velocity: float = 0.0
@@ -107,7 +108,7 @@ class PushCostWeights:
     guide_stretch: float = 1.4
     guide_radius: float = 1.0
     distance_along_guide: bool = True
-    c_release: float = 0.0
+    c_release: float = 50.0
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
