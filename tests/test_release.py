@@ -14,11 +14,12 @@ from mobipush.errors import InputError
 
 def straight_rollouts() -> torch.Tensor:
     """Two rollouts of six steps towards the goal (1, 0): the first crosses 0.09 m at step 3 (0.95 m), the robot at
-    0.4 m/s heading along x; the second stops short at 0.85 m."""
+    0.4 m/s, the object moving along x at 0.3 m/s; the second stops short at 0.85 m."""
     states = torch.zeros(2, 6, 14)
     states[0, :, 5] = torch.tensor([0.80, 0.85, 0.90, 0.95, 1.00, 1.05])
     states[1, :, 5] = torch.tensor([0.60, 0.65, 0.70, 0.75, 0.80, 0.85])
     states[:, :, 3] = 0.4
+    states[:, :, 8] = 0.3
     states[:, :, 12] = states[:, :, 5] - 0.05  # the previous position, for the overshoot term
     return states
 
@@ -32,11 +33,17 @@ def test_the_release_is_scored_where_the_object_first_arrives():
     # braking at half the deceleration slides twice as far: 0.95 + 0.16 = 1.11
     _, slower, _ = ReleaseStop(100.0, 0.09, 0.5).score(straight_rollouts(), torch.tensor([1.0, 0.0]))
     assert float(slower[0, 3]) == pytest.approx(11.0, abs=1e-4)
-    # the slide goes along the robot's heading: turned 90 deg, the rest point is 0.08 m to the side
+    # the slide goes the way the object moves, whatever the robot's heading: sideways, 0.08 m to the side
     turned = straight_rollouts()
-    turned[..., 2] = math.pi / 2
+    turned[..., 2] = 1.0
+    turned[..., 8:10] = torch.tensor([0.0, 0.2])
     _, side, _ = ReleaseStop(100.0, 0.09, 1.0).score(turned, torch.tensor([1.0, 0.0]))
     assert float(side[0, 3]) == pytest.approx(100 * math.hypot(0.05, 0.08), abs=1e-4)
+    # an object at rest does not slide
+    still = straight_rollouts()
+    still[..., 8:10] = 0.0
+    _, resting, _ = ReleaseStop(100.0, 0.09, 1.0).score(still, torch.tensor([1.0, 0.0]))
+    assert float(resting[0, 3]) == pytest.approx(5.0, abs=1e-4)
     for bad in ({"weight": 0.0}, {"radius": -0.1}, {"decel": float("nan")}):
         with pytest.raises(InputError, match=next(iter(bad))):
             ReleaseStop(**{"weight": 100.0, "radius": 0.09, "decel": 1.0, **bad})

@@ -6,16 +6,18 @@ step of its horizon as if the push went on prefers to creep up to the goal and s
 arrival radius with the object nearly still, as far from the goal as the radius. What happens instead is a release:
 the base brakes at its deceleration bound ``a`` from the speed ``v`` it has when the object crosses the radius, and
 the object, held against the bumper (the floor decelerates the thesis box at ``mu g`` = 2.9 m/s^2, faster than
-the base brakes), moves on with it by the braking distance ``v^2 / (2 a)`` along the robot's heading. Measured over
+the base brakes), moves on with it by the braking distance ``v^2 / (2 a)``, the way it is moving. Measured over
 the held-out free suite's arrivals: the slide is 0.46-0.53 v^2 under the sim profile's 1.0 m/s^2 and 0.94-1.04 v^2
 under the real profile's 0.5 m/s^2 (``results/evaluation/free`` and ``real-profile``, trajectories of the first seed).
 
 :class:`ReleaseStop` scores a rollout as that end: the running costs count up to the step at which the object first
 crosses the radius, and at that step the predicted rest point costs ``weight * |rest - goal|``
-(``rest = p + v^2 / (2 a) (cos theta_r, sin theta_r)``, with ``p`` the object's position, ``v`` and ``theta_r`` the
-robot's speed and heading there); the terminal costs count only for rollouts that never cross. So among the plans
-that arrive, the one whose release places the object best wins, and a brisk straight arrival is no longer the
-costlier one.
+(``rest = p + v^2 / (2 a) u``, with ``p`` the object's position, ``u`` the direction of its velocity and ``v`` the
+robot's speed there); the terminal costs count only for rollouts that never cross. So among the plans that arrive,
+the one whose release places the object best wins, and a brisk straight arrival is no longer the costlier one.
+The slide goes the way the object moves, not the way the robot faces: scored along the robot's heading, plans
+swung the robot round at the crossing to aim a slide the box would not make (tuning seed 3005 at (3, -1): the
+robot turned 45 deg against the box, lost it 0.092 m out).
 """
 
 from __future__ import annotations
@@ -62,7 +64,8 @@ class ReleaseStop:
         keep = (crossings - inside.to(crossings.dtype) == 0).to(states.dtype)
         speed = states[..., 3].clamp(min=0.0)
         slide = speed * speed / (2.0 * self.decel)
-        heading = states[..., 2]
-        rest = states[..., 5:7] + slide.unsqueeze(-1) * torch.stack([torch.cos(heading), torch.sin(heading)], dim=-1)
+        velocity = states[..., 8:10]
+        way = velocity / torch.linalg.vector_norm(velocity, dim=-1, keepdim=True).clamp(min=1e-9)
+        rest = states[..., 5:7] + slide.unsqueeze(-1) * way
         cost = self.weight * torch.linalg.vector_norm(rest - goal, dim=-1) * first.to(states.dtype)
         return keep, cost, inside.any(dim=-1)

@@ -223,9 +223,13 @@ class ReleaseChange:
     before: str
     after: str
     controllers: tuple[str, ...] = ("mppi",)
+    obj: str | None = None
+    """Only this object's records (None: all of them)."""
 
     def markdown(self, results: Path) -> str:
         before, after = load_records(results / self.before), load_records(results / self.after)
+        if self.obj is not None:
+            before, after = ([r for r in rs if r["object"] == self.obj] for rs in (before, after))
         if not before or not after:
             raise InputError(f"table {self.label!r}: results/{self.before} and results/{self.after} must both hold "
                              "episode records")
@@ -376,24 +380,32 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | Ma
                                      ("SAC", "objects", "sac")), THESIS_APPENDIX_B),
     "free-per-goal": GoalTable("free"),
     "free-per-goal-evaluation": GoalTable("evaluation/free"),
-    "block-change-free": BlockChange("free space, six goals", "free", "evaluation/free"),
+    "block-change-free": BlockChange("free space, six goals", "free", "evaluation/release-2/free"),
     "block-change-real-profile": BlockChange("real limits + mocap noise", "real-profile",
                                              "evaluation/release-1/real-profile"),
     "release-change-real-profile": ReleaseChange("real limits + mocap noise", "evaluation/release-1/real-profile",
-                                                 "evaluation/real-profile", ("mppi", "adaptive", "sac")),
+                                                 "evaluation/release-2/real-profile", ("mppi", "adaptive", "sac")),
+    **{f"release-3-change-{name}": ReleaseChange(label, f"evaluation/release-2/{name}", f"evaluation/{name}",
+                                                 ("mppi", "adaptive", "sac"))
+       for name, label in (("free", "free space"), ("free-arrival-0.03", "free space, arrival radius 0.03 m"),
+                           ("real-profile", "real limits + mocap noise"))},
+    **{f"release-3-change-{obj}": ReleaseChange(obj, "evaluation/release-2/objects", "evaluation/objects",
+                                                ("mppi", "adaptive", "sac"), obj=obj)
+       for obj in ("cylinder", "extra-box")},
     "release-change-thesis-lab": ReleaseChange("thesis-lab", "evaluation/release-1/thesis-lab", "evaluation/thesis-lab",
                                                ("mppi", "adaptive")),
     "block-change-obstacles": BlockChange("clutter-turn", "obstacles/clutter-turn", "evaluation/obstacles/clutter-turn",
                                           ("mppi", "adaptive")),
     "block-change-obstacles-detour": BlockChange("clutter-detour", "obstacles/clutter-detour",
                                                  "evaluation/obstacles/clutter-detour", ("mppi", "adaptive")),
-    "block-change-cylinder": BlockChange("cylinder", "objects", "evaluation/objects", obj="cylinder"),
-    "block-change-extra-box": BlockChange("extra box", "objects", "evaluation/objects", obj="extra-box"),
+    "block-change-cylinder": BlockChange("cylinder", "objects", "evaluation/release-2/objects", obj="cylinder"),
+    "block-change-extra-box": BlockChange("extra box", "objects", "evaluation/release-2/objects", obj="extra-box"),
 }
 """The generated tables: ``evaluation`` (the held-out seeds, 100000 on) and ``development`` (10000 on), one row per
 controller and suite; ``free-per-goal`` and ``free-per-goal-evaluation``, Table 5.2's layout; ``block-change-*``
 the development against the evaluation block; ``release-change-*`` one suite's held-out records before
-(``evaluation/release-1``) and after the MPPI was carried to the real limits."""
+(``evaluation/release-1``) and after the MPPI was carried to the real limits (release 2); ``release-3-change-*``
+release 2 (``evaluation/release-2``) against release 3, the cost with the push's end (the release cost)."""
 
 HEADER = ("| suite | seeds | controller | episodes | success | accuracy [m] | time [s] | object path [m] | "
           "robot path [m] | collisions | accuracy vs MPPI [m] (paired, 95 % CI) |\n"
