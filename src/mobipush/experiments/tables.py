@@ -387,21 +387,20 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | Ma
                                              "evaluation/release-1/real-profile"),
     "release-change-real-profile": ReleaseChange("real limits + mocap noise", "evaluation/release-1/real-profile",
                                                  "evaluation/release-2/real-profile", ("mppi", "adaptive", "sac")),
-    **{f"release-3-change-{name}": ReleaseChange(label, f"evaluation/release-2/{name}", f"evaluation/{name}",
+    **{f"release-3-change-{name}": ReleaseChange(label, f"evaluation/release-2/{folder}", f"evaluation/{folder}",
                                                  ("mppi", "adaptive", "sac"))
-       for name, label in (("free", "free space"), ("free-arrival-0.03", "free space, arrival radius 0.03 m"),
-                           ("real-profile", "real limits + mocap noise"))},
-    **{f"release-3-change-{obj}": ReleaseChange(obj, "evaluation/release-2/objects", "evaluation/objects",
-                                                ("mppi", "adaptive", "sac"), obj=obj)
-       for obj in ("cylinder", "extra-box")},
+       for name, folder, label in (("free", "free", "free space"),
+                                   ("free-arrival", "free-arrival-0.03", "free space, arrival radius 0.03 m"),
+                                   ("real-profile", "real-profile", "real limits + mocap noise"))},
+
     "release-change-thesis-lab": ReleaseChange("thesis-lab", "evaluation/release-1/thesis-lab", "evaluation/thesis-lab",
                                                ("mppi", "adaptive")),
     "block-change-obstacles": BlockChange("clutter-turn", "obstacles/clutter-turn", "evaluation/obstacles/clutter-turn",
                                           ("mppi", "adaptive")),
     "block-change-obstacles-detour": BlockChange("clutter-detour", "obstacles/clutter-detour",
                                                  "evaluation/obstacles/clutter-detour", ("mppi", "adaptive")),
-    "block-change-cylinder": BlockChange("cylinder", "objects", "evaluation/release-2/objects", obj="cylinder"),
-    "block-change-extra-box": BlockChange("extra box", "objects", "evaluation/release-2/objects", obj="extra-box"),
+    "block-change-cylinder": BlockChange("cylinder", "objects", "evaluation/objects", obj="cylinder"),
+    "block-change-extra-box": BlockChange("extra box", "objects", "evaluation/objects", obj="extra-box"),
 }
 """The generated tables: ``evaluation`` (the held-out seeds, 100000 on) and ``development`` (10000 on), one row per
 controller and suite; ``free-per-goal`` and ``free-per-goal-evaluation``, Table 5.2's layout; ``block-change-*``
