@@ -370,7 +370,7 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | Ma
             "model-lstm", "model-mdn")),
         *(Row(f"samples: {variant}", f"ablations-samples/{variant}", "mppi") for variant in (
             "k64", "k150", "default", "k1024", "k1024-no-overshoot")),
-        *(Row(f"samples, held out, float32: {variant}", f"evaluation/ablations-members/{variant}", "mppi")
+        *(Row(f"samples, held out, float32, release 2 cost: {variant}", f"evaluation/ablations-members/{variant}", "mppi")
           for variant in ("default", "k1024")),
     ),
     "objects-models": MatrixTable(OBJECTS, (
