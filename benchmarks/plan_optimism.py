@@ -172,6 +172,16 @@ def parse_overrides(items: list[str], option: str) -> dict:
     return out
 
 
+def check_overrides(option: str, kind: type, values: dict) -> None:
+    """SystemExit naming ``option`` when ``kind(**values)`` refuses a name or a value."""
+    try:
+        kind(**values)
+    except TypeError:
+        raise SystemExit(f"{option}: {sorted(values)} holds a name that {kind.__name__} lacks") from None
+    except InputError as error:
+        raise SystemExit(f"{option}: {error}") from None
+
+
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--samples", type=int, nargs="+", default=[256, 1024], help="values of K")
@@ -195,24 +205,10 @@ def main(argv: list[str] | None = None) -> dict:
     from mobipush.control.push_cost import PushCostWeights
     from mobipush.control.pushing import PushingConfig
 
-    try:  # a bad name or value is an error before any push runs
-        PushCostWeights(**weights)
-    except TypeError:
-        raise SystemExit(f"--weight: {sorted(weights)} holds a name that PushCostWeights lacks") from None
-    except InputError as error:
-        raise SystemExit(f"--weight: {error}") from None
-    try:
-        MPPIConfig(**mppi)
-    except TypeError:
-        raise SystemExit(f"--mppi: {sorted(mppi)} holds a name that MPPIConfig lacks") from None
-    except InputError as error:
-        raise SystemExit(f"--mppi: {error}") from None
-    try:
-        PushingConfig(**pushing)
-    except TypeError:
-        raise SystemExit(f"--pushing: {sorted(pushing)} holds a name that PushingConfig lacks") from None
-    except InputError as error:
-        raise SystemExit(f"--pushing: {error}") from None
+    # a bad name or value is an error before any push runs
+    for option, kind, values in (("--weight", PushCostWeights, weights), ("--mppi", MPPIConfig, mppi),
+                                 ("--pushing", PushingConfig, pushing)):
+        check_overrides(option, kind, values)
     if not 1 <= args.ahead <= 20:
         raise SystemExit(f"--ahead {args.ahead} must be within the horizon, 1..20")
     first, last = (int(s) for s in args.seeds.split("-"))
