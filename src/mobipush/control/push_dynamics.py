@@ -203,12 +203,8 @@ class PushRollout:
             mean, var, hidden = model.rollout_step(z, hidden)
             xy_var = torch.zeros_like(mean[:, 0]) if var is None else var[:, 0] + var[:, 1]
             return mean, xy_var, hidden
-        z = torch.maximum(torch.minimum(z, self._input_high), self._input_low)  # the model's input clip
-        h = layers.take(z)
-        raw = model.forward_layers(h, layers, self.per_member).to(z.dtype)
-        mean_n, logvar_n = model.split_output(raw)
-        out_std, out_mean = self._out_std, self._out_mean
-        means = mean_n * out_std + out_mean  # (M, K, 6) in O
+        means, logvar_n = self._member_means(z, layers)
+        out_std = self._out_std
         delta = means.mean(dim=0)
         xy_means = means[..., 0:2]
         xy_var = (torch.exp(logvar_n[..., 0:2]) * out_std[0:2] ** 2 + xy_means**2).mean(dim=0) - delta[:, 0:2] ** 2
@@ -219,16 +215,25 @@ class PushRollout:
             delta = delta + variance.clamp(min=0.0).sqrt() * noise
         return delta, xy_var.clamp(min=0.0).sum(dim=-1), hidden
 
+    def _member_means(self, z: torch.Tensor, layers: LayerStack, own_rows: bool = False
+                      ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Every member's object-frame change ``(M, N, 6)`` in physical units and its normalised log-variance, from
+        inputs ``(N, 12)`` (clipped to the model's range) shared by the members, or with ``own_rows`` from
+        ``(M N, 12)``, rows ``m N + n`` through member ``m`` alone."""
+        z = torch.maximum(torch.minimum(z, self._input_high), self._input_low)  # the model's input clip
+        h = layers.take(z)
+        if own_rows:
+            h = h.reshape(self.model.members, -1, z.shape[-1])
+        raw = self.model.forward_layers(h, layers, self.per_member).to(z.dtype)
+        mean_n, logvar_n = self.model.split_output(raw)
+        return mean_n * self._out_std + self._out_mean, logvar_n
+
     def _member_steps(self, z: torch.Tensor, layers: LayerStack) -> tuple[torch.Tensor, torch.Tensor]:
         """``each-member``'s object step: inputs ``(M K, 12)``, rows ``m K + k`` through member ``m`` alone ->
         each row's object-frame change ``(M K, 6)`` and the summed x-y mixture variance (eq 3.5) of the M
         predictions for sample ``k``, ``(M K,)`` (repeated per member)."""
         m = self.scenarios
-        z = torch.maximum(torch.minimum(z, self._input_high), self._input_low)  # the model's input clip
-        h = layers.take(z)
-        raw = self.model.forward_layers(h.reshape(m, -1, z.shape[-1]), layers, self.per_member).to(z.dtype)
-        mean_n, logvar_n = self.model.split_output(raw)
-        means = mean_n * self._out_std + self._out_mean  # (M, K, 6) in O, each member at its own state
+        means, logvar_n = self._member_means(z, layers, own_rows=True)  # each member at its own state
         xy_means = means[..., 0:2]
         xy_var = ((torch.exp(logvar_n[..., 0:2]) * self._out_std_xy_squared + xy_means**2).mean(dim=0)
                   - xy_means.mean(dim=0) ** 2)
