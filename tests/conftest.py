@@ -3,10 +3,17 @@ import tempfile
 from pathlib import Path
 
 import pytest
+import torch
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 # the matmul-precision timings of this test session (mobipush.control.precision) stay out of the user's cache
 os.environ.setdefault("MOBIPUSH_CACHE_DIR", tempfile.mkdtemp(prefix="mobipush-test-cache-"))
+
+# In-process planning on one torch thread, as the command line and the suites plan (mobipush.control.threads): with
+# torch's default (every core) a test's small matmuls wait at each barrier for a thread that another process holds,
+# and the test runs 10x slower whenever anything else loads the machine (a K = 64 push: 20 s against 1.9 s on one
+# thread beside two busy processes on the 2-core machine). Tests of the thread choice set their own counts.
+torch.set_num_threads(1)
 
 
 @pytest.fixture(scope="session")

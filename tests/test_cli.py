@@ -25,6 +25,9 @@ def test_demo_pushes_to_the_six_goals(tmp_path):
                                                    (3.0, -1.5)]
     assert sum(e["success"] for e in episodes) >= 5
     assert (tmp_path / "demo.png").stat().st_size > 10000 and (tmp_path / "metrics.md").is_file()
+    record = json.loads((tmp_path / "metrics.json").read_text())  # the same episodes, with where they came from
+    assert record["episodes"] == episodes and record["seed"] == 0 and record["samples"] == 128
+    assert {"git_commit", "git_dirty", "torch_threads", "cpu_family"} <= set(record["provenance"])
     import imageio.v3 as iio
 
     film = iio.imread(summary["video_gif"], index=None)  # the six pushes one after another, half size

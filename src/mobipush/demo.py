@@ -18,6 +18,7 @@ from mobipush.core.io import atomic_write_bytes
 from mobipush.errors import InputError
 from mobipush.experiments import run_episode
 from mobipush.experiments.episode import FirstCorridor, all_observers
+from mobipush.experiments.provenance import current_provenance
 from mobipush.experiments.video import Clip, PlanLog, save_video
 from mobipush.planning import scene_costmap
 from mobipush.registry import ControllerRequest, default_registry
@@ -96,7 +97,8 @@ def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None
              videos: tuple[str, ...] = (), device: str = "cpu", robot: str = "husky",
              goals: tuple[tuple[float, ...], ...] | None = None):
     """Push to the six thesis goals (or, with ``scene``, to the scene's goals between its obstacles) from the
-    seed's initial condition; write ``demo.png``, ``metrics.json`` and ``metrics.md`` to ``out``, and a film of the
+    seed's initial condition; write ``demo.png``, ``metrics.json`` (the episodes' metrics with the run's
+    settings and provenance) and ``metrics.md`` to ``out``, and a film of the
     pushes as ``demo.mp4`` / ``demo.gif`` for each of ``videos`` (``"mp4"``, ``"gif"``). ``robot``: the robot spec
     pushing (:mod:`mobipush.spec.robots`), with the MPPI on that robot's shipped model; ``goals``: these goals
     instead, ``(x, y)`` or pose goals ``(x, y, yaw [deg])`` (free space). Returns the episode results and the
@@ -138,5 +140,7 @@ def run_demo(out: Path, seed: int = 0, samples: int | None = None, progress=None
                   obstacles=scenario.obstacles, costmap=costmap, corridors=corridors, robot=scenario.robot)
     table = metrics_table(results)
     atomic_write_bytes(out / "metrics.md", table.encode())
-    atomic_write_bytes(out / "metrics.json", json.dumps([r.metrics() for r in results], indent=2).encode())
+    record = {"seed": seed, "samples": samples, "robot": robot, "scene": scene, "provenance": current_provenance(),
+              "episodes": [r.metrics() for r in results]}
+    atomic_write_bytes(out / "metrics.json", json.dumps(record, indent=2).encode())
     return results, table
