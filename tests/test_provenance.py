@@ -156,7 +156,8 @@ INPUT_FILES = ("suite.json", "config.json")
 AWAITING_PROVENANCE: dict[str, str] = {
     "results/adaptive-search/": "the 80-trial search of the adaptive controller (~2 h), from before provenance",
     "results/bags/": "bag import speed: commit without the dirty flag (benchmarks/bag_import_speed.py writes both now)",
-    "results/demo/": "the demo's metrics: the demo writes no provenance yet",
+    "results/demo/amx/": "the demo on the earlier AMX machine, before the demo wrote its provenance (not here to rerun)",
+    "results/demo/avx2/": "the cross-CPU demo of an old commit, before the demo wrote its provenance",
     "results/faults/": "the hardening summary: a commit without the dirty flag (the sweep's summary has its own now)",
     "results/learning/": "mobipush learn's files (curve, learn, rounds): from before provenance (45 min a run)",
     "results/model-comparison/": "Appendix A's model metrics, from before provenance",
