@@ -372,6 +372,8 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | Ma
             "k64", "k150", "default", "k1024", "k1024-no-overshoot")),
         *(Row(f"samples, held out, float32, release 2 cost: {variant}", f"evaluation/ablations-members/{variant}", "mppi")
           for variant in ("default", "k1024")),
+        Row("samples, held out, release 3: default (K = 256)", "evaluation/free", "mppi"),
+        Row("samples, held out, release 3: K = 1024", "evaluation/k1024", "mppi"),
     ),
     "objects-models": MatrixTable(OBJECTS, (
         ("MPPI, learned model (default)", "objects", "mppi"),
@@ -399,8 +401,11 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | Ma
                                           ("mppi", "adaptive")),
     "block-change-obstacles-detour": BlockChange("clutter-detour", "obstacles/clutter-detour",
                                                  "evaluation/obstacles/clutter-detour", ("mppi", "adaptive")),
-    "block-change-cylinder": BlockChange("cylinder", "objects", "evaluation/objects", obj="cylinder"),
-    "block-change-extra-box": BlockChange("extra box", "objects", "evaluation/objects", obj="extra-box"),
+    "block-change-cylinder": BlockChange("cylinder", "objects", "evaluation/release-2/objects", obj="cylinder"),
+    "block-change-extra-box": BlockChange("extra box", "objects", "evaluation/release-2/objects", obj="extra-box"),
+    **{f"release-3-change-{obj}": ReleaseChange(label, "evaluation/release-2/objects", "evaluation/objects",
+                                                ("mppi", "adaptive", "sac"), obj=obj)
+       for obj, label in (("cylinder", "cylinder"), ("extra-box", "extra box"))},
 }
 """The generated tables: ``evaluation`` (the held-out seeds, 100000 on) and ``development`` (10000 on), one row per
 controller and suite; ``free-per-goal`` and ``free-per-goal-evaluation``, Table 5.2's layout; ``block-change-*``
