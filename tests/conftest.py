@@ -36,3 +36,14 @@ def load_benchmark(name: str):
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+REAL_TIME_FILES = ("test_ros_e2e.py", "test_ros2_e2e.py")
+"""Tests that push in real time through a ROS stack of several processes: with pytest-xdist (the default run, see
+pyproject.toml) they share one worker, so that two stacks never compete for the cores at once."""
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.path.name in REAL_TIME_FILES:
+            item.add_marker(pytest.mark.xdist_group("ros-real-time"))

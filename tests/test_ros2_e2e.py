@@ -228,12 +228,20 @@ def test_the_ros2_port_logs_every_level_and_throttles_per_call_site():
 
 
 def test_bench_speed_times_the_node_over_ros2():
-    """mobipush bench speed's ROS part: the node's latency beside the in-process step, in one record."""
+    """mobipush bench speed's ROS part: the node's latency beside the in-process step, in one record, both on the
+    thread count asked for."""
+    import torch
+
     from mobipush.speed import bench_speed
 
-    record = bench_speed(["ros"], samples=32, ros_duration=8.0, ros=2)
+    before = torch.get_num_threads()
+    try:
+        record = bench_speed(["ros"], samples=32, ros_duration=8.0, ros=2, threads=2)
+    finally:
+        torch.set_num_threads(before)
     over = record["ros"]
     assert "skipped" not in over, over
     assert over["mocap_to_cmd_median_ms"] > 0 and over["commands"] > 20
+    assert record["torch_threads"] == 2 and over["controller_threads"] == 2  # the node planned on two threads
     assert over["share_vs_in_process_10hz_ms"] == pytest.approx(
         over["mocap_to_cmd_median_ms"] - record["step"]["at_10hz"]["median_ms"])

@@ -35,6 +35,19 @@ def test_a_record_of_the_step_carries_its_provenance():
     assert record["settings"]["samples"] == 16 and record["settings"]["parts"] == ["step"]
 
 
+def test_the_step_is_timed_on_the_threads_asked_for():
+    import torch
+
+    before = torch.get_num_threads()
+    try:
+        record = bench_speed(["step"], samples=16, threads=2)
+        assert record["torch_threads"] == 2 and torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
+    with pytest.raises(InputError, match="threads=0"):
+        bench_speed(["step"], threads=0)
+
+
 def test_bad_parts_and_settings_are_refused():
     with pytest.raises(InputError, match="parts \\['warp'\\]"):
         bench_speed(["world", "warp"])

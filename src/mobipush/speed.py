@@ -1,6 +1,7 @@
 """How fast the parts run, in one process and one record: ``mobipush bench speed``.
 
-Four parts, each on one torch thread (as a suite's worker or the robot's controller runs):
+Four parts, on the command's torch thread count (``mobipush --threads N bench speed``; one by default, as a suite's
+worker or the robot's controller runs):
 
 * ``world``: simulated seconds per wall second of one MuJoCo world, pushing (a box and a cylinder);
 * ``planning``: section 4.1.3's pipeline, costmap to corridor fields, on the shipped scenes (medians);
@@ -107,17 +108,17 @@ def planning_maps(repeats: int = 20, seed: int = 0) -> dict:
     return maps
 
 
-def step_speed(samples: int = 256, steps: int = 60, period: float = 0.0) -> dict:
-    """The pushing controller's ``act`` [ms] in this process on one thread, along a push from seed 10000's start:
-    back to back, or one step every ``period`` seconds (the control rate: colder caches between steps). The first
-    five steps (warm-up) are left out."""
+def step_speed(samples: int = 256, steps: int = 60, period: float = 0.0, threads: int = 1) -> dict:
+    """The pushing controller's ``act`` [ms] in this process on ``threads`` torch threads, along a push from seed
+    10000's start: back to back, or one step every ``period`` seconds (the control rate: colder caches between
+    steps). The first five steps (warm-up) are left out."""
     import torch
 
     from mobipush.core.state import sample_initial_condition
     from mobipush.registry import make_controller
     from mobipush.world import World
 
-    torch.set_num_threads(1)
+    torch.set_num_threads(threads)
     world = World()
     init = sample_initial_condition(SPEED_SEED, world.spec.face_length)
     state = world.reset(goal=SPEED_GOAL, robot_angle=init.robot_angle, object_angle=init.object_angle,
@@ -137,13 +138,15 @@ def step_speed(samples: int = 256, steps: int = 60, period: float = 0.0) -> dict
             "p99_ms": float(np.percentile(t, 99))}
 
 
-def ros_latency(samples: int = 256, duration: float = 60.0, ros: int = 2, pin: bool = False) -> dict:
+def ros_latency(samples: int = 256, duration: float = 60.0, ros: int = 2, pin: bool = False, threads: int = 1) -> dict:
     """The push controller node's latency over a ``duration`` s push on the simulated lab (every node its own
-    process): in-node and mocap-to-``cmd_vel`` percentiles [ms], missed 10 Hz deadlines, the step in the node."""
+    process; the controller on ``threads`` torch threads): in-node and mocap-to-``cmd_vel`` percentiles [ms], missed
+    10 Hz deadlines, the step in the node."""
     from mobipush.ros.sim_push import run_ros_sim
 
     out = Path(tempfile.mkdtemp(prefix="mobipush-latency-"))
-    run = run_ros_sim(SPEED_GOAL, out, seed=SPEED_SEED, samples=samples, timeout=duration, pin_cpus=pin, ros=ros)
+    run = run_ros_sim(SPEED_GOAL, out, seed=SPEED_SEED, samples=samples, timeout=duration, pin_cpus=pin, ros=ros,
+                      threads=threads)
     summary = run.latency_summary()
     summary["act_p95_ms"] = float(np.percentile(run.act_times, 95) * 1e3)
     if "missed_deadlines" not in summary:  # without the bridge's frame log: in-node latencies and skipped states
@@ -167,9 +170,10 @@ def ros_available(ros: int) -> str | None:
 
 
 def bench_speed(parts: Sequence[str] = PARTS, samples: int = 256, world_seconds: float = 60.0,
-                planning_repeats: int = 20, ros_duration: float = 60.0, ros: int = 2,
+                planning_repeats: int = 20, ros_duration: float = 60.0, ros: int = 2, threads: int = 1,
                 progress: Callable[[str], None] | None = None) -> dict:
-    """The record of ``mobipush bench speed``: each of ``parts`` timed, with the provenance and the settings.
+    """The record of ``mobipush bench speed``: each of ``parts`` timed on ``threads`` torch threads (the
+    controller's step in process and in the ROS node), with the provenance and the settings.
 
     Raises:
         InputError: an unknown part or a setting out of range.
@@ -183,11 +187,13 @@ def bench_speed(parts: Sequence[str] = PARTS, samples: int = 256, world_seconds:
     if samples < 1 or world_seconds <= 0 or planning_repeats < 1 or ros_duration <= 0 or ros not in (1, 2):
         raise InputError("bench speed: --samples, --world-seconds, --repeats and --ros-seconds must be positive, "
                          "--ros 1 or 2")
+    if not isinstance(threads, int) or threads < 1:
+        raise InputError(f"bench speed: threads={threads!r} must be an integer >= 1")
     import torch
 
-    torch.set_num_threads(1)
+    torch.set_num_threads(threads)
     cpu = cpu_info()
-    record = {**commit_record(), "cpu": {**asdict(cpu), "family": cpu.family}, "torch_threads": 1,
+    record = {**commit_record(), "cpu": {**asdict(cpu), "family": cpu.family}, "torch_threads": threads,
               "settings": {"parts": list(parts), "samples": samples, "world_seconds": world_seconds,
                            "planning_repeats": planning_repeats, "ros_seconds": ros_duration, "ros": ros}}
     say = progress or (lambda _: None)
@@ -199,14 +205,15 @@ def bench_speed(parts: Sequence[str] = PARTS, samples: int = 256, world_seconds:
         record["planning"] = planning_maps(planning_repeats)
     if "step" in parts or "ros" in parts:
         say("step")
-        record["step"] = {"back_to_back": step_speed(samples), "at_10hz": step_speed(samples, period=0.1)}
+        record["step"] = {"back_to_back": step_speed(samples, threads=threads),
+                          "at_10hz": step_speed(samples, period=0.1, threads=threads)}
     if "ros" in parts:
         why = ros_available(ros)
         if why is not None:
             record["ros"] = {"skipped": f"ROS {ros} is not usable here: {why}"}
         else:
             say(f"ros {ros}")
-            over = ros_latency(samples, ros_duration, ros)
+            over = ros_latency(samples, ros_duration, ros, threads=threads)
             if "mocap_to_cmd_median_ms" in over:
                 over["share_vs_in_process_10hz_ms"] = (over["mocap_to_cmd_median_ms"]
                                                        - record["step"]["at_10hz"]["median_ms"])

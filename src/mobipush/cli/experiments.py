@@ -161,6 +161,8 @@ def _bench_speed(parts: list[str], samples: int, quick: bool, out: Path | None, 
     """``bench speed``: :func:`mobipush.speed.bench_speed` into ``out`` (JSON), printed."""
     import sys
 
+    import torch
+
     from mobipush.core.io import atomic_write_bytes
     from mobipush.speed import bench_speed
 
@@ -170,7 +172,8 @@ def _bench_speed(parts: list[str], samples: int, quick: bool, out: Path | None, 
     with progress_bar(quiet=as_json) as bar:
         task = bar.add_task("bench speed", total=None, info="")
         with on_interrupt("nothing was written"):
-            record = bench_speed(parts, samples, progress=lambda part: bar.update(task, info=part), **durations)
+            record = bench_speed(parts, samples, threads=torch.get_num_threads(),
+                                 progress=lambda part: bar.update(task, info=part), **durations)
     record = {"command": " ".join(["mobipush", *sys.argv[1:]]), **record}
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)

@@ -53,6 +53,7 @@ class RosSimRun:
             the time other processes or threads took the core from it.
         node_cpu: over ROS 2, the share of one core each node's process used over the middle half of the run
             (:class:`~mobipush.ros.processes.CpuMeter`); empty over ROS 1 (roslaunch owns the node processes).
+        controller_threads: the torch threads the controller node planned on (None: not in its log).
     """
 
     result: EpisodeResult
@@ -66,6 +67,7 @@ class RosSimRun:
     mocap_to_cmd: np.ndarray = field(default_factory=lambda: np.zeros(0))
     node_cpu: dict[str, float] = field(default_factory=dict)
     act_cpu_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    controller_threads: int | None = None
 
     def latency_summary(self) -> dict:
         lat = self.latencies
@@ -81,7 +83,8 @@ class RosSimRun:
                 **({"act_cpu_median_ms": float(np.median(self.act_cpu_times) * 1e3)}
                    if self.act_cpu_times.size else {}),
                 **mocap_summary(self.mocap_to_cmd, self.act_times, gaps),
-                **({"node_cpu_share": dict(self.node_cpu)} if self.node_cpu else {})}
+                **({"node_cpu_share": dict(self.node_cpu)} if self.node_cpu else {}),
+                **({"controller_threads": self.controller_threads} if self.controller_threads else {})}
 
 
 def frame_latencies(frame_log: Path, latency_log: dict) -> np.ndarray:
@@ -113,7 +116,7 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
                 obj: str = "box", samples: int = 256, profile: str = "sim", model: str = "default",
                 rate: float = 1.0, timeout: float | None = None, log_dir: str | Path | None = None,
                 corridor_from: str = "", pin_cpus: bool = False, ros: int = 1, robot: str = "husky",
-                arrival_radius: float = DEFAULT_ARRIVAL_RADIUS) -> RosSimRun:
+                arrival_radius: float = DEFAULT_ARRIVAL_RADIUS, threads: int = 1) -> RosSimRun:
     """Push once over ROS on the simulated lab and return the recorded episode.
 
     Args:
@@ -133,6 +136,7 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
         ros: 2 (ROS 2 Jazzy over DDS, on a private domain) or 1 (a private ``roscore``).
         robot: the robot spec (ROS 2; ROS 1's launch files run the Husky).
         arrival_radius: the shared stop's arrival radius [m] (ROS 2; ROS 1 runs the default 0.09 m).
+        threads: the controller node's torch threads (its ``threads`` parameter).
     """
     goal = checked_goal(goal)
     if profile not in ("sim", "real"):
@@ -147,12 +151,14 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
         raise InputError(f"ros={ros} must be 1 or 2")
     parse_robot_spec(robot)
     arrival_radius = check_ros2_options(ros, robot, arrival_radius)
+    if not isinstance(threads, int) or threads < 1:
+        raise InputError(f"threads={threads!r} must be an integer >= 1")
     out = Path(out).resolve()
     episode = EpisodeRecorder(out).next_episode_id()
     frames = Path(tempfile.mkdtemp(prefix="mobipush-frames-")) / "frames.json"
     args = dict(frame_log=str(frames), goal=f"{goal[0]},{goal[1]}", seed=int(seed), controller=controller,
                 scene=scene or "", obj=obj, samples=int(samples), profile=profile, model=model, out=str(out),
-                rate=rate, timeout=timeout, corridor_from=corridor_from, **pinning,
+                rate=rate, timeout=timeout, corridor_from=corridor_from, threads=str(threads), **pinning,
                 **({"robot": robot} if robot != "husky" else {}),
                 **({"arrival_radius": arrival_radius} if arrival_radius != DEFAULT_ARRIVAL_RADIUS else {}))
     finished = (_run_ros1 if ros == 1 else _run_ros2)(args, episode, timeout / rate + STARTUP_ALLOWANCE, log_dir)
@@ -168,7 +174,7 @@ def run_ros_sim(goal, out: str | Path, seed: int = 0, controller: str = "mppi", 
         shutil.rmtree(logs, ignore_errors=True)
     return RosSimRun(result, episode, out, np.array(log.get("latencies_s", [])), np.array(log.get("state_times_s", [])),
                      np.array(log.get("state_ages_s", [])), np.array(log.get("act_s", [])), logs, mocap_to_cmd,
-                     node_cpu, np.array(log.get("act_cpu_s", []), dtype=float))
+                     node_cpu, np.array(log.get("act_cpu_s", []), dtype=float), log.get("torch_threads"))
 
 
 def _run_ros1(args: dict, episode: int, limit: float, log_dir) -> tuple[Path, Path, str | None, dict]:

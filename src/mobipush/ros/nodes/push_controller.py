@@ -145,11 +145,13 @@ class LatencyLog:
         self.ages.append(age)
 
     def write(self) -> None:
+        import torch
+
         if self.path and self.latencies:
             with open(self.path, "w") as f:
                 json.dump({"controller": self.controller, "latencies_s": self.latencies,
                            "state_times_s": self.state_times, "state_ages_s": self.ages, "act_s": self.act_times,
-                           "act_cpu_s": self.act_cpu,
+                           "act_cpu_s": self.act_cpu, "torch_threads": torch.get_num_threads(),
                            "sent_wall_s": self.sent_wall}, f)
 
 

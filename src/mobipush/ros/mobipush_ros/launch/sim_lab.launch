@@ -20,6 +20,7 @@
   <!-- with a scene: "scan" maps the obstacles from the simulated LiDAR in a corridor_planner node and the
        controller plans on its costmap; "" lets the controller plan on the scene's known obstacles -->
   <arg name="corridor_from" default=""/>
+  <arg name="threads" default="1"/>       <!-- the controller's torch threads: N, or auto (chosen per push) -->
   <arg name="live_port" default="0"/>     <!-- e.g. 8765: the controller streams the push to Foxglove -->
   <!-- CPU pinning (taskset lists, e.g. "0" and "1"): the controller on a core of its own; "" leaves it to the OS -->
   <arg name="controller_cpus" default=""/>
@@ -54,6 +55,7 @@
     <param name="timeout" value="$(arg timeout)"/>
     <param name="latency_log" value="$(arg latency_log)"/>
     <param name="live_port" value="$(arg live_port)"/>
+    <param name="threads" value="$(arg threads)" type="str"/>
     <param if="$(eval corridor_from != '')" name="costmap_topic" value="costmap"/>
     <param if="$(eval corridor_from != '')" name="scene" value=""/>
   </node>
