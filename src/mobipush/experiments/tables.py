@@ -256,6 +256,52 @@ class ReleaseChange:
         return "\n".join(lines) + "\n"
 
 
+@dataclass(frozen=True)
+class OverRos:
+    """Pushes over ROS beside the same seeds in process (``benchmarks/ros_lab_table.py``'s ``pushes.jsonl``, each
+    line a push's ``ros`` metrics): per goal and controller, over ROS the pushes, success, mean accuracy and time
+    (over the successes), collisions and the controller's median step in the node (the median over pushes of each
+    push's median); in process on the same seeds success and mean accuracy; and the paired accuracy difference ROS
+    minus in process over the seeds both succeeded on, with its bootstrap 95 % CI."""
+
+    pushes: str
+    in_process: str
+    controllers: tuple[str, ...] = ("mppi", "adaptive")
+
+    def markdown(self, results: Path) -> str:
+        path = results / self.pushes
+        if not path.is_file():
+            raise InputError(f"results/{self.pushes}: no such record file")
+        over = [{**p["ros"], "controller": p["controller"], "goal": tuple(p["goal"]), "seed": p["seed"]}
+                for p in map(json.loads, path.read_text().splitlines()) if "ros" in p]
+        local = {(r["controller"], tuple(r["goal"]), r["seed"]): r for r in load_records(results / self.in_process)}
+        lines = ["| goal | controller | pushes over ROS | success | accuracy [m] | time [s] | collisions | step in the "
+                 "node [ms] | in process, same seeds: success, accuracy [m] | accuracy, ROS minus in process [m] "
+                 "(paired, 95 % CI) |", "|---|---|---|---|---|---|---|---|---|---|"]
+        goals = list(dict.fromkeys(r["goal"] for r in over))
+        for name in self.controllers:
+            for goal in [*goals, None]:
+                mine = [r for r in over if r["controller"] == name and (goal is None or r["goal"] == goal)]
+                if not mine:
+                    continue
+                twins = [local.get((name, r["goal"], r["seed"])) for r in mine]
+                if any(t is None for t in twins):
+                    raise InputError(f"results/{self.in_process} lacks in-process records of {name}'s seeds over ROS")
+                won = [r for r in mine if r["success"]]
+                won_local = [t for t in twins if t["success"]]
+                d = np.array([r["accuracy"] - t["accuracy"] for r, t in zip(mine, twins) if r["success"] and t["success"]])
+                low, high = paired_bootstrap_ci(d) if len(d) >= 2 else (math.nan, math.nan)
+                change = f"{d.mean():+.3f} [{low:+.3f}, {high:+.3f}] ({len(d)} pairs)" if len(d) >= 2 else "-"
+                steps = [r["latency"]["act_median_ms"] for r in mine if r.get("latency", {}).get("act_median_ms")]
+                where = "both" if goal is None else f"({goal[0]:g}, {goal[1]:g})"
+                lines.append(f"| {where} | {name} | {len(mine)} | {len(won) / len(mine):.2f} | "
+                             f"{_fmt(_mean(won, 'accuracy'), 3)} | {_fmt(_mean(won, 'time'), 1)} | "
+                             f"{sum(r['stop_reason'] == 'collision' for r in mine)} | "
+                             f"{_fmt(float(np.median(steps)) if steps else math.nan, 0)} | "
+                             f"{len(won_local) / len(twins):.2f}, {_fmt(_mean(won_local, 'accuracy'), 3)} | {change} |")
+        return "\n".join(lines) + "\n"
+
+
 def _suite_goals(folder: Path) -> list[tuple[float, ...]]:
     """The goals of the suite run into ``folder``, in its order (its ``suite.json``; [] without one)."""
     file = folder / "suite.json"
@@ -318,7 +364,7 @@ def _scene(folder: str, label: str, thesis: dict) -> tuple[Row, ...]:
 OBJECTS = (("cylinder", "cylinder (r 0.2 m, 3 kg, mu 0.3)"), ("extra-box", "extra box (0.52 x 0.36 m, 2.5 kg, mu 0.4)"))
 THESIS_APPENDIX_B = ("thesis (real robot)", {"cylinder": 0.44, "extra-box": 0.87})
 
-TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | MatrixTable | PoseTable] = {
+TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | MatrixTable | PoseTable | OverRos] = {
     "evaluation": (
         *_free("evaluation/free", "free space, six goals (Table 5.2)"),
         *_free("evaluation/free-arrival-0.03", "free space, six goals, arrival radius 0.03 m"),
@@ -351,6 +397,7 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | Ma
           for c in ("mppi", "adaptive", "sac")),
         *_free("real-profile", "real limits + mocap noise, six goals"),
     ),
+    "thesis-lab-ros2": OverRos("ros2/thesis-lab/pushes.jsonl", "evaluation/thesis-lab"),
     "obstacles-development": (
         *_scene("obstacles/clutter-turn", "clutter-turn, (7.5, 3.5)",
                 {c: THESIS_TABLE_5_3[((7.5, 3.5), c)] for c in ("mppi", "adaptive")}),
@@ -490,7 +537,7 @@ def table_markdown(name: str, results: Path) -> str:
     if name not in TABLES:
         raise InputError(f"table {name!r}: choose one of {', '.join(TABLES)}")
     table = TABLES[name]
-    if isinstance(table, GoalTable | BlockChange | ReleaseChange | MatrixTable | PoseTable):
+    if isinstance(table, GoalTable | BlockChange | ReleaseChange | MatrixTable | PoseTable | OverRos):
         return table.markdown(results)
     cache: dict[str, list[dict]] = {}
     lines = [HEADER]
