@@ -76,14 +76,18 @@ def test_the_command_prints_the_table_and_logs_a_json_line(tmp_path):
 
     from mobipush.cli import app
 
-    log = tmp_path / "tune.jsonl"
+    log, figure = tmp_path / "tune.jsonl", tmp_path / "pushes.png"
     result = CliRunner().invoke(app, ["tune-controller", "--controller", "adaptive", "--goals", "1.5,0",
                                       "--seeds", "3-4", "--workers", "1", "--log", str(log),
-                                      "--set", "adaptive.push_speed=0.3"])
+                                      "--set", "adaptive.push_speed=0.3", "--figure", str(figure)])
     assert result.exit_code == 0, result.output
     assert "(1.5, 0.0)" in result.output and "all" in result.output
     line = json.loads(log.read_text())
     assert line["set"] == ["adaptive.push_speed=0.3"] and line["(1.5, 0.0)"]["success"] == 1.0
+    assert sum(line["stops"].values()) == 1 and f"stops: {next(iter(line['stops']))} 1" in result.output
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and figure.stat().st_size > 10_000
+    wrong = CliRunner().invoke(app, ["tune-controller", "--figure", str(tmp_path / "pushes.pdf")])
+    assert wrong.exit_code != 0 and "give a .png file" in str(wrong.exception or wrong.output)
     for held_out in ("10000-10002", "100005-100006"):
         refused = CliRunner().invoke(app, ["tune-controller", "--seeds", held_out])
         assert refused.exit_code != 0 and "block" in str(refused.exception or refused.output)

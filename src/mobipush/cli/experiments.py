@@ -265,20 +265,25 @@ def tune_controller_command(
                                                                     "[m].")] = DEFAULT_ARRIVAL_RADIUS,
     workers: Annotated[int, typer.Option(help="Worker processes.")] = 2,
     log: Annotated[Path | None, typer.Option(metavar="FILE", help="Append the run's summary as one JSON line.")] = None,
+    figure: Annotated[Path | None, typer.Option(metavar="FILE.png", help="Draw every push, one panel each (its "
+                                                                         "paths, stop, accuracy and time; a "
+                                                                         "scene's costmap and corridor).")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as one JSON object.")] = False,
 ) -> None:
     """Try controller settings on tuning seeds: per goal success, accuracy, time and creep (the seconds pushed
-    after the object first came within 3 cm of where it ended), the overrides passed as a suite's controller
-    options would be."""
+    after the object first came within 3 cm of where it ended), how the pushes stopped, the overrides passed as a
+    suite's controller options would be."""
     import time
 
-    from mobipush.experiments.tuning import parse_overrides, run_tuning, summarize, tuning_suite
+    from mobipush.experiments.tuning import parse_overrides, run_tuning, stop_counts, summarize, tuning_suite
 
     first, dash, last = seeds.partition("-")
     if not (dash and first.strip().isdigit() and last.strip().isdigit()):
         raise BadInput(f"--seeds {seeds!r}: give a half-open range A-B, e.g. 3000-3012")
     if workers < 1:
         raise BadInput(f"--workers {workers} must be >= 1")
+    if figure is not None and figure.suffix.lower() != ".png":
+        raise BadInput(f"--figure {figure}: give a .png file")
     goal_list = [parse_goal(g) for g in goals.split()] if goals else None
     suite = tuning_suite(controller, parse_overrides(settings or []), range(int(first), int(last)), goal_list, scene,
                          obj, robot, limits, arrival_radius)
@@ -289,11 +294,18 @@ def tune_controller_command(
         def seen(case) -> None:
             bar.update(task, advance=1, info=f"seed {case.seed} {case.goal}: {case.stop_reason}")
 
-        results = run_tuning(suite, workers, seen)
+        records: list[dict] | None = [] if figure is not None else None
+        results = run_tuning(suite, workers, seen, records)
     # logs from before the option have none, so the default is left out
     radius = {"arrival_radius": arrival_radius} if arrival_radius != DEFAULT_ARRIVAL_RADIUS else {}
     summary = {"controller": controller, "obj": obj, "robot": robot, "set": settings or [], "scene": scene,
-               "seeds": seeds, **radius, "wall_s": round(time.perf_counter() - start), **summarize(results)}
+               "seeds": seeds, **radius, "wall_s": round(time.perf_counter() - start), **summarize(results),
+               "stops": stop_counts(results)}
+    if figure is not None:
+        from mobipush.viz.experiments import plot_pushes, scene_background
+
+        plot_pushes(records, figure, scene_background(scene) if scene else None,
+                    title=" ".join(settings or []) or "defaults")
     if log is not None:
         with open(log, "a") as file:
             file.write(json.dumps(summary) + "\n")
@@ -306,6 +318,9 @@ def tune_controller_command(
         row = summary[goal]
         typer.echo(f"{goal:>12} {row['success']:8.2f} {row['accuracy']:9.3f} {row['time']:6.2f} {row['creep']:6.2f}"
                    + (f" {row['yaw_error']:9.1f}" if yaw else ""))
+    typer.echo("stops: " + ", ".join(f"{reason} {count}" for reason, count in summary["stops"].items()))
+    if figure is not None:
+        typer.echo(f"figure: {figure}")
 
 
 @command("bench-mppi", "experiments")

@@ -135,24 +135,38 @@ def case_result(record: dict) -> CaseResult:
                       float(record.get("yaw_error", 0.0)))
 
 
-def run_tuning(suite: SuiteConfig, workers: int = 2, on_case: Callable[[CaseResult], None] | None = None
-               ) -> list[CaseResult]:
+def run_tuning(suite: SuiteConfig, workers: int = 2, on_case: Callable[[CaseResult], None] | None = None,
+               records: list[dict] | None = None) -> list[CaseResult]:
     """Every episode of ``suite`` in ``workers`` spawned processes (one thread each, as suites run them), in suite
-    order; ``on_case`` sees each as it finishes. Ctrl-C stops the workers at once."""
+    order; ``on_case`` sees each as it finishes; ``records``, when given, receives every episode's record with its
+    trajectory, in suite order (for a figure). Ctrl-C stops the workers at once."""
     from mobipush.core.parallel import parallel_map
 
     specs = episode_specs(suite)
     results: dict[EpisodeSpec, CaseResult] = {}
+    kept: dict[EpisodeSpec, dict] = {}
 
-    def done(task, records) -> None:
-        result = case_result(records[0])
+    def done(task, episode_records) -> None:
+        result = case_result(episode_records[0])
         results[task[1][0]] = result
+        if records is not None:
+            kept[task[1][0]] = episode_records[0]
         if on_case is not None:
             on_case(result)
 
     tasks = [(suite, [spec], "episode") for spec in specs]
     parallel_map(_tuning_worker_run, tasks, workers, on_result=done, initializer=worker_init, initargs=(suite,))
+    if records is not None:
+        records.extend(kept[spec] for spec in specs)
     return [results[spec] for spec in specs]
+
+
+def stop_counts(results: list[CaseResult]) -> dict[str, int]:
+    """How the episodes stopped: each stop reason and its count, the most frequent first."""
+    counts: dict[str, int] = {}
+    for r in results:
+        counts[r.stop_reason] = counts.get(r.stop_reason, 0) + 1
+    return dict(sorted(counts.items(), key=lambda item: (-item[1], item[0])))
 
 
 def _tuning_worker_run(task: tuple[SuiteConfig, list[EpisodeSpec], str]) -> list[dict]:

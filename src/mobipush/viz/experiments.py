@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -113,6 +114,37 @@ def plot_suite_trajectories(records: Sequence[dict], path: str | Path, every: in
     scene = background is not None
     fig.legend(handles=trajectory_key(obstacles=scene) + planning_key(scene, scene), loc="upper center", ncol=3,
                bbox_to_anchor=(0.5, 0.0), title="object path in the controller's colour; marks")
+    return save_figure(fig, path)
+
+
+@styled
+def plot_pushes(records: Sequence[dict], path: str | Path, background: Background | None = None,
+                title: str | None = None, columns: int = 3, every: int = 20) -> Path:
+    """Every episode of ``records`` (each with its ``trajectory``) in a panel of its own, titled with its seed, goal,
+    stop reason, accuracy and time: a tuning run at a glance (``mobipush tune-controller --figure``).
+    ``background``: a scene's costmap and first corridor (:func:`scene_background`)."""
+    from mobipush.spec.robots import parse_robot_spec
+
+    if not records or any("trajectory" not in r for r in records):
+        raise ValueError("plot_pushes needs episode records, each with its trajectory")
+    columns = min(columns, len(records))
+    rows = math.ceil(len(records) / columns)
+    fig, axes = new_figure(rows, columns, figsize=(4.2 * columns, 2.6 * rows), squeeze=False)
+    for ax in axes.flat[len(records):]:
+        ax.set_axis_off()
+    for ax, r in zip(axes.flat, records):
+        obstacles = background(ax, r) if background is not None else ()
+        traj = r["trajectory"]
+        plot_trajectory(ax, np.array(traj["robot"]), np.array(traj["object"]), parse_object_spec(r["object"]),
+                        goal=r["goal"], robot=parse_robot_spec(r.get("robot", "husky")).geometry, every=every,
+                        color=controller_colour(r["controller"]), obstacles=obstacles)
+        ax.set_title(f"seed {r['seed']}, goal {goal_label(r['goal'])}\n"
+                     f"{r['stop_reason']}, {r['accuracy']:.2f} m, {r['time']:.1f} s", fontsize=8)
+        ax.set_aspect("equal", adjustable="box" if background is not None else "datalim")
+        ax.tick_params(labelsize=7)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
     return save_figure(fig, path)
 
 
