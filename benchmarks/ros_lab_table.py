@@ -10,7 +10,8 @@ same seed from a suite folder (``mobipush bench --suite thesis-lab --block evalu
     python benchmarks/ros_lab_table.py --seeds 30 --first-seed 100000 --out results/ros2/thesis-lab
 
 Real time: a push takes its simulated time (20-40 s at the real limits) plus the nodes' start, so 30 seeds x 2
-goals x 2 controllers is about 75 min on a quiet machine; run it on one (the controller keeps its 10 Hz only there).
+goals x 2 controllers is 75-95 min on a quiet machine (95 min at 8785d9ce); run it on one (the controller keeps its
+10 Hz only there).
 """
 
 from __future__ import annotations
