@@ -130,19 +130,20 @@ def test_over_ros_table_pairs_each_push_with_its_in_process_seed_by_hand(tmp_pat
     """Table 5.6's analogue over ROS: the pushes over ROS beside the same seeds in process, paired where both
     succeeded; a push whose seed has no in-process record is refused, not left out."""
     in_process = [record("mppi", 1, True, 0.10, 10.0), record("mppi", 2, True, 0.20, 12.0),
-                  record("mppi", 3, False, 1.0, 30.0, "timeout")]
-    _toy_folder(tmp_path, "local", in_process)
+                  record("mppi", 3, False, 1.0, 30.0)]
+    in_process[2]["stop_reason"] = "collision"
     over = [record("mppi", 1, True, 0.06, 11.0), record("mppi", 2, True, 0.30, 13.0),
-            record("mppi", 3, False, 2.0, 9.0, "collision")]
+            record("mppi", 3, False, 2.0, 90.0, "timeout")]
+    _toy_folder(tmp_path, "local", in_process)
     for push, step in zip(over, (50.0, 60.0, 90.0)):
         push["latency"] = {"act_median_ms": step}
     lines = [json.dumps({"controller": "mppi", "goal": p["goal"], "seed": p["seed"], "ros": p}) for p in over]
     (tmp_path / "pushes.jsonl").write_text("\n".join(lines) + "\n")
     table = tables.OverRos("pushes.jsonl", "local", ("mppi",)).markdown(tmp_path)
-    # over ROS 2 of 3, accuracy (0.06 + 0.30) / 2 = 0.18, time 12.0, one collision, median step 60 ms; in process
-    # 2 of 3 at 0.15; paired on seeds 1 and 2: (0.06 - 0.10 + 0.30 - 0.20) / 2 = +0.03
-    row = "| (3, 0) | mppi | 3 | 0.67 | 0.180 | 12.0 | 1 | 60 | 0.67, 0.150 | +0.030 ["
-    assert row in table and "(2 pairs) |" in table and "| both | mppi | 3 | 0.67 |" in table
+    # over ROS 2 of 3, accuracy (0.06 + 0.30) / 2 = 0.18, time 12.0, one timeout, no lost box, median step 60 ms;
+    # in process 2 of 3 at 0.15 with one collision; paired on seeds 1 and 2: (0.06 - 0.10 + 0.30 - 0.20) / 2 = +0.03
+    row = "| (3, 0) | mppi | 3 | 0.67 | 0.180 | 12.0 | 1 | 0 | 60 | 0.67, 0.150, 1 | +0.030 ["
+    assert row in table and "(2 pairs) |" in table and "| all |" not in table  # one goal: no pooled row
     (tmp_path / "pushes.jsonl").write_text(lines[0].replace('"seed": 1', '"seed": 9') + "\n")
     with pytest.raises(InputError, match="lacks in-process records"):
         tables.OverRos("pushes.jsonl", "local", ("mppi",)).markdown(tmp_path)

@@ -260,9 +260,11 @@ class ReleaseChange:
 class OverRos:
     """Pushes over ROS beside the same seeds in process (``benchmarks/ros_lab_table.py``'s ``pushes.jsonl``, each
     line a push's ``ros`` metrics): per goal and controller, over ROS the pushes, success, mean accuracy and time
-    (over the successes), collisions and the controller's median step in the node (the median over pushes of each
-    push's median); in process on the same seeds success and mean accuracy; and the paired accuracy difference ROS
-    minus in process over the seeds both succeeded on, with its bootstrap 95 % CI."""
+    (over the successes), timeouts, lost boxes and the controller's median step in the node (the median over pushes
+    of each push's median); in process on the same seeds success, mean accuracy and collisions; and the paired
+    accuracy difference ROS minus in process over the seeds both succeeded on, with its bootstrap 95 % CI. Over ROS
+    no push stops on a collision: the lab senses none (the estimator's states never flag one), so a push that would
+    collide goes on until it stops otherwise."""
 
     pushes: str
     in_process: str
@@ -275,12 +277,12 @@ class OverRos:
         over = [{**p["ros"], "controller": p["controller"], "goal": tuple(p["goal"]), "seed": p["seed"]}
                 for p in map(json.loads, path.read_text().splitlines()) if "ros" in p]
         local = {(r["controller"], tuple(r["goal"]), r["seed"]): r for r in load_records(results / self.in_process)}
-        lines = ["| goal | controller | pushes over ROS | success | accuracy [m] | time [s] | collisions | step in the "
-                 "node [ms] | in process, same seeds: success, accuracy [m] | accuracy, ROS minus in process [m] "
-                 "(paired, 95 % CI) |", "|---|---|---|---|---|---|---|---|---|---|"]
-        goals = list(dict.fromkeys(r["goal"] for r in over))
+        lines = ["| goal | controller | pushes over ROS | success | accuracy [m] | time [s] | timeouts | lost boxes | "
+                 "step in the node [ms] | in process, same seeds: success, accuracy [m], collisions | accuracy, ROS "
+                 "minus in process [m] (paired, 95 % CI) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
         for name in self.controllers:
-            for goal in [*goals, None]:
+            goals = list(dict.fromkeys(r["goal"] for r in over if r["controller"] == name))
+            for goal in [*goals, None] if len(goals) > 1 else goals:
                 mine = [r for r in over if r["controller"] == name and (goal is None or r["goal"] == goal)]
                 if not mine:
                     continue
@@ -293,12 +295,14 @@ class OverRos:
                 low, high = paired_bootstrap_ci(d) if len(d) >= 2 else (math.nan, math.nan)
                 change = f"{d.mean():+.3f} [{low:+.3f}, {high:+.3f}] ({len(d)} pairs)" if len(d) >= 2 else "-"
                 steps = [r["latency"]["act_median_ms"] for r in mine if r.get("latency", {}).get("act_median_ms")]
-                where = "both" if goal is None else f"({goal[0]:g}, {goal[1]:g})"
+                where = "all" if goal is None else f"({goal[0]:g}, {goal[1]:g})"
                 lines.append(f"| {where} | {name} | {len(mine)} | {len(won) / len(mine):.2f} | "
                              f"{_fmt(_mean(won, 'accuracy'), 3)} | {_fmt(_mean(won, 'time'), 1)} | "
-                             f"{sum(r['stop_reason'] == 'collision' for r in mine)} | "
+                             f"{sum(r['stop_reason'] == 'timeout' for r in mine)} | "
+                             f"{sum(r['stop_reason'] == 'contact_lost' for r in mine)} | "
                              f"{_fmt(float(np.median(steps)) if steps else math.nan, 0)} | "
-                             f"{len(won_local) / len(twins):.2f}, {_fmt(_mean(won_local, 'accuracy'), 3)} | {change} |")
+                             f"{len(won_local) / len(twins):.2f}, {_fmt(_mean(won_local, 'accuracy'), 3)}, "
+                             f"{sum(t['stop_reason'] == 'collision' for t in twins)} | {change} |")
         return "\n".join(lines) + "\n"
 
 
