@@ -245,9 +245,7 @@ class ReleaseChange:
                     continue
                 won_a = {key(r): r["accuracy"] for r in a if r["success"]}
                 won_b = {key(r): r["accuracy"] for r in b if r["success"]}
-                d = np.array([won_b[k] - won_a[k] for k in won_b if k in won_a])
-                low, high = paired_bootstrap_ci(d) if len(d) >= 2 else (math.nan, math.nan)
-                change = f"{d.mean():+.3f} [{low:+.3f}, {high:+.3f}] ({len(d)} pairs)" if len(d) >= 2 else "-"
+                change = _paired_change(np.array([won_b[k] - won_a[k] for k in won_b if k in won_a]))
                 timeouts = [sum(r["stop_reason"] == "timeout" for r in rs) for rs in (a, b)]
                 where = "all" if goal is None else f"({goal[0]:g}, {goal[1]:g})"
                 lines.append(f"| {self.label} | {where} | {name} | {len(won_a) / len(a):.2f} / {len(won_b) / len(b):.2f}"
@@ -291,9 +289,8 @@ class OverRos:
                     raise InputError(f"results/{self.in_process} lacks in-process records of {name}'s seeds over ROS")
                 won = [r for r in mine if r["success"]]
                 won_local = [t for t in twins if t["success"]]
-                d = np.array([r["accuracy"] - t["accuracy"] for r, t in zip(mine, twins) if r["success"] and t["success"]])
-                low, high = paired_bootstrap_ci(d) if len(d) >= 2 else (math.nan, math.nan)
-                change = f"{d.mean():+.3f} [{low:+.3f}, {high:+.3f}] ({len(d)} pairs)" if len(d) >= 2 else "-"
+                change = _paired_change(np.array([r["accuracy"] - t["accuracy"] for r, t in zip(mine, twins)
+                                                  if r["success"] and t["success"]]))
                 steps = [r["latency"]["act_median_ms"] for r in mine if r.get("latency", {}).get("act_median_ms")]
                 where = "all" if goal is None else f"({goal[0]:g}, {goal[1]:g})"
                 lines.append(f"| {where} | {name} | {len(mine)} | {len(won) / len(mine):.2f} | "
@@ -304,6 +301,14 @@ class OverRos:
                              f"{len(won_local) / len(twins):.2f}, {_fmt(_mean(won_local, 'accuracy'), 3)}, "
                              f"{sum(t['stop_reason'] == 'collision' for t in twins)} | {change} |")
         return "\n".join(lines) + "\n"
+
+
+def _paired_change(d: np.ndarray) -> str:
+    """A paired difference's mean with its bootstrap 95 % CI and pair count, or ``-`` under two pairs."""
+    if len(d) < 2:
+        return "-"
+    low, high = paired_bootstrap_ci(d)
+    return f"{d.mean():+.3f} [{low:+.3f}, {high:+.3f}] ({len(d)} pairs)"
 
 
 def _suite_goals(folder: Path) -> list[tuple[float, ...]]:
@@ -502,10 +507,7 @@ def _paired(records: list[dict], controller: str) -> str:
     reference = {key(r): r for r in records if r["controller"] == REFERENCE and r["success"]}
     d = np.array([r["accuracy"] - reference[key(r)]["accuracy"] for r in records
                   if r["controller"] == controller and r["success"] and key(r) in reference])
-    if len(d) < 2:
-        return "-"
-    low, high = paired_bootstrap_ci(d)
-    return f"{d.mean():+.3f} [{low:+.3f}, {high:+.3f}] ({len(d)} pairs)"
+    return _paired_change(d)
 
 
 def row_cells(row: Row, records: list[dict]) -> str:
