@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import Protocol
 
 import numpy as np
 
@@ -27,6 +28,12 @@ from mobipush.core.state import CONTROL_PERIOD, PushState
 from mobipush.errors import InputError
 
 ZERO = np.zeros(2)
+
+
+class CollisionFlagger(Protocol):
+    """Sets a state's collision flags from its poses (:class:`~mobipush.world.collisions.PoseCollisions`)."""
+
+    def flag(self, state: PushState) -> PushState: ...
 
 
 @dataclass
@@ -62,15 +69,19 @@ class PushControlLoop:
         protocol: the episode protocol; its stop rule ends the push (the robot then gets zero).
         stale_timeout: a state older than this gets zero [s].
         seed: the controller is reset with it at every new goal (reproducible episodes).
+        collisions: flags a state's collisions from its poses (a scene's
+            :class:`~mobipush.world.collisions.PoseCollisions`), so the protocol's collision stop works on a lab's
+            estimated states, which carry no contact sensing; None: the states' own flags only.
     """
 
     def __init__(self, controller: Controller, limits, protocol: EpisodeProtocol | None = None,
-                 stale_timeout: float = 0.25, seed: int = 0):
+                 stale_timeout: float = 0.25, seed: int = 0, collisions: CollisionFlagger | None = None):
         if not (math.isfinite(stale_timeout) and stale_timeout > 0):
             raise InputError(f"stale_timeout={stale_timeout} must be positive")
         self.controller, self.limits = controller, limits
         self.protocol = protocol or EpisodeProtocol()
         self.stale_timeout, self.seed = stale_timeout, seed
+        self.collisions = collisions
         self.goal: np.ndarray | None = None
         self.state: PushState | None = None
         self.stale_flag = False
@@ -102,6 +113,8 @@ class PushControlLoop:
         if blocked is not None:
             return blocked
         assert self._rule is not None and self.goal is not None
+        if self.collisions is not None:
+            state = self.collisions.flag(state)
         if self._start_time is None:
             self._start_time = state.time
             self._rule.start(state)

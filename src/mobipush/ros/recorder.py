@@ -194,12 +194,23 @@ def read_episode_meta(directory: str | Path) -> dict[str, dict]:
 
 
 def recorded_episode_result(directory: str | Path, episode: int, protocol: EpisodeProtocol | None = None,
-                            name: str = "controller") -> EpisodeResult:
-    """The section 4.3 metrics of a recorded episode, read back from its dataset folder."""
+                            name: str = "controller", collisions=None) -> EpisodeResult:
+    """The section 4.3 metrics of a recorded episode, read back from its dataset folder.
+
+    ``collisions``: a scene's :class:`~mobipush.world.collisions.PoseCollisions`; under a protocol that stops on
+    collisions, the episode is scored as ending at its first recorded state where the robot or the object touches
+    an obstacle (stop reason ``collision``), as an in-process episode would have ended there: for recordings made
+    without the controller's own collision stop (a lab's bag, an older run)."""
     meta = read_episode_meta(directory).get(str(episode))
     if meta is None:
         raise InputError(f"dataset {directory} has no recorded episode {episode}")
+    protocol = protocol or EpisodeProtocol()
     arrays = Dataset.open(directory).arrays([episode])
-    commands = arrays["command"][:-1]
-    return episode_result(name, meta["goal"], int(meta.get("seed", 0)), meta.get("stop_reason", "unknown"),
-                          arrays["robot"], arrays["object"], commands, protocol or EpisodeProtocol(), CONTROL_PERIOD)
+    robot, obj, commands = arrays["robot"], arrays["object"], arrays["command"][:-1]
+    reason = meta.get("stop_reason", "unknown")
+    if collisions is not None and protocol.stop_on_collision and reason != "collision":
+        first = collisions.first_collision(robot, obj)
+        if first is not None:
+            robot, obj, commands, reason = robot[:first + 1], obj[:first + 1], commands[:first], "collision"
+    return episode_result(name, meta["goal"], int(meta.get("seed", 0)), reason, robot, obj, commands, protocol,
+                          CONTROL_PERIOD)

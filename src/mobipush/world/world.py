@@ -382,6 +382,18 @@ class World:
                     else abs(math.sin(rel)) * 0.5 * self.spec.width + abs(math.cos(rel)) * 0.5 * self.spec.length)
             on_bumper = geometry.plate_overlaps(lateral - half, lateral + half)
         in_contact = gap <= CONTACT_GAP and on_bumper
+        touching, robot_hit, object_hit = self._contacts()
+        robot, obj = self._add_pose_noise(robot, obj)
+        return PushState(
+            robot=robot, object=obj, time=round(self._time, 10), in_contact=bool(in_contact),
+            contact_gap=float(gap), contact_angle=float(angle), touching=touching, robot_collision=robot_hit,
+            object_collision=object_hit, friction=self.friction, goal=self._goal.copy(),
+        )
+
+    def _contacts(self) -> tuple[bool, bool, bool]:
+        """From MuJoCo's current contacts (within 1 mm): ``(touching, robot_hit, object_hit)``: the bumper or chassis
+        touches the object; the robot, or the object, touches an obstacle."""
+        ids, d = self._ids, self.data
         touching = robot_hit = object_hit = False
         for i in range(d.ncon):
             con = d.contact[i]
@@ -393,13 +405,23 @@ class World:
             if pair & ids.obstacles:
                 object_hit |= ids.object in pair
                 robot_hit |= bool(pair & {ids.bumper, ids.chassis})
+        return touching, robot_hit, object_hit
 
-        robot, obj = self._add_pose_noise(robot, obj)
-        return PushState(
-            robot=robot, object=obj, time=round(self._time, 10), in_contact=bool(in_contact),
-            contact_gap=float(gap), contact_angle=float(angle), touching=touching, robot_collision=robot_hit,
-            object_collision=object_hit, friction=self.friction, goal=self._goal.copy(),
-        )
+    def collisions_at(self, robot_pose, object_pose) -> tuple[bool, bool]:
+        """``(robot_hit, object_hit)``: whether the robot, or the object, would touch an obstacle with the robot at
+        ``robot_pose`` and the object resting at ``object_pose`` (``(x, y, theta)`` [m, m, rad] in W), by the same
+        contact test the simulation's states flag collisions with, but on poses alone: the world is placed there
+        (as :meth:`display` does) and MuJoCo's collision detection runs, with no physics stepped. The world's
+        MuJoCo data keeps these poses, so a checker is a world of its own
+        (:class:`~mobipush.world.collisions.PoseCollisions`)."""
+        robot = _finite_vector("robot pose", robot_pose, 3)
+        obj = _finite_vector("object pose", object_pose, 3)
+        self._set_robot_pose(*map(float, robot))
+        self._set_object_pose(*map(float, obj))
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_collision(self.model, self.data)
+        _, robot_hit, object_hit = self._contacts()
+        return robot_hit, object_hit
 
     def _add_pose_noise(self, robot: np.ndarray, obj: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.scenario.pose_noise is not None:

@@ -15,14 +15,16 @@ A managed node on ROS 2: ``configure`` loads the controller (and plans once, so 
 first-call costs), ``activate`` starts acting, ``deactivate`` and shutdown publish one zero command and then
 nothing.
 
-Parameters: ``controller`` (mppi), ``goal`` "X,Y" (optional), ``seed``, ``obj``, ``limits``, ``samples``,
-``model``, ``scene``, ``device``, ``threads`` (N or auto), ``stale_timeout``, ``command_delay`` (the base's
-measured actuation delay the MPPI plans ahead over, s; 0), ``estimate_delay`` (infer it while pushing; false),
-``timeout`` (the protocol's, s), ``arrival_radius`` (the shared stop's, m; 0.09), ``goal_heading`` (take
-``goal_pose``'s heading: the object must arrive turned to it, within 10 degrees; false), ``stop_when_done`` (the
-controller's own stop rule too), ``latency_log`` (a file for the latencies), ``costmap_topic`` (plan the corridor
-MPPI's corridors on a corridor_planner's costmap instead of ``scene``'s), ``cmd_vel_stamped``, ``live_port``
-(stream the push to Foxglove on this port; 0: off) and ``live_mcap`` (record that scene to a file).
+Parameters: ``controller`` (mppi), ``goal`` "X,Y" (optional), ``seed``, ``obj``, ``limits``, ``samples``, ``model``,
+``scene``, ``device``, ``threads`` (N or auto), ``stale_timeout``, ``command_delay`` (the base's measured actuation
+delay the MPPI plans ahead over, s; 0), ``estimate_delay`` (infer it while pushing; false), ``timeout`` (the
+protocol's, s), ``collision_stop`` (with a ``scene``: end the push when the estimated poses put the robot or the
+object against one of the scene's obstacles, by the simulation's contact rule,
+:class:`~mobipush.world.collisions.PoseCollisions`; true), ``arrival_radius`` (the shared stop's, m; 0.09),
+``goal_heading`` (take ``goal_pose``'s heading: the object must arrive turned to it, within 10 degrees; false),
+``stop_when_done`` (the controller's own stop rule too), ``latency_log`` (a file for the latencies), ``costmap_topic``
+(plan the corridor MPPI's corridors on a corridor_planner's costmap instead of ``scene``'s), ``cmd_vel_stamped``,
+``live_port`` (stream the push to Foxglove on this port; 0: off) and ``live_mcap`` (record that scene to a file).
 """
 
 from __future__ import annotations
@@ -97,9 +99,14 @@ def build_loop(param) -> tuple[PushControlLoop, str]:
     protocol = EpisodeProtocol(timeout=timeout, stop_when_done=param("stop_when_done", False, bool),
                                **arrival_stop(arrival_radius))
     warm_up(controller)
+    collisions = None
+    if scene and param("collision_stop", True, bool):  # the map's obstacles against the estimated poses
+        from mobipush.world.collisions import PoseCollisions
+
+        collisions = PoseCollisions(scene, obj=request.obj, robot=request.robot)
     return PushControlLoop(controller, limit_profile(robot_limits(request)), protocol,
                            param("stale_timeout", 0.25, float),
-                           seed=param("seed", 0, int)), name
+                           seed=param("seed", 0, int), collisions=collisions), name
 
 
 def warm_up(controller) -> None:
