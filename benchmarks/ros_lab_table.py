@@ -9,6 +9,10 @@ same seed from a suite folder (``mobipush bench --suite thesis-lab --block evalu
 
     python benchmarks/ros_lab_table.py --seeds 30 --first-seed 100000 --out results/ros2/thesis-lab
 
+The controller node stops a push on a collision its estimated poses show with the scene's obstacles (its
+``collision_stop`` parameter, on with a scene since f1e00dc2; each push record says ``collision_stop``), as an
+in-process push stops on one; pushes recorded before it went on against the obstacle.
+
 Real time: a push takes its simulated time (20-40 s at the real limits) plus the nodes' start, so 30 seeds x 2
 goals x 2 controllers is 75-95 min on a quiet machine (95 min at 8785d9ce); run it on one (the controller keeps its
 10 Hz only there).
@@ -109,7 +113,7 @@ def main(argv: list[str] | None = None) -> dict:
             controller, goal, seed = key
             push = {"controller": controller, "goal": list(goal), "seed": seed, "scene": SCENE,
                     "ros": over_ros(controller, goal, seed, args.out / "data", args.samples, args.rate, args.ros),
-                    "provenance": current_provenance()}
+                    "collision_stop": True, "provenance": current_provenance()}
             with pushes_file.open("a") as f:
                 f.write(json.dumps(push) + "\n")
             done[key] = push

@@ -142,8 +142,18 @@ def test_over_ros_table_pairs_each_push_with_its_in_process_seed_by_hand(tmp_pat
     table = tables.OverRos("pushes.jsonl", "local", ("mppi",)).markdown(tmp_path)
     # over ROS 2 of 3, accuracy (0.06 + 0.30) / 2 = 0.18, time 12.0, one timeout, no lost box, median step 60 ms;
     # in process 2 of 3 at 0.15 with one collision; paired on seeds 1 and 2: (0.06 - 0.10 + 0.30 - 0.20) / 2 = +0.03
-    row = "| (3, 0) | mppi | 3 | 0.67 | 0.180 | 12.0 | 1 | 0 | 60 | 0.67, 0.150, 1 | +0.030 ["
+    # (pushes without ``collision_stop`` ran before the node's collision stop: their collisions are not scored)
+    row = "| (3, 0) | mppi | 3 | 0.67 | 0.180 | 12.0 | 1 | 0 | not scored | 60 | 0.67, 0.150, 1 | +0.030 ["
     assert row in table and "(2 pairs) |" in table and "| all |" not in table  # one goal: no pooled row
+    over[2]["stop_reason"] = "collision"  # with the collision stop: the third push ends on one
+    stopped = [json.dumps({"controller": "mppi", "goal": p["goal"], "seed": p["seed"], "ros": p,
+                           "collision_stop": True}) for p in over]
+    (tmp_path / "pushes.jsonl").write_text("\n".join(stopped) + "\n")
+    table = tables.OverRos("pushes.jsonl", "local", ("mppi",)).markdown(tmp_path)
+    assert "| (3, 0) | mppi | 3 | 0.67 | 0.180 | 12.0 | 0 | 0 | 1 | 60 |" in table
+    (tmp_path / "pushes.jsonl").write_text("\n".join(stopped[:2] + lines[2:]) + "\n")
+    mixed = tables.OverRos("pushes.jsonl", "local", ("mppi",)).markdown(tmp_path)
+    assert "| 12.0 | 1 | 0 | scored in 2 pushes only | 60 |" in mixed
     (tmp_path / "pushes.jsonl").write_text(lines[0].replace('"seed": 1', '"seed": 9') + "\n")
     with pytest.raises(InputError, match="lacks in-process records"):
         tables.OverRos("pushes.jsonl", "local", ("mppi",)).markdown(tmp_path)

@@ -260,9 +260,10 @@ class OverRos:
     line a push's ``ros`` metrics): per goal and controller, over ROS the pushes, success, mean accuracy and time
     (over the successes), timeouts, lost boxes and the controller's median step in the node (the median over pushes
     of each push's median); in process on the same seeds success, mean accuracy and collisions; and the paired
-    accuracy difference ROS minus in process over the seeds both succeeded on, with its bootstrap 95 % CI. Over ROS
-    no push stops on a collision: the lab senses none (the estimator's states never flag one), so a push that would
-    collide goes on until it stops otherwise."""
+    accuracy difference ROS minus in process over the seeds both succeeded on, with its bootstrap 95 % CI. Collisions
+    over ROS are counted where the pushes ran with the controller node's collision stop (a push record's
+    ``collision_stop``: the estimated poses against the scene's obstacles, :mod:`mobipush.world.collisions`); before
+    it the lab sensed none, a push that would collide went on until it stopped otherwise, and the cell says so."""
 
     pushes: str
     in_process: str
@@ -272,12 +273,13 @@ class OverRos:
         path = results / self.pushes
         if not path.is_file():
             raise InputError(f"results/{self.pushes}: no such record file")
-        over = [{**p["ros"], "controller": p["controller"], "goal": tuple(p["goal"]), "seed": p["seed"]}
+        over = [{**p["ros"], "controller": p["controller"], "goal": tuple(p["goal"]), "seed": p["seed"],
+                 "collision_stop": bool(p.get("collision_stop"))}
                 for p in map(json.loads, path.read_text().splitlines()) if "ros" in p]
         local = {(r["controller"], tuple(r["goal"]), r["seed"]): r for r in load_records(results / self.in_process)}
         lines = ["| goal | controller | pushes over ROS | success | accuracy [m] | time [s] | timeouts | lost boxes | "
-                 "step in the node [ms] | in process, same seeds: success, accuracy [m], collisions | accuracy, ROS "
-                 "minus in process [m] (paired, 95 % CI) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+                 "collisions | step in the node [ms] | in process, same seeds: success, accuracy [m], collisions | "
+                 "accuracy, ROS minus in process [m] (paired, 95 % CI) |", "|---" * 12 + "|"]
         for name in self.controllers:
             goals = list(dict.fromkeys(r["goal"] for r in over if r["controller"] == name))
             for goal in [*goals, None] if len(goals) > 1 else goals:
@@ -293,10 +295,13 @@ class OverRos:
                                                   if r["success"] and t["success"]]))
                 steps = [r["latency"]["act_median_ms"] for r in mine if r.get("latency", {}).get("act_median_ms")]
                 where = "all" if goal is None else f"({goal[0]:g}, {goal[1]:g})"
+                scored = sum(r["collision_stop"] for r in mine)
+                collisions = (str(sum(r["stop_reason"] == "collision" for r in mine)) if scored == len(mine)
+                              else "not scored" if scored == 0 else f"scored in {scored} pushes only")
                 lines.append(f"| {where} | {name} | {len(mine)} | {len(won) / len(mine):.2f} | "
                              f"{_fmt(_mean(won, 'accuracy'), 3)} | {_fmt(_mean(won, 'time'), 1)} | "
                              f"{sum(r['stop_reason'] == 'timeout' for r in mine)} | "
-                             f"{sum(r['stop_reason'] == 'contact_lost' for r in mine)} | "
+                             f"{sum(r['stop_reason'] == 'contact_lost' for r in mine)} | {collisions} | "
                              f"{_fmt(float(np.median(steps)) if steps else math.nan, 0)} | "
                              f"{len(won_local) / len(twins):.2f}, {_fmt(_mean(won_local, 'accuracy'), 3)}, "
                              f"{sum(t['stop_reason'] == 'collision' for t in twins)} | {change} |")
