@@ -197,6 +197,24 @@ def test_the_engine_is_carried_to_a_slower_profile_with_the_same_reach():
         registry.build("mppi", ControllerRequest(limits="real", options={"mppi": {"scale_to_limits": "yes"}}))
 
 
+def test_between_obstacles_the_plan_sees_at_least_three_seconds_ahead():
+    from mobipush.control.pushing import horizon_between_obstacles
+    from mobipush.registry import ControllerRequest, default_registry
+
+    assert horizon_between_obstacles(MPPIConfig()).horizon == 30  # 20 steps of 0.1 s -> 3 s
+    assert horizon_between_obstacles(MPPIConfig(horizon=40)).horizon == 40  # longer already: kept
+    assert horizon_between_obstacles(MPPIConfig(), keep={"horizon"}).horizon == 20  # set explicitly: kept
+    registry = default_registry()
+
+    def horizon(**request) -> int:
+        return registry.build("mppi", ControllerRequest(**request)).config.horizon
+
+    assert horizon(scene="thesis-detour") == 30 and horizon(scene="clutter-turn") == 30
+    assert horizon(scene="thesis-lab", limits="real") == 33  # the real limits' carried horizon is longer
+    assert horizon() == 20  # free space as the thesis
+    assert horizon(scene="thesis-detour", options={"mppi": {"horizon": 25}}) == 25
+
+
 def test_stall_rule_stops_a_push_that_no_longer_gains():
     pushing = PushingConfig(arrival_radius=0.0, stall_radius=0.4, stall_window=2.0, stall_progress=0.02)
     ctrl = PushingMPPI(default_model(), MPPIConfig(samples=32), pushing)

@@ -62,6 +62,23 @@ def scaled_to_limits(config: MPPIConfig, limits: LimitProfile, tuned: LimitProfi
     return replace(config, **changes) if changes else config
 
 
+OBSTACLE_LOOKAHEAD = 3.0
+"""Between obstacles a plan sees at least this far ahead [s]: T >= 30 steps of the 0.1 s period, where free space
+plans 20 (the thesis's 2 s). In the thesis's cramped detour scene a box set off turned away from the way up to the
+gap needs a push that turns it further before it turns back, which a 2 s plan never sees (it pushes the box into
+the block and holds it there); on tuning seeds 20000-20023 there, T = 30 succeeded in 17 of 24 pushes against 9 of 24
+(docs/tutorials/obstacles.md). A profile that already plans further (the real limits' 33 steps) keeps its own."""
+
+
+def horizon_between_obstacles(config: MPPIConfig, keep: Collection[str] = ()) -> MPPIConfig:
+    """``config`` with its horizon raised to :data:`OBSTACLE_LOOKAHEAD` where it is shorter (a horizon set
+    explicitly, named in ``keep``, stays)."""
+    least = int(round(OBSTACLE_LOOKAHEAD / CONTROL_PERIOD))
+    if "horizon" in keep or config.horizon >= least:
+        return config
+    return replace(config, horizon=least)
+
+
 @dataclass(frozen=True)
 class PushingConfig:
     """Settings of :class:`PushingMPPI` beyond the MPPI engine's.
