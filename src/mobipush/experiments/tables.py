@@ -458,10 +458,14 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | Ma
 
     "release-change-thesis-lab": ReleaseChange("thesis-lab", "evaluation/release-1/thesis-lab", "evaluation/thesis-lab",
                                                ("mppi", "adaptive")),
-    "block-change-obstacles": BlockChange("clutter-turn", "obstacles/clutter-turn", "evaluation/obstacles/clutter-turn",
-                                          ("mppi", "adaptive")),
+    "block-change-obstacles": BlockChange("clutter-turn", "obstacles/clutter-turn",
+                                          "evaluation/release-1/obstacles/clutter-turn", ("mppi", "adaptive")),
     "block-change-obstacles-detour": BlockChange("clutter-detour", "obstacles/clutter-detour",
-                                                 "evaluation/obstacles/clutter-detour", ("mppi", "adaptive")),
+                                                 "evaluation/release-1/obstacles/clutter-detour", ("mppi", "adaptive")),
+    **{f"release-4-change-{name}": ReleaseChange(name, f"evaluation/release-1/{folder}", f"evaluation/{folder}",
+                                                 ("mppi", "adaptive"))
+       for name, folder in (("thesis-detour", "thesis-detour"), ("clutter-gap", "clutter-gap"),
+                            ("clutter-turn", "obstacles/clutter-turn"), ("clutter-detour", "obstacles/clutter-detour"))},
     "block-change-cylinder": BlockChange("cylinder", "objects", "evaluation/release-2/objects", obj="cylinder"),
     "block-change-extra-box": BlockChange("extra box", "objects", "evaluation/release-2/objects", obj="extra-box"),
     **{f"release-3-change-{obj}": ReleaseChange(label, "evaluation/release-2/objects", "evaluation/objects",
@@ -472,7 +476,9 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | Ma
 controller and suite; ``free-per-goal`` and ``free-per-goal-evaluation``, Table 5.2's layout; ``block-change-*``
 the development against the evaluation block; ``release-change-*`` one suite's held-out records before
 (``evaluation/release-1``) and after the MPPI was carried to the real limits (release 2); ``release-3-change-*``
-release 2 (``evaluation/release-2``) against release 3, the cost with the push's end (the release cost)."""
+release 2 (``evaluation/release-2``) against release 3, the cost with the push's end (the release cost);
+``release-4-change-*`` the obstacle scenes' release 1 (``evaluation/release-1``, which releases 2 and 3 left as they
+were) against release 4, the plan between obstacles 3 s ahead."""
 
 HEADER = ("| suite | seeds | controller | episodes | success | accuracy [m] | time [s] | object path [m] | "
           "robot path [m] | collisions | accuracy vs MPPI [m] (paired, 95 % CI) |\n"
