@@ -47,10 +47,10 @@ class PoseCollisions:
     def flag(self, state: PushState) -> PushState:
         """``state`` with its collision flags set where its poses touch an obstacle (flags already set stay)."""
         robot_hit, object_hit = self(state.robot[0:3], state.object[0:3])
-        if robot_hit <= state.robot_collision and object_hit <= state.object_collision:
+        flags = (state.robot_collision or robot_hit, state.object_collision or object_hit)
+        if flags == (state.robot_collision, state.object_collision):
             return state
-        return replace(state, robot_collision=state.robot_collision or robot_hit,
-                       object_collision=state.object_collision or object_hit)
+        return replace(state, robot_collision=flags[0], object_collision=flags[1])
 
     def first_collision(self, robot: np.ndarray, obj: np.ndarray) -> int | None:
         """The index of the first row of a path, robot ``(N, >=3)`` and object ``(N, >=3)`` poses, where either
