@@ -412,6 +412,8 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | Ma
         *_free("real-profile", "real limits + mocap noise, six goals"),
     ),
     "thesis-lab-ros2": OverRos("ros2/thesis-lab/pushes.jsonl", "evaluation/thesis-lab"),
+    "thesis-lab-ros2-before-collision-stop": OverRos("ros2/thesis-lab/before-collision-stop/pushes.jsonl",
+                                                     "evaluation/thesis-lab", ("adaptive",)),
     "obstacles-development": (
         *_scene("obstacles/clutter-turn", "clutter-turn, (7.5, 3.5)",
                 {c: THESIS_TABLE_5_3[((7.5, 3.5), c)] for c in ("mppi", "adaptive")}),
