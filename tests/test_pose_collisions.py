@@ -1,9 +1,10 @@
-"""Collisions scored from poses (mobipush.world.collisions): hand cases against the thesis-lab's obstacle and
+"""Collisions scored from poses (mobipush.planning.collisions): hand cases against the thesis-lab's obstacle and
 walls, agreement with the simulation's own contact flags, the controller loop's collision stop and the rescoring
 of a recorded push."""
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -11,12 +12,12 @@ from mobipush.core.episode import EpisodeProtocol
 from mobipush.core.state import PushState
 from mobipush.data import Dataset
 from mobipush.errors import InputError
+from mobipush.planning.collisions import PoseCollisions, circle_overlaps_convex, convex_overlap
 from mobipush.ros.push_loop import PushControlLoop
 from mobipush.ros.recorder import EpisodeRecorder, recorded_episode_result
 from mobipush.spec.robot import SIM_LIMITS
 from mobipush.spec.scenes import load_scene
 from mobipush.world import Scenario, World
-from mobipush.world.collisions import PoseCollisions
 
 # thesis-lab: the obstacle spans x 2.9..3.5, y 1.0..1.6; the lower wall's inner face is y = -1.0. The box's half
 # extents in its own frame are 0.16 m along x (the pushed faces are its long sides) and 0.24 m along y; the Husky's
@@ -27,6 +28,43 @@ FAR_ROBOT, FAR_OBJECT = (0.0, 0.0, 0.0), (1.0, 0.0, 0.0)
 @pytest.fixture(scope="module")
 def lab() -> PoseCollisions:
     return PoseCollisions("thesis-lab")
+
+
+def test_overlap_tests_by_hand():
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    assert convex_overlap(square, square + [0.99, 0.0]) and not convex_overlap(square, square + [1.01, 0.0])
+    diamond = np.array([[0.0, -1.0], [1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]]) * 0.5
+    # a diamond beside the square's corner (1, 1): the axis-aligned projections overlap, the diamond's edge separates
+    assert not convex_overlap(square, diamond + [1.45, 1.45]) and convex_overlap(square, diamond + [1.2, 1.2])
+    assert convex_overlap(square[::-1], square + [0.5, 0.5])  # either winding
+    assert circle_overlaps_convex(np.array([0.5, 0.5]), 0.01, square)  # the centre inside
+    assert circle_overlaps_convex(np.array([1.2, 0.5]), 0.21, square) and not circle_overlaps_convex(
+        np.array([1.2, 0.5]), 0.19, square)
+    # beyond a corner the nearest point is the corner: sqrt(0.2^2 + 0.2^2) = 0.283
+    assert not circle_overlaps_convex(np.array([1.2, 1.2]), 0.28, square)
+    assert circle_overlaps_convex(np.array([1.2, 1.2]), 0.29, square)
+
+
+@pytest.mark.parametrize("scene, obj, robot", [("thesis-lab", "box", "husky"), ("thesis-detour", "cylinder", "husky"),
+                                               ("clutter-gap", "box", "husky-flat"), ("thesis-lab", "box", "jackal")])
+def test_pose_collisions_agree_with_mujocos_contacts_on_random_poses(scene, obj, robot):
+    """The same answer as MuJoCo's collision detection on the simulated world's geometry (a round or a flat bumper,
+    a box or a cylinder), for 300 robot and object poses drawn over the whole map (about half of them touch)."""
+    layout = load_scene(scene)
+    world = World(Scenario(obj=obj, robot=robot, obstacles=layout.obstacles))
+    check = PoseCollisions(layout, obj=obj, robot=robot)
+    rng = np.random.default_rng(0)
+    x0, x1, y0, y1 = layout.bounds
+    touching = 0
+    for _ in range(300):
+        robot_pose, object_pose = (np.array([rng.uniform(x0, x1), rng.uniform(y0, y1), rng.uniform(-np.pi, np.pi)])
+                                   for _ in range(2))
+        world.display(robot_pose, object_pose)
+        mujoco.mj_collision(world.model, world.data)
+        _, robot_hit, object_hit = world._contacts()
+        assert check(robot_pose, object_pose) == (robot_hit, object_hit), (robot_pose, object_pose)
+        touching += robot_hit or object_hit
+    assert 30 < touching < 270  # both answers were tested
 
 
 def test_the_object_touches_the_obstacle_once_its_face_reaches_it(lab):

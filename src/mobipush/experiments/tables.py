@@ -262,7 +262,7 @@ class OverRos:
     of each push's median); in process on the same seeds success, mean accuracy and collisions; and the paired
     accuracy difference ROS minus in process over the seeds both succeeded on, with its bootstrap 95 % CI. Collisions
     over ROS are counted where the pushes ran with the controller node's collision stop (a push record's
-    ``collision_stop``: the estimated poses against the scene's obstacles, :mod:`mobipush.world.collisions`); before
+    ``collision_stop``: the estimated poses against the scene's obstacles, :mod:`mobipush.planning.collisions`); before
     it the lab sensed none, a push that would collide went on until it stopped otherwise, and the cell says so."""
 
     pushes: str

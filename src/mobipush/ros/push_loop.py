@@ -31,7 +31,7 @@ ZERO = np.zeros(2)
 
 
 class CollisionFlagger(Protocol):
-    """Sets a state's collision flags from its poses (:class:`~mobipush.world.collisions.PoseCollisions`)."""
+    """Sets a state's collision flags from its poses (:class:`~mobipush.planning.collisions.PoseCollisions`)."""
 
     def flag(self, state: PushState) -> PushState: ...
 
@@ -70,7 +70,7 @@ class PushControlLoop:
         stale_timeout: a state older than this gets zero [s].
         seed: the controller is reset with it at every new goal (reproducible episodes).
         collisions: flags a state's collisions from its poses (a scene's
-            :class:`~mobipush.world.collisions.PoseCollisions`), so the protocol's collision stop works on a lab's
+            :class:`~mobipush.planning.collisions.PoseCollisions`), so the protocol's collision stop works on a lab's
             estimated states, which carry no contact sensing; None: the states' own flags only.
     """
 

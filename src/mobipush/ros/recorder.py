@@ -197,7 +197,7 @@ def recorded_episode_result(directory: str | Path, episode: int, protocol: Episo
                             name: str = "controller", collisions=None) -> EpisodeResult:
     """The section 4.3 metrics of a recorded episode, read back from its dataset folder.
 
-    ``collisions``: a scene's :class:`~mobipush.world.collisions.PoseCollisions`; under a protocol that stops on
+    ``collisions``: a scene's :class:`~mobipush.planning.collisions.PoseCollisions`; under a protocol that stops on
     collisions, the episode is scored as ending at its first recorded state where the robot or the object touches
     an obstacle (stop reason ``collision``), as an in-process episode would have ended there: for recordings made
     without the controller's own collision stop (a lab's bag, an older run)."""

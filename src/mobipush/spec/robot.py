@@ -92,6 +92,8 @@ def limit_profile(name: str | LimitProfile) -> LimitProfile:
 
 PLATE_DEPTH = 0.04
 """How deep a flat bumper plate is, front to back [m]."""
+BUMPER_ARC_SEGMENTS = 60
+"""Straight pieces of a round bumper's arc in its outline (and the simulation's mesh)."""
 
 
 @dataclass(frozen=True)
@@ -182,6 +184,24 @@ class RobotGeometry:
     def physical_bumper_arc(self) -> float:
         """Half-angle of a round bumper's physical extent: it spans the chassis width [rad]."""
         return math.asin(min(0.5 * self.width / self.bumper_radius, 1.0))
+
+    def bumper_outline(self) -> np.ndarray:
+        """The bumper seen from above, in R, ``(N, 2)``: a round bumper's circular segment (the arc of radius r across
+        the chassis width, in :data:`BUMPER_ARC_SEGMENTS` pieces, closed 4 cm behind the arc's ends; the simulation
+        collides its convex hull), or a flat plate's rectangle (:data:`PLATE_DEPTH` deep, ``bumper_reach`` ahead)."""
+        if self.bumper == "flat":
+            front, half = self.bumper_reach, 0.5 * self.plate_width
+            return np.array([[front, half], [front - PLATE_DEPTH, half], [front - PLATE_DEPTH, -half], [front, -half]])
+        arc = self.physical_bumper_arc
+        angles = np.linspace(-arc, arc, BUMPER_ARC_SEGMENTS + 1)
+        ring = np.stack([self.bumper_radius * np.cos(angles), self.bumper_radius * np.sin(angles)], axis=1)
+        return np.concatenate([ring, [[self.bumper_radius * math.cos(arc) - 0.04, 0.0]]])
+
+    def chassis_outline(self) -> np.ndarray:
+        """The chassis box seen from above, in R: its corners ``(4, 2)``, counter-clockwise."""
+        front, rear = 0.5 * self.chassis_length - self.chassis_offset, -0.5 * self.chassis_length - self.chassis_offset
+        half = 0.5 * self.width
+        return np.array([[front, half], [rear, half], [rear, -half], [front, -half]])
 
     def footprint_points(self) -> tuple[tuple[float, float], ...]:
         """Points of the footprint in R that the corridor's collision term checks [m]: the centre, the bumper's

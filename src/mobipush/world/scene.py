@@ -15,7 +15,6 @@ Solver choices (documented in the README):
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,7 +41,6 @@ LATERAL_KV = 4000.0  # N per m/s: holds sideways slip under 1 cm/s
 TURN_KV = 1500.0  # N m per rad/s
 BUMPER_Z = (0.05, 0.45)
 CHASSIS_HEIGHT = (0.10, 0.40)
-ARC_SEGMENTS = 60
 
 
 @dataclass(frozen=True)
@@ -57,11 +55,7 @@ def _bumper_mesh_vertices(robot: RobotGeometry) -> np.ndarray:
 
     Its convex hull (what MuJoCo collides) is bounded in front by the arc, so contacts see a round bumper.
     """
-    arc = robot.physical_bumper_arc
-    angles = np.linspace(-arc, arc, ARC_SEGMENTS + 1)
-    ring = np.stack([robot.bumper_radius * np.cos(angles), robot.bumper_radius * np.sin(angles)], axis=1)
-    back = np.array([[robot.bumper_radius * math.cos(arc) - 0.04, 0.0]])
-    outline = np.concatenate([ring, back])
+    outline = robot.bumper_outline()
     bottom = np.column_stack([outline, np.full(len(outline), BUMPER_Z[0])])
     top = np.column_stack([outline, np.full(len(outline), BUMPER_Z[1])])
     return np.concatenate([bottom, top])

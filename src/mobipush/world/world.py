@@ -407,22 +407,6 @@ class World:
                 robot_hit |= bool(pair & {ids.bumper, ids.chassis})
         return touching, robot_hit, object_hit
 
-    def collisions_at(self, robot_pose, object_pose) -> tuple[bool, bool]:
-        """``(robot_hit, object_hit)``: whether the robot, or the object, would touch an obstacle with the robot at
-        ``robot_pose`` and the object resting at ``object_pose`` (``(x, y, theta)`` [m, m, rad] in W), by the same
-        contact test the simulation's states flag collisions with, but on poses alone: the world is placed there
-        (as :meth:`display` does) and MuJoCo's collision detection runs, with no physics stepped. The world's
-        MuJoCo data keeps these poses, so a checker is a world of its own
-        (:class:`~mobipush.world.collisions.PoseCollisions`)."""
-        robot = _finite_vector("robot pose", robot_pose, 3)
-        obj = _finite_vector("object pose", object_pose, 3)
-        self._set_robot_pose(*map(float, robot))
-        self._set_object_pose(*map(float, obj))
-        mujoco.mj_kinematics(self.model, self.data)
-        mujoco.mj_collision(self.model, self.data)
-        _, robot_hit, object_hit = self._contacts()
-        return robot_hit, object_hit
-
     def _add_pose_noise(self, robot: np.ndarray, obj: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.scenario.pose_noise is not None:
             self.scenario.pose_noise.apply(self._noise_rng, robot, obj)

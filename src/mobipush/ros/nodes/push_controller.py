@@ -20,7 +20,7 @@ Parameters: ``controller`` (mppi), ``goal`` "X,Y" (optional), ``seed``, ``obj``,
 delay the MPPI plans ahead over, s; 0), ``estimate_delay`` (infer it while pushing; false), ``timeout`` (the
 protocol's, s), ``collision_stop`` (with a ``scene``: end the push when the estimated poses put the robot or the
 object against one of the scene's obstacles, by the simulation's contact rule,
-:class:`~mobipush.world.collisions.PoseCollisions`; true), ``arrival_radius`` (the shared stop's, m; 0.09),
+:class:`~mobipush.planning.collisions.PoseCollisions`; true), ``arrival_radius`` (the shared stop's, m; 0.09),
 ``goal_heading`` (take ``goal_pose``'s heading: the object must arrive turned to it, within 10 degrees; false),
 ``stop_when_done`` (the controller's own stop rule too), ``latency_log`` (a file for the latencies), ``costmap_topic``
 (plan the corridor MPPI's corridors on a corridor_planner's costmap instead of ``scene``'s), ``cmd_vel_stamped``,
@@ -101,7 +101,7 @@ def build_loop(param) -> tuple[PushControlLoop, str]:
     warm_up(controller)
     collisions = None
     if scene and param("collision_stop", True, bool):  # the map's obstacles against the estimated poses
-        from mobipush.world.collisions import PoseCollisions
+        from mobipush.planning.collisions import PoseCollisions
 
         collisions = PoseCollisions(scene, obj=request.obj, robot=request.robot)
     return PushControlLoop(controller, limit_profile(robot_limits(request)), protocol,
