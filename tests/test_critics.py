@@ -32,7 +32,7 @@ def rollouts(k: int = 64, horizon: int = 20, seed: int = 0) -> tuple[torch.Tenso
 def test_the_free_cost_lists_the_thesis_terms_by_name_in_order():
     running, terminal = free_critics(PushCostWeights())
     assert [c.name for c in running] == ["distance", "speed", "turn_rate", "variance", "angle", "overshoot",
-                                         "off_bumper", "relative_angle", "centre"]
+                                         "off_bumper", "relative_angle", "centre", "lead"]
     assert [c.name for c in terminal] == ["terminal", "heading"]  # the final heading counts for pose goals only
     assert {c.name: c.weight for c in running}["variance"] == 1e3  # C3, from the weights
     assert set(CRITIC_NAMES) >= {c.name for c in running + terminal}
@@ -98,7 +98,7 @@ def test_replaced_swaps_in_place_and_appends_new_names():
     swapped = replaced(running, (GoalDistance(2.0), Centring(4.0, half_width=0.2)))
     names = [c.name for c in swapped]
     assert names == [c.name for c in running]  # both names exist: swapped where they were
-    assert swapped[0].weight == 2.0 and swapped[-1].weight == 4.0
+    assert swapped[0].weight == 2.0 and swapped[names.index("centre")].weight == 4.0
     extra = replaced(running[:2], (Centring(1.0),))
     assert [c.name for c in extra] == ["distance", "speed", "centre"]
 
@@ -118,7 +118,7 @@ def test_the_corridor_swaps_distance_and_angle_and_adds_its_terms():
     cost = corridor_cost(goal, costmap, build_corridor(costmap, path), corridor_weights=CorridorWeights(inflation=1.0))
     names = [c.name for c in cost.critics]
     assert names == ["distance", "speed", "turn_rate", "variance", "angle", "overshoot", "off_bumper",
-                     "relative_angle", "centre", "robot_corridor", "object_corridor", "collision", "inflation"]
+                     "relative_angle", "centre", "lead", "robot_corridor", "object_corridor", "collision", "inflation"]
     assert type(cost.critics[0]).__name__ == "PathDistance" and type(cost.critics[4]).__name__ == "PathAngle"
     assert [type(c).__name__ for c in cost.terminal_critics] == ["PathTerminal"]
     with pytest.raises(InputError, match="made for one goal"):

@@ -105,6 +105,33 @@ def test_centring_term_hand_computed_and_absent_by_default():
         pytest.approx(float(plain.running_cost(x, u)) + 5.0 * 0.0625)
 
 
+def test_plate_lead_draws_the_box_to_the_half_of_the_plate_it_must_turn_to():
+    """c_lead * ((y - y_ref) / h)^2 with y_ref = lead * h * clamp(turn / turn_angle, -1, 1): a box that must turn
+    right is drawn onto the plate's right half (y < 0 in R), one that must turn left onto its left half, a box
+    already heading at the goal to the middle; off (weight 0) the term is not there at all."""
+    from dataclasses import replace
+
+    u = torch.zeros(2, dtype=torch.float64)
+    lead = replace(W, c_lead=4.0, lead=0.5, lead_turn_angle=math.radians(30.0), bumper_half_width=0.2)
+    # robot at the origin facing +x, the box 0.45 m ahead and 0.1 m to its left, facing +x
+    x = state([0.0, 0.0, 0.0, 0, 0], [0.45, 0.1, 0.0, 0, 0, 0])
+    # goal far to the right: the box must turn right by more than 30 deg, y_ref = -0.5 * 0.2 = -0.1
+    right = PushCost((3.45, -3.0), lead).terms(x, u)["lead"]
+    assert float(right) == pytest.approx(4.0 * ((0.1 + 0.1) / 0.2) ** 2)
+    # goal 15 deg to the left, 3 m away (beyond the fade radius): y_ref = 0.5 * 0.2 * 0.5 = 0.05
+    goal = (0.45 + 3.0 * math.cos(math.radians(15.0)), 0.1 + 3.0 * math.sin(math.radians(15.0)))
+    left = PushCost(goal, lead).terms(x, u)["lead"]
+    assert float(left) == pytest.approx(4.0 * ((0.1 - 0.05) / 0.2) ** 2)
+    # straight ahead: the middle of the plate
+    assert float(PushCost((3.45, 0.1), lead).terms(x, u)["lead"]) == pytest.approx(4.0 * (0.1 / 0.2) ** 2)
+    # inside the fade radius the turn fades like C4's: 0.5 m from the goal, half of it counts
+    near = PushCost((0.45, -0.4), lead).terms(x, u)["lead"]  # 90 deg right, faded to 45: still full
+    assert float(near) == pytest.approx(4.0 * ((0.1 + 0.1) / 0.2) ** 2)
+    assert "lead" not in PushCost((3.45, -3.0), replace(lead, c_lead=0.0)).terms(x, u)
+    with pytest.raises(ValueError, match="lead_turn_angle"):
+        replace(lead, lead_turn_angle=0.0)
+
+
 def test_bad_cost_weights_and_goals_rejected():
     with pytest.raises(ValueError, match="c4_angle"):
         PushCostWeights(c4_angle=-1.0)

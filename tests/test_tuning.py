@@ -91,3 +91,16 @@ def test_the_command_prints_the_table_and_logs_a_json_line(tmp_path):
     for held_out in ("10000-10002", "100005-100006"):
         refused = CliRunner().invoke(app, ["tune-controller", "--seeds", held_out])
         assert refused.exit_code != 0 and "block" in str(refused.exception or refused.output)
+
+
+def test_a_tuning_run_plans_with_the_model_it_names_and_refuses_another_robots():
+    from mobipush.experiments.execution import ControllerCache, EpisodeSpec, run_one
+
+    spec = EpisodeSpec("box", (1.5, 0.0), "mppi", 3)
+    suite = tuning_suite("mppi", parse_overrides(["pushing.arrival_radius=0.5"]), range(3, 4), [(1.5, 0.0)],
+                         robot="jackal", model="box-jackal-learned")
+    record = run_one(suite, spec, True, ControllerCache(suite))
+    assert record["settings"]["model"] == "box-jackal-learned" and record["success"]
+    husky_model = tuning_suite("mppi", {}, range(3, 4), [(1.5, 0.0)], robot="jackal", model="box-sim")
+    with pytest.raises(InputError, match="husky"):
+        ControllerCache(husky_model).controller(spec)

@@ -259,6 +259,9 @@ def tune_controller_command(
                                                                         "its protocol.")] = None,
     obj: Annotated[str, typer.Option("--obj", metavar="SPEC", help=OBJECT_HELP)] = "box",
     robot: Annotated[str, typer.Option("--robot", metavar="SPEC", help=ROBOT_HELP)] = "husky",
+    model: Annotated[str, typer.Option(metavar="DIR|NAME|default", help="The MPPI's dynamics model: a checkpoint "
+                                                                        "folder, a shipped model, or default (the "
+                                                                        "robot's and object's own).")] = "default",
     limits: Annotated[str | None, typer.Option(metavar="sim|real", help="Limit profile (default: the scene's, "
                                                                         "else sim).")] = None,
     arrival_radius: Annotated[float, typer.Option(metavar="M", help="The shared stop's arrival radius "
@@ -286,7 +289,7 @@ def tune_controller_command(
         raise BadInput(f"--figure {figure}: give a .png file")
     goal_list = [parse_goal(g) for g in goals.split()] if goals else None
     suite = tuning_suite(controller, parse_overrides(settings or []), range(int(first), int(last)), goal_list, scene,
-                         obj, robot, limits, arrival_radius)
+                         obj, robot, limits, arrival_radius, model)
     start = time.perf_counter()
     with on_interrupt("nothing was logged"), progress_bar(quiet=as_json) as bar:
         task = bar.add_task("tuning", total=suite.seeds * len(suite.goals), info="")
@@ -298,8 +301,9 @@ def tune_controller_command(
         results = run_tuning(suite, workers, seen, records)
     # logs from before the option have none, so the default is left out
     radius = {"arrival_radius": arrival_radius} if arrival_radius != DEFAULT_ARRIVAL_RADIUS else {}
+    planned_with = {"model": model} if model != "default" else {}
     summary = {"controller": controller, "obj": obj, "robot": robot, "set": settings or [], "scene": scene,
-               "seeds": seeds, **radius, "wall_s": round(time.perf_counter() - start), **summarize(results),
+               "seeds": seeds, **radius, **planned_with, "wall_s": round(time.perf_counter() - start), **summarize(results),
                "stops": stop_counts(results)}
     if figure is not None:
         from mobipush.viz.experiments import plot_pushes, scene_background

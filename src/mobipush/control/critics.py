@@ -30,7 +30,8 @@ HEADINGS = ("face", "line")
 WEIGHT_FIELDS: dict[str, str] = {
     "distance": "c_distance", "speed": "c1_velocity", "turn_rate": "c2_turn_rate", "variance": "c3_variance",
     "angle": "c4_angle", "overshoot": "c5_overshoot", "off_bumper": "c6_off_bumper",
-    "relative_angle": "c7_relative_angle", "centre": "c_centre", "terminal": "c8_terminal", "heading": "c_heading",
+    "relative_angle": "c7_relative_angle", "centre": "c_centre", "lead": "c_lead", "terminal": "c8_terminal",
+    "heading": "c_heading",
 }
 """Each free-space critic's name and the :class:`~mobipush.control.push_cost.PushCostWeights` field that holds its
 weight."""
@@ -270,6 +271,46 @@ class Centring(Critic):
 
     def __call__(self, view: RolloutView) -> torch.Tensor:
         return self.weight * (view.object_in_robot[..., 1] / max(self.half_width, 1e-6)) ** 2
+
+
+@dataclass(frozen=True)
+class PlateLead(Critic):
+    """Per step, on ``((y - y_ref) / half_width)^2``: a flat plate's lead (ours, not in the thesis).
+
+    A plate turns a box by pushing it off its centre of friction: to turn the box right, the plate must reach
+    past the box's centre on the box's left, so the box has to sit on the plate's right half (and on its left
+    half to turn left). A box at the wrong end cannot be turned that way at all, and getting it to the other end
+    takes a turn the other way first, which C4 punishes at once; a horizon of 2-4 s does not see the payoff.
+    This term pays it within the step: the box centre's lateral offset ``y`` in R is drawn to
+
+        y_ref = lead * half_width * clamp(e / turn_angle, -1, 1),   e = wrap(angle to goal - heading),
+
+    the turn still needed (C4's angle, the guide's field for a pose goal; faded out near the goal as C4), so a
+    box that must turn right is led onto the plate's right half. Round bumpers leave it out (weight 0): their
+    arc turns the box from wherever it sits on it.
+
+    Args:
+        half_width: [m], half the plate's width.
+        lead: the largest reference offset as a fraction of ``half_width``.
+        turn_angle: [rad], the turn at which the reference offset is full.
+        fade_radius: [m], as C4's (0: never fade).
+    """
+
+    name: ClassVar[str] = "lead"
+    half_width: float = 0.165
+    lead: float = 0.6
+    turn_angle: float = 0.5235987755982988
+    fade_radius: float = 1.0
+
+    def __call__(self, view: RolloutView) -> torch.Tensor:
+        if view.guide is not None:
+            turn = wrap_angle(view.guide.heading(view.obj[..., 0:2]) - view.heading)
+        else:
+            turn = wrap_angle(torch.atan2(view.to_goal[..., 1], view.to_goal[..., 0]) - view.heading)
+            turn = turn * angle_fade(view.distance, self.fade_radius)
+        half = max(self.half_width, 1e-6)
+        reference = self.lead * half * (turn / self.turn_angle).clamp(-1.0, 1.0)
+        return self.weight * ((view.object_in_robot[..., 1] - reference) / half) ** 2
 
 
 @dataclass(frozen=True)

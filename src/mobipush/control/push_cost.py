@@ -23,6 +23,7 @@ from mobipush.control.critics import (
     GoalHeading,
     OffBumper,
     Overshoot,
+    PlateLead,
     PredictedVariance,
     RelativeAngle,
     RolloutView,
@@ -67,6 +68,9 @@ class PushCostWeights:
             (not in the thesis; 0, the round bumper's, leaves the term out). Eq 4.13 penalises only an object
             already off the bumper; a flat plate turns a box only while the box sits near its middle, so this
             term keeps it there, where the step of C6 says nothing until it is too late.
+        c_lead: per step, a flat plate's lead (:class:`~mobipush.control.critics.PlateLead`): the box drawn to the
+            plate's half on the side it must turn to (not in the thesis; 0, the round bumper's, leaves it out; the
+            registry sets it for flat-bumpered robots). ``lead`` and ``lead_turn_angle`` [rad] shape its reference.
         disabled: names of critics switched off (:data:`~mobipush.control.critics.CRITIC_NAMES`; e.g.
             ``("variance",)``: C3 off), here and between obstacles.
         c_heading: a pose goal's final-heading weight C_h [1/rad] (terminal, within ``heading_radius`` of the goal;
@@ -100,6 +104,9 @@ class PushCostWeights:
     max_relative_angle: float = math.radians(35.0)
     angle_fade_radius: float = 1.0
     c_centre: float = 0.0
+    c_lead: float = 0.0
+    lead: float = 0.6
+    lead_turn_angle: float = math.radians(30.0)
     disabled: tuple[str, ...] = ()
     c_heading: float = 20.0
     heading_radius: float = 1.0
@@ -116,7 +123,7 @@ class PushCostWeights:
                 raise InputError(f"push cost weight {name}={value} must be finite and >= 0")
         if self.guide_curve not in GUIDE_CURVES:
             raise InputError(f"push cost guide_curve={self.guide_curve!r}: choose one of {', '.join(GUIDE_CURVES)}")
-        for name in ("heading_radius", "guide_gain", "guide_stretch", "guide_radius"):
+        for name in ("heading_radius", "guide_gain", "guide_stretch", "guide_radius", "lead_turn_angle"):
             if getattr(self, name) <= 0:
                 raise InputError(f"push cost weight {name}={getattr(self, name)} must be positive")
         object.__setattr__(self, "disabled", tuple(self.disabled))
@@ -135,6 +142,8 @@ def free_critics(weights: PushCostWeights) -> tuple[tuple[Critic, ...], tuple[Cr
         OffBumper(w.c6_off_bumper, half_width=w.bumper_half_width),
         RelativeAngle(w.c7_relative_angle, max_angle=w.max_relative_angle),
         Centring(w.c_centre, half_width=w.bumper_half_width),
+        PlateLead(w.c_lead, half_width=w.bumper_half_width, lead=w.lead, turn_angle=w.lead_turn_angle,
+                  fade_radius=w.angle_fade_radius),
     )
     terminal = (TerminalDistance(w.c8_terminal), GoalHeading(w.c_heading, radius=w.heading_radius))
     return switched(running, w.disabled), switched(terminal, w.disabled)

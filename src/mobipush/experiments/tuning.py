@@ -93,9 +93,9 @@ def controller_options(controller: str, overrides: dict[str, dict]) -> dict:
 
 def tuning_suite(controller: str, overrides: dict[str, dict], seeds: range, goals=None, scene: str | None = None,
                  obj: str = "box", robot: str = "husky", limits: str | None = None,
-                 arrival_radius: float = DEFAULT_ARRIVAL_RADIUS) -> SuiteConfig:
+                 arrival_radius: float = DEFAULT_ARRIVAL_RADIUS, model: str = "default") -> SuiteConfig:
     """The suite of a tuning run: the scene's protocol, goals and limits (:class:`SuiteConfig` with ``scene``) or
-    free space's six thesis goals, the controller with ``overrides``.
+    free space's six thesis goals, the controller with ``overrides``, the MPPI planning with ``model``.
 
     Raises:
         InputError: development or evaluation seeds, no seeds, or a bad override or suite field.
@@ -105,7 +105,7 @@ def tuning_suite(controller: str, overrides: dict[str, dict], seeds: range, goal
         raise InputError("tune-controller: give the seeds as a range A-B with B > A")
     return SuiteConfig(name="tune", goals=tuple(goals) if goals else None, seeds=len(seeds), first_seed=seeds.start,
                        objects=(obj,), controllers=(controller,), limits=limits, scene=scene, robot=robot,
-                       arrival_radius=arrival_radius,
+                       arrival_radius=arrival_radius, model=model,
                        controller_options={controller: controller_options(controller, overrides)})
 
 
