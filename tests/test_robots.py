@@ -309,3 +309,25 @@ def test_the_mppi_cost_takes_the_bumper_of_the_robot():
 
     assert half("husky") == 0.335 and half("jackal") == pytest.approx(0.165) and half("husky-flat") == 0.285
     assert half("robot:width=0.8,bumper=round:0.6") == pytest.approx(0.4)
+
+
+def test_a_flat_plate_leads_the_box_in_free_space_and_explicit_weights_win():
+    """A flat-plated robot's free-space cost has the plate's lead in place of eq 4.13's off-bumper step; the round
+    Husky's is the thesis's, bit for bit (no lead critic at all); between obstacles the corridor's cost is left as
+    it was; a weight given in the options overrides the plate's default."""
+    from mobipush.control.push_cost import PushCost
+    from mobipush.registry import FLAT_PLATE_WEIGHTS, ControllerRequest, _pushing_configs
+
+    def weights(**request):
+        return _pushing_configs(ControllerRequest(**request))[1].weights
+
+    jackal = weights(robot="jackal")
+    assert (jackal.c_lead, jackal.lead, jackal.c6_off_bumper) == (20.0, 1.2, 0.0) == tuple(
+        FLAT_PLATE_WEIGHTS[k] for k in ("c_lead", "lead", "c6_off_bumper"))
+    names = [c.name for c in PushCost((3.0, 0.0), jackal).critics if c.active]
+    assert "lead" in names and "off_bumper" not in names
+    husky = weights(robot="husky")
+    assert husky.c_lead == 0.0 and husky.c6_off_bumper == 20.0
+    assert "lead" not in [c.name for c in PushCost((3.0, 0.0), husky).critics if c.active]
+    assert weights(robot="husky-flat", scene="clutter-gap").c_lead == 0.0
+    assert weights(robot="jackal", options={"weights": {"c_lead": 5.0}}).c_lead == 5.0

@@ -224,6 +224,17 @@ def off_bumper_half_width(geometry: RobotGeometry) -> float:
     return 0.5 * (geometry.plate_width if geometry.bumper == "flat" else geometry.width)
 
 
+FLAT_PLATE_WEIGHTS: dict[str, float] = {"c6_off_bumper": 0.0, "c_lead": 20.0, "lead": 1.2}
+"""The free-space cost of a robot with a flat plate, over the tuned weights (an explicit weight wins): the plate's
+lead (:class:`~mobipush.control.critics.PlateLead`) in place of eq 4.13's off-bumper step. A plate turns a box by
+pushing it beyond its end on the side of the turn (the box then pivots about the plate's corner, as the adaptive
+controller of Krivic et al. does it); C6 forbade exactly that and the lead asks for it, up to 1.2 half widths out.
+Tuning seeds 3000-3005, six goals (``mobipush tune-controller --robot ROBOT --seeds 3000-3006``, each robot's shipped
+model; results/robots/tuning/): the Jackal 29 / 36 pushes -> 36 / 36 (0.016 m mean distance), the flat Husky 31 / 36
+-> 36 / 36 (0.120 m). Between obstacles the corridor's cost stays as it was (the lead reads the straight angle to the
+goal, not the corridor's)."""
+
+
 def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingConfig]:
     """The MPPI and pushing configs of a request; its ``options`` may hold PushingConfig fields, ``weights`` (a
     table of PushCostWeights fields over the tuned ones) and :data:`MPPI_MODEL_OPTIONS`."""
@@ -254,6 +265,8 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
     robot = parse_robot_spec(request.robot)
     if robot != HUSKY and "bumper_half_width" not in weights:  # eq 4.13's W / 2: where the object leaves the bumper
         weights = {**weights, "bumper_half_width": off_bumper_half_width(robot.geometry)}
+    if robot.geometry.bumper == "flat" and request.scene is None:  # a plate turns a box by leading it
+        weights = {**FLAT_PLATE_WEIGHTS, **weights}
     try:
         options["weights"] = PushCostWeights(**weights)
     except TypeError as err:

@@ -70,7 +70,8 @@ class PushCostWeights:
             term keeps it there, where the step of C6 says nothing until it is too late.
         c_lead: per step, a flat plate's lead (:class:`~mobipush.control.critics.PlateLead`): the box drawn to the
             plate's half on the side it must turn to (not in the thesis; 0, the round bumper's, leaves it out; the
-            registry sets it for flat-bumpered robots). ``lead`` and ``lead_turn_angle`` [rad] shape its reference.
+            registry sets it for flat-bumpered robots in free space: :data:`mobipush.registry.FLAT_PLATE_WEIGHTS`).
+            ``lead`` (the largest reference offset in half widths) and ``lead_turn_angle`` [rad] shape its reference.
         disabled: names of critics switched off (:data:`~mobipush.control.critics.CRITIC_NAMES`; e.g.
             ``("variance",)``: C3 off), here and between obstacles.
         c_heading: a pose goal's final-heading weight C_h [1/rad] (terminal, within ``heading_radius`` of the goal;
