@@ -331,3 +331,21 @@ def test_a_flat_plate_leads_the_box_in_free_space_and_explicit_weights_win():
     assert "lead" not in [c.name for c in PushCost((3.0, 0.0), husky).critics if c.active]
     assert weights(robot="husky-flat", scene="clutter-gap").c_lead == 0.0
     assert weights(robot="jackal", options={"weights": {"c_lead": 5.0}}).c_lead == 5.0
+
+
+def test_a_suites_trajectory_figure_draws_each_records_own_robot(tmp_path, monkeypatch):
+    """The suite figure draws the robot of the record (its footprint and its bumper, a plate for a flat one), not
+    the Husky; a record from before robots were recorded is the Husky's."""
+    import mobipush.viz.experiments as figures
+    from mobipush.spec.robots import parse_robot_spec
+
+    drawn = []
+    monkeypatch.setattr(figures, "plot_trajectory", lambda *a, robot=None, **k: drawn.append(robot))
+    trajectory = {"robot": [[0.0, 0.0, 0.0, 0.0, 0.0]] * 2, "object": [[0.6, 0.0, 0.0, 0.0, 0.0, 0.0]] * 2}
+    record = {"object": "box", "goal": [3.0, 0.0], "controller": "mppi", "stop_reason": "arrived", "accuracy": 0.01,
+              "time": 5.0, "trajectory": trajectory}
+    custom = "robot:length=0.8,width=0.5,bumper=flat:0.4"
+    figures.plot_suite_trajectories([{**record, "robot": custom}, {**record, "controller": "adaptive"}],
+                                    tmp_path / "t.png")
+    assert drawn[0] == parse_robot_spec(custom).geometry and drawn[0].bumper == "flat"
+    assert drawn[1] == parse_robot_spec("husky").geometry

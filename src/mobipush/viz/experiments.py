@@ -13,6 +13,7 @@ from mobipush.core.episode import EpisodeResult, goal_label
 from mobipush.planning import Corridor, Costmap, scene_costmap
 from mobipush.spec.objects import ObjectSpec, parse_object_spec
 from mobipush.spec.robot import RobotGeometry
+from mobipush.spec.robots import parse_robot_spec
 from mobipush.spec.scenes import load_scene
 from mobipush.viz.style import COLOURS, controller_colour, new_figure, save_figure, styled
 from mobipush.viz.world import plot_trajectory, trajectory_key
@@ -104,7 +105,8 @@ def plot_suite_trajectories(records: Sequence[dict], path: str | Path, every: in
                 traj = r["trajectory"]
                 obstacles = background(ax, r) if background is not None else ()
                 plot_trajectory(ax, np.array(traj["robot"]), np.array(traj["object"]), parse_object_spec(obj),
-                                goal=goal, every=every, color=controller_colour(ctrl, j), obstacles=obstacles)
+                                goal=goal, every=every, color=controller_colour(ctrl, j), obstacles=obstacles,
+                                robot=parse_robot_spec(r.get("robot", "husky")).geometry)
                 ax.set_title(f"{ctrl}, {obj}, goal {goal_label(goal)}\n"
                              f"{r['stop_reason']}, {r['accuracy']:.2f} m, {r['time']:.1f} s", fontsize=8)
             # equal scales; on the data limits (no blank bands between rows) unless a scene fixed the limits
@@ -123,7 +125,6 @@ def plot_pushes(records: Sequence[dict], path: str | Path, background: Backgroun
     """Every episode of ``records`` (each with its ``trajectory``) in a panel of its own, titled with its seed, goal,
     stop reason, accuracy and time: a tuning run at a glance (``mobipush tune-controller --figure``).
     ``background``: a scene's costmap and first corridor (:func:`scene_background`)."""
-    from mobipush.spec.robots import parse_robot_spec
 
     if not records or any("trajectory" not in r for r in records):
         raise ValueError("plot_pushes needs episode records, each with its trajectory")
@@ -155,7 +156,6 @@ def plot_robot_trajectories(records_by_robot: dict[str, Sequence[dict]], path: s
 
     ``records_by_robot``: robot spec -> episode records (those with a ``trajectory`` are drawn).
     """
-    from mobipush.spec.robots import parse_robot_spec
 
     robots = [robot for robot, records in records_by_robot.items() if any("trajectory" in r for r in records)]
     if not robots:
