@@ -44,7 +44,7 @@ from mobipush.models.resolve import load_model, model_folder
 from mobipush.planning.corridor import scene_costmap
 from mobipush.spec.objects import parse_object_spec
 from mobipush.spec.robot import LimitProfile, RobotGeometry
-from mobipush.spec.robots import HUSKY, parse_robot_spec
+from mobipush.spec.robots import HUSKY, RobotSpec, parse_robot_spec
 from mobipush.spec.scenes import load_scene
 
 ENTRY_POINT_GROUP = "mobipush.controllers"
@@ -235,6 +235,16 @@ model; results/robots/tuning/): the Jackal 29 / 36 pushes -> 36 / 36 (0.016 m me
 goal, not the corridor's)."""
 
 
+def robot_cost_weights(robot: RobotSpec, between_obstacles: bool) -> dict[str, float]:
+    """The PushCostWeights fields a robot other than the thesis's Husky changes (explicit weights win over them):
+    eq 4.13's half width (:func:`off_bumper_half_width`) and, for a flat plate in free space,
+    :data:`FLAT_PLATE_WEIGHTS`; none for the Husky."""
+    if robot == HUSKY:
+        return {}
+    flat = FLAT_PLATE_WEIGHTS if robot.geometry.bumper == "flat" and not between_obstacles else {}
+    return {"bumper_half_width": off_bumper_half_width(robot.geometry), **flat}
+
+
 def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingConfig]:
     """The MPPI and pushing configs of a request; its ``options`` may hold PushingConfig fields, ``weights`` (a
     table of PushCostWeights fields over the tuned ones) and :data:`MPPI_MODEL_OPTIONS`."""
@@ -263,10 +273,7 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
     if disabled:
         weights["disabled"] = tuple(dict.fromkeys([*weights.get("disabled", ()), *disabled]))
     robot = parse_robot_spec(request.robot)
-    if robot != HUSKY and "bumper_half_width" not in weights:  # eq 4.13's W / 2: where the object leaves the bumper
-        weights = {**weights, "bumper_half_width": off_bumper_half_width(robot.geometry)}
-    if robot.geometry.bumper == "flat" and request.scene is None:  # a plate turns a box by leading it
-        weights = {**FLAT_PLATE_WEIGHTS, **weights}
+    weights = {**robot_cost_weights(robot, between_obstacles=request.scene is not None), **weights}
     try:
         options["weights"] = PushCostWeights(**weights)
     except TypeError as err:

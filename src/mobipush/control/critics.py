@@ -90,6 +90,11 @@ class RolloutView:
         return self.goal - self.obj[..., 0:2]
 
     @cached_property
+    def angle_to_goal(self) -> torch.Tensor:
+        """The direction from the object centre to the goal in W [rad] (C4's and the plate lead's)."""
+        return torch.atan2(self.to_goal[..., 1], self.to_goal[..., 0])
+
+    @cached_property
     def distance(self) -> torch.Tensor:
         """The object-goal distance [m]: straight, or for a pose goal along its guide curve
         (:meth:`~mobipush.control.pose_goal.PoseGuide.distance_to_go`)."""
@@ -209,8 +214,8 @@ class GoalAngle(Critic):
     def __call__(self, view: RolloutView) -> torch.Tensor:
         if view.guide is not None:
             return self.weight * wrap_angle(view.heading - view.guide.heading(view.obj[..., 0:2])).abs()
-        angle_to_goal = torch.atan2(view.to_goal[..., 1], view.to_goal[..., 0])
-        return self.weight * wrap_angle(view.heading - angle_to_goal).abs() * angle_fade(view.distance, self.fade_radius)
+        return (self.weight * wrap_angle(view.heading - view.angle_to_goal).abs()
+                * angle_fade(view.distance, self.fade_radius))
 
 
 @dataclass(frozen=True)
@@ -306,7 +311,7 @@ class PlateLead(Critic):
         if view.guide is not None:
             turn = wrap_angle(view.guide.heading(view.obj[..., 0:2]) - view.heading)
         else:
-            turn = wrap_angle(torch.atan2(view.to_goal[..., 1], view.to_goal[..., 0]) - view.heading)
+            turn = wrap_angle(view.angle_to_goal - view.heading)
             turn = turn * angle_fade(view.distance, self.fade_radius)
         half = max(self.half_width, 1e-6)
         reference = self.lead * half * (turn / self.turn_angle).clamp(-1.0, 1.0)

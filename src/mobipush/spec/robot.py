@@ -206,9 +206,9 @@ class RobotGeometry:
     def footprint_points(self) -> tuple[tuple[float, float], ...]:
         """Points of the footprint in R that the corridor's collision term checks [m]: the centre, the bumper's
         front and the chassis' four corners."""
-        front, rear = 0.5 * self.chassis_length - self.chassis_offset, -0.5 * self.chassis_length - self.chassis_offset
-        half = 0.5 * self.width
-        return ((0.0, 0.0), (self.bumper_reach, 0.0), (front, half), (front, -half), (rear, half), (rear, -half))
+        (front, half), (rear, _), _, (_, minus_half) = self.chassis_outline().tolist()
+        return ((0.0, 0.0), (self.bumper_reach, 0.0), (front, half), (front, minus_half), (rear, half),
+                (rear, minus_half))
 
     def plate_overlaps(self, low: float, high: float) -> bool:
         """Whether an object whose footprint spans ``[low, high]`` along R_y reaches into a flat plate's strip
