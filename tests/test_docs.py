@@ -48,8 +48,9 @@ def test_the_readme_speed_table_is_the_committed_records():
 
 
 def test_the_readme_robots_table_is_the_committed_records():
-    """The README's robots table is the pooled rows of ``results/robots/suite/summary.json`` (``mobipush bench
-    --suite results/robots/suite.toml``), every record of it from one clean commit."""
+    """The README's robots table is the pooled rows of ``results/robots/evaluation/suite/summary.json`` (``mobipush
+    bench --suite results/robots/suite.toml --block evaluation``: the held-out seeds), every record of it from one
+    clean commit."""
     import json
 
     from mobipush.experiments.provenance import common_provenance
@@ -58,9 +59,10 @@ def test_the_readme_robots_table_is_the_committed_records():
     root = Path(__file__).resolve().parents[1]
     readme = (root / "README.md").read_text()
     table = readme.split("<!-- robots-table:start -->\n", 1)[1].split("<!-- robots-table:end -->", 1)[0].strip()
-    summary = json.loads((root / "results" / "robots" / "suite" / "summary.json").read_text())
+    summary = json.loads((root / "results" / "robots" / "evaluation" / "suite" / "summary.json").read_text())
     assert summary["complete"] and table == pooled_table(summary).strip()
-    records = [json.loads(f.read_text()) for f in (root / "results" / "robots" / "suite").glob("*/episodes/*.json")]
-    assert len(records) == 3 * 6 * 30 * 2
-    provenance = common_provenance(records, "results/robots/suite")
+    folder = root / "results" / "robots" / "evaluation" / "suite"
+    records = [json.loads(f.read_text()) for f in folder.glob("*/episodes/*.json")]
+    assert len(records) == 3 * 6 * 30 * 2 and {r["seed"] for r in records} == set(range(100000, 100030))
+    provenance = common_provenance(records, "results/robots/evaluation/suite")
     assert provenance is not None and not provenance["git_dirty"]
