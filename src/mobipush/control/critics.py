@@ -298,7 +298,8 @@ class PlateLead(Critic):
         half_width: [m], half the plate's width.
         lead: the largest reference offset as a fraction of ``half_width``.
         turn_angle: [rad], the turn at which the reference offset is full.
-        fade_radius: [m], as C4's (0: never fade).
+        fade_radius: [m], inside it the turn fades linearly to 0 at the goal, as C4's does within its own radius
+            (0: never fade).
     """
 
     name: ClassVar[str] = "lead"

@@ -71,7 +71,8 @@ class PushCostWeights:
         c_lead: per step, a flat plate's lead (:class:`~mobipush.control.critics.PlateLead`): the box drawn to the
             plate's half on the side it must turn to (not in the thesis; 0, the round bumper's, leaves it out; the
             registry sets it for flat-bumpered robots in free space: :data:`mobipush.registry.FLAT_PLATE_WEIGHTS`).
-            ``lead`` (the largest reference offset in half widths) and ``lead_turn_angle`` [rad] shape its reference.
+            ``lead`` (the largest reference offset in half widths) and ``lead_turn_angle`` [rad] shape its reference,
+            which fades linearly to 0 at the goal inside ``lead_fade_radius`` [m] (0: never).
         disabled: names of critics switched off (:data:`~mobipush.control.critics.CRITIC_NAMES`; e.g.
             ``("variance",)``: C3 off), here and between obstacles.
         c_heading: a pose goal's final-heading weight C_h [1/rad] (terminal, within ``heading_radius`` of the goal;
@@ -108,6 +109,7 @@ class PushCostWeights:
     c_lead: float = 0.0
     lead: float = 0.6
     lead_turn_angle: float = math.radians(30.0)
+    lead_fade_radius: float = 1.0
     disabled: tuple[str, ...] = ()
     c_heading: float = 20.0
     heading_radius: float = 1.0
@@ -144,7 +146,7 @@ def free_critics(weights: PushCostWeights) -> tuple[tuple[Critic, ...], tuple[Cr
         RelativeAngle(w.c7_relative_angle, max_angle=w.max_relative_angle),
         Centring(w.c_centre, half_width=w.bumper_half_width),
         PlateLead(w.c_lead, half_width=w.bumper_half_width, lead=w.lead, turn_angle=w.lead_turn_angle,
-                  fade_radius=w.angle_fade_radius),
+                  fade_radius=w.lead_fade_radius),
     )
     terminal = (TerminalDistance(w.c8_terminal), GoalHeading(w.c_heading, radius=w.heading_radius))
     return switched(running, w.disabled), switched(terminal, w.disabled)
