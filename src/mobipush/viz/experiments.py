@@ -143,9 +143,11 @@ def plot_pushes(records: Sequence[dict], path: str | Path, background: Backgroun
                      f"{r['stop_reason']}, {r['accuracy']:.2f} m, {r['time']:.1f} s", fontsize=8)
         ax.set_aspect("equal", adjustable="box" if background is not None else "datalim")
         ax.tick_params(labelsize=7)
-    if title:
-        fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
+    top = 1.0
+    if title:  # a band of 0.4 inch above the panels, whatever the figure's height
+        top = 1.0 - 0.4 / fig.get_figheight()
+        fig.suptitle(title, fontsize=9, y=1.0 - 0.1 / fig.get_figheight(), va="top")
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, top))
     return save_figure(fig, path)
 
 
