@@ -322,7 +322,7 @@ def test_a_flat_plate_leads_the_box_in_free_space_and_explicit_weights_win():
         return _pushing_configs(ControllerRequest(**request))[1].weights
 
     jackal = weights(robot="jackal")
-    assert (jackal.c_lead, jackal.lead, jackal.c6_off_bumper) == (20.0, 1.2, 0.0) == tuple(
+    assert (jackal.c_lead, jackal.lead, jackal.c6_off_bumper) == (20.0, 1.5, 0.0) == tuple(
         FLAT_PLATE_WEIGHTS[k] for k in ("c_lead", "lead", "c6_off_bumper"))
     names = [c.name for c in PushCost((3.0, 0.0), jackal).critics if c.active]
     assert "lead" in names and "off_bumper" not in names

@@ -224,14 +224,16 @@ def off_bumper_half_width(geometry: RobotGeometry) -> float:
     return 0.5 * (geometry.plate_width if geometry.bumper == "flat" else geometry.width)
 
 
-FLAT_PLATE_WEIGHTS: dict[str, float] = {"c6_off_bumper": 0.0, "c_lead": 20.0, "lead": 1.2}
+FLAT_PLATE_WEIGHTS: dict[str, float] = {"c6_off_bumper": 0.0, "c_lead": 20.0, "lead": 1.5}
 """The free-space cost of a robot with a flat plate, over the tuned weights (an explicit weight wins): the plate's
 lead (:class:`~mobipush.control.critics.PlateLead`) in place of eq 4.13's off-bumper step. A plate turns a box by
 pushing it beyond its end on the side of the turn (the box then pivots about the plate's corner, as the adaptive
-controller of Krivic et al. does it); C6 forbade exactly that and the lead asks for it, up to 1.2 half widths out.
-Tuning seeds 3000-3005, six goals (``mobipush tune-controller --robot ROBOT --seeds 3000-3006``, each robot's shipped
-model; results/robots/tuning/): the Jackal 29 / 36 pushes -> 36 / 36 (0.016 m mean distance), the flat Husky 31 / 36
--> 36 / 36 (0.120 m). Between obstacles the corridor's cost stays as it was (the lead reads the straight angle to the
+controller of Krivic et al. does it); C6 forbade exactly that and the lead asks for it, up to 1.5 half widths out.
+Tuning seeds only (``mobipush tune-controller --robot ROBOT``, each robot's shipped model; results/robots/tuning/):
+on 3000-3005 x the six goals the lead (at 1.2) took the Jackal from 29 / 36 pushes to 36 / 36 and the flat Husky
+from 31 / 36 to 36 / 36; on 3000-3099 the flat Husky's near goal (2, 1) went from 0.80 at 1.2 to 1.00 at 1.5 (a
+weaker lead, by a longer fade or a wider turn angle, did worse: 0.69, 0.66), and at 1.5 its other five goals
+reached 500 / 500. Between obstacles the corridor's cost stays as it was (the lead reads the straight angle to the
 goal, not the corridor's)."""
 
 
