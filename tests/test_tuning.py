@@ -84,6 +84,7 @@ def test_the_command_prints_the_table_and_logs_a_json_line(tmp_path):
     assert "(1.5, 0.0)" in result.output and "all" in result.output
     line = json.loads(log.read_text())
     assert line["set"] == ["adaptive.push_speed=0.3"] and line["(1.5, 0.0)"]["success"] == 1.0
+    assert set(line) >= {"commit", "git_dirty"} and isinstance(line["git_dirty"], bool)  # the code that made it
     assert sum(line["stops"].values()) == 1 and f"stops: {next(iter(line['stops']))} 1" in result.output
     assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and figure.stat().st_size > 10_000
     wrong = CliRunner().invoke(app, ["tune-controller", "--figure", str(tmp_path / "pushes.pdf")])

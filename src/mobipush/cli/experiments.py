@@ -310,9 +310,11 @@ def tune_controller_command(
 
         plot_pushes(records, figure, scene_background(scene) if scene else None,
                     title=" ".join(settings or []) or "defaults")
-    if log is not None:
+    if log is not None:  # a record under results/ names the code that made it
+        from mobipush.core.source import commit_record
+
         with open(log, "a") as file:
-            file.write(json.dumps(summary) + "\n")
+            file.write(json.dumps({**summary, **commit_record()}) + "\n")
     if as_json:
         emit_json(summary)
         return
