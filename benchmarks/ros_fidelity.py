@@ -4,7 +4,8 @@ For each goal and seed: one episode through the in-process runner (``experiments
 simulated state) and one through ``mobipush ros-sim`` (roscore, sim_bridge with mocap noise at 120 Hz, the UKF
 estimator, the controller node, the data saver; the result read back from the recorded dataset). Prints
 success, accuracy and time side by side with a paired Wilcoxon test on accuracy, and the controller node's
-latency distribution over all ROS episodes. Resumable: episodes already in ``--out`` are kept.
+latency distribution over all ROS episodes. Resumable: episodes already in ``--out`` are kept; each names the
+commit it ran at.
 
     python benchmarks/ros_fidelity.py --seeds 10 --goals "3,0 4,2" --out results/ros/fidelity
 """
@@ -92,7 +93,7 @@ def main() -> None:
         if (goal, seed) not in done:
             record = {"goal": list(goal), "seed": seed, "in_process": in_process(goal, seed, args.samples),
                       "ros": over_ros(goal, seed, args.samples, args.out / "data", args.rate, args.profile,
-                                            args.ros)}
+                                            args.ros), **commit_record()}
             with episodes_file.open("a") as f:
                 f.write(json.dumps(record) + "\n")
             done[(goal, seed)] = record

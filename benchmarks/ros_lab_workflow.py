@@ -8,9 +8,12 @@
 4. evaluate: its 20-step error on the test split (``mobipush evaluate-model``, Figure 5.5);
 5. push: over ROS with that model and the real profile to the six goals of Figure 4.6, the same seeds for each.
 
-Each stage keeps what it finished (rerun the command to continue). Results: ``OUT/summary.json`` and ``OUT/table.md``.
+Each stage keeps what it finished (rerun the command to continue). Results: ``OUT/summary.json`` and ``OUT/table.md``;
+each push in ``OUT/pushes.jsonl`` names the commit it ran at. ``--push-only`` runs stage 5 alone with the model
+already in ``OUT/model`` (a rerun of the pushes under a later commit, without collecting and training again).
 
     python benchmarks/ros_lab_workflow.py --collect 40 --seeds 3 --out results/ros/lab-workflow
+    python benchmarks/ros_lab_workflow.py --push-only --seeds 3 --out results/ros/lab-workflow
 """
 
 from __future__ import annotations
@@ -89,6 +92,7 @@ def stage_push(out: Path, seeds: int, first_seed: int, ros: int = 1) -> list[dic
                 continue
             r = cli("ros-sim", "--goal", f"{goal[0]},{goal[1]}", "--seed", str(seed), "--profile", "real",
                     "--model", str(out / "model"), "--out", str(out / "pushes"), "--ros", str(ros))
+            r = {**r, **commit_record()}
             records.append(r)
             with records_file.open("a") as f:
                 f.write(json.dumps(r) + "\n")
@@ -125,14 +129,22 @@ def main() -> None:
     parser.add_argument("--first-seed", type=int, default=10000)
     parser.add_argument("--ros", type=int, default=1, choices=(1, 2), help="ROS 1 (roscore) or ROS 2 (DDS)")
     parser.add_argument("--out", type=Path, default=Path("results/ros/lab-workflow"))
+    parser.add_argument("--push-only", action="store_true", help="stage 5 alone, with the model in OUT/model")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     started = time.time()
-    stage_collect(args.out, args.collect, args.collect_seed, args.ros)
-    imported = stage_import(args.out, args.ros)
-    trained = stage_train(args.out)
-    evaluation = cli("evaluate-model", "--model", str(args.out / "model"), "--data", str(args.out / "imported"),
-                     "--plot", str(args.out / "model-error.png"))
+    if args.push_only:
+        if not (args.out / "model" / "metrics.json").is_file():
+            parser.error(f"--push-only needs a trained model in {args.out / 'model'} (run the whole workflow first)")
+        earlier = json.loads((args.out / "summary.json").read_text()) if (args.out / "summary.json").is_file() else {}
+        imported, evaluation = earlier.get("imported", {}), earlier.get("evaluation")
+        trained = json.loads((args.out / "model" / "metrics.json").read_text())
+    else:
+        stage_collect(args.out, args.collect, args.collect_seed, args.ros)
+        imported = stage_import(args.out, args.ros)
+        trained = stage_train(args.out)
+        evaluation = cli("evaluate-model", "--model", str(args.out / "model"), "--data", str(args.out / "imported"),
+                         "--plot", str(args.out / "model-error.png"))
     records = stage_push(args.out, args.seeds, args.first_seed, args.ros)
     markdown, per_goal = table(records)
     summary = {"command": " ".join([Path(sys.executable).name, *sys.argv]),
@@ -141,7 +153,7 @@ def main() -> None:
                "label": "simulated lab (MuJoCo behind ROS), not a real robot",
                "settings": {"collect_episodes": args.collect, "collect_seeds": [args.collect_seed,
                                                                                  args.collect_seed + args.collect - 1],
-                            "profile": "real", "ros": args.ros,
+                            "profile": "real", "ros": args.ros, "push_only": args.push_only,
                             "push_seeds": [args.first_seed, args.first_seed + args.seeds - 1],
                             "model": "6 members x 3 layers x 128, batch 64, lr 5e-4 (Table 5.4)"},
                "imported": {k: imported.get(k) for k in ("episodes", "samples", "rows_passing_filters")},
@@ -150,6 +162,9 @@ def main() -> None:
                            "accuracy": float(np.mean([r["accuracy"] for r in records])),
                            "time": float(np.mean([r["time"] for r in records]))},
                "per_goal": per_goal, "wall_s": round(time.time() - started)}
+    if args.push_only:  # the data and the model are the earlier run's
+        summary["settings"].update({k: v for k, v in earlier.get("settings", {}).items() if k.startswith("collect")})
+        summary["model_from_commit"] = earlier.get("commit")
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
     (args.out / "table.md").write_text(f"Simulated lab over ROS {args.ros} (not a real robot): Table 5.5 analogue\n\n"
                                        + markdown + "\n")
