@@ -115,7 +115,7 @@ def table(records: list[dict]) -> tuple[str, dict]:
         per_goal[str(goal)] = {"episodes": len(rows), "success": success, "accuracy": float(acc.mean()),
                                "time": float(t.mean())}
         thesis = THESIS_TABLE_5_5[goal]
-        lines.append(f"| ({goal[0]:g}, {goal[1]:g}) | {success:.2f} | {acc.mean():.2f} ± {acc.std():.2f} | "
+        lines.append(f"| ({goal[0]:g}, {goal[1]:g}) | {success:.2f} | {acc.mean():.3f} ± {acc.std():.3f} | "
                      f"{t.mean():.1f} ± {t.std():.1f} | {po.mean():.2f} | {pr.mean():.2f} | "
                      f"{thesis[0]:.2f}, {thesis[1]:.2f}, {thesis[2]:.1f} |")
     return "\n".join(lines), per_goal
