@@ -163,10 +163,10 @@ AWAITING_PROVENANCE: dict[str, str] = {
     "results/model-comparison/": "Appendix A's model metrics, from before provenance",
     "results/obstacles/": "bench-mppi and planning speed: commit without the dirty flag",
     "results/robots/": "the learning runs (curve, learn, rounds): from before provenance (the suite has its own)",
-    "results/ros/": "ROS 1 records: latency, watchdog and fidelity without the dirty flag or per-push commits, the lab "
-                    "model's metrics; the first lab pushes (before-shared-stop/)",
-    "results/ros2/": "ROS 2 records: latency and fidelity without the dirty flag or per-push commits, the lab model's "
-                     "metrics; the first lab pushes (before-provenance/)",
+    "results/ros/": "ROS 1 records: latency and watchdog without the dirty flag, the lab model's metrics; the "
+                    "first lab pushes and fidelity pairs (before-shared-stop/)",
+    "results/ros2/": "ROS 2 records: latency without the dirty flag, the lab model's metrics; the first lab "
+                     "pushes and fidelity pairs (before-provenance/)",
     "results/sac/": "SAC policy and search records, from before provenance (hours of training)",
     "results/speed/large-k/": "K = 4096 and 16384 timings made from a dirty tree (a timing: rerun on a quiet machine)",
     "results/throughput/": "throughput: commit without the dirty flag",
