@@ -179,3 +179,21 @@ def test_sigterm_to_tune_controller_stops_its_workers():
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
     assert_gone_soon(workers)
+
+
+def test_an_interrupt_raised_inside_exec_source_still_exits_130(tmp_path):
+    """CPython records a KeyboardInterrupt that leaves ``exec`` of source text (dataclasses and namedtuples are
+    built that way while modules import), caught or not, and ``python -m`` then dies by SIGINT at exit: CI once
+    saw -2 instead of 130. Run as ``-m``, the way the tests above start commands."""
+    (tmp_path / "probe.py").write_text(
+        "import mobipush.cli as cli\n"
+        "from mobipush.cli.common import on_interrupt\n"
+        "def app():\n"
+        "    with on_interrupt('nothing kept'):\n"
+        "        exec('raise KeyboardInterrupt')\n"
+        "cli.app = app\n"
+        "cli.main()\n")
+    proc = subprocess.run([sys.executable, "-m", "probe"], capture_output=True, text=True, timeout=120,
+                          cwd=tmp_path, preexec_fn=_default_sigint)
+    assert proc.returncode == 130, proc.stderr
+    assert "interrupted: nothing kept" in proc.stderr

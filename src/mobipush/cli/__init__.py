@@ -47,5 +47,11 @@ def main() -> None:
 
 def _stopping() -> None:
     """The command has stopped after Ctrl-C: a further SIGINT while the interpreter shuts down (its worker pools,
-    atexit hooks) must not turn exit 130 into death by signal."""
+    atexit hooks) must not turn exit 130 into death by signal.
+
+    Nor must the interrupt's path: CPython remembers a KeyboardInterrupt that left any ``exec`` of source text
+    (a dataclass or namedtuple being built while a module imports, say), caught or not, and ``python -m``
+    then ends by killing itself with SIGINT instead of exiting 130. Executing source text that finishes
+    clears that record."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    exec("pass")  # noqa: S102 -- resets the interpreter's "unhandled KeyboardInterrupt" record (see above)
