@@ -152,7 +152,8 @@ def test_the_registry_conditions_or_adapts_a_contextual_model(trained, tmp_path)
 
 
 def test_a_suite_record_keeps_the_context_the_push_inferred(trained, tmp_path):
-    """An inferring MPPI's episode record carries its final estimate; a plain MPPI's only its plans' cost shares."""
+    """An inferring MPPI's episode record carries its final estimate; a plain MPPI's only its plans' cost shares and the
+    precision they ran in."""
     from mobipush.experiments.execution import ControllerCache, EpisodeSpec, run_one
     from mobipush.experiments.suites import SuiteConfig
     from mobipush.models.checkpoint import save
@@ -168,7 +169,9 @@ def test_a_suite_record_keeps_the_context_the_push_inferred(trained, tmp_path):
     assert json.loads(json.dumps(record))["controller_report"] == report  # JSON as written
     plain = SuiteConfig(name="tiny", objects=("box",), controllers=("mppi",), goals=((1.5, 0.0),), seeds=1, samples=16)
     plain_report = run_one(plain, EpisodeSpec("box", (1.5, 0.0), "mppi", plain.first_seed), False)["controller_report"]
-    assert set(plain_report) == {"cost_shares"} and set(report["cost_shares"]) == set(plain_report["cost_shares"])
+    assert set(plain_report) == {"cost_shares", "matmul_dtype"}
+    assert set(report["cost_shares"]) == set(plain_report["cost_shares"])
+    assert report["matmul_dtype"] in ("float32", "bfloat16") and plain_report["matmul_dtype"] in ("float32", "bfloat16")
 
 
 def test_a_tiny_family_trains_one_contextual_model(tmp_path):

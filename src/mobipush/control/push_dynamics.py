@@ -170,6 +170,10 @@ class PushRollout:
             self._dtype_for[key] = dtype
         return dtype
 
+    def resolved_dtypes(self) -> list[str]:
+        """The matmul dtypes this rollout has run in so far (what ``auto`` resolved to), sorted."""
+        return sorted(set(self._dtype_for.values()))
+
     def weights_for(self, batch: int) -> LayerStack:
         """The folded layers the rollout of ``batch`` samples uses (:meth:`dtype_for`)."""
         return self.weights_for_dtype(self.dtype_for(batch))

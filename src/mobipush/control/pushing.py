@@ -418,9 +418,13 @@ class PushingMPPI(ControllerShell):
     def episode_report(self) -> dict:
         """What the push's plans were made of: ``cost_shares``, each cost term's mean share of the chosen plan's
         cost over the steps that planned (names as :mod:`mobipush.control.critics`'s; the corridor's between
-        obstacles)."""
+        obstacles); and once it has planned, ``matmul_dtype``, the precision its rollouts ran in (what
+        ``matmul_dtype="auto"`` resolved to on this machine; ``bfloat16+float32`` if both)."""
         steps = max(self._shared_steps, 1)
-        return {"cost_shares": {name: round(total / steps, 6) for name, total in self._share_sums.items()}}
+        report: dict = {"cost_shares": {name: round(total / steps, 6) for name, total in self._share_sums.items()}}
+        if self._shared_steps and self.rollout.fused:
+            report["matmul_dtype"] = "+".join(self.rollout.resolved_dtypes())
+        return report
 
     def predicted_start(self, robot: np.ndarray, obj: np.ndarray, age: float) -> np.ndarray:
         """The rollout start ``(14,)`` to plan from: the state's robot ``(5,)`` and object ``(6,)``, rolled forward
