@@ -35,6 +35,43 @@ def test_auto_takes_bfloat16_only_where_native_and_measured_faster(monkeypatch, 
     assert emulated.auto(1024) == "float32" and ("float32", 1024) not in calls[4:]  # no timing where emulated
 
 
+def test_auto_keeps_float32_wherever_a_float32_rollout_fits_the_budget(monkeypatch, tmp_path):
+    """bfloat16 costs accuracy and makes a push differ from the same seed's on another CPU: ``auto`` takes it only
+    where float32 would miss the budget, by this rule: passes x float32 time x STEP_OVER_FORWARDS > budget."""
+    import mobipush.control.precision as precision
+    from mobipush.control.precision import STEP_OVER_FORWARDS
+
+    monkeypatch.setattr(precision, "native_bfloat16", lambda device: True)
+    budget = 80.0
+    fits = 0.99 * budget / (20 * STEP_OVER_FORWARDS)  # ms per pass: 20 passes just within the budget
+    chooser = PrecisionChooser(fake_timer({"float32": fits, "bfloat16": fits / 2}, []), lambda: "a", torch.device("cpu"))
+    assert chooser.auto(256, 20, budget) == "float32"  # twice as fast, but float32 fits
+    assert chooser.auto(256, 21, budget) == "bfloat16"  # one pass more no longer does
+    assert chooser.auto(256) == "bfloat16"  # no budget: wherever faster
+    slow = PrecisionChooser(fake_timer({"float32": 10 * fits, "bfloat16": 9.5 * fits}, []), lambda: "b",
+                            torch.device("cpu"))
+    assert slow.auto(256, 20, budget) == "float32"  # over the budget, but bfloat16 is not faster enough to take
+
+
+def test_the_rollout_takes_bfloat16_only_where_its_float32_horizon_would_not_fit_the_period(monkeypatch):
+    import mobipush.control.precision as precision
+    from mobipush.control.precision import FLOAT32_BUDGET_SHARE, STEP_OVER_FORWARDS
+    from mobipush.control.push_dynamics import PushRollout
+    from mobipush.models import GaussianEnsemble
+
+    monkeypatch.setattr(precision, "native_bfloat16", lambda device: True)
+    rollout = PushRollout(GaussianEnsemble().eval(), matmul_dtype="auto")
+    budget_ms = FLOAT32_BUDGET_SHARE * 1e3 * rollout.dt
+    per_pass = {256: 0.5 * budget_ms / (20 * STEP_OVER_FORWARDS), 1024: 2.0 * budget_ms / (20 * STEP_OVER_FORWARDS)}
+    rollout.precision.timer = lambda dtype, k: per_pass[k] * (1.0 if dtype == "float32" else 0.5)
+    rollout.precision.cache = None
+    assert rollout.dtype_for(256, 20) == "float32" and rollout.dtype_for(256, 50) == "bfloat16"
+    assert rollout.dtype_for(1024, 20) == "bfloat16"
+    x0, actions = torch.zeros(14), torch.zeros(256, 20, 2)
+    rollout.rollout(x0, actions)
+    assert rollout.resolved_dtypes() == ["bfloat16", "float32"]  # what the records name
+
+
 def test_timings_are_kept_per_cpu_and_size_on_disk_and_a_damaged_cache_is_measured_anew(monkeypatch, tmp_path):
     import mobipush.control.precision as precision
 
@@ -78,8 +115,8 @@ def test_the_rollout_warns_when_forced_to_emulated_bfloat16(monkeypatch):
     rollout = PushRollout(model, matmul_dtype="bfloat16")
     rollout.precision.timer = fake_timer({"float32": 2.0, "bfloat16": 40.0}, [])
     with pytest.warns(RuntimeWarning, match="slower than float32"):
-        assert rollout.weights_for(64).dtype == torch.bfloat16
-    assert PushRollout(model, matmul_dtype="auto").weights_for(64).dtype == torch.float32
+        assert rollout.weights_for(64, 20).dtype == torch.bfloat16
+    assert PushRollout(model, matmul_dtype="auto").weights_for(64, 20).dtype == torch.float32
 
 
 def feed(policy: EpisodeThreadPolicy, seconds: float, steps: int = 20) -> int:

@@ -192,7 +192,7 @@ def bench_mppi(samples: int, horizon: int, members: int = 3, device: str = "cpu"
         **machine_header(device),
         "samples": samples, "horizon": horizon, "members": model.members,
         "model": label,
-        "matmul_dtype": rollout.dtype_for(samples) if rollout.fused else "float32",
+        "matmul_dtype": rollout.dtype_for(samples, horizon) if rollout.fused else "float32",
         "rollout_loop": "fused" if fused_loop else "plain",
         "act_ms": round(act_ms, 3), "act_p99_ms": round(act_p99, 3), "within_10_hz": act_p99 <= 1e3 * CONTROL_PERIOD,
         "ms_per_step": round(ms_step, 3), "forward_ms": round(forward_ms, 3),
@@ -208,7 +208,8 @@ def bench_mppi(samples: int, horizon: int, members: int = 3, device: str = "cpu"
         result.update(pytorch_mppi_ms_per_step=None, pytorch_mppi_note=library)
     if with_matmul_rates and rollout.fused:
         rates = matmul_rates(samples, model.members, device)
-        flops = 2 * model.members * samples * sum(w.shape[1] * w.shape[2] for w in rollout.weights_for(samples).weights)
+        weights = rollout.weights_for(samples, horizon).weights
+        flops = 2 * model.members * samples * sum(w.shape[1] * w.shape[2] for w in weights)
         result.update(rates, rollout_matmul_gflops=round(horizon * flops / (phases["rollout_matmuls_ms"] * 1e6), 1))
     if corridor_cost is not None:
         result.update(_bench_corridor(engine, start, corridor_cost, ms_step, repeats, warmup, sync))
@@ -228,7 +229,7 @@ def _phase_calls(controller: PushingMPPI, start: np.ndarray) -> dict[str, Callab
     z = torch.randn(k, 12, generator=torch.Generator().manual_seed(0)).to(actions.device)
     calls: dict[str, Callable[[], object]] = {}
     if rollout.fused:
-        plain, layers = rollout.weights_for_dtype("float32"), rollout.weights_for(k)
+        plain, layers = rollout.weights_for_dtype("float32"), rollout.weights_for(k, horizon)
         workspace = layers.workspace(k) if rollout.per_member else None
         zl = layers.take(z)
 

@@ -4,8 +4,12 @@ bfloat16 matmuls are about 1.4x faster than float32 on CPUs with AMX or AVX512-B
 slower on CPUs without them (an AVX2-only EPYC: 620 ms against 38-57 ms at K = 256), where torch emulates them.
 bfloat16 also costs accuracy: the free suite with bfloat16 batches (``bench --precision batch``) ends its pushes
 0.028 m further from the goal than float32 (README, "Throughput"). So ``matmul_dtype="auto"`` takes bfloat16
-only where oneDNN reports native support *and* a timing of the controller's own forward pass (its layers, its
-number of samples, this process's thread count) shows it at least :data:`BF16_MIN_SPEEDUP` times faster; a
+only where oneDNN reports native support, a timing of the controller's own forward pass (its layers, its number of
+samples, this process's thread count) shows it at least :data:`BF16_MIN_SPEEDUP` times faster, *and* the rollout
+needs the time: float32 would not fit its budget (:data:`FLOAT32_BUDGET_SHARE` of the control period, the rollout's
+horizon of forward passes times :data:`STEP_OVER_FORWARDS`). Where float32 fits, a faster bfloat16 buys nothing a
+10 Hz controller can use and costs accuracy and reproducibility: on an AVX-512 EPYC with native bfloat16 the demo
+at float32 gives the AVX2 EPYC's records bit for bit, in bfloat16 pushes of its own (``results/precision/``). A
 forced ``"bfloat16"`` that times slower than float32 warns with both times.
 
 Timings are kept per CPU, torch version, thread count, layer shapes and batch size in a JSON file under
@@ -31,6 +35,11 @@ from mobipush.core.io import atomic_write_bytes
 
 BF16_MIN_SPEEDUP = 1.1
 """How much faster bfloat16 must time than float32 for ``auto`` to take it (its accuracy cost is not free)."""
+FLOAT32_BUDGET_SHARE = 0.8
+"""The share of the control period a float32 rollout may take before ``auto`` looks at bfloat16."""
+STEP_OVER_FORWARDS = 1.5
+"""A rollout step's time over its bare forward passes (1.3-1.7 measured on the EPYCs: the work around the
+matmuls), to estimate a step from a timing of one pass."""
 CACHE_VARIABLE = "MOBIPUSH_CACHE_DIR"
 CACHE_FILE = "matmul-precision.json"
 TIMED_PASSES = 5
@@ -97,11 +106,23 @@ class PrecisionChooser:
         self._timings[name] = timing
         return timing
 
-    def auto(self, samples: int) -> str:
-        """``"bfloat16"`` where it is native and times :data:`BF16_MIN_SPEEDUP` times faster, else ``"float32"``."""
+    def auto(self, samples: int, passes: int | None = None, budget_ms: float | None = None) -> str:
+        """``"bfloat16"`` where it is native, times :data:`BF16_MIN_SPEEDUP` times faster, and (given a budget) is
+        needed: ``passes`` float32 forward passes of ``samples`` inputs, times :data:`STEP_OVER_FORWARDS`, would take
+        more than ``budget_ms``; else ``"float32"``. Without ``passes`` and ``budget_ms``: wherever it is faster."""
         if not native_bfloat16(self.device):
             return "float32"  # emulated bfloat16 is never faster: not worth a timing
-        return "bfloat16" if self.timing(samples).bfloat16_speedup >= BF16_MIN_SPEEDUP else "float32"
+        timing = self.timing(samples)
+        if timing.bfloat16_speedup < BF16_MIN_SPEEDUP:
+            return "float32"
+        if passes is not None and budget_ms is not None and self.float32_fits(timing, passes, budget_ms):
+            return "float32"
+        return "bfloat16"
+
+    @staticmethod
+    def float32_fits(timing: PrecisionTiming, passes: int, budget_ms: float) -> bool:
+        """Whether ``passes`` float32 forward passes and the work around them fit in ``budget_ms``."""
+        return passes * timing.float32_ms * STEP_OVER_FORWARDS <= budget_ms
 
     def check_forced(self, samples: int) -> str | None:
         """For a forced bfloat16: a warning (issued once per batch size, and returned) when it times slower than

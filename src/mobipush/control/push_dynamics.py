@@ -24,7 +24,7 @@ from types import SimpleNamespace
 import numpy as np
 import torch
 
-from mobipush.control.precision import PrecisionChooser, cache_path, chooser_key, forward_timer
+from mobipush.control.precision import FLOAT32_BUDGET_SHARE, PrecisionChooser, cache_path, chooser_key, forward_timer
 from mobipush.core.state import CONTROL_PERIOD
 from mobipush.errors import InputError
 from mobipush.geometry import apply_object_delta
@@ -76,11 +76,13 @@ class PushRollout:
         dt: control period [s].
         per_member: run the ensemble as one matmul per member (faster on CPU) or one batched matmul
             (faster on GPU); ``None`` picks by the model's device.
-        matmul_dtype: dtype of the fused path's matmuls: ``"float32"``, ``"bfloat16"`` (about 1.4x faster
+        matmul_dtype: dtype of the fused path's matmuls: ``"float32"``, ``"bfloat16"`` (about 1.5x faster
             on CPUs with AMX or AVX512-BF16 for large batches, 20x slower where it is emulated; the state itself
             stays in float32; warns with both times where it is slower) or ``"auto"``: bfloat16 only where it is
-            native and a timing of this forward pass at the rollout's batch size shows it faster, float32
-            elsewhere (:mod:`mobipush.control.precision`; timed once per machine and kept).
+            native, a timing of this forward pass at the rollout's batch size shows it faster, and a float32
+            rollout of that batch and horizon would not fit :data:`~mobipush.control.precision.FLOAT32_BUDGET_SHARE`
+            of the period ``dt``; float32 elsewhere (:mod:`mobipush.control.precision`; timed once per machine and
+            kept).
         propagation: how an ensemble's prediction moves the object along a rollout: ``mean`` (the ensemble
             mean, eq 4.2, as the thesis does) or ``members`` (PETS's trajectory sampling: sample ``k`` of a
             rollout follows member ``k mod M`` all the way, so the samples spread as the members disagree) or
@@ -155,14 +157,16 @@ class PushRollout:
         return torch.cat([next_robot, next_obj, (var[:, 0] + var[:, 1]).unsqueeze(-1), obj[:, 0:2]], dim=-1)
 
     # -------------------------------------------------------------- fast rollout
-    def dtype_for(self, batch: int) -> str:
-        """The matmul dtype of a rollout of ``batch`` samples: ``matmul_dtype``, or with ``auto`` the measured
-        choice (:meth:`PrecisionChooser.auto`); a forced bfloat16 slower than float32 warns once per size."""
-        key = (batch, torch.get_num_threads())  # a timing holds for one thread count
+    def dtype_for(self, batch: int, horizon: int) -> str:
+        """The matmul dtype of a rollout of ``batch`` samples over ``horizon`` steps: ``matmul_dtype``, or with
+        ``auto`` the measured choice (:meth:`PrecisionChooser.auto`, on the budget of
+        :data:`~mobipush.control.precision.FLOAT32_BUDGET_SHARE` of the period); a forced bfloat16 slower than
+        float32 warns once per size."""
+        key = (batch, horizon, torch.get_num_threads())  # a timing holds for one thread count
         dtype = self._dtype_for.get(key)
         if dtype is None:
             if self._auto:
-                dtype = self.precision.auto(batch)
+                dtype = self.precision.auto(batch, horizon, FLOAT32_BUDGET_SHARE * 1e3 * self.dt)
             else:
                 dtype = self.matmul_dtype
                 if dtype == "bfloat16":
@@ -174,9 +178,9 @@ class PushRollout:
         """The matmul dtypes this rollout has run in so far (what ``auto`` resolved to), sorted."""
         return sorted(set(self._dtype_for.values()))
 
-    def weights_for(self, batch: int) -> LayerStack:
-        """The folded layers the rollout of ``batch`` samples uses (:meth:`dtype_for`)."""
-        return self.weights_for_dtype(self.dtype_for(batch))
+    def weights_for(self, batch: int, horizon: int) -> LayerStack:
+        """The folded layers the rollout of ``batch`` samples over ``horizon`` steps uses (:meth:`dtype_for`)."""
+        return self.weights_for_dtype(self.dtype_for(batch, horizon))
 
     def weights_for_dtype(self, dtype: str) -> LayerStack:
         """The folded layers in ``dtype`` (``"float32"`` or ``"bfloat16"``), made on first use and kept."""
@@ -263,7 +267,7 @@ class PushRollout:
         episodes' samples computes each as its own rollout of K would); ``episode_samples``: the samples of one
         episode in such a batch (consecutive blocks), so ``members`` propagation assigns members as alone."""
         k, horizon = actions.shape[0], actions.shape[1]
-        layers = self.weights_for(precision_batch or k) if self.fused else None
+        layers = self.weights_for(precision_batch or k, horizon) if self.fused else None
         if self.fused and self.propagation == "mean" and self.fused_loop:
             return self._rollout_mean(x0, actions, layers)
         hidden = None if self.fused else self.model.initial_hidden(k)
