@@ -22,7 +22,7 @@ from mobipush.core.source import commit_record
 
 ROOT = Path(__file__).resolve().parents[1]
 
-COLUMNS = ("K", "threads", "loop", "act [ms]", "engine step [ms]", "plain forwards [ms]", "act / step",
+COLUMNS = ("K", "threads", "loop", "matmuls", "act [ms]", "engine step [ms]", "plain forwards [ms]", "act / step",
            "step / forwards", "pytorch-mppi [ms]", "speed-up", "features [ms]", "matmul GFLOP/s (square / MPPI)")
 
 
@@ -40,7 +40,7 @@ def table(rows: list[dict]) -> str:
     for r in rows:
         lib = r.get("pytorch_mppi_ms_per_step")
         lines.append("| " + " | ".join([
-            str(r["samples"]), str(r["torch_threads"]), r["rollout_loop"], f"{r['act_ms']:.1f}",
+            str(r["samples"]), str(r["torch_threads"]), r["rollout_loop"], r["matmul_dtype"], f"{r['act_ms']:.1f}",
             f"{r['ms_per_step']:.1f}", f"{r['forward_ms']:.1f}", f"{r['act_over_step']:.2f}",
             f"{r['step_over_forward']:.2f}", "-" if lib is None else f"{lib:.1f}",
             "-" if lib is None else f"{r['speedup_vs_pytorch_mppi']:.2f}x",
@@ -50,19 +50,26 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def readme_table(record: dict, earlier_rows: list[dict]) -> str:
-    """The README's speed table: this record's fused-loop rows beside the earlier CPU's quiet engine step of the
-    same K and threads (``results/under-load/rows.json``, float32, a random ensemble of the same shape)."""
+CPU_NAMES = {"avx2": "AVX2", "avx512": "AVX-512", "amx": "AMX"}
+
+
+def readme_table(records: list[dict], earlier_rows: list[dict]) -> str:
+    """The README's speed table: each record's fused-loop rows (one record per CPU), beside the earlier CPU's quiet
+    engine step of the same K and threads (``results/under-load/rows.json``, float32, a random ensemble of the same
+    shape). The plain forwards are float32 always; the step's matmuls are in the precision the row names."""
     earlier = {(r["samples"], r["threads"]): r["quiet"] for r in earlier_rows if r["matmul_dtype"] == "float32"}
-    lines = ["| K | threads | act [ms] | engine step [ms] | plain forwards [ms] | step / forwards | vs pytorch-mppi "
-             "| earlier CPU's engine step [ms] |", "|---|---|---|---|---|---|---|---|"]
-    for r in record["rows"]:
-        if r["rollout_loop"] != "fused":
-            continue
-        before = earlier.get((r["samples"], r["torch_threads"]))
-        lines.append(f"| {r['samples']} | {r['torch_threads']} | {r['act_ms']:.1f} | {r['ms_per_step']:.1f} | "
-                     f"{r['forward_ms']:.1f} | {r['step_over_forward']:.2f} | {r['speedup_vs_pytorch_mppi']:.2f}x | "
-                     f"{'-' if before is None else f'{before:.1f}'} |")
+    lines = ["| CPU | K | threads | matmuls | act [ms] | engine step [ms] | plain forwards [ms] | step / forwards "
+             "| vs pytorch-mppi | earlier CPU's engine step [ms] |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for record in records:
+        cpu = f"{CPU_NAMES.get(record['machine']['isa_family'], record['machine']['isa_family'])} EPYC"
+        for r in record["rows"]:
+            if r["rollout_loop"] != "fused":
+                continue
+            before = earlier.get((r["samples"], r["torch_threads"]))
+            lines.append(f"| {cpu} | {r['samples']} | {r['torch_threads']} | {r.get('matmul_dtype', 'float32')} | "
+                         f"{r['act_ms']:.1f} | {r['ms_per_step']:.1f} | {r['forward_ms']:.1f} | "
+                         f"{r['step_over_forward']:.2f} | {r['speedup_vs_pytorch_mppi']:.2f}x | "
+                         f"{'-' if before is None else f'{before:.1f}'} |")
     return "\n".join(lines)
 
 

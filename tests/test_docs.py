@@ -31,9 +31,13 @@ def test_docs_build_strict_and_cover_every_command(tmp_path):
     assert (site / "results" / "demo" / "push.gif").is_file()
 
 
+SPEED_RECORDS = ("avx2-cpu", "avx512-cpu")
+"""The README speed table's records under ``results/speed/``, one per CPU, in the table's order."""
+
+
 def test_the_readme_speed_table_is_the_committed_records():
-    """The README's speed table is made from ``results/speed/avx2-cpu.json`` and ``results/under-load/rows.json``
-    (``benchmarks/controller_speed.py``), not typed by hand."""
+    """The README's speed table is made from ``results/speed/{avx2,avx512}-cpu.json`` and
+    ``results/under-load/rows.json`` (``benchmarks/controller_speed.py``), not typed by hand."""
     import json
 
     from conftest import load_benchmark
@@ -41,10 +45,11 @@ def test_the_readme_speed_table_is_the_committed_records():
     root = Path(__file__).resolve().parents[1]
     readme = (root / "README.md").read_text()
     table = readme.split("<!-- speed-table:start -->\n", 1)[1].split("<!-- speed-table:end -->", 1)[0].strip()
-    record = json.loads((root / "results" / "speed" / "avx2-cpu.json").read_text())
+    records = [json.loads((root / "results" / "speed" / f"{name}.json").read_text()) for name in SPEED_RECORDS]
     earlier = json.loads((root / "results" / "under-load" / "rows.json").read_text())
-    assert table == load_benchmark("controller_speed").readme_table(record, earlier)
-    assert record["machine"]["isa_family"] == "avx2" and not record["git_dirty"]
+    assert table == load_benchmark("controller_speed").readme_table(records, earlier)
+    assert [r["machine"]["isa_family"] for r in records] == ["avx2", "avx512"]
+    assert not any(r["git_dirty"] for r in records)
 
 
 def test_the_readme_robots_table_is_the_committed_records():
