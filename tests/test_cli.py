@@ -82,6 +82,7 @@ def test_bench_mppi_json_keys():
         assert result[key] > 0
     assert result["model"] == "shipped" and result["rollout_loop"] == "fused" and result["act_p99_ms"] >= result["act_ms"]
     assert result["isa_family"] in ("amx", "avx512", "avx2", "baseline") and result["torch_threads"] >= 1
+    assert len(result["commit"]) == 40 and isinstance(result["git_dirty"], bool)  # the code it timed
     phases = result["phases_ms"]
     assert phases["rollout_ms"] >= phases["rollout_features_ms"] and phases["rollout_matmuls_ms"] > 0
     assert all(value >= 0 for value in phases.values())

@@ -351,7 +351,8 @@ def bench_mppi_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Time the pushing controller's control period (act), its engine step and each phase, against the bare
-    forward passes of its model, pytorch-mppi and this CPU's matmul rate, all in one run."""
+    forward passes of its model, pytorch-mppi and this CPU's matmul rate, all in one run (with ``--json``, also
+    the commit timed and whether the tree was clean)."""
 
     from mobipush.control.bench import bench_mppi
 
@@ -381,4 +382,8 @@ def bench_mppi_command(
     result = bench_mppi(samples, horizon, members, device=device, model=ensemble, repeats=repeats,
                         with_pytorch_mppi=not skip_pytorch_mppi, matmul_dtype=matmul_dtype,
                         corridor_cost=corridor_cost, random_model=random_model, fused_loop=not plain_loop)
+    if as_json:  # a record others can trace: the code it timed
+        from mobipush.core.source import commit_record
+
+        result.update(commit_record(short=False))
     report(result, as_json)
