@@ -155,13 +155,11 @@ INPUT_FILES = ("suite.json", "config.json")
 """Files under results/ that are inputs, not records: a suite's definition, a model's architecture."""
 AWAITING_PROVENANCE: dict[str, str] = {
     "results/adaptive-search/": "the 80-trial search of the adaptive controller (~2 h), from before provenance",
-    "results/bags/": "bag import speed: commit without the dirty flag (benchmarks/bag_import_speed.py writes both now)",
     "results/demo/amx/": "the demo on the earlier AMX machine, before the demo wrote its provenance (not here to rerun)",
     "results/demo/avx2/": "the cross-CPU demo of an old commit, before the demo wrote its provenance",
     "results/faults/": "the hardening summary: a commit without the dirty flag (the sweep's summary has its own now)",
     "results/learning/": "mobipush learn's files (curve, learn, rounds): from before provenance (45 min a run)",
     "results/model-comparison/": "Appendix A's model metrics, from before provenance",
-    "results/obstacles/": "bench-mppi and planning speed: commit without the dirty flag",
     "results/robots/": "the learning runs (curve, learn, rounds): from before provenance (the suite has its own)",
     "results/ros/": "ROS 1 records: latency and watchdog without the dirty flag, the lab model's metrics; the "
                     "first lab pushes and fidelity pairs (before-shared-stop/)",
