@@ -164,7 +164,7 @@ def test_an_invalid_plan_reports_no_cost_terms():
     with pytest.warns(RuntimeWarning):
         command = controller.act(state, (3.0, 0.0))
     assert np.array_equal(command, np.zeros(2)) and controller.diagnostics.cost_terms is None
-    assert controller.episode_report() == {"cost_shares": {}}
+    assert controller.episode_report() == {"cost_shares": {}, "matmul_dtype": "float32"}  # it planned, in vain
 
 
 def test_the_sample_breakdown_reads_the_scored_terms_as_a_fresh_breakdown_computes_them():

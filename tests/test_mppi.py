@@ -49,6 +49,23 @@ def test_update_rule_hand_computed_three_samples():
     np.testing.assert_allclose(step.costs.numpy(), costs, atol=1e-12)
 
 
+def test_weigh_moves_the_sequence_by_eq_4_6_from_costs_already_scored():
+    """``MPPI.weigh`` is ``update`` without the scoring (what bench-mppi times as the weighting phase): the same
+    hand-computed move; and no finite cost leaves the sequence as it was."""
+    cfg = MPPIConfig(samples=3, horizon=1, temperature=1.0, noise_sigma=(1.0,), dtype="float64")
+    ctrl = MPPI(integrator, quadratic_to(0.0), None, [-10.0], [10.0], cfg)
+    noise = torch.tensor([[[0.5]], [[-1.0]], [[2.0]]], dtype=torch.float64)
+    costs = torch.tensor([0.25, 1.0, 4.0], dtype=torch.float64)
+    weights, valid = ctrl.weigh(costs, noise)
+    w = np.exp(-(costs.numpy() - 0.25))
+    w /= w.sum()
+    assert valid and ctrl.U[0, 0].item() == pytest.approx(float(w @ np.array([0.5, -1.0, 2.0])), abs=1e-12)
+    np.testing.assert_allclose(weights.numpy(), w, atol=1e-12)
+    before = ctrl.U.clone()
+    _, valid = ctrl.weigh(torch.full((3,), float("nan"), dtype=torch.float64), noise)
+    assert not valid and torch.equal(ctrl.U, before)
+
+
 def test_weights_handle_nan_and_inf_and_huge_costs():
     w, valid = mppi_weights(torch.tensor([1e30, float("nan"), 3.0, float("inf")]), 1.0, 1e9)
     assert valid and torch.isfinite(w).all() and w[2] == pytest.approx(1.0)

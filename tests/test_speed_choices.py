@@ -67,9 +67,11 @@ def test_the_rollout_takes_bfloat16_only_where_its_float32_horizon_would_not_fit
     rollout.precision.cache = None
     assert rollout.dtype_for(256, 20) == "float32" and rollout.dtype_for(256, 50) == "bfloat16"
     assert rollout.dtype_for(1024, 20) == "bfloat16"
-    x0, actions = torch.zeros(14), torch.zeros(256, 20, 2)
-    rollout.rollout(x0, actions)
-    assert rollout.resolved_dtypes() == ["bfloat16", "float32"]  # what the records name
+    x0 = torch.zeros(14)
+    rollout.rollout(x0, torch.zeros(256, 20, 2))
+    assert rollout.last_dtype == "float32"  # what the records name
+    rollout.rollout(x0, torch.zeros(256, 50, 2))
+    assert rollout.last_dtype == "bfloat16"
 
 
 def test_timings_are_kept_per_cpu_and_size_on_disk_and_a_damaged_cache_is_measured_anew(monkeypatch, tmp_path):

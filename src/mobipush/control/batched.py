@@ -82,6 +82,8 @@ class BatchedPlanner:
             x0 = torch.cat([starts[i].expand(k, -1) for i in active])
             states = self._rollout.rollout(x0, actions, precision_batch=k if self.precision == "episode" else None,
                                            episode_samples=k)
+            for i in active:
+                self.controllers[i].note_plan_dtype(self._rollout.last_dtype)
             scenarios = states.shape[0] // actions.shape[0]  # rows s (E K) + e K + k for each-member rollouts
             by_scenario = states.reshape(scenarios, -1, *states.shape[1:])
             still = []

@@ -266,10 +266,13 @@ def _phase_calls(controller: PushingMPPI, start: np.ndarray) -> dict[str, Callab
         with torch.inference_mode():
             engine.total_cost(states, actions, noise)
 
-    def weighting():
+    with torch.inference_mode():
+        costs = engine.total_cost(states, actions, noise)
+
+    def weighting():  # the weights and the sequence's move from costs already scored (eq 4.6)
         kept = engine.U.clone()
         with torch.inference_mode():
-            engine.update(states, actions, noise)
+            engine.weigh(costs, noise)
         engine.U = kept
 
     return {**calls, "sampling": sampling, "rollout": rolling, "cost_terms": cost, "weighting": weighting}

@@ -329,6 +329,13 @@ class MPPI:
         """Score rolled-out ``states (K, T, nx)`` and move the sequence by the weighted perturbations (eq 4.6);
         returns ``(costs (K,), weights (K,), valid)``, the sequence unchanged when no cost was finite."""
         costs = self.total_cost(states, actions, noise)
+        weights, valid = self.weigh(costs, noise)
+        return costs, weights, valid
+
+    def weigh(self, costs: torch.Tensor, noise: torch.Tensor) -> tuple[torch.Tensor, bool]:
+        """Eq 4.6 from scored samples: importance weights ``(K,)`` from ``costs (K,)``, and the sequence moved by
+        the weighted perturbations ``noise (K, T, nu)`` (smoothed, clamped, rate-limited); returns the weights and
+        whether any cost was finite (the sequence unchanged when none was)."""
         weights, valid = mppi_weights(costs, self.config.temperature, self.config.invalid_cost)
         if valid:
             self.U = self.U + torch.einsum("k,ktu->tu", weights, noise)
@@ -337,7 +344,7 @@ class MPPI:
             self.U = torch.clamp(self.U, self.u_min, self.u_max)
             if self.rate_limit is not None:
                 self.limit_rate(self.U)
-        return costs, weights, valid
+        return weights, valid
 
     def conclude(self, states: torch.Tensor, actions: torch.Tensor, costs: torch.Tensor, weights: torch.Tensor,
                  valid: bool) -> MPPIStep:

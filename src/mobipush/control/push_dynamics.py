@@ -129,7 +129,9 @@ class PushRollout:
         self.matmul_dtype = "float32" if matmul_dtype == "auto" and not self.fused else matmul_dtype
         self.per_member = self.device.type == "cpu" if per_member is None else per_member
         self._layers: dict[str, LayerStack] = {}
-        self._dtype_for: dict[tuple[int, int], str] = {}
+        self._dtype_for: dict[tuple[int, int, int], str] = {}
+        self.last_dtype: str | None = None
+        """The matmul dtype of the last :meth:`rollout` (None before the first, and for models without matmuls)."""
         self._moment_noise: torch.Tensor | None = None
         if self.fused:
             self._input_low, self._input_high = (t.detach() for t in model.input_bounds())
@@ -173,10 +175,6 @@ class PushRollout:
                     self.precision.check_forced(batch)
             self._dtype_for[key] = dtype
         return dtype
-
-    def resolved_dtypes(self) -> list[str]:
-        """The matmul dtypes this rollout has run in so far (what ``auto`` resolved to), sorted."""
-        return sorted(set(self._dtype_for.values()))
 
     def weights_for(self, batch: int, horizon: int) -> LayerStack:
         """The folded layers the rollout of ``batch`` samples over ``horizon`` steps uses (:meth:`dtype_for`)."""
@@ -267,7 +265,10 @@ class PushRollout:
         episodes' samples computes each as its own rollout of K would); ``episode_samples``: the samples of one
         episode in such a batch (consecutive blocks), so ``members`` propagation assigns members as alone."""
         k, horizon = actions.shape[0], actions.shape[1]
-        layers = self.weights_for(precision_batch or k, horizon) if self.fused else None
+        layers = None
+        if self.fused:
+            self.last_dtype = self.dtype_for(precision_batch or k, horizon)
+            layers = self.weights_for_dtype(self.last_dtype)
         if self.fused and self.propagation == "mean" and self.fused_loop:
             return self._rollout_mean(x0, actions, layers)
         hidden = None if self.fused else self.model.initial_hidden(k)

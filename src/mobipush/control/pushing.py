@@ -223,6 +223,7 @@ class PushingMPPI(ControllerShell):
         self._now = 0.0
         self._planning_cost = self.cost
         self._share_sums, self._shared_steps, self._invalid_steps = {}, 0, 0
+        self._plan_dtypes: set[str] = set()
         self.thread_policy = EpisodeThreadPolicy(budget=CONTROL_PERIOD) if self.pushing.threads == AUTO else None
 
     def _release(self) -> ReleaseStop | None:
@@ -280,6 +281,7 @@ class PushingMPPI(ControllerShell):
         self._invalid_steps = 0
         self._share_sums: dict[str, float] = {}
         self._shared_steps = 0
+        self._plan_dtypes = set()
         self.delay.clear()
         self.cost.forget_goal()  # a pose goal's guide starts where the next episode's object does
         self._goal = np.full(2, np.nan)
@@ -312,11 +314,19 @@ class PushingMPPI(ControllerShell):
         if command is not None:
             return command
         if self.thread_policy is None:
-            return self.finish(self.engine.command(start))
-        began = time.perf_counter()
-        planned = self.engine.command(start)
-        self.thread_policy.record(time.perf_counter() - began)
+            planned = self.engine.command(start)
+        else:
+            began = time.perf_counter()
+            planned = self.engine.command(start)
+            self.thread_policy.record(time.perf_counter() - began)
+        self.note_plan_dtype(self.rollout.last_dtype)
         return self.finish(planned)
+
+    def note_plan_dtype(self, dtype: str | None) -> None:
+        """Count the matmul dtype a plan of this episode ran in (:meth:`episode_report`); a batched planner, whose
+        shared rollout is not this controller's, says it here."""
+        if dtype is not None:
+            self._plan_dtypes.add(dtype)
 
     def prepare(self, state, goal) -> tuple[np.ndarray | None, np.ndarray | None]:
         """The first half of :meth:`act`: ``(command, None)`` when no plan is needed (a safety stop, arrival,
@@ -422,8 +432,8 @@ class PushingMPPI(ControllerShell):
         ``matmul_dtype="auto"`` resolved to on this machine; ``bfloat16+float32`` if both)."""
         steps = max(self._shared_steps, 1)
         report: dict = {"cost_shares": {name: round(total / steps, 6) for name, total in self._share_sums.items()}}
-        if self._shared_steps and self.rollout.fused:
-            report["matmul_dtype"] = "+".join(self.rollout.resolved_dtypes())
+        if self._plan_dtypes:
+            report["matmul_dtype"] = "+".join(sorted(self._plan_dtypes))
         return report
 
     def predicted_start(self, robot: np.ndarray, obj: np.ndarray, age: float) -> np.ndarray:
