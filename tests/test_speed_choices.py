@@ -67,10 +67,13 @@ def test_the_rollout_takes_bfloat16_only_where_its_float32_horizon_would_not_fit
     rollout.precision.cache = None
     assert rollout.dtype_for(256, 20) == "float32" and rollout.dtype_for(256, 50) == "bfloat16"
     assert rollout.dtype_for(1024, 20) == "bfloat16"
+    assert rollout.dtype_for(256, 20, within_period=False) == "bfloat16"  # a batch run's throughput: speed alone
     x0 = torch.zeros(14)
     rollout.rollout(x0, torch.zeros(256, 20, 2))
     assert rollout.last_dtype == "float32"  # what the records name
     rollout.rollout(x0, torch.zeros(256, 50, 2))
+    assert rollout.last_dtype == "bfloat16"
+    rollout.rollout(x0, torch.zeros(256, 20, 2), fastest=True)
     assert rollout.last_dtype == "bfloat16"
 
 

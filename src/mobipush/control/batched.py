@@ -30,8 +30,9 @@ class BatchedPlanner:
         precision: ``"episode"``: the matmul precision a single episode's rollout of K would use, so each plan is
             the unbatched plan bit for bit (at K = 256 on a CPU that is float32, whose cost grows with the
             samples: batching then saves only per-call overhead); ``"batch"``: the precision of the whole batch's
-            size (bfloat16 from 512 samples on CPUs with fast bf16, about 2.5x the float32 throughput here),
-            which rounds differently, so episodes differ from unbatched ones by the noise of their seeds.
+            size, on speed alone (bfloat16 wherever it is native and faster for the whole batch: a batch run's
+            throughput has no control period to fit; about 2.5x the float32 throughput on the AMX machine), which
+            rounds differently, so episodes differ from unbatched ones by the noise of their seeds.
     """
 
     def __init__(self, controllers: Sequence[PushingMPPI], precision: str = "episode"):
@@ -80,8 +81,9 @@ class BatchedPlanner:
             drawn = {i: engines[i].sample() for i in active}
             actions = torch.cat([drawn[i][0] for i in active])
             x0 = torch.cat([starts[i].expand(k, -1) for i in active])
-            states = self._rollout.rollout(x0, actions, precision_batch=k if self.precision == "episode" else None,
-                                           episode_samples=k)
+            episode = self.precision == "episode"
+            states = self._rollout.rollout(x0, actions, precision_batch=k if episode else None, episode_samples=k,
+                                           fastest=not episode)
             for i in active:
                 self.controllers[i].note_plan_dtype(self._rollout.last_dtype)
             scenarios = states.shape[0] // actions.shape[0]  # rows s (E K) + e K + k for each-member rollouts

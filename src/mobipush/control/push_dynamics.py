@@ -129,7 +129,7 @@ class PushRollout:
         self.matmul_dtype = "float32" if matmul_dtype == "auto" and not self.fused else matmul_dtype
         self.per_member = self.device.type == "cpu" if per_member is None else per_member
         self._layers: dict[str, LayerStack] = {}
-        self._dtype_for: dict[tuple[int, int, int], str] = {}
+        self._dtype_for: dict[tuple[int, int, int, bool], str] = {}
         self.last_dtype: str | None = None
         """The matmul dtype of the last :meth:`rollout` (None before the first, and for models without matmuls)."""
         self._moment_noise: torch.Tensor | None = None
@@ -159,16 +159,17 @@ class PushRollout:
         return torch.cat([next_robot, next_obj, (var[:, 0] + var[:, 1]).unsqueeze(-1), obj[:, 0:2]], dim=-1)
 
     # -------------------------------------------------------------- fast rollout
-    def dtype_for(self, batch: int, horizon: int) -> str:
+    def dtype_for(self, batch: int, horizon: int, within_period: bool = True) -> str:
         """The matmul dtype of a rollout of ``batch`` samples over ``horizon`` steps: ``matmul_dtype``, or with
         ``auto`` the measured choice (:meth:`PrecisionChooser.auto`, on the budget of
-        :data:`~mobipush.control.precision.FLOAT32_BUDGET_SHARE` of the period); a forced bfloat16 slower than
-        float32 warns once per size."""
-        key = (batch, horizon, torch.get_num_threads())  # a timing holds for one thread count
+        :data:`~mobipush.control.precision.FLOAT32_BUDGET_SHARE` of the period, or with ``within_period`` False on
+        speed alone); a forced bfloat16 slower than float32 warns once per size."""
+        key = (batch, horizon, torch.get_num_threads(), within_period)  # a timing holds for one thread count
         dtype = self._dtype_for.get(key)
         if dtype is None:
             if self._auto:
-                dtype = self.precision.auto(batch, horizon, FLOAT32_BUDGET_SHARE * 1e3 * self.dt)
+                budget = FLOAT32_BUDGET_SHARE * 1e3 * self.dt if within_period else None
+                dtype = self.precision.auto(batch, horizon, budget)
             else:
                 dtype = self.matmul_dtype
                 if dtype == "bfloat16":
@@ -257,17 +258,19 @@ class PushRollout:
         return out, starts, before
 
     def rollout(self, x0: torch.Tensor, actions: torch.Tensor, precision_batch: int | None = None,
-                episode_samples: int | None = None) -> torch.Tensor:
+                episode_samples: int | None = None, fastest: bool = False) -> torch.Tensor:
         """``x0 (14,)`` (or one start per sequence, ``(K, 14)``), ``actions (K, T, 2)`` -> states ``(K, T, 14)``
         after each command (``(M K, T, 14)``, rows ``m K + k``, with ``each-member`` propagation).
 
         ``precision_batch``: pick the matmul dtype as for a rollout of this many samples (a batch of several
         episodes' samples computes each as its own rollout of K would); ``episode_samples``: the samples of one
-        episode in such a batch (consecutive blocks), so ``members`` propagation assigns members as alone."""
+        episode in such a batch (consecutive blocks), so ``members`` propagation assigns members as alone;
+        ``fastest``: with ``auto``, the faster dtype whether or not float32 fits the period (a batch run's
+        throughput, :class:`~mobipush.control.batched.BatchedPlanner`'s ``batch`` precision)."""
         k, horizon = actions.shape[0], actions.shape[1]
         layers = None
         if self.fused:
-            self.last_dtype = self.dtype_for(precision_batch or k, horizon)
+            self.last_dtype = self.dtype_for(precision_batch or k, horizon, within_period=not fastest)
             layers = self.weights_for_dtype(self.last_dtype)
         if self.fused and self.propagation == "mean" and self.fused_loop:
             return self._rollout_mean(x0, actions, layers)
