@@ -66,7 +66,8 @@ class ControllerRequest:
         device: torch device.
         model: dynamics model (mppi): a checkpoint folder, a shipped model's name, or a recipe
             (:func:`~mobipush.models.resolve.model_folder`: ``default``, the object's learned model, else its
-            navigation-data model, else the box model; ``navigation``, the latter two).
+            navigation-data model, else the box model; ``navigation``, the latter two; under the ``real``
+            limits either recipe first takes the model trained on that profile's data, ``box-real``).
         samples: MPPI samples K (None: the tuned default).
         policy: SAC policy folder or ``default`` (the shipped one).
         scene: a shipped scene or scene file: the controller then plans around its obstacles (mppi: the
@@ -322,7 +323,7 @@ def _corridor_weights(request: ControllerRequest) -> CorridorWeights:
 
 def _mppi_model(request: ControllerRequest):
     """The request's dynamics model (with ``members``, its first members only)."""
-    model = load_model(request.model, request.device, obj=request.obj, robot=request.robot)
+    model = load_model(request.model, request.device, obj=request.obj, robot=request.robot, limits=request.limits)
     _check_model_robot(model, request)
     members = request.options.get("members")
     if members is None:
@@ -388,18 +389,19 @@ def _scene_fact(request: ControllerRequest) -> dict:
 def _mppi_facts(request: ControllerRequest) -> dict:
     """The MPPI's settings that the request alone knows: the model (and its files' digest), its model options,
     the scene."""
-    facts = {"model": request.model, "model_sha256": _model_digest(request.model, request.obj, request.robot)}
+    facts = {"model": request.model,
+             "model_sha256": _model_digest(request.model, request.obj, request.robot, request.limits)}
     for option in MPPI_MODEL_OPTIONS:
         if option in request.options:
             facts[option] = request.options[option]
     return facts | _scene_fact(request)
 
 
-def _model_digest(model: str, obj: str | None = None, robot: str = "husky") -> str | None:
+def _model_digest(model: str, obj: str | None = None, robot: str = "husky", limits: str = "sim") -> str | None:
     """SHA-256 of a dynamics checkpoint's files (a spec as :func:`~mobipush.models.resolve.model_folder` reads
-    it, recipes per object); None for no such folder."""
+    it, recipes per object, robot and limit profile); None for no such folder."""
     try:
-        folder = model_folder(model, obj, robot)
+        folder = model_folder(model, obj, robot, limits)
     except InputError:
         return None
     return folder_digest(folder) if folder.is_dir() else None

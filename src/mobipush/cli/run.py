@@ -217,7 +217,7 @@ def push(
     if "model" in registry.settings(controller, request, ctrl):  # which checkpoint a recipe (default) resolved to
         from mobipush.models.resolve import model_folder
 
-        metrics["model"] = model_folder(model, obj, robot).name
+        metrics["model"] = model_folder(model, obj, robot, limits).name
     if faults.active:
         metrics["faults"] = faults.to_dict() if as_json else faults.label()
     report(metrics, as_json)

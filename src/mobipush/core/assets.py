@@ -13,15 +13,17 @@ DEFAULT_POLICY = "policies/sac-box-sim"
 MODEL_ASSETS = "models"
 """Shipped dynamics models live in ``models/<name>``: ``<preset>-sim`` is an object preset's model trained on
 navigation data alone (Table B.1's recipe), ``<preset>-learned`` one grown by ``mobipush learn`` (navigation
-data, then rounds of the MPPI's own pushes); both with the Husky. A model of another preset robot has the robot's
-name after the object's: ``box-jackal-learned``."""
+data, then rounds of the MPPI's own pushes), ``<preset>-real`` one trained on navigation data collected under the
+real robot's limits (``collect --limits real``: the slower base's pushes); all with the Husky. A model of another
+preset robot has the robot's name after the object's: ``box-jackal-learned``."""
 
 
 MODEL_RECIPES = ("default", "navigation")
 """Model specs that name a recipe rather than a model: resolved per object (:func:`object_model_names`)."""
 
 
-def object_model_names(preset: str, recipe: str = "default", robot: str = "husky") -> tuple[str, ...]:
+def object_model_names(preset: str, recipe: str = "default", robot: str = "husky",
+                       limits: str = "sim") -> tuple[str, ...]:
     """The shipped model names an object preset may have, in the order they are preferred.
 
     Args:
@@ -30,11 +32,14 @@ def object_model_names(preset: str, recipe: str = "default", robot: str = "husky
             only: the model made from navigation data alone).
         robot: the robot preset pushing it: another than the Husky puts its name after the object's
             (``box-jackal-learned``).
+        limits: the limit profile pushed under: ``real`` puts the model trained on that profile's navigation
+            data first (``box-real``), for either recipe.
     """
     stem = preset if robot == "husky" else f"{preset}-{robot}"
+    profile = (f"{stem}-real",) if limits == "real" else ()
     if recipe == "navigation":
-        return (f"{stem}-sim",)
-    return (f"{stem}-learned", f"{stem}-sim")
+        return (*profile, f"{stem}-sim")
+    return (*profile, f"{stem}-learned", f"{stem}-sim")
 
 
 def shipped_models() -> list[str]:

@@ -10,7 +10,7 @@ from mobipush.errors import InputError
 from mobipush.models.checkpoint import load
 
 
-def model_folder(spec: str | Path, obj: str | None = None, robot: str = "husky") -> Path:
+def model_folder(spec: str | Path, obj: str | None = None, robot: str = "husky", limits: str = "sim") -> Path:
     """The checkpoint folder of a model spec.
 
     Args:
@@ -22,6 +22,9 @@ def model_folder(spec: str | Path, obj: str | None = None, robot: str = "husky")
         robot: the robot spec pushing it (only the recipes read it): for another robot than the Husky the
             recipes take that robot's shipped models (``box-jackal-learned``) and have no fallback, since the
             Husky's models do not fit another bumper.
+        limits: the limit profile pushed under (only the recipes read it): under ``real`` they prefer the
+            model trained on that profile's data (``box-real``), and an object without a preset falls back on
+            the box's model of that profile.
 
     Raises:
         InputError: ``spec`` is neither an existing folder nor a shipped model's name (it names them), or a recipe
@@ -32,12 +35,14 @@ def model_folder(spec: str | Path, obj: str | None = None, robot: str = "husky")
         preset = str(obj) if obj is not None and ":" not in str(obj) else None  # parametrised specs have none
         shipped = shipped_models()
         robot = str(robot)
-        names = object_model_names(preset or "box", text, robot) if ":" not in robot else ()
+        names = object_model_names(preset or "box", text, robot, limits) if ":" not in robot else ()
         own = [name for name in names if name in shipped] if preset or robot != "husky" else []
         if robot != "husky" and not own:
             raise InputError(f"no shipped model of object {obj or 'box'!r} for robot {robot!r} (model {text!r}); "
                              f"grow one: mobipush learn --robot {robot} --obj {obj or 'box'} --out DIR, then "
                              f"--model DIR/model")
+        if not own and robot == "husky":  # no preset: the box's model of the profile
+            own = [name for name in object_model_names("box", "navigation", robot, limits) if name in shipped]
         return asset_path(f"{MODEL_ASSETS}/{own[0]}" if own else DEFAULT_MODEL)
     path = Path(text)
     if path.is_dir():
@@ -50,10 +55,11 @@ def model_folder(spec: str | Path, obj: str | None = None, robot: str = "husky")
     return path  # a missing folder: load() names what is missing
 
 
-def load_model(spec: str | Path, device: str = "cpu", obj: str | None = None, robot: str = "husky"):
+def load_model(spec: str | Path, device: str = "cpu", obj: str | None = None, robot: str = "husky",
+               limits: str = "sim"):
     """Load a model spec (:func:`model_folder`: a checkpoint folder, a shipped model's name, or ``default``:
-    ``obj``'s own shipped model for ``robot``, else, for the Husky, the box model)."""
-    return load(model_folder(spec, obj, robot), device)
+    ``obj``'s own shipped model for ``robot`` and ``limits``, else, for the Husky, the box model)."""
+    return load(model_folder(spec, obj, robot, limits), device)
 
 
 def default_model(device: str = "cpu"):

@@ -68,6 +68,7 @@ def train_model(data_dir: str | Path, out: str | Path, architecture: str = "pe-e
         "test": metrics.to_dict() if metrics is not None else None, "interrupted": metrics is None,
         "frames": "inputs eq 3.9 in the object frame; targets the object-frame change",
         "object": dataset.manifest["object"], "robot": dataset.manifest.get("robot"),
+        "limits": dataset.manifest.get("limits"),
         **({"warm_start": {"from": str(initial), "sha256": folder_digest(Path(initial))}} if initial else {}),
     })
     return model, result, metrics
