@@ -29,6 +29,7 @@ def main() -> None:
     args = parser.parse_args()
 
     from mobipush.collection import CollectionConfig, collect
+    from mobipush.control.threads import use_threads
     from mobipush.core.io import atomic_write_bytes, folder_digest
     from mobipush.data.dataset import manifest_hash
     from mobipush.experiments.provenance import current_provenance
@@ -37,6 +38,7 @@ def main() -> None:
     if (args.out / "model").exists():
         raise SystemExit(f"{args.out / 'model'} exists: remove it to make the model again")
     args.out.mkdir(parents=True, exist_ok=True)
+    use_threads(1)  # as `mobipush train` trains: the same weights bit for bit
     provenance = current_provenance()
     scratch = Path(tempfile.mkdtemp(prefix="box-real-"))
     data = args.out / "dataset" if args.keep_data else scratch / "dataset"

@@ -334,3 +334,25 @@ def test_model_specs_resolve_to_folders_by_object():
         model_folder("wooden-crate")
     assert "navigation" in str(error.value)
     assert model_folder("results/ablations/models/five-member").name == "five-member"
+
+
+def test_under_the_real_limits_the_recipes_take_the_model_of_that_profile():
+    """``box-real`` (navigation data collected under the real limits) comes first for the box under the real
+    profile, for either recipe and for an object without a preset; an object with no model of that profile keeps
+    its own; another robot keeps its own; a named model is taken as named; the sim profile is unchanged."""
+    from mobipush.core.assets import DEFAULT_MODEL, asset_path, object_model_names
+    from mobipush.models.resolve import load_model, model_folder
+
+    real = asset_path("models/box-real")
+    assert object_model_names("box", "default", limits="real") == ("box-real", "box-learned", "box-sim")
+    assert object_model_names("box", "navigation", limits="real") == ("box-real", "box-sim")
+    assert object_model_names("box", "default", "jackal", "real")[0] == "box-jackal-real"
+    for recipe in ("default", "navigation"):
+        assert model_folder(recipe, "box", limits="real") == real == model_folder(recipe, limits="real")
+        assert model_folder(recipe, "box:mass=6", limits="real") == real  # no preset: the box's of the profile
+        assert model_folder(recipe, "box", limits="sim") == asset_path(DEFAULT_MODEL)
+    assert model_folder("default", "cylinder", limits="real") == asset_path("models/cylinder-learned")
+    assert model_folder("default", "box", "jackal", "real") == asset_path("models/box-jackal-learned")
+    assert model_folder("box-sim", "box", limits="real") == asset_path(DEFAULT_MODEL)
+    metadata = load_model(real).metadata
+    assert metadata["limits"]["name"] == "real" and metadata["limits"]["v_max"] == 0.3
