@@ -175,6 +175,23 @@ def test_training_improves_and_keeps_best_member_weights(dataset):
     np.testing.assert_allclose(after, result.best_validation, rtol=1e-5)
 
 
+def test_training_twice_with_one_seed_gives_the_same_weights_whatever_the_generator_held(tmp_path):
+    """The seed fixes the initial weights too: torch seeds its generator at random in each new process, so
+    ``mobipush train`` gave other weights on every run until ``train_model`` seeded it; another seed, others."""
+    from mobipush.models.checkpoint import load
+    from mobipush.models.workflow import train_model
+
+    small = EnsembleConfig(members=2, layers=2, width=16)
+    weights = []
+    for generator_state, seed in ((1, 0), (2, 0), (1, 5)):
+        torch.manual_seed(generator_state)  # what the process drew before: must not matter
+        train_model(DATA, tmp_path / f"m{generator_state}-{seed}", ensemble=small,
+                    train=TrainConfig(epochs=1, patience=1, seed=seed), horizon=2)
+        weights.append(torch.cat([p.flatten() for p in load(tmp_path / f"m{generator_state}-{seed}").parameters()]))
+    assert torch.equal(weights[0], weights[1])
+    assert not torch.equal(weights[0], weights[2])
+
+
 def test_analytical_sticking_hand_computed():
     model = QuasiStaticPushModel(THESIS_BOX, pusher_friction=0.2)
     c2 = model.c**2

@@ -53,7 +53,8 @@ def train_model(data_dir: str | Path, out: str | Path, architecture: str = "pe-e
         for parameter in model.parameters():
             parameter.requires_grad_(True)
     else:
-        model = zoo.build(architecture, dataset.manifest, ensemble)
+        torch.manual_seed(zoo.train_config(architecture, train).seed)  # the initial weights: torch seeds itself
+        model = zoo.build(architecture, dataset.manifest, ensemble)     # at random in each new process
     result = None
     if architecture != "analytical":
         result = fit(model, data.train, data.validation, zoo.train_config(architecture, train), progress=progress,
@@ -104,6 +105,7 @@ def train_contextual_model(data_dirs: list[str | Path], out: str | Path, ensembl
         contexts.append(context)
         sources.append({"data": str(folder), "manifest_sha256": manifest_hash(folder),
                         "object": dataset.manifest["object"]})
+    torch.manual_seed((train or TrainConfig()).seed)  # the initial weights (as train_model)
     model = GaussianEnsemble(contextual_config(ensemble))
     result = fit(model, _concat(parts["train"]), _concat(parts["validation"]), train or TrainConfig(),
                  progress=progress)
