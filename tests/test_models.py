@@ -2,6 +2,7 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -373,3 +374,16 @@ def test_under_the_real_limits_the_recipes_take_the_model_of_that_profile():
     assert model_folder("box-sim", "box", limits="real") == asset_path(DEFAULT_MODEL)
     metadata = load_model(real).metadata
     assert metadata["limits"]["name"] == "real" and metadata["limits"]["v_max"] == 0.3
+
+
+def test_the_shipped_real_limits_model_is_the_one_its_record_made():
+    """``models/box-real`` is ``results/real-model/model`` file for file, made by the commands its record names
+    (benchmarks/real_limits_model.py) from a clean tree, on the real limits' navigation data."""
+    from mobipush.core.io import folder_digest
+
+    record_dir = Path(__file__).resolve().parents[1] / "results" / "real-model"
+    record = json.loads((record_dir / "record.json").read_text())
+    digest = folder_digest(asset_path("models/box-real"))
+    assert digest == folder_digest(record_dir / "model") == record["model_sha256"]
+    assert record["collection"]["limits"] == "real" and record["collection"]["episodes"] == 422
+    assert record["provenance"]["git_dirty"] is False and record["test"]["position_error_mm_at_horizon"] < 10.0
