@@ -411,9 +411,9 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | Ma
           for c in ("mppi", "adaptive", "sac")),
         *_free("real-profile", "real limits + mocap noise, six goals"),
     ),
-    "thesis-lab-ros2": OverRos("ros2/thesis-lab/pushes.jsonl", "evaluation/thesis-lab"),
+    "thesis-lab-ros2": OverRos("ros2/thesis-lab/pushes.jsonl", "evaluation/release-2/thesis-lab"),
     "thesis-lab-ros2-before-collision-stop": OverRos("ros2/thesis-lab/before-collision-stop/pushes.jsonl",
-                                                     "evaluation/thesis-lab", ("adaptive",)),
+                                                     "evaluation/release-2/thesis-lab", ("adaptive",)),
     "obstacles-development": (
         *_scene("obstacles/clutter-turn", "clutter-turn, (7.5, 3.5)",
                 {c: THESIS_TABLE_5_3[((7.5, 3.5), c)] for c in ("mppi", "adaptive")}),
@@ -452,14 +452,19 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | Ma
                                              "evaluation/release-1/real-profile"),
     "release-change-real-profile": ReleaseChange("real limits + mocap noise", "evaluation/release-1/real-profile",
                                                  "evaluation/release-2/real-profile", ("mppi", "adaptive", "sac")),
-    **{f"release-3-change-{name}": ReleaseChange(label, f"evaluation/release-2/{folder}", f"evaluation/{folder}",
+    **{f"release-3-change-{name}": ReleaseChange(label, f"evaluation/release-2/{folder}", f"evaluation/{after}",
                                                  ("mppi", "adaptive", "sac"))
-       for name, folder, label in (("free", "free", "free space"),
-                                   ("free-arrival", "free-arrival-0.03", "free space, arrival radius 0.03 m"),
-                                   ("real-profile", "real-profile", "real limits + mocap noise"))},
+       for name, folder, after, label in (
+           ("free", "free", "free", "free space"),
+           ("free-arrival", "free-arrival-0.03", "free-arrival-0.03", "free space, arrival radius 0.03 m"),
+           ("real-profile", "real-profile", "release-3/real-profile", "real limits + mocap noise"))},
+    "release-5-change-real-profile": ReleaseChange("real limits + mocap noise", "evaluation/release-3/real-profile",
+                                                   "evaluation/real-profile", ("mppi", "adaptive", "sac")),
+    "release-5-change-thesis-lab": ReleaseChange("thesis-lab", "evaluation/release-2/thesis-lab",
+                                                 "evaluation/thesis-lab", ("mppi", "adaptive")),
 
-    "release-change-thesis-lab": ReleaseChange("thesis-lab", "evaluation/release-1/thesis-lab", "evaluation/thesis-lab",
-                                               ("mppi", "adaptive")),
+    "release-change-thesis-lab": ReleaseChange("thesis-lab", "evaluation/release-1/thesis-lab",
+                                               "evaluation/release-2/thesis-lab", ("mppi", "adaptive")),
     "block-change-obstacles": BlockChange("clutter-turn", "obstacles/clutter-turn",
                                           "evaluation/release-1/obstacles/clutter-turn", ("mppi", "adaptive")),
     "block-change-obstacles-detour": BlockChange("clutter-detour", "obstacles/clutter-detour",
@@ -480,7 +485,9 @@ the development against the evaluation block; ``release-change-*`` one suite's h
 (``evaluation/release-1``) and after the MPPI was carried to the real limits (release 2); ``release-3-change-*``
 release 2 (``evaluation/release-2``) against release 3, the cost with the push's end (the release cost);
 ``release-4-change-*`` the obstacle scenes' release 1 (``evaluation/release-1``, which releases 2 and 3 left as they
-were) against release 4, the plan between obstacles 3 s ahead."""
+were) against release 4, the plan between obstacles 3 s ahead; ``release-5-change-*`` the suites under the real
+limits before (``evaluation/release-3/real-profile``, ``evaluation/release-2/thesis-lab``) and after the MPPI took
+the model of the real limits' data (``models/box-real``)."""
 
 HEADER = ("| suite | seeds | controller | episodes | success | accuracy [m] | time [s] | object path [m] | "
           "robot path [m] | collisions | accuracy vs MPPI [m] (paired, 95 % CI) |\n"
