@@ -119,6 +119,7 @@ def test_the_rollout_warns_when_forced_to_emulated_bfloat16(monkeypatch):
     monkeypatch.setattr(precision, "native_bfloat16", lambda device: False)
     rollout = PushRollout(model, matmul_dtype="bfloat16")
     rollout.precision.timer = fake_timer({"float32": 2.0, "bfloat16": 40.0}, [])
+    rollout.precision.cache = None  # the fake times, not a real timing another test kept in the session's cache
     with pytest.warns(RuntimeWarning, match="slower than float32"):
         assert rollout.weights_for(64, 20).dtype == torch.bfloat16
     assert PushRollout(model, matmul_dtype="auto").weights_for(64, 20).dtype == torch.float32
