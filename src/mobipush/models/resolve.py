@@ -35,14 +35,13 @@ def model_folder(spec: str | Path, obj: str | None = None, robot: str = "husky",
         preset = str(obj) if obj is not None and ":" not in str(obj) else None  # parametrised specs have none
         shipped = shipped_models()
         robot = str(robot)
-        names = object_model_names(preset or "box", text, robot, limits) if ":" not in robot else ()
-        own = [name for name in names if name in shipped] if preset or robot != "husky" else []
+        recipe = text if preset or robot != "husky" else "navigation"  # no preset: the box's navigation model
+        names = object_model_names(preset or "box", recipe, robot, limits) if ":" not in robot else ()
+        own = [name for name in names if name in shipped]
         if robot != "husky" and not own:
             raise InputError(f"no shipped model of object {obj or 'box'!r} for robot {robot!r} (model {text!r}); "
                              f"grow one: mobipush learn --robot {robot} --obj {obj or 'box'} --out DIR, then "
                              f"--model DIR/model")
-        if not own and robot == "husky":  # no preset: the box's model of the profile
-            own = [name for name in object_model_names("box", "navigation", robot, limits) if name in shipped]
         return asset_path(f"{MODEL_ASSETS}/{own[0]}" if own else DEFAULT_MODEL)
     path = Path(text)
     if path.is_dir():

@@ -46,6 +46,7 @@ def train_model(data_dir: str | Path, out: str | Path, architecture: str = "pe-e
     """
     dataset = Dataset.open(data_dir)
     data = split_data(dataset, split_seed)
+    config = zoo.train_config(architecture, train)
     if initial is not None:
         model = load(initial)  # loaded for inference: parameters frozen
         if not hasattr(model, "member_state"):
@@ -53,18 +54,18 @@ def train_model(data_dir: str | Path, out: str | Path, architecture: str = "pe-e
         for parameter in model.parameters():
             parameter.requires_grad_(True)
     else:
-        torch.manual_seed(zoo.train_config(architecture, train).seed)  # the initial weights: torch seeds itself
-        model = zoo.build(architecture, dataset.manifest, ensemble)     # at random in each new process
+        torch.manual_seed(config.seed)  # the initial weights: torch seeds itself at random in each new process
+        model = zoo.build(architecture, dataset.manifest, ensemble)
     result = None
     if architecture != "analytical":
-        result = fit(model, data.train, data.validation, zoo.train_config(architecture, train), progress=progress,
+        result = fit(model, data.train, data.validation, config, progress=progress,
                      keep_normalisation=initial is not None)
     # interrupted: keep the best weights so far, without spending time on the test evaluation
     metrics = None if result is not None and result.interrupted else evaluate(model, data.test, horizon, architecture)
     # every architecture leaves a checkpoint (the analytical one: its parameters in config.json)
     save(model, out, metadata={
         "architecture": architecture, "data": str(data_dir), "data_manifest_sha256": manifest_hash(data_dir),
-        "split_seed": split_seed, "train": zoo.train_config(architecture, train).to_dict(),
+        "split_seed": split_seed, "train": config.to_dict(),
         "training": asdict(result) | {"history": result.history[-5:]} if result is not None else None,
         "test": metrics.to_dict() if metrics is not None else None, "interrupted": metrics is None,
         "frames": "inputs eq 3.9 in the object frame; targets the object-frame change",
