@@ -26,9 +26,9 @@ COLUMNS = ("K", "threads", "loop", "matmuls", "act [ms]", "engine step [ms]", "p
            "step / forwards", "pytorch-mppi [ms]", "speed-up", "features [ms]", "matmul GFLOP/s (square / MPPI)")
 
 
-def run_one(samples: int, threads: int, plain: bool, device: str, repeats: int) -> dict:
+def run_one(samples: int, threads: int, plain: bool, device: str, repeats: int, horizon: int) -> dict:
     cmd = [sys.executable, "-m", "mobipush.cli", "--threads", str(threads), "bench-mppi", "-K", str(samples),
-           "--repeats", str(repeats), "--device", device, "--json"] + (["--plain-loop"] if plain else [])
+           "-T", str(horizon), "--repeats", str(repeats), "--device", device, "--json"] + (["--plain-loop"] if plain else [])
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed:\n{proc.stderr}")
@@ -79,6 +79,8 @@ def main() -> None:
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--horizon", type=int, default=20,
+                        help="T (20: the committed records' and the earlier CPU's rows; the deployed MPPI plans 30)")
     parser.add_argument("--no-plain", action="store_true", help="Skip the plain loop's runs.")
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
@@ -89,7 +91,7 @@ def main() -> None:
     for samples in args.samples:
         for threads in args.threads:
             for plain in (False,) if args.no_plain else (False, True):
-                rows.append(run_one(samples, threads, plain, args.device, args.repeats))
+                rows.append(run_one(samples, threads, plain, args.device, args.repeats, args.horizon))
                 r = rows[-1]
                 print(f"K={samples} threads={threads} {r['rollout_loop']}: act {r['act_ms']:.1f} ms, step "
                       f"{r['ms_per_step']:.1f} ms, forwards {r['forward_ms']:.1f} ms", flush=True)
@@ -98,7 +100,7 @@ def main() -> None:
     if "gpu" in first:
         machine["gpu"] = first["gpu"]
     record = {"command": "python benchmarks/controller_speed.py " + " ".join(sys.argv[1:]), "git_commit": commit,
-              "git_dirty": dirty, "machine": machine, "settings": {"repeats": args.repeats, "horizon": 20,
+              "git_dirty": dirty, "machine": machine, "settings": {"repeats": args.repeats, "horizon": args.horizon,
                                                                    "model": "shipped (box-sim)"},
               "rows": rows}
     args.out.mkdir(parents=True, exist_ok=True)
@@ -107,7 +109,7 @@ def main() -> None:
     where = machine.get("gpu") or f"{machine['cpu']} ({machine['isa_family']}: {machine['cpu_flags']})"
     (args.out / f"{name}.md").write_text(
         f"# Controller speed on {where}\n\n`{record['command']}` at commit `{commit[:12]}`"
-        f"{' (with local changes)' if dirty else ''}; medians of {args.repeats} interleaved calls, T = 20, the "
+        f"{' (with local changes)' if dirty else ''}; medians of {args.repeats} interleaved calls, T = {args.horizon}, the "
         f"shipped model; torch {machine['torch']} ({machine['torch_cpu_capability']}).\n\n{table(rows)}\n")
     print(table(rows))
 

@@ -1,3 +1,4 @@
+import inspect
 import math
 import warnings
 
@@ -217,20 +218,25 @@ def test_the_engine_is_carried_to_a_slower_profile_with_the_same_reach():
     assert scaled_to_limits(tuned, REAL_LIMITS, SIM_LIMITS, keep={"horizon"}).horizon == 20
     registry = default_registry()
     assert registry.build("mppi", ControllerRequest(limits="real")).config.horizon == 33
-    assert registry.build("mppi", ControllerRequest(limits="sim")).config == MPPIConfig()
+    assert registry.build("mppi", ControllerRequest(limits="sim")).config == MPPIConfig(horizon=30)  # 3 s ahead
     kept = registry.build("mppi", ControllerRequest(limits="real", options={"mppi": {"scale_to_limits": False}}))
-    assert (kept.config.horizon, kept.config.noise_sigma) == (20, (0.2, 0.4))
+    assert (kept.config.horizon, kept.config.noise_sigma) == (30, (0.2, 0.4))  # not carried; 3 s ahead still
     with pytest.raises(InputError, match="scale_to_limits"):
         registry.build("mppi", ControllerRequest(limits="real", options={"mppi": {"scale_to_limits": "yes"}}))
 
 
-def test_between_obstacles_the_plan_sees_at_least_three_seconds_ahead():
-    from mobipush.control.pushing import horizon_between_obstacles
+def test_every_plan_sees_at_least_three_seconds_ahead():
+    from mobipush.cli.experiments import bench_mppi_command
+    from mobipush.control.pushing import horizon_for_lookahead, tuned_engine
     from mobipush.registry import ControllerRequest, default_registry
+    from mobipush.spec.robot import REAL_LIMITS, SIM_LIMITS
 
-    assert horizon_between_obstacles(MPPIConfig()).horizon == 30  # 20 steps of 0.1 s -> 3 s
-    assert horizon_between_obstacles(MPPIConfig(horizon=40)).horizon == 40  # longer already: kept
-    assert horizon_between_obstacles(MPPIConfig(), keep={"horizon"}).horizon == 20  # set explicitly: kept
+    assert horizon_for_lookahead(MPPIConfig()).horizon == 30  # 20 steps of 0.1 s -> 3 s
+    assert horizon_for_lookahead(MPPIConfig(horizon=40)).horizon == 40  # longer already: kept
+    assert horizon_for_lookahead(MPPIConfig(), keep={"horizon"}).horizon == 20  # set explicitly: kept
+    assert tuned_engine(SIM_LIMITS, SIM_LIMITS) == MPPIConfig(horizon=30)  # nothing else changes
+    assert tuned_engine(REAL_LIMITS, SIM_LIMITS).horizon == 33  # carried to the real limits: longer already
+    assert tuned_engine(REAL_LIMITS, SIM_LIMITS, carry=False) == MPPIConfig(horizon=30)
     registry = default_registry()
 
     def horizon(**request) -> int:
@@ -238,8 +244,14 @@ def test_between_obstacles_the_plan_sees_at_least_three_seconds_ahead():
 
     assert horizon(scene="thesis-detour") == 30 and horizon(scene="clutter-turn") == 30
     assert horizon(scene="thesis-lab", limits="real") == 33  # the real limits' carried horizon is longer
-    assert horizon() == 20  # free space as the thesis
+    assert horizon() == 30 and horizon(limits="real") == 33  # free space too (release 6)
+    assert horizon(robot="jackal") == 30
     assert horizon(scene="thesis-detour", options={"mppi": {"horizon": 25}}) == 25
+    assert horizon(options={"mppi": {"horizon": 20}}) == 20  # the thesis's, asked for
+    # the class's own defaults are the registry's, and bench-mppi times that horizon unless told otherwise
+    assert PushingMPPI(default_model()).config == registry.build("mppi", ControllerRequest()).config
+    assert PushingMPPI(default_model(), MPPIConfig(samples=64)).config.horizon == 20  # a config passed: as given
+    assert inspect.signature(bench_mppi_command).parameters["horizon"].default == horizon()
 
 
 def test_stall_rule_stops_a_push_that_no_longer_gains():

@@ -31,7 +31,7 @@ from mobipush.control.critics import critic_overrides
 from mobipush.control.mppi import MPPIConfig
 from mobipush.control.navigation import NAVIGATION_MPPI, NavigationController
 from mobipush.control.push_cost import PushCostWeights
-from mobipush.control.pushing import PushingConfig, PushingMPPI, horizon_between_obstacles, scaled_to_limits
+from mobipush.control.pushing import PushingConfig, PushingMPPI, tuned_engine
 from mobipush.control.random_walk import SmoothRandomController
 from mobipush.control.sac import POLICY_FILE, SACPushing
 from mobipush.core.assets import DEFAULT_POLICY, asset_path
@@ -285,10 +285,8 @@ def _pushing_configs(request: ControllerRequest) -> tuple[MPPIConfig, PushingCon
         engine, pushing = MPPIConfig(**overrides), PushingConfig(limits=robot_limits(request), **options)
     except TypeError as err:
         raise ControllerError(f"mppi option mppi: {err}") from None
-    if scale:  # the tuned engine carried to a slower profile (the real one): same reach, fewer saturated samples
-        engine = scaled_to_limits(engine, pushing.limit_profile, robot.limits("sim"), keep=set(overrides))
-    if request.scene is not None:  # between obstacles: a longer look ahead
-        engine = horizon_between_obstacles(engine, keep=set(overrides))
+    # carried to a slower profile (the real one): same reach, fewer saturated samples; and at least 3 s ahead
+    engine = tuned_engine(pushing.limit_profile, robot.limits("sim"), engine, keep=set(overrides), carry=scale)
     return engine, pushing
 
 

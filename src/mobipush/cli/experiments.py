@@ -332,7 +332,8 @@ def tune_controller_command(
 @command("bench-mppi", "experiments")
 def bench_mppi_command(
     samples: Annotated[int, typer.Option("--samples", "-K", help="Sampled trajectories K.")] = 1024,
-    horizon: Annotated[int, typer.Option("--horizon", "-T", help="Horizon T.")] = 20,
+    horizon: Annotated[int, typer.Option("--horizon", "-T", help="Horizon T (the deployed MPPI's under the "
+                                                                 "simulated limits: 30).")] = 30,
     members: Annotated[int, typer.Option("--members", "-M", help="Ensemble members of --random-model.")] = 3,
     device: Annotated[str, typer.Option(metavar="cpu|cuda", help="Torch device.")] = "cpu",
     model: Annotated[Path | None, typer.Option(metavar="DIR", help="Checkpoint folder instead of the shipped "

@@ -29,7 +29,7 @@ from mobipush.control.threads import AUTO, EpisodeThreadPolicy, use_threads
 from mobipush.core.episode import ProgressWatch
 from mobipush.core.state import CONTROL_PERIOD
 from mobipush.errors import InputError
-from mobipush.spec.robot import LimitProfile, limit_profile
+from mobipush.spec.robot import SIM_LIMITS, LimitProfile, limit_profile
 
 MAX_COMPENSATED_PERIODS = 20
 """Longest age a plan compensates (:attr:`PushingConfig.compensate_age`), in control periods (2 s)."""
@@ -62,21 +62,39 @@ def scaled_to_limits(config: MPPIConfig, limits: LimitProfile, tuned: LimitProfi
     return replace(config, **changes) if changes else config
 
 
-OBSTACLE_LOOKAHEAD = 3.0
-"""Between obstacles a plan sees at least this far ahead [s]: T >= 30 steps of the 0.1 s period, where free space
-plans 20 (the thesis's 2 s). In the thesis's cramped detour scene a box set off turned away from the way up to the
-gap needs a push that turns it further before it turns back, which a 2 s plan never sees (it pushes the box into
-the block and holds it there); on tuning seeds 20000-20023 there, T = 30 succeeded in 17 of 24 pushes against 9 of 24
-(docs/tutorials/obstacles.md). A profile that already plans further (the real limits' 33 steps) keeps its own."""
+LOOKAHEAD = 3.0
+"""Every plan sees at least this far ahead [s]: T >= 30 steps of the 0.1 s period, where the thesis plans 20 (2 s).
+
+Between obstacles since release 4: in the thesis's cramped detour scene a box set off turned away from the way up
+to the gap needs a push that turns it further before it turns back, which a 2 s plan never sees (it pushes the box
+into the block and holds it there); on tuning seeds 20000-20023 there, T = 30 succeeded in 17 of 24 pushes against
+9 of 24 (docs/tutorials/obstacles.md). In free space since release 6: near the goal a 2 s plan turns the box onto
+the line to the goal too late and the push stalls beside it; on tuning seeds 3000-3011 at the six goals (72 pushes),
+T = 30 took the mean accuracy from 0.034 to 0.017 m at the 0.09 m arrival radius and from 0.037 to 0.013 m at
+0.03 m, the stalls from 6 to 2 and from 16 to 2, in the same time (docs/tutorials/tune-controller.md, "How far
+ahead"). A profile that plans further already (the real limits' carried 33 steps) keeps its own."""
 
 
-def horizon_between_obstacles(config: MPPIConfig, keep: Collection[str] = ()) -> MPPIConfig:
-    """``config`` with its horizon raised to :data:`OBSTACLE_LOOKAHEAD` where it is shorter (a horizon set
-    explicitly, named in ``keep``, stays)."""
-    least = int(round(OBSTACLE_LOOKAHEAD / CONTROL_PERIOD))
+def horizon_for_lookahead(config: MPPIConfig, keep: Collection[str] = ()) -> MPPIConfig:
+    """``config`` with its horizon raised to :data:`LOOKAHEAD` where it is shorter (a horizon set explicitly,
+    named in ``keep``, stays)."""
+    least = int(round(LOOKAHEAD / CONTROL_PERIOD))
     if "horizon" in keep or config.horizon >= least:
         return config
     return replace(config, horizon=least)
+
+
+def tuned_engine(limits: LimitProfile, tuned: LimitProfile, config: MPPIConfig | None = None,
+                 keep: Collection[str] = (), carry: bool = True) -> MPPIConfig:
+    """The engine settings a push under ``limits`` plans with: ``config`` (default: :class:`MPPIConfig`'s, tuned
+    under ``tuned``, a robot's simulated profile) carried to the profile (:func:`scaled_to_limits`, unless
+    ``carry`` is false) and looking at least :data:`LOOKAHEAD` ahead (:func:`horizon_for_lookahead`); fields named
+    in ``keep`` (set explicitly) stay as given. The Husky's: T = 30 under the simulated limits, 33 under the
+    real ones."""
+    engine = config or MPPIConfig()
+    if carry:
+        engine = scaled_to_limits(engine, limits, tuned, keep)
+    return horizon_for_lookahead(engine, keep)
 
 
 @dataclass(frozen=True)
@@ -186,8 +204,9 @@ class PushingMPPI(ControllerShell):
         model: any :class:`~mobipush.models.interface.StepDynamics`: the probabilistic ensemble
             (``mobipush.models.default_model()``) takes the fused fast path, other architectures (LSTM, MDN,
             analytical) the generic batched one.
-        config: MPPI engine settings (default: the tuned :class:`MPPIConfig`; ``MPPIConfig.thesis()`` for the
-            thesis's).
+        config: MPPI engine settings, used as given (default: the tuned ones for ``pushing``'s limits,
+            :func:`tuned_engine`, as the CLI and the registry build them: T = 30 under the simulated limits;
+            ``MPPIConfig.thesis()`` for the thesis's).
         pushing: :class:`PushingConfig`.
         clock: wall clock for the stale-state check (injectable for tests).
         planner: a :class:`~mobipush.control.corridor_planner.CorridorPlanner` for pushing between
@@ -201,8 +220,8 @@ class PushingMPPI(ControllerShell):
                  clock: Callable[[], float] = time.monotonic, planner: CorridorPlanner | None = None):
         self.model = model
         self.planner = planner
-        self.config = config or MPPIConfig()
         self.pushing = pushing or PushingConfig()
+        self.config = config or tuned_engine(self.pushing.limit_profile, SIM_LIMITS)
         super().__init__(self.pushing.limits, self.pushing.stale_timeout)
         self.cost = PushCost((0.0, 0.0), self.pushing.weights, self.pushing.heading, release=self._release())
         self.rollout = PushRollout(model, matmul_dtype=self.pushing.matmul_dtype, propagation=self.pushing.propagation)
