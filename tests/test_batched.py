@@ -55,8 +55,10 @@ def test_batches_refuse_shared_or_mismatched_controllers(mppi):
 def test_batch_precision_is_faster_rounding_but_still_pushes(mppi):
     controllers = batch_controllers(mppi, 2)
     results = run_batch([BatchJob(c, (3.0, 0.0), s, Scenario(), EpisodeProtocol(timeout=8.0), "mppi")
-                         for c, s in zip(controllers, (1, 2))], precision="batch")
-    assert all(np.hypot(*(r.object[-1, 0:2] - (3.0, 0.0))) < 1.5 for r in results)  # moved most of the way
+                         for c, s in zip(controllers, (2, 3))], precision="batch")
+    # moved most of the way, 3 m from the start (float32 episodes: 0.23 and 0.21 m left after 8 s, bfloat16 0.14 and
+    # 0.23 m; seed 1 is a slow start, 1.3-1.7 m left at either precision, so it says nothing about the rounding)
+    assert all(np.hypot(*(r.object[-1, 0:2] - (3.0, 0.0))) < 0.5 for r in results)
 
 
 def test_rows_of_32_make_a_batched_rollout_bitwise_equal(mppi):

@@ -435,7 +435,7 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | Ma
             "k64", "k150", "default", "k1024", "k1024-no-overshoot")),
         *(Row(f"samples, held out, float32, release 2 cost: {variant}", f"evaluation/ablations-members/{variant}", "mppi")
           for variant in ("default", "k1024")),
-        Row("samples, held out, release 3: default (K = 256)", "evaluation/free", "mppi"),
+        Row("samples, held out, release 3: default (K = 256)", "evaluation/release-3/free", "mppi"),
         Row("samples, held out, release 3: K = 1024", "evaluation/k1024", "mppi"),
     ),
     "objects-models": MatrixTable(OBJECTS, (
@@ -455,9 +455,13 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | Ma
     **{f"release-3-change-{name}": ReleaseChange(label, f"evaluation/release-2/{folder}", f"evaluation/{after}",
                                                  ("mppi", "adaptive", "sac"))
        for name, folder, after, label in (
-           ("free", "free", "free", "free space"),
+           ("free", "free", "release-3/free", "free space"),
            ("free-arrival", "free-arrival-0.03", "free-arrival-0.03", "free space, arrival radius 0.03 m"),
            ("real-profile", "real-profile", "release-3/real-profile", "real limits + mocap noise"))},
+    **{f"release-6-change-{name}": ReleaseChange(label, f"evaluation/release-3/{folder}", f"evaluation/{folder}",
+                                                 controllers)
+       for name, folder, label, controllers in (
+           ("free", "free", "free space", ("mppi", "adaptive", "sac")),)},
     "release-5-change-real-profile": ReleaseChange("real limits + mocap noise", "evaluation/release-3/real-profile",
                                                    "evaluation/real-profile", ("mppi", "adaptive", "sac")),
     "release-5-change-thesis-lab": ReleaseChange("thesis-lab", "evaluation/release-2/thesis-lab",
