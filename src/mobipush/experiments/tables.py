@@ -456,12 +456,13 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | Ma
                                                  ("mppi", "adaptive", "sac"))
        for name, folder, after, label in (
            ("free", "free", "release-3/free", "free space"),
-           ("free-arrival", "free-arrival-0.03", "free-arrival-0.03", "free space, arrival radius 0.03 m"),
+           ("free-arrival", "free-arrival-0.03", "release-3/free-arrival-0.03", "free space, arrival radius 0.03 m"),
            ("real-profile", "real-profile", "release-3/real-profile", "real limits + mocap noise"))},
     **{f"release-6-change-{name}": ReleaseChange(label, f"evaluation/release-3/{folder}", f"evaluation/{folder}",
                                                  controllers)
        for name, folder, label, controllers in (
-           ("free", "free", "free space", ("mppi", "adaptive", "sac")),)},
+           ("free", "free", "free space", ("mppi", "adaptive", "sac")),
+           ("free-arrival", "free-arrival-0.03", "free space, arrival radius 0.03 m", ("mppi", "adaptive", "sac")))},
     "release-5-change-real-profile": ReleaseChange("real limits + mocap noise", "evaluation/release-3/real-profile",
                                                    "evaluation/real-profile", ("mppi", "adaptive", "sac")),
     "release-5-change-thesis-lab": ReleaseChange("thesis-lab", "evaluation/release-2/thesis-lab",
