@@ -436,7 +436,9 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | Ma
         *(Row(f"samples, held out, float32, release 2 cost: {variant}", f"evaluation/ablations-members/{variant}", "mppi")
           for variant in ("default", "k1024")),
         Row("samples, held out, release 3: default (K = 256)", "evaluation/release-3/free", "mppi"),
-        Row("samples, held out, release 3: K = 1024", "evaluation/k1024", "mppi"),
+        Row("samples, held out, release 3: K = 1024", "evaluation/release-3/k1024", "mppi"),
+        Row("samples, held out, release 6 (3 s ahead): default (K = 256)", "evaluation/free", "mppi"),
+        Row("samples, held out, release 6 (3 s ahead): K = 1024", "evaluation/k1024", "mppi"),
     ),
     "objects-models": MatrixTable(OBJECTS, (
         ("MPPI, learned model (default)", "objects", "mppi"),
@@ -462,7 +464,8 @@ TABLES: dict[str, tuple[Row, ...] | GoalTable | BlockChange | ReleaseChange | Ma
                                                  controllers)
        for name, folder, label, controllers in (
            ("free", "free", "free space", ("mppi", "adaptive", "sac")),
-           ("free-arrival", "free-arrival-0.03", "free space, arrival radius 0.03 m", ("mppi", "adaptive", "sac")))},
+           ("free-arrival", "free-arrival-0.03", "free space, arrival radius 0.03 m", ("mppi", "adaptive", "sac")),
+           ("k1024", "k1024", "free space, K = 1024", ("mppi",)))},
     "release-5-change-real-profile": ReleaseChange("real limits + mocap noise", "evaluation/release-3/real-profile",
                                                    "evaluation/real-profile", ("mppi", "adaptive", "sac")),
     "release-5-change-thesis-lab": ReleaseChange("thesis-lab", "evaluation/release-2/thesis-lab",
@@ -492,7 +495,8 @@ release 2 (``evaluation/release-2``) against release 3, the cost with the push's
 ``release-4-change-*`` the obstacle scenes' release 1 (``evaluation/release-1``, which releases 2 and 3 left as they
 were) against release 4, the plan between obstacles 3 s ahead; ``release-5-change-*`` the suites under the real
 limits before (``evaluation/release-3/real-profile``, ``evaluation/release-2/thesis-lab``) and after the MPPI took
-the model of the real limits' data (``models/box-real``)."""
+the model of the real limits' data (``models/box-real``); ``release-6-change-*`` the free-space suites under the
+simulated limits before (``evaluation/release-3``) and after the plan looked 3 s ahead there too."""
 
 HEADER = ("| suite | seeds | controller | episodes | success | accuracy [m] | time [s] | object path [m] | "
           "robot path [m] | collisions | accuracy vs MPPI [m] (paired, 95 % CI) |\n"
