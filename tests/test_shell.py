@@ -91,7 +91,8 @@ def test_capabilities_are_asked_by_protocol():
     summary = mppi.plan_summary()
     assert summary["best_cost"] <= summary["mean_cost"] and 1.0 <= summary["effective_samples"] <= 16.0
     assert summary["cost.distance"] == mppi.diagnostics.cost_terms["distance"]
-    assert mppi.planned_path().shape == (20, 4) and mppi.sampled_object_paths(3).shape == (3, 20, 2)
+    horizon = mppi.config.horizon  # 30: 3 s ahead
+    assert mppi.planned_path().shape == (horizon, 4) and mppi.sampled_object_paths(3).shape == (3, horizon, 2)
 
 
 def test_between_obstacles_both_baselines_say_which_corridor_they_follow():
