@@ -81,6 +81,10 @@ def test_the_command_prints_the_table_and_logs_a_json_line(tmp_path):
                                       "--seeds", "3-4", "--workers", "1", "--log", str(log),
                                       "--set", "adaptive.push_speed=0.3", "--figure", str(figure)])
     assert result.exit_code == 0, result.output
+    as_json = CliRunner().invoke(app, ["tune-controller", "--controller", "adaptive", "--goals", "1.5,0",
+                                       "--seeds", "3-4", "--workers", "1", "--json"])
+    printed = json.loads(as_json.output.strip().splitlines()[-1])
+    assert {"commit", "git_dirty"} <= set(printed) and printed["(1.5, 0.0)"]["success"] == 1.0  # --json names it too
     assert "(1.5, 0.0)" in result.output and "all" in result.output
     line = json.loads(log.read_text())
     assert line["set"] == ["adaptive.push_speed=0.3"] and line["(1.5, 0.0)"]["success"] == 1.0

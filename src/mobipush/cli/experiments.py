@@ -310,14 +310,16 @@ def tune_controller_command(
 
         plot_pushes(records, figure, scene_background(scene) if scene else None,
                     title=" ".join(settings or []) or "defaults")
-    if log is not None:  # a record under results/ names the code that made it
+    if log is not None or as_json:  # a record under results/ names the code that made it
         from mobipush.core.source import commit_record
 
-        with open(log, "a") as file:
-            file.write(json.dumps({**summary, **commit_record()}) + "\n")
-    if as_json:
-        emit_json(summary)
-        return
+        traced = {**summary, **commit_record()}
+        if log is not None:
+            with open(log, "a") as file:
+                file.write(json.dumps(traced) + "\n")
+        if as_json:
+            emit_json(traced)
+            return
     yaw = "yaw_error" in summary["all"]
     typer.echo(f"{'goal':>12} {'success':>8} {'accuracy':>9} {'time':>6} {'creep':>6}" + ("  yaw[deg]" if yaw else ""))
     for goal in [*dict.fromkeys(str(r.goal) for r in results), "all"]:
